@@ -38,8 +38,8 @@ setup(
             'sim = flexbeam_sim.nodes.sim_node:main',
             'trajectory = flexbeam_sim.nodes.trajectory_node:main',
             'replay = flexbeam_sim.nodes.replay_node:main',
-            'thesis = flexbeam_sim.thesis:main',
-            'study = flexbeam_sim.study:main',
+            'thesis = flexbeam_sim.tools.thesis:main',
+            'study = flexbeam_sim.tools.study:main',
         ],
     },
 )

@@ -6,7 +6,7 @@ The trajectory node asks the simulator for its model and plans the pulse
 that leaves the first mode at rest in it.  (launch_ros is not installable
 on the machine this package is developed on, so this file is exercised
 only by a syntax check there; the same run without launch is
-`python -m flexbeam_sim.demo`.)
+`python -m flexbeam_sim.tools.demo`.)
 """
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, TimerAction

@@ -44,12 +44,12 @@ from pathlib import Path
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from ..fd import Effects
-from ..maneuvers import SmoothedPulse
-from ..methods import simulate
-from ..modal import ModalBeam
-from ..params import load_beam
-from ..thesis import default_beam_file
+from flexbeam_sim.model.fd import Effects
+from flexbeam_sim.model.maneuvers import SmoothedPulse
+from flexbeam_sim.model.methods import simulate
+from flexbeam_sim.model.modal import ModalBeam
+from flexbeam_sim.model.params import load_beam
+from flexbeam_sim.tools.thesis import default_beam_file
 
 ROOT = Path(__file__).resolve().parents[2]
 BEAM_FILE = default_beam_file()
@@ -512,7 +512,7 @@ SETUP_NOTES = """## Set-ups
   `section="box" sectionsize="b/2 h/2"`, else as careful. *defaults*: only the physics filled in the
   documented way (`young` = E, flexcomp `mass` = beam mass) and everything else left at the documented
   defaults: circle section with the default radius 0.005 m, Euler integrator, default solref.
-- **ours**: `flexbeam_sim.methods.simulate(..., "fd")`, nondimensional, wall time of the whole call
+- **ours**: `flexbeam_sim.model.methods.simulate(..., "fd")`, nondimensional, wall time of the whole call
   (compile included): *fd*, simple flexure against its exact solution; *fd+stiffening*, with the
   centrifugal-stiffening effect of the fast_spin scene, against the stiffened reference (the
   like-for-like comparison with the peers).

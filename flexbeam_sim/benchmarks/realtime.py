@@ -19,10 +19,10 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
-from ..params import load_beam
-from ..plant import Plant
-from ..nodes.sim_node import SimNode
-from ..scene import resolve_scene
+from flexbeam_sim.model.params import load_beam
+from flexbeam_sim.model.plant import Plant
+from flexbeam_sim.nodes.sim_node import SimNode
+from flexbeam_sim.model.scene import resolve_scene
 
 SUBSCRIBER = r'''
 import sys, rclpy

@@ -14,9 +14,9 @@ import argparse
 import time
 from pathlib import Path
 
-from ..plant import Plant
-from ..paths import config_dir
-from ..scene import load_scene
+from flexbeam_sim.model.plant import Plant
+from flexbeam_sim.paths import config_dir
+from flexbeam_sim.model.scene import load_scene
 
 SCENES = config_dir() / "scenes"
 ORDER = ("rigid", "thesis", "rayleigh", "coupled", "fast_spin", "damped", "payload")

@@ -12,7 +12,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import ColorRGBA, Float64
 from visualization_msgs.msg import Marker
 
-from .engine import HUB_JOINT
+from flexbeam_sim.sim.engine import HUB_JOINT
 
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
 

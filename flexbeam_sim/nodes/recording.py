@@ -30,7 +30,7 @@ from std_msgs.msg import Float64, String
 from std_msgs.msg import Empty
 from trajectory_msgs.msg import JointTrajectory
 
-from ..recorder import McapRecorder, RecordingError
+from flexbeam_sim.bag.writer import McapRecorder, RecordingError
 
 __all__ = ['NodeRecording', 'RecordingError', 'COMMAND_TOPICS', 'REJECTED_TOPIC',
            'PARAMETERS_RECORD', 'TOPICS_RECORD']
@@ -110,7 +110,7 @@ class NodeRecording:
         record['_time_ns'] = str(node._stamp_ns())
         record['_origin_ns'] = str(node._origin_ns)
         record['_accepted_before'] = str(node._accepted)
-        from ..scene import resolve_scene
+        from flexbeam_sim.model.scene import resolve_scene
         try:
             record['_scene_path'] = str(resolve_scene(settings['scene']).resolve())
         except Exception:   # noqa: BLE001 - the node already checked the scene

@@ -36,11 +36,11 @@ import sys
 import time
 from dataclasses import dataclass, field
 
-from ..bag_reader import BagError, message_class, open_bag
-from ..plant import Plant
-from .engine import (CommandRefused, Engine, Limits, check_torque, check_velocity,
+from flexbeam_sim.bag.reader import BagError, message_class, open_bag
+from flexbeam_sim.model.plant import Plant
+from flexbeam_sim.sim.engine import (CommandRefused, Engine, Limits, check_torque, check_velocity,
                      trajectory_profile)
-from .recording import PARAMETERS_RECORD, TOPICS_RECORD
+from flexbeam_sim.nodes.recording import PARAMETERS_RECORD, TOPICS_RECORD
 
 EXIT_ERROR = 1
 EXIT_DIFFERENT = 3
@@ -131,7 +131,7 @@ def _parameter_records(bag):
 
 
 def _build_plant(values, scene_path):
-    from ..scene import load_scene
+    from flexbeam_sim.model.scene import load_scene
     from pathlib import Path
     if scene_path and Path(scene_path).exists():
         scene = load_scene(scene_path)

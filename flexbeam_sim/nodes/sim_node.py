@@ -78,13 +78,13 @@ from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import Marker
 from diagnostic_msgs.msg import DiagnosticArray
 
-from ..methods import FD_METHODS
-from .. import accuracy
-from ..scene import DEFAULT_SCENE, load_scene
-from .parameters import describe as _describe
-from ..plant import Plant
-from . import messages
-from .engine import (CommandRefused, Engine, Limits, check_torque, check_velocity,
+from flexbeam_sim.model.methods import FD_METHODS
+from flexbeam_sim.planning import accuracy
+from flexbeam_sim.model.scene import DEFAULT_SCENE, load_scene
+from flexbeam_sim.nodes.parameters import describe as _describe
+from flexbeam_sim.model.plant import Plant
+from flexbeam_sim.nodes import messages
+from flexbeam_sim.sim.engine import (CommandRefused, Engine, Limits, check_torque, check_velocity,
                      trajectory_profile)
 
 BATCH_BUDGET = 0.02     # s of wall time per stepping batch: bounds command and service latency
@@ -198,7 +198,7 @@ class SimNode(Node):
         self._achieved = 0.0
         self.recording = None
         if self._settings['record']:
-            from .recording import NodeRecording, RecordingError
+            from flexbeam_sim.nodes.recording import NodeRecording, RecordingError
             try:
                 self.recording = NodeRecording(self, Path(self._settings['record']).expanduser())
             except RecordingError as err:

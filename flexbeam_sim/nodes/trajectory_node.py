@@ -3,7 +3,7 @@
     ros2 run flexbeam_sim trajectory                     # the thesis maneuver
     ros2 run flexbeam_sim trajectory --ros-args -p grid_points:=20 -p shape:=zvd
 
-The plan comes from flexbeam_sim.planner.  With grid_points 0 (the default)
+The plan comes from flexbeam_sim.planning.planner.  With grid_points 0 (the default)
 the node first asks the simulator (parameter `simulator`, its node name) for
 its scene, grid, time step and method over its parameter services and plans
 for that model, so the mode is cancelled where it is simulated; if the
@@ -52,12 +52,12 @@ from rclpy.time import Time
 from std_msgs.msg import Float64
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from .. import planner
-from ..methods import FD_METHODS
-from ..params import ParameterError
-from ..scene import DEFAULT_SCENE, load_scene
-from .engine import HUB_JOINT
-from .parameters import describe
+from flexbeam_sim.planning import planner
+from flexbeam_sim.model.methods import FD_METHODS
+from flexbeam_sim.model.params import ParameterError
+from flexbeam_sim.model.scene import DEFAULT_SCENE, load_scene
+from flexbeam_sim.sim.engine import HUB_JOINT
+from flexbeam_sim.nodes.parameters import describe
 
 EXIT_OK, EXIT_FAILED, EXIT_REFUSED = 0, 1, 2
 TRANSPORTS = ('trajectory', 'stream')

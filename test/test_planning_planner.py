@@ -4,12 +4,13 @@ import math
 import numpy as np
 import pytest
 
-from flexbeam_sim import methods, planner
-from flexbeam_sim.maneuvers import VelocitySteps
-from flexbeam_sim.modal import ModalBeam, cancelling_final_time, pulse_residual_amplitude
-from flexbeam_sim.params import load_beam
-from flexbeam_sim.planner import PlanError, PlanningModel
-from flexbeam_sim.thesis import default_beam_file
+from flexbeam_sim.model import methods
+from flexbeam_sim.planning import planner
+from flexbeam_sim.model.maneuvers import VelocitySteps
+from flexbeam_sim.model.modal import ModalBeam, cancelling_final_time, pulse_residual_amplitude
+from flexbeam_sim.model.params import load_beam
+from flexbeam_sim.planning.planner import PlanError, PlanningModel
+from flexbeam_sim.tools.thesis import default_beam_file
 
 BEAM = load_beam(default_beam_file())
 EXACT = PlanningModel(BEAM)

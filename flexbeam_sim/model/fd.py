@@ -35,9 +35,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .banded import Banded
-from .grid import Grid, make_grid
-from .params import NondimensionalBeam
+from flexbeam_sim.model.banded import Banded
+from flexbeam_sim.model.grid import Grid, make_grid
+from flexbeam_sim.model.params import NondimensionalBeam
 
 THESIS_BETA = 0.5
 TRAPEZOIDAL_BETA = 0.25

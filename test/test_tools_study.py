@@ -2,7 +2,7 @@
 import csv
 import math
 
-from flexbeam_sim import study
+from flexbeam_sim.tools import study
 
 TINY = dict(grids=(10, 20, 40), steps_per_te=(1250,),
             modal_terms={"rectangular": (2, 4), "smooth": (2,)})

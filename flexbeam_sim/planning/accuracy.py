@@ -1,6 +1,6 @@
 """Pick the grid and step from an accuracy target, by the measured cost model.
 
-The accuracy-against-cost study (`python -m flexbeam_sim.study`) measures,
+The accuracy-against-cost study (`python -m flexbeam_sim.tools.study`) measures,
 for each method and (N, Δt), the RMS tip-deflection error against the exact
 solution on the thesis pulse and on a smoothed one, and the wall time per
 simulated second; it writes that table to config/accuracy_cost.csv.  Given
@@ -14,7 +14,7 @@ import csv
 from dataclasses import dataclass
 from pathlib import Path
 
-from .paths import config_dir
+from flexbeam_sim.paths import config_dir
 
 COST_MODEL_NAME = "accuracy_cost.csv"
 
@@ -49,7 +49,7 @@ def load_cost_model(path: Path | None = None) -> list[dict]:
             return list(csv.DictReader(f))
     except OSError as err:
         raise AccuracyError(f"cost model {path} cannot be read ({err.strerror}); "
-                            "run python -m flexbeam_sim.study to measure it") from None
+                            "run python -m flexbeam_sim.tools.study to measure it") from None
 
 
 def choose(target: float, method: str = "fd", rows: list[dict] | None = None) -> Choice:

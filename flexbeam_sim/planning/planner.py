@@ -25,12 +25,12 @@ from functools import lru_cache
 import numpy as np
 from scipy.optimize import brentq
 
-from . import methods
-from .maneuvers import SmoothedPulse, VelocitySteps
-from .modal import ModalBeam
-from .fd import SIMPLE_FLEXURE, Effects, scheme_frequency
-from .params import BeamParameters
-from .plant import VALIDITY_LIMIT
+from flexbeam_sim.model import methods
+from flexbeam_sim.model.maneuvers import SmoothedPulse, VelocitySteps
+from flexbeam_sim.model.modal import ModalBeam
+from flexbeam_sim.model.fd import SIMPLE_FLEXURE, Effects, scheme_frequency
+from flexbeam_sim.model.params import BeamParameters
+from flexbeam_sim.model.plant import VALIDITY_LIMIT
 
 SHAPES = ('rectangular', 'smoothed', 'zv', 'zvd')
 RESIDUAL_MODES = 4       # modes whose residual vibration a plan reports

@@ -27,9 +27,9 @@ from pathlib import Path
 
 import yaml
 
-from .fd import Effects
-from .params import BeamParameters, ParameterError, beam_from_mapping
-from .paths import config_dir
+from flexbeam_sim.model.fd import Effects
+from flexbeam_sim.model.params import BeamParameters, ParameterError, beam_from_mapping
+from flexbeam_sim.paths import config_dir
 
 DEFAULT_SCENE = "beam_thesis.yaml"
 

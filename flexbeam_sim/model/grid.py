@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .banded import Banded
+from flexbeam_sim.model.banded import Banded
 
 CLOSURES = ("ghost", "published")
 READINGS = ("nodal", "staggered")

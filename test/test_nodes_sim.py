@@ -32,9 +32,9 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from visualization_msgs.msg import Marker
 
-from flexbeam_sim.maneuvers import VelocitySteps
-from flexbeam_sim.params import load_beam
-from flexbeam_sim.plant import Plant
+from flexbeam_sim.model.maneuvers import VelocitySteps
+from flexbeam_sim.model.params import load_beam
+from flexbeam_sim.model.plant import Plant
 from flexbeam_sim.nodes.sim_node import SimNode
 
 REPO = Path(__file__).resolve().parents[1]

@@ -10,10 +10,10 @@ import math
 
 import numpy as np
 
-from .fd import FDState
-from .methods import DEFAULT_METHOD, compile_scene
-from .params import BeamParameters
-from .scene import Scene
+from flexbeam_sim.model.fd import FDState
+from flexbeam_sim.model.methods import DEFAULT_METHOD, compile_scene
+from flexbeam_sim.model.params import BeamParameters
+from flexbeam_sim.model.scene import Scene
 
 VALIDITY_LIMIT = 0.10   # |tip deflection| / L beyond which the linear model is not trusted
 

@@ -34,8 +34,8 @@ from std_msgs.msg import ColorRGBA, Float64, Header, String  # noqa: E402
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint  # noqa: E402
 from visualization_msgs.msg import Marker  # noqa: E402
 
-from flexbeam_sim.bag_reader import BagError, open_bag, read_messages  # noqa: E402
-from flexbeam_sim.recorder import (  # noqa: E402
+from flexbeam_sim.bag.reader import BagError, open_bag, read_messages  # noqa: E402
+from flexbeam_sim.bag.writer import (  # noqa: E402
     McapRecorder, RecordingError, cdr_length, message_type_name)
 
 
@@ -369,7 +369,7 @@ def test_idle_chunk_is_flushed_by_age(tmp_path):
 
 WRITER_SCRIPT = """
 import sys
-from flexbeam_sim.recorder import McapRecorder
+from flexbeam_sim.bag.writer import McapRecorder
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 

@@ -17,7 +17,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
-from .params import NondimensionalBeam
+from flexbeam_sim.model.params import NondimensionalBeam
 
 
 def cantilever_roots(n_modes: int) -> np.ndarray:

@@ -22,9 +22,9 @@ from rosbags.highlevel import AnyReader
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 
-from flexbeam_sim.bag_reader import BagError, open_bag
+from flexbeam_sim.bag.reader import BagError, open_bag
 from flexbeam_sim.nodes import replay_node
-from test_sim_node import Sim, trajectory, wait_for   # the sim-node harness
+from test_nodes_sim import Sim, trajectory, wait_for   # the sim-node harness
 
 REPO = Path(__file__).resolve().parents[1]
 OUTPUT_TYPES = {
@@ -227,7 +227,7 @@ def test_errors_exit_non_zero_with_a_reason(tmp_path, recorded, capsys):
 
 
 def _plain_bag(tmp_path):
-    from flexbeam_sim.recorder import McapRecorder
+    from flexbeam_sim.bag.writer import McapRecorder
     path = tmp_path / 'plain.mcap'
     with McapRecorder(path) as rec:
         rec.add_topic('/x', Float64)

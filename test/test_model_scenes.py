@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 
 import oracles
-from flexbeam_sim import methods
-from flexbeam_sim.fd import Effects
-from flexbeam_sim.maneuvers import SmoothedPulse
-from flexbeam_sim.params import ParameterError
-from flexbeam_sim.plant import Plant
-from flexbeam_sim.scene import load_scene
+from flexbeam_sim.model import methods
+from flexbeam_sim.model.fd import Effects
+from flexbeam_sim.model.maneuvers import SmoothedPulse
+from flexbeam_sim.model.params import ParameterError
+from flexbeam_sim.model.plant import Plant
+from flexbeam_sim.model.scene import load_scene
 
 SCENES = Path(__file__).resolve().parent.parent / "config" / "scenes"
 THESIS = load_scene(SCENES / "thesis.yaml")
@@ -275,9 +275,9 @@ def test_missing_beam_file_is_named(tmp_path):
 def test_planner_cancels_the_mode_of_the_stiffened_model():
     """A simple-flexure te used on a stiffened beam leaves a first-mode
     residual thousands of times larger than the te planned for that model."""
-    from flexbeam_sim import planner
-    from flexbeam_sim.fd import SIMPLE_FLEXURE
-    from flexbeam_sim.maneuvers import rectangular_pulse
+    from flexbeam_sim.planning import planner
+    from flexbeam_sim.model.fd import SIMPLE_FLEXURE
+    from flexbeam_sim.model.maneuvers import rectangular_pulse
     scene = load_scene(SCENES / "fast_spin.yaml")
     stiff = scene.effects()
     ts = scene.beam.time_scale

@@ -25,12 +25,12 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import Marker
 
-from flexbeam_sim import methods
-from flexbeam_sim.modal import mode_shape, cantilever_roots
+from flexbeam_sim.model import methods
+from flexbeam_sim.model.modal import mode_shape, cantilever_roots
 from flexbeam_sim.nodes.sim_node import SimNode
 from flexbeam_sim.nodes.trajectory_node import EXIT_OK, EXIT_REFUSED, TrajectoryNode
-from flexbeam_sim.params import load_beam
-from flexbeam_sim.thesis import default_beam_file
+from flexbeam_sim.model.params import load_beam
+from flexbeam_sim.tools.thesis import default_beam_file
 
 BEAM = load_beam(default_beam_file())
 HOLD = 0.01          # s of simulation time the simulator waits at for the command

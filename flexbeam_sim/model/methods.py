@@ -18,10 +18,10 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .fd import SIMPLE_FLEXURE, Effects, FDModel, THESIS_BETA, TRAPEZOIDAL_BETA
-from .modal import ModalBeam, integrate
-from .params import NondimensionalBeam
-from .rigid import RigidModel
+from flexbeam_sim.model.fd import SIMPLE_FLEXURE, Effects, FDModel, THESIS_BETA, TRAPEZOIDAL_BETA
+from flexbeam_sim.model.modal import ModalBeam, integrate
+from flexbeam_sim.model.params import NondimensionalBeam
+from flexbeam_sim.model.rigid import RigidModel
 
 FD_METHODS = {
     "thesis": dict(closure="published", reading="nodal", beta=THESIS_BETA, torque_rule="simpson"),
@@ -152,7 +152,7 @@ def fd_cancelling_final_time(model_factory, angle: float, k: int, mode: int = 1)
     """te that cancels `mode` in the FD model itself, from its own discrete
     natural frequency (the continuous formula of thesis eq. 4.15 applied to
     the discrete beam's frequency)."""
-    from .modal import cancelling_final_time
+    from flexbeam_sim.model.modal import cancelling_final_time
     frequency, _ = fd_modes(model_factory(1.0), mode)
     return cancelling_final_time(float(frequency[mode - 1]), angle, k)
 

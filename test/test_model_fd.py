@@ -6,11 +6,11 @@ import math
 import numpy as np
 import pytest
 
-from flexbeam_sim import methods
-from flexbeam_sim.maneuvers import SmoothedPulse, rectangular_pulse
-from flexbeam_sim.modal import ModalBeam, cancelling_final_time
-from flexbeam_sim.params import load_beam
-from flexbeam_sim.thesis import default_beam_file
+from flexbeam_sim.model import methods
+from flexbeam_sim.model.maneuvers import SmoothedPulse, rectangular_pulse
+from flexbeam_sim.model.modal import ModalBeam, cancelling_final_time
+from flexbeam_sim.model.params import load_beam
+from flexbeam_sim.tools.thesis import default_beam_file
 
 BEAM = load_beam(default_beam_file()).nondimensional()
 ANGLE = math.pi / 2

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .fd import FDState
+from flexbeam_sim.model.fd import FDState
 
 
 @dataclass(frozen=True)

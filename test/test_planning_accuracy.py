@@ -5,12 +5,13 @@ import os
 import pytest
 import rclpy
 
-from flexbeam_sim import accuracy, methods
-from flexbeam_sim.maneuvers import rectangular_pulse
-from flexbeam_sim.modal import ModalBeam, cancelling_final_time
+from flexbeam_sim.model import methods
+from flexbeam_sim.planning import accuracy
+from flexbeam_sim.model.maneuvers import rectangular_pulse
+from flexbeam_sim.model.modal import ModalBeam, cancelling_final_time
 from flexbeam_sim.nodes.sim_node import SimNode
-from flexbeam_sim.params import load_beam
-from flexbeam_sim.thesis import default_beam_file
+from flexbeam_sim.model.params import load_beam
+from flexbeam_sim.tools.thesis import default_beam_file
 
 
 def test_the_pick_is_the_cheapest_measured_configuration_meeting_the_target():

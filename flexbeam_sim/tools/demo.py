@@ -1,8 +1,8 @@
 """The main job: the thesis maneuver through the ROS nodes, recorded, then plotted.
 
-    python -m flexbeam_sim.demo [--out DIR] [--real-time-factor K]
+    python -m flexbeam_sim.tools.demo [--out DIR] [--real-time-factor K]
 
-1. reproduces the thesis's plots and table (flexbeam_sim.thesis);
+1. reproduces the thesis's plots and table (flexbeam_sim.tools.thesis);
 2. starts the `sim` node recording to DIR/thesis_run.mcap, and the
    `trajectory` node sending the thesis's 90-degree pulse, planned for the
    model the simulator runs (it asks the simulator for its grid and step)
@@ -25,10 +25,11 @@ from pathlib import Path
 
 import numpy as np
 
-from . import methods, thesis
-from .bag_reader import read_messages
-from .maneuvers import rectangular_pulse
-from .params import load_beam
+from flexbeam_sim.model import methods
+from flexbeam_sim.tools import thesis
+from flexbeam_sim.bag.reader import read_messages
+from flexbeam_sim.model.maneuvers import rectangular_pulse
+from flexbeam_sim.model.params import load_beam
 
 GRID_POINTS = 20
 TIME_STEP = 1e-3

@@ -3,9 +3,9 @@ import math
 
 import pytest
 
-from flexbeam_sim.methods import compile_fd
-from flexbeam_sim.params import ParameterError, load_beam
-from flexbeam_sim.thesis import default_beam_file
+from flexbeam_sim.model.methods import compile_fd
+from flexbeam_sim.model.params import ParameterError, load_beam
+from flexbeam_sim.tools.thesis import default_beam_file
 
 THESIS_YAML = default_beam_file()
 

@@ -1,6 +1,6 @@
 """Reproduce the thesis's results (SPEC §6): Plots 1-4 and a table of numbers.
 
-    python -m flexbeam_sim.thesis [--out DIR]
+    python -m flexbeam_sim.tools.thesis [--out DIR]
 
 The thesis case: the aluminium beam of chapter 6, a rectangular velocity
 pulse through 90 degrees whose length cancels the first mode with k = 6
@@ -19,11 +19,11 @@ from pathlib import Path
 
 import numpy as np
 
-from . import methods
-from .maneuvers import rectangular_pulse
-from .modal import ModalBeam, cancelling_final_time, pulse_residual_amplitude
-from .params import load_beam
-from .paths import config_dir
+from flexbeam_sim.model import methods
+from flexbeam_sim.model.maneuvers import rectangular_pulse
+from flexbeam_sim.model.modal import ModalBeam, cancelling_final_time, pulse_residual_amplitude
+from flexbeam_sim.model.params import load_beam
+from flexbeam_sim.paths import config_dir
 
 THESIS = dict(final_time=33457.35, slenderness=1.0288e-7, hub_inertia=0.091146, hub_radius=0.125,
               first_frequency_hz=1.2, series_terms=8, grid_points=20, steps_to_te=5000,

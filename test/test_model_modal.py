@@ -5,11 +5,11 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from flexbeam_sim.maneuvers import SmoothedPulse, rectangular_pulse
-from flexbeam_sim.modal import (ModalBeam, cancelling_final_time, integrate, mode_shape,
+from flexbeam_sim.model.maneuvers import SmoothedPulse, rectangular_pulse
+from flexbeam_sim.model.modal import (ModalBeam, cancelling_final_time, integrate, mode_shape,
                                 pulse_residual_amplitude, rectangular_pulse as pulse_solution)
-from flexbeam_sim.params import load_beam
-from flexbeam_sim.thesis import default_beam_file
+from flexbeam_sim.model.params import load_beam
+from flexbeam_sim.tools.thesis import default_beam_file
 
 BEAM = load_beam(default_beam_file()).nondimensional()
 ANGLE = math.pi / 2

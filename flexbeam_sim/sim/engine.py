@@ -28,8 +28,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..fd import FDState
-from ..plant import Plant
+from flexbeam_sim.model.fd import FDState
+from flexbeam_sim.model.plant import Plant
 
 VELOCITY, TORQUE, TRAJECTORY = 'velocity', 'torque', 'trajectory'
 HUB_JOINT = 'hub'

@@ -18,8 +18,8 @@ EXECUTABLES = {
     'sim': 'flexbeam_sim.nodes.sim_node:main',
     'trajectory': 'flexbeam_sim.nodes.trajectory_node:main',
     'replay': 'flexbeam_sim.nodes.replay_node:main',
-    'thesis': 'flexbeam_sim.thesis:main',
-    'study': 'flexbeam_sim.study:main',
+    'thesis': 'flexbeam_sim.tools.thesis:main',
+    'study': 'flexbeam_sim.tools.study:main',
 }
 EXEC_DEPENDS = {
     'rclpy', 'std_msgs', 'sensor_msgs', 'trajectory_msgs', 'visualization_msgs',
