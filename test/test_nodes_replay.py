@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 
 import pytest
+from ros_domains import take_domain
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -123,7 +124,7 @@ def test_resimulation_reproduces_the_recorded_outputs(recorded, capsys):
 
 def test_replay_over_dds_is_received(recorded):
     path, ns, live_tips = recorded
-    domain = 1 + (int(os.environ['ROS_DOMAIN_ID']) + 60) % 101    # a domain of its own
+    domain = take_domain()
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=domain)
     probe = Node('replay_probe', context=context)

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from ros_domains import release_domain, take_domain
 import rclpy
 import yaml
 from builtin_interfaces.msg import Duration
@@ -64,9 +65,9 @@ class Sim:
 
     def __init__(self, **params):
         k = next(_count)
-        base = int(os.environ.get('ROS_DOMAIN_ID', '1'))
         self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=1 + (base + k) % 101)
+        self.domain = take_domain()
+        rclpy.init(context=self.context, domain_id=self.domain)
         self.ns = f'/t{os.getpid()}_{k}'
         params = {'real_time_factor': 0.0, 'stop_time': HOLD, 'diagnostics_period': 0.05, **params}
         probe = self.probe = Node('probe', context=self.context, namespace=self.ns)
@@ -103,6 +104,7 @@ class Sim:
         self.node.destroy_node()
         self.probe.destroy_node()
         rclpy.shutdown(context=self.context)
+        release_domain(self.domain)
 
     # -- diagnostics ---------------------------------------------------------------
     def status(self, part):
@@ -419,7 +421,7 @@ def test_real_time_pacing_does_not_run_ahead(make_sim):
 
 def test_params_file_is_read(tmp_path):
     context = rclpy.Context()
-    rclpy.init(context=context, domain_id=1 + (int(os.environ.get('ROS_DOMAIN_ID', '1')) + 50) % 101)
+    rclpy.init(context=context, domain_id=take_domain())
     try:
         node = SimNode(context=context, namespace=f'/t{os.getpid()}_file',
                        cli_args=['--ros-args', '--params-file', str(REPO / 'config' / 'sim.yaml')])

@@ -18,6 +18,7 @@ import time
 
 import numpy as np
 import pytest
+from ros_domains import release_domain, take_domain
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -58,8 +59,8 @@ class Rig:
     def __init__(self):
         k = next(_count)
         self.context = rclpy.Context()
-        base = int(os.environ.get('ROS_DOMAIN_ID', '1'))
-        rclpy.init(context=self.context, domain_id=1 + (base + 37 + k) % 101)
+        self.domain = take_domain()
+        rclpy.init(context=self.context, domain_id=self.domain)
         self.ns = f'/traj{os.getpid()}_{k}'
         self.sim = SimNode(context=self.context, namespace=self.ns, parameter_overrides=[
             Parameter('real_time_factor', value=0.0), Parameter('stop_time', value=HOLD),
@@ -80,6 +81,7 @@ class Rig:
         self.sim.destroy_node()
         self.probe.destroy_node()
         rclpy.shutdown(context=self.context)
+        release_domain(self.domain)
 
     def send(self, **params):
         """Run the trajectory node with these parameters; (exit status, its plan, printed text)."""

@@ -3,6 +3,7 @@ import math
 import os
 
 import pytest
+from ros_domains import take_domain
 import rclpy
 
 from flexbeam_sim.model import methods
@@ -45,7 +46,7 @@ def test_an_unreachable_or_invalid_target_is_refused_with_what_can_be_had(target
 
 def test_the_simulator_takes_an_accuracy_target_instead_of_a_grid():
     context = rclpy.Context()
-    rclpy.init(context=context, domain_id=1 + (int(os.environ.get("ROS_DOMAIN_ID", "1")) + 60) % 101)
+    rclpy.init(context=context, domain_id=take_domain())
     try:
         node = SimNode(context=context, namespace=f"/t{os.getpid()}_acc",
                        parameter_overrides=[rclpy.parameter.Parameter("accuracy_target", value=0.01),
