@@ -1,6 +1,7 @@
 import os
 
-from setuptools import find_packages, setup
+from setuptools import find_packages
+from setuptools import setup
 
 package_name = 'flexbeam_sim'
 

@@ -9,7 +9,8 @@ only by a syntax check there; the same run without launch is
 `python -m flexbeam_sim.tools.demo`.)
 """
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, TimerAction
+from launch.actions import DeclareLaunchArgument
+from launch.actions import TimerAction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 

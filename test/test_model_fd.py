@@ -3,14 +3,15 @@ import dataclasses
 import functools
 import math
 
-import numpy as np
-import pytest
-
 from flexbeam_sim.model import methods
-from flexbeam_sim.model.maneuvers import SmoothedPulse, rectangular_pulse
-from flexbeam_sim.model.modal import ModalBeam, cancelling_final_time
+from flexbeam_sim.model.maneuvers import rectangular_pulse
+from flexbeam_sim.model.maneuvers import SmoothedPulse
+from flexbeam_sim.model.modal import cancelling_final_time
+from flexbeam_sim.model.modal import ModalBeam
 from flexbeam_sim.model.params import load_beam
 from flexbeam_sim.tools.thesis import default_beam_file
+import numpy as np
+import pytest
 
 BEAM = load_beam(default_beam_file()).nondimensional()
 ANGLE = math.pi / 2
@@ -23,7 +24,7 @@ def observed_order(errors, ratio=2.0):
     return [math.log(a / b) / math.log(ratio) for a, b in zip(errors, errors[1:])]
 
 
-@pytest.mark.parametrize("method", ["fd", "fd-ghost", "thesis"])
+@pytest.mark.parametrize('method', ['fd', 'fd-ghost', 'thesis'])
 def test_natural_frequencies_converge_at_second_order(method):
     errors = []
     for n in (10, 20, 40, 80):
@@ -36,7 +37,7 @@ def test_natural_frequencies_converge_at_second_order(method):
 
 @functools.lru_cache(maxsize=None)
 def _exact_tip(profile, end_time, steps, n_modes):
-    return methods.simulate(BEAM, profile, end_time, "modal", time_step=end_time / steps,
+    return methods.simulate(BEAM, profile, end_time, 'modal', time_step=end_time / steps,
                             n_modes=n_modes).tip_deflection
 
 
@@ -46,7 +47,7 @@ def _tip_error(method, profile, end_time, n, steps, n_modes=60):
     return methods.relative_error(fd.tip_deflection, exact)[1]
 
 
-@pytest.mark.parametrize("method", ["fd", "fd-ghost"])
+@pytest.mark.parametrize('method', ['fd', 'fd-ghost'])
 def test_thesis_pulse_tip_deflection_converges(method):
     """The velocity jumps excite every mode; the phase error of the high
     modes limits the observed order of the RMS tip error below 2 (measured
@@ -58,7 +59,7 @@ def test_thesis_pulse_tip_deflection_converges(method):
     assert errors[-1] < 0.025
 
 
-@pytest.mark.parametrize("method", ["fd", "fd-ghost"])
+@pytest.mark.parametrize('method', ['fd', 'fd-ghost'])
 def test_smooth_maneuver_converges_at_second_order(method):
     ramp = 0.25 * TE / 6                      # a quarter of a first-mode period
     profile = SmoothedPulse(ANGLE, TE, ramp)
@@ -71,8 +72,8 @@ def test_smooth_maneuver_converges_at_second_order(method):
 def test_published_closure_is_more_accurate_than_ours():
     """Measured, which is why the default 'fd' keeps the published matrix."""
     profile = rectangular_pulse(ANGLE / TE, TE)
-    published = _tip_error("fd", profile, 1.2 * TE, 20, 5000)
-    ghost = _tip_error("fd-ghost", profile, 1.2 * TE, 20, 5000)
+    published = _tip_error('fd', profile, 1.2 * TE, 20, 5000)
+    ghost = _tip_error('fd-ghost', profile, 1.2 * TE, 20, 5000)
     assert published < 0.6 * ghost
 
 
@@ -83,7 +84,7 @@ def _first_mode_residual(method, final_time, n=20, steps=5000):
     return sol.residual[0]
 
 
-@pytest.mark.parametrize("method", ["fd", "thesis"])
+@pytest.mark.parametrize('method', ['fd', 'thesis'])
 def test_fd_leaves_no_first_mode_residual_with_its_own_final_time(method):
     te_fd = methods.fd_cancelling_final_time(lambda dt: methods.compile_fd(BEAM, 20, dt, method),
                                              ANGLE, 6)
@@ -104,7 +105,7 @@ def test_rigid_limit_torque_is_rigid_inertia_times_acceleration():
     errors = []
     for factor in (1e4, 1e6, 1e8):
         stiff = dataclasses.replace(BEAM, slenderness=BEAM.slenderness * factor)
-        sol = methods.simulate(stiff, profile, te, "fd", grid_points=40, time_step=te / 4000)
+        sol = methods.simulate(stiff, profile, te, 'fd', grid_points=40, time_step=te / 4000)
         expected = BEAM.rigid_inertia * np.asarray(profile.acceleration(sol.t))
         errors.append(np.abs(sol.hub_torque[1:-1] - expected[1:-1]).max() / np.abs(expected).max())
     assert errors[0] > 5 * errors[1] > 25 * errors[2]
@@ -127,7 +128,7 @@ def _work_and_energy(method, profile, end_time, n, steps):
     return work, energies
 
 
-@pytest.mark.parametrize("method", ["fd", "fd-ghost"])
+@pytest.mark.parametrize('method', ['fd', 'fd-ghost'])
 def test_power_balance_hub_work_equals_energy_change(method):
     ramp = 0.5 * TE / 6
     profile = SmoothedPulse(ANGLE, TE / 6, ramp)
@@ -140,7 +141,7 @@ def test_power_balance_hub_work_equals_energy_change(method):
     assert mismatch[1] < 0.5 * mismatch[0]      # and it shrinks with the step
 
 
-@pytest.mark.parametrize("steps_per_period", [20, 5])
+@pytest.mark.parametrize('steps_per_period', [20, 5])
 def test_light_hub_in_torque_mode_stays_bounded_at_a_large_step(steps_per_period):
     """Ih at 1/1000 of the thesis's: the beam dominates the hub's inertia.
     A torque held for one first-mode period spins the arm up to a tenth of
@@ -150,7 +151,7 @@ def test_light_hub_in_torque_mode_stays_bounded_at_a_large_step(steps_per_period
     light = dataclasses.replace(BEAM, hub_inertia=BEAM.hub_inertia / 1000)
     period = 2 * math.pi / MODES.frequency[0]
     dt = period / steps_per_period
-    model = methods.compile_fd(light, 40, dt, "fd")
+    model = methods.compile_fd(light, 40, dt, 'fd')
     state = model.initial_state()
     push = steps_per_period
     torque = 0.1 * MODES.frequency[0] * light.rigid_inertia / (push * dt)
@@ -173,8 +174,8 @@ def test_light_hub_in_torque_mode_stays_bounded_at_a_large_step(steps_per_period
 def test_torque_mode_reproduces_the_velocity_mode_motion():
     profile = SmoothedPulse(ANGLE, TE / 3, TE / 24)
     dt = TE / 3 / 2000
-    velocity_model = methods.compile_fd(BEAM, 20, dt, "fd")
-    torque_model = methods.compile_fd(BEAM, 20, dt, "fd")
+    velocity_model = methods.compile_fd(BEAM, 20, dt, 'fd')
+    torque_model = methods.compile_fd(BEAM, 20, dt, 'fd')
     driven, free = velocity_model.initial_state(), torque_model.initial_state()
     angles = profile.angle(np.arange(1, 2401) * dt)
     tips, tips_free, thetas, thetas_free = [], [], [], []

@@ -3,15 +3,15 @@ the energy balance, or the exact growth rate, never just 'it ran'."""
 import dataclasses
 import math
 
-import numpy as np
-import pytest
-
 from flexbeam_sim.model import methods
 from flexbeam_sim.model.maneuvers import rectangular_pulse
-from flexbeam_sim.model.modal import ModalBeam, cancelling_final_time
+from flexbeam_sim.model.modal import cancelling_final_time
+from flexbeam_sim.model.modal import ModalBeam
 from flexbeam_sim.model.params import load_beam
 from flexbeam_sim.model.plant import Plant
 from flexbeam_sim.tools.thesis import default_beam_file
+import numpy as np
+import pytest
 
 BEAM_SI = load_beam(default_beam_file())
 BEAM = BEAM_SI.nondimensional()
@@ -38,7 +38,7 @@ def _free_run(model, state, steps):
     return energies
 
 
-@pytest.mark.parametrize("method", ["fd", "thesis"])
+@pytest.mark.parametrize('method', ['fd', 'thesis'])
 def test_step_far_above_the_highest_grid_mode_period_conserves_energy(method):
     model0 = methods.compile_fd(BEAM, 40, 1.0, method)
     highest = methods.fd_modes(model0, model0.grid.size)[0].max()
@@ -52,18 +52,18 @@ def test_step_far_above_the_highest_grid_mode_period_conserves_energy(method):
     assert np.abs(energies / energies[0] - 1).max() < 1e-5
 
 
-@pytest.mark.parametrize("n", [400, 800])
+@pytest.mark.parametrize('n', [400, 800])
 def test_fine_grids_stay_accurate_despite_conditioning(n):
-    model = methods.compile_fd(BEAM, n, 10.0, "fd")
+    model = methods.compile_fd(BEAM, n, 10.0, 'fd')
     frequency = methods.fd_modes(model, 1)[0][0]
     # the O(dx^2) error of the published matrix is 0.53 / N^2 (3e-6 at
     # N = 400); the dense eigensolver's round-off on a matrix of condition
     # ~N^4 is of the same size, so only its scale is checked here
     assert abs(frequency / W1 - 1) < 1e-5
     te = cancelling_final_time(W1, ANGLE, 1)
-    sol = methods.simulate(BEAM, rectangular_pulse(ANGLE / te, te), 0.3 * te, "fd",
+    sol = methods.simulate(BEAM, rectangular_pulse(ANGLE / te, te), 0.3 * te, 'fd',
                            grid_points=n, time_step=te / 2000)
-    exact = methods.simulate(BEAM, rectangular_pulse(ANGLE / te, te), 0.3 * te, "modal",
+    exact = methods.simulate(BEAM, rectangular_pulse(ANGLE / te, te), 0.3 * te, 'modal',
                              time_step=te / 2000, n_modes=60)
     assert methods.relative_error(sol.tip_deflection, exact.tip_deflection)[1] < 2e-3
 
@@ -72,7 +72,7 @@ def _spin_growth(ratio, n=40, periods=6):
     """Spin the hub at ratio * w1 from a small first-mode deflection and fit
     the growth of the first mode's amplitude."""
     dt = 2 * math.pi / W1 / 200
-    model = methods.compile_fd(BEAM, n, dt, "fd")
+    model = methods.compile_fd(BEAM, n, dt, 'fd')
     frequency, shapes = methods.fd_modes(model, 1)
     state = model.initial_state()
     rate = ratio * W1
@@ -111,12 +111,12 @@ def test_simulator_reports_the_unstable_spin_instead_of_hiding_it():
         plant.step_velocity(rate)
         if plant.validity() is not None:
             break
-    assert plant.validity() is not None and "10%" in plant.validity()
+    assert plant.validity() is not None and '10%' in plant.validity()
     assert np.all(np.isfinite(plant.state.v))
 
 
 def test_a_million_steps_of_free_vibration_keep_the_energy():
-    model = methods.compile_fd(BEAM, 6, 2 * math.pi / W1 / 50, "fd")
+    model = methods.compile_fd(BEAM, 6, 2 * math.pi / W1 / 50, 'fd')
     state = _excited_state(model, seed=3)
     e0 = model.energy(state)
     worst = 0.0
@@ -143,14 +143,14 @@ def test_impulsive_start_at_100_times_the_thesis_rate_is_reported_not_hidden():
     assert np.all(np.isfinite(plant.state.v))
 
 
-@pytest.mark.parametrize("factor,angle", [(1e4, ANGLE), (1e-2, 1.5 * ANGLE)])
+@pytest.mark.parametrize('factor,angle', [(1e4, ANGLE), (1e-2, 1.5 * ANGLE)])
 def test_stiff_and_very_soft_beams_match_the_exact_solution(factor, angle):
     beam = dataclasses.replace(BEAM, slenderness=BEAM.slenderness * factor)
     modes = ModalBeam.build(beam, 60)
     te = cancelling_final_time(modes.frequency[0], angle, 6)
     profile = rectangular_pulse(angle / te, te)
-    sol = methods.simulate(beam, profile, 1.1 * te, "fd", grid_points=40, time_step=te / 10000)
-    exact = methods.simulate(beam, profile, 1.1 * te, "modal", time_step=te / 10000, n_modes=60)
+    sol = methods.simulate(beam, profile, 1.1 * te, 'fd', grid_points=40, time_step=te / 10000)
+    exact = methods.simulate(beam, profile, 1.1 * te, 'modal', time_step=te / 10000, n_modes=60)
     peak = np.abs(exact.tip_deflection).max()
     assert peak < 0.1                  # inside the model's validity, the soft one near its edge
     assert methods.relative_error(sol.tip_deflection, exact.tip_deflection)[1] < 0.02

@@ -1,15 +1,19 @@
 """The exact modal solution: modes, load factors, the pulse, the integrator."""
 import math
 
+from flexbeam_sim.model.maneuvers import rectangular_pulse
+from flexbeam_sim.model.maneuvers import SmoothedPulse
+from flexbeam_sim.model.modal import cancelling_final_time
+from flexbeam_sim.model.modal import integrate
+from flexbeam_sim.model.modal import ModalBeam
+from flexbeam_sim.model.modal import mode_shape
+from flexbeam_sim.model.modal import pulse_residual_amplitude
+from flexbeam_sim.model.modal import rectangular_pulse as pulse_solution
+from flexbeam_sim.model.params import load_beam
+from flexbeam_sim.tools.thesis import default_beam_file
 import numpy as np
 import pytest
 from scipy.integrate import quad
-
-from flexbeam_sim.model.maneuvers import SmoothedPulse, rectangular_pulse
-from flexbeam_sim.model.modal import (ModalBeam, cancelling_final_time, integrate, mode_shape,
-                                pulse_residual_amplitude, rectangular_pulse as pulse_solution)
-from flexbeam_sim.model.params import load_beam
-from flexbeam_sim.tools.thesis import default_beam_file
 
 BEAM = load_beam(default_beam_file()).nondimensional()
 ANGLE = math.pi / 2

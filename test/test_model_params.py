@@ -1,11 +1,11 @@
 """Beam parameters: the thesis's data, their nondimensional form, and refusals."""
 import math
 
-import pytest
-
 from flexbeam_sim.model.methods import compile_fd
-from flexbeam_sim.model.params import ParameterError, load_beam
+from flexbeam_sim.model.params import load_beam
+from flexbeam_sim.model.params import ParameterError
 from flexbeam_sim.tools.thesis import default_beam_file
+import pytest
 
 THESIS_YAML = default_beam_file()
 
@@ -24,7 +24,7 @@ def test_thesis_beam_nondimensional_form_matches_spec():
 
 
 def _write(tmp_path, text):
-    path = tmp_path / "beam.yaml"
+    path = tmp_path / 'beam.yaml'
     path.write_text(text)
     return path
 
@@ -32,14 +32,14 @@ def _write(tmp_path, text):
 GOOD = THESIS_YAML.read_text()
 
 
-@pytest.mark.parametrize("old,new,named", [
-    ("length: 0.762", "length: -0.762", "beam.length"),
-    ("youngs_modulus: 71.0e9", "youngs_modulus: .nan", "beam.youngs_modulus"),
-    ("density: 2710.0", "density: 0", "beam.density"),
-    ("inertia: 1.7628e-3", "inertia: -1.0", "hub.inertia"),
-    ("area: 1.613e-5", "area: lots", "beam.area"),
-    ("  radius: 0.09525", "  radius: 0.09525\n  colour: red", "hub.colour"),
-    ("  second_moment: 9.6361e-13", "", "beam.second_moment"),
+@pytest.mark.parametrize('old,new,named', [
+    ('length: 0.762', 'length: -0.762', 'beam.length'),
+    ('youngs_modulus: 71.0e9', 'youngs_modulus: .nan', 'beam.youngs_modulus'),
+    ('density: 2710.0', 'density: 0', 'beam.density'),
+    ('inertia: 1.7628e-3', 'inertia: -1.0', 'hub.inertia'),
+    ('area: 1.613e-5', 'area: lots', 'beam.area'),
+    ('  radius: 0.09525', '  radius: 0.09525\n  colour: red', 'hub.colour'),
+    ('  second_moment: 9.6361e-13', '', 'beam.second_moment'),
 ])
 def test_bad_parameters_name_the_field_and_the_file(tmp_path, old, new, named):
     assert old in GOOD
@@ -51,21 +51,21 @@ def test_bad_parameters_name_the_field_and_the_file(tmp_path, old, new, named):
 
 
 def test_missing_file_and_bad_yaml_are_named(tmp_path):
-    with pytest.raises(ParameterError, match="nowhere.yaml"):
-        load_beam(tmp_path / "nowhere.yaml")
-    with pytest.raises(ParameterError, match="not valid YAML"):
-        load_beam(_write(tmp_path, "beam: [unclosed"))
+    with pytest.raises(ParameterError, match='nowhere.yaml'):
+        load_beam(tmp_path / 'nowhere.yaml')
+    with pytest.raises(ParameterError, match='not valid YAML'):
+        load_beam(_write(tmp_path, 'beam: [unclosed'))
 
 
-@pytest.mark.parametrize("grid_points", [2, 4, 3.5])
+@pytest.mark.parametrize('grid_points', [2, 4, 3.5])
 def test_grid_too_small_for_the_stencil_is_refused(grid_points):
     nd = load_beam(THESIS_YAML).nondimensional()
-    with pytest.raises(ValueError, match="grid_points"):
+    with pytest.raises(ValueError, match='grid_points'):
         compile_fd(nd, grid_points, 1.0)
 
 
-@pytest.mark.parametrize("time_step", [0.0, -1.0, float("nan"), float("inf")])
+@pytest.mark.parametrize('time_step', [0.0, -1.0, float('nan'), float('inf')])
 def test_non_positive_time_step_is_refused(time_step):
     nd = load_beam(THESIS_YAML).nondimensional()
-    with pytest.raises(ValueError, match="time_step"):
+    with pytest.raises(ValueError, match='time_step'):
         compile_fd(nd, 20, time_step)

@@ -5,46 +5,45 @@ import dataclasses
 import math
 from pathlib import Path
 
-import numpy as np
-import pytest
-
-import oracles
 from flexbeam_sim.model import methods
 from flexbeam_sim.model.fd import Effects
 from flexbeam_sim.model.maneuvers import SmoothedPulse
 from flexbeam_sim.model.params import ParameterError
 from flexbeam_sim.model.plant import Plant
 from flexbeam_sim.model.scene import load_scene
+import numpy as np
+import oracles
+import pytest
 
-SCENES = Path(__file__).resolve().parent.parent / "config" / "scenes"
-THESIS = load_scene(SCENES / "thesis.yaml")
+SCENES = Path(__file__).resolve().parent.parent / 'config' / 'scenes'
+THESIS = load_scene(SCENES / 'thesis.yaml')
 BEAM = THESIS.beam.nondimensional()
-SHIPPED = ("rigid", "thesis", "rayleigh", "coupled", "fast_spin", "damped", "payload")
-EXPECTED_EFFECTS = {"rigid": {"rigid"}, "thesis": set(), "rayleigh": {"rotary_inertia"},
-                    "coupled": {"extension"}, "fast_spin": {"centrifugal_stiffening"},
-                    "damped": {"damping"}, "payload": {"payload"}}
+SHIPPED = ('rigid', 'thesis', 'rayleigh', 'coupled', 'fast_spin', 'damped', 'payload')
+EXPECTED_EFFECTS = {'rigid': {'rigid'}, 'thesis': set(), 'rayleigh': {'rotary_inertia'},
+                    'coupled': {'extension'}, 'fast_spin': {'centrifugal_stiffening'},
+                    'damped': {'damping'}, 'payload': {'payload'}}
 
 
 def test_every_shipped_scene_loads_and_says_what_it_simulates():
     for name in SHIPPED:
-        scene = load_scene(SCENES / f"{name}.yaml")
+        scene = load_scene(SCENES / f'{name}.yaml')
         assert scene.name == name
-        assert name.split("_")[0] in scene.describe() or name in ("thesis", "coupled", "damped")
+        assert name.split('_')[0] in scene.describe() or name in ('thesis', 'coupled', 'damped')
         # describe() starts with the name: what matters is that each scene
         # switches on exactly the effect it is named for
-        on = {e for e in ("rotary_inertia", "extension", "centrifugal_stiffening") if getattr(scene, e)}
-        on |= {"rigid"} if not scene.flexure else set()
-        on |= {"damping"} if scene.damping_ratio else set()
-        on |= {"payload"} if scene.payload_mass else set()
+        on = {e for e in ('rotary_inertia', 'extension', 'centrifugal_stiffening') if getattr(scene, e)}
+        on |= {'rigid'} if not scene.flexure else set()
+        on |= {'damping'} if scene.damping_ratio else set()
+        on |= {'payload'} if scene.payload_mass else set()
         assert on == EXPECTED_EFFECTS[name], (name, on)
-        assert scene.drive == ("torque" if name == "payload" else "velocity")
+        assert scene.drive == ('torque' if name == 'payload' else 'velocity')
 
 
 def test_effects_that_are_off_cost_nothing_in_the_model():
-    rigid = Plant(load_scene(SCENES / "rigid.yaml"), 20, 1e-3)
+    rigid = Plant(load_scene(SCENES / 'rigid.yaml'), 20, 1e-3)
     assert rigid.state.v.size == 0 and rigid.model.grid is None
     thesis = Plant(THESIS, 20, 1e-3)
-    coupled = Plant(load_scene(SCENES / "coupled.yaml"), 20, 1e-3)
+    coupled = Plant(load_scene(SCENES / 'coupled.yaml'), 20, 1e-3)
     assert thesis.model.mass.n == thesis.model.grid.size          # no axial unknowns
     assert coupled.model.mass.n == coupled.model.grid.size + 20   # N axial cells
     assert thesis.model.damping is None
@@ -57,7 +56,7 @@ def test_effects_that_are_off_cost_nothing_in_the_model():
 
 
 def test_rigid_scene_torque_is_rigid_inertia_times_acceleration():
-    scene = load_scene(SCENES / "rigid.yaml")
+    scene = load_scene(SCENES / 'rigid.yaml')
     plant = Plant(scene, 20, 1e-3)
     nd = BEAM
     it = oracles.rigid_inertia(nd.hub_inertia, nd.hub_radius) * scene.beam.density * \
@@ -80,7 +79,7 @@ def test_rigid_scene_torque_is_rigid_inertia_times_acceleration():
 
 def _frequencies(effects, count, slenderness=None, n=80):
     beam = BEAM if slenderness is None else dataclasses.replace(BEAM, slenderness=slenderness)
-    model = methods.compile_fd(beam, n, 1.0, "fd", effects)
+    model = methods.compile_fd(beam, n, 1.0, 'fd', effects)
     return methods.fd_modes(model, count)[0]
 
 
@@ -97,10 +96,10 @@ def test_rayleigh_frequencies_match_the_rayleigh_cantilever():
     assert np.abs(rayleigh / exact - 1).max() < 3e-3
 
 
-PAYLOAD = load_scene(SCENES / "payload.yaml").effects()
+PAYLOAD = load_scene(SCENES / 'payload.yaml').effects()
 
 
-@pytest.mark.parametrize("mu,j,tolerance", [
+@pytest.mark.parametrize('mu,j,tolerance', [
     (1.0, 0.0, 5e-3),
     (PAYLOAD.payload_mass, PAYLOAD.payload_inertia, 5e-3),    # the shipped payload
     # a body as big as the beam: the published end rows build v'' = 0 into
@@ -115,11 +114,11 @@ def test_tip_mass_frequencies_match_the_cantilever_with_a_tip_body(mu, j, tolera
     assert np.abs(fd / exact - 1).max() < tolerance
 
 
-@pytest.mark.parametrize("spin_ratio", [1.0, 2.0, 4.0, 6.0])
+@pytest.mark.parametrize('spin_ratio', [1.0, 2.0, 4.0, 6.0])
 def test_stiffened_in_plane_frequency_rises_as_in_the_published_table(spin_ratio):
     """Wright et al. 1982 flapwise table (hub radius 0); in-plane w^2 = w_flap^2 - spin^2."""
     beam = dataclasses.replace(BEAM, hub_radius=0.0)
-    model = methods.compile_fd(beam, 40, 1.0, "fd", Effects(centrifugal_stiffening=True))
+    model = methods.compile_fd(beam, 40, 1.0, 'fd', Effects(centrifugal_stiffening=True))
     scale = math.sqrt(beam.slenderness)          # sqrt(EI / (m L^4)) in these units
     spin = spin_ratio * scale
     flap = oracles.rotating_cantilever_flapwise([spin_ratio])[0]
@@ -129,7 +128,7 @@ def test_stiffened_in_plane_frequency_rises_as_in_the_published_table(spin_ratio
 
 
 def test_stiffened_frequency_with_the_thesis_hub_matches_the_series_solution():
-    model = methods.compile_fd(BEAM, 40, 1.0, "fd", Effects(centrifugal_stiffening=True))
+    model = methods.compile_fd(BEAM, 40, 1.0, 'fd', Effects(centrifugal_stiffening=True))
     w1 = oracles.cantilever_beta(1)[0] ** 2 * math.sqrt(BEAM.slenderness)
     for ratio in (0.5, 1.5):
         exact = oracles.rotating_cantilever_frequencies(BEAM.slenderness, ratio * w1, BEAM.hub_radius,
@@ -140,7 +139,7 @@ def test_stiffened_frequency_with_the_thesis_hub_matches_the_series_solution():
 def _spin_amplitude(effects, ratio, periods=8):
     w1 = oracles.cantilever_beta(1)[0] ** 2 * math.sqrt(BEAM.slenderness)
     dt = 2 * math.pi / w1 / 100
-    model = methods.compile_fd(BEAM, 20, dt, "fd", effects)
+    model = methods.compile_fd(BEAM, 20, dt, 'fd', effects)
     state = model.initial_state()
     _, shapes = methods.fd_modes(model, 1)
     state.v = 1e-5 * shapes[:, 0]
@@ -162,7 +161,7 @@ def test_spin_above_the_first_frequency_stays_bounded_only_with_stiffening():
 
 
 def test_extension_static_stretch_under_steady_spin_matches_the_closed_form():
-    scene = load_scene(SCENES / "coupled.yaml")
+    scene = load_scene(SCENES / 'coupled.yaml')
     plant = Plant(scene, 40, 1e-3)
     rate = 0.5 * 7.575      # rad/s, half the first natural frequency
     # a slow spin-up (rising edge only) leaves the bending at rest, whose
@@ -179,11 +178,11 @@ def test_extension_static_stretch_under_steady_spin_matches_the_closed_form():
 
 
 def test_damping_decays_free_vibration_at_the_rate_set():
-    scene = load_scene(SCENES / "damped.yaml")
+    scene = load_scene(SCENES / 'damped.yaml')
     plant = Plant(scene, 20, 1e-3)
     model = plant.model
     _, shapes = methods.fd_modes(model, 1)
-    w1 = methods.fd_modes(methods.compile_fd(BEAM, 20, model.time_step, "fd"), 1)[0][0]
+    w1 = methods.fd_modes(methods.compile_fd(BEAM, 20, model.time_step, 'fd'), 1)[0][0]
     plant.state.v = 1e-3 * shapes[:, 0]
     plant.state.v_prev = plant.state.v.copy()
     amplitude = []
@@ -198,17 +197,17 @@ def test_damping_decays_free_vibration_at_the_rate_set():
 
 
 CONSERVATIVE = {
-    "thesis": Effects(),
-    "rayleigh": Effects(rotary_inertia=True),
-    "payload": Effects(payload_mass=1.5, payload_inertia=0.05),
-    "stiffening": Effects(centrifugal_stiffening=True),
-    "extension": Effects(extension=True),
-    "stiffening+payload+rotary": Effects(centrifugal_stiffening=True, payload_mass=1.0,
+    'thesis': Effects(),
+    'rayleigh': Effects(rotary_inertia=True),
+    'payload': Effects(payload_mass=1.5, payload_inertia=0.05),
+    'stiffening': Effects(centrifugal_stiffening=True),
+    'extension': Effects(extension=True),
+    'stiffening+payload+rotary': Effects(centrifugal_stiffening=True, payload_mass=1.0,
                                          rotary_inertia=True),
 }
 
 
-@pytest.mark.parametrize("name", CONSERVATIVE)
+@pytest.mark.parametrize('name', CONSERVATIVE)
 def test_hub_work_equals_energy_change(name):
     effects = CONSERVATIVE[name]
     w1 = oracles.cantilever_beta(1)[0] ** 2 * math.sqrt(BEAM.slenderness)
@@ -217,7 +216,7 @@ def test_hub_work_equals_energy_change(name):
     mismatch = []
     for steps_per_period in (200, 400):
         dt = period / steps_per_period
-        model = methods.compile_fd(BEAM, 20, dt, "fd", effects)
+        model = methods.compile_fd(BEAM, 20, dt, 'fd', effects)
         state = model.initial_state()
         work, theta_prev = 0.0, 0.0
         energies = [model.energy(state)]
@@ -233,22 +232,22 @@ def test_hub_work_equals_energy_change(name):
 
 
 def _write(tmp_path, text):
-    path = tmp_path / "scene.yaml"
+    path = tmp_path / 'scene.yaml'
     path.write_text(f"beam_file: {SCENES.parent / 'beam_thesis.yaml'}\n" + text)
     return path
 
 
-@pytest.mark.parametrize("text,named", [
-    ("effects:\n  flexure: true\n  warp_drive: true\n", "effects.warp_drive"),
-    ("effects:\n  rotary_inertia: maybe\n", "effects.rotary_inertia"),
-    ("effects:\n  damping_ratio: 1.5\n", "effects.damping_ratio"),
-    ("effects:\n  damping_ratio: .nan\n", "effects.damping_ratio"),
-    ("payload:\n  inertia: 1.0e-6\n", "payload.mass"),
-    ("payload:\n  mass: -1\n", "payload.mass"),
-    ("drive: thrust\n", "drive"),
-    ("effects:\n  flexure: false\n  rotary_inertia: true\n", "effects.rotary_inertia"),
-    ("effects:\n  extension: true\n  rotary_inertia: true\n", "effects.extension"),
-    ("colour: red\n", "colour"),
+@pytest.mark.parametrize('text,named', [
+    ('effects:\n  flexure: true\n  warp_drive: true\n', 'effects.warp_drive'),
+    ('effects:\n  rotary_inertia: maybe\n', 'effects.rotary_inertia'),
+    ('effects:\n  damping_ratio: 1.5\n', 'effects.damping_ratio'),
+    ('effects:\n  damping_ratio: .nan\n', 'effects.damping_ratio'),
+    ('payload:\n  inertia: 1.0e-6\n', 'payload.mass'),
+    ('payload:\n  mass: -1\n', 'payload.mass'),
+    ('drive: thrust\n', 'drive'),
+    ('effects:\n  flexure: false\n  rotary_inertia: true\n', 'effects.rotary_inertia'),
+    ('effects:\n  extension: true\n  rotary_inertia: true\n', 'effects.extension'),
+    ('colour: red\n', 'colour'),
 ])
 def test_bad_scenes_are_refused_naming_the_field_and_the_file(tmp_path, text, named):
     path = _write(tmp_path, text)
@@ -258,37 +257,37 @@ def test_bad_scenes_are_refused_naming_the_field_and_the_file(tmp_path, text, na
 
 
 def test_torque_driven_rigid_hub_with_no_inertia_is_refused(tmp_path):
-    path = tmp_path / "scene.yaml"
-    beam = (SCENES.parent / "beam_thesis.yaml").read_text().replace("inertia: 1.7628e-3", "inertia: 0.0")
-    path.write_text(beam + "drive: torque\neffects:\n  flexure: false\n")
-    with pytest.raises(ParameterError, match="hub.inertia"):
+    path = tmp_path / 'scene.yaml'
+    beam = (SCENES.parent / 'beam_thesis.yaml').read_text().replace('inertia: 1.7628e-3', 'inertia: 0.0')
+    path.write_text(beam + 'drive: torque\neffects:\n  flexure: false\n')
+    with pytest.raises(ParameterError, match='hub.inertia'):
         load_scene(path)
 
 
 def test_missing_beam_file_is_named(tmp_path):
-    path = tmp_path / "scene.yaml"
-    path.write_text("beam_file: nowhere.yaml\n")
-    with pytest.raises(ParameterError, match="nowhere.yaml"):
+    path = tmp_path / 'scene.yaml'
+    path.write_text('beam_file: nowhere.yaml\n')
+    with pytest.raises(ParameterError, match='nowhere.yaml'):
         load_scene(path)
 
 
 def test_planner_cancels_the_mode_of_the_stiffened_model():
     """A simple-flexure te used on a stiffened beam leaves a first-mode
     residual thousands of times larger than the te planned for that model."""
-    from flexbeam_sim.planning import planner
     from flexbeam_sim.model.fd import SIMPLE_FLEXURE
     from flexbeam_sim.model.maneuvers import rectangular_pulse
-    scene = load_scene(SCENES / "fast_spin.yaml")
+    from flexbeam_sim.planning import planner
+    scene = load_scene(SCENES / 'fast_spin.yaml')
     stiff = scene.effects()
     ts = scene.beam.time_scale
     residual = {}
-    for label, effects in (("stiffened", stiff), ("simple", SIMPLE_FLEXURE)):
-        model = planner.PlanningModel(scene.beam, 20, "fd", 1e-3, effects)
+    for label, effects in (('stiffened', stiff), ('simple', SIMPLE_FLEXURE)):
+        model = planner.PlanningModel(scene.beam, 20, 'fd', 1e-3, effects)
         te = planner.cancelling_final_time(model, math.pi / 2, 1, 6) / ts
-        sol = methods.simulate(BEAM, rectangular_pulse(math.pi / 2 / te, te), 1.1 * te, "fd",
+        sol = methods.simulate(BEAM, rectangular_pulse(math.pi / 2 / te, te), 1.1 * te, 'fd',
                                grid_points=20, time_step=1e-3 / ts, residual_modes=1, effects=stiff)
         residual[label] = sol.residual[0]
-    assert residual["simple"] > 1000 * residual["stiffened"]
+    assert residual['simple'] > 1000 * residual['stiffened']
 
 
 def _refactors(plant, rates):
@@ -302,6 +301,6 @@ def _refactors(plant, rates):
 
 def test_stiffening_refactors_only_when_the_spin_moves():
     pulse = [0.315 if j < 2000 else 0.0 for j in range(3000)]
-    assert _refactors(Plant(load_scene(SCENES / "fast_spin.yaml"), 20, 1e-3), pulse) == 2
+    assert _refactors(Plant(load_scene(SCENES / 'fast_spin.yaml'), 20, 1e-3), pulse) == 2
     rocking = [1e-4 * math.sin(j / 50) for j in range(2000)]      # a hub rocking about rest
-    assert _refactors(Plant(load_scene(SCENES / "fast_spin.yaml"), 20, 1e-3), rocking) == 0
+    assert _refactors(Plant(load_scene(SCENES / 'fast_spin.yaml'), 20, 1e-3), rocking) == 0

@@ -6,11 +6,11 @@ decoding, never as bytes (CDR padding bytes are uninitialised memory).
 
 import dataclasses
 import os
+from pathlib import Path
 import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
 import yaml
@@ -19,25 +19,37 @@ REPO = Path(__file__).resolve().parents[1]
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
-from builtin_interfaces.msg import Duration, Time  # noqa: E402
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # noqa: E402
+from builtin_interfaces.msg import Duration  # noqa: E402
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticStatus
+from diagnostic_msgs.msg import KeyValue
+from flexbeam_sim.bag.reader import BagError  # noqa: E402
+from flexbeam_sim.bag.reader import open_bag
+from flexbeam_sim.bag.reader import read_messages
+from flexbeam_sim.bag.writer import cdr_length  # noqa: E402
+from flexbeam_sim.bag.writer import McapRecorder
+from flexbeam_sim.bag.writer import message_type_name
+from flexbeam_sim.bag.writer import RecordingError
 from geometry_msgs.msg import Point  # noqa: E402
 from mcap.reader import make_reader  # noqa: E402
-from rcl_interfaces.msg import (  # noqa: E402
-    Parameter, ParameterEvent, ParameterType, ParameterValue)
+from rcl_interfaces.msg import Parameter  # noqa: E402
+from rcl_interfaces.msg import ParameterEvent
+from rcl_interfaces.msg import ParameterType
+from rcl_interfaces.msg import ParameterValue
 from rclpy.serialization import serialize_message  # noqa: E402
 from rosbags.highlevel import AnyReader  # noqa: E402
-from rosbags.typesys import Stores, get_typestore  # noqa: E402
+from rosbags.typesys import get_typestore  # noqa: E402
+from rosbags.typesys import Stores
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
-from std_msgs.msg import ColorRGBA, Float64, Header, String  # noqa: E402
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint  # noqa: E402
+from std_msgs.msg import ColorRGBA  # noqa: E402
+from std_msgs.msg import Float64
+from std_msgs.msg import Header
+from std_msgs.msg import String
+from trajectory_msgs.msg import JointTrajectory  # noqa: E402
+from trajectory_msgs.msg import JointTrajectoryPoint
 from visualization_msgs.msg import Marker  # noqa: E402
-
-from flexbeam_sim.bag.reader import BagError, open_bag, read_messages  # noqa: E402
-from flexbeam_sim.bag.writer import (  # noqa: E402
-    McapRecorder, RecordingError, cdr_length, message_type_name)
-
 
 # -- sample data ---------------------------------------------------------------
 # Values are exact in float32 where the field is float32 (ColorRGBA), so the

@@ -7,25 +7,27 @@ The recorded run is made once per module (in-process node, real_time_factor
 import json
 import math
 import os
+from pathlib import Path
 import signal
 import subprocess
 import sys
 import threading
 import time
-from pathlib import Path
 
+from flexbeam_sim.bag.reader import BagError
+from flexbeam_sim.bag.reader import open_bag
+from flexbeam_sim.nodes import replay_node
 import pytest
-from ros_domains import take_domain
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from ros_domains import take_domain
 from rosbags.highlevel import AnyReader
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
-
-from flexbeam_sim.bag.reader import BagError, open_bag
-from flexbeam_sim.nodes import replay_node
-from test_nodes_sim import Sim, trajectory, wait_for   # the sim-node harness
+from test_nodes_sim import Sim  # the sim-node harness
+from test_nodes_sim import trajectory
+from test_nodes_sim import wait_for
 
 REPO = Path(__file__).resolve().parents[1]
 OUTPUT_TYPES = {

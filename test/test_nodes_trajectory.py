@@ -16,22 +16,25 @@ import sys
 import threading
 import time
 
+from flexbeam_sim.model import methods
+from flexbeam_sim.model.modal import cantilever_roots
+from flexbeam_sim.model.modal import mode_shape
+from flexbeam_sim.model.params import load_beam
+from flexbeam_sim.nodes.sim_node import SimNode
+from flexbeam_sim.nodes.trajectory_node import EXIT_OK
+from flexbeam_sim.nodes.trajectory_node import EXIT_REFUSED
+from flexbeam_sim.nodes.trajectory_node import TrajectoryNode
+from flexbeam_sim.tools.thesis import default_beam_file
 import numpy as np
 import pytest
-from ros_domains import release_domain, take_domain
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from ros_domains import release_domain
+from ros_domains import take_domain
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import Marker
-
-from flexbeam_sim.model import methods
-from flexbeam_sim.model.modal import mode_shape, cantilever_roots
-from flexbeam_sim.nodes.sim_node import SimNode
-from flexbeam_sim.nodes.trajectory_node import EXIT_OK, EXIT_REFUSED, TrajectoryNode
-from flexbeam_sim.model.params import load_beam
-from flexbeam_sim.tools.thesis import default_beam_file
 
 BEAM = load_beam(default_beam_file())
 HOLD = 0.01          # s of simulation time the simulator waits at for the command

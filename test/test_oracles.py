@@ -7,18 +7,25 @@ never against flexbeam_sim.
 import math
 
 import numpy as np
-import pytest
-from scipy.integrate import quad, solve_bvp
-from scipy.linalg import eigh, eigvals
-from scipy.optimize import brentq
-
-from oracles import (ROTATING_CANTILEVER_TABLE, cantilever_beta, kelvin_voigt_decay,
-                     rayleigh_boundary_matrix, rayleigh_cantilever_frequencies,
-                     rigid_inertia, rigid_torque, rotating_cantilever_flapwise,
-                     rotating_cantilever_frequencies, static_axial_stretch,
-                     tip_mass_cantilever_frequencies, tip_mass_frequency_equation)
 import oracles
-
+from oracles import cantilever_beta
+from oracles import kelvin_voigt_decay
+from oracles import rayleigh_boundary_matrix
+from oracles import rayleigh_cantilever_frequencies
+from oracles import rigid_inertia
+from oracles import rigid_torque
+from oracles import rotating_cantilever_flapwise
+from oracles import rotating_cantilever_frequencies
+from oracles import ROTATING_CANTILEVER_TABLE
+from oracles import static_axial_stretch
+from oracles import tip_mass_cantilever_frequencies
+from oracles import tip_mass_frequency_equation
+import pytest
+from scipy.integrate import quad
+from scipy.integrate import solve_bvp
+from scipy.linalg import eigh
+from scipy.linalg import eigvals
+from scipy.optimize import brentq
 
 # ---------------------------------------------------------------------------
 # Independent reference: Hermite-cubic finite elements of a clamped-free beam

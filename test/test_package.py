@@ -5,12 +5,12 @@ directory, so they leave no build/ install/ log/ in the repo.
 """
 import configparser
 import os
+from pathlib import Path
 import subprocess
 import sys
-from pathlib import Path
 
-import pytest
 from catkin_pkg.package import parse_package
+import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 PKG = 'flexbeam_sim'

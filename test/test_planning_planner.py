@@ -1,16 +1,18 @@
 """The maneuver planner against the exact modal solution (no ROS)."""
 import math
 
+from flexbeam_sim.model import methods
+from flexbeam_sim.model.maneuvers import VelocitySteps
+from flexbeam_sim.model.modal import cancelling_final_time
+from flexbeam_sim.model.modal import ModalBeam
+from flexbeam_sim.model.modal import pulse_residual_amplitude
+from flexbeam_sim.model.params import load_beam
+from flexbeam_sim.planning import planner
+from flexbeam_sim.planning.planner import PlanError
+from flexbeam_sim.planning.planner import PlanningModel
+from flexbeam_sim.tools.thesis import default_beam_file
 import numpy as np
 import pytest
-
-from flexbeam_sim.model import methods
-from flexbeam_sim.planning import planner
-from flexbeam_sim.model.maneuvers import VelocitySteps
-from flexbeam_sim.model.modal import ModalBeam, cancelling_final_time, pulse_residual_amplitude
-from flexbeam_sim.model.params import load_beam
-from flexbeam_sim.planning.planner import PlanError, PlanningModel
-from flexbeam_sim.tools.thesis import default_beam_file
 
 BEAM = load_beam(default_beam_file())
 EXACT = PlanningModel(BEAM)

@@ -11,17 +11,24 @@ was. A file that is not MCAP, or whose records are damaged, raises `BagError`.
         ...
 """
 
+from dataclasses import dataclass
+from dataclasses import field
 import importlib
 import os
 import struct
-from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
-import yaml
-from mcap.exceptions import McapError, UnsupportedCompressionError
-from mcap.records import Channel, Header, Message, Metadata, Schema
-from mcap.stream_reader import CRCValidationError, StreamReader
+from mcap.exceptions import McapError
+from mcap.exceptions import UnsupportedCompressionError
+from mcap.records import Channel
+from mcap.records import Header
+from mcap.records import Message
+from mcap.records import Metadata
+from mcap.records import Schema
+from mcap.stream_reader import CRCValidationError
+from mcap.stream_reader import StreamReader
 from rclpy.serialization import deserialize_message
+import yaml
 
 MCAP_MAGIC = b'\x89MCAP0\r\n'
 _FOOTER_START = b'\x02' + (20).to_bytes(8, 'little')  # opcode + fixed footer length

@@ -11,28 +11,28 @@ killed with SIGKILL leaves a file readable up to its last complete chunk
 (see ``bag_reader``).
 """
 
+from dataclasses import dataclass
 import importlib
 import json
 import os
+from pathlib import Path
 import re
 import sys
 import threading
 import time
-from dataclasses import dataclass
-from pathlib import Path
 
-import yaml
-from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
+from mcap.writer import CompressionType
+from mcap.writer import LIBRARY_IDENTIFIER
+from mcap.writer import Writer
 from rclpy.qos import QoSProfile
 from rclpy.serialization import serialize_message
-from rosidl_parser.definition import (
-    AbstractNestedType,
-    AbstractSequence,
-    AbstractString,
-    AbstractWString,
-    BasicType,
-    NamespacedType,
-)
+from rosidl_parser.definition import AbstractNestedType
+from rosidl_parser.definition import AbstractSequence
+from rosidl_parser.definition import AbstractString
+from rosidl_parser.definition import AbstractWString
+from rosidl_parser.definition import BasicType
+from rosidl_parser.definition import NamespacedType
+import yaml
 
 
 class RecordingError(ValueError):

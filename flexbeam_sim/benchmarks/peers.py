@@ -36,13 +36,10 @@ from __future__ import annotations
 import argparse
 import csv
 import math
+from pathlib import Path
 import platform
 import sys
 import time
-from pathlib import Path
-
-import numpy as np
-from scipy.integrate import solve_ivp
 
 from flexbeam_sim.model.fd import Effects
 from flexbeam_sim.model.maneuvers import SmoothedPulse
@@ -50,6 +47,8 @@ from flexbeam_sim.model.methods import simulate
 from flexbeam_sim.model.modal import ModalBeam
 from flexbeam_sim.model.params import load_beam
 from flexbeam_sim.tools.thesis import default_beam_file
+import numpy as np
+from scipy.integrate import solve_ivp
 
 ROOT = Path(__file__).resolve().parents[2]
 BEAM_FILE = default_beam_file()
@@ -103,7 +102,7 @@ class Reference:
         for k, (lo, hi) in enumerate(zip(edges[:-1], edges[1:])):
             last = k == len(edges) - 2
             inside = (t_nd >= lo) & ((t_nd <= hi) if last else (t_nd < hi))
-            sol = solve_ivp(rhs, (lo, hi), y, method="DOP853", rtol=rtol, atol=1e-16,
+            sol = solve_ivp(rhs, (lo, hi), y, method='DOP853', rtol=rtol, atol=1e-16,
                             dense_output=True, max_step=max_step)
             if not sol.success:
                 raise RuntimeError(sol.message)
@@ -118,7 +117,7 @@ def errors(tip, t, ref_t, ref_tip):
     relative to the reference's peak (over the whole 8 s)."""
     idx = np.rint(np.asarray(t) / GRID).astype(int)
     if np.max(np.abs(idx * GRID - t)) > 1e-7:
-        raise ValueError("output times are not on the reference grid")
+        raise ValueError('output times are not on the reference grid')
     diff = np.asarray(tip) - ref_tip[idx]
     scale = float(np.max(np.abs(ref_tip)))
     if not np.all(np.isfinite(diff)):
@@ -127,7 +126,7 @@ def errors(tip, t, ref_t, ref_tip):
 
 
 # --------------------------------------------------------------------------- ours
-def run_fd(beam, grid_points: int, dt: float, method: str = "fd", stiffening: bool = False):
+def run_fd(beam, grid_points: int, dt: float, method: str = 'fd', stiffening: bool = False):
     """Our FD, simple flexure or with centrifugal stiffening (the fast_spin scene's effects)."""
     nd, T = beam.nondimensional(), beam.time_scale
     profile = SmoothedPulse(ANGLE, FINAL_TIME / T, RAMP / T)
@@ -145,8 +144,12 @@ def run_exudyn(beam, elements: int, dt: float, relative_tolerance: float = 1e-5)
     """ANCF Cable2D elements; node 0 follows the hub rim and the hub's
     direction (four coordinate constraints with offset user functions)."""
     import exudyn as exu
-    from exudyn.itemInterface import (CoordinateConstraint, MarkerNodeCoordinate, NodePoint2DSlope1,
-                                      NodePointGround, ObjectANCFCable2D, SensorNode)
+    from exudyn.itemInterface import CoordinateConstraint
+    from exudyn.itemInterface import MarkerNodeCoordinate
+    from exudyn.itemInterface import NodePoint2DSlope1
+    from exudyn.itemInterface import NodePointGround
+    from exudyn.itemInterface import ObjectANCFCable2D
+    from exudyn.itemInterface import SensorNode
     prof = SmoothedPulse(ANGLE, FINAL_TIME, RAMP)
     L, r0 = beam.length, beam.hub_radius
     ell = L / elements
@@ -199,7 +202,7 @@ def mujoco_spacing(beam, elements: int, setup: str):
     "careful"/"box" centre the pinned edge on the rim: points at
     r0 + (k - 1/2) l, k = 0..N+1, l = L/(N + 1/2), tip at r0 + L."""
     L, r0 = beam.length, beam.hub_radius
-    if setup in ("careful", "box"):
+    if setup in ('careful', 'box'):
         ell = L / (elements + 0.5)
         return ell, r0 - 0.5 * ell
     ell = L / elements
@@ -228,19 +231,19 @@ def mujoco_xml(beam, elements: int, dt: float, setup: str) -> str:
     count = elements + 2
     center = first + 0.5 * (count - 1) * ell
     I = beam.second_moment
-    if setup == "defaults":
+    if setup == 'defaults':
         mass = beam.mass
         section = f'young="{beam.youngs_modulus}"'
-        radius = ""
-        integrator = ""
+        radius = ''
+        integrator = ''
     else:
         mass = beam.density * beam.area * ell * count     # overwritten per body anyway
         integrator = 'integrator="discrete"'
-        if setup == "box":
+        if setup == 'box':
             b, h = beam.thickness, beam.height
             section = (f'young="{beam.youngs_modulus}" poisson="0.33" section="box" '
                        f'sectionsize="{0.5 * b} {0.5 * h}"')
-            radius = ""
+            radius = ''
         else:
             r = (4.0 * I / math.pi) ** 0.25
             section = f'young="{beam.youngs_modulus}" poisson="0.33"'
@@ -266,19 +269,19 @@ def mujoco_xml(beam, elements: int, dt: float, setup: str) -> str:
 def mujoco_model(beam, elements: int, dt: float, setup: str):
     import mujoco
     m = mujoco.MjModel.from_xml_string(mujoco_xml(beam, elements, dt, setup))
-    tip_body = m.body(f"B_{elements + 1}").id
-    if setup != "defaults":
+    tip_body = m.body(f'B_{elements + 1}').id
+    if setup != 'defaults':
         # lumped masses of the continuum: rho A ell per interior point, half at the tip
         # (flexcomp divides its mass equally over all points, pinned ones included)
         ell, _ = mujoco_spacing(beam, elements, setup)
         for i in range(2, elements + 2):
-            m.body_mass[m.body(f"B_{i}").id] = beam.density * beam.area * ell * (0.5 if i == elements + 1 else 1.0)
+            m.body_mass[m.body(f'B_{i}').id] = beam.density * beam.area * ell * (0.5 if i == elements + 1 else 1.0)
         # stiff edge equality (inextensible rod): time constant at the 2-step floor
         m.eq_solref[:, 0] = 2.0 * dt
     return m, tip_body
 
 
-def run_mujoco(beam, elements: int, dt: float, setup: str = "careful"):
+def run_mujoco(beam, elements: int, dt: float, setup: str = 'careful'):
     """Hub on a hinge with a huge armature; every step its angle and rate are
     set to the profile's and the torque that gives the next rate is applied,
     so the hub follows the profile whatever the rod does."""
@@ -304,36 +307,36 @@ def run_mujoco(beam, elements: int, dt: float, setup: str = "careful"):
         tip[j + 1] = -x * math.sin(th) + y * math.cos(th)
     wall = time.perf_counter() - start
     warnings = {name: int(d.warning[int(getattr(mujoco.mjtWarning, name))].number)
-                for name in ("mjWARN_BADQACC", "mjWARN_BADQPOS", "mjWARN_BADQVEL")}
+                for name in ('mjWARN_BADQACC', 'mjWARN_BADQPOS', 'mjWARN_BADQVEL')}
     bad = {k: v for k, v in warnings.items() if v}
     if bad:
         tip[:] = np.nan    # MuJoCo reset the state: the run diverged
-    return times, tip, wall, (f"diverged, MuJoCo warnings {bad}" if bad else "")
+    return times, tip, wall, (f'diverged, MuJoCo warnings {bad}' if bad else '')
 
 
 # --------------------------------------------------------------------------- driver
 def configurations(quick: bool):
     if quick:
-        return ([("ours FD", "fd", 12, 1e-3), ("ours FD", "fd+stiffening", 12, 1e-3)],
-                [("Exudyn", "ANCF Cable2D", n, dt) for n, dt in ((8, 2e-3),)],
-                [("MuJoCo", "careful", n, dt) for n, dt in ((10, 1e-3),)])
-    fd = [("ours FD", "fd", n, dt) for n in (8, 12, 20, 40) for dt in (2e-3, 1e-3, 5e-4)]
-    fd += [("ours FD", "fd-ghost", n, dt) for n in (8, 12, 20, 40) for dt in (2e-3, 1e-3)]
-    fd += [("ours FD", "fd+stiffening", n, dt) for n in (20, 40, 80) for dt in (2e-3, 1e-3)]
-    ex = [("Exudyn", "ANCF Cable2D", n, dt) for n in (4, 8, 16) for dt in (2e-3, 1e-3)]
-    mj = [("MuJoCo", "careful", n, dt) for n in (10, 20, 40) for dt in (1e-3, 1e-4)]
-    mj += [("MuJoCo", "rim-clamp", n, 1e-4) for n in (10, 40)]
-    mj += [("MuJoCo", "box", 40, 1e-4)]
-    mj += [("MuJoCo", "defaults", n, 2e-3) for n in (10, 40)]
-    mj += [("MuJoCo", "defaults", 40, 1e-4)]
+        return ([('ours FD', 'fd', 12, 1e-3), ('ours FD', 'fd+stiffening', 12, 1e-3)],
+                [('Exudyn', 'ANCF Cable2D', n, dt) for n, dt in ((8, 2e-3),)],
+                [('MuJoCo', 'careful', n, dt) for n, dt in ((10, 1e-3),)])
+    fd = [('ours FD', 'fd', n, dt) for n in (8, 12, 20, 40) for dt in (2e-3, 1e-3, 5e-4)]
+    fd += [('ours FD', 'fd-ghost', n, dt) for n in (8, 12, 20, 40) for dt in (2e-3, 1e-3)]
+    fd += [('ours FD', 'fd+stiffening', n, dt) for n in (20, 40, 80) for dt in (2e-3, 1e-3)]
+    ex = [('Exudyn', 'ANCF Cable2D', n, dt) for n in (4, 8, 16) for dt in (2e-3, 1e-3)]
+    mj = [('MuJoCo', 'careful', n, dt) for n in (10, 20, 40) for dt in (1e-3, 1e-4)]
+    mj += [('MuJoCo', 'rim-clamp', n, 1e-4) for n in (10, 40)]
+    mj += [('MuJoCo', 'box', 40, 1e-4)]
+    mj += [('MuJoCo', 'defaults', n, 2e-3) for n in (10, 40)]
+    mj += [('MuJoCo', 'defaults', 40, 1e-4)]
     return fd, ex, mj
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", default=str(ROOT / "docs" / "peers"))
-    parser.add_argument("--quick", action="store_true", help="one configuration each (smoke test)")
-    parser.add_argument("--modes", type=int, default=10, help="modes of the reference")
+    parser.add_argument('--out', default=str(ROOT / 'docs' / 'peers'))
+    parser.add_argument('--quick', action='store_true', help='one configuration each (smoke test)')
+    parser.add_argument('--modes', type=int, default=10, help='modes of the reference')
     args = parser.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -344,13 +347,13 @@ def main(argv=None) -> int:
         print(msg, flush=True)
 
     # reference and its convergence in the number of modes
-    log("reference: stiffened Galerkin, convergence in the number of modes")
+    log('reference: stiffened Galerkin, convergence in the number of modes')
     conv = {}
     for n in sorted({6, 8, args.modes, args.modes + 2, args.modes + 4}):
         start = time.perf_counter()
         ref = Reference(beam, n, stiffening=True)
         conv[n] = (ref.tip(t_ref), time.perf_counter() - start, ref.orthonormality_error())
-        log(f"  {n} modes: peak {np.max(np.abs(conv[n][0])) * 1e3:.4f} mm ({conv[n][1]:.1f} s)")
+        log(f'  {n} modes: peak {np.max(np.abs(conv[n][0])) * 1e3:.4f} mm ({conv[n][1]:.1f} s)')
     ref_tip = conv[args.modes][0]
     finest = max(conv)
     peak_ref = float(np.max(np.abs(ref_tip)))
@@ -361,64 +364,64 @@ def main(argv=None) -> int:
     model_gap = float(np.max(np.abs(flex_ref - ref_tip))) / peak_ref
     model_gap_rms = float(np.sqrt(np.mean((flex_ref - ref_tip) ** 2))) / peak_ref
     flex_conv = float(np.max(np.abs(flex_ref - flex_ref_fine))) / peak_ref
-    log(f"  simple flexure vs stiffened: max {100 * model_gap:.3f} %, rms {100 * model_gap_rms:.3f} % of peak")
+    log(f'  simple flexure vs stiffened: max {100 * model_gap:.3f} %, rms {100 * model_gap_rms:.3f} % of peak')
 
     fd, ex, mj = configurations(args.quick)
     rows = []
     notes = []
 
-    def record(sim, setup, n, dt, t, tip, wall, against, own_ref, extra=""):
+    def record(sim, setup, n, dt, t, tip, wall, against, own_ref, extra=''):
         emax, erms = errors(tip, t, t_ref, own_ref)
         row = dict(simulator=sim, setup=setup, elements=n, dt_s=dt, compared_with=against,
                    max_err_pct=100 * emax, rms_err_pct=100 * erms, wall_s=wall,
                    wall_per_sim_s=wall / END, real_time_factor=END / wall,
                    peak_tip_mm=1e3 * float(np.max(np.abs(tip))) if np.all(np.isfinite(tip)) else math.inf,
                    note=extra)
-        if sim == "ours FD":
+        if sim == 'ours FD':
             smax, srms = errors(tip, t, t_ref, ref_tip)
-            row["max_err_vs_stiffened_pct"], row["rms_err_vs_stiffened_pct"] = 100 * smax, 100 * srms
+            row['max_err_vs_stiffened_pct'], row['rms_err_vs_stiffened_pct'] = 100 * smax, 100 * srms
         rows.append(row)
         log(f"  {sim:8s} {setup:12s} N={n:3d} dt={dt * 1e3:5.2f} ms: max {row['max_err_pct']:8.3f} %"
             f"  rms {row['rms_err_pct']:8.3f} %  wall {wall:7.2f} s  RTF {END / wall:8.2f}")
         return tip
 
     samples = {}
-    log("ours: simple-flexure FD vs exact simple flexure; stiffened FD vs the stiffened reference")
+    log('ours: simple-flexure FD vs exact simple flexure; stiffened FD vs the stiffened reference')
     for sim, setup, n, dt in fd:
-        stiffened = setup.endswith("+stiffening")
-        t, tip, wall = run_fd(beam, n, dt, setup.split("+")[0], stiffened)
+        stiffened = setup.endswith('+stiffening')
+        t, tip, wall = run_fd(beam, n, dt, setup.split('+')[0], stiffened)
         if stiffened:
-            record(sim, setup, n, dt, t, tip, wall, "stiffened (exact)", ref_tip)
+            record(sim, setup, n, dt, t, tip, wall, 'stiffened (exact)', ref_tip)
         else:
-            record(sim, setup, n, dt, t, tip, wall, "simple flexure (exact)", flex_ref)
+            record(sim, setup, n, dt, t, tip, wall, 'simple flexure (exact)', flex_ref)
         samples[(sim, setup, n, dt)] = (t, tip)
 
-    for label, runner, confs in (("Exudyn", run_exudyn, ex), ("MuJoCo", run_mujoco, mj)):
+    for label, runner, confs in (('Exudyn', run_exudyn, ex), ('MuJoCo', run_mujoco, mj)):
         try:
             __import__(label.lower())
         except ImportError as err:
-            notes.append(f"{label} not installed ({err}); skipped. pip install -r .ci/requirements-peers.txt")
+            notes.append(f'{label} not installed ({err}); skipped. pip install -r .ci/requirements-peers.txt')
             log(notes[-1])
             continue
         version = __import__(label.lower()).__version__
-        notes.append(f"{label} {version}")
-        log(f"{label} {version} vs stiffened reference")
+        notes.append(f'{label} {version}')
+        log(f'{label} {version} vs stiffened reference')
         for sim, setup, n, dt in confs:
             try:
-                if label == "Exudyn":
+                if label == 'Exudyn':
                     t, tip, wall = runner(beam, n, dt)
-                    extra = ""
+                    extra = ''
                 else:
                     t, tip, wall, extra = runner(beam, n, dt, setup)
             except Exception as err:    # a configuration that fails is a result too
                 rows.append(dict(simulator=sim, setup=setup, elements=n, dt_s=dt,
-                                 compared_with="stiffened (exact)", max_err_pct=math.inf,
+                                 compared_with='stiffened (exact)', max_err_pct=math.inf,
                                  rms_err_pct=math.inf, wall_s=math.nan, wall_per_sim_s=math.nan,
                                  real_time_factor=math.nan, peak_tip_mm=math.nan,
-                                 note=f"failed: {type(err).__name__}: {err}"[:200]))
-                log(f"  {sim} {setup} N={n} dt={dt}: FAILED {err}")
+                                 note=f'failed: {type(err).__name__}: {err}'[:200]))
+                log(f'  {sim} {setup} N={n} dt={dt}: FAILED {err}')
                 continue
-            record(sim, setup, n, dt, t, tip, wall, "stiffened (exact)", ref_tip, extra)
+            record(sim, setup, n, dt, t, tip, wall, 'stiffened (exact)', ref_tip, extra)
             samples[(sim, setup, n, dt)] = (t, tip)
 
     write_outputs(out, rows, conv_rows, model_gap, model_gap_rms, flex_conv, peak_ref, notes,
@@ -426,68 +429,68 @@ def main(argv=None) -> int:
     return 0
 
 
-FIELDS = ["simulator", "setup", "elements", "dt_s", "compared_with", "max_err_pct", "rms_err_pct",
-          "max_err_vs_stiffened_pct", "rms_err_vs_stiffened_pct", "wall_s", "wall_per_sim_s",
-          "real_time_factor", "peak_tip_mm", "note"]
+FIELDS = ['simulator', 'setup', 'elements', 'dt_s', 'compared_with', 'max_err_pct', 'rms_err_pct',
+          'max_err_vs_stiffened_pct', 'rms_err_vs_stiffened_pct', 'wall_s', 'wall_per_sim_s',
+          'real_time_factor', 'peak_tip_mm', 'note']
 
 
 def _fmt(v, digits=3):
     if isinstance(v, float):
         if math.isnan(v):
-            return ""
+            return ''
         if math.isinf(v):
-            return "inf"
-        return f"{v:.{digits}g}"
+            return 'inf'
+        return f'{v:.{digits}g}'
     return str(v)
 
 
 def write_outputs(out, rows, conv_rows, model_gap, model_gap_rms, flex_conv, peak_ref, notes,
                   n_modes, finest, t_ref, ref_tip, flex_ref, samples):
-    with open(out / "peers.csv", "w", newline="") as f:
+    with open(out / 'peers.csv', 'w', newline='') as f:
         w = csv.DictWriter(f, fieldnames=FIELDS)
         w.writeheader()
         for r in rows:
-            w.writerow({k: r.get(k, "") for k in FIELDS})
+            w.writerow({k: r.get(k, '') for k in FIELDS})
     figure(out, rows)
     traces(out, t_ref, ref_tip, flex_ref, samples)
-    lines = ["# Peers: the smooth maneuver in MuJoCo, Exudyn and ours", "",
-             "Generated by `python -m flexbeam_sim.benchmarks.peers` "
+    lines = ['# Peers: the smooth maneuver in MuJoCo, Exudyn and ours', '',
+             'Generated by `python -m flexbeam_sim.benchmarks.peers` '
              f"(Python {platform.python_version()}, {platform.machine()}; {'; '.join(notes)}). "
-             "All numbers below come from one run of that command.", "",
+             'All numbers below come from one run of that command.', '',
              "Case: the thesis's aluminium beam (config/beam_thesis.yaml), clamped radially to a hub "
-             "whose angle is prescribed: 90 degrees in te = 4.9807 s with half-cosine rate ramps of "
+             'whose angle is prescribed: 90 degrees in te = 4.9807 s with half-cosine rate ramps of '
              "0.05 s at both edges, observed for 8 s, gravity off, in-plane bending. Output: the tip's "
-             "transverse deflection in the rotating frame.", "",
-             "## Reference", "",
-             "The peers are geometrically nonlinear and therefore contain centrifugal stiffening, so "
-             "they are compared with the exact solution of the stiffened linear model, "
+             'transverse deflection in the rotating frame.', '',
+             '## Reference', '',
+             'The peers are geometrically nonlinear and therefore contain centrifugal stiffening, so '
+             'they are compared with the exact solution of the stiffened linear model, '
              "rho A [v_tt - thetadot^2 v + (r0+x) thetaddot] + EI v'''' - (P v')' = 0, "
-             "P = rho A thetadot^2 int_x^L (r0+xi) dxi, computed here by Galerkin in "
-             f"{n_modes} cantilever modes (DOP853, rtol 1e-10, split at the ramp edges). "
-             f"Its peak tip deflection is {1e3 * peak_ref:.3f} mm. Convergence "
-             f"(largest tip difference from {finest} modes, relative to the peak):", "",
-             "| modes | max diff from finest | max abs(int Phi_m Phi_n - delta_mn) |", "|---|---|---|"]
+             'P = rho A thetadot^2 int_x^L (r0+xi) dxi, computed here by Galerkin in '
+             f'{n_modes} cantilever modes (DOP853, rtol 1e-10, split at the ramp edges). '
+             f'Its peak tip deflection is {1e3 * peak_ref:.3f} mm. Convergence '
+             f'(largest tip difference from {finest} modes, relative to the peak):', '',
+             '| modes | max diff from finest | max abs(int Phi_m Phi_n - delta_mn) |', '|---|---|---|']
     for n, d, o in conv_rows:
-        lines.append(f"| {n} | {d:.2e} | {o:.1e} |")
-    lines += ["", f"Our FD simulates simple flexure (no stiffening) and is compared with the exact "
-              f"simple-flexure solution (same code, stiffening matrix off; {n_modes} vs {finest} modes "
-              f"differ by {flex_conv:.1e} of the peak). On this maneuver simple flexure is "
-              f"**{100 * model_gap:.3f} %** (max) / {100 * model_gap_rms:.3f} % (RMS) of the peak away "
-              "from the stiffened model: that is what leaving stiffening out costs here "
-              "(the columns `*_vs_stiffened_pct` give our FD against the stiffened reference).", "",
-              "## Results", "",
+        lines.append(f'| {n} | {d:.2e} | {o:.1e} |')
+    lines += ['', f'Our FD simulates simple flexure (no stiffening) and is compared with the exact '
+              f'simple-flexure solution (same code, stiffening matrix off; {n_modes} vs {finest} modes '
+              f'differ by {flex_conv:.1e} of the peak). On this maneuver simple flexure is '
+              f'**{100 * model_gap:.3f} %** (max) / {100 * model_gap_rms:.3f} % (RMS) of the peak away '
+              'from the stiffened model: that is what leaving stiffening out costs here '
+              '(the columns `*_vs_stiffened_pct` give our FD against the stiffened reference).', '',
+              '## Results', '',
               "Errors: largest and RMS tip difference over 0-8 s relative to the reference's peak, on "
               "each run's own step times. Cost: wall time of the stepping (time.perf_counter) per "
-              "simulated second, and the real-time factor (simulated / wall).", "",
-              "| simulator | setup | elements | dt (ms) | compared with | max err % | RMS err % | "
-              "wall s / sim s | real-time factor | note |", "|---|---|---|---|---|---|---|---|---|---|"]
+              'simulated second, and the real-time factor (simulated / wall).', '',
+              '| simulator | setup | elements | dt (ms) | compared with | max err % | RMS err % | '
+              'wall s / sim s | real-time factor | note |', '|---|---|---|---|---|---|---|---|---|---|']
     for r in rows:
         lines.append(f"| {r['simulator']} | {r['setup']} | {r['elements']} | {1e3 * r['dt_s']:g} | "
                      f"{r['compared_with']} | {_fmt(r['max_err_pct'])} | {_fmt(r['rms_err_pct'])} | "
                      f"{_fmt(r['wall_per_sim_s'])} | {_fmt(r['real_time_factor'])} | {r.get('note', '')} |")
-    lines += ["", "![error against real-time factor](peers.png)", "",
-              "![tip deflection traces](peers_traces.png)", "", SETUP_NOTES]
-    (out / "peers.md").write_text("\n".join(lines) + "\n")
+    lines += ['', '![error against real-time factor](peers.png)', '',
+              '![tip deflection traces](peers_traces.png)', '', SETUP_NOTES]
+    (out / 'peers.md').write_text('\n'.join(lines) + '\n')
 
 
 SETUP_NOTES = """## Set-ups
@@ -521,47 +524,47 @@ SETUP_NOTES = """## Set-ups
 
 def figure(out, rows):
     import matplotlib
-    matplotlib.use("Agg")
+    matplotlib.use('Agg')
     import matplotlib.pyplot as plt
     fig, axes = plt.subplots(1, 2, figsize=(12, 5), sharex=True)
-    styles = {("ours FD", "fd"): ("C0", "o"), ("ours FD", "fd-ghost"): ("C9", "o"),
-              ("ours FD", "fd+stiffening"): ("C3", "D"), ("Exudyn", "ANCF Cable2D"): ("C1", "s"),
-              ("MuJoCo", "careful"): ("C2", "^"), ("MuJoCo", "box"): ("C4", "D"),
-              ("MuJoCo", "rim-clamp"): ("C5", "<"),
-              ("MuJoCo", "defaults"): ("C3", "v")}
-    for ax, key, title in ((axes[0], "max_err_pct", "largest tip error"), (axes[1], "rms_err_pct", "RMS tip error")):
+    styles = {('ours FD', 'fd'): ('C0', 'o'), ('ours FD', 'fd-ghost'): ('C9', 'o'),
+              ('ours FD', 'fd+stiffening'): ('C3', 'D'), ('Exudyn', 'ANCF Cable2D'): ('C1', 's'),
+              ('MuJoCo', 'careful'): ('C2', '^'), ('MuJoCo', 'box'): ('C4', 'D'),
+              ('MuJoCo', 'rim-clamp'): ('C5', '<'),
+              ('MuJoCo', 'defaults'): ('C3', 'v')}
+    for ax, key, title in ((axes[0], 'max_err_pct', 'largest tip error'), (axes[1], 'rms_err_pct', 'RMS tip error')):
         for (sim, setup), (color, marker) in styles.items():
-            pts = [r for r in rows if r["simulator"] == sim and r["setup"] == setup
-                   and math.isfinite(r[key]) and math.isfinite(r["real_time_factor"])]
+            pts = [r for r in rows if r['simulator'] == sim and r['setup'] == setup
+                   and math.isfinite(r[key]) and math.isfinite(r['real_time_factor'])]
             if not pts:
                 continue
-            ax.scatter([r["real_time_factor"] for r in pts], [r[key] for r in pts], color=color,
-                       marker=marker, label=f"{sim} ({setup})" if sim != "ours FD" else
+            ax.scatter([r['real_time_factor'] for r in pts], [r[key] for r in pts], color=color,
+                       marker=marker, label=f'{sim} ({setup})' if sim != 'ours FD' else
                        f"ours {setup} ({'stiffened' if 'stiffening' in setup else 'simple flexure'})")
             for r in pts:
-                ax.annotate(f"{r['elements']}/{1e3 * r['dt_s']:g}ms", (r["real_time_factor"], r[key]),
-                            fontsize=6, xytext=(3, 3), textcoords="offset points")
-        ax.axhline(1.0, color="grey", lw=0.8, ls="--")
-        ax.axvline(100.0, color="grey", lw=0.8, ls=":")
-        ax.axvline(1.0, color="k", lw=0.6, ls=":")
-        ax.set_xscale("log")
-        ax.set_yscale("log")
-        ax.set_xlabel("real-time factor (simulated s / wall s)")
-        ax.set_ylabel(f"{title}, % of reference peak")
+                ax.annotate(f"{r['elements']}/{1e3 * r['dt_s']:g}ms", (r['real_time_factor'], r[key]),
+                            fontsize=6, xytext=(3, 3), textcoords='offset points')
+        ax.axhline(1.0, color='grey', lw=0.8, ls='--')
+        ax.axvline(100.0, color='grey', lw=0.8, ls=':')
+        ax.axvline(1.0, color='k', lw=0.6, ls=':')
+        ax.set_xscale('log')
+        ax.set_yscale('log')
+        ax.set_xlabel('real-time factor (simulated s / wall s)')
+        ax.set_ylabel(f'{title}, % of reference peak')
         ax.set_title(title + " vs exact solution of each simulator's model")
-        ax.grid(True, which="both", alpha=0.3)
+        ax.grid(True, which='both', alpha=0.3)
     axes[0].legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(out / "peers.png", dpi=130)
+    fig.savefig(out / 'peers.png', dpi=130)
     plt.close(fig)
 
 
 def traces(out, t_ref, ref_tip, flex_ref, samples):
     import matplotlib
-    matplotlib.use("Agg")
+    matplotlib.use('Agg')
     import matplotlib.pyplot as plt
     fig, axes = plt.subplots(2, 1, figsize=(11, 7), sharex=True)
-    axes[0].plot(t_ref, 1e3 * ref_tip, "k", lw=1.2, label="stiffened reference")
+    axes[0].plot(t_ref, 1e3 * ref_tip, 'k', lw=1.2, label='stiffened reference')
     best = {}
     for key, (t, tip) in samples.items():
         sim, setup = key[0], key[1]
@@ -572,22 +575,22 @@ def traces(out, t_ref, ref_tip, flex_ref, samples):
         if (sim, setup) not in best or rank > best[(sim, setup)][0]:
             best[(sim, setup)] = (rank, key, t, tip)
     for (sim, setup), (_, key, t, tip) in best.items():
-        label = f"{sim} {setup} N={key[2]} dt={1e3 * key[3]:g} ms"
+        label = f'{sim} {setup} N={key[2]} dt={1e3 * key[3]:g} ms'
         axes[0].plot(t, 1e3 * tip, lw=0.8, label=label)
         idx = np.rint(t / GRID).astype(int)
-        own = flex_ref if sim == "ours FD" else ref_tip
+        own = flex_ref if sim == 'ours FD' else ref_tip
         axes[1].plot(t, 1e3 * (tip - own[idx]), lw=0.8, label=label)
-    axes[0].set_ylabel("tip deflection (mm)")
-    axes[1].set_ylabel("error vs own model (mm)")
-    axes[1].set_xlabel("t (s)")
+    axes[0].set_ylabel('tip deflection (mm)')
+    axes[1].set_ylabel('error vs own model (mm)')
+    axes[1].set_xlabel('t (s)')
     axes[0].legend(fontsize=7)
     axes[1].legend(fontsize=7)
     for ax in axes:
         ax.grid(alpha=0.3)
     fig.tight_layout()
-    fig.savefig(out / "peers_traces.png", dpi=120)
+    fig.savefig(out / 'peers_traces.png', dpi=120)
     plt.close(fig)
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     sys.exit(main())

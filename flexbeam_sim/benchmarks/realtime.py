@@ -15,14 +15,13 @@ import subprocess
 import sys
 import time
 
+from flexbeam_sim.model.params import load_beam
+from flexbeam_sim.model.plant import Plant
+from flexbeam_sim.model.scene import resolve_scene
+from flexbeam_sim.nodes.sim_node import SimNode
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
-
-from flexbeam_sim.model.params import load_beam
-from flexbeam_sim.model.plant import Plant
-from flexbeam_sim.nodes.sim_node import SimNode
-from flexbeam_sim.model.scene import resolve_scene
 
 SUBSCRIBER = r'''
 import sys, rclpy

@@ -22,7 +22,7 @@ class Banded:
         self._csr = None    # built on the first product: the step's hot path
 
     @classmethod
-    def from_dense(cls, dense: np.ndarray, tol: float = 0.0) -> "Banded":
+    def from_dense(cls, dense: np.ndarray, tol: float = 0.0) -> 'Banded':
         n = dense.shape[0]
         diagonals = {}
         for k in range(-n + 1, n):
@@ -32,7 +32,7 @@ class Banded:
         return cls(n, diagonals)
 
     @classmethod
-    def diagonal(cls, values) -> "Banded":
+    def diagonal(cls, values) -> 'Banded':
         values = np.asarray(values, dtype=float)
         return cls(len(values), {0: values})
 
@@ -44,16 +44,16 @@ class Banded:
     def upper(self) -> int:
         return max([k for k in self.diagonals if k > 0], default=0)
 
-    def scaled(self, factor: float) -> "Banded":
+    def scaled(self, factor: float) -> 'Banded':
         return Banded(self.n, {k: factor * v for k, v in self.diagonals.items()})
 
-    def __add__(self, other: "Banded") -> "Banded":
+    def __add__(self, other: 'Banded') -> 'Banded':
         out = {k: v.copy() for k, v in self.diagonals.items()}
         for k, v in other.diagonals.items():
             out[k] = out[k] + v if k in out else v.copy()
         return Banded(self.n, out)
 
-    def __sub__(self, other: "Banded") -> "Banded":
+    def __sub__(self, other: 'Banded') -> 'Banded':
         return self + other.scaled(-1.0)
 
     def to_dense(self) -> np.ndarray:
@@ -77,7 +77,7 @@ class Banded:
         _csr_matvec(self.n, self.n, csr.indptr, csr.indices, csr.data, x, y)
         return y
 
-    def factor(self) -> "BandedLU":
+    def factor(self) -> 'BandedLU':
         return BandedLU(self)
 
 
@@ -94,11 +94,11 @@ class BandedLU:
             ab[kl + ku - k, j] = d
         lu, piv, info = lapack.dgbtrf(ab, kl, ku)
         if info != 0:
-            raise np.linalg.LinAlgError(f"banded matrix is singular (LAPACK gbtrf info={info})")
+            raise np.linalg.LinAlgError(f'banded matrix is singular (LAPACK gbtrf info={info})')
         self.kl, self.ku, self._lu, self._piv = kl, ku, lu, piv
 
     def solve(self, rhs: np.ndarray) -> np.ndarray:
         x, info = lapack.dgbtrs(self._lu, self.kl, self.ku, rhs, self._piv)
         if info != 0:
-            raise np.linalg.LinAlgError(f"banded solve failed (LAPACK gbtrs info={info})")
+            raise np.linalg.LinAlgError(f'banded solve failed (LAPACK gbtrs info={info})')
         return x

@@ -30,14 +30,15 @@ L/c, torque in units of A E L.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+from dataclasses import field
 import math
-from dataclasses import dataclass, field
-
-import numpy as np
 
 from flexbeam_sim.model.banded import Banded
-from flexbeam_sim.model.grid import Grid, make_grid
+from flexbeam_sim.model.grid import Grid
+from flexbeam_sim.model.grid import make_grid
 from flexbeam_sim.model.params import NondimensionalBeam
+import numpy as np
 
 THESIS_BETA = 0.5
 TRAPEZOIDAL_BETA = 0.25
@@ -98,7 +99,7 @@ class FDState:
     step: int = 0
     torque: float = 0.0      # hub torque at the previous level, from the last step
 
-    def copy(self) -> "FDState":
+    def copy(self) -> 'FDState':
         return FDState(self.theta, self.theta_prev, self.v.copy(), self.v_prev.copy(),
                        self.step, self.torque)
 
@@ -140,39 +141,39 @@ class FDModel:
 
     @classmethod
     def compile(cls, beam: NondimensionalBeam, grid_points: int, time_step: float, *,
-                closure: str = "published", reading: str = "staggered",
-                beta: float = TRAPEZOIDAL_BETA, torque_rule: str = "mass",
-                effects: Effects = SIMPLE_FLEXURE) -> "FDModel":
+                closure: str = 'published', reading: str = 'staggered',
+                beta: float = TRAPEZOIDAL_BETA, torque_rule: str = 'mass',
+                effects: Effects = SIMPLE_FLEXURE) -> 'FDModel':
         if not (isinstance(time_step, (int, float)) and np.isfinite(time_step) and time_step > 0):
-            raise ValueError(f"time_step must be positive and finite, got {time_step!r}")
+            raise ValueError(f'time_step must be positive and finite, got {time_step!r}')
         if not 0.25 <= beta <= 0.5:
-            raise ValueError(f"beta must be in [1/4, 1/2] for unconditional stability, got {beta}")
-        if torque_rule not in ("mass", "simpson"):
+            raise ValueError(f'beta must be in [1/4, 1/2] for unconditional stability, got {beta}')
+        if torque_rule not in ('mass', 'simpson'):
             raise ValueError(f"torque_rule must be 'mass' or 'simpson', got {torque_rule!r}")
         grid = make_grid(grid_points, closure, reading)
-        if torque_rule == "simpson" and (grid.closure, grid.reading, grid_points % 2) != ("published", "nodal", 0):
+        if torque_rule == 'simpson' and (grid.closure, grid.reading, grid_points % 2) != ('published', 'nodal', 0):
             raise ValueError("Simpson's torque rule needs the published nodal grid with even N")
-        if torque_rule == "simpson" and effects != SIMPLE_FLEXURE:
+        if torque_rule == 'simpson' and effects != SIMPLE_FLEXURE:
             raise ValueError("the thesis's scheme models simple flexure only; use method 'fd' for other effects")
-        if effects.extension and (grid.closure, grid.reading) != ("published", "staggered"):
+        if effects.extension and (grid.closure, grid.reading) != ('published', 'staggered'):
             raise ValueError("extension needs the staggered grid of method 'fd'")
         parts = _assemble(beam, grid, effects)
-        if torque_rule == "simpson":
+        if torque_rule == 'simpson':
             dx = grid.dx
             nodes = np.arange(2, grid_points + 1)
             weight = np.where(nodes % 2 == 1, 4.0, 2.0)
             weight[-1] = 1.0
             simpson = dx / 3.0 * weight
-            parts["rigid"] = beam.rigid_inertia       # the thesis's program: exact
-            parts["hub_coupling"] = simpson * (beam.hub_radius + grid.position)
-            parts["spin_quadrature"] = Banded.diagonal(simpson)
+            parts['rigid'] = beam.rigid_inertia       # the thesis's program: exact
+            parts['hub_coupling'] = simpson * (beam.hub_radius + grid.position)
+            parts['spin_quadrature'] = Banded.diagonal(simpson)
         damping = None
         if effects.damping > 0.0:
-            damping = parts["bending"].scaled(effects.damping)
+            damping = parts['bending'].scaled(effects.damping)
         model = cls(beam, grid, float(time_step), beta, torque_rule, effects,
-                    parts["mass"], parts["stiffness"], parts["spin"], damping,
-                    parts["coupling"], parts["hub_coupling"], parts["spin_quadrature"],
-                    parts["rigid"], parts["n_bending"], parts["centrifugal_load"],
+                    parts['mass'], parts['stiffness'], parts['spin'], damping,
+                    parts['coupling'], parts['hub_coupling'], parts['spin_quadrature'],
+                    parts['rigid'], parts['n_bending'], parts['centrifugal_load'],
                     grid.dx * grid.mass_weight)
         model._ops.append(model._factor(0.0))
         return model
@@ -310,7 +311,7 @@ class FDModel:
     def _quadrature_of(self, x, spin_x) -> np.ndarray:
         """(-S) x as the torque's quadrature sees it: -spin_x itself for the
         consistent rule, so one product serves the step and the torque."""
-        return -spin_x if self.torque_rule == "mass" else self.spin_quadrature.matvec(x)
+        return -spin_x if self.torque_rule == 'mass' else self.spin_quadrature.matvec(x)
 
     def _inertia(self, x, quadrature) -> float:
         """Hub inertia at the present shape: J + x.(-S)x (+ 2 c.u with extension)."""
@@ -423,8 +424,8 @@ def _assemble(beam: NondimensionalBeam, grid: Grid, effects: Effects) -> dict:
                  rigid=rigid, n_bending=n, centrifugal_load=None)
     if effects.extension:
         parts.update(_with_axial(parts, grid, r0))
-    parts["hub_coupling"] = parts["coupling"]
-    parts["spin_quadrature"] = parts["spin"].scaled(-1.0)
+    parts['hub_coupling'] = parts['coupling']
+    parts['spin_quadrature'] = parts['spin'].scaled(-1.0)
     return parts
 
 
@@ -467,8 +468,8 @@ def _with_axial(parts: dict, grid: Grid, r0: float) -> dict:
         return Banded(n, diags)
 
     load = axial_mass.matvec(r0 + centre)
-    return dict(mass=stack(parts["mass"], axial_mass),
-                stiffness=stack(parts["stiffness"], axial),
-                spin=stack(parts["spin"], axial_mass.scaled(-1.0)),
-                coupling=np.concatenate([parts["coupling"], np.zeros(na)]),
+    return dict(mass=stack(parts['mass'], axial_mass),
+                stiffness=stack(parts['stiffness'], axial),
+                spin=stack(parts['spin'], axial_mass.scaled(-1.0)),
+                coupling=np.concatenate([parts['coupling'], np.zeros(na)]),
                 centrifugal_load=load, n_bending=nb)

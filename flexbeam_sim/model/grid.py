@@ -22,12 +22,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from flexbeam_sim.model.banded import Banded
 import numpy as np
 
-from flexbeam_sim.model.banded import Banded
-
-CLOSURES = ("ghost", "published")
-READINGS = ("nodal", "staggered")
+CLOSURES = ('ghost', 'published')
+READINGS = ('nodal', 'staggered')
 
 
 @dataclass(frozen=True)
@@ -54,17 +53,17 @@ class Grid:
         return len(self.position)
 
 
-def make_grid(cells: int, closure: str = "ghost", reading: str = "nodal") -> Grid:
+def make_grid(cells: int, closure: str = 'ghost', reading: str = 'nodal') -> Grid:
     if closure not in CLOSURES:
-        raise ValueError(f"closure must be one of {CLOSURES}, got {closure!r}")
+        raise ValueError(f'closure must be one of {CLOSURES}, got {closure!r}')
     if reading not in READINGS:
-        raise ValueError(f"reading must be one of {READINGS}, got {reading!r}")
-    minimum = 4 if closure == "ghost" else 5
+        raise ValueError(f'reading must be one of {READINGS}, got {reading!r}')
+    minimum = 4 if closure == 'ghost' else 5
     if not isinstance(cells, (int, np.integer)) or cells < minimum:
         raise ValueError(
-            f"grid_points (N) must be an integer >= {minimum} for the {closure} closure "
-            f"(the fourth-difference stencil needs five nodes), got {cells!r}")
-    return _ghost(cells) if closure == "ghost" else _published(cells, reading)
+            f'grid_points (N) must be an integer >= {minimum} for the {closure} closure '
+            f'(the fourth-difference stencil needs five nodes), got {cells!r}')
+    return _ghost(cells) if closure == 'ghost' else _published(cells, reading)
 
 
 def _interior_stencil(n: int) -> np.ndarray:
@@ -95,7 +94,7 @@ def _ghost(cells: int) -> Grid:
     tip[-1] = 1.0
     root = np.zeros(n)
     root[0] = 2.0 / dx ** 2                 # (v_1 - 2 v_0 + v_-1)/dx^2
-    return Grid("ghost", "nodal", cells, dx * np.arange(1, n + 1), weight,
+    return Grid('ghost', 'nodal', cells, dx * np.arange(1, n + 1), weight,
                 np.array([0.0]), np.array([0.5]), Banded.from_dense(s), tip, root)
 
 
@@ -107,7 +106,7 @@ def _published(cells: int, reading: str) -> Grid:
     nodes = np.arange(2, cells + 1, dtype=float)
     tip = np.zeros(n)
     root = np.zeros(n)
-    if reading == "nodal":
+    if reading == 'nodal':
         position = dx * nodes
         fixed_position = np.array([dx])
         tip[-1] = 1.0
@@ -118,5 +117,5 @@ def _published(cells: int, reading: str) -> Grid:
         tip[-2:] = (-0.5, 1.5)              # linear to x = 1, consistent with v''(N) = 0
         # curvature at nodes 1 and 2 (x = dx/2, 3dx/2), extrapolated to the clamp
         root[:2] = (2.5 / dx ** 2, -0.5 / dx ** 2)
-    return Grid("published", reading, cells, position, np.ones(n),
+    return Grid('published', reading, cells, position, np.ones(n),
                 fixed_position, np.array([1.0]), Banded.from_dense(s), tip, root)

@@ -10,8 +10,8 @@ between them in proportion to where it falls.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 
 import numpy as np
 
@@ -27,15 +27,15 @@ class VelocitySteps:
 
     def __post_init__(self):
         if len(self.times) != len(self.rates) or not self.times:
-            raise ValueError("times and rates must be non-empty and of equal length")
+            raise ValueError('times and rates must be non-empty and of equal length')
         if any(b <= a for a, b in zip(self.times, self.times[1:])):
-            raise ValueError(f"times must increase strictly, got {self.times}")
+            raise ValueError(f'times must increase strictly, got {self.times}')
         if not all(math.isfinite(v) for v in (*self.times, *self.rates)):
-            raise ValueError("times and rates must be finite")
+            raise ValueError('times and rates must be finite')
 
     def velocity(self, t):
         t = np.asarray(t, dtype=float)
-        i = np.searchsorted(self.times, t, side="right") - 1
+        i = np.searchsorted(self.times, t, side='right') - 1
         rates = np.concatenate([[0.0], self.rates])
         return rates[i + 1] if t.ndim else float(rates[i + 1])
 
@@ -59,7 +59,7 @@ class VelocitySteps:
         knots = np.asarray(self.times, dtype=float)
         rates = np.asarray(self.rates, dtype=float)
         angle_at_knots = np.concatenate([[0.0], np.cumsum(rates[:-1] * np.diff(knots))])
-        i = np.clip(np.searchsorted(knots, t, side="right") - 1, 0, None)
+        i = np.clip(np.searchsorted(knots, t, side='right') - 1, 0, None)
         result = np.where(t < knots[0], 0.0, angle_at_knots[i] + rates[i] * (t - knots[i]))
         return result if t.ndim else float(result)
 
@@ -67,7 +67,7 @@ class VelocitySteps:
 def rectangular_pulse(rate: float, final_time: float) -> VelocitySteps:
     """The thesis's maneuver: rate for 0 <= t < te, then rest."""
     if not final_time > 0.0:
-        raise ValueError(f"final time must be positive, got {final_time}")
+        raise ValueError(f'final time must be positive, got {final_time}')
     return VelocitySteps((0.0, final_time), (rate, 0.0))
 
 
@@ -82,7 +82,7 @@ class SmoothedPulse:
 
     def __post_init__(self):
         if not 0.0 < self.ramp <= 0.5 * self.final_time:
-            raise ValueError(f"ramp must be in (0, final_time/2], got {self.ramp}")
+            raise ValueError(f'ramp must be in (0, final_time/2], got {self.ramp}')
 
     @property
     def rate(self) -> float:

@@ -13,29 +13,34 @@ All work in nondimensional units (SPEC §3) and return a `Solution`.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+from dataclasses import replace
 import math
-from dataclasses import dataclass, replace
 
-import numpy as np
-
-from flexbeam_sim.model.fd import SIMPLE_FLEXURE, Effects, FDModel, THESIS_BETA, TRAPEZOIDAL_BETA
-from flexbeam_sim.model.modal import ModalBeam, integrate
+from flexbeam_sim.model.fd import Effects
+from flexbeam_sim.model.fd import FDModel
+from flexbeam_sim.model.fd import SIMPLE_FLEXURE
+from flexbeam_sim.model.fd import THESIS_BETA
+from flexbeam_sim.model.fd import TRAPEZOIDAL_BETA
+from flexbeam_sim.model.modal import integrate
+from flexbeam_sim.model.modal import ModalBeam
 from flexbeam_sim.model.params import NondimensionalBeam
 from flexbeam_sim.model.rigid import RigidModel
+import numpy as np
 
 FD_METHODS = {
-    "thesis": dict(closure="published", reading="nodal", beta=THESIS_BETA, torque_rule="simpson"),
-    "fd": dict(closure="published", reading="staggered", beta=TRAPEZOIDAL_BETA),
-    "fd-ghost": dict(closure="ghost", beta=TRAPEZOIDAL_BETA),
+    'thesis': dict(closure='published', reading='nodal', beta=THESIS_BETA, torque_rule='simpson'),
+    'fd': dict(closure='published', reading='staggered', beta=TRAPEZOIDAL_BETA),
+    'fd-ghost': dict(closure='ghost', beta=TRAPEZOIDAL_BETA),
 }
-METHODS = tuple(FD_METHODS) + ("modal",)
-DEFAULT_METHOD = "fd"
+METHODS = tuple(FD_METHODS) + ('modal',)
+DEFAULT_METHOD = 'fd'
 
 
 def compile_fd(beam: NondimensionalBeam, grid_points: int, time_step: float,
                method: str = DEFAULT_METHOD, effects: Effects = SIMPLE_FLEXURE) -> FDModel:
     if method not in FD_METHODS:
-        raise ValueError(f"unknown finite-difference method {method!r}; choose from {tuple(FD_METHODS)}")
+        raise ValueError(f'unknown finite-difference method {method!r}; choose from {tuple(FD_METHODS)}')
     return FDModel.compile(beam, grid_points, time_step, effects=effects, **FD_METHODS[method])
 
 
@@ -45,7 +50,7 @@ def compile_scene(scene, grid_points: int, time_step: float, method: str = DEFAU
     beam = scene.beam.nondimensional()
     if not scene.flexure:
         if not (isinstance(time_step, (int, float)) and np.isfinite(time_step) and time_step > 0):
-            raise ValueError(f"time_step must be positive and finite, got {time_step!r}")
+            raise ValueError(f'time_step must be positive and finite, got {time_step!r}')
         effects = scene.effects()
         rigid = beam.rigid_inertia + effects.payload_mass * (beam.hub_radius + 1.0) ** 2 \
             + effects.payload_inertia
@@ -79,12 +84,12 @@ def simulate(beam: NondimensionalBeam, profile, end_time: float, method: str = D
     1000 points if no step is given).  `progress(fraction)` is called now
     and then on long runs.
     """
-    if method == "modal":
+    if method == 'modal':
         if effects != SIMPLE_FLEXURE:
-            raise ValueError("the modal solution is for simple flexure; use an FD method for other effects")
+            raise ValueError('the modal solution is for simple flexure; use an FD method for other effects')
         return _simulate_modal(beam, profile, end_time, time_step, n_modes, residual_modes)
     if time_step is None:
-        raise ValueError("FD methods need a time_step")
+        raise ValueError('FD methods need a time_step')
     model = compile_fd(beam, grid_points, time_step, method, effects)
     steps = int(round(end_time / time_step))
     angles = profile.angle(np.arange(1, steps + 1) * time_step)
@@ -122,7 +127,7 @@ def _simulate_modal(beam, profile, end_time, time_step, n_modes, residual_modes)
     root = beam.slenderness * (modes.shapes([0.0], derivative=2)[:, 0] @ q)
     theta = np.asarray(profile.angle(t), dtype=float)
     residual = response.residual_amplitude()[:residual_modes]
-    return Solution("modal", t, response.tip_deflection, torque, theta, root, residual, modes)
+    return Solution('modal', t, response.tip_deflection, torque, theta, root, residual, modes)
 
 
 def fd_modes(model: FDModel, count: int, spin: float = 0.0):

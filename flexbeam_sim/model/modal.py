@@ -10,14 +10,13 @@ here is nondimensional (x in units of L, time in units of L/c).
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 
+from flexbeam_sim.model.params import NondimensionalBeam
 import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
-
-from flexbeam_sim.model.params import NondimensionalBeam
 
 
 def cantilever_roots(n_modes: int) -> np.ndarray:
@@ -64,7 +63,7 @@ def mode_shape(beta, x, derivative: int = 0) -> np.ndarray:
     # d^k/dx^k of the four terms; trig derivatives cycle with period 4.
     k = derivative
     if k not in (0, 1, 2, 3):
-        raise ValueError(f"derivative must be 0..3, got {derivative}")
+        raise ValueError(f'derivative must be 0..3, got {derivative}')
     trig_cos = [np.cos(bx), -np.sin(bx), -np.cos(bx), np.sin(bx)][k]
     trig_sin = [np.sin(bx), np.cos(bx), -np.sin(bx), -np.cos(bx)][k]
     return beta ** k * (gp * grow + (-1.0) ** k * gm * decay - trig_cos + e * trig_sin)
@@ -81,9 +80,9 @@ class ModalBeam:
     tip: np.ndarray         # Phi_n(1) = +-2
 
     @classmethod
-    def build(cls, beam: NondimensionalBeam, n_modes: int) -> "ModalBeam":
+    def build(cls, beam: NondimensionalBeam, n_modes: int) -> 'ModalBeam':
         if n_modes < 1:
-            raise ValueError(f"n_modes must be at least 1, got {n_modes}")
+            raise ValueError(f'n_modes must be at least 1, got {n_modes}')
         beta = cantilever_roots(n_modes)
         e, _, _ = _mode_parts(beta)
         frequency = beta ** 2 * math.sqrt(beam.slenderness)
@@ -129,9 +128,9 @@ def cancelling_final_time(frequency: float, angle: float, k: int) -> float:
     kappa^2 = w^2 - (angle/te)^2, hence te = sqrt(4 k^2 pi^2 + angle^2) / w
     (thesis eq. 4.15)."""
     if k < 1:
-        raise ValueError(f"k must be a positive integer, got {k}")
+        raise ValueError(f'k must be a positive integer, got {k}')
     if not angle > 0.0:
-        raise ValueError(f"angle must be positive, got {angle}")
+        raise ValueError(f'angle must be positive, got {angle}')
     return math.sqrt(4.0 * k * k * math.pi ** 2 + angle * angle) / frequency
 
 
@@ -144,8 +143,8 @@ def rectangular_pulse(modes: ModalBeam, rate: float, final_time: float, t) -> Mo
     kappa2 = modes.frequency ** 2 - rate ** 2
     if np.any(kappa2 <= 0.0):
         raise ValueError(
-            f"pulse rate {rate:g} is at or above the first natural frequency "
-            f"{modes.frequency[0]:g}: the spinning beam has no bounded modal solution")
+            f'pulse rate {rate:g} is at or above the first natural frequency '
+            f'{modes.frequency[0]:g}: the spinning beam has no bounded modal solution')
     kappa = np.sqrt(kappa2)[:, None]
     te = final_time
     during = (t > 0.0) & (t <= te)
@@ -177,7 +176,7 @@ def integrate(modes: ModalBeam, profile, t, rtol: float = 1e-10) -> ModalRespons
     """
     t = np.asarray(t, dtype=float)
     if np.any(np.diff(t) < 0):
-        raise ValueError("times must be sorted")
+        raise ValueError('times must be sorted')
     n = len(modes.beta)
     a = modes.load
     jumps = sorted(j for j in profile.jumps() if j[1] != 0.0)
@@ -233,10 +232,10 @@ def _integrate_smooth(modes, profile, lo, hi, y, t, inside, q, q_dot, rtol):
                                - a * profile.acceleration(time)])
 
     t_eval = t[inside] if inside.any() and t[inside][-1] == hi else np.concatenate([t[inside], [hi]])
-    sol = solve_ivp(rhs, (lo, hi), y, method="DOP853", t_eval=t_eval, rtol=rtol, atol=1e-16,
+    sol = solve_ivp(rhs, (lo, hi), y, method='DOP853', t_eval=t_eval, rtol=rtol, atol=1e-16,
                     max_step=0.25 * 2.0 * math.pi / modes.frequency[-1])
     if not sol.success:
-        raise RuntimeError(f"modal integration failed: {sol.message}")
+        raise RuntimeError(f'modal integration failed: {sol.message}')
     m = int(inside.sum())
     q[:, inside], q_dot[:, inside] = sol.y[:n, :m], sol.y[n:, :m]
     return sol.y[:, -1].copy()

@@ -7,8 +7,9 @@ speed.  The numerical core works in those units; everything a user sees
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+from dataclasses import fields
 import math
-from dataclasses import dataclass, fields
 from pathlib import Path
 
 import yaml
@@ -33,18 +34,18 @@ class BeamParameters:
     height: float = 0.0     # h, m (drawing only)
 
     def __post_init__(self):
-        positive = ("density", "youngs_modulus", "length", "area", "second_moment")
-        non_negative = ("hub_inertia", "hub_radius", "thickness", "height")
+        positive = ('density', 'youngs_modulus', 'length', 'area', 'second_moment')
+        non_negative = ('hub_inertia', 'hub_radius', 'thickness', 'height')
         for f in fields(self):
             value = getattr(self, f.name)
             if not isinstance(value, (int, float)) or isinstance(value, bool):
-                raise ParameterError(f"{f.name} must be a number, got {value!r}")
+                raise ParameterError(f'{f.name} must be a number, got {value!r}')
             if not math.isfinite(value):
-                raise ParameterError(f"{f.name} must be finite, got {value!r}")
+                raise ParameterError(f'{f.name} must be finite, got {value!r}')
             if f.name in positive and value <= 0.0:
-                raise ParameterError(f"{f.name} must be positive, got {value!r}")
+                raise ParameterError(f'{f.name} must be positive, got {value!r}')
             if f.name in non_negative and value < 0.0:
-                raise ParameterError(f"{f.name} must not be negative, got {value!r}")
+                raise ParameterError(f'{f.name} must not be negative, got {value!r}')
 
     @property
     def time_scale(self) -> float:
@@ -66,7 +67,7 @@ class BeamParameters:
         r0, L = self.hub_radius, self.length
         return self.hub_inertia + self.density * self.area * ((r0 + L) ** 3 - r0 ** 3) / 3.0
 
-    def nondimensional(self) -> "NondimensionalBeam":
+    def nondimensional(self) -> 'NondimensionalBeam':
         rho_a_l3 = self.density * self.area * self.length ** 3
         return NondimensionalBeam(
             slenderness=self.second_moment / (self.area * self.length ** 2),
@@ -93,29 +94,29 @@ class NondimensionalBeam:
         return self.hub_inertia + ((r0 + 1.0) ** 3 - r0 ** 3) / 3.0
 
 
-def beam_from_mapping(data, source: str = "<mapping>") -> BeamParameters:
+def beam_from_mapping(data, source: str = '<mapping>') -> BeamParameters:
     """Build BeamParameters from a mapping with 'beam' and 'hub' sections."""
     if not isinstance(data, dict):
         raise ParameterError(f"{source}: expected a mapping with 'beam' and 'hub' sections")
-    beam = _section(data, "beam", source)
-    hub = _section(data, "hub", source)
-    known_beam = {"density", "youngs_modulus", "length", "area", "second_moment",
-                  "thickness", "height"}
-    known_hub = {"inertia", "radius"}
-    _reject_unknown(beam, known_beam, "beam", source)
-    _reject_unknown(hub, known_hub, "hub", source)
+    beam = _section(data, 'beam', source)
+    hub = _section(data, 'hub', source)
+    known_beam = {'density', 'youngs_modulus', 'length', 'area', 'second_moment',
+                  'thickness', 'height'}
+    known_hub = {'inertia', 'radius'}
+    _reject_unknown(beam, known_beam, 'beam', source)
+    _reject_unknown(hub, known_hub, 'hub', source)
     values = {}
-    for key in ("density", "youngs_modulus", "length", "area", "second_moment"):
-        values[key] = _required(beam, key, "beam", source)
-    for key in ("thickness", "height"):
+    for key in ('density', 'youngs_modulus', 'length', 'area', 'second_moment'):
+        values[key] = _required(beam, key, 'beam', source)
+    for key in ('thickness', 'height'):
         if key in beam:
             values[key] = beam[key]
-    values["hub_inertia"] = _required(hub, "inertia", "hub", source)
-    values["hub_radius"] = _required(hub, "radius", "hub", source)
+    values['hub_inertia'] = _required(hub, 'inertia', 'hub', source)
+    values['hub_radius'] = _required(hub, 'radius', 'hub', source)
     try:
         return BeamParameters(**values)
     except ParameterError as err:
-        raise ParameterError(f"{source}: {_yaml_name(str(err))}") from None
+        raise ParameterError(f'{source}: {_yaml_name(str(err))}') from None
 
 
 def load_beam(path) -> BeamParameters:
@@ -124,11 +125,11 @@ def load_beam(path) -> BeamParameters:
     try:
         text = path.read_text()
     except OSError as err:
-        raise ParameterError(f"{path}: cannot read beam file ({err.strerror})") from None
+        raise ParameterError(f'{path}: cannot read beam file ({err.strerror})') from None
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as err:
-        raise ParameterError(f"{path}: not valid YAML ({err})") from None
+        raise ParameterError(f'{path}: not valid YAML ({err})') from None
     return beam_from_mapping(data, str(path))
 
 
@@ -141,7 +142,7 @@ def _section(data, name, source):
 
 def _required(section, key, section_name, source):
     if key not in section:
-        raise ParameterError(f"{source}: missing {section_name}.{key}")
+        raise ParameterError(f'{source}: missing {section_name}.{key}')
     value = section[key]
     if isinstance(value, str):
         # YAML reads 'nan' and '1e-3' without a dot as strings; accept numeric text.
@@ -149,7 +150,7 @@ def _required(section, key, section_name, source):
             value = float(value)
         except ValueError:
             raise ParameterError(
-                f"{source}: {section_name}.{key} must be a number, got {value!r}") from None
+                f'{source}: {section_name}.{key} must be a number, got {value!r}') from None
     return value
 
 
@@ -157,14 +158,14 @@ def _reject_unknown(section, known, section_name, source):
     unknown = sorted(set(section) - known)
     if unknown:
         raise ParameterError(
-            f"{source}: unknown field {section_name}.{unknown[0]} "
+            f'{source}: unknown field {section_name}.{unknown[0]} '
             f"(known: {', '.join(sorted(known))})")
 
 
-_YAML_NAMES = {"hub_inertia": "hub.inertia", "hub_radius": "hub.radius"}
+_YAML_NAMES = {'hub_inertia': 'hub.inertia', 'hub_radius': 'hub.radius'}
 
 
 def _yaml_name(message: str) -> str:
     """Name a parameter the way the YAML file spells it."""
-    first, _, rest = message.partition(" ")
+    first, _, rest = message.partition(' ')
     return f"{_YAML_NAMES.get(first, 'beam.' + first)} {rest}"

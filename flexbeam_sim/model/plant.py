@@ -8,12 +8,12 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 from flexbeam_sim.model.fd import FDState
-from flexbeam_sim.model.methods import DEFAULT_METHOD, compile_scene
+from flexbeam_sim.model.methods import compile_scene
+from flexbeam_sim.model.methods import DEFAULT_METHOD
 from flexbeam_sim.model.params import BeamParameters
 from flexbeam_sim.model.scene import Scene
+import numpy as np
 
 VALIDITY_LIMIT = 0.10   # |tip deflection| / L beyond which the linear model is not trusted
 
@@ -24,7 +24,7 @@ class Plant:
     def __init__(self, scene: Scene | BeamParameters, grid_points: int = 20, time_step: float = 1e-3,
                  method: str = DEFAULT_METHOD):
         if not (isinstance(time_step, (int, float)) and math.isfinite(time_step) and time_step > 0):
-            raise ValueError(f"time_step must be a positive number of seconds, got {time_step!r}")
+            raise ValueError(f'time_step must be a positive number of seconds, got {time_step!r}')
         if isinstance(scene, BeamParameters):
             scene = Scene.from_beam(scene)
         self.scene = scene
@@ -101,15 +101,15 @@ class Plant:
         deflection = self.model.deflection(self.state)
         x = np.concatenate([[0.0], grid.position, [1.0]]) * self.beam.length
         v = np.concatenate([[0.0], deflection, [grid.tip @ deflection]]) * self.beam.length
-        order = np.argsort(x, kind="stable")
+        order = np.argsort(x, kind='stable')
         return x[order], v[order]
 
     def validity(self) -> str | None:
         """None while the model can be trusted, else what is wrong."""
         if not (np.all(np.isfinite(self.state.v)) and math.isfinite(self.state.theta)):
-            return "state is not finite"
+            return 'state is not finite'
         ratio = abs(self.tip_deflection) / self.beam.length
         if ratio > VALIDITY_LIMIT:
-            return (f"tip deflection {ratio:.1%} of the beam length exceeds the "
-                    f"{VALIDITY_LIMIT:.0%} validity limit of the linear model")
+            return (f'tip deflection {ratio:.1%} of the beam length exceeds the '
+                    f'{VALIDITY_LIMIT:.0%} validity limit of the linear model')
         return None

@@ -8,9 +8,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-
 from flexbeam_sim.model.fd import FDState
+import numpy as np
 
 
 @dataclass(frozen=True)

@@ -21,28 +21,30 @@ flexure, velocity drive.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+from dataclasses import replace
 import math
-from dataclasses import dataclass, replace
 from pathlib import Path
 
+from flexbeam_sim.model.fd import Effects
+from flexbeam_sim.model.params import beam_from_mapping
+from flexbeam_sim.model.params import BeamParameters
+from flexbeam_sim.model.params import ParameterError
+from flexbeam_sim.paths import config_dir
 import yaml
 
-from flexbeam_sim.model.fd import Effects
-from flexbeam_sim.model.params import BeamParameters, ParameterError, beam_from_mapping
-from flexbeam_sim.paths import config_dir
+DEFAULT_SCENE = 'beam_thesis.yaml'
 
-DEFAULT_SCENE = "beam_thesis.yaml"
-
-DRIVES = ("velocity", "torque")
-EFFECTS = ("flexure", "rotary_inertia", "extension", "centrifugal_stiffening", "damping_ratio")
-_TOP = ("name", "description", "beam_file", "beam", "hub", "payload", "drive", "effects")
+DRIVES = ('velocity', 'torque')
+EFFECTS = ('flexure', 'rotary_inertia', 'extension', 'centrifugal_stiffening', 'damping_ratio')
+_TOP = ('name', 'description', 'beam_file', 'beam', 'hub', 'payload', 'drive', 'effects')
 
 
 @dataclass(frozen=True)
 class Scene:
     beam: BeamParameters
-    name: str = "thesis"
-    drive: str = "velocity"
+    name: str = 'thesis'
+    drive: str = 'velocity'
     flexure: bool = True
     rotary_inertia: bool = False
     extension: bool = False
@@ -50,10 +52,10 @@ class Scene:
     damping_ratio: float = 0.0
     payload_mass: float = 0.0       # kg
     payload_inertia: float = 0.0    # kg m^2
-    source: str = "<scene>"
+    source: str = '<scene>'
 
     @classmethod
-    def from_beam(cls, beam: BeamParameters, **effects) -> "Scene":
+    def from_beam(cls, beam: BeamParameters, **effects) -> 'Scene':
         return cls(beam=beam, **effects)
 
     def effects(self, first_frequency: float | None = None) -> Effects:
@@ -78,14 +80,14 @@ class Scene:
         return self.beam.rigid_inertia + self.payload_mass * arm ** 2 + self.payload_inertia
 
     def describe(self) -> str:
-        on = [name for name in ("rotary_inertia", "extension", "centrifugal_stiffening")
+        on = [name for name in ('rotary_inertia', 'extension', 'centrifugal_stiffening')
               if getattr(self, name)]
         if self.damping_ratio:
-            on.append(f"damping {self.damping_ratio:g}")
+            on.append(f'damping {self.damping_ratio:g}')
         if self.payload_mass or self.payload_inertia:
-            on.append(f"payload {self.payload_mass:g} kg")
-        body = "rigid arm" if not self.flexure else "flexure" + "".join(f" + {e}" for e in on)
-        return f"{self.name}: {body}, {self.drive}-driven hub"
+            on.append(f'payload {self.payload_mass:g} kg')
+        body = 'rigid arm' if not self.flexure else 'flexure' + ''.join(f' + {e}' for e in on)
+        return f'{self.name}: {body}, {self.drive}-driven hub'
 
 
 def resolve_scene(value) -> Path:
@@ -106,47 +108,47 @@ def load_scene(value) -> Scene:
     try:
         data = yaml.safe_load(path.read_text())
     except OSError as err:
-        raise ParameterError(f"{path}: cannot read scene file ({err.strerror})") from None
+        raise ParameterError(f'{path}: cannot read scene file ({err.strerror})') from None
     except yaml.YAMLError as err:
-        raise ParameterError(f"{path}: not valid YAML ({err})") from None
+        raise ParameterError(f'{path}: not valid YAML ({err})') from None
     if not isinstance(data, dict):
-        raise ParameterError(f"{path}: a scene is a mapping (see config/scenes/thesis.yaml)")
+        raise ParameterError(f'{path}: a scene is a mapping (see config/scenes/thesis.yaml)')
     source = str(path)
     unknown = sorted(set(data) - set(_TOP))
     if unknown:
         raise ParameterError(f"{source}: unknown field '{unknown[0]}' (known: {', '.join(_TOP)})")
     beam = _beam(data, path)
-    scene = Scene(beam=beam, name=str(data.get("name", path.stem)), source=source)
-    drive = data.get("drive", "velocity")
+    scene = Scene(beam=beam, name=str(data.get('name', path.stem)), source=source)
+    drive = data.get('drive', 'velocity')
     if drive not in DRIVES:
         raise ParameterError(f"{source}: drive must be one of {', '.join(DRIVES)}, got {drive!r}")
     scene = replace(scene, drive=drive)
-    scene = replace(scene, **_payload(data.get("payload"), source))
-    scene = replace(scene, **_effects(data.get("effects", {}), source))
+    scene = replace(scene, **_payload(data.get('payload'), source))
+    scene = replace(scene, **_effects(data.get('effects', {}), source))
     _check_combination(scene)
     return scene
 
 
 def _beam(data, path: Path) -> BeamParameters:
     source = str(path)
-    if "beam_file" in data:
-        if "beam" in data or "hub" in data:
-            raise ParameterError(f"{source}: give either beam_file or beam and hub sections, not both")
-        beam_path = (path.parent / str(data["beam_file"])).resolve()
+    if 'beam_file' in data:
+        if 'beam' in data or 'hub' in data:
+            raise ParameterError(f'{source}: give either beam_file or beam and hub sections, not both')
+        beam_path = (path.parent / str(data['beam_file'])).resolve()
         try:
             beam_data = yaml.safe_load(beam_path.read_text())
         except OSError as err:
-            raise ParameterError(f"{source}: beam_file {beam_path} cannot be read ({err.strerror})") from None
+            raise ParameterError(f'{source}: beam_file {beam_path} cannot be read ({err.strerror})') from None
         return beam_from_mapping(beam_data, str(beam_path))
-    return beam_from_mapping({"beam": data.get("beam"), "hub": data.get("hub")}, source)
+    return beam_from_mapping({'beam': data.get('beam'), 'hub': data.get('hub')}, source)
 
 
 def _number(value, field, source, *, minimum=0.0, below=None):
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ParameterError(f"{source}: {field} must be a number, got {value!r}")
+        raise ParameterError(f'{source}: {field} must be a number, got {value!r}')
     if not math.isfinite(value) or value < minimum or (below is not None and value >= below):
-        bound = f"in [{minimum:g}, {below:g})" if below is not None else f">= {minimum:g}"
-        raise ParameterError(f"{source}: {field} must be finite and {bound}, got {value!r}")
+        bound = f'in [{minimum:g}, {below:g})' if below is not None else f'>= {minimum:g}'
+        raise ParameterError(f'{source}: {field} must be finite and {bound}, got {value!r}')
     return float(value)
 
 
@@ -154,14 +156,14 @@ def _payload(payload, source) -> dict:
     if payload is None:
         return {}
     if not isinstance(payload, dict):
-        raise ParameterError(f"{source}: payload must be a mapping with mass and inertia")
-    unknown = sorted(set(payload) - {"mass", "inertia"})
+        raise ParameterError(f'{source}: payload must be a mapping with mass and inertia')
+    unknown = sorted(set(payload) - {'mass', 'inertia'})
     if unknown:
-        raise ParameterError(f"{source}: unknown field payload.{unknown[0]} (known: inertia, mass)")
-    if "mass" not in payload:
-        raise ParameterError(f"{source}: missing payload.mass")
-    return dict(payload_mass=_number(payload["mass"], "payload.mass", source),
-                payload_inertia=_number(payload.get("inertia", 0.0), "payload.inertia", source))
+        raise ParameterError(f'{source}: unknown field payload.{unknown[0]} (known: inertia, mass)')
+    if 'mass' not in payload:
+        raise ParameterError(f'{source}: missing payload.mass')
+    return dict(payload_mass=_number(payload['mass'], 'payload.mass', source),
+                payload_inertia=_number(payload.get('inertia', 0.0), 'payload.inertia', source))
 
 
 def _effects(effects, source) -> dict:
@@ -171,10 +173,10 @@ def _effects(effects, source) -> dict:
     for key, value in effects.items():
         if key not in EFFECTS:
             raise ParameterError(f"{source}: unknown effect effects.{key} (known: {', '.join(EFFECTS)})")
-        if key == "damping_ratio":
-            values[key] = _number(value, "effects.damping_ratio", source, below=1.0)
+        if key == 'damping_ratio':
+            values[key] = _number(value, 'effects.damping_ratio', source, below=1.0)
         elif not isinstance(value, bool):
-            raise ParameterError(f"{source}: effects.{key} must be true or false, got {value!r}")
+            raise ParameterError(f'{source}: effects.{key} must be true or false, got {value!r}')
         else:
             values[key] = value
     return values
@@ -183,15 +185,15 @@ def _effects(effects, source) -> dict:
 def _check_combination(scene: Scene) -> None:
     source = scene.source
     if not scene.flexure:
-        needs_beam = [e for e in ("rotary_inertia", "extension", "centrifugal_stiffening")
-                      if getattr(scene, e)] + (["damping_ratio"] if scene.damping_ratio else [])
+        needs_beam = [e for e in ('rotary_inertia', 'extension', 'centrifugal_stiffening')
+                      if getattr(scene, e)] + (['damping_ratio'] if scene.damping_ratio else [])
         if needs_beam:
-            raise ParameterError(f"{source}: effects.{needs_beam[0]} needs a flexible beam, "
-                                 "but effects.flexure is false")
-    if scene.drive == "torque" and scene.beam.hub_inertia == 0.0 and not scene.flexure:
+            raise ParameterError(f'{source}: effects.{needs_beam[0]} needs a flexible beam, '
+                                 'but effects.flexure is false')
+    if scene.drive == 'torque' and scene.beam.hub_inertia == 0.0 and not scene.flexure:
         # with no flexure the arm is one body; it still has the beam's inertia,
         # but a massless hub driving a rigid arm is almost certainly a typo
-        raise ParameterError(f"{source}: drive is torque but hub.inertia is 0 on a rigid arm")
+        raise ParameterError(f'{source}: drive is torque but hub.inertia is 0 on a rigid arm')
     if scene.extension and scene.rotary_inertia:
-        raise ParameterError(f"{source}: effects.extension with effects.rotary_inertia is not "
-                             "modelled (the coupled model is Bernoulli-Euler, SPEC §2)")
+        raise ParameterError(f'{source}: effects.extension with effects.rotary_inertia is not '
+                             'modelled (the coupled model is Bernoulli-Euler, SPEC §2)')

@@ -3,16 +3,18 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticStatus
+from diagnostic_msgs.msg import KeyValue
+from flexbeam_sim.sim.engine import HUB_JOINT
 from geometry_msgs.msg import Point
+import numpy as np
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import ColorRGBA, Float64
+from std_msgs.msg import ColorRGBA
+from std_msgs.msg import Float64
 from visualization_msgs.msg import Marker
-
-from flexbeam_sim.sim.engine import HUB_JOINT
 
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
 

@@ -1,7 +1,9 @@
 """Parameter descriptors shared by the nodes: a description and its range."""
 from __future__ import annotations
 
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rcl_interfaces.msg import FloatingPointRange
+from rcl_interfaces.msg import IntegerRange
+from rcl_interfaces.msg import ParameterDescriptor
 
 
 def describe(text, *, floating=None, integer=None, read_only=False, constraints=''):

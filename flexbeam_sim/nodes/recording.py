@@ -26,11 +26,12 @@ from __future__ import annotations
 
 import json
 
-from std_msgs.msg import Float64, String
+from flexbeam_sim.bag.writer import McapRecorder
+from flexbeam_sim.bag.writer import RecordingError
 from std_msgs.msg import Empty
+from std_msgs.msg import Float64
+from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
-
-from flexbeam_sim.bag.writer import McapRecorder, RecordingError
 
 __all__ = ['NodeRecording', 'RecordingError', 'COMMAND_TOPICS', 'REJECTED_TOPIC',
            'PARAMETERS_RECORD', 'TOPICS_RECORD']

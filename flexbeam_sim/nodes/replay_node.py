@@ -30,17 +30,25 @@ recording for ``--resimulate``): a message on stderr and exit status 1.
 from __future__ import annotations
 
 import argparse
+from dataclasses import dataclass
+from dataclasses import field
 import json
 import math
 import sys
 import time
-from dataclasses import dataclass, field
 
-from flexbeam_sim.bag.reader import BagError, message_class, open_bag
+from flexbeam_sim.bag.reader import BagError
+from flexbeam_sim.bag.reader import message_class
+from flexbeam_sim.bag.reader import open_bag
 from flexbeam_sim.model.plant import Plant
-from flexbeam_sim.sim.engine import (CommandRefused, Engine, Limits, check_torque, check_velocity,
-                     trajectory_profile)
-from flexbeam_sim.nodes.recording import PARAMETERS_RECORD, TOPICS_RECORD
+from flexbeam_sim.nodes.recording import PARAMETERS_RECORD
+from flexbeam_sim.nodes.recording import TOPICS_RECORD
+from flexbeam_sim.sim.engine import check_torque
+from flexbeam_sim.sim.engine import check_velocity
+from flexbeam_sim.sim.engine import CommandRefused
+from flexbeam_sim.sim.engine import Engine
+from flexbeam_sim.sim.engine import Limits
+from flexbeam_sim.sim.engine import trajectory_profile
 
 EXIT_ERROR = 1
 EXIT_DIFFERENT = 3
@@ -131,8 +139,9 @@ def _parameter_records(bag):
 
 
 def _build_plant(values, scene_path):
-    from flexbeam_sim.model.scene import load_scene
     from pathlib import Path
+
+    from flexbeam_sim.model.scene import load_scene
     if scene_path and Path(scene_path).exists():
         scene = load_scene(scene_path)
     else:
@@ -249,7 +258,9 @@ def replay(bag, options, ros_args) -> int:
 
     import signal
     import threading
+
     from rclpy.signals import SignalHandlerOptions
+
     # stop between publications on Ctrl-C / SIGTERM (rclpy's handler would
     # invalidate the context under a publish)
     rclpy.init(args=ros_args, signal_handler_options=SignalHandlerOptions.NO)

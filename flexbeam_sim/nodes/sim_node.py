@@ -56,36 +56,43 @@ closed (summary written) by ``destroy_node``, also after Ctrl-C / SIGTERM.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 import signal
 import sys
 import threading
 import time
-from pathlib import Path
 
-import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from flexbeam_sim.model.methods import FD_METHODS
+from flexbeam_sim.model.plant import Plant
+from flexbeam_sim.model.scene import DEFAULT_SCENE
+from flexbeam_sim.model.scene import load_scene
+from flexbeam_sim.nodes import messages
+from flexbeam_sim.nodes.parameters import describe as _describe
+from flexbeam_sim.planning import accuracy
+from flexbeam_sim.sim.engine import check_torque
+from flexbeam_sim.sim.engine import check_velocity
+from flexbeam_sim.sim.engine import CommandRefused
+from flexbeam_sim.sim.engine import Engine
+from flexbeam_sim.sim.engine import Limits
+from flexbeam_sim.sim.engine import trajectory_profile
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.clock import Clock, ClockType
+import rclpy
+from rclpy.clock import Clock
+from rclpy.clock import ClockType
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Empty, Float64
+from std_msgs.msg import Empty
+from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import Marker
-from diagnostic_msgs.msg import DiagnosticArray
-
-from flexbeam_sim.model.methods import FD_METHODS
-from flexbeam_sim.planning import accuracy
-from flexbeam_sim.model.scene import DEFAULT_SCENE, load_scene
-from flexbeam_sim.nodes.parameters import describe as _describe
-from flexbeam_sim.model.plant import Plant
-from flexbeam_sim.nodes import messages
-from flexbeam_sim.sim.engine import (CommandRefused, Engine, Limits, check_torque, check_velocity,
-                     trajectory_profile)
 
 BATCH_BUDGET = 0.02     # s of wall time per stepping batch: bounds command and service latency
 MAX_LAG = 0.5           # s of wall time behind the requested pace before the backlog is dropped
@@ -198,7 +205,8 @@ class SimNode(Node):
         self._achieved = 0.0
         self.recording = None
         if self._settings['record']:
-            from flexbeam_sim.nodes.recording import NodeRecording, RecordingError
+            from flexbeam_sim.nodes.recording import NodeRecording
+            from flexbeam_sim.nodes.recording import RecordingError
             try:
                 self.recording = NodeRecording(self, Path(self._settings['record']).expanduser())
             except RecordingError as err:
@@ -212,7 +220,7 @@ class SimNode(Node):
                                                        self._settings['accuracy_target']))
         self.get_logger().info(
             f"simulating {self._settings['scene']} with N = {plant.grid_points}, "
-            f"dt = {plant.time_step:g} s, method {plant.method}, "
+            f'dt = {plant.time_step:g} s, method {plant.method}, '
             f"real-time factor {self._settings['real_time_factor']:g}")
 
     # -- parameters ---------------------------------------------------------------

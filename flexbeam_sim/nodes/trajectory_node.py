@@ -38,26 +38,27 @@ import math
 import sys
 import time
 
-import rclpy
 from builtin_interfaces.msg import Duration
+from flexbeam_sim.model.methods import FD_METHODS
+from flexbeam_sim.model.params import ParameterError
+from flexbeam_sim.model.scene import DEFAULT_SCENE
+from flexbeam_sim.model.scene import load_scene
+from flexbeam_sim.nodes.parameters import describe
+from flexbeam_sim.planning import planner
+from flexbeam_sim.sim.engine import HUB_JOINT
 from rcl_interfaces.msg import Parameter as ParameterMsg
+import rclpy
 from rclpy.duration import Duration as Span
 from rclpy.exceptions import ParameterException
-
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.time import Time
 from std_msgs.msg import Float64
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
-
-from flexbeam_sim.planning import planner
-from flexbeam_sim.model.methods import FD_METHODS
-from flexbeam_sim.model.params import ParameterError
-from flexbeam_sim.model.scene import DEFAULT_SCENE, load_scene
-from flexbeam_sim.sim.engine import HUB_JOINT
-from flexbeam_sim.nodes.parameters import describe
+from trajectory_msgs.msg import JointTrajectory
+from trajectory_msgs.msg import JointTrajectoryPoint
 
 EXIT_OK, EXIT_FAILED, EXIT_REFUSED = 0, 1, 2
 TRANSPORTS = ('trajectory', 'stream')
@@ -70,7 +71,7 @@ def _read_only(text, **ranges):
 
 PARAMETERS = {
     'scene': (DEFAULT_SCENE, _read_only(
-        "Scene YAML the simulator runs (a path, or a file name in the package config/).")),
+        'Scene YAML the simulator runs (a path, or a file name in the package config/).')),
     'angle': (math.pi / 2, _read_only('Turn of the hub, rad (> 0).')),
     'final_time': (0.0, _read_only('Pulse length te, s; 0 = from rate, or from mode and k.')),
     'rate': (0.0, _read_only('Pulse rate, rad/s; 0 = angle / te.')),
@@ -90,10 +91,10 @@ PARAMETERS = {
     'dwell': (0.0, _read_only('Rest between copies, s.')),
     'start_delay': (0.0, _read_only('Start this long after sending, s on this node\'s clock; '
                                    '0 = at the simulator\'s next step.')),
-    'grid_points': (0, _read_only("Plan for a grid of N cells (its frequencies); 0 = ask the "
-                                 "simulator for its model, else the exact beam.", integer=(0, 2000))),
-    'simulator': ('sim', _read_only("Name of the simulator node whose scene, grid, step and method "
-                                    "the plan is made for (asked over its parameter services) when "
+    'grid_points': (0, _read_only('Plan for a grid of N cells (its frequencies); 0 = ask the '
+                                 'simulator for its model, else the exact beam.', integer=(0, 2000))),
+    'simulator': ('sim', _read_only('Name of the simulator node whose scene, grid, step and method '
+                                    'the plan is made for (asked over its parameter services) when '
                                     "grid_points is 0; '' = plan for the exact beam.")),
     'method': ('fd', _read_only("The simulator's finite-difference method, with grid_points.",
                                constraints='one of: ' + ', '.join(FD_METHODS))),

@@ -18,19 +18,22 @@ left in each of the first modes.  Plans the model cannot honour raise
 """
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from dataclasses import field
 from functools import lru_cache
-
-import numpy as np
-from scipy.optimize import brentq
+import math
 
 from flexbeam_sim.model import methods
-from flexbeam_sim.model.maneuvers import SmoothedPulse, VelocitySteps
+from flexbeam_sim.model.fd import Effects
+from flexbeam_sim.model.fd import scheme_frequency
+from flexbeam_sim.model.fd import SIMPLE_FLEXURE
+from flexbeam_sim.model.maneuvers import SmoothedPulse
+from flexbeam_sim.model.maneuvers import VelocitySteps
 from flexbeam_sim.model.modal import ModalBeam
-from flexbeam_sim.model.fd import SIMPLE_FLEXURE, Effects, scheme_frequency
 from flexbeam_sim.model.params import BeamParameters
 from flexbeam_sim.model.plant import VALIDITY_LIMIT
+import numpy as np
+from scipy.optimize import brentq
 
 SHAPES = ('rectangular', 'smoothed', 'zv', 'zvd')
 RESIDUAL_MODES = 4       # modes whose residual vibration a plan reports
@@ -68,11 +71,11 @@ class PlanningModel:
 
     def __post_init__(self):
         if self.grid_points and self.method not in methods.FD_METHODS:
-            raise PlanError(f"unknown method {self.method!r}; choose from {tuple(methods.FD_METHODS)}")
+            raise PlanError(f'unknown method {self.method!r}; choose from {tuple(methods.FD_METHODS)}')
         if self.grid_points < 0 or (self.grid_points and self.grid_points < 5):
-            raise PlanError(f"grid_points must be 0 (exact beam) or at least 5, got {self.grid_points}")
+            raise PlanError(f'grid_points must be 0 (exact beam) or at least 5, got {self.grid_points}')
         if not (math.isfinite(self.time_step) and self.time_step >= 0.0):
-            raise PlanError(f"time_step must be 0 or a positive number of seconds, got {self.time_step}")
+            raise PlanError(f'time_step must be 0 or a positive number of seconds, got {self.time_step}')
 
     @property
     def time_scale(self) -> float:
@@ -211,7 +214,7 @@ class Plan:
     grid_residual: tuple = ()     # m, as `residual` but in the simulator's grid and time scheme
                                   # (only when planned for a grid with its time step)
 
-    def residual_ratio(self, other: "Plan", mode: int = 1) -> float:
+    def residual_ratio(self, other: 'Plan', mode: int = 1) -> float:
         return self.residual[mode - 1] / other.residual[mode - 1]
 
     def describe(self) -> str:

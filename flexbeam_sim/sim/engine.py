@@ -22,14 +22,13 @@ Drive arbitration (the node's docstring repeats it for users):
 """
 from __future__ import annotations
 
-import math
 from bisect import bisect_right
 from dataclasses import dataclass
-
-import numpy as np
+import math
 
 from flexbeam_sim.model.fd import FDState
 from flexbeam_sim.model.plant import Plant
+import numpy as np
 
 VELOCITY, TORQUE, TRAJECTORY = 'velocity', 'torque', 'trajectory'
 HUB_JOINT = 'hub'

@@ -22,27 +22,29 @@ from __future__ import annotations
 
 import argparse
 import csv
-import shutil
+from dataclasses import dataclass
+from dataclasses import field
 import math
+from pathlib import Path
+import shutil
 import sys
 import time
-from dataclasses import dataclass, field
-from pathlib import Path
-
-import numpy as np
 
 from flexbeam_sim.model import methods
 from flexbeam_sim.model.fd import scheme_frequency
-from flexbeam_sim.model.maneuvers import SmoothedPulse, rectangular_pulse
-from flexbeam_sim.tools.thesis import ANGLE, ThesisCase
+from flexbeam_sim.model.maneuvers import rectangular_pulse
+from flexbeam_sim.model.maneuvers import SmoothedPulse
+from flexbeam_sim.tools.thesis import ANGLE
+from flexbeam_sim.tools.thesis import ThesisCase
+import numpy as np
 
-FD_NAMES = ("thesis", "fd", "fd-ghost")
+FD_NAMES = ('thesis', 'fd', 'fd-ghost')
 # Steps per te: dt = te / M.  The finest divides every coarser one, so the
 # reference evaluated at te / max(M) contains every run's time points.
 FULL = dict(grids=(10, 20, 40, 80), steps_per_te=(1250, 2500, 5000, 10000),
-            modal_terms={"rectangular": (2, 4, 8, 16), "smooth": (2, 4, 8, 16)})
+            modal_terms={'rectangular': (2, 4, 8, 16), 'smooth': (2, 4, 8, 16)})
 QUICK = dict(grids=(10, 20, 40), steps_per_te=(1250,),
-             modal_terms={"rectangular": (2, 4), "smooth": (2,)})
+             modal_terms={'rectangular': (2, 4), 'smooth': (2,)})
 MODAL_STEPS_PER_TE = 2500     # output spacing of the modal runs (te/2500, 2 ms)
 RECT_REFERENCE_TERMS = 60
 SMOOTH_REFERENCE_TERMS = 24
@@ -102,29 +104,29 @@ class Row:
 
     @property
     def label(self) -> str:
-        if self.method == "modal":
-            return f"modal n={self.modal_terms}"
-        return f"{self.method} N={self.grid_points} dt=te/{self.steps_per_te}"
+        if self.method == 'modal':
+            return f'modal n={self.modal_terms}'
+        return f'{self.method} N={self.grid_points} dt=te/{self.steps_per_te}'
 
 
 def build_maneuvers(case, finest: int, log) -> list[Maneuver]:
     te, ts = case.final_time, case.time_scale
     coarse = te / 1250.0
-    rect = Maneuver("rectangular", rectangular_pulse(case.rate, te), 1.2 * te, case.rate, (0.0, te))
+    rect = Maneuver('rectangular', rectangular_pulse(case.rate, te), 1.2 * te, case.rate, (0.0, te))
     smooth_end = round(SMOOTH_SECONDS / ts / coarse) * coarse
     smooth_profile = SmoothedPulse(ANGLE, te, RAMP_SECONDS / ts)
-    smooth = Maneuver("smooth", smooth_profile, smooth_end, smooth_profile.rate, ())
+    smooth = Maneuver('smooth', smooth_profile, smooth_end, smooth_profile.rate, ())
     for m in (rect, smooth):
         start = time.perf_counter()
         # the modal solution propagates steady stretches in closed form and
         # integrates only the ramps, so many terms stay cheap
-        terms = RECT_REFERENCE_TERMS if m.name == "rectangular" else SMOOTH_REFERENCE_TERMS
-        sol = methods.simulate(case.beam, m.profile, m.end_time, "modal",
+        terms = RECT_REFERENCE_TERMS if m.name == 'rectangular' else SMOOTH_REFERENCE_TERMS
+        sol = methods.simulate(case.beam, m.profile, m.end_time, 'modal',
                                time_step=te / finest, n_modes=terms, residual_modes=1)
         ref = Reference(sol.t, sol.tip_deflection, sol.hub_torque, float(sol.residual[0]), 0.0, terms)
         ref.wall = time.perf_counter() - start
         m.reference, m.ref_steps_per_te = ref, finest
-        log(f"reference {m.name}: {ref.terms} modes, {len(ref.t)} times, {ref.wall:.1f} s wall")
+        log(f'reference {m.name}: {ref.terms} modes, {len(ref.t)} times, {ref.wall:.1f} s wall')
     return [rect, smooth]
 
 
@@ -132,7 +134,7 @@ def build_maneuvers(case, finest: int, log) -> list[Maneuver]:
 def _reference_at(m: Maneuver, steps_per_te: int, count: int):
     stride = m.ref_steps_per_te // steps_per_te
     if stride * steps_per_te != m.ref_steps_per_te:
-        raise ValueError(f"te/{steps_per_te} is not a multiple of the reference spacing")
+        raise ValueError(f'te/{steps_per_te} is not a multiple of the reference spacing')
     ref = m.reference
     sl = slice(0, (count - 1) * stride + 1, stride)
     return ref.t[sl], ref.tip[sl], ref.torque[sl]
@@ -155,8 +157,8 @@ def measure(case, m: Maneuver, method: str, *, grid_points=None, modal_terms=Non
     dt = te / steps_per_te
     w1 = case.modes.frequency[0]
     start = time.perf_counter()
-    if method == "modal":
-        sol = methods.simulate(case.beam, m.profile, m.end_time, "modal", time_step=dt,
+    if method == 'modal':
+        sol = methods.simulate(case.beam, m.profile, m.end_time, 'modal', time_step=dt,
                                n_modes=modal_terms, residual_modes=1)
     else:
         sol = methods.simulate(case.beam, m.profile, m.end_time, method, grid_points=grid_points,
@@ -164,9 +166,9 @@ def measure(case, m: Maneuver, method: str, *, grid_points=None, modal_terms=Non
     wall = time.perf_counter() - start
     t_ref, tip_ref, torque_ref = _reference_at(m, steps_per_te, len(sol.t))
     if len(t_ref) != len(sol.t) or np.max(np.abs(t_ref - sol.t)) > 1e-6 * dt:
-        raise RuntimeError("reference and solution times do not match")
+        raise RuntimeError('reference and solution times do not match')
     tip_max, tip_rms = methods.relative_error(sol.tip_deflection, tip_ref)
-    if method == "modal":
+    if method == 'modal':
         freq_space = freq_spacetime = 0.0
     else:
         w_grid = float(methods.fd_modes(sol.model, 1)[0][0])
@@ -181,23 +183,23 @@ def measure(case, m: Maneuver, method: str, *, grid_points=None, modal_terms=Non
 
 # -- the sweep -------------------------------------------------------------------
 def sweep(case, plan: dict, log) -> tuple[list[Row], list[Maneuver]]:
-    finest = max(plan["steps_per_te"] + (MODAL_STEPS_PER_TE,))
+    finest = max(plan['steps_per_te'] + (MODAL_STEPS_PER_TE,))
     maneuvers = build_maneuvers(case, finest, log)
     cases = []
     for m in maneuvers:
         for name in FD_NAMES:
-            for n in plan["grids"]:
-                for steps in plan["steps_per_te"]:
+            for n in plan['grids']:
+                for steps in plan['steps_per_te']:
                     cases.append((m, name, dict(grid_points=n, steps_per_te=steps)))
-        for terms in plan["modal_terms"][m.name]:
-            cases.append((m, "modal", dict(modal_terms=terms, steps_per_te=MODAL_STEPS_PER_TE)))
+        for terms in plan['modal_terms'][m.name]:
+            cases.append((m, 'modal', dict(modal_terms=terms, steps_per_te=MODAL_STEPS_PER_TE)))
     rows = []
     for i, (m, name, kw) in enumerate(cases, 1):
         row = measure(case, m, name, **kw)
         rows.append(row)
-        log(f"[{i:3d}/{len(cases)}] {m.name:11s} {row.label:28s} tip rms {row.tip_rms:8.2e}  "
-            f"max {row.tip_max:8.2e}  {row.rtf:8.1f}x real time")
-    for name in ("rectangular", "smooth"):
+        log(f'[{i:3d}/{len(cases)}] {m.name:11s} {row.label:28s} tip rms {row.tip_rms:8.2e}  '
+            f'max {row.tip_max:8.2e}  {row.rtf:8.1f}x real time')
+    for name in ('rectangular', 'smooth'):
         mark_pareto([r for r in rows if r.maneuver == name])
     return rows, maneuvers
 
@@ -212,106 +214,106 @@ def mark_pareto(rows: list[Row]) -> None:
 
 def goal_lines(rows: list[Row]) -> list[str]:
     lines = []
-    for maneuver in ("rectangular", "smooth"):
-        for method in (*FD_NAMES, "modal"):
+    for maneuver in ('rectangular', 'smooth'):
+        for method in (*FD_NAMES, 'modal'):
             ok = [r for r in rows if r.maneuver == maneuver and r.method == method
                   and r.tip_rms <= GOAL_ERROR]
             if not ok:
                 best = min((r for r in rows if r.maneuver == maneuver and r.method == method),
                            key=lambda r: r.tip_rms, default=None)
-                tail = f"; best RMS {best.tip_rms:.2%} ({best.label}, {best.rtf:.0f}x)" if best else ""
-                lines.append(f"{maneuver:11s} {method:9s}: no configuration within 1 % RMS{tail}")
+                tail = f'; best RMS {best.tip_rms:.2%} ({best.label}, {best.rtf:.0f}x)' if best else ''
+                lines.append(f'{maneuver:11s} {method:9s}: no configuration within 1 % RMS{tail}')
                 continue
             r = max(ok, key=lambda r: r.rtf)
-            verdict = "meets" if r.rtf >= GOAL_RTF else "misses"
-            lines.append(f"{maneuver:11s} {method:9s}: {r.label} gives {r.tip_rms:.2%} RMS "
-                         f"({r.tip_max:.2%} max) at {r.rtf:.0f}x real time -> {verdict} 1 % at 100x")
+            verdict = 'meets' if r.rtf >= GOAL_RTF else 'misses'
+            lines.append(f'{maneuver:11s} {method:9s}: {r.label} gives {r.tip_rms:.2%} RMS '
+                         f'({r.tip_max:.2%} max) at {r.rtf:.0f}x real time -> {verdict} 1 % at 100x')
     return lines
 
 
 # -- outputs ---------------------------------------------------------------------
-CSV_FIELDS = ("maneuver", "method", "grid_points", "modal_terms", "steps_per_te", "dt_ms",
-              "tip_max_rel", "tip_rms_rel", "f1_rel_error_space", "f1_rel_error_space_time",
-              "residual1_error_rel", "torque_rms_rel", "wall_s", "simulated_s",
-              "wall_s_per_simulated_s", "real_time_factor", "pareto")
+CSV_FIELDS = ('maneuver', 'method', 'grid_points', 'modal_terms', 'steps_per_te', 'dt_ms',
+              'tip_max_rel', 'tip_rms_rel', 'f1_rel_error_space', 'f1_rel_error_space_time',
+              'residual1_error_rel', 'torque_rms_rel', 'wall_s', 'simulated_s',
+              'wall_s_per_simulated_s', 'real_time_factor', 'pareto')
 
 
 def write_csv(rows, path: Path) -> None:
-    with open(path, "w", newline="") as f:
+    with open(path, 'w', newline='') as f:
         w = csv.writer(f)
         w.writerow(CSV_FIELDS)
         for r in rows:
-            w.writerow([r.maneuver, r.method, r.grid_points or "", r.modal_terms or "", r.steps_per_te,
-                        f"{r.dt_ms:.4f}", f"{r.tip_max:.4e}", f"{r.tip_rms:.4e}", f"{r.freq_space:.4e}",
-                        f"{r.freq_spacetime:.4e}", f"{r.residual_error:.4e}", f"{r.torque_rms:.4e}",
-                        f"{r.wall:.4f}", f"{r.simulated_s:.4f}", f"{r.wall_per_s:.4e}",
-                        f"{r.rtf:.2f}", int(r.pareto)])
+            w.writerow([r.maneuver, r.method, r.grid_points or '', r.modal_terms or '', r.steps_per_te,
+                        f'{r.dt_ms:.4f}', f'{r.tip_max:.4e}', f'{r.tip_rms:.4e}', f'{r.freq_space:.4e}',
+                        f'{r.freq_spacetime:.4e}', f'{r.residual_error:.4e}', f'{r.torque_rms:.4e}',
+                        f'{r.wall:.4f}', f'{r.simulated_s:.4f}', f'{r.wall_per_s:.4e}',
+                        f'{r.rtf:.2f}', int(r.pareto)])
 
 
 def write_markdown(case, rows, maneuvers_info, goals, path: Path, plan_name: str) -> None:
     te_s = case.final_time * case.time_scale
-    out = ["# Accuracy against cost", "",
-           f"Generated by `python -m flexbeam_sim.tools.study` ({plan_name} sweep). Thesis beam, "
-           f"f1 = {case.modes.frequency[0] / case.time_scale / (2 * math.pi):.4f} Hz, "
-           f"te = {te_s:.4f} s, 90 degrees.", "",
-           "## How to read", "",
-           "Each row is one run of `methods.simulate` compared with the exact solution at the same "
-           "times. *Exact* is the modal series: "
-           f"{RECT_REFERENCE_TERMS} terms in closed form for the rectangular pulse, "
-           f"{SMOOTH_REFERENCE_TERMS} terms for the smooth pulse (ramps integrated with DOP853 at "
-           "rtol 1e-10, plateau and rest propagated in closed form, by `modal.integrate`). "
-           "**tip max / tip RMS**: largest and RMS difference of the tip deflection over the whole "
+    out = ['# Accuracy against cost', '',
+           f'Generated by `python -m flexbeam_sim.tools.study` ({plan_name} sweep). Thesis beam, '
+           f'f1 = {case.modes.frequency[0] / case.time_scale / (2 * math.pi):.4f} Hz, '
+           f'te = {te_s:.4f} s, 90 degrees.', '',
+           '## How to read', '',
+           'Each row is one run of `methods.simulate` compared with the exact solution at the same '
+           'times. *Exact* is the modal series: '
+           f'{RECT_REFERENCE_TERMS} terms in closed form for the rectangular pulse, '
+           f'{SMOOTH_REFERENCE_TERMS} terms for the smooth pulse (ramps integrated with DOP853 at '
+           'rtol 1e-10, plateau and rest propagated in closed form, by `modal.integrate`). '
+           '**tip max / tip RMS**: largest and RMS difference of the tip deflection over the whole '
            "run, relative to the exact peak. **f1 (space)**: relative error of the grid's first "
-           "natural frequency (generalised eigenproblem of the discrete beam); **f1 (space+time)**: "
-           "the frequency at which the time scheme rings that mode at this dt, "
-           "cos(W dt) = (1 - (1/2 - beta) w^2 dt^2) / (1 + beta w^2 dt^2); the modal solution has "
-           "exact frequencies (0). **residual**: |A1 - A1_exact| of the first-mode amplitude "
+           'natural frequency (generalised eigenproblem of the discrete beam); **f1 (space+time)**: '
+           'the frequency at which the time scheme rings that mode at this dt, '
+           'cos(W dt) = (1 - (1/2 - beta) w^2 dt^2) / (1 + beta w^2 dt^2); the modal solution has '
+           'exact frequencies (0). **residual**: |A1 - A1_exact| of the first-mode amplitude '
            "sqrt(q^2 + (q'/w1)^2) at the end of the run (hub at rest), divided by the residual a "
            "non-cancelling pulse would leave, 2 a1 rate / w1 (the rectangular pulse's te cancels "
-           "the first mode exactly, so there A1_exact = 0). **torque RMS**: RMS hub-torque "
-           "difference relative to the exact peak, leaving out the samples within two steps of a "
+           'the first mode exactly, so there A1_exact = 0). **torque RMS**: RMS hub-torque '
+           'difference relative to the exact peak, leaving out the samples within two steps of a '
            "rate jump (the rectangular pulse's one-step impulses at t = 0 and te) and the last "
            "level (undefined); the modal runs' torque is the smooth part. On the rectangular pulse the torque reference itself is not converged (the modal torque series converges slowly after a rate jump: 16 terms still differ from 60 by about 10 % RMS), so those torque errors are dominated by the reference and read only as an upper bound; the smooth pulse's torque errors are meaningful. **cost**: wall time of "
-           "the `simulate` call (compile, stepping, outputs, residual projection; one run, "
-           "perf_counter, a shared 2-core machine, so +-30 %) per simulated second, and the "
-           "real-time factor RTF = simulated s / wall s. FD runs step at dt = te/M; modal runs "
-           f"are evaluated at te/{MODAL_STEPS_PER_TE} (cost of the modal method on the smooth "
-           "pulse is its adaptive ODE integrator, limited to a quarter period of its highest mode). "
-           "**P** marks the Pareto-optimal configurations in (wall time per simulated s, RMS tip "
-           "error): nothing is both cheaper and more accurate.", ""]
-    out += ["## The goal: 1 % RMS tip error at 100x real time", "",
-            "Best real-time factor among configurations within 1 % RMS tip error:", "", "```"]
-    out += goals + ["```", ""]
+           'the `simulate` call (compile, stepping, outputs, residual projection; one run, '
+           'perf_counter, a shared 2-core machine, so +-30 %) per simulated second, and the '
+           'real-time factor RTF = simulated s / wall s. FD runs step at dt = te/M; modal runs '
+           f'are evaluated at te/{MODAL_STEPS_PER_TE} (cost of the modal method on the smooth '
+           'pulse is its adaptive ODE integrator, limited to a quarter period of its highest mode). '
+           '**P** marks the Pareto-optimal configurations in (wall time per simulated s, RMS tip '
+           'error): nothing is both cheaper and more accurate.', '']
+    out += ['## The goal: 1 % RMS tip error at 100x real time', '',
+            'Best real-time factor among configurations within 1 % RMS tip error:', '', '```']
+    out += goals + ['```', '']
     for m in maneuvers_info:
         sub = [r for r in rows if r.maneuver == m.name]
         front = sorted((r for r in sub if r.pareto), key=lambda r: r.wall_per_s)
-        out += [f"## {m.name} pulse ({m.end_time * case.time_scale:.3f} s simulated; reference "
-                f"{m.reference.terms} modes, {m.reference.wall:.1f} s wall)", "",
-                "Pareto front (cheapest first): " + "; ".join(
-                    f"{r.label} ({r.tip_rms:.2%}, {r.rtf:.0f}x)" for r in front), "",
-                "| method | N / n | dt (ms) | tip max | tip RMS | f1 (space) | f1 (space+time) | "
-                "residual | torque RMS | wall ms / sim s | RTF | P |",
-                "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+        out += [f'## {m.name} pulse ({m.end_time * case.time_scale:.3f} s simulated; reference '
+                f'{m.reference.terms} modes, {m.reference.wall:.1f} s wall)', '',
+                'Pareto front (cheapest first): ' + '; '.join(
+                    f'{r.label} ({r.tip_rms:.2%}, {r.rtf:.0f}x)' for r in front), '',
+                '| method | N / n | dt (ms) | tip max | tip RMS | f1 (space) | f1 (space+time) | '
+                'residual | torque RMS | wall ms / sim s | RTF | P |',
+                '|---|---|---|---|---|---|---|---|---|---|---|---|']
         for r in sub:
-            size = f"n={r.modal_terms}" if r.method == "modal" else f"N={r.grid_points}"
-            out.append(f"| {r.method} | {size} | {r.dt_ms:.3f} | {r.tip_max:.2e} | {r.tip_rms:.2e} | "
-                       f"{r.freq_space:+.2e} | {r.freq_spacetime:+.2e} | {r.residual_error:.2e} | "
-                       f"{r.torque_rms:.2e} | {r.wall_per_s * 1e3:.1f} | {r.rtf:.1f} | "
+            size = f'n={r.modal_terms}' if r.method == 'modal' else f'N={r.grid_points}'
+            out.append(f'| {r.method} | {size} | {r.dt_ms:.3f} | {r.tip_max:.2e} | {r.tip_rms:.2e} | '
+                       f'{r.freq_space:+.2e} | {r.freq_spacetime:+.2e} | {r.residual_error:.2e} | '
+                       f'{r.torque_rms:.2e} | {r.wall_per_s * 1e3:.1f} | {r.rtf:.1f} | '
                        f"{'P' if r.pareto else ''} |")
-        out.append("")
-    path.write_text("\n".join(out))
+        out.append('')
+    path.write_text('\n'.join(out))
 
 
 def plot(rows, path: Path) -> None:
     import matplotlib
-    matplotlib.use("Agg")
+    matplotlib.use('Agg')
     import matplotlib.pyplot as plt
 
-    style = {"thesis": ("o", "tab:red"), "fd": ("s", "tab:blue"), "fd-ghost": ("^", "tab:green"),
-             "modal": ("D", "tab:purple")}
+    style = {'thesis': ('o', 'tab:red'), 'fd': ('s', 'tab:blue'), 'fd-ghost': ('^', 'tab:green'),
+             'modal': ('D', 'tab:purple')}
     fig, axes = plt.subplots(1, 2, figsize=(12, 5), sharey=True)
     floor = 1e-9
-    for ax, name in zip(axes, ("rectangular", "smooth")):
+    for ax, name in zip(axes, ('rectangular', 'smooth')):
         sub = [r for r in rows if r.maneuver == name]
         for method, (marker, colour) in style.items():
             pts = [r for r in sub if r.method == method]
@@ -325,23 +327,23 @@ def plot(rows, path: Path) -> None:
                 if xs:
                     xs.append(r.rtf), ys.append(ys[-1])
                 xs.append(r.rtf), ys.append(max(r.tip_rms, floor))
-            ax.plot(xs, ys, color="k", lw=1, ls="--", label="Pareto front", zorder=0)
-        ax.axhline(GOAL_ERROR, color="grey", lw=0.8, ls=":")
-        ax.axvline(GOAL_RTF, color="grey", lw=0.8, ls=":")
-        ax.scatter([GOAL_RTF], [GOAL_ERROR], marker="*", s=150, color="gold", edgecolor="k",
-                   zorder=5, label="goal: 1 % at 100x")
-        ax.set(xscale="log", yscale="log", xlabel="real-time factor (simulated s / wall s)",
-               title=f"{name} pulse")
-        ax.grid(True, which="both", alpha=0.25)
-    axes[0].set_ylabel("RMS tip-deflection error / exact peak")
-    axes[1].legend(fontsize=8, loc="lower left")
-    fig.suptitle("flexbeam_sim: accuracy against cost (right and down is better)")
+            ax.plot(xs, ys, color='k', lw=1, ls='--', label='Pareto front', zorder=0)
+        ax.axhline(GOAL_ERROR, color='grey', lw=0.8, ls=':')
+        ax.axvline(GOAL_RTF, color='grey', lw=0.8, ls=':')
+        ax.scatter([GOAL_RTF], [GOAL_ERROR], marker='*', s=150, color='gold', edgecolor='k',
+                   zorder=5, label='goal: 1 % at 100x')
+        ax.set(xscale='log', yscale='log', xlabel='real-time factor (simulated s / wall s)',
+               title=f'{name} pulse')
+        ax.grid(True, which='both', alpha=0.25)
+    axes[0].set_ylabel('RMS tip-deflection error / exact peak')
+    axes[1].legend(fontsize=8, loc='lower left')
+    fig.suptitle('flexbeam_sim: accuracy against cost (right and down is better)')
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
 
-def run(out_dir: Path, plan: dict | None = None, plan_name: str = "full", log=None) -> list[Row]:
+def run(out_dir: Path, plan: dict | None = None, plan_name: str = 'full', log=None) -> list[Row]:
     if log is None:
         def log(msg):
             print(msg, file=sys.stderr, flush=True)
@@ -351,32 +353,32 @@ def run(out_dir: Path, plan: dict | None = None, plan_name: str = "full", log=No
     started = time.perf_counter()
     rows, info = sweep(case, plan, log)
     goals = goal_lines(rows)
-    write_csv(rows, out_dir / "accuracy_cost.csv")
-    write_markdown(case, rows, info, goals, out_dir / "accuracy_cost.md", plan_name)
-    plot(rows, out_dir / "accuracy_cost.png")
-    print("1 % RMS tip error at 100x real time, best real-time factor per method:")
+    write_csv(rows, out_dir / 'accuracy_cost.csv')
+    write_markdown(case, rows, info, goals, out_dir / 'accuracy_cost.md', plan_name)
+    plot(rows, out_dir / 'accuracy_cost.png')
+    print('1 % RMS tip error at 100x real time, best real-time factor per method:')
     for line in goals:
-        print("  " + line)
-    for suffix in ("md", "csv", "png"):
+        print('  ' + line)
+    for suffix in ('md', 'csv', 'png'):
         print(f"wrote {out_dir / ('accuracy_cost.' + suffix)}")
-    log(f"study took {time.perf_counter() - started:.1f} s")
+    log(f'study took {time.perf_counter() - started:.1f} s')
     return rows
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=Path("docs/study"), help="output folder")
-    parser.add_argument("--quick", action="store_true", help="a tiny sweep (seconds), for tests")
-    parser.add_argument("--cost-model", type=Path, default=None,
+    parser.add_argument('--out', type=Path, default=Path('docs/study'), help='output folder')
+    parser.add_argument('--quick', action='store_true', help='a tiny sweep (seconds), for tests')
+    parser.add_argument('--cost-model', type=Path, default=None,
                         help="also install the table as the simulator's cost model "
-                             "(config/accuracy_cost.csv, read by its accuracy_target)")
+                             '(config/accuracy_cost.csv, read by its accuracy_target)')
     args = parser.parse_args(argv)
-    run(args.out, QUICK if args.quick else FULL, "quick" if args.quick else "full")
+    run(args.out, QUICK if args.quick else FULL, 'quick' if args.quick else 'full')
     if args.cost_model:
-        shutil.copyfile(args.out / "accuracy_cost.csv", args.cost_model)
-        print(f"wrote {args.cost_model}")
+        shutil.copyfile(args.out / 'accuracy_cost.csv', args.cost_model)
+        print(f'wrote {args.cost_model}')
     return 0
 
 
-if __name__ == "__main__":
+if __name__ == '__main__':
     sys.exit(main())
