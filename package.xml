@@ -29,8 +29,15 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
 
-  <!-- mcap (writing recordings) comes from PyPI: rosdep key python3-mcap where available -->
+  <!-- The mcap library writes and reads the recordings; it comes from PyPI
+       (pip install mcap) where rosdep has no key for it. -->
+  <exec_depend>python3-mcap</exec_depend>
+
   <test_depend>python3-pytest</test_depend>
+  <test_depend>ament_flake8</test_depend>
+  <test_depend>ament_pep257</test_depend>
+  <!-- An MCAP reader independent of ours; from PyPI (pip install rosbags). -->
+  <test_depend>python3-rosbags</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

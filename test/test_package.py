@@ -21,11 +21,6 @@ EXECUTABLES = {
     'thesis': 'flexbeam_sim.tools.thesis:main',
     'study': 'flexbeam_sim.tools.study:main',
 }
-EXEC_DEPENDS = {
-    'rclpy', 'std_msgs', 'sensor_msgs', 'trajectory_msgs', 'visualization_msgs',
-    'rosgraph_msgs', 'diagnostic_msgs', 'builtin_interfaces', 'python3-numpy',
-    'python3-scipy', 'python3-yaml', 'python3-matplotlib',
-}
 
 
 def run_colcon(tmp, *args, timeout=120):
@@ -47,8 +42,12 @@ def test_package_xml_is_valid_ament_python():
     assert package.package_format == 3
     assert package.get_build_type() == 'ament_python'
     assert [lic for lic in package.licenses] == ['Apache-2.0']
-    assert EXEC_DEPENDS <= {d.name for d in package.exec_depends}
     assert 'python3-pytest' in {d.name for d in package.test_depends}
+
+
+def test_the_declared_license_ships_with_the_package():
+    text = (REPO / 'LICENSE').read_text()
+    assert 'Apache License' in text and 'Version 2.0' in text
 
 
 def test_setup_cfg_puts_scripts_where_ros2_run_looks():

@@ -1,0 +1,133 @@
+"""Every import the package makes is declared in package.xml, and the core stays ROS-free.
+
+The imports are read from the source (every `import` statement, nested ones
+included), so a module that only a rarely used code path imports cannot
+slip past as a hand-kept list would let it.
+"""
+import ast
+import importlib.metadata
+from pathlib import Path
+import subprocess
+import sys
+
+from catkin_pkg.package import parse_package
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+PACKAGE = REPO / 'flexbeam_sim'
+# The layers below the nodes: no ROS client library, no message packages.
+ROS_FREE_LAYERS = ('model', 'sim', 'planning')
+# rosdep keys of the Python libraries that are not ROS packages.
+ROSDEP_KEYS = {
+    'numpy': 'python3-numpy',
+    'scipy': 'python3-scipy',
+    'yaml': 'python3-yaml',
+    'matplotlib': 'python3-matplotlib',
+    'mcap': 'python3-mcap',
+}
+# Imported only by optional tools, inside the function that needs them, with
+# an install hint when missing; not run-time dependencies of the nodes.
+OPTIONAL = {
+    'mujoco': 'benchmarks.peers (.ci/requirements-peers.txt)',
+    'exudyn': 'benchmarks.peers (.ci/requirements-peers.txt)',
+    'dask': 'sweeps on a Dask cluster (--scheduler)',
+    'distributed': 'sweeps on a Dask cluster (--scheduler)',
+}
+
+
+def imported_modules(path):
+    """Return the top-level names of the absolute imports in one file."""
+    tree = ast.parse(path.read_text(), filename=str(path))
+    names = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names.update(alias.name.split('.')[0] for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            names.add(node.module.split('.')[0])
+    return names
+
+
+def source_files(folder=PACKAGE):
+    return sorted(folder.rglob('*.py'))
+
+
+def ros_package_of(module):
+    """Return the ROS package a module comes from, or None for a plain Python library."""
+    for dist in importlib.metadata.packages_distributions().get(module, []):
+        if dist.startswith('ros-'):
+            return module
+    return None
+
+
+def declared_dependencies():
+    package = parse_package(str(REPO))
+    return {d.name for d in package.exec_depends + package.build_export_depends
+            + package.run_depends}
+
+
+def test_every_import_is_stdlib_the_package_or_declared():
+    declared = declared_dependencies()
+    missing = []
+    for path in source_files():
+        for module in imported_modules(path):
+            if module in sys.stdlib_module_names or module == 'flexbeam_sim':
+                continue
+            if module in OPTIONAL:
+                continue
+            key = ROSDEP_KEYS.get(module) or ros_package_of(module)
+            if key is None:
+                missing.append(f'{path.relative_to(REPO)}: {module} has no rosdep key in this test')
+            elif key not in declared:
+                missing.append(f'{path.relative_to(REPO)}: {module} ({key}) not in package.xml')
+    assert not missing, '\n'.join(missing)
+
+
+def test_the_launch_files_dependencies_are_declared():
+    declared = declared_dependencies()
+    for path in sorted((REPO / 'launch').glob('*.py')):
+        for module in imported_modules(path) - set(sys.stdlib_module_names):
+            if module != 'flexbeam_sim':
+                assert module in declared, f'{path.name} imports {module}, not in package.xml'
+
+
+def test_the_optional_imports_are_made_inside_functions():
+    # A module-level import of an optional library would make the package fail
+    # to import where it is not installed.
+    for path in source_files():
+        tree = ast.parse(path.read_text())
+        for node in tree.body:
+            names = []
+            if isinstance(node, ast.Import):
+                names = [a.name.split('.')[0] for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.module:
+                names = [node.module.split('.')[0]]
+            for name in names:
+                assert name not in OPTIONAL, f'{path.relative_to(REPO)} imports {name} at top level'
+
+
+@pytest.mark.parametrize('layer', ROS_FREE_LAYERS)
+def test_the_core_layers_import_no_ros(layer):
+    offenders = []
+    for path in source_files(PACKAGE / layer):
+        for module in imported_modules(path):
+            if ros_package_of(module):
+                offenders.append(f'{path.relative_to(REPO)} imports {module}')
+    assert not offenders, '\n'.join(offenders)
+
+
+def test_importing_the_core_layers_loads_no_ros():
+    # The static check above misses an import made by a third module the core
+    # imports; load every core module in a fresh interpreter and look.
+    modules = [
+        '.'.join(path.relative_to(REPO).with_suffix('').parts)
+        for layer in ROS_FREE_LAYERS for path in source_files(PACKAGE / layer)]
+    code = (
+        'import importlib, sys\n'
+        f'for name in {modules!r}:\n'
+        '    importlib.import_module(name)\n'
+        "print(sorted(m for m in sys.modules if m.split('.')[0] in "
+        "{'rclpy', 'rosidl_parser', 'rosidl_runtime_py', 'std_msgs', 'builtin_interfaces'}))\n")
+    result = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                            cwd=REPO, timeout=120)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip() == '[]'
