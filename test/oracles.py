@@ -1,4 +1,5 @@
-"""Independent physics oracles for the flexbeam_sim tests.
+"""
+Independent physics oracles for the flexbeam_sim tests.
 
 Nothing here imports flexbeam_sim: these functions are the reference that
 the finite-difference model is checked against (issue 6).  Every function
@@ -43,7 +44,8 @@ __all__ = [
 # ---------------------------------------------------------------------------
 
 def _scan_roots(f, lo, step, n, hi_max, refine=brentq):
-    """First n roots of f on (lo, hi_max) by a sign-change scan + brentq.
+    """
+    First n roots of f on (lo, hi_max) by a sign-change scan + brentq.
 
     f must be vectorised over a numpy array.  The scan step must be small
     compared with the root spacing (callers scan in a wavenumber variable,
@@ -104,9 +106,12 @@ def _rayleigh_wab(s, b):
 
 
 def _rayleigh_matrix(s, b):
-    """The full 4x4 boundary matrix on (C1..C4), every column divided by
-    cosh(a) where it carries cosh/sinh (so it never overflows) and rows
-    scaled by powers of a, b to keep entries O(1)."""
+    """
+    Build the full 4x4 boundary matrix on (C1..C4).
+
+    Every column is divided by cosh(a) where it carries cosh/sinh (so it never
+    overflows) and rows are scaled by powers of a, b to keep entries O(1).
+    """
     w, a, b = _rayleigh_wab(s, b)
     w2 = w ** 2
     t = np.tanh(a)
@@ -127,10 +132,12 @@ def _rayleigh_matrix(s, b):
 
 
 def _rayleigh_det(s, b):
-    """Clamped columns eliminated analytically: C3 = -C1, C4 = -(a/b) C2.
+    """
+    Clamped columns eliminated analytically: C3 = -C1, C4 = -(a/b) C2.
 
     X = C1 (cosh ax - cos bx) + C2 (sinh ax - (a/b) sin bx).  Rows X''(1)
-    and X'''(1) + w^2 X'(1), divided by cosh(a) and by b^2, b^3."""
+    and X'''(1) + w^2 X'(1), divided by cosh(a) and by b^2, b^3.
+    """
     w, a, b = _rayleigh_wab(s, b)
     w2 = w ** 2
     t = np.tanh(a)
@@ -146,7 +153,8 @@ def _rayleigh_det(s, b):
 
 
 def rayleigh_cantilever_frequencies(s, n):
-    """First n natural frequencies (units c/L) of the clamped-free Rayleigh beam.
+    """
+    First n natural frequencies (units c/L) of the clamped-free Rayleigh beam.
 
     s is the slenderness I/(A L^2).  Roots are found in the bending
     wavenumber b (b -> beta_n of the Bernoulli-Euler beam as s -> 0, spacing
@@ -160,8 +168,11 @@ def rayleigh_cantilever_frequencies(s, n):
 
 
 def rayleigh_boundary_matrix(s, w):
-    """4x4 boundary matrix at frequency w (for tests: its determinant
-    vanishes at the natural frequencies)."""
+    """
+    Return the 4x4 boundary matrix at frequency w.
+
+    For tests: its determinant vanishes at the natural frequencies.
+    """
     # invert w^2 = s b^4/(1 + s b^2):  s b^4 - w^2 s b^2 - w^2 = 0
     b2 = (w ** 2 * s + math.sqrt(w ** 4 * s ** 2 + 4.0 * s * w ** 2)) / (2.0 * s)
     return _rayleigh_matrix(s, np.array(math.sqrt(b2)))
@@ -192,10 +203,13 @@ def _tip_mass_det(b, mu, j):
 
 
 def tip_mass_frequency_equation(beta, mass_ratio, inertia_ratio):
-    """Classical frequency equation of a cantilever with a tip body (not
-    scaled; use for moderate beta):
+    """
+    Evaluate the classical frequency equation of a cantilever with a tip body.
+
+    Not scaled; use for moderate beta:
     1 + cos b cosh b + mu b (cos b sinh b - sin b cosh b)
-      - j b^3 (cosh b sin b + sinh b cos b) + mu j b^4 (1 - cos b cosh b)."""
+      - j b^3 (cosh b sin b + sinh b cos b) + mu j b^4 (1 - cos b cosh b).
+    """
     b, mu, j = beta, mass_ratio, inertia_ratio
     return (1 + np.cos(b) * np.cosh(b)
             + mu * b * (np.cos(b) * np.sinh(b) - np.sin(b) * np.cosh(b))
@@ -211,8 +225,10 @@ def tip_mass_cantilever_beta(mass_ratio, inertia_ratio, n):
 
 
 def tip_mass_cantilever_frequencies(s, mass_ratio, inertia_ratio, n):
-    """First n natural frequencies (units c/L) of a clamped-free
-    Bernoulli-Euler beam with a tip body at x = 1.
+    """
+    Return the first n natural frequencies (units c/L) of a cantilever with a tip body.
+
+    The beam is a clamped-free Bernoulli-Euler beam; the body sits at x = 1.
 
     mass_ratio mu = m/(rho A L), inertia_ratio j = J/(rho A L^3) (rotary
     inertia of the body about the beam's end, i.e. the inertia that
@@ -264,8 +280,11 @@ ROTATING_CANTILEVER_TABLE = {
 
 
 def rotating_cantilever_flapwise(spin_ratio_list):
-    """Published first flapwise frequency (units sqrt(EI/(m L^4))) at the
-    integer spin ratios Omega/sqrt(EI/(m L^4)) in spin_ratio_list (0..12)."""
+    """
+    Return the published first flapwise frequency (units sqrt(EI/(m L^4))).
+
+    At the integer spin ratios Omega/sqrt(EI/(m L^4)) in spin_ratio_list (0..12).
+    """
     out = []
     for om in spin_ratio_list:
         k = int(round(om))
@@ -276,10 +295,12 @@ def rotating_cantilever_flapwise(spin_ratio_list):
 
 
 def _frobenius_end_values(lam2, om2, r0, kmax=None):
-    """Power series of X'''' - om2 (P X')' - lam2 X = 0 about x = 0,
-    P = r0 (1 - x) + (1 - x^2)/2, for the two solutions with
-    X(0) = X'(0) = 0 and (a2, a3) = (1, 0), (0, 1).  Vectorised over lam2.
-    Returns X''(1) and X'''(1) of both solutions, shape (2, 2, len(lam2)).
+    """
+    Sum the power series of X'''' - om2 (P X')' - lam2 X = 0 about x = 0.
+
+    P = r0 (1 - x) + (1 - x^2)/2, for the two solutions with X(0) = X'(0) = 0
+    and (a2, a3) = (1, 0), (0, 1).  Vectorised over lam2.  Returns X''(1) and
+    X'''(1) of both solutions, shape (2, 2, len(lam2)).
 
     Recurrence (coefficient of x^k, a_k the series coefficients):
       (k+1)(k+2)(k+3)(k+4) a_{k+4} = lam2 a_k + om2 [ (r0 + 1/2)(k+1)(k+2) a_{k+2}
@@ -316,9 +337,11 @@ def _rotating_det(lam, om2, r0):
 
 
 def rotating_cantilever_frequencies(s, spin, hub_radius, n, in_plane=False):
-    """First n natural frequencies (units c/L) of a Bernoulli-Euler
-    cantilever clamped at radius hub_radius (units L) on a hub spinning at
-    the steady rate spin (units c/L), with centrifugal stiffening:
+    """
+    Return the first n natural frequencies (units c/L) of a rotating cantilever.
+
+    A Bernoulli-Euler cantilever clamped at radius hub_radius (units L) on a
+    hub spinning at the steady rate spin (units c/L), with centrifugal stiffening.
 
         s X'''' - spin^2 (P X')' - w^2 X = 0,   P = r0 (1 - x) + (1 - x^2)/2,
         X(0) = X'(0) = 0, X''(1) = X'''(1) = 0.
@@ -353,14 +376,17 @@ def rotating_cantilever_frequencies(s, spin, hub_radius, n, in_plane=False):
 # ---------------------------------------------------------------------------
 
 def static_axial_stretch(spin, hub_radius, x):
-    """Steady axial deflection u(x) (units L) of the beam spinning at the
-    constant rate spin (units c/L):
+    """
+    Return the steady axial deflection u(x) (units L) of a spinning beam.
+
+    The beam spins at the constant rate spin (units c/L).
 
         u'' + spin^2 (r0 + x + u) = 0,  u(0) = 0,  u'(1) = 0.
 
     With W = r0 + x + u:  W'' + k^2 W = 0, W(0) = r0, W'(1) = 1, so
         u = r0 cos kx + (1 + r0 k sin k)/(k cos k) sin kx - r0 - x,  k = spin.
-    Singular at k = pi/2 (spin at the first axial frequency)."""
+    Singular at k = pi/2 (spin at the first axial frequency).
+    """
     k = float(spin)
     r0 = float(hub_radius)
     x = np.asarray(x, dtype=float)
@@ -383,11 +409,15 @@ def static_axial_stretch(spin, hub_radius, x):
 # ---------------------------------------------------------------------------
 
 def kelvin_voigt_decay(eta, w):
-    """Decay rate sigma and damped frequency w_d of a mode of undamped
-    frequency w under C = eta K:  q'' + eta w^2 q' + w^2 q = 0,
+    """
+    Return the decay rate sigma and damped frequency w_d of a damped mode.
+
+    A mode of undamped frequency w under C = eta K:
+        q'' + eta w^2 q' + w^2 q = 0,
         zeta = eta w / 2,  sigma = zeta w,  w_d = w sqrt(1 - zeta^2)
     (amplitude ~ exp(-sigma t)).  Overdamped (zeta >= 1): w_d = 0 and sigma
-    is the slower of the two real rates, w (zeta - sqrt(zeta^2 - 1))."""
+    is the slower of the two real rates, w (zeta - sqrt(zeta^2 - 1)).
+    """
     eta = np.asarray(eta, dtype=float)
     w = np.asarray(w, dtype=float)
     zeta = eta * w / 2.0
@@ -404,13 +434,16 @@ def kelvin_voigt_decay(eta, w):
 # ---------------------------------------------------------------------------
 
 def rigid_inertia(hub_inertia, hub_radius, mass_ratio=0.0, inertia_ratio=0.0):
-    """It = Ih + int_0^1 (r0 + x)^2 dx + mu (r0 + 1)^2 + j  (units rho A L^3)."""
+    """Return It = Ih + int_0^1 (r0 + x)^2 dx + mu (r0 + 1)^2 + j (units rho A L^3)."""
     r0 = float(hub_radius)
     return (float(hub_inertia) + ((r0 + 1.0) ** 3 - r0 ** 3) / 3.0
             + float(mass_ratio) * (r0 + 1.0) ** 2 + float(inertia_ratio))
 
 
 def rigid_torque(hub_inertia, hub_radius, accel, mass_ratio=0.0, inertia_ratio=0.0):
-    """Hub torque of the rigid arm, tau = It * accel (units of SPEC.md
-    section 3: tau* = It* theta_dd*, It* in units rho A L^3)."""
+    """
+    Return the hub torque of the rigid arm, tau = It * accel.
+
+    Nondimensional: tau* = It* theta_dd*, It* in units rho A L^3.
+    """
     return rigid_inertia(hub_inertia, hub_radius, mass_ratio, inertia_ratio) * np.asarray(accel)
