@@ -1,0 +1,205 @@
+"""
+Several model steps at once where the step is linear and time-invariant.
+
+While the hub turns at a constant rate (a held velocity, or a trajectory
+segment between two knots) every coefficient of a finite-difference step
+is fixed: the spin terms see the same rate squared, the hub's acceleration
+is zero and the step matrix keeps its factors.  The step is then an affine
+map of the beam's flat state y (both time levels of the unknowns),
+
+    y <- A y + sum_j s_j g_j,
+
+and k steps are one product with the precomputed A^k and the summed
+inputs.  `Transition` builds that map from any function that takes one
+step of a flat state (by probing it with unit vectors), so the result is
+the model's own discrete solution, up to round-off; it knows nothing of a
+particular scheme.  `HeldRate` adapts a model with a hub angle and a beam
+state (FD, and any model that offers `flat_state` / `set_flat_state`) to
+it.
+
+Not covered, stepped one by one: the torque drive (the hub rate is part of
+its state and the spin terms go with its square, so that step is not linear
+in the state), a step across a trajectory knot (the hub accelerates), and
+the first step at a new rate.
+Whether the product beats stepping depends on the size of y and on k; a
+dense product grows as size^2 and a banded solve as size, so `HeldRate`
+measures both on the model at hand and takes the cheaper.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+
+class Transition:
+    """An affine one-step map y -> A y + G s, and its k-step powers."""
+
+    def __init__(self, matrix: np.ndarray, inputs: np.ndarray):
+        self.matrix = np.ascontiguousarray(matrix, dtype=float)
+        self.inputs = np.ascontiguousarray(inputs, dtype=float).reshape(len(matrix), -1)
+        self._powers = {}
+
+    @classmethod
+    def probe(cls, step, size: int, n_inputs: int = 0) -> 'Transition':
+        """
+        Build the map from `step(y, s) -> y_next`, which must be affine in y and s.
+
+        A constant part of the step (a load that does not depend on y or s)
+        becomes one more input column, with s = 1 for it: `advance` expects
+        the caller's inputs followed by that 1.
+        """
+        zero_y, zero_s = np.zeros(size), np.zeros(n_inputs)
+        constant = np.asarray(step(zero_y, zero_s), dtype=float)
+        matrix = np.empty((size, size))
+        for i in range(size):
+            unit = zero_y.copy()
+            unit[i] = 1.0
+            matrix[:, i] = step(unit, zero_s) - constant
+        inputs = np.empty((size, n_inputs + 1))
+        for j in range(n_inputs):
+            unit = zero_s.copy()
+            unit[j] = 1.0
+            inputs[:, j] = step(zero_y, unit) - constant
+        inputs[:, n_inputs] = constant
+        return cls(matrix, inputs)
+
+    @property
+    def size(self) -> int:
+        return len(self.matrix)
+
+    def power(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """
+        (A^k, sum_{i<k} A^i G): k steps with inputs held, cached per k.
+
+        By repeated squaring, so a long interval costs log2(k) dense products.
+        """
+        if k not in self._powers:
+            phi, summed = np.eye(self.size), np.zeros_like(self.inputs)
+            square, square_sum = self.matrix, self.inputs    # A^m and its sum, m = 2^bit
+            remaining = k
+            while remaining:
+                if remaining & 1:
+                    summed = square @ summed + square_sum
+                    phi = square @ phi
+                remaining >>= 1
+                if remaining:
+                    square_sum = square @ square_sum + square_sum
+                    square = square @ square
+            self._powers[k] = (phi, summed)
+        return self._powers[k]
+
+    def advance(self, y: np.ndarray, k: int, inputs=(1.0,)) -> np.ndarray:
+        """Return the flat state after k steps from y with the inputs held."""
+        phi, summed = self.power(k)
+        return phi @ y + summed @ np.asarray(inputs, dtype=float)
+
+    def readout(self, row: np.ndarray, k: int, inputs=(1.0,)) -> tuple[np.ndarray, np.ndarray]:
+        """
+        (R, r): R @ y + r are the values of the linear output `row` after steps 1..k.
+
+        Lets a check that must see every step (validity) look at the skipped
+        steps with one product instead of k.
+        """
+        key = ('readout', k, row.tobytes(), tuple(inputs))
+        if key not in self._powers:
+            s = np.asarray(inputs, dtype=float)
+            rows = np.empty((k, self.size))
+            offsets = np.empty(k)
+            current, offset = np.asarray(row, dtype=float), 0.0
+            g = self.inputs @ s
+            for i in range(k):
+                # row A^(i+1) and row sum_{m<=i} A^m g
+                offset = offset + float(current @ g)
+                current = current @ self.matrix
+                rows[i], offsets[i] = current, offset
+            self._powers[key] = (rows, offsets)
+        return self._powers[key]
+
+
+def _flat(model, state) -> np.ndarray:
+    flat = getattr(model, 'flat_state', None)
+    if flat is not None:
+        return flat(state)
+    return np.concatenate([state.v, state.v_prev])
+
+
+def _set_flat(model, state, y: np.ndarray) -> None:
+    setter = getattr(model, 'set_flat_state', None)
+    if setter is not None:
+        setter(state, y)
+        return
+    n = len(state.v)
+    state.v, state.v_prev = y[:n].copy(), y[n:].copy()
+
+
+class HeldRate:
+    """
+    Several steps of a model whose hub turns at one rate (model units).
+
+    The beam's flat state goes through a `Transition` probed from the
+    model's own `step_angle`; the hub angle is advanced by the caller's own
+    arithmetic (`angles`), so it is bit for bit what single steps give.
+    Valid only once the state's last step already ran at this rate.
+    """
+
+    def __init__(self, model, state, rate: float):
+        self.model, self.rate = model, float(rate)
+        dt = model.time_step
+        scratch = state.copy()
+        base = _flat(model, state)
+        self.size = len(base)
+        tip = getattr(model, 'tip_row', None)
+        self.tip_row = tip() if tip is not None else self._tip_row(model, len(state.v))
+        # the hub angle matters only through its differences: probe at rest angle
+        theta0, theta1, theta2 = 0.0, self.rate * dt, 2.0 * self.rate * dt
+
+        def step(y, _inputs):
+            scratch.theta_prev, scratch.theta = theta0, theta1
+            _set_flat(model, scratch, y)
+            model.step_angle(scratch, theta2)
+            return _flat(model, scratch)
+
+        start = time.perf_counter()
+        self.transition = Transition.probe(step, self.size)
+        self.step_cost = (time.perf_counter() - start) / (self.size + 1)
+
+    @staticmethod
+    def _tip_row(model, n: int) -> np.ndarray:
+        row = np.zeros(2 * n)
+        grid = getattr(model, 'grid', None)
+        if grid is not None:
+            row[:len(grid.tip)] = grid.tip
+        return row
+
+    def product_cost(self, k: int) -> float:
+        """Measured wall seconds of one k-step advance with its validity readout."""
+        y = np.zeros(self.size)
+        rows, offsets = self.transition.readout(self.tip_row, k)
+        self.transition.power(k)
+        repeats = 20
+        start = time.perf_counter()
+        for _ in range(repeats):
+            self.transition.advance(y, k)
+            rows @ y + offsets
+        return (time.perf_counter() - start) / repeats
+
+    def pays_off(self, k: int) -> bool:
+        """Tell whether one k-step product beats k single steps on this model (measured)."""
+        return k > 1 and self.product_cost(k) < k * self.step_cost
+
+    def advance(self, state, k: int, angles) -> np.ndarray:
+        """
+        Advance `state` k steps; `angles` = (theta_prev, theta) after them.
+
+        Returns the tip deflection (model units) after each of the k steps,
+        for the validity check; the state's torque is left as it was (an
+        output, computed by the one real step that ends a publish interval).
+        """
+        y = _flat(self.model, state)
+        rows, offsets = self.transition.readout(self.tip_row, k)
+        tips = rows @ y + offsets
+        _set_flat(self.model, state, self.transition.advance(y, k))
+        state.theta_prev, state.theta = angles
+        state.step += k
+        return tips

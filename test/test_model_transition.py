@@ -1,0 +1,118 @@
+"""
+Several steps at once (model/transition.py) against the model stepped one by one.
+
+The transition matrix is probed from the model's own step, so the two must
+agree to round-off: TOLERANCE below, relative to the largest |value| of
+the compared state.  A wrong matrix (a missing term, a stale factor) is
+off by far more, as the last test shows.
+"""
+from flexbeam_sim.model.methods import FD_METHODS
+from flexbeam_sim.model.plant import Plant
+from flexbeam_sim.model.scene import load_scene
+from flexbeam_sim.model.transition import HeldRate
+from flexbeam_sim.model.transition import Transition
+import numpy as np
+import pytest
+
+TOLERANCE = 1e-9     # round-off of a few hundred steps, relative to the state's peak
+DT = 1e-3
+SCENES = ('thesis', 'fast_spin', 'coupled', 'damped', 'payload', 'rayleigh')
+
+
+def spun_up(scene: str, method: str = 'fd', grid_points: int = 12, rate: float = 2.0):
+    """Return a plant that accelerated, then held `rate` for one step (the step is linear)."""
+    plant = Plant(load_scene(f'scenes/{scene}.yaml'), grid_points, DT, method)
+    for j in range(40):                     # a ramp leaves the beam ringing
+        plant.step_velocity(rate * (j + 1) / 40)
+    plant.step_velocity(rate)
+    return plant
+
+
+def one_by_one(plant: Plant, rate: float, k: int):
+    tips = []
+    for _ in range(k):
+        plant.step_velocity(rate)
+        tips.append(plant.model.tip_deflection(plant.state))
+    return np.array(tips)
+
+
+def several(plant: Plant, rate: float, k: int):
+    model = plant.model
+    rate_model = rate * plant.beam.time_scale
+    held = HeldRate(model, plant.state, rate_model)
+    theta_prev, theta = plant.state.theta_prev, plant.state.theta
+    for _ in range(k):                      # the node's arithmetic for the hub angle
+        theta_prev, theta = theta, theta + rate * plant.time_step
+    return held.advance(plant.state, k, (theta_prev, theta))
+
+
+def assert_same(a, b, what):
+    scale = max(np.max(np.abs(a)), np.max(np.abs(b)))
+    assert scale > 0.0, f'{what}: nothing moved, the comparison would prove nothing'
+    err = np.max(np.abs(a - b)) / scale
+    assert err < TOLERANCE, f'{what}: several-step differs by {err:.2e} of the peak'
+
+
+@pytest.mark.parametrize('scene', SCENES)
+def test_held_velocity_matches_single_steps_in_every_scene(scene):
+    rate, k = 2.0, 300
+    reference, fast = spun_up(scene), spun_up(scene)
+    tips_ref = one_by_one(reference, rate, k)
+    tips = several(fast, rate, k)
+    assert_same(tips, tips_ref, f'{scene}: tip after every step')
+    assert_same(fast.state.v, reference.state.v, f'{scene}: beam unknowns')
+    assert_same(fast.state.v_prev, reference.state.v_prev, f'{scene}: previous level')
+    assert fast.state.theta == reference.state.theta
+    assert fast.state.theta_prev == reference.state.theta_prev
+    assert fast.state.step == reference.state.step
+
+
+@pytest.mark.parametrize('method', sorted(FD_METHODS))
+def test_every_scheme_and_a_fine_grid(method):
+    grid_points = 40
+    reference = spun_up('thesis', method, grid_points)
+    fast = spun_up('thesis', method, grid_points)
+    one_by_one(reference, 2.0, 50)
+    several(fast, 2.0, 50)
+    assert_same(fast.state.v, reference.state.v, method)
+
+
+def test_the_step_after_a_several_step_advance_is_the_plain_step():
+    """The torque comes from the one real step that ends an interval: same as single steps."""
+    reference, fast = spun_up('fast_spin'), spun_up('fast_spin')
+    one_by_one(reference, 2.0, 9)
+    several(fast, 2.0, 9)
+    reference.step_velocity(2.0)
+    fast.step_velocity(2.0)
+    assert abs(fast.hub_torque - reference.hub_torque) < TOLERANCE * abs(reference.hub_torque)
+    assert abs(reference.hub_torque) > 0.0
+
+
+def test_powers_and_readout_agree_with_repeated_products():
+    rng = np.random.default_rng(1)
+    a = 0.3 * rng.standard_normal((6, 6))
+    g = rng.standard_normal(6)
+
+    def step(y, s):
+        return a @ y + g * s[0] + 0.5
+
+    transition = Transition.probe(step, 6, n_inputs=1)
+    y = rng.standard_normal(6)
+    expected, outputs = y.copy(), []
+    row = rng.standard_normal(6)
+    for _ in range(7):
+        expected = step(expected, [2.0])
+        outputs.append(row @ expected)
+    np.testing.assert_allclose(transition.advance(y, 7, (2.0, 1.0)), expected, rtol=1e-13)
+    rows, offsets = transition.readout(row, 7, (2.0, 1.0))
+    np.testing.assert_allclose(rows @ y + offsets, outputs, rtol=1e-12)
+
+
+def test_a_transition_built_at_another_rate_is_detectably_wrong():
+    """The comparison above can fail: the spin terms at 2 rad/s are not those at 2.2."""
+    reference, fast = spun_up('thesis'), spun_up('thesis')
+    one_by_one(reference, 2.0, 300)
+    wrong = HeldRate(fast.model, fast.state, 2.2 * fast.beam.time_scale)
+    wrong.advance(fast.state, 300, (0.0, 0.0))
+    err = np.max(np.abs(fast.state.v - reference.state.v)) / np.max(np.abs(reference.state.v))
+    assert err > 1e3 * TOLERANCE
