@@ -91,7 +91,7 @@ class NodeRecording:
     def _on_command(self, topic, msg, accepted, reason):
         if self._closed:
             return
-        stamp_ns = self._node._stamp_ns()   # the node holds its lock: the engine time is stable
+        stamp_ns = self._node.engine.stamp_ns()   # the node holds its lock: time is stable
         if accepted:
             self.recorder.write(self._names[topic], msg, stamp_ns)
             return
@@ -108,9 +108,9 @@ class NodeRecording:
         settings = {**node._settings,
                     **{k: v for k, v in (changed or {}).items() if k in node._settings}}
         record = {name: json.dumps(value) for name, value in settings.items()}
-        record['_time_ns'] = str(node._stamp_ns())
-        record['_origin_ns'] = str(node._origin_ns)
-        record['_accepted_before'] = str(node._accepted)
+        record['_time_ns'] = str(node.engine.stamp_ns())
+        record['_origin_ns'] = str(node.engine.origin_ns)
+        record['_accepted_before'] = str(node.engine.accepted)
         from flexbeam_sim.model.scene import resolve_scene
         try:
             record['_scene_path'] = str(resolve_scene(settings['scene']).resolve())

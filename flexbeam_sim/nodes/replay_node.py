@@ -14,15 +14,15 @@ then left out).  A file cut off by a hard kill is replayed up to its last
 complete chunk, and replay says how much it recovered.
 
 ``--resimulate`` needs no ROS graph: it rebuilds the model from the recorded
-parameters (scene, grid_points, time_step, method, limits, timeout), feeds
-the recorded accepted commands through the same engine the ``sim`` node runs
-(``engine.Engine``) at the simulation times they took effect, applies the
-recorded parameter changes, and compares tip deflection, hub torque and the
-joint state with the recorded outputs at every recorded output time.  It
-prints the largest difference per quantity; with identical parameters they
-are 0.  Exit status 3 if a difference exceeds ``--tolerance`` (if given).
-Resets through ``~/reset`` are not recorded, so a run that was reset does not
-resimulate past the reset.
+parameters, feeds the recorded accepted commands and resets through the same
+``Engine.command`` the ``sim`` node runs, at the simulation times they took
+effect, applies the recorded parameter changes, and compares tip deflection,
+hub torque, the joint state and the model's validity with the recording at
+every recorded time, through validity faults and the resets that cleared
+them (flexbeam_sim/sim/resimulate.py says how).  It prints the largest
+difference per quantity; with identical parameters they are 0.  Exit status
+3 on a problem (a recorded command refused now, a fault at another step) or
+if a difference exceeds ``--tolerance`` (if given).
 
 Errors (not MCAP, corrupt, a topic that is not in the file, not a ``sim``
 recording for ``--resimulate``): a message on stderr and exit status 1.
@@ -30,8 +30,6 @@ recording for ``--resimulate``): a message on stderr and exit status 1.
 from __future__ import annotations
 
 import argparse
-from dataclasses import dataclass
-from dataclasses import field
 import json
 import math
 import sys
@@ -40,15 +38,13 @@ import time
 from flexbeam_sim.bag.reader import BagError
 from flexbeam_sim.bag.reader import message_class
 from flexbeam_sim.bag.reader import open_bag
-from flexbeam_sim.model.plant import Plant
 from flexbeam_sim.nodes.recording import PARAMETERS_RECORD
 from flexbeam_sim.nodes.recording import TOPICS_RECORD
-from flexbeam_sim.sim.engine import check_torque
-from flexbeam_sim.sim.engine import check_velocity
-from flexbeam_sim.sim.engine import CommandRefused
-from flexbeam_sim.sim.engine import Engine
-from flexbeam_sim.sim.engine import Limits
-from flexbeam_sim.sim.engine import trajectory_profile
+from flexbeam_sim.sim.resimulate import COMMAND_TOPICS
+from flexbeam_sim.sim.resimulate import Comparison
+from flexbeam_sim.sim.resimulate import OUTPUT_TOPICS
+from flexbeam_sim.sim.resimulate import ParameterRecord
+from flexbeam_sim.sim.resimulate import resimulate as run_resimulation
 
 EXIT_ERROR = 1
 EXIT_DIFFERENT = 3
@@ -99,141 +95,32 @@ def _topic_names(bag, wanted):
     return names
 
 
-# -- resimulation ------------------------------------------------------------------------
-
-@dataclass
-class Comparison:
-    steps: int = 0
-    outputs: int = 0          # recorded output messages compared
-    commands: int = 0         # recorded commands fed to the model
-    parameter_changes: int = 0
-    max_diff: dict = field(default_factory=lambda: {
-        'tip deflection (m)': 0.0, 'hub torque (N m)': 0.0, 'joint position (rad)': 0.0,
-        'joint velocity (rad/s)': 0.0, 'joint effort (N m)': 0.0})
-    problems: list = field(default_factory=list)
-
-    def report(self) -> str:
-        lines = [f'resimulated {self.steps} steps, {self.commands} commands, '
-                 f'{self.parameter_changes} parameter changes; compared {self.outputs} outputs']
-        width = max(len(k) for k in self.max_diff)
-        lines += [f'  max |difference| {k:<{width}}  {v:.3g}' for k, v in self.max_diff.items()]
-        lines += [f'  problem: {p}' for p in self.problems]
-        return '\n'.join(lines)
-
-    @property
-    def largest(self) -> float:
-        return max(self.max_diff.values())
-
+# -- resimulation (flexbeam_sim/sim/resimulate.py does the work) -------------------------
 
 def _parameter_records(bag):
     records = []
     for name, data in bag.contents.metadata:
         if name == PARAMETERS_RECORD:
             values = {k: json.loads(v) for k, v in data.items() if not k.startswith('_')}
-            records.append((int(data['_time_ns']), int(data['_accepted_before']), values,
-                            data.get('_scene_path', ''), int(data['_origin_ns'])))
+            records.append(ParameterRecord(int(data['_time_ns']), int(data['_accepted_before']),
+                                           values, data.get('_scene_path', ''),
+                                           int(data['_origin_ns'])))
     if not records:
         raise BagError(f'{bag.path} has no parameters record: not recorded by the sim node '
                        f'(cannot resimulate)')
     return records
 
 
-def _build_plant(values, scene_path):
-    from pathlib import Path
-
-    from flexbeam_sim.model.scene import load_scene
-    if scene_path and Path(scene_path).exists():
-        scene = load_scene(scene_path)
-    else:
-        scene = load_scene(values['scene'])
-    return Plant(scene, values['grid_points'], values['time_step'], values['method'])
-
-
 def resimulate(bag) -> Comparison:
+    """Resimulate a recording of the `sim` node (see flexbeam_sim/sim/resimulate.py)."""
     records = _parameter_records(bag)
-    _, _, params, scene_path, origin = records[0]
-    changes = records[1:]
     topics = dict(next((d for n, d in bag.contents.metadata if n == TOPICS_RECORD), {}))
     if not topics:
         raise BagError(f'{bag.path} has no topics record: not recorded by the sim node')
-    command_of = {topics[k]: k for k in ('hub/cmd_velocity', 'hub/cmd_torque', 'hub/trajectory', 'reset')
-                  if k in topics}
-    output_of = {topics[k]: k for k in ('tip/deflection', 'hub/torque', 'joint_states')}
-    present = [t for t in list(command_of) + list(output_of) if t in bag.contents.topics]
-
-    engine = Engine(_build_plant(params, scene_path))
-    state = {'params': params, 'limits': Limits(params['max_velocity'], params['max_torque']),
-             'accepted': 0}
-    result = Comparison()
-
-    def now_ns():
-        return origin + int(round(engine.time * 1e9))
-
-    def apply_due_changes():
-        while changes and changes[0][0] <= now_ns() and changes[0][1] <= state['accepted']:
-            _, _, values, path, _ = changes.pop(0)
-            old = state['params']
-            if any(values[k] != old[k] for k in ('scene', 'grid_points', 'time_step', 'method')):
-                engine.replace_plant(_build_plant(values, path))
-            state['params'] = values
-            state['limits'] = Limits(values['max_velocity'], values['max_torque'])
-            result.parameter_changes += 1
-
-    def advance_to(t_ns):
-        while now_ns() < t_ns:
-            apply_due_changes()
-            if not engine.step(state['params']['command_timeout']):
-                raise CommandRefused(f'the model left its validity at t = {engine.time:.6f} s: '
-                                     f'{engine.fault}')
-            result.steps += 1
-
-    def diff(key, recorded, computed):
-        d = abs(recorded - computed)
-        if not d <= result.max_diff[key]:   # NaN counts as a difference
-            result.max_diff[key] = d if math.isfinite(d) else math.inf
-
-    try:
-        for topic, _type, t_ns, msg in bag.messages(present):
-            advance_to(t_ns)
-            if now_ns() != t_ns:
-                result.problems.append(f'{topic} at {t_ns} ns is not on the model time grid')
-                continue
-            plant = engine.plant
-            if topic in output_of:
-                result.outputs += 1
-                kind = output_of[topic]
-                if kind == 'tip/deflection':
-                    diff('tip deflection (m)', msg.data, plant.tip_deflection)
-                elif kind == 'hub/torque':
-                    diff('hub torque (N m)', msg.data, plant.hub_torque)
-                else:
-                    diff('joint position (rad)', msg.position[0], plant.hub_angle)
-                    diff('joint velocity (rad/s)', msg.velocity[0], plant.hub_rate)
-                    diff('joint effort (N m)', msg.effort[0], plant.hub_torque)
-                continue
-            apply_due_changes()
-            kind, limits, now = command_of[topic], state['limits'], engine.time
-            # the same acceptance as SimNode._on_cmd_* (engine.py holds the rules)
-            try:
-                if kind == 'reset':
-                    engine.reset()
-                elif kind == 'hub/cmd_velocity':
-                    engine.drive.command_velocity(check_velocity(msg.data, limits), now)
-                elif kind == 'hub/cmd_torque':
-                    engine.drive.command_torque(check_torque(msg.data, limits), now)
-                else:
-                    requested = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-                    start = max(now, (requested - origin) * 1e-9) if requested else now
-                    engine.drive.command_trajectory(
-                        trajectory_profile(msg, start, plant.hub_angle, limits))
-            except CommandRefused as err:
-                result.problems.append(f'recorded command on {topic} at {t_ns} ns refused now: {err}')
-                continue
-            state['accepted'] += 1
-            result.commands += 1
-    except CommandRefused as err:
-        result.problems.append(str(err))
-    return result
+    relative = {topics[k]: k for k in (*COMMAND_TOPICS, *OUTPUT_TOPICS) if k in topics}
+    present = [t for t in relative if t in bag.contents.topics]
+    return run_resimulation(records, ((relative[m.topic], m.log_time_ns, m.msg)
+                                      for m in bag.messages(present)))
 
 
 # -- replay over DDS -----------------------------------------------------------------------

@@ -1,24 +1,48 @@
-"""The simulation behind the `sim` node, without ROS: what drives the hub, and the plant.
+"""
+The simulation behind the `sim` node, without ROS: the drive rules and command acceptance.
 
-Kept free of rclpy so that the drive rules can be read (and reused, e.g. by
-a replay tool) without a ROS graph.  Times here are simulation seconds.
+Kept free of rclpy so that the node and replay's resimulation run the very
+same rules.  Times here are simulation seconds; stamps are nanoseconds of the
+node's clock (`Engine.origin_ns` + simulation time).  This docstring is the
+one place the drive rules are written; the node and the docs point here.
 
-Drive arbitration (the node's docstring repeats it for users):
+Commands (`Engine.command(kind, value, stamp_ns)`):
 
-- The most recent *accepted* command selects the mode.  A refused command
-  changes nothing, not even the mode.
+- ``velocity`` (rad/s), ``torque`` (N m): refused if not finite or beyond
+  ``max_velocity`` / ``max_torque``.
+- ``trajectory`` (a trajectory_msgs/JointTrajectory, read field by field):
+  refused if it has no joint ``hub``, no points, negative or non-increasing
+  times, non-finite values, fewer values than joints, a velocity beyond
+  ``max_velocity``, positions that move faster than that, or a first point at
+  time 0 away from the hub.  It starts at ``stamp_ns`` (the header stamp)
+  on the simulation clock; a zero or past stamp starts it at once, and the
+  hub holds its angle until a future one.
+- ``reset``: hub at angle 0 and at rest, beam undeformed, velocity drive at
+  0, validity fault cleared; the clock runs on.
+- While the model is stopped by a validity fault every command but
+  ``reset`` is refused.
+- A refused command raises `CommandRefused` and changes nothing: not the
+  state, not the mode.
+
+Drive rules:
+
+- The most recent *accepted* command selects the mode.
 - velocity: the commanded rate is held (zero-order hold) until the next
   command.  A jump in rate acts as a one-step impulse on the hub.
 - torque: the hub turns freely under the commanded torque, hub and beam
   integrated together.
 - trajectory: the hub follows the timed profile on the simulation clock
   (prescribed angle at every step end, so pulse edges fall where the profile
-  puts them).  After its last point the drive switches to velocity mode and
+  puts them).  Velocities are held from point to point, positions are joined
+  linearly.  After its last point the drive switches to velocity mode and
   holds the last point's velocity (0 if the point gives only a position).
 - command timeout (if > 0): a velocity or torque command older than the
   timeout (simulation time) falls back to rate 0 or torque 0 in the same
   mode.  The hold that follows a trajectory does not time out: it is the
   planned end state, not a stale stream.
+- validity: when the tip deflection passes the plant's validity limit or the
+  state stops being finite, `Engine.step` returns False, `fault` says why
+  and the engine does not step again until a ``reset``.
 """
 from __future__ import annotations
 
@@ -30,7 +54,8 @@ from flexbeam_sim.model.fd import FDState
 from flexbeam_sim.model.plant import Plant
 import numpy as np
 
-VELOCITY, TORQUE, TRAJECTORY = 'velocity', 'torque', 'trajectory'
+VELOCITY, TORQUE, TRAJECTORY, RESET = 'velocity', 'torque', 'trajectory', 'reset'
+COMMANDS = (VELOCITY, TORQUE, TRAJECTORY, RESET)
 HUB_JOINT = 'hub'
 
 # A first trajectory point at time 0 must start where the hub is; closer than
@@ -52,7 +77,8 @@ def _check(value: float, limit: float, what: str, unit: str, limit_name: str) ->
     if not math.isfinite(value):
         raise CommandRefused(f'{what} command {value} is not finite')
     if abs(value) > limit:
-        raise CommandRefused(f'{what} command {value:g} {unit} exceeds {limit_name} {limit:g} {unit}')
+        raise CommandRefused(
+            f'{what} command {value:g} {unit} exceeds {limit_name} {limit:g} {unit}')
     return float(value)
 
 
@@ -66,7 +92,8 @@ def check_torque(torque: float, limits: Limits) -> float:
 
 @dataclass(frozen=True)
 class AngleProfile:
-    """Hub angle as a piecewise-linear function of time, from a trajectory.
+    """
+    Hub angle as a piecewise-linear function of time, from a trajectory.
 
     Before `start` (and before the first knot) the hub holds its angle;
     `end` is where the trajectory hands over to velocity mode at `final_rate`.
@@ -100,7 +127,8 @@ def _duration(d) -> float:
 
 
 def trajectory_profile(msg, start: float, hub_angle: float, limits: Limits) -> AngleProfile:
-    """Check a trajectory_msgs/JointTrajectory and turn it into a hub angle profile.
+    """
+    Check a trajectory_msgs/JointTrajectory and turn it into a hub angle profile.
 
     Points give velocities (zero-order hold: velocity i from point i to point
     i+1, rest before the first point) or positions (linear in between,
@@ -120,7 +148,8 @@ def trajectory_profile(msg, start: float, hub_angle: float, limits: Limits) -> A
         raise CommandRefused(f'trajectory starts at negative time_from_start {times[0]:g} s')
     for a, b in zip(times, times[1:]):
         if not b > a:
-            raise CommandRefused(f'trajectory times must increase strictly, got {a:g} s then {b:g} s')
+            raise CommandRefused(
+                f'trajectory times must increase strictly, got {a:g} s then {b:g} s')
 
     def column(field):
         given = [len(getattr(p, field)) for p in points]
@@ -156,14 +185,16 @@ def trajectory_profile(msg, start: float, hub_angle: float, limits: Limits) -> A
         for (t0, a0), (t1, a1) in zip(zip(knot_t, knot_a), zip(knot_t[1:], knot_a[1:])):
             rate = (a1 - a0) / (t1 - t0)
             if abs(rate) > limits.max_velocity:
-                raise CommandRefused(f'trajectory moves at {rate:g} rad/s between {t0:g} s and '
-                                     f'{t1:g} s, beyond max_velocity {limits.max_velocity:g} rad/s')
+                raise CommandRefused(
+                    f'trajectory moves at {rate:g} rad/s between {t0:g} s and {t1:g} s, '
+                    f'beyond max_velocity {limits.max_velocity:g} rad/s')
     else:
         knot_t = ([0.0] if times[0] > 0.0 else []) + times
         knot_a = [hub_angle] * len(knot_t)
         offset = len(knot_t) - len(times)
         for i in range(1, len(times)):
-            knot_a[i + offset] = knot_a[i + offset - 1] + velocities[i - 1] * (times[i] - times[i - 1])
+            span = times[i] - times[i - 1]
+            knot_a[i + offset] = knot_a[i + offset - 1] + velocities[i - 1] * span
     return AngleProfile(start, tuple(knot_t), tuple(knot_a), final_rate)
 
 
@@ -236,25 +267,41 @@ def _shape_on(model, v: np.ndarray, x_new: np.ndarray) -> np.ndarray:
 
 
 class Engine:
-    """The plant, its drive and the simulation clock, stepped by the node."""
+    """
+    The plant, its drive and the simulation clock; commands go in through `command`.
 
-    def __init__(self, plant: Plant):
+    `origin_ns` is the stamp (ns) of simulation time 0: the wall-clock time
+    of start-up when the node follows the wall clock, else 0.
+    """
+
+    def __init__(self, plant: Plant, limits: Limits, timeout: float = 0.0, origin_ns: int = 0):
         self.plant = plant
+        self.limits = limits
+        self.timeout = timeout      # s of simulation time a streamed command holds; 0 = forever
+        self.origin_ns = origin_ns
         self.drive = Drive(_initial_mode(plant))
         # simulation time of the plant's step 0: grows when the plant is
         # rebuilt or reset, so the simulation clock never runs backwards
         self.offset = 0.0
         self.fault: str | None = None
         self.steps = 0
+        self.accepted = 0           # commands accepted, resets included
+        self.refused = 0
+        self.last_refusal = ''
+        self.reset_hint = 'a reset'   # how a user clears a fault, named in refusals
 
     @property
     def time(self) -> float:
         return self.offset + self.plant.state.step * self.plant.time_step
 
-    def step(self, timeout: float) -> bool:
+    def stamp_ns(self) -> int:
+        """Stamp of the present simulation time, ns."""
+        return self.origin_ns + int(round(self.time * 1e9))
+
+    def step(self) -> bool:
         """One model step; False (and `fault` set) when the state left the model's validity."""
         plant = self.plant
-        self.drive.step(plant, self.time + plant.time_step, timeout)
+        self.drive.step(plant, self.time + plant.time_step, self.timeout)
         self.steps += 1
         fault = plant.validity()
         if fault is not None:
@@ -262,8 +309,43 @@ class Engine:
             return False
         return True
 
+    def command(self, kind: str, value=None, stamp_ns: int = 0) -> None:
+        """
+        Take a command in (module docstring), or refuse it: CommandRefused, nothing changed.
+
+        `value` is the rate, the torque or the trajectory message; `stamp_ns`
+        the trajectory's requested start (its header stamp; 0 = now).
+        """
+        try:
+            self._accept(kind, value, stamp_ns)
+        except CommandRefused as err:
+            self.refused += 1
+            self.last_refusal = f'{kind}: {err}'
+            raise
+        self.accepted += 1
+
+    def _accept(self, kind, value, stamp_ns) -> None:
+        if kind == RESET:
+            self.reset()
+            return
+        if self.fault is not None:
+            raise CommandRefused(f'the model is stopped ({self.fault}); '
+                                 f'call {self.reset_hint} first')
+        now = self.time
+        if kind == VELOCITY:
+            self.drive.command_velocity(check_velocity(value, self.limits), now)
+        elif kind == TORQUE:
+            self.drive.command_torque(check_torque(value, self.limits), now)
+        elif kind == TRAJECTORY:
+            start = max(now, (stamp_ns - self.origin_ns) * 1e-9) if stamp_ns else now
+            self.drive.command_trajectory(
+                trajectory_profile(value, start, self.plant.hub_angle, self.limits))
+        else:
+            raise ValueError(f'unknown command kind {kind!r}; one of {", ".join(COMMANDS)}')
+
     def replace_plant(self, new: Plant) -> None:
-        """Continue on `new` (other grid, step, method or beam) from the present state.
+        """
+        Continue on `new` (other grid, step, method or beam) from the present state.
 
         The hub angle and rate carry over exactly.  With the same beam the
         deflection and its rate are interpolated onto the new grid, so the
@@ -293,7 +375,11 @@ class Engine:
         self.plant = new
 
     def reset(self) -> None:
-        """Hub at angle 0 and at rest, beam undeformed, drive at velocity 0; the clock runs on."""
+        """
+        Hub at angle 0 and at rest, beam undeformed, drive at velocity 0; the clock runs on.
+
+        Not counted as a command: `command(RESET)` is the counted way.
+        """
         self.offset = self.time
         self.plant.reset()
         self.drive = Drive(_initial_mode(self.plant))
