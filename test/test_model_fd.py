@@ -28,7 +28,7 @@ def observed_order(errors, ratio=2.0):
 def test_natural_frequencies_converge_at_second_order(method):
     errors = []
     for n in (10, 20, 40, 80):
-        model = methods.compile_fd(BEAM, n, 1.0, method)
+        model = methods.compile_model(BEAM, n, 1.0, method)
         frequency, _ = methods.fd_modes(model, 2)
         errors.append(np.abs(frequency / MODES.frequency[:2] - 1).max())
     orders = observed_order(errors)
@@ -37,8 +37,8 @@ def test_natural_frequencies_converge_at_second_order(method):
 
 @functools.lru_cache(maxsize=None)
 def _exact_tip(profile, end_time, steps, n_modes):
-    return methods.simulate(BEAM, profile, end_time, 'modal', time_step=end_time / steps,
-                            n_modes=n_modes).tip_deflection
+    return methods.exact_solution(BEAM, profile, end_time, time_step=end_time / steps,
+                                  n_modes=n_modes).tip_deflection
 
 
 def _tip_error(method, profile, end_time, n, steps, n_modes=60):
@@ -86,7 +86,7 @@ def _first_mode_residual(method, final_time, n=20, steps=5000):
 
 @pytest.mark.parametrize('method', ['fd', 'thesis'])
 def test_fd_leaves_no_first_mode_residual_with_its_own_final_time(method):
-    te_fd = methods.fd_cancelling_final_time(lambda dt: methods.compile_fd(BEAM, 20, dt, method),
+    te_fd = methods.fd_cancelling_final_time(lambda dt: methods.compile_model(BEAM, 20, dt, method),
                                              ANGLE, 6)
     non_cancelling = _first_mode_residual(method, TE_NON_CANCELLING)
     own = _first_mode_residual(method, te_fd)
@@ -114,7 +114,7 @@ def test_rigid_limit_torque_is_rigid_inertia_times_acceleration():
 
 def _work_and_energy(method, profile, end_time, n, steps):
     dt = end_time / steps
-    model = methods.compile_fd(BEAM, n, dt, method)
+    model = methods.compile_model(BEAM, n, dt, method)
     state = model.initial_state()
     angles = profile.angle(np.arange(1, steps + 1) * dt)
     work, theta_prev, energies = 0.0, 0.0, [model.energy(state)]
@@ -151,7 +151,7 @@ def test_light_hub_in_torque_mode_stays_bounded_at_a_large_step(steps_per_period
     light = dataclasses.replace(BEAM, hub_inertia=BEAM.hub_inertia / 1000)
     period = 2 * math.pi / MODES.frequency[0]
     dt = period / steps_per_period
-    model = methods.compile_fd(light, 40, dt, 'fd')
+    model = methods.compile_model(light, 40, dt, 'fd')
     state = model.initial_state()
     push = steps_per_period
     torque = 0.1 * MODES.frequency[0] * light.rigid_inertia / (push * dt)
@@ -174,8 +174,8 @@ def test_light_hub_in_torque_mode_stays_bounded_at_a_large_step(steps_per_period
 def test_torque_mode_reproduces_the_velocity_mode_motion():
     profile = SmoothedPulse(ANGLE, TE / 3, TE / 24)
     dt = TE / 3 / 2000
-    velocity_model = methods.compile_fd(BEAM, 20, dt, 'fd')
-    torque_model = methods.compile_fd(BEAM, 20, dt, 'fd')
+    velocity_model = methods.compile_model(BEAM, 20, dt, 'fd')
+    torque_model = methods.compile_model(BEAM, 20, dt, 'fd')
     driven, free = velocity_model.initial_state(), torque_model.initial_state()
     angles = profile.angle(np.arange(1, 2401) * dt)
     tips, tips_free, thetas, thetas_free = [], [], [], []

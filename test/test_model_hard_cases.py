@@ -40,10 +40,10 @@ def _free_run(model, state, steps):
 
 @pytest.mark.parametrize('method', ['fd', 'thesis'])
 def test_step_far_above_the_highest_grid_mode_period_conserves_energy(method):
-    model0 = methods.compile_fd(BEAM, 40, 1.0, method)
+    model0 = methods.compile_model(BEAM, 40, 1.0, method)
     highest = methods.fd_modes(model0, model0.grid.size)[0].max()
     dt = 100 * 2 * math.pi / highest          # 100 periods of the highest mode per step
-    model = methods.compile_fd(BEAM, 40, dt, method)
+    model = methods.compile_model(BEAM, 40, dt, method)
     state = _excited_state(model)
     energies = _free_run(model, state, 2000)
     assert np.all(np.isfinite(energies))
@@ -54,7 +54,7 @@ def test_step_far_above_the_highest_grid_mode_period_conserves_energy(method):
 
 @pytest.mark.parametrize('n', [400, 800])
 def test_fine_grids_stay_accurate_despite_conditioning(n):
-    model = methods.compile_fd(BEAM, n, 10.0, 'fd')
+    model = methods.compile_model(BEAM, n, 10.0, 'fd')
     frequency = methods.fd_modes(model, 1)[0][0]
     # the O(dx^2) error of the published matrix is 0.53 / N^2 (3e-6 at
     # N = 400); the dense eigensolver's round-off on a matrix of condition
@@ -63,8 +63,8 @@ def test_fine_grids_stay_accurate_despite_conditioning(n):
     te = cancelling_final_time(W1, ANGLE, 1)
     sol = methods.simulate(BEAM, rectangular_pulse(ANGLE / te, te), 0.3 * te, 'fd',
                            grid_points=n, time_step=te / 2000)
-    exact = methods.simulate(BEAM, rectangular_pulse(ANGLE / te, te), 0.3 * te, 'modal',
-                             time_step=te / 2000, n_modes=60)
+    exact = methods.exact_solution(BEAM, rectangular_pulse(ANGLE / te, te), 0.3 * te,
+                                   time_step=te / 2000, n_modes=60)
     assert methods.relative_error(sol.tip_deflection, exact.tip_deflection)[1] < 2e-3
 
 
@@ -72,7 +72,7 @@ def _spin_growth(ratio, n=40, periods=6):
     """Spin the hub at ratio * w1 from a small first-mode deflection and fit
     the growth of the first mode's amplitude."""
     dt = 2 * math.pi / W1 / 200
-    model = methods.compile_fd(BEAM, n, dt, 'fd')
+    model = methods.compile_model(BEAM, n, dt, 'fd')
     frequency, shapes = methods.fd_modes(model, 1)
     state = model.initial_state()
     rate = ratio * W1
@@ -116,7 +116,7 @@ def test_simulator_reports_the_unstable_spin_instead_of_hiding_it():
 
 
 def test_a_million_steps_of_free_vibration_keep_the_energy():
-    model = methods.compile_fd(BEAM, 6, 2 * math.pi / W1 / 50, 'fd')
+    model = methods.compile_model(BEAM, 6, 2 * math.pi / W1 / 50, 'fd')
     state = _excited_state(model, seed=3)
     e0 = model.energy(state)
     worst = 0.0
@@ -150,7 +150,7 @@ def test_stiff_and_very_soft_beams_match_the_exact_solution(factor, angle):
     te = cancelling_final_time(modes.frequency[0], angle, 6)
     profile = rectangular_pulse(angle / te, te)
     sol = methods.simulate(beam, profile, 1.1 * te, 'fd', grid_points=40, time_step=te / 10000)
-    exact = methods.simulate(beam, profile, 1.1 * te, 'modal', time_step=te / 10000, n_modes=60)
+    exact = methods.exact_solution(beam, profile, 1.1 * te, time_step=te / 10000, n_modes=60)
     peak = np.abs(exact.tip_deflection).max()
     assert peak < 0.1                  # inside the model's validity, the soft one near its edge
     assert methods.relative_error(sol.tip_deflection, exact.tip_deflection)[1] < 0.02

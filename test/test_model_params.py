@@ -1,7 +1,7 @@
 """Beam parameters: the thesis's data, their nondimensional form, and refusals."""
 import math
 
-from flexbeam_sim.model.methods import compile_fd
+from flexbeam_sim.model.methods import compile_model
 from flexbeam_sim.model.params import load_beam
 from flexbeam_sim.model.params import ParameterError
 from flexbeam_sim.tools.thesis import default_beam_file
@@ -61,11 +61,11 @@ def test_missing_file_and_bad_yaml_are_named(tmp_path):
 def test_grid_too_small_for_the_stencil_is_refused(grid_points):
     nd = load_beam(THESIS_YAML).nondimensional()
     with pytest.raises(ValueError, match='grid_points'):
-        compile_fd(nd, grid_points, 1.0)
+        compile_model(nd, grid_points, 1.0)
 
 
 @pytest.mark.parametrize('time_step', [0.0, -1.0, float('nan'), float('inf')])
 def test_non_positive_time_step_is_refused(time_step):
     nd = load_beam(THESIS_YAML).nondimensional()
     with pytest.raises(ValueError, match='time_step'):
-        compile_fd(nd, 20, time_step)
+        compile_model(nd, 20, time_step)

@@ -6,7 +6,7 @@ agree to round-off: TOLERANCE below, relative to the largest |value| of
 the compared state.  A wrong matrix (a missing term, a stale factor) is
 off by far more, as the last test shows.
 """
-from flexbeam_sim.model.methods import FD_METHODS
+from flexbeam_sim.model.methods import METHODS
 from flexbeam_sim.model.plant import Plant
 from flexbeam_sim.model.scene import load_scene
 from flexbeam_sim.model.transition import HeldRate
@@ -67,7 +67,7 @@ def test_held_velocity_matches_single_steps_in_every_scene(scene):
     assert fast.state.step == reference.state.step
 
 
-@pytest.mark.parametrize('method', sorted(FD_METHODS))
+@pytest.mark.parametrize('method', sorted(METHODS))
 def test_every_scheme_and_a_fine_grid(method):
     grid_points = 40
     reference = spun_up('thesis', method, grid_points)

@@ -34,7 +34,7 @@ def test_the_pick_meets_the_target_when_run():
     dt = choice.time_step / beam.time_scale
     end = 1.2 * te
     fd = methods.simulate(nd, profile, end, 'fd', grid_points=choice.grid_points, time_step=dt)
-    exact = methods.simulate(nd, profile, end, 'modal', time_step=dt, n_modes=60)
+    exact = methods.exact_solution(nd, profile, end, time_step=dt, n_modes=60)
     assert methods.relative_error(fd.tip_deflection, exact.tip_deflection)[1] <= 0.01
 
 

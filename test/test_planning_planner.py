@@ -69,7 +69,7 @@ def test_mode_two_cancelled():
 def test_grid_plan_uses_the_grid_frequency():
     exact, grid = (planner.cancelling_pulse(m, ANGLE) for m in (EXACT, GRID))
     nd = BEAM.nondimensional()
-    model = methods.compile_fd(nd, 20, 1e-3 / BEAM.time_scale, 'fd')
+    model = methods.compile_model(nd, 20, 1e-3 / BEAM.time_scale, 'fd')
     w_grid = methods.fd_modes(model, 1)[0][0]
     # without the time scheme's shift it is the core's fd_cancelling_final_time
     untimed = planner.cancelling_final_time(PlanningModel(BEAM, 20, 'fd'), ANGLE, 1, 6)

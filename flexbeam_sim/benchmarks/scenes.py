@@ -85,7 +85,7 @@ def main(argv=None) -> int:
     print('| scene | effects | unknowns | us per step | vs thesis |')
     print('|---|---|---|---|---|')
     for name, (scene, cost) in costs.items():
-        unknowns = Plant(scene, args.grid_points, 1e-3).state.v.size
+        unknowns = Plant(scene, args.grid_points, 1e-3).model.unknowns
         print(f"| {name} | {scene.describe().split(': ', 1)[1]} | {unknowns} | {cost * 1e6:.1f} | {cost / base:.2f} |")
     return 0
 

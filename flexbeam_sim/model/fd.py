@@ -1,10 +1,13 @@
 """The finite-difference beam model: compiled once, stepped many times.
 
-`FDModel` holds everything that stays fixed while the time step does: the
-mass, stiffness and coupling of the discrete beam and the LU factors of the
-step matrix.  `FDState` is the small mutable part: two time levels of the
-hub angle and of the beam's unknowns.  Stepping costs one banded solve,
-O(N).
+`FDModel` (a base.ArmModel) holds everything that stays fixed while the
+time step does: the mass, stiffness and coupling of the discrete beam, the
+LU factors of the step matrix at rest, and the coupling components of the
+effects that are on; it is never written after compile.  `FDState` is the
+per-run part: two time levels of the hub angle and of the beam's unknowns,
+and the factors at the spin the state last refactored at (with centrifugal
+stiffening the step matrix depends on the spin).  Stepping costs one
+banded solve, O(N).
 
 The time scheme is the thesis's (SPEC §5) generalised by one weight: the
 stiffness term is taken as K (beta x^{j+1} + (1 - 2 beta) x^j + beta x^{j-1}).
@@ -14,8 +17,9 @@ error for the same step and is our default.  Both are unconditionally
 stable for the beam alone.
 
 The discrete equations come from a discrete Lagrangian, so the effects a
-scene switches on (`Effects`) enter as matrices assembled at compile time,
-and an effect that is off adds nothing to a step:
+scene switches on (`Effects`) enter as matrices assembled at compile time
+(extension as an `AxialCoupling` component), and an effect that is off
+adds nothing to a step:
 
     M x'' + K x + thetadot^2 S x + b theta'' = f(x, x', thetadot, theta'')
     tau = d/dt [ (J - x.S x + 2 c.u) thetadot + b.x' + sum m (u v' - v u') ]
@@ -32,9 +36,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from dataclasses import field
+from dataclasses import replace
 import math
 
 from flexbeam_sim.model.banded import Banded
+from flexbeam_sim.model.base import ArmState
+from flexbeam_sim.model.base import BeamMotion
 from flexbeam_sim.model.grid import Grid
 from flexbeam_sim.model.grid import make_grid
 from flexbeam_sim.model.params import NondimensionalBeam
@@ -87,24 +94,26 @@ class Effects:
 SIMPLE_FLEXURE = Effects()
 
 
-@dataclass
-class FDState:
-    """Two time levels of the arm: hub angle and beam unknowns (deflection,
-    then the axial unknowns when the model has extension)."""
+@dataclass(kw_only=True)
+class FDState(ArmState):
+    """
+    The per-run data of an FD model.
 
-    theta: float
-    theta_prev: float
+    Two time levels of the hub angle and of the beam's unknowns (deflection,
+    then the axial unknowns when the model has extension), and the step
+    matrix's factors at the spin they were taken at.
+    """
+
     v: np.ndarray
     v_prev: np.ndarray
-    step: int = 0
-    torque: float = 0.0      # hub torque at the previous level, from the last step
+    factors: '_StepOperators'
 
     def copy(self) -> 'FDState':
-        return FDState(self.theta, self.theta_prev, self.v.copy(), self.v_prev.copy(),
-                       self.step, self.torque)
+        # the factors are never written, only replaced: sharing them is safe
+        return replace(self, v=self.v.copy(), v_prev=self.v_prev.copy())
 
 
-@dataclass
+@dataclass(frozen=True)
 class _StepOperators:
     """What depends on the spin rate the step matrix was factored at."""
 
@@ -116,7 +125,77 @@ class _StepOperators:
 
 
 @dataclass(frozen=True)
+class AxialCoupling:
+    """
+    Extension as a compiled component: the axial unknowns' coupling to bending.
+
+    With extension the hub's motion couples to the beam through the shape
+    (e = m u on the v rows, -m v on the u rows), the Coriolis terms couple
+    u and v, and the spin pulls on the axial unknowns.  A model without
+    extension has no such component, so none of this runs in its steps.
+    """
+
+    translational: np.ndarray     # dx * cell weights of v
+    centrifugal_load: np.ndarray  # c = M_u (r0 + x)
+    n_bending: int                # x[:n_bending] is v, x[n_bending:] is u
+
+    def hub_column(self, x) -> np.ndarray:
+        """
+        Give e, what the shape adds to the beam rows' coefficient of theta''.
+
+        u nodes 2..N sit where the v unknowns are; u node 1 has v = 0.
+        """
+        nb = self.n_bending
+        e = np.zeros_like(x)
+        e[:nb] = self.translational[:nb] * x[nb + 1:]
+        e[nb + 1:] = -self.translational[:nb] * x[:nb]
+        return e
+
+    def beam_load(self, state, time_step, spin2, rate) -> np.ndarray:
+        """Give the Coriolis terms between u and v and the spin's pull on u."""
+        x_rate = (state.v - state.v_prev) / time_step
+        # -2 thetadot u' on the v rows, +2 thetadot v' on the u rows
+        load = -2.0 * rate * self.hub_column(x_rate)
+        load[self.n_bending:] += spin2 * self.centrifugal_load
+        return load
+
+    def inertia(self, x) -> float:
+        """Give 2 c.u, what the extension adds to the hub's inertia."""
+        return 2.0 * float(self.centrifugal_load @ x[self.n_bending:])
+
+    def spin_product(self, x_rate) -> float:
+        """Give c.u_rate, what the extension adds to the gyroscopic torque / 2 thetadot."""
+        return float(self.centrifugal_load @ x_rate[self.n_bending:])
+
+    def kinetic(self, x_mid, x_rate, rate) -> float:
+        return rate * float(self.hub_column(x_mid) @ x_rate)
+
+    def tip_extension(self, x) -> float:
+        u = x[self.n_bending:]
+        return float(1.5 * u[-1] - 0.5 * u[-2])     # to x = 1, where u' = 0
+
+
+def _consistent_quadrature(spin_quadrature: Banded, x, spin_x) -> np.ndarray:
+    """
+    Give (-S) x for the torque rule consistent with the discrete mass.
+
+    That is -spin_x itself, so one product serves the step and the torque.
+    """
+    return -spin_x
+
+
+def _simpson_quadrature(spin_quadrature: Banded, x, spin_x) -> np.ndarray:
+    """Give (-S) x as the thesis's Simpson torque quadrature sees it."""
+    return spin_quadrature.matvec(x)
+
+
+TORQUE_RULES = {'mass': _consistent_quadrature, 'simpson': _simpson_quadrature}
+
+
+@dataclass(frozen=True)
 class FDModel:
+    """A compiled finite-difference model (base.ArmModel), never written after compile."""
+
     beam: NondimensionalBeam
     grid: Grid
     time_step: float
@@ -132,12 +211,12 @@ class FDModel:
     spin_quadrature: Banded = field(repr=False)   # -S as the torque quadrature sees it
     rigid_inertia: float = 0.0        # J: hub + undeformed beam (+ payload)
     n_bending: int = 0                # x[:n_bending] is v, x[n_bending:] is u
-    centrifugal_load: np.ndarray | None = field(default=None, repr=False)  # c = M_u (r0 + x)
-    _translational: np.ndarray | None = field(default=None, repr=False)  # dx * cell weights of v
-    # The factors in use: the one mutable piece of the compiled model, and a
-    # cache only (chosen afresh from the spin rate at every step, so any state
-    # may be stepped with it); it changes only with centrifugal stiffening.
-    _ops: list = field(default_factory=list, repr=False)
+    # the coupling components of the effects that are on (AxialCoupling with extension)
+    couplings: tuple = ()
+    # (-S) x as the torque rule sees it, chosen from TORQUE_RULES at compile time
+    quadrature: object = field(default=_consistent_quadrature, repr=False)
+    # the factors at rest: every state starts with them
+    rest_factors: _StepOperators | None = field(default=None, repr=False)
 
     @classmethod
     def compile(cls, beam: NondimensionalBeam, grid_points: int, time_step: float, *,
@@ -148,7 +227,7 @@ class FDModel:
             raise ValueError(f'time_step must be positive and finite, got {time_step!r}')
         if not 0.25 <= beta <= 0.5:
             raise ValueError(f'beta must be in [1/4, 1/2] for unconditional stability, got {beta}')
-        if torque_rule not in ('mass', 'simpson'):
+        if torque_rule not in TORQUE_RULES:
             raise ValueError(f"torque_rule must be 'mass' or 'simpson', got {torque_rule!r}")
         grid = make_grid(grid_points, closure, reading)
         if torque_rule == 'simpson' and (grid.closure, grid.reading, grid_points % 2) != ('published', 'nodal', 0):
@@ -170,13 +249,18 @@ class FDModel:
         damping = None
         if effects.damping > 0.0:
             damping = parts['bending'].scaled(effects.damping)
-        model = cls(beam, grid, float(time_step), beta, torque_rule, effects,
-                    parts['mass'], parts['stiffness'], parts['spin'], damping,
-                    parts['coupling'], parts['hub_coupling'], parts['spin_quadrature'],
-                    parts['rigid'], parts['n_bending'], parts['centrifugal_load'],
-                    grid.dx * grid.mass_weight)
-        model._ops.append(model._factor(0.0))
-        return model
+        couplings = ()
+        if effects.extension:
+            couplings = (AxialCoupling(grid.dx * grid.mass_weight, parts['centrifugal_load'],
+                                       parts['n_bending']),)
+        model = cls(beam=beam, grid=grid, time_step=float(time_step), beta=beta,
+                    torque_rule=torque_rule, effects=effects, mass=parts['mass'],
+                    stiffness=parts['stiffness'], spin=parts['spin'], damping=damping,
+                    coupling=parts['coupling'], hub_coupling=parts['hub_coupling'],
+                    spin_quadrature=parts['spin_quadrature'], rigid_inertia=parts['rigid'],
+                    n_bending=parts['n_bending'], couplings=couplings,
+                    quadrature=TORQUE_RULES[torque_rule])
+        return replace(model, rest_factors=model._factor(0.0))
 
     # -- compile-time pieces ----------------------------------------------------------
     def _factor(self, spin2: float) -> _StepOperators:
@@ -201,55 +285,59 @@ class FDModel:
         return Banded(n, {k: np.concatenate([d, np.zeros(n - matrix.n)])
                           for k, d in matrix.diagonals.items()})
 
-    def _operators(self, spin2: float) -> _StepOperators:
-        ops = self._ops[0]
+    def _operators(self, state: FDState, spin2: float) -> _StepOperators:
+        """Give the state's factors, refactored into it when the spin has moved."""
+        ops = state.factors
         if self.effects.centrifugal_stiffening:
             ref = ops.spin2
             floor = SPIN_FLOOR * 1.8751041 ** 4 * self.beam.slenderness
             if abs(spin2 - ref) > SPIN_REFACTOR_TOLERANCE * max(spin2, ref, floor):
                 ops = self._factor(spin2)
-                self._ops[0] = ops
+                state.factors = ops
         return ops
 
     # -- state ---------------------------------------------------------------
+    @property
+    def unknowns(self) -> int:
+        return self.mass.n
+
     def initial_state(self, theta: float = 0.0) -> FDState:
         n = self.mass.n
-        return FDState(theta, theta, np.zeros(n), np.zeros(n))
+        return FDState(theta, theta, v=np.zeros(n), v_prev=np.zeros(n), factors=self.rest_factors)
+
+    def resumed_state(self, theta: float, rate: float, torque: float,
+                      motion: BeamMotion | None = None) -> FDState:
+        """
+        Give a state at hub angle theta turning at rate.
+
+        The bending follows `motion` (another model's, sampled at this
+        grid's nodes); the axial unknowns start at rest.
+        """
+        n, nb = self.mass.n, self.n_bending
+        v, v_prev = np.zeros(n), np.zeros(n)
+        if motion is not None:
+            deflection, deflection_rate = motion.at(self.grid.position)
+            v[:nb] = deflection
+            v_prev[:nb] = deflection - deflection_rate * self.time_step
+        return FDState(theta, theta - rate * self.time_step, 0, torque, v=v, v_prev=v_prev,
+                       factors=self.rest_factors)
 
     # -- stepping --------------------------------------------------------------
     def _beam_rhs(self, ops: _StepOperators, state: FDState, spin2: float, rate: float,
-                  accel: float, spin_v: np.ndarray) -> np.ndarray:
-        """Right side of the step; spin_v = S x^j."""
+                  spin_v: np.ndarray) -> np.ndarray:
+        """Right side of the step without the hub's acceleration; spin_v = S x^j."""
         rhs = ops.now.matvec(state.v) + ops.prev.matvec(state.v_prev)
         rhs -= (spin2 - ops.spin2) * spin_v
-        if accel:
-            rhs -= accel * self._hub_column(state.v)
-        if self.effects.extension:
-            rhs += self._axial_coupling(state, spin2, rate)
+        for coupling in self.couplings:
+            rhs += coupling.beam_load(state, self.time_step, spin2, rate)
         return rhs
 
-    def _cross(self, x) -> np.ndarray:
-        """e = (m u on the v rows, -m v on the u rows): with extension the
-        coupling of the hub's motion to the beam depends on the shape.  u
-        nodes 2..N sit where the v unknowns are; u node 1 has v = 0."""
-        nb = self.n_bending
-        e = np.zeros_like(x)
-        e[:nb] = self._translational[:nb] * x[nb + 1:]
-        e[nb + 1:] = -self._translational[:nb] * x[:nb]
-        return e
-
     def _hub_column(self, x) -> np.ndarray:
-        """b + e: the beam's rows' coefficient of theta''."""
-        return self.coupling + self._cross(x) if self.effects.extension else self.coupling
-
-    def _axial_coupling(self, state, spin2, rate) -> np.ndarray:
-        """Coriolis terms between u and v at the present level, and the
-        centrifugal pull on the axial unknowns."""
-        nb = self.n_bending
-        x_rate = (state.v - state.v_prev) / self.time_step
-        # -2 thetadot u' on the v rows, +2 thetadot v' on the u rows
-        return -2.0 * rate * self._cross(x_rate) + np.concatenate(
-            [np.zeros(nb), spin2 * self.centrifugal_load])
+        """Give the shape's part of the beam rows' coefficient of theta'' (0 if none)."""
+        column = 0.0
+        for coupling in self.couplings:
+            column = column + coupling.hub_column(x)
+        return column
 
     def step_angle(self, state: FDState, theta_next: float) -> float:
         """Advance with the hub angle prescribed at the next level.
@@ -262,11 +350,16 @@ class FDModel:
         rate_ahead = (theta_next - state.theta) / dt
         accel = (rate_ahead - rate_behind) / dt
         spin2 = rate_behind * rate_ahead
-        ops = self._operators(spin2)
+        ops = self._operators(state, spin2)
         rate = 0.5 * (rate_behind + rate_ahead)
         spin_v = self.spin.matvec(state.v)
-        v_next = ops.lu.solve(self._beam_rhs(ops, state, spin2, rate, accel, spin_v))
-        torque = self._torque(state, v_next, theta_next, accel, self._quadrature_of(state.v, spin_v))
+        rhs = self._beam_rhs(ops, state, spin2, rate, spin_v)
+        shape_column = self._hub_column(state.v)
+        if accel:
+            rhs -= accel * (self.coupling + shape_column)
+        v_next = ops.lu.solve(rhs)
+        quadrature = self.quadrature(self.spin_quadrature, state.v, spin_v)
+        torque = self._torque(state, v_next, theta_next, accel, quadrature, shape_column)
         self._advance(state, theta_next, v_next, torque)
         return torque
 
@@ -284,20 +377,19 @@ class FDModel:
         dt = self.time_step
         rate_behind = (state.theta - state.theta_prev) / dt
         spin2 = rate_behind * rate_behind
-        ops = self._operators(spin2)
+        ops = self._operators(state, spin2)
         spin_v = self.spin.matvec(state.v)
-        quadrature = self._quadrature_of(state.v, spin_v)
+        quadrature = self.quadrature(self.spin_quadrature, state.v, spin_v)
         inertia = self._inertia(state.v, quadrature)
-        column = self._hub_column(state.v)
-        rhs = self._beam_rhs(ops, state, spin2, rate_behind, 0.0, spin_v)
+        column, q, z = self.coupling, self.hub_coupling, ops.border
+        for coupling in self.couplings:
+            shape_column = coupling.hub_column(state.v)
+            column = column + shape_column
+            q = q + shape_column
+            z = z + ops.lu.solve(shape_column / dt ** 2)
+        rhs = self._beam_rhs(ops, state, spin2, rate_behind, spin_v)
         rhs += column * (2.0 * state.theta - state.theta_prev) / dt ** 2
         y = ops.lu.solve(rhs)
-        z = ops.border
-        q = self.hub_coupling
-        if self.effects.extension:
-            cross = self._cross(state.v)
-            z = z + ops.lu.solve(cross / dt ** 2)
-            q = q + cross
         x_rate = (state.v - state.v_prev) / dt
         gyro = 2.0 * rate_behind * self._spin_product(quadrature, x_rate)
         hub_rhs = (torque - gyro
@@ -308,31 +400,27 @@ class FDModel:
         self._advance(state, theta_next, v_next, torque)
         return torque
 
-    def _quadrature_of(self, x, spin_x) -> np.ndarray:
-        """(-S) x as the torque's quadrature sees it: -spin_x itself for the
-        consistent rule, so one product serves the step and the torque."""
-        return -spin_x if self.torque_rule == 'mass' else self.spin_quadrature.matvec(x)
-
     def _inertia(self, x, quadrature) -> float:
         """Hub inertia at the present shape: J + x.(-S)x (+ 2 c.u with extension)."""
         inertia = self.rigid_inertia + float(x @ quadrature)
-        if self.effects.extension:
-            inertia += 2.0 * float(self.centrifugal_load @ x[self.n_bending:])
+        for coupling in self.couplings:
+            inertia += coupling.inertia(x)
         return inertia
 
     def _spin_product(self, quadrature, x_rate) -> float:
         """x_rate.(-S)x (+ c.u_rate with extension): the gyroscopic torque / 2 thetadot."""
         product = float(x_rate @ quadrature)
-        if self.effects.extension:
-            product += float(self.centrifugal_load @ x_rate[self.n_bending:])
+        for coupling in self.couplings:
+            product += coupling.spin_product(x_rate)
         return product
 
-    def _torque(self, state: FDState, v_next, theta_next, accel, quadrature) -> float:
+    def _torque(self, state: FDState, v_next, theta_next, accel, quadrature,
+                shape_column) -> float:
         dt = self.time_step
         x_accel = (v_next - 2.0 * state.v + state.v_prev) / dt ** 2
         x_rate = (v_next - state.v_prev) / (2.0 * dt)
         rate = (theta_next - state.theta_prev) / (2.0 * dt)
-        q = self.hub_coupling + self._cross(state.v) if self.effects.extension else self.hub_coupling
+        q = self.hub_coupling + shape_column
         return (self._inertia(state.v, quadrature) * accel
                 + 2.0 * rate * self._spin_product(quadrature, x_rate) + float(q @ x_accel))
 
@@ -353,10 +441,7 @@ class FDModel:
 
     def tip_extension(self, state: FDState) -> float:
         """Axial displacement of the tip (0 without extension)."""
-        if not self.effects.extension:
-            return 0.0
-        u = state.v[self.n_bending:]
-        return float(1.5 * u[-1] - 0.5 * u[-2])     # to x = 1, where u' = 0
+        return sum((c.tip_extension(state.v) for c in self.couplings), 0.0)
 
     def root_moment(self, state: FDState) -> float:
         """Bending moment at the clamp, I* v''(0) (units of A E L)."""
@@ -376,15 +461,85 @@ class FDModel:
         rate = (state.theta - state.theta_prev) / dt
         x_rate = (state.v - state.v_prev) / dt
         x_mid = 0.5 * (state.v + state.v_prev)
-        quadrature = self._quadrature_of(x_mid, self.spin.matvec(x_mid))
+        quadrature = self.quadrature(self.spin_quadrature, x_mid, self.spin.matvec(x_mid))
         kinetic = 0.5 * self._inertia(x_mid, quadrature) * rate ** 2 \
             + rate * float(self.hub_coupling @ x_rate) + 0.5 * float(x_rate @ self.mass.matvec(x_rate))
-        if self.effects.extension:
-            kinetic += rate * float(self._cross(x_mid) @ x_rate)
+        for coupling in self.couplings:
+            kinetic += coupling.kinetic(x_mid, x_rate, rate)
         dx = state.v - state.v_prev
         strain = 0.5 * float(x_mid @ self.stiffness.matvec(x_mid)) \
             + 0.5 * (self.beta - 0.25) * float(dx @ self.stiffness.matvec(dx))
         return kinetic + strain
+
+    def beam_motion(self, state: FDState) -> BeamMotion:
+        """Deflection and rate at the clamp, the clamp-side fixed nodes, the
+        unknowns and the tip."""
+        g = self.grid
+        fixed = np.zeros(len(g.fixed_position))
+        bend = state.v[: self.n_bending]
+        bend_rate = (bend - state.v_prev[: self.n_bending]) / self.time_step
+        x = np.concatenate([[0.0], g.fixed_position, g.position, [1.0]])
+        order = np.argsort(x, kind='stable')
+
+        def along(values):
+            return np.concatenate([[0.0], fixed, values, [g.tip @ values]])[order]
+        return BeamMotion(x[order], along(bend), along(bend_rate))
+
+    def is_finite(self, state: FDState) -> bool:
+        return bool(np.all(np.isfinite(state.v)) and np.isfinite(state.theta))
+
+    def flat_state(self, state: FDState) -> np.ndarray:
+        """Give the beam's two levels as one vector (x^j, then x^{j-1})."""
+        return np.concatenate([state.v, state.v_prev])
+
+    def set_flat_state(self, state: FDState, y: np.ndarray) -> None:
+        n = self.mass.n
+        state.v, state.v_prev = y[:n].copy(), y[n:].copy()
+
+    def tip_row(self) -> np.ndarray:
+        """Give the row that reads the tip deflection off `flat_state`."""
+        row = np.zeros(2 * self.mass.n)
+        row[: self.n_bending] = self.grid.tip
+        return row
+
+    # -- frequencies -------------------------------------------------------------
+    def natural_frequencies(self, count: int, spin: float = 0.0) -> np.ndarray:
+        return self.modes(count, spin)[0]
+
+    def modes(self, count: int, spin: float = 0.0):
+        """Natural frequencies and mass-normalised shapes of the discrete beam,
+        hub held at the constant rate `spin`: K + spin^2 S."""
+        from scipy.linalg import eigh
+        count = min(count, self.mass.n)
+        stiffness = self.stiffness.to_dense() + spin ** 2 * self.spin.to_dense()
+        w2, shapes = eigh(stiffness, self.mass.to_dense(), subset_by_index=(0, count - 1))
+        return np.sqrt(np.maximum(w2, 0.0)), shapes     # 0 for a mode the spin has made unstable
+
+    def mode_amplitudes(self, state: FDState, count: int) -> np.ndarray:
+        """Free-vibration amplitude sqrt(q^2 + (q'/w)^2) of each of the first
+        discrete modes, from the state's two levels (meaningful once the hub
+        is at rest)."""
+        frequency, shapes = self.modes(count)
+        v_mid = 0.5 * (state.v + state.v_prev)
+        v_rate = (state.v - state.v_prev) / self.time_step
+        q = shapes.T @ self.mass.matvec(v_mid)
+        qd = shapes.T @ self.mass.matvec(v_rate)
+        return np.hypot(q, qd / frequency)
+
+    def step_frequency(self, mode: int, spin: float = 0.0) -> float:
+        """The mode's frequency at the held rate, shifted as the time scheme shifts it.
+
+        With stiffening the spin terms sit in the step matrix (factored at
+        the held rate); without, the spin's softening is taken at the
+        present level, explicitly.
+        """
+        frequencies = self.natural_frequencies(mode, spin)
+        if mode > len(frequencies):
+            raise ValueError(f'mode {mode} does not exist on a grid of {self.grid.cells} cells')
+        w2 = float(frequencies[mode - 1]) ** 2
+        explicit = 0.0 if self.effects.centrifugal_stiffening else spin
+        return scheme_frequency(math.sqrt(max(w2 + explicit ** 2, 0.0)), self.time_step,
+                                self.beta, explicit)
 
 
 def _assemble(beam: NondimensionalBeam, grid: Grid, effects: Effects) -> dict:

@@ -1,4 +1,7 @@
-"""One interface, several methods: simulate a hub profile on the beam.
+"""One interface, several methods: compile a scene's model, simulate a hub profile.
+
+The simulation methods (`METHODS`): each compiles a base.ArmModel that the
+plant and the nodes step; all keep every scene effect and both drives.
 
 - "thesis": the thesis's scheme as its program runs it (Appendix A): the
   published matrix with loads at x = i dx and the tip at node N, the
@@ -7,7 +10,11 @@
   it is (tip half a cell past node N), the trapezoidal time weight, and a
   torque quadrature consistent with the discrete mass.
 - "fd-ghost": our own ghost-node closure with the trapezoidal weight.
-- "modal": the exact modal solution with n_modes terms (the oracle).
+
+Not a simulation method: `exact_solution`, the exact modal solution with
+n_modes terms.  It is the oracle the methods are measured against: it
+solves a prescribed hub profile of simple flexure in closed form, mode by
+mode, so it has no state to step, no torque drive and no scene effects.
 
 All work in nondimensional units (SPEC §3) and return a `Solution`.
 """
@@ -15,6 +22,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from dataclasses import replace
+from functools import partial
 import math
 
 from flexbeam_sim.model.fd import Effects
@@ -28,25 +36,28 @@ from flexbeam_sim.model.params import NondimensionalBeam
 from flexbeam_sim.model.rigid import RigidModel
 import numpy as np
 
-FD_METHODS = {
-    'thesis': dict(closure='published', reading='nodal', beta=THESIS_BETA, torque_rule='simpson'),
-    'fd': dict(closure='published', reading='staggered', beta=TRAPEZOIDAL_BETA),
-    'fd-ghost': dict(closure='ghost', beta=TRAPEZOIDAL_BETA),
+# name -> compile(beam, grid_points, time_step, effects=...) -> base.ArmModel
+METHODS = {
+    'thesis': partial(FDModel.compile, closure='published', reading='nodal', beta=THESIS_BETA,
+                      torque_rule='simpson'),
+    'fd': partial(FDModel.compile, closure='published', reading='staggered',
+                  beta=TRAPEZOIDAL_BETA),
+    'fd-ghost': partial(FDModel.compile, closure='ghost', beta=TRAPEZOIDAL_BETA),
 }
-METHODS = tuple(FD_METHODS) + ('modal',)
 DEFAULT_METHOD = 'fd'
 
 
-def compile_fd(beam: NondimensionalBeam, grid_points: int, time_step: float,
-               method: str = DEFAULT_METHOD, effects: Effects = SIMPLE_FLEXURE) -> FDModel:
-    if method not in FD_METHODS:
-        raise ValueError(f'unknown finite-difference method {method!r}; choose from {tuple(FD_METHODS)}')
-    return FDModel.compile(beam, grid_points, time_step, effects=effects, **FD_METHODS[method])
+def compile_model(beam: NondimensionalBeam, grid_points: int, time_step: float,
+                  method: str = DEFAULT_METHOD, effects: Effects = SIMPLE_FLEXURE):
+    """The beam's model by `method` (nondimensional time step), with the scene `effects`."""
+    if method not in METHODS:
+        raise ValueError(f'unknown method {method!r}; choose from {tuple(METHODS)}')
+    return METHODS[method](beam, grid_points, time_step, effects=effects)
 
 
 def compile_scene(scene, grid_points: int, time_step: float, method: str = DEFAULT_METHOD):
-    """The model of a scene (scene.Scene), nondimensional time step: an FD
-    model built from the effects that are on, or the rigid arm."""
+    """The model of a scene (scene.Scene), nondimensional time step: the
+    method's model built from the effects that are on, or the rigid arm."""
     beam = scene.beam.nondimensional()
     if not scene.flexure:
         if not (isinstance(time_step, (int, float)) and np.isfinite(time_step) and time_step > 0):
@@ -58,9 +69,9 @@ def compile_scene(scene, grid_points: int, time_step: float, method: str = DEFAU
     first = None
     if scene.damping_ratio > 0.0:
         undamped = replace(scene, damping_ratio=0.0)
-        first = float(fd_modes(compile_fd(beam, grid_points, time_step, method,
-                                          undamped.effects()), 1)[0][0])
-    return compile_fd(beam, grid_points, time_step, method, scene.effects(first))
+        first = float(compile_model(beam, grid_points, time_step, method,
+                                    undamped.effects()).natural_frequencies(1)[0])
+    return compile_model(beam, grid_points, time_step, method, scene.effects(first))
 
 
 @dataclass
@@ -68,7 +79,7 @@ class Solution:
     method: str
     t: np.ndarray
     tip_deflection: np.ndarray
-    hub_torque: np.ndarray      # smooth part for "modal"; one-step impulses for FD
+    hub_torque: np.ndarray      # smooth part for the exact solution; one-step impulses for FD
     theta: np.ndarray
     root_moment: np.ndarray
     residual: np.ndarray | None = None   # modal amplitudes at the end (first modes)
@@ -76,21 +87,13 @@ class Solution:
 
 
 def simulate(beam: NondimensionalBeam, profile, end_time: float, method: str = DEFAULT_METHOD, *,
-             grid_points: int = 20, time_step: float | None = None, n_modes: int = 8,
-             residual_modes: int = 4, progress=None, effects: Effects = SIMPLE_FLEXURE) -> Solution:
-    """Run `profile` from t = 0 to end_time (FD methods with the scene `effects`).
+             grid_points: int = 20, time_step: float, residual_modes: int = 4, progress=None,
+             effects: Effects = SIMPLE_FLEXURE) -> Solution:
+    """Run `profile` from t = 0 to end_time by `method` with the scene `effects`.
 
-    FD methods step at `time_step`; "modal" evaluates at the same times (or
-    1000 points if no step is given).  `progress(fraction)` is called now
-    and then on long runs.
+    `progress(fraction)` is called now and then on long runs.
     """
-    if method == 'modal':
-        if effects != SIMPLE_FLEXURE:
-            raise ValueError('the modal solution is for simple flexure; use an FD method for other effects')
-        return _simulate_modal(beam, profile, end_time, time_step, n_modes, residual_modes)
-    if time_step is None:
-        raise ValueError('FD methods need a time_step')
-    model = compile_fd(beam, grid_points, time_step, method, effects)
+    model = compile_model(beam, grid_points, time_step, method, effects)
     steps = int(round(end_time / time_step))
     angles = profile.angle(np.arange(1, steps + 1) * time_step)
     state = model.initial_state()
@@ -110,6 +113,14 @@ def simulate(beam: NondimensionalBeam, profile, end_time: float, method: str = D
     theta = np.concatenate([[0.0], angles])
     residual = fd_residual_amplitudes(model, state, residual_modes)
     return Solution(method, t, tip, torque, theta, root, residual, model)
+
+
+def exact_solution(beam: NondimensionalBeam, profile, end_time: float,
+                   time_step: float | None = None, n_modes: int = 8,
+                   residual_modes: int = 4) -> Solution:
+    """The oracle: the exact modal solution of simple flexure with n_modes terms,
+    at steps of `time_step` (or 1000 points if none is given)."""
+    return _simulate_modal(beam, profile, end_time, time_step, n_modes, residual_modes)
 
 
 def _simulate_modal(beam, profile, end_time, time_step, n_modes, residual_modes):
@@ -133,24 +144,12 @@ def _simulate_modal(beam, profile, end_time, time_step, n_modes, residual_modes)
 def fd_modes(model: FDModel, count: int, spin: float = 0.0):
     """Natural frequencies and mass-normalised shapes of the discrete beam,
     hub held at the constant rate `spin` (nondimensional): K + spin^2 S."""
-    from scipy.linalg import eigh
-    count = min(count, model.mass.n)
-    stiffness = model.stiffness.to_dense() + spin ** 2 * model.spin.to_dense()
-    w2, shapes = eigh(stiffness, model.mass.to_dense(), subset_by_index=(0, count - 1))
-    return np.sqrt(np.maximum(w2, 0.0)), shapes     # 0 for a mode the spin has made unstable
+    return model.modes(count, spin)
 
 
-def fd_residual_amplitudes(model: FDModel, state, count: int) -> np.ndarray:
-    """Free-vibration amplitude sqrt(q^2 + (q'/w)^2) of each of the first
-    discrete modes, from the state's two levels (meaningful once the hub is
-    at rest).  The shapes are mass-normalised, the discrete form of the
-    exact modes' int Phi^2 = 1, so the amplitudes compare directly."""
-    frequency, shapes = fd_modes(model, count)
-    v_mid = 0.5 * (state.v + state.v_prev)
-    v_rate = (state.v - state.v_prev) / model.time_step
-    q = shapes.T @ model.mass.matvec(v_mid)
-    qd = shapes.T @ model.mass.matvec(v_rate)
-    return np.hypot(q, qd / frequency)
+def fd_residual_amplitudes(model, state, count: int) -> np.ndarray:
+    """Free-vibration amplitude of each of the first discrete modes (base.ArmModel.mode_amplitudes)."""
+    return model.mode_amplitudes(state, count)
 
 
 def fd_cancelling_final_time(model_factory, angle: float, k: int, mode: int = 1) -> float:
@@ -158,7 +157,7 @@ def fd_cancelling_final_time(model_factory, angle: float, k: int, mode: int = 1)
     natural frequency (the continuous formula of thesis eq. 4.15 applied to
     the discrete beam's frequency)."""
     from flexbeam_sim.model.modal import cancelling_final_time
-    frequency, _ = fd_modes(model_factory(1.0), mode)
+    frequency = model_factory(1.0).natural_frequencies(mode)
     return cancelling_final_time(float(frequency[mode - 1]), angle, k)
 
 

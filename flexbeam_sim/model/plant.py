@@ -1,14 +1,13 @@
-"""The arm in SI units: a compiled FD model and its state, stepped one Δt at a time.
+"""The arm in SI units: a compiled model and its state, stepped one Δt at a time.
 
 This is what the ROS nodes drive.  It converts SI commands and outputs to
-the nondimensional units the model works in, and keeps the state so that a
-rejected command can leave it untouched.
+the nondimensional units the model (any base.ArmModel) works in, and holds
+the one state it steps.
 """
 from __future__ import annotations
 
 import math
 
-from flexbeam_sim.model.fd import FDState
 from flexbeam_sim.model.methods import compile_scene
 from flexbeam_sim.model.methods import DEFAULT_METHOD
 from flexbeam_sim.model.params import BeamParameters
@@ -49,12 +48,6 @@ class Plant:
         self.model.step_torque(self.state, torque / self.beam.torque_scale)
 
     # -- state ----------------------------------------------------------------------
-    def snapshot(self) -> FDState:
-        return self.state.copy()
-
-    def restore(self, snapshot: FDState) -> None:
-        self.state = snapshot.copy()
-
     def reset(self) -> None:
         self.state = self.model.initial_state()
 
@@ -95,18 +88,12 @@ class Plant:
 
     def beam_shape(self) -> tuple[np.ndarray, np.ndarray]:
         """Distance from the clamp and deflection (m), clamp and tip included."""
-        grid = self.model.grid
-        if grid is None:                      # rigid arm
-            return np.array([0.0, self.beam.length]), np.zeros(2)
-        deflection = self.model.deflection(self.state)
-        x = np.concatenate([[0.0], grid.position, [1.0]]) * self.beam.length
-        v = np.concatenate([[0.0], deflection, [grid.tip @ deflection]]) * self.beam.length
-        order = np.argsort(x, kind='stable')
-        return x[order], v[order]
+        motion = self.model.beam_motion(self.state)
+        return motion.position * self.beam.length, motion.deflection * self.beam.length
 
     def validity(self) -> str | None:
         """None while the model can be trusted, else what is wrong."""
-        if not (np.all(np.isfinite(self.state.v)) and math.isfinite(self.state.theta)):
+        if not self.model.is_finite(self.state):
             return 'state is not finite'
         ratio = abs(self.tip_deflection) / self.beam.length
         if ratio > VALIDITY_LIMIT:

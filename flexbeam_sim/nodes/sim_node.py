@@ -45,7 +45,7 @@ import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
-from flexbeam_sim.model.methods import FD_METHODS
+from flexbeam_sim.model.methods import METHODS
 from flexbeam_sim.model.scene import DEFAULT_SCENE
 from flexbeam_sim.nodes import messages
 from flexbeam_sim.nodes.parameters import describe as _describe
@@ -101,7 +101,7 @@ PARAMETERS = {
         'overriding both. 0 = off.', floating=(0.0, 0.5))),
     'time_step': (1e-3, _describe('Model time step, s.', floating=(1e-6, 0.1))),
     'method': ('fd', _describe('Finite-difference scheme.',
-                               constraints='one of: ' + ', '.join(FD_METHODS))),
+                               constraints='one of: ' + ', '.join(METHODS))),
     'real_time_factor': (1.0, _describe(
         'Simulated seconds per wall second; 0 = as fast as possible, publishing /clock.',
         floating=(0.0, 1000.0))),

@@ -39,7 +39,7 @@ import sys
 import time
 
 from builtin_interfaces.msg import Duration
-from flexbeam_sim.model.methods import FD_METHODS
+from flexbeam_sim.model.methods import METHODS
 from flexbeam_sim.model.params import ParameterError
 from flexbeam_sim.model.scene import DEFAULT_SCENE
 from flexbeam_sim.model.scene import load_scene
@@ -97,7 +97,7 @@ PARAMETERS = {
                                     'the plan is made for (asked over its parameter services) when '
                                     "grid_points is 0; '' = plan for the exact beam.")),
     'method': ('fd', _read_only("The simulator's finite-difference method, with grid_points.",
-                               constraints='one of: ' + ', '.join(FD_METHODS))),
+                               constraints='one of: ' + ', '.join(METHODS))),
     'time_step': (0.0, _read_only("The simulator's time step, s, with grid_points; 0 = ignore the "
                                  "time scheme's frequency shift.")),
     'wait_timeout': (10.0, _read_only('Wall seconds to wait for the simulator to subscribe; 0 = forever.')),

@@ -25,7 +25,6 @@ import math
 
 from flexbeam_sim.model import methods
 from flexbeam_sim.model.fd import Effects
-from flexbeam_sim.model.fd import scheme_frequency
 from flexbeam_sim.model.fd import SIMPLE_FLEXURE
 from flexbeam_sim.model.maneuvers import SmoothedPulse
 from flexbeam_sim.model.maneuvers import VelocitySteps
@@ -70,8 +69,8 @@ class PlanningModel:
     effects: Effects = SIMPLE_FLEXURE
 
     def __post_init__(self):
-        if self.grid_points and self.method not in methods.FD_METHODS:
-            raise PlanError(f'unknown method {self.method!r}; choose from {tuple(methods.FD_METHODS)}')
+        if self.grid_points and self.method not in methods.METHODS:
+            raise PlanError(f'unknown method {self.method!r}; choose from {tuple(methods.METHODS)}')
         if self.grid_points < 0 or (self.grid_points and self.grid_points < 5):
             raise PlanError(f'grid_points must be 0 (exact beam) or at least 5, got {self.grid_points}')
         if not (math.isfinite(self.time_step) and self.time_step >= 0.0):
@@ -98,66 +97,50 @@ def frequency_at_spin(model: PlanningModel, mode: int, rate: float) -> float:
     """Nondimensional frequency at which `mode` oscillates in the turning frame
     while the hub spins at the nondimensional `rate`; 0 if it does not oscillate.
 
-    The one place that knows how the model's effects set the frequencies:
-    when scenes gain centrifugal stiffening, this is what changes (the
-    planner only needs kappa as a function of the spin rate).
+    The one place that knows where the frequencies come from: the exact
+    cantilever modes for the exact beam of simple flexure (kappa^2 = w^2 -
+    rate^2), else the compiled model's own (base.ArmModel): its discrete
+    frequency as its time scheme rings it when planned for a grid and step,
+    its spatial one on REFERENCE_GRID cells for the exact beam of a scene
+    with effects (the modal solution is for simple flexure only).
     """
     if mode < 1:
         raise PlanError(f'mode must be 1 or more, got {mode}')
-    if model.effects != SIMPLE_FLEXURE:
-        return _scene_frequency(model, mode, rate)
-    rest = _rest_frequencies(model.beam, model.grid_points, model.method, max(mode, RESIDUAL_MODES))
-    if mode > len(rest):
-        raise PlanError(f'mode {mode} does not exist on a grid of {model.grid_points} points')
-    w2, s2 = float(rest[mode - 1]) ** 2, rate * rate
-    if model.grid_points and model.time_step:
-        # the simulator's time scheme, the spin term at the present level
-        return scheme_frequency(math.sqrt(w2), model.time_step / model.time_scale,
-                                methods.FD_METHODS[model.method]['beta'], rate)
-    kappa2 = w2 - s2
-    return math.sqrt(kappa2) if kappa2 > 0.0 else 0.0
+    if not model.grid_points and model.effects == SIMPLE_FLEXURE:
+        rest = _exact_frequencies(model.beam, max(mode, RESIDUAL_MODES))
+        kappa2 = float(rest[mode - 1]) ** 2 - rate * rate
+        return math.sqrt(kappa2) if kappa2 > 0.0 else 0.0
+    time_step = model.time_step / model.time_scale if model.grid_points else 0.0
+    return _model_frequency(model.beam, model.effects, model.grid_points or REFERENCE_GRID,
+                            model.method, time_step, mode, round(rate, 15))
 
 
 REFERENCE_GRID = 100
 
 
-def _scene_frequency(model: PlanningModel, mode: int, rate: float) -> float:
-    """Frequency of `mode` in the scene's FD model spinning at `rate`: the
-    eigenvalues of K + rate^2 S (S holds the softening and, with stiffening,
-    the spin's tension), then the time scheme's shift as above."""
-    w2 = _spin_frequency(model.beam, model.effects, model.grid_points or REFERENCE_GRID,
-                         model.method, mode, round(rate, 15)) ** 2
-    if model.grid_points and model.time_step:
-        # the spin terms sit in the step matrix with stiffening, at the present level without
-        explicit = 0.0 if model.effects.centrifugal_stiffening else rate
-        return scheme_frequency(math.sqrt(max(w2 + explicit ** 2, 0.0)),
-                                model.time_step / model.time_scale,
-                                methods.FD_METHODS[model.method]['beta'], explicit)
-    return math.sqrt(w2) if w2 > 0.0 else 0.0
-
-
 @lru_cache(maxsize=4096)
-def _spin_frequency(beam, effects, grid_points, method, mode, rate) -> float:
-    model = _scene_model(beam, effects, grid_points, method)
-    frequency, _ = methods.fd_modes(model, mode, spin=rate)
-    if mode > len(frequency):
+def _model_frequency(beam, effects, grid_points, method, time_step, mode, rate) -> float:
+    model = _compiled(beam, effects, grid_points, method, time_step or 1.0)
+    try:
+        if time_step:
+            return model.step_frequency(mode, rate)
+        frequencies = model.natural_frequencies(mode, rate)
+    except ValueError as err:
+        raise PlanError(str(err)) from None
+    if mode > len(frequencies):
         raise PlanError(f'mode {mode} does not exist on a grid of {grid_points} points')
-    return float(frequency[mode - 1])
+    return float(frequencies[mode - 1])
 
 
 @lru_cache(maxsize=8)
-def _scene_model(beam, effects, grid_points, method):
-    return methods.compile_fd(beam.nondimensional(), grid_points, 1.0, method, effects)
+def _compiled(beam, effects, grid_points, method, time_step):
+    # the frequencies at rest do not depend on the step; any step compiles the grid
+    return methods.compile_model(beam.nondimensional(), grid_points, time_step, method, effects)
 
 
 @lru_cache(maxsize=32)
-def _rest_frequencies(beam: BeamParameters, grid_points: int, method: str, count: int) -> np.ndarray:
-    nd = beam.nondimensional()
-    if not grid_points:
-        return ModalBeam.build(nd, count).frequency
-    # the grid's frequencies do not depend on the time step; any step compiles it
-    frequency, _ = methods.fd_modes(methods.compile_fd(nd, grid_points, 1.0, method), count)
-    return frequency
+def _exact_frequencies(beam: BeamParameters, count: int) -> np.ndarray:
+    return ModalBeam.build(beam.nondimensional(), count).frequency
 
 
 def cancelling_final_time(model: PlanningModel, angle: float, mode: int, k: int) -> float:
@@ -469,8 +452,9 @@ def _finish(model, shape, angle, final_time, rate, profile: VelocitySteps, cance
     end = duration / ts + 2.0 * math.pi / modes.frequency[0]
     step = 2.0 * math.pi / modes.frequency[-1] / 12.0
     if model.effects == SIMPLE_FLEXURE:
-        solution = methods.simulate(nd, nd_profile, end, 'modal', time_step=end / math.ceil(end / step),
-                                    n_modes=PREDICTION_MODES, residual_modes=RESIDUAL_MODES)
+        solution = methods.exact_solution(nd, nd_profile, end,
+                                          time_step=end / math.ceil(end / step),
+                                          n_modes=PREDICTION_MODES, residual_modes=RESIDUAL_MODES)
     else:
         # no closed form with these effects: the scene's model on a fine grid
         reference_step = 2.0 * math.pi / modes.frequency[0] / 400.0

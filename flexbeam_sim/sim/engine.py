@@ -50,9 +50,7 @@ from bisect import bisect_right
 from dataclasses import dataclass
 import math
 
-from flexbeam_sim.model.fd import FDState
 from flexbeam_sim.model.plant import Plant
-import numpy as np
 
 VELOCITY, TORQUE, TRAJECTORY, RESET = 'velocity', 'torque', 'trajectory', 'reset'
 COMMANDS = (VELOCITY, TORQUE, TRAJECTORY, RESET)
@@ -257,15 +255,6 @@ def _initial_mode(plant: Plant) -> str:
     return TORQUE if plant.scene.drive == 'torque' else VELOCITY
 
 
-def _shape_on(model, v: np.ndarray, x_new: np.ndarray) -> np.ndarray:
-    """Deflection `v` of a model's grid, interpolated at x_new (units of L)."""
-    g = model.grid
-    x = np.concatenate([[0.0], g.fixed_position, g.position, [1.0]])
-    y = np.concatenate([[0.0], np.zeros(len(g.fixed_position)), v, [g.tip @ v]])
-    order = np.argsort(x, kind='stable')
-    return np.interp(x_new, x[order], y[order])
-
-
 class Engine:
     """
     The plant, its drive and the simulation clock; commands go in through `command`.
@@ -356,20 +345,11 @@ class Engine:
         hub is turning.
         """
         old = self.plant
-        rate, theta = old.hub_rate, old.hub_angle
-        n = new.model.initial_state().v.size
-        v, v_prev = np.zeros(n), np.zeros(n)
-        if new.scene == old.scene and old.model.grid is not None and new.model.grid is not None:
-            # the bending shape carries over; axial unknowns (extension) restart at rest
-            x_new = new.model.grid.position
-            nb = new.model.grid.size
-            bend = old.model.deflection(old.state)
-            bend_prev = old.model.deflection(FDState(0, 0, old.state.v_prev, old.state.v_prev))
-            v[:nb] = _shape_on(old.model, bend, x_new)
-            v_rate = _shape_on(old.model, (bend - bend_prev) / old.model.time_step, x_new)
-            v_prev[:nb] = v[:nb] - v_rate * new.model.time_step
+        # the bending shape carries over; axial unknowns (extension) restart at rest
+        motion = old.model.beam_motion(old.state) if new.scene == old.scene else None
         torque = old.hub_torque / new.beam.torque_scale
-        state = FDState(theta, theta - rate * new.time_step, v, v_prev, 0, torque)
+        state = new.model.resumed_state(old.hub_angle, old.hub_rate * new.beam.time_scale,
+                                        torque, motion)
         self.offset = self.time
         new.state = state
         self.plant = new

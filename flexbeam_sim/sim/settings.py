@@ -6,7 +6,7 @@ resimulation reads them back from a recording; both build the plant here.
 """
 from __future__ import annotations
 
-from flexbeam_sim.model.methods import FD_METHODS
+from flexbeam_sim.model.methods import METHODS
 from flexbeam_sim.model.plant import Plant
 from flexbeam_sim.model.scene import load_scene
 from flexbeam_sim.planning import accuracy
@@ -18,8 +18,8 @@ MODEL_SETTINGS = ('accuracy_target', 'scene', 'grid_points', 'time_step', 'metho
 
 def check(settings: dict) -> str | None:
     """Cross-field and string checks (numeric ranges are the parameter descriptors' job)."""
-    if settings['method'] not in FD_METHODS:
-        return f"method '{settings['method']}' unknown; choose one of {', '.join(FD_METHODS)}"
+    if settings['method'] not in METHODS:
+        return f"method '{settings['method']}' unknown; choose one of {', '.join(METHODS)}"
     if not settings['frame_id']:
         return 'frame_id must not be empty'
     return None

@@ -110,9 +110,9 @@ def plot(bag: Path, out_dir: Path, log=print) -> Path:
     scale = beam.time_scale
     t0 = start - dt_pub            # the rate is published after the first step
     exact_t = np.linspace(0.0, tip[-1, 0] - t0, 4000)
-    exact = methods.simulate(nd, rectangular_pulse(peak_rate * scale, te / scale),
-                             exact_t[-1] / scale, 'modal', n_modes=60,
-                             time_step=(exact_t[1] - exact_t[0]) / scale)
+    exact = methods.exact_solution(nd, rectangular_pulse(peak_rate * scale, te / scale),
+                                   exact_t[-1] / scale, n_modes=60,
+                                   time_step=(exact_t[1] - exact_t[0]) / scale)
     fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
     axes[0].plot(t_joint - t0, rate, lw=1)
     axes[0].set(ylabel='hub rate (rad/s)',

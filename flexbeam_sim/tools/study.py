@@ -121,8 +121,8 @@ def build_maneuvers(case, finest: int, log) -> list[Maneuver]:
         # the modal solution propagates steady stretches in closed form and
         # integrates only the ramps, so many terms stay cheap
         terms = RECT_REFERENCE_TERMS if m.name == 'rectangular' else SMOOTH_REFERENCE_TERMS
-        sol = methods.simulate(case.beam, m.profile, m.end_time, 'modal',
-                               time_step=te / finest, n_modes=terms, residual_modes=1)
+        sol = methods.exact_solution(case.beam, m.profile, m.end_time, time_step=te / finest,
+                                     n_modes=terms, residual_modes=1)
         ref = Reference(sol.t, sol.tip_deflection, sol.hub_torque, float(sol.residual[0]), 0.0, terms)
         ref.wall = time.perf_counter() - start
         m.reference, m.ref_steps_per_te = ref, finest
@@ -158,8 +158,8 @@ def measure(case, m: Maneuver, method: str, *, grid_points=None, modal_terms=Non
     w1 = case.modes.frequency[0]
     start = time.perf_counter()
     if method == 'modal':
-        sol = methods.simulate(case.beam, m.profile, m.end_time, 'modal', time_step=dt,
-                               n_modes=modal_terms, residual_modes=1)
+        sol = methods.exact_solution(case.beam, m.profile, m.end_time, time_step=dt,
+                                     n_modes=modal_terms, residual_modes=1)
     else:
         sol = methods.simulate(case.beam, m.profile, m.end_time, method, grid_points=grid_points,
                                time_step=dt, residual_modes=1)

@@ -68,8 +68,8 @@ def run(out_dir: Path, log=print) -> dict:
     profile = rectangular_pulse(case.rate, case.final_time)
     log(f'thesis case: te* = {case.final_time:.2f}, rate* = {case.rate:.6e}, '
         f"dt* = {case.time_step:.4f}, {THESIS['total_steps']} steps")
-    series = methods.simulate(case.beam, profile, case.end_time, 'modal', time_step=case.time_step,
-                              n_modes=THESIS['series_terms'])
+    series = methods.exact_solution(case.beam, profile, case.end_time, time_step=case.time_step,
+                                    n_modes=THESIS['series_terms'])
     solutions = {'series (8 terms)': series}
     for name in ('thesis', 'fd'):
         log(f"  finite differences, method '{name}' ...")
@@ -77,8 +77,8 @@ def run(out_dir: Path, log=print) -> dict:
             case.beam, profile, case.end_time, name, grid_points=THESIS['grid_points'],
             time_step=case.time_step,
             progress=lambda f: log(f'    {f:4.0%}', end='\r') if sys.stdout.isatty() else None)
-    reference = methods.simulate(case.beam, profile, case.end_time, 'modal',
-                                 time_step=case.time_step, n_modes=60)
+    reference = methods.exact_solution(case.beam, profile, case.end_time,
+                                       time_step=case.time_step, n_modes=60)
     figures = _plot(case, solutions, reference, out_dir)
     rows = _table(case, solutions, reference)
     rows += _own_final_time_rows(case)
@@ -138,7 +138,7 @@ def _own_final_time_rows(case):
     rows = []
     for name in ('thesis', 'fd'):
         te_own = methods.fd_cancelling_final_time(
-            lambda dt: methods.compile_fd(case.beam, THESIS['grid_points'], dt, name), ANGLE, K_INDEX)
+            lambda dt: methods.compile_model(case.beam, THESIS['grid_points'], dt, name), ANGLE, K_INDEX)
         residual = {}
         for label, te in (('own', te_own), ('exact', case.final_time), ('non', _non_cancelling_time(case))):
             sol = methods.simulate(case.beam, rectangular_pulse(ANGLE / te, te), 1.1 * te, name,
@@ -167,13 +167,13 @@ def _convergence(case) -> str:
         freq_err, tip_err = [], []
         for n in grids:
             steps = 300 * n
-            model = methods.compile_fd(case.beam, n, end / steps, name)
+            model = methods.compile_model(case.beam, n, end / steps, name)
             freq_err.append(abs(methods.fd_modes(model, 1)[0][0] / exact_modes.frequency[0] - 1))
             sol = methods.simulate(case.beam, profile, end, name, grid_points=n, time_step=end / steps,
                                    residual_modes=1)
             if steps not in references:
-                references[steps] = methods.simulate(case.beam, profile, end, 'modal',
-                                                     time_step=end / steps, n_modes=60).tip_deflection
+                references[steps] = methods.exact_solution(
+                    case.beam, profile, end, time_step=end / steps, n_modes=60).tip_deflection
             tip_err.append(methods.relative_error(sol.tip_deflection, references[steps])[1])
         for label, errs in (('first frequency, relative error', freq_err),
                             ('tip deflection, RMS error / peak', tip_err)):

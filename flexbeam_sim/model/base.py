@@ -1,0 +1,141 @@
+"""
+The model interface: a compiled model that is never written, and per-run state.
+
+The split is MuJoCo's mjModel / mjData.  A method's `compile` builds
+everything that stays fixed while the time step does (matrices, factors at
+rest, the coupling components of the effects that are on); the model is
+frozen from then on.  Everything that changes while it runs lives in the
+state the model hands out (`initial_state`, `resumed_state`): the hub
+angle and the beam's unknowns at two time levels, the step count, the last
+torque, and any cache a method keeps (the FD model's factors at the spin
+it last refactored at).  So one compiled model can step any number of
+states at once: the planner's, a resimulation's and the node's.
+
+Units are nondimensional (params.NondimensionalBeam): lengths in L, time in
+L/c, torque in A E L.  `plant.Plant` converts to SI for the nodes.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from dataclasses import replace
+from typing import Protocol
+from typing import runtime_checkable
+
+import numpy as np
+
+
+@dataclass
+class ArmState:
+    """What every model's state holds: the hub at two time levels."""
+
+    theta: float
+    theta_prev: float
+    step: int = 0
+    torque: float = 0.0      # hub torque at the previous level, from the last step
+
+    def copy(self) -> 'ArmState':
+        return replace(self)
+
+
+@dataclass(frozen=True)
+class BeamMotion:
+    """
+    A beam's deflection and its rate at points from the clamp to the tip.
+
+    What one model hands another when the node swaps models mid-run: the
+    new model samples it wherever its unknowns are.
+    """
+
+    position: np.ndarray     # units of L, increasing, 0 (clamp) to 1 (tip)
+    deflection: np.ndarray
+    rate: np.ndarray         # d deflection / dt
+
+    def at(self, x) -> tuple[np.ndarray, np.ndarray]:
+        """Deflection and rate at the points x, linearly interpolated."""
+        return (np.interp(x, self.position, self.deflection),
+                np.interp(x, self.position, self.rate))
+
+
+@runtime_checkable
+class ArmModel(Protocol):
+    """What a compiled model of the arm offers; every simulation method implements it."""
+
+    time_step: float
+
+    @property
+    def unknowns(self) -> int:
+        """How many beam unknowns a state carries at each level (0 for a rigid arm)."""
+
+    # -- state ------------------------------------------------------------------
+    def initial_state(self, theta: float = 0.0) -> ArmState:
+        """Hub at `theta` and at rest, beam undeformed."""
+
+    def resumed_state(self, theta: float, rate: float, torque: float,
+                      motion: BeamMotion | None = None) -> ArmState:
+        """Hub at `theta` turning at `rate`, beam in `motion` (undeformed if None)."""
+
+    # -- stepping -----------------------------------------------------------------
+    def step_angle(self, state: ArmState, theta_next: float) -> float:
+        """Advance one step with the hub angle prescribed at its end; return the hub torque."""
+
+    def step_torque(self, state: ArmState, torque: float) -> float:
+        """Advance one step with the hub torque given; the hub turns freely."""
+
+    # -- outputs ------------------------------------------------------------------
+    def tip_deflection(self, state: ArmState) -> float:
+        """Deflection of the tip, in the turning frame."""
+
+    def tip_extension(self, state: ArmState) -> float:
+        """Axial displacement of the tip (0 unless the model has extension)."""
+
+    def root_moment(self, state: ArmState) -> float:
+        """Bending moment at the clamp."""
+
+    def rate(self, state: ArmState) -> float:
+        """Hub rate of the step just taken."""
+
+    def time(self, state: ArmState) -> float:
+        """Time of the state's present level."""
+
+    def energy(self, state: ArmState) -> float:
+        """Kinetic plus strain energy; changed only by the hub's work and damping."""
+
+    def beam_motion(self, state: ArmState) -> BeamMotion:
+        """Give the deflection and its rate along the beam, clamp and tip included."""
+
+    def is_finite(self, state: ArmState) -> bool:
+        """Tell whether the state is still free of NaN and infinity."""
+
+    def flat_state(self, state: ArmState) -> np.ndarray:
+        """Give the beam's unknowns at both levels as one vector (empty for a rigid arm)."""
+
+    def set_flat_state(self, state: ArmState, y: np.ndarray) -> None:
+        """Set the beam's unknowns at both levels from a `flat_state` vector."""
+
+    def tip_row(self) -> np.ndarray:
+        """Give the row that reads the tip deflection off `flat_state`."""
+
+    # -- what the planner and the accuracy target ask -----------------------------
+    def natural_frequencies(self, count: int, spin: float = 0.0) -> np.ndarray:
+        """
+        Give the first `count` frequencies of the discrete beam, hub held at rate `spin`.
+
+        The spatial discretisation's, without the time scheme's shift; 0 for a
+        mode the spin has made unstable; empty for a model with no beam.
+        """
+
+    def mode_amplitudes(self, state: ArmState, count: int) -> np.ndarray:
+        """
+        Give the free-vibration amplitude of each of the first `count` modes.
+
+        Of mass-normalised shapes, so that they compare with the exact
+        modes' (int Phi^2 = 1); meaningful once the hub is at rest.
+        """
+
+    def step_frequency(self, mode: int, spin: float = 0.0) -> float:
+        """
+        Give the frequency at which the model, stepped at its time step, rings `mode`.
+
+        The hub held at the constant rate `spin`; 0 if the mode does not
+        oscillate.  This is what a plan for this model must cancel.
+        """

@@ -1,0 +1,94 @@
+"""
+The model interface: every method and the rigid arm implement it.
+
+A compiled model is never written, so states can share it.
+"""
+import dataclasses
+import math
+from pathlib import Path
+
+from flexbeam_sim.model import methods
+from flexbeam_sim.model.base import ArmModel
+from flexbeam_sim.model.plant import Plant
+from flexbeam_sim.model.scene import load_scene
+import numpy as np
+import pytest
+
+SCENES = Path(__file__).resolve().parent.parent / 'config' / 'scenes'
+
+
+@pytest.mark.parametrize('scene', ['rigid', 'thesis', 'fast_spin', 'coupled', 'payload'])
+def test_every_scene_model_implements_the_interface(scene):
+    plant = Plant(load_scene(SCENES / f'{scene}.yaml'), 20, 1e-3)
+    assert isinstance(plant.model, ArmModel)
+    state = plant.model.initial_state(0.5)
+    assert state.theta == state.theta_prev == 0.5 and state.step == 0
+    motion = plant.model.beam_motion(state)
+    assert motion.position[0] == 0.0 and motion.position[-1] == 1.0
+    assert np.all(np.diff(motion.position) >= 0.0) and not np.any(motion.deflection)
+    assert plant.model.is_finite(state)
+
+
+@pytest.mark.parametrize('method', list(methods.METHODS))
+def test_every_method_implements_the_interface(method):
+    beam = load_scene(SCENES / 'thesis.yaml').beam.nondimensional()
+    model = methods.compile_model(beam, 20, 0.05, method)
+    assert isinstance(model, ArmModel)
+    assert model.step_frequency(1) == pytest.approx(model.natural_frequencies(1)[0], rel=1e-3)
+
+
+def _run(model, state, steps, drive):
+    tips = []
+    for j in range(steps):
+        drive(model, state, j)
+        tips.append(model.tip_deflection(state))
+    return np.array(tips)
+
+
+def _spin_up(model, state, j):
+    # a spin-up to half the first frequency in 200 steps, then a hold: the
+    # stiffened model refactors along the way
+    rate = 0.5 * model.natural_frequencies(1)[0]
+    t, ramp = (j + 1) * model.time_step, 200 * model.time_step
+    angle = rate * (t * t / (2 * ramp) if t < ramp else t - ramp / 2)
+    model.step_angle(state, angle)
+
+
+def _push(model, state, j):
+    model.step_torque(state, 1e-2 * model.rigid_inertia * math.sin(j / 30.0) / model.time_step)
+
+
+@pytest.mark.parametrize('scene, drive', [('fast_spin', _spin_up), ('coupled', _spin_up),
+                                          ('payload', _push), ('thesis', _spin_up)])
+def test_two_states_stepped_alternately_on_one_model_match_each_alone(scene, drive):
+    model = Plant(load_scene(SCENES / f'{scene}.yaml'), 20, 1e-3).model
+    alone_a = _run(model, model.initial_state(), 600, drive)
+    alone_b = _run(model, model.initial_state(), 600, lambda m, s, j: drive(m, s, 2 * j))
+    a, b = model.initial_state(), model.initial_state()
+    together_a, together_b = [], []
+    for j in range(600):
+        drive(model, a, j)
+        together_a.append(model.tip_deflection(a))
+        drive(model, b, 2 * j)
+        together_b.append(model.tip_deflection(b))
+    assert np.array_equal(alone_a, together_a) and np.array_equal(alone_b, together_b)
+    assert np.all(np.isfinite(alone_a)) and np.max(np.abs(alone_a)) > 0.0
+    assert not np.array_equal(alone_a, alone_b)
+
+
+def test_the_compiled_model_is_frozen_and_the_factors_live_in_the_state():
+    model = Plant(load_scene(SCENES / 'fast_spin.yaml'), 20, 1e-3).model
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        model.time_step = 2e-3
+    state = model.initial_state()
+    assert state.factors is model.rest_factors
+    for j in range(200):
+        model.step_angle(state, 0.5 * (j + 1) * model.time_step)
+    assert state.factors is not model.rest_factors and model.rest_factors.spin2 == 0.0
+    assert model.initial_state().factors is model.rest_factors
+
+
+def test_a_model_without_extension_has_no_coupling_component():
+    thesis = Plant(load_scene(SCENES / 'thesis.yaml'), 20, 1e-3).model
+    coupled = Plant(load_scene(SCENES / 'coupled.yaml'), 20, 1e-3).model
+    assert thesis.couplings == () and len(coupled.couplings) == 1
