@@ -13,8 +13,9 @@ Commands (`Engine.command(kind, value, stamp_ns)`):
 - ``trajectory`` (a trajectory_msgs/JointTrajectory, read field by field):
   refused if it has no joint ``hub``, no points, negative or non-increasing
   times, non-finite values, fewer values than joints, a velocity beyond
-  ``max_velocity``, positions that move faster than that, or a first point at
-  time 0 away from the hub.  It starts at ``stamp_ns`` (the header stamp)
+  ``max_velocity``, an interpolated motion faster than that anywhere,
+  accelerations without velocities, or a first point at time 0 away from
+  the hub.  It starts at ``stamp_ns`` (the header stamp)
   on the simulation clock; a zero or past stamp starts it at once, and the
   hub holds its angle until a future one.
 - ``reset``: hub at angle 0 and at rest, beam undeformed, velocity drive at
@@ -33,8 +34,12 @@ Drive rules:
   integrated together.
 - trajectory: the hub follows the timed profile on the simulation clock
   (prescribed angle at every step end, so pulse edges fall where the profile
-  puts them).  Velocities are held from point to point, positions are joined
-  linearly.  After its last point the drive switches to velocity mode and
+  puts them), interpolated as joint_trajectory_controller does: positions
+  linearly, with velocities by cubic splines, with accelerations too by
+  quintic splines; velocity-only points hold each velocity until the next
+  point (sim/trajectory.py states the rule).  A trajectory that starts at
+  once starts from the hub's rate; one that waits for a later stamp starts
+  from rest.  After its last point the drive switches to velocity mode and
   holds the last point's velocity (0 if the point gives only a position).
 - command timeout (if > 0): a velocity or torque command older than the
   timeout (simulation time) falls back to rate 0 or torque 0 in the same
@@ -46,19 +51,17 @@ Drive rules:
 """
 from __future__ import annotations
 
-from bisect import bisect_right
 from dataclasses import dataclass
 import math
 
 from flexbeam_sim.model.plant import Plant
+from flexbeam_sim.sim.trajectory import AngleProfile
+from flexbeam_sim.sim.trajectory import build_profile
+from flexbeam_sim.sim.trajectory import TrajectoryError
 
 VELOCITY, TORQUE, TRAJECTORY, RESET = 'velocity', 'torque', 'trajectory', 'reset'
 COMMANDS = (VELOCITY, TORQUE, TRAJECTORY, RESET)
 HUB_JOINT = 'hub'
-
-# A first trajectory point at time 0 must start where the hub is; closer than
-# this counts as "there" (rounding in whoever computed the positions).
-_START_TOLERANCE = 1e-6
 
 
 class CommandRefused(ValueError):
@@ -88,66 +91,25 @@ def check_torque(torque: float, limits: Limits) -> float:
     return _check(torque, limits.max_torque, 'torque', 'N m', 'max_torque')
 
 
-@dataclass(frozen=True)
-class AngleProfile:
-    """
-    Hub angle as a piecewise-linear function of time, from a trajectory.
-
-    Before `start` (and before the first knot) the hub holds its angle;
-    `end` is where the trajectory hands over to velocity mode at `final_rate`.
-    Pure Python on purpose: it is evaluated once per model step, where numpy's
-    per-call overhead would cost a fifth of the step.
-    """
-
-    start: float          # simulation time at which time_from_start is zero
-    times: tuple          # knot times, s from start, increasing
-    angles: tuple         # hub angle at the knots, rad
-    final_rate: float     # rad/s held after the last knot
-
-    @property
-    def end(self) -> float:
-        return self.start + self.times[-1]
-
-    def angle(self, t: float) -> float:
-        tau = t - self.start
-        times, angles = self.times, self.angles
-        if tau <= times[0]:
-            return angles[0]
-        if tau >= times[-1]:
-            return angles[-1] + self.final_rate * (tau - times[-1])
-        i = bisect_right(times, tau) - 1
-        weight = (tau - times[i]) / (times[i + 1] - times[i])
-        return angles[i] + weight * (angles[i + 1] - angles[i])
-
-
 def _duration(d) -> float:
     return d.sec + d.nanosec * 1e-9
 
 
-def trajectory_profile(msg, start: float, hub_angle: float, limits: Limits) -> AngleProfile:
+def trajectory_profile(msg, start: float, hub_angle: float, limits: Limits,
+                       hub_rate: float = 0.0) -> AngleProfile:
     """
     Check a trajectory_msgs/JointTrajectory and turn it into a hub angle profile.
 
-    Points give velocities (zero-order hold: velocity i from point i to point
-    i+1, rest before the first point) or positions (linear in between,
-    starting from the current hub angle); with both, positions shape the
-    motion and the last velocity is the one held afterwards.  Accelerations
-    and efforts are ignored.  Other joints than 'hub' are ignored.
+    The points are interpolated as joint_trajectory_controller does
+    (sim/trajectory.py states the rule, including the one for velocity-only
+    points); hub_angle and hub_rate are the hub's state at `start`.  Efforts
+    are ignored, and so are other joints than 'hub'.
     """
     names = list(msg.joint_names)
     if HUB_JOINT not in names:
         raise CommandRefused(f"trajectory has no joint '{HUB_JOINT}' (joints: {names})")
     j = names.index(HUB_JOINT)
     points = list(msg.points)
-    if not points:
-        raise CommandRefused('trajectory has no points')
-    times = [_duration(p.time_from_start) for p in points]
-    if times[0] < 0.0:
-        raise CommandRefused(f'trajectory starts at negative time_from_start {times[0]:g} s')
-    for a, b in zip(times, times[1:]):
-        if not b > a:
-            raise CommandRefused(
-                f'trajectory times must increase strictly, got {a:g} s then {b:g} s')
 
     def column(field):
         given = [len(getattr(p, field)) for p in points]
@@ -161,39 +123,13 @@ def trajectory_profile(msg, start: float, hub_angle: float, limits: Limits) -> A
             raise CommandRefused(f'trajectory {field} are not all finite: {values}')
         return values
 
-    positions, velocities = column('positions'), column('velocities')
-    if positions is None and velocities is None:
-        raise CommandRefused("trajectory points give neither positions nor velocities for 'hub'")
-    if velocities is not None:
-        fastest = max(abs(v) for v in velocities)
-        if fastest > limits.max_velocity:
-            raise CommandRefused(f'trajectory velocity {fastest:g} rad/s exceeds max_velocity '
-                                 f'{limits.max_velocity:g} rad/s')
-    final_rate = velocities[-1] if velocities is not None else 0.0
-
-    if positions is not None:
-        if times[0] == 0.0:
-            if abs(positions[0] - hub_angle) > _START_TOLERANCE:
-                raise CommandRefused(
-                    f'trajectory starts at time 0 at {positions[0]:g} rad, but the hub is at '
-                    f'{hub_angle:g} rad (give the first point a later time to move there)')
-            knot_t, knot_a = times, positions
-        else:
-            knot_t, knot_a = [0.0] + times, [hub_angle] + positions
-        for (t0, a0), (t1, a1) in zip(zip(knot_t, knot_a), zip(knot_t[1:], knot_a[1:])):
-            rate = (a1 - a0) / (t1 - t0)
-            if abs(rate) > limits.max_velocity:
-                raise CommandRefused(
-                    f'trajectory moves at {rate:g} rad/s between {t0:g} s and {t1:g} s, '
-                    f'beyond max_velocity {limits.max_velocity:g} rad/s')
-    else:
-        knot_t = ([0.0] if times[0] > 0.0 else []) + times
-        knot_a = [hub_angle] * len(knot_t)
-        offset = len(knot_t) - len(times)
-        for i in range(1, len(times)):
-            span = times[i] - times[i - 1]
-            knot_a[i + offset] = knot_a[i + offset - 1] + velocities[i - 1] * span
-    return AngleProfile(start, tuple(knot_t), tuple(knot_a), final_rate)
+    try:
+        return build_profile(
+            [_duration(p.time_from_start) for p in points], column('positions'),
+            column('velocities'), column('accelerations'), start=start, hub_angle=hub_angle,
+            hub_rate=hub_rate, max_velocity=limits.max_velocity)
+    except TrajectoryError as err:
+        raise CommandRefused(str(err)) from None
 
 
 class Drive:
@@ -327,8 +263,9 @@ class Engine:
             self.drive.command_torque(check_torque(value, self.limits), now)
         elif kind == TRAJECTORY:
             start = max(now, (stamp_ns - self.origin_ns) * 1e-9) if stamp_ns else now
+            rate = self.plant.hub_rate if start <= now else 0.0   # a later start waits at rest
             self.drive.command_trajectory(
-                trajectory_profile(value, start, self.plant.hub_angle, self.limits))
+                trajectory_profile(value, start, self.plant.hub_angle, self.limits, rate))
         else:
             raise ValueError(f'unknown command kind {kind!r}; one of {", ".join(COMMANDS)}')
 

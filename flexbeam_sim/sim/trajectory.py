@@ -1,0 +1,217 @@
+"""
+Hub trajectories interpolated as ros2_control's joint_trajectory_controller does.
+
+No ROS here: the points come in as plain lists, so the rule can be read and
+tested without a graph.  The rule, by what every point gives for the hub:
+
+- positions only: linear between points (a rate step at every point);
+- positions and velocities: a cubic spline per segment, matching position
+  and velocity at both ends (no rate steps: the hub torque stays finite);
+- positions, velocities and accelerations: a quintic spline per segment,
+  also matching the accelerations (no acceleration steps either);
+- velocities only, which joint_trajectory_controller does not define: each
+  point's velocity is held until the next point (a rate step at every
+  point) and the angle integrates it from the hub's angle.  A planned pulse
+  is sent this way, so its rate edges fall exactly on the points.
+- accelerations without velocities and positions are refused: they do not
+  fix a motion.
+
+A first point later than time 0 is reached from the hub's present state
+(angle, rate, zero acceleration) by the same rule; before `start` the hub
+holds its angle.  After the last point the hub keeps the last point's
+velocity (0 when the points give none).
+"""
+from __future__ import annotations
+
+from bisect import bisect_right
+from dataclasses import dataclass
+import math
+
+# A first trajectory point at time 0 must start where the hub is; closer than
+# this counts as "there" (rounding in whoever computed the positions).
+START_TOLERANCE = 1e-6
+# Rate samples per segment when checking a spline against max_velocity.
+_RATE_SAMPLES = 32
+
+
+class TrajectoryError(ValueError):
+    """Points that do not make a motion the hub can follow; the message says why."""
+
+
+@dataclass(frozen=True)
+class AngleProfile:
+    """
+    Hub angle as a piecewise polynomial of time.
+
+    Segment i runs from times[i] to times[i + 1] (s after `start`) and gives
+    the angle as sum(c[k] * s**k) in s = time - times[i].  Pure Python on
+    purpose: it is evaluated once per model step, where numpy's per-call
+    overhead would cost a fifth of the step.
+    """
+
+    start: float          # simulation time at which time_from_start is zero
+    times: tuple          # knot times, s from start, increasing
+    coefficients: tuple   # per segment, the polynomial's coefficients, lowest order first
+    final_rate: float     # rad/s held after the last knot
+    interpolation: str    # 'linear', 'cubic', 'quintic' or 'velocity steps'
+
+    @property
+    def end(self) -> float:
+        return self.start + self.times[-1]
+
+    @property
+    def final_angle(self) -> float:
+        return _poly(self.coefficients[-1], self.times[-1] - self.times[-2])
+
+    def angle(self, t: float) -> float:
+        """Hub angle at simulation time t, rad."""
+        tau = t - self.start
+        times = self.times
+        if tau <= times[0]:
+            return self.coefficients[0][0]
+        if tau >= times[-1]:
+            return self.final_angle + self.final_rate * (tau - times[-1])
+        i = bisect_right(times, tau) - 1
+        return _poly(self.coefficients[i], tau - times[i])
+
+    def rate(self, t: float) -> float:
+        """Hub rate at simulation time t, rad/s (the profile's own, before the plant)."""
+        tau = t - self.start
+        times = self.times
+        if tau < times[0]:
+            return 0.0
+        if tau >= times[-1]:
+            return self.final_rate
+        i = bisect_right(times, tau) - 1
+        return _poly_rate(self.coefficients[i], tau - times[i])
+
+
+def _poly(c, s):
+    value = 0.0
+    for a in reversed(c):
+        value = value * s + a
+    return value
+
+
+def _poly_rate(c, s):
+    value = 0.0
+    for k in range(len(c) - 1, 0, -1):
+        value = value * s + k * c[k]
+    return value
+
+
+def _linear(p0, p1, h):
+    return (p0, (p1 - p0) / h)
+
+
+def _cubic(p0, v0, p1, v1, h):
+    d = (p1 - p0) / h
+    return (p0, v0, (3.0 * d - 2.0 * v0 - v1) / h, (v0 + v1 - 2.0 * d) / (h * h))
+
+
+def _quintic(p0, v0, a0, p1, v1, a1, h):
+    dp = p1 - p0
+    return (p0, v0, 0.5 * a0,
+            (20.0 * dp - (8.0 * v1 + 12.0 * v0) * h - (3.0 * a0 - a1) * h * h) / (2.0 * h ** 3),
+            (-30.0 * dp + (14.0 * v1 + 16.0 * v0) * h + (3.0 * a0 - 2.0 * a1) * h * h)
+            / (2.0 * h ** 4),
+            (12.0 * dp - 6.0 * (v1 + v0) * h - (a0 - a1) * h * h) / (2.0 * h ** 5))
+
+
+def build_profile(times, positions=None, velocities=None, accelerations=None, *,
+                  start: float, hub_angle: float, hub_rate: float = 0.0,
+                  max_velocity: float = math.inf) -> AngleProfile:
+    """
+    Build the hub angle profile for points given by their columns (lists or None).
+
+    times are s from `start`, increasing strictly and >= 0; hub_angle and
+    hub_rate are the hub's state at `start`.  Raises TrajectoryError when the
+    points do not make a motion or it is faster than max_velocity anywhere.
+    """
+    times = [float(t) for t in times]
+    if not times:
+        raise TrajectoryError('trajectory has no points')
+    if times[0] < 0.0:
+        raise TrajectoryError(f'trajectory starts at negative time_from_start {times[0]:g} s')
+    for a, b in zip(times, times[1:]):
+        if not b > a:
+            raise TrajectoryError(
+                f'trajectory times must increase strictly, got {a:g} s then {b:g} s')
+    if positions is None and velocities is None:
+        raise TrajectoryError(
+            'trajectory points give neither positions nor velocities for the hub'
+            + (' (accelerations alone do not fix a motion)' if accelerations else ''))
+    if velocities is not None and max(abs(v) for v in velocities) > max_velocity:
+        fastest = max(abs(v) for v in velocities)
+        raise TrajectoryError(f'trajectory velocity {fastest:g} rad/s exceeds max_velocity '
+                              f'{max_velocity:g} rad/s')
+    final_rate = velocities[-1] if velocities is not None else 0.0
+    if positions is None:
+        return _velocity_steps(times, velocities, start, hub_angle, final_rate)
+
+    if accelerations is not None and velocities is None:
+        raise TrajectoryError('trajectory gives accelerations without velocities: '
+                              'joint_trajectory_controller needs both for a quintic spline')
+    n = len(times)
+    vel = velocities if velocities is not None else [0.0] * n
+    acc = accelerations if accelerations is not None else [0.0] * n
+    if times[0] == 0.0:
+        if abs(positions[0] - hub_angle) > START_TOLERANCE:
+            raise TrajectoryError(
+                f'trajectory starts at time 0 at {positions[0]:g} rad, but the hub is at '
+                f'{hub_angle:g} rad (give the first point a later time to move there)')
+        knot_t, knot_p, knot_v, knot_a = times, list(positions), list(vel), list(acc)
+    else:
+        knot_t = [0.0] + times
+        knot_p = [hub_angle] + list(positions)
+        knot_v = [hub_rate] + list(vel)
+        knot_a = [0.0] + list(acc)
+    if velocities is None:
+        kind = 'linear'
+    elif accelerations is None:
+        kind = 'cubic'
+    else:
+        kind = 'quintic'
+    segments = []
+    for i in range(len(knot_t) - 1):
+        h = knot_t[i + 1] - knot_t[i]
+        if kind == 'linear':
+            c = _linear(knot_p[i], knot_p[i + 1], h)
+        elif kind == 'cubic':
+            c = _cubic(knot_p[i], knot_v[i], knot_p[i + 1], knot_v[i + 1], h)
+        else:
+            c = _quintic(knot_p[i], knot_v[i], knot_a[i], knot_p[i + 1], knot_v[i + 1],
+                         knot_a[i + 1], h)
+        _check_rate(c, h, knot_t[i], max_velocity)
+        segments.append(c)
+    if len(knot_t) == 1:   # one point at time 0, where the hub is: hold it
+        segments.append((knot_p[0],))
+        knot_t = [0.0, 0.0]
+    return AngleProfile(start, tuple(knot_t), tuple(segments), final_rate, kind)
+
+
+def _velocity_steps(times, velocities, start, hub_angle, final_rate):
+    knot_t = ([0.0] if times[0] > 0.0 else []) + times
+    offset = len(knot_t) - len(times)
+    rates = [0.0] * offset + list(velocities)
+    segments = []
+    angle = hub_angle
+    for i in range(len(knot_t) - 1):
+        segments.append((angle, rates[i]))
+        angle += rates[i] * (knot_t[i + 1] - knot_t[i])
+    if not segments:       # a single point at time 0: at once to its velocity
+        segments.append((hub_angle, 0.0))
+        knot_t = [0.0, 0.0]
+    return AngleProfile(start, tuple(knot_t), tuple(segments), final_rate, 'velocity steps')
+
+
+def _check_rate(c, h, t0, max_velocity):
+    if not math.isfinite(max_velocity):
+        return
+    for j in range(_RATE_SAMPLES + 1):
+        s = h * j / _RATE_SAMPLES
+        rate = _poly_rate(c, s)
+        if abs(rate) > max_velocity:
+            raise TrajectoryError(
+                f'trajectory moves at {rate:g} rad/s at {t0 + s:g} s, beyond max_velocity '
+                f'{max_velocity:g} rad/s')
