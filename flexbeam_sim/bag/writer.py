@@ -41,6 +41,7 @@ class RecordingError(ValueError):
 
 ROSBAG2_METADATA_VERSION = 9  # Jazzy's BagMetadata version
 ROSBAG2_METADATA_NAME = 'rosbag2'
+CUSTOM_METADATA_NAME = 'flexbeam_sim'   # the recorder's own metadata, written at once
 
 # What a DDS publisher reports for "unspecified" durations, as rosbag2 records it.
 _INFINITE_DURATION = {'sec': 9223372036, 'nsec': 854775807}
@@ -331,7 +332,8 @@ class McapRecorder:
             self._file = open(self.path, 'wb' if overwrite else 'xb')
         except FileExistsError:
             raise RecordingError(
-                f'cannot record to {self.path}: file exists (pass overwrite=True to replace it)'
+                f'cannot record to {self.path}: the file exists (delete it, or record to '
+                f'another file)'
             ) from None
         except OSError as err:
             raise RecordingError(
@@ -353,7 +355,7 @@ class McapRecorder:
             self._guard(self._writer.start, profile='ros2',
                         library=f'flexbeam_sim recorder; {LIBRARY_IDENTIFIER}')
             if self._custom_data:
-                self._guard(self._writer.add_metadata, 'flexbeam_sim', self._custom_data)
+                self._guard(self._writer.add_metadata, CUSTOM_METADATA_NAME, self._custom_data)
             self._guard(self._writer.flush)  # a full disk shows now, not mid-run
         except BaseException:
             self._file.close()
@@ -451,10 +453,8 @@ class McapRecorder:
                 return
             self._closed = True
             try:
-                self._writer.add_metadata(ROSBAG2_METADATA_NAME, {
-                    'serialized_metadata': _yaml(self._bag_metadata()),
-                    'ROS_DISTRO': _ros_distro(),
-                })
+                self._writer.add_metadata(ROSBAG2_METADATA_NAME,
+                                          rosbag2_record(self._bag_metadata()))
                 self._writer.finish()
                 self._file.flush()
             except OSError as err:
@@ -494,37 +494,61 @@ class McapRecorder:
         self._chunk_started = None
 
     def _bag_metadata(self):
-        start = self._first_time or 0
-        duration = (self._last_time - start) if self._message_count else 0
-        file_name = os.path.basename(self.path)
-        return {
-            'version': ROSBAG2_METADATA_VERSION,
-            'storage_identifier': 'mcap',
-            'duration': {'nanoseconds': duration},
+        topics = [TopicSummary(stats.channel.topic, stats.channel.msg_type, stats.qos,
+                               stats.type_hash, stats.count) for stats in self._topics.values()]
+        return rosbag2_metadata(os.path.basename(self.path), topics, self._first_time,
+                                self._last_time, self._custom_data)
+
+
+@dataclass(frozen=True)
+class TopicSummary:
+    """One topic's line in the rosbag2 metadata."""
+
+    name: str
+    msg_type: str
+    qos: dict          # offered QoS profile as rosbag2 records it
+    type_hash: str
+    count: int
+
+
+def rosbag2_record(bag_metadata):
+    """The 'rosbag2' metadata record as rosbag2's MCAP storage writes it."""
+    return {'serialized_metadata': _yaml(bag_metadata), 'ROS_DISTRO': _ros_distro()}
+
+
+def rosbag2_metadata(file_name, topics, first_time, last_time, custom_data):
+    """The 'rosbag2' metadata record's content (BagMetadata) for one MCAP file."""
+    count = sum(t.count for t in topics)
+    start = first_time or 0
+    duration = (last_time - start) if count else 0
+    return {
+        'version': ROSBAG2_METADATA_VERSION,
+        'storage_identifier': 'mcap',
+        'duration': {'nanoseconds': duration},
+        'starting_time': {'nanoseconds_since_epoch': start},
+        'message_count': count,
+        'topics_with_message_count': [
+            {'topic_metadata': {
+                'name': t.name,
+                'type': t.msg_type,
+                'serialization_format': 'cdr',
+                'offered_qos_profiles': [t.qos],
+                'type_description_hash': t.type_hash,
+             },
+             'message_count': t.count}
+            for t in topics],
+        'compression_format': '',
+        'compression_mode': '',
+        'relative_file_paths': [file_name],
+        'files': [{
+            'path': file_name,
             'starting_time': {'nanoseconds_since_epoch': start},
-            'message_count': self._message_count,
-            'topics_with_message_count': [
-                {'topic_metadata': {
-                    'name': stats.channel.topic,
-                    'type': stats.channel.msg_type,
-                    'serialization_format': 'cdr',
-                    'offered_qos_profiles': [stats.qos],
-                    'type_description_hash': stats.type_hash,
-                 },
-                 'message_count': stats.count}
-                for stats in self._topics.values()],
-            'compression_format': '',
-            'compression_mode': '',
-            'relative_file_paths': [file_name],
-            'files': [{
-                'path': file_name,
-                'starting_time': {'nanoseconds_since_epoch': start},
-                'duration': {'nanoseconds': duration},
-                'message_count': self._message_count,
-            }],
-            'custom_data': dict(self._custom_data),
-            'ros_distro': _ros_distro(),
-        }
+            'duration': {'nanoseconds': duration},
+            'message_count': count,
+        }],
+        'custom_data': dict(custom_data),
+        'ros_distro': _ros_distro(),
+    }
 
 
 def _ros_distro():

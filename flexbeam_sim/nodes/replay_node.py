@@ -1,17 +1,27 @@
 """`replay FILE`: republish an MCAP recording, or resimulate it.
 
     ros2 run flexbeam_sim replay run.mcap [--rate 2] [--start 1.5] [--topics /tip/deflection ...]
-                                          [--loop] [--clock] [--delay 0.5]
+                                          [--loop] [--clock] [--delay 0.5] [--commands]
                                           [--wait-subscribers 10]
     ros2 run flexbeam_sim replay run.mcap --resimulate [--tolerance 1e-12]
 
-Replay publishes every recorded topic (or the ``--topics`` chosen) with its
-recorded type, on its recorded name, on the recorded schedule (log times)
+Replay publishes every recorded output topic (or the ``--topics`` chosen)
+with its recorded type, on its recorded name, on the recorded schedule (log times)
 scaled by ``--rate`` (0 = as fast as possible), starting ``--start`` seconds
 into the recording; ``--loop`` starts over at the end; ``--clock`` publishes
 ``/clock`` from the recording's log times (the recorded ``/clock`` topic is
 then left out).  A file cut off by a hard kill is replayed up to its last
 complete chunk, and replay says how much it recovered.
+
+The recorded commands (``hub/cmd_velocity``, ``hub/cmd_torque``,
+``hub/trajectory``, ``reset``) are left out unless ``--commands`` is given:
+a simulator running on the same names would execute them.
+
+    ros2 run flexbeam_sim replay --recover killed.mcap recovered.mcap
+
+writes a complete, indexed copy of a recording whose writer was killed
+(bag/recover.py), which rosbags, ``ros2 bag`` and Foxglove open, and says
+what it recovered.
 
 ``--resimulate`` needs no ROS graph: it rebuilds the model from the recorded
 parameters, feeds the recorded accepted commands and resets through the same
@@ -38,6 +48,7 @@ import time
 from flexbeam_sim.bag.reader import BagError
 from flexbeam_sim.bag.reader import message_class
 from flexbeam_sim.bag.reader import open_bag
+from flexbeam_sim.bag.recover import recover
 from flexbeam_sim.nodes.recording import PARAMETERS_RECORD
 from flexbeam_sim.nodes.recording import TOPICS_RECORD
 from flexbeam_sim.sim.resimulate import COMMAND_TOPICS
@@ -52,7 +63,7 @@ EXIT_DIFFERENT = 3
 
 def parse_args(argv):
     p = argparse.ArgumentParser(prog='replay', description=__doc__.split('\n\n')[0])
-    p.add_argument('file', help='MCAP recording')
+    p.add_argument('file', nargs='?', help='MCAP recording')
     p.add_argument('--rate', type=float, default=1.0,
                    help='playback speed factor (default 1; 0 = as fast as possible)')
     p.add_argument('--start', type=float, default=0.0,
@@ -65,11 +76,19 @@ def parse_args(argv):
                    help='wall seconds to wait for discovery before the first message (default 0.5)')
     p.add_argument('--wait-subscribers', type=float, default=0.0, metavar='SECONDS',
                    help='first wait up to this long until every replayed topic has a subscriber')
+    p.add_argument('--commands', action='store_true',
+                   help='also republish the recorded commands (hub/cmd_velocity, hub/cmd_torque, '
+                        'hub/trajectory): a simulator listening would execute them')
+    p.add_argument('--recover', nargs=2, metavar=('IN', 'OUT'),
+                   help='write OUT, a complete indexed copy of the recording IN that a hard kill '
+                        'cut off, and report what it holds; nothing is published')
     p.add_argument('--resimulate', action='store_true',
                    help='rerun the model on the recorded commands and compare, without DDS')
     p.add_argument('--tolerance', type=float, default=None,
                    help='with --resimulate: exit 3 if a difference exceeds this')
     a = p.parse_args(argv)
+    if (a.file is None) == (a.recover is None):
+        p.error('give one recording FILE, or --recover IN OUT')
     if a.rate < 0 or not math.isfinite(a.rate):
         p.error('--rate must be >= 0')
     if a.start < 0:
@@ -125,6 +144,16 @@ def resimulate(bag) -> Comparison:
 
 # -- replay over DDS -----------------------------------------------------------------------
 
+def command_topics(bag) -> set:
+    """Recorded names of the commands the sim node executes (from the topics record)."""
+    record = dict(next((d for n, d in bag.contents.metadata if n == TOPICS_RECORD), {}))
+    names = {record[k] for k in COMMAND_TOPICS if k in record}
+    if not record:   # not recorded by the sim node: go by the relative names
+        names = {t for t in bag.contents.topics
+                 if any(t == '/' + k or t.endswith('/' + k) for k in COMMAND_TOPICS)}
+    return names & set(bag.contents.topics)
+
+
 def replay(bag, options, ros_args) -> int:
     import rclpy
     from rclpy.duration import Duration as Span
@@ -133,6 +162,13 @@ def replay(bag, options, ros_args) -> int:
     from rosgraph_msgs.msg import Clock
 
     topics = _topic_names(bag, options.topics)
+    commands = command_topics(bag)
+    if not options.commands:
+        asked = sorted(set(topics or ()) & commands)
+        if asked:
+            raise BagError(f'{", ".join(asked)}: recorded commands, which a live simulator '
+                           f'would execute; add --commands to republish them')
+        topics = [t for t in (topics or bag.contents.topics) if t not in commands]
     messages = list(bag.messages(topics))          # raises BagError for a missing topic
     if options.clock:
         messages = [m for m in messages if m.topic != '/clock']
@@ -218,6 +254,9 @@ def main(args=None) -> int:
     argv = list(sys.argv if args is None else args)
     options = parse_args(remove_ros_args(argv)[1:])
     try:
+        if options.recover:
+            print(recover(*options.recover).describe(), flush=True)
+            return 0
         bag = open_bag(options.file)
         contents = bag.contents
         print(contents.describe(), flush=True)
