@@ -12,6 +12,7 @@ import math
 from flexbeam_sim.model.plant import Plant
 from flexbeam_sim.model.scene import load_scene
 from flexbeam_sim.sim.engine import Engine
+from flexbeam_sim.sim.engine import Limits
 from flexbeam_sim.sim.trajectory import build_profile
 from flexbeam_sim.sim.trajectory import TrajectoryError
 import pytest
@@ -89,11 +90,11 @@ def test_points_that_make_no_motion_or_a_too_fast_one_are_refused(kwargs, words)
 
 
 def _hub_torques(profile, plant):
-    engine = Engine(plant)
+    engine = Engine(plant, Limits(max_velocity=10.0, max_torque=10.0))
     engine.drive.command_trajectory(profile)
     torques = []
     while engine.time < profile.end + 0.2:
-        assert engine.step(0.0)
+        assert engine.step()
         torques.append(plant.hub_torque)
     return torques
 
