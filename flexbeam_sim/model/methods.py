@@ -10,6 +10,9 @@ plant and the nodes step; all keep every scene effect and both drives.
   it is (tip half a cell past node N), the trapezoidal time weight, and a
   torque quadrature consistent with the discrete mass.
 - "fd-ghost": our own ghost-node closure with the trapezoidal weight.
+- "hermite": cubic Hermite elements (deflection and slope at each node) in
+  the discrete Lagrangian, stepped by the 2-stage Gauss-Legendre scheme
+  (model/hermite.py): frequencies converge as dx^4, the time error as dt^4.
 
 Not a simulation method: `exact_solution`, the exact modal solution with
 n_modes terms.  It is the oracle the methods are measured against: it
@@ -25,6 +28,7 @@ from dataclasses import replace
 from functools import partial
 import math
 
+from flexbeam_sim.model import hermite
 from flexbeam_sim.model.fd import Effects
 from flexbeam_sim.model.fd import FDModel
 from flexbeam_sim.model.fd import SIMPLE_FLEXURE
@@ -43,6 +47,7 @@ METHODS = {
     'fd': partial(FDModel.compile, closure='published', reading='staggered',
                   beta=TRAPEZOIDAL_BETA),
     'fd-ghost': partial(FDModel.compile, closure='ghost', beta=TRAPEZOIDAL_BETA),
+    'hermite': hermite.HermiteModel.compile,
 }
 DEFAULT_METHOD = 'fd'
 
@@ -95,6 +100,11 @@ def simulate(beam: NondimensionalBeam, profile, end_time: float, method: str = D
     """
     model = compile_model(beam, grid_points, time_step, method, effects)
     steps = int(round(end_time / time_step))
+    if isinstance(model, hermite.HermiteModel):
+        # jumps inside a step split it; held stretches go by the transition matrix
+        tip, root, torque, theta, state = hermite.run(model, profile, steps, progress)
+        return Solution(method, np.arange(steps + 1) * time_step, tip, torque, theta, root,
+                        model.mode_amplitudes(state, residual_modes), model)
     angles = profile.angle(np.arange(1, steps + 1) * time_step)
     state = model.initial_state()
     tip = np.empty(steps + 1)

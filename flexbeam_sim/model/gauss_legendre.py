@@ -1,0 +1,85 @@
+"""The 2-stage Gauss-Legendre Runge-Kutta scheme for M x'' + D x' + K x = f.
+
+Fourth order, A-stable, and it keeps every quadratic invariant of the
+system it integrates, so a linear system's energy is kept to rounding.
+For a linear system with constant coefficients over a step the scheme is
+the (2,2) Pade approximant of the exponential:
+
+    z1 = z0 + h P(-hL)^-1 (L z0 + F),   P(s) = 1 + s/2 + s^2/12,  z = (x, x').
+
+P(-s) has the complex roots s = 3 +- i sqrt(3), so P^-1 = 2 Re[alpha (1 - a s)^-1]
+with a = 1/(3 + i sqrt(3)) and alpha = 1/2 + i sqrt(3)/2: one complex
+solve per step.  Written for the second-order system it is one banded
+solve of the size of x with the matrix M + a h D + (a h)^2 K.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.linalg import lapack
+
+A = 1.0 / complex(3.0, math.sqrt(3.0))      # 1/root of 1 - s/2 + s^2/12
+ALPHA = complex(0.5, 0.5 * math.sqrt(3.0))  # residue weight: 2 Re(ALPHA) = 1
+
+
+def band_layout(dense: np.ndarray, lower: int, upper: int) -> np.ndarray:
+    """LAPACK gbtrf storage of a square matrix: A[i, j] at ab[l + u + i - j, j]."""
+    n = dense.shape[0]
+    ab = np.zeros((2 * lower + upper + 1, n), dtype=dense.dtype)
+    for k in range(-lower, upper + 1):
+        d = np.diagonal(dense, k)
+        j = np.arange(max(k, 0), max(k, 0) + len(d))
+        ab[lower + upper - k, j] = d
+    return ab
+
+
+def bandwidth(dense: np.ndarray) -> int:
+    """Largest |i - j| with a nonzero entry."""
+    rows, cols = np.nonzero(dense)
+    return int(np.max(np.abs(rows - cols))) if rows.size else 0
+
+
+class ComplexBandedLU:
+    """LU factors of a complex banded matrix given in band layout (zgbtrf)."""
+
+    def __init__(self, ab: np.ndarray, width: int):
+        lu, piv, info = lapack.zgbtrf(ab, width, width)
+        if info != 0:
+            raise np.linalg.LinAlgError(f'stage matrix is singular (LAPACK zgbtrf info={info})')
+        self.width, self._lu, self._piv = width, lu, piv
+
+    def solve(self, rhs: np.ndarray) -> np.ndarray:
+        x, info = lapack.zgbtrs(self._lu, self.width, self.width, rhs, self._piv)
+        if info != 0:
+            raise np.linalg.LinAlgError(f'stage solve failed (LAPACK zgbtrs info={info})')
+        return x
+
+
+def stage_matrix(mass_ab, damping_ab, stiffness_ab, h: float) -> np.ndarray:
+    """Band layout of M + a h D + (a h)^2 K (damping_ab may be None)."""
+    ah = A * h
+    ab = mass_ab + (ah * ah) * stiffness_ab
+    if damping_ab is not None:
+        ab = ab + ah * damping_ab
+    return ab.astype(complex)
+
+
+def step_update(h: float, x_rate, omega):
+    """(dx, dx') from the complex stage solution omega, given x' at the start.
+
+    xi = h x'0 + a h omega is the position part of the complex stage
+    unknown; the real update is 2 Re(alpha xi), 2 Re(alpha omega).
+    """
+    xi = h * x_rate + (A * h) * omega
+    return 2.0 * (ALPHA * xi).real, 2.0 * (ALPHA * omega).real
+
+
+def phase_error_per_period(frequency: float, h: float) -> float:
+    """Relative frequency error of the scheme on x'' + w^2 x = 0 (no damping).
+
+    |R(i w h)| = 1 and arg R = 2 atan(wh/2 / (1 - (wh)^2/12)); the scheme
+    rings at arg R / h, slightly slower than w.
+    """
+    s = frequency * h
+    return 2.0 * math.atan2(0.5 * s, 1.0 - s * s / 12.0) / s - 1.0

@@ -1,0 +1,682 @@
+"""The cubic Hermite element model, stepped by the 2-stage Gauss-Legendre scheme.
+
+Each node carries the deflection and the slope (and, with extension, the
+axial displacement and its slope); cubic Hermite shape functions on each
+element make the discrete Lagrangian
+
+    T = 1/2 J(x) thetadot^2 + thetadot (b + A x).x' + 1/2 x'.M x'
+    V = 1/2 x.K x,   J(x) = J0 + 2 c.x + x.G x,
+
+with M the consistent mass (plus the slope mass of rotary inertia and the
+tip body's mass and inertia on the end node's deflection and slope), K
+the bending (and axial) stiffness, G = Ms - Kg the spin mass less the
+geometric stiffness of centrifugal stiffening, b how the hub's turning
+loads the beam, and, with extension, A (antisymmetric: the Coriolis
+coupling of u and v) and c (the centrifugal pull on u).  Its equations:
+
+    M x'' + (b + A x) theta'' + 2 thetadot A x' + (K - thetadot^2 G) x + C x'
+        = thetadot^2 c
+    J(x) theta'' + 2 thetadot (c + G x).x' + (b + A x).x'' = tau
+
+C = eta K_bending is Kelvin-Voigt damping.  The frequencies converge as
+h^4 (h the element length), all matrices are banded, the step costs O(N).
+
+Drives.  With the hub angle prescribed the rate is held over each step
+(the angle is linear between the given step ends, as a velocity command
+or a sampled trajectory means); a rate change is an impulse at the step's
+start, which keeps the beam's momentum M x' + thetadot (b + A x).  Over
+the step the beam equation is linear with constant coefficients and the
+Gauss scheme keeps its energy (the Jacobi integral) exactly, so the hub's
+work equals the change of kinetic plus strain energy to rounding.  A
+velocity jump inside a step is taken by splitting the step there
+(`step_rates`).  With the hub torque given the hub row borders the stage
+system (one more banded solve); the shape-dependent hub inertia and the
+spin terms are taken at the step's start.
+
+Everything is nondimensional (SPEC §3).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from dataclasses import field
+import math
+from flexbeam_sim.model.banded import Banded
+from flexbeam_sim.model.base import ArmState
+from flexbeam_sim.model.base import BeamMotion
+from flexbeam_sim.model.fd import Effects
+from flexbeam_sim.model.fd import SIMPLE_FLEXURE
+from flexbeam_sim.model.gauss_legendre import A as STAGE_ROOT
+from flexbeam_sim.model.gauss_legendre import band_layout
+from flexbeam_sim.model.gauss_legendre import bandwidth
+from flexbeam_sim.model.gauss_legendre import phase_error_per_period
+from flexbeam_sim.model.gauss_legendre import ComplexBandedLU
+from flexbeam_sim.model.gauss_legendre import stage_matrix
+from flexbeam_sim.model.gauss_legendre import step_update
+from flexbeam_sim.model.params import NondimensionalBeam
+import numpy as np
+
+# Gauss points on [0, 1]: five are exact for every element integral here
+# (degree <= 8: tension quadratic times two slopes quadratic)
+_GAUSS_X, _GAUSS_W = np.polynomial.legendre.leggauss(5)
+_GAUSS_X, _GAUSS_W = 0.5 * (_GAUSS_X + 1.0), 0.5 * _GAUSS_W
+# cached stage factors (one per step length and rate): a held rate reuses its own
+_CACHE_SIZE = 8
+# fixed-point passes of a torque-driven step (coefficients at the step's middle)
+TORQUE_PASSES = 2
+
+
+def _shapes(xi: np.ndarray, h: float):
+    """Cubic Hermite shape functions of an element of length h and their x-derivatives.
+
+    Unknowns (w_a, w'_a, w_b, w'_b); returns arrays (3, 4, len(xi)): value,
+    first and second derivative in x.
+    """
+    xi = np.asarray(xi, dtype=float)
+    n = np.array([1 - 3 * xi ** 2 + 2 * xi ** 3, h * (xi - 2 * xi ** 2 + xi ** 3),
+                  3 * xi ** 2 - 2 * xi ** 3, h * (-xi ** 2 + xi ** 3)])
+    d1 = np.array([-6 * xi + 6 * xi ** 2, h * (1 - 4 * xi + 3 * xi ** 2),
+                   6 * xi - 6 * xi ** 2, h * (-2 * xi + 3 * xi ** 2)]) / h
+    d2 = np.array([-6 + 12 * xi, h * (-4 + 6 * xi), 6 - 12 * xi, h * (-2 + 6 * xi)]) / h ** 2
+    return np.array([n, d1, d2])
+
+
+@dataclass(frozen=True)
+class HermiteGrid:
+    """Where the nodes are; the interface the plant and engine draw the beam with."""
+
+    cells: int
+    position: np.ndarray        # x of nodes 1..N (node 0 is the clamp)
+    fixed_position: np.ndarray  # none: the clamp node has no deflection unknown
+    tip: np.ndarray             # tip deflection = tip @ deflection (node N)
+
+    @property
+    def dx(self) -> float:
+        return 1.0 / self.cells
+
+    @property
+    def size(self) -> int:
+        return len(self.position)
+
+
+@dataclass
+class HermiteState(ArmState):
+    """
+    Hub angle and rate, the beam's unknowns and their rates.
+
+    `theta_prev` and `v_prev` are the previous step's angle and unknowns,
+    kept so that code reading a two-level state (the hub rate of the last
+    step) reads this one alike.  The hub's rate and the beam's velocities
+    are the state proper: the Gauss scheme is a one-step method.
+    """
+
+    v: np.ndarray = None
+    v_prev: np.ndarray = None
+    rate: float = 0.0
+    v_rate: np.ndarray = None
+    work: float = 0.0       # hub work over the last step
+
+    def copy(self) -> 'HermiteState':
+        return HermiteState(self.theta, self.theta_prev, self.step, self.torque,
+                            v=self.v.copy(), v_prev=self.v_prev.copy(), rate=self.rate,
+                            v_rate=self.v_rate.copy(), work=self.work)
+
+
+@dataclass(frozen=True)
+class HermiteModel:
+    """Compiled Hermite beam: matrices, hub coupling, cached stage factors."""
+
+    beam: NondimensionalBeam
+    grid: HermiteGrid
+    time_step: float
+    effects: Effects
+    mass: Banded = field(repr=False)
+    stiffness: Banded = field(repr=False)
+    spin: Banded = field(repr=False)          # S = -G: thetadot^2 S x in the equations
+    damping: Banded | None = field(repr=False)
+    coupling: np.ndarray = field(repr=False)  # b
+    rigid_inertia: float = 0.0                # J0
+    cross: Banded | None = field(default=None, repr=False)   # A (extension)
+    centrifugal_load: np.ndarray | None = field(default=None, repr=False)  # c (extension)
+    deflection_index: np.ndarray = field(default=None, repr=False)   # v at nodes 1..N
+    slope_index: np.ndarray = field(default=None, repr=False)
+    axial_index: np.ndarray = field(default=None, repr=False)        # u at nodes 1..N
+    n_bending: int = 0
+    _band: dict = field(default_factory=dict, repr=False)
+    _stages: dict = field(default_factory=dict, repr=False)
+    _mass_lu: list = field(default_factory=list, repr=False)
+
+    @classmethod
+    def compile(cls, beam: NondimensionalBeam, elements: int, time_step: float, *,
+                effects: Effects = SIMPLE_FLEXURE) -> 'HermiteModel':
+        if not (isinstance(time_step, (int, float)) and np.isfinite(time_step) and time_step > 0):
+            raise ValueError(f'time_step must be positive and finite, got {time_step!r}')
+        if not isinstance(elements, (int, np.integer)) or isinstance(elements, bool) \
+                or elements < 1:
+            raise ValueError(f'grid_points (N, elements) must be an integer >= 1, got {elements!r}')
+        parts = _assemble(beam, int(elements), effects)
+        n = int(elements)
+        position = np.arange(1, n + 1) / n
+        tip = np.zeros(n)
+        tip[-1] = 1.0
+        grid = HermiteGrid(n, position, np.zeros(0), tip)
+        dense = parts['dense']
+        width = max(bandwidth(m) for m in dense.values())
+        damping = None
+        if effects.damping > 0.0:
+            damping = Banded.from_dense(effects.damping * dense['bending'])
+        cross = Banded.from_dense(dense['cross']) if effects.extension else None
+        model = cls(beam, grid, float(time_step), effects,
+                    Banded.from_dense(dense['mass']), Banded.from_dense(dense['stiffness']),
+                    Banded.from_dense(dense['spin']), damping, parts['coupling'],
+                    parts['rigid'], cross, parts['load'] if effects.extension else None,
+                    parts['v'], parts['s'], parts['u'], len(dense['mass']))
+        model._band['width'] = width
+        for name in ('mass', 'stiffness', 'spin', 'cross'):
+            model._band[name] = band_layout(dense[name], width, width)
+        model._band['damping'] = band_layout(effects.damping * dense['bending'], width, width)
+        model._mass_lu.append(model.mass.factor())
+        return model
+
+    # -- stage factors ------------------------------------------------------------------
+    def _stage(self, h: float, rate: float) -> ComplexBandedLU:
+        """Factors of M + a h (C + 2 rate A) + (a h)^2 (K - rate^2 G), cached per (h, rate)."""
+        key = (h, rate)
+        lu = self._stages.get(key)
+        if lu is None:
+            if len(self._stages) >= _CACHE_SIZE:
+                self._stages.pop(next(iter(self._stages)))
+            band = self._band
+            damping_ab = None
+            if self.damping is not None or self.cross is not None:
+                damping_ab = band['damping'] + 2.0 * rate * band['cross']
+            stiffness_ab = band['stiffness'] + rate * rate * band['spin']
+            lu = ComplexBandedLU(stage_matrix(band['mass'], damping_ab, stiffness_ab, h),
+                                 band['width'])
+            self._stages[key] = lu
+        return lu
+
+    def _restoring(self, x, w, rate):
+        """(K - rate^2 G) x and the force on the beam rows at rate:
+        -(K - rate^2 G) x - (C + 2 rate A) w + rate^2 c."""
+        stiff = self.stiffness.matvec(x)
+        if rate:
+            stiff = stiff + (rate * rate) * self.spin.matvec(x)
+        force = -stiff
+        if self.damping is not None:
+            force -= self.damping.matvec(w)
+        if self.cross is not None:
+            force -= (2.0 * rate) * self.cross.matvec(w)
+            force += (rate * rate) * self.centrifugal_load
+        return force
+
+    def _stiffness_at(self, x, rate):
+        out = self.stiffness.matvec(x)
+        return out + (rate * rate) * self.spin.matvec(x) if rate else out
+
+    # -- state ----------------------------------------------------------------------------
+    @property
+    def unknowns(self) -> int:
+        return self.n_bending
+
+    def initial_state(self, theta: float = 0.0) -> HermiteState:
+        n = self.n_bending
+        return HermiteState(theta, theta, v=np.zeros(n), v_prev=np.zeros(n), rate=0.0,
+                            v_rate=np.zeros(n))
+
+    def resumed_state(self, theta: float, rate: float, torque: float,
+                      motion: BeamMotion | None = None) -> HermiteState:
+        """
+        Give a state at hub angle theta turning at rate.
+
+        The deflection and its rate follow `motion` at the nodes, the slopes
+        its interpolant's (central differences); the axial unknowns start at rest.
+        """
+        state = self.initial_state(theta)
+        state.theta_prev, state.rate, state.torque = theta - rate * self.time_step, rate, torque
+        if motion is not None:
+            x = np.concatenate([[0.0], self.grid.position])
+            for target, values in zip((state.v, state.v_rate), motion.at(x)):
+                target[self.deflection_index] = values[1:]
+                target[self.slope_index] = np.gradient(values, x)[1:]
+            state.v_prev = state.v.copy()
+        return state
+
+    def flat_state(self, state: HermiteState) -> np.ndarray:
+        """The beam's part of the state as one vector (x, x'), for transition.HeldRate."""
+        return np.concatenate([state.v, state.v_rate])
+
+    def set_flat_state(self, state: HermiteState, y: np.ndarray) -> None:
+        n = self.n_bending
+        state.v, state.v_rate = y[:n].copy(), y[n:].copy()
+        state.v_prev = state.v.copy()
+
+    def tip_row(self) -> np.ndarray:
+        """Tip deflection = tip_row() @ flat_state(state)."""
+        row = np.zeros(2 * self.n_bending)
+        row[self.deflection_index[-1]] = 1.0
+        return row
+
+    # -- hub quantities --------------------------------------------------------------
+    def _hub_column(self, x) -> np.ndarray:
+        """b + A x: the beam rows' coefficient of theta''."""
+        return self.coupling + self.cross.matvec(x) if self.cross is not None else self.coupling
+
+    def _inertia(self, x) -> float:
+        """J(x) = J0 + 2 c.x + x.G x."""
+        inertia = self.rigid_inertia - float(x @ self.spin.matvec(x))
+        if self.centrifugal_load is not None:
+            inertia += 2.0 * float(self.centrifugal_load @ x)
+        return inertia
+
+    def momentum(self, x, x_rate, rate) -> float:
+        """Hub angular momentum J(x) thetadot + (b + A x).x'."""
+        return self._inertia(x) * rate + float(self._hub_column(x) @ x_rate)
+
+    def energy(self, state: HermiteState) -> float:
+        """Kinetic plus strain energy; changed only by the hub's work and by damping."""
+        x, w, r = state.v, state.v_rate, state.rate
+        return (0.5 * self._inertia(x) * r * r + r * float(self._hub_column(x) @ w)
+                + 0.5 * float(w @ self.mass.matvec(w)) + 0.5 * float(x @ self.stiffness.matvec(x)))
+
+    # -- stepping ----------------------------------------------------------------------
+    def _jump(self, state: HermiteState, rate: float) -> None:
+        """The hub's rate jumps to `rate`: the beam's momentum M x' + thetadot (b + A x) is kept."""
+        change = rate - state.rate
+        if change:
+            state.v_rate = state.v_rate - change * self._mass_lu[0].solve(
+                self._hub_column(state.v))
+            state.rate = rate
+
+    def _advance(self, state: HermiteState, h: float) -> None:
+        """One Gauss step of length h at the state's (held) rate."""
+        r = state.rate
+        lu = self._stage(h, r)
+        x, w = state.v, state.v_rate
+        rhs = h * self._restoring(x, w, r) - (STAGE_ROOT * h * h) * self._stiffness_at(w, r)
+        dx, dw = step_update(h, w, lu.solve(rhs.astype(complex)))
+        state.v = x + dx
+        state.v_rate = w + dw
+        state.theta += r * h
+
+    def step_rates(self, state: HermiteState, pieces) -> float:
+        """Advance one step made of pieces (duration, rate) held in turn; the
+        durations add up to the step.  Returns the mean hub torque."""
+        start_momentum = self.momentum(state.v, state.v_rate, state.rate)
+        theta, x = state.theta, state.v
+        work, total = 0.0, 0.0
+        for duration, rate in pieces:
+            before = self.momentum(state.v, state.v_rate, state.rate)
+            old_rate = state.rate
+            self._jump(state, rate)
+            after = self.momentum(state.v, state.v_rate, rate)
+            self._advance(state, duration)
+            end = self.momentum(state.v, state.v_rate, rate)
+            # an impulse works at the mean of the rates it joins; a held rate at itself
+            work += 0.5 * (old_rate + rate) * (after - before) + rate * (end - after)
+            total += duration
+        state.theta_prev, state.v_prev = theta, x
+        state.step += 1
+        state.torque = (self.momentum(state.v, state.v_rate, state.rate) - start_momentum) / total
+        state.work = work
+        return state.torque
+
+    def step_angle(self, state: HermiteState, theta_next: float) -> float:
+        """Advance with the hub angle prescribed at the next level (rate held over the step).
+
+        Returns the mean hub torque over the step (what the motor delivers).
+        """
+        h = self.time_step
+        return self.step_rates(state, ((h, (theta_next - state.theta) / h),))
+
+    def step_torque(self, state: HermiteState, torque: float) -> float:
+        """
+        Advance with the hub torque held over the step; the hub turns freely.
+
+        The hub row borders the stage system: generalized velocities (x', thetadot),
+        mass [[M, b + A x], [(b + A x)^T, J(x)]].  The coefficients that depend
+        on the shape and the rate are taken at the step's middle, found by
+        iterating the step (TORQUE_PASSES): symmetric in time, so the energy
+        of a free arm does not drift.
+        """
+        h, r = self.time_step, state.rate
+        x, w = state.v, state.v_rate
+        x_mid, r_mid = x, r
+        for _ in range(TORQUE_PASSES):
+            dx, dw, dtheta, drate = self._torque_pass(x, w, r, float(torque), x_mid, r_mid)
+            x_mid, r_mid = x + 0.5 * dx, r + 0.5 * drate
+        state.theta_prev, state.v_prev = state.theta, x
+        state.v, state.v_rate = x + dx, w + dw
+        state.theta += dtheta
+        state.rate = r + drate
+        state.step += 1
+        state.torque = float(torque)
+        state.work = float(torque) * dtheta
+        return state.torque
+
+    def _torque_pass(self, x, w, r, torque, x_c, r_c):
+        """One bordered Gauss step from (x, x', r) with the coefficients frozen at (x_c, r_c)."""
+        h = self.time_step
+        lu = self._stage(h, r_c)
+        column = self._hub_column(x_c)
+        gyro = -self.spin.matvec(x_c)      # c + G x
+        if self.centrifugal_load is not None:
+            gyro = gyro + self.centrifugal_load
+        force = self._restoring(x, w, r_c)
+        ah = STAGE_ROOT * h
+        rhs_beam = h * force - (ah * h) * self._stiffness_at(w, r_c)
+        rhs_hub = h * (torque - 2.0 * r_c * float(gyro @ w))
+        solved = lu.solve(np.column_stack([rhs_beam, column]).astype(complex))
+        y_rhs, y_col = solved[:, 0], solved[:, 1]
+        row = column + (2.0 * ah * r_c) * gyro
+        omega_hub = (rhs_hub - row @ y_rhs) / (self._inertia(x_c) - row @ y_col)
+        omega = y_rhs - y_col * omega_hub
+        dx, dw = step_update(h, w, omega)
+        dtheta, drate = step_update(h, r, omega_hub)
+        return dx, dw, dtheta, drate
+
+    # -- outputs -----------------------------------------------------------------------
+    def deflection(self, state: HermiteState) -> np.ndarray:
+        """Deflection at nodes 1..N."""
+        return state.v[self.deflection_index]
+
+    def beam_motion(self, state: HermiteState) -> BeamMotion:
+        """Deflection and rate at the clamp and the nodes (the tip is node N)."""
+        x = np.concatenate([[0.0], self.grid.position])
+        return BeamMotion(x, np.concatenate([[0.0], state.v[self.deflection_index]]),
+                          np.concatenate([[0.0], state.v_rate[self.deflection_index]]))
+
+    def is_finite(self, state: HermiteState) -> bool:
+        return bool(np.all(np.isfinite(state.v)) and np.all(np.isfinite(state.v_rate))
+                    and np.isfinite(state.theta) and np.isfinite(state.rate))
+
+    def tip_deflection(self, state: HermiteState) -> float:
+        return float(state.v[self.deflection_index[-1]])
+
+    def tip_extension(self, state: HermiteState) -> float:
+        if self.axial_index is None:
+            return 0.0
+        return float(state.v[self.axial_index[-1]])
+
+    def root_moment(self, state: HermiteState) -> float:
+        """Bending moment at the clamp, I* v''(0), from the first element."""
+        h = self.grid.dx
+        v1, s1 = state.v[self.deflection_index[0]], state.v[self.slope_index[0]]
+        return self.beam.slenderness * float(6.0 * v1 / h ** 2 - 2.0 * s1 / h)
+
+    def rate(self, state: HermiteState) -> float:
+        return state.rate
+
+    def time(self, state: HermiteState) -> float:
+        return state.step * self.time_step
+
+    # -- modes -------------------------------------------------------------------------
+    def modes(self, count: int, spin: float = 0.0):
+        """Natural frequencies and mass-normalised shapes at the constant rate `spin`."""
+        from scipy.linalg import eigh
+        count = min(count, self.mass.n)
+        stiffness = self.stiffness.to_dense() + spin ** 2 * self.spin.to_dense()
+        w2, shapes = eigh(stiffness, self.mass.to_dense(), subset_by_index=(0, count - 1))
+        return np.sqrt(np.maximum(w2, 0.0)), shapes
+
+    def natural_frequencies(self, count: int, spin: float = 0.0) -> np.ndarray:
+        return self.modes(count, spin)[0]
+
+    def step_frequency(self, mode: int, spin: float = 0.0) -> float:
+        """The mode's frequency at the held rate as the Gauss scheme rings it."""
+        frequencies = self.natural_frequencies(mode, spin)
+        if mode > len(frequencies):
+            raise ValueError(f'mode {mode} does not exist on {self.grid.cells} elements')
+        w = float(frequencies[mode - 1])
+        return w * (1.0 + phase_error_per_period(w, self.time_step)) if w > 0 else 0.0
+
+    def mode_amplitudes(self, state: HermiteState, count: int) -> np.ndarray:
+        """Free-vibration amplitude of each of the first modes (hub at rest)."""
+        frequency, shapes = self.modes(count)
+        q = shapes.T @ self.mass.matvec(state.v)
+        qd = shapes.T @ self.mass.matvec(state.v_rate)
+        return np.hypot(q, qd / frequency)
+
+    def transition(self, rate: float):
+        """Phi, psi of one held-rate step, z' = Phi z + psi with z = (x, x'):
+        the same step as `step_angle` at a constant rate, as a dense matrix,
+        so that a long held stretch costs one matrix product a step."""
+        n, h = self.n_bending, self.time_step
+        lu = self._stage(h, rate)
+        dense = {name: getattr(self, name).to_dense() for name in ('stiffness', 'spin')}
+        stiff = dense['stiffness'] + rate * rate * dense['spin']
+        damp = np.zeros((n, n))
+        if self.damping is not None:
+            damp += self.damping.to_dense()
+        if self.cross is not None:
+            damp += 2.0 * rate * self.cross.to_dense()
+        # columns: unit x (first n), unit x' (next n), then the constant load
+        x = np.hstack([np.eye(n), np.zeros((n, n)), np.zeros((n, 1))])
+        w = np.hstack([np.zeros((n, n)), np.eye(n), np.zeros((n, 1))])
+        load = np.zeros((n, 2 * n + 1))
+        if self.centrifugal_load is not None:
+            load[:, -1] = rate * rate * self.centrifugal_load
+        rhs = h * (-stiff @ x - damp @ w + load) - (STAGE_ROOT * h * h) * (stiff @ w)
+        dx, dw = step_update(h, w, lu.solve(rhs.astype(complex)))
+        step = np.vstack([x + dx, w + dw])
+        return step[:, :-1], step[:, -1]
+
+
+def _dof_map(elements: int, extension: bool):
+    """Indices of the unknowns, interleaved node by node so every matrix is banded.
+
+    Node 0 (the clamp) has v = v' = u = 0; only u'(0) is free with extension.
+    Returns per-node arrays (length N+1, -1 where fixed) for v, v', u, u'.
+    """
+    count = 0
+    v, s, u, t = (np.full(elements + 1, -1) for _ in range(4))
+    if extension:
+        t[0] = 0
+        count = 1
+    for i in range(1, elements + 1):
+        v[i], s[i] = count, count + 1
+        count += 2
+        if extension:
+            u[i], t[i] = count, count + 1
+            count += 2
+    return v, s, u, t, count
+
+
+def _assemble(beam: NondimensionalBeam, elements: int, effects: Effects) -> dict:
+    """Element integrals by 5-point Gauss quadrature, scattered into dense matrices."""
+    r0, slender = beam.hub_radius, beam.slenderness
+    h = 1.0 / elements
+    v_idx, s_idx, u_idx, t_idx, n = _dof_map(elements, effects.extension)
+    names = ('mass', 'bending', 'axial', 'spin_mass', 'tension', 'cross')
+    dense = {k: np.zeros((n, n)) for k in names}
+    coupling, load = np.zeros(n), np.zeros(n)
+    shape = _shapes(_GAUSS_X, h)
+    n0, n1 = shape[0], shape[1]
+    mu, jp = effects.payload_mass, effects.payload_inertia
+    for e in range(elements):
+        x = r0 + (e + _GAUSS_X) * h            # distance from the hub axis
+        xb = (e + _GAUSS_X) * h                 # distance from the clamp
+        w = _GAUSS_W * h
+        tension = r0 * (1.0 - xb) + 0.5 * (1.0 - xb ** 2) + mu * (r0 + 1.0)
+        bend_dofs = np.array([v_idx[e], s_idx[e], v_idx[e + 1], s_idx[e + 1]])
+        mass = (n0 * w) @ n0.T
+        slope_gram = (n1 * w) @ n1.T
+        _scatter(dense['mass'], bend_dofs, bend_dofs, mass)
+        _scatter(dense['spin_mass'], bend_dofs, bend_dofs, mass)
+        _scatter(dense['bending'], bend_dofs, bend_dofs, slender * (shape[2] * w) @ shape[2].T)
+        _scatter(dense['tension'], bend_dofs, bend_dofs, (n1 * (w * tension)) @ n1.T)
+        _scatter_vec(coupling, bend_dofs, (n0 * w) @ x)
+        if effects.rotary_inertia:
+            # 1/2 I* int (v' + thetadot)^2 + (thetadot v')^2
+            _scatter(dense['mass'], bend_dofs, bend_dofs, slender * slope_gram)
+            _scatter(dense['spin_mass'], bend_dofs, bend_dofs, slender * slope_gram)
+            _scatter_vec(coupling, bend_dofs, slender * (n1 @ w))
+        if effects.extension:
+            axial_dofs = np.array([u_idx[e], t_idx[e], u_idx[e + 1], t_idx[e + 1]])
+            _scatter(dense['mass'], axial_dofs, axial_dofs, mass)
+            _scatter(dense['spin_mass'], axial_dofs, axial_dofs, mass)
+            _scatter(dense['axial'], axial_dofs, axial_dofs, slope_gram)   # EA = 1
+            _scatter(dense['cross'], bend_dofs, axial_dofs, mass)         # int v' ... u on v rows
+            _scatter(dense['cross'], axial_dofs, bend_dofs, -mass)
+            _scatter_vec(load, axial_dofs, (n0 * w) @ x)
+    rigid = beam.rigid_inertia
+    tip_v, tip_s = v_idx[-1], s_idx[-1]
+    if effects.has_payload:
+        dense['mass'][tip_v, tip_v] += mu
+        dense['mass'][tip_s, tip_s] += jp
+        dense['spin_mass'][tip_v, tip_v] += mu
+        coupling[tip_v] += mu * (r0 + 1.0)
+        coupling[tip_s] += jp
+        rigid += mu * (r0 + 1.0) ** 2 + jp
+        if effects.extension:
+            tip_u = u_idx[-1]
+            dense['mass'][tip_u, tip_u] += mu
+            dense['spin_mass'][tip_u, tip_u] += mu
+            dense['cross'][tip_v, tip_u] += mu
+            dense['cross'][tip_u, tip_v] -= mu
+            load[tip_u] += mu * (r0 + 1.0)
+    if effects.rotary_inertia:
+        rigid += slender
+    spin = -dense['spin_mass']
+    if effects.centrifugal_stiffening:
+        spin = spin + dense['tension']
+    dense['spin'] = spin
+    dense['stiffness'] = dense['bending'] + dense['axial']
+    keep = lambda idx: idx[idx >= 0]    # noqa: E731
+    return dict(dense=dense, coupling=coupling, load=load, rigid=rigid,
+                v=keep(v_idx), s=keep(s_idx), u=keep(u_idx) if effects.extension else None)
+
+
+def _scatter(matrix, rows, cols, block):
+    for a, i in enumerate(rows):
+        if i < 0:
+            continue
+        for b, j in enumerate(cols):
+            if j >= 0:
+                matrix[i, j] += block[a, b]
+
+
+def _scatter_vec(vector, rows, values):
+    for a, i in enumerate(rows):
+        if i >= 0:
+            vector[i] += values[a]
+
+
+
+# Held-rate stretches at least this long are advanced by their transition matrix
+TRANSITION_MIN_STEPS = 64
+TRANSITION_BLOCK = 64
+
+
+def pieces_of_step(profile, start: float, end: float, jumps) -> list:
+    """The step [start, end] split at the profile's velocity jumps inside it;
+    each piece holds the rate that turns the hub by the profile's angle over it."""
+    cuts = [start] + [t for t in jumps if start < t < end] + [end]
+    angles = profile.angle(np.asarray(cuts))
+    return [(b - a, (angles[k + 1] - angles[k]) / (b - a))
+            for k, (a, b) in enumerate(zip(cuts[:-1], cuts[1:]))]
+
+
+def run(model: HermiteModel, profile, steps: int, progress=None):
+    """Drive `model` through `profile` for `steps` steps from rest.
+
+    Returns the states' outputs per level: tip deflection, root moment,
+    the mean torque of each step, the angles, and the final state.  Jumps
+    inside a step split it; long held-rate stretches go by the transition
+    matrix (the same scheme, one dense product a step).
+    """
+    h = model.time_step
+    jumps = sorted(t for t, dv in profile.jumps() if dv != 0.0)
+    state = model.initial_state()
+    tip = np.empty(steps + 1)
+    root = np.empty(steps + 1)
+    torque = np.full(steps + 1, np.nan)
+    theta = np.empty(steps + 1)
+    tip[0], root[0], theta[0] = model.tip_deflection(state), model.root_moment(state), 0.0
+    ends = np.arange(steps + 1) * h
+    rates = np.diff(profile.angle(ends)) / h
+    plan = [((h, float(r)),) for r in rates]
+    for t in jumps:
+        j = int(math.floor(t / h))
+        if 0 <= j < steps and j * h < t < (j + 1) * h:
+            plan[j] = pieces_of_step(profile, j * h, (j + 1) * h, jumps)
+    every = max(1, steps // 20)
+    lengths = _held_lengths(plan)
+    j = 0
+    while j < steps:
+        held = int(lengths[j])
+        if held >= TRANSITION_MIN_STEPS:
+            torque[j] = model.step_rates(state, plan[j])     # the jump into the stretch
+            tip[j + 1], root[j + 1] = model.tip_deflection(state), model.root_moment(state)
+            theta[j + 1] = state.theta
+            count = held - 1
+            _advance_held(model, state, count, tip[j + 2:j + 2 + count], root[j + 2:j + 2 + count],
+                          torque[j + 1:j + 1 + count], theta[j + 2:j + 2 + count])
+            j += held
+        else:
+            torque[j] = model.step_rates(state, plan[j])
+            tip[j + 1], root[j + 1] = model.tip_deflection(state), model.root_moment(state)
+            theta[j + 1] = state.theta
+            j += 1
+        if progress is not None and j % every == 0:
+            progress(j / steps)
+    return tip, root, torque, theta, state
+
+
+def _held_lengths(plan) -> np.ndarray:
+    """For each step, how many steps from it on hold one and the same rate.
+
+    Rates sampled from a profile's angles differ in the last digits along a
+    held stretch; differences below 1e-9 of the largest rate are rounding.
+    """
+    steps = len(plan)
+    rates = np.array([p[0][1] if len(p) == 1 else np.nan for p in plan])
+    tol = 1e-9 * max(float(np.nanmax(np.abs(rates))) if steps else 0.0, 1e-300)
+    length = np.ones(steps, dtype=int)
+    for j in range(steps - 2, -1, -1):
+        if abs(rates[j + 1] - rates[j]) <= tol:       # nan compares False: split steps
+            length[j] = length[j + 1] + 1
+    return length
+
+
+def _advance_held(model, state, count, tip, root, torque, theta) -> None:
+    """`count` steps at the state's rate by the transition matrix, outputs filled in."""
+    n, h, r = model.n_bending, model.time_step, state.rate
+    phi, psi = model.transition(r)
+    # powers Phi^1..Phi^B and their loads: B steps are one product with the block's start
+    block = min(count, TRANSITION_BLOCK)
+    powers = np.empty((block, 2 * n, 2 * n))
+    loads = np.empty((block, 2 * n))
+    powers[0], loads[0] = phi, psi
+    for k in range(1, block):
+        powers[k] = phi @ powers[k - 1]
+        loads[k] = phi @ loads[k - 1] + psi
+    # block starts one after the other, then every step of every block in one product
+    blocks = -(-count // block)
+    starts = np.empty((blocks, 2 * n))
+    starts[0] = np.concatenate([state.v, state.v_rate])
+    for i in range(1, blocks):
+        starts[i] = powers[-1] @ starts[i - 1] + loads[-1]
+    ahead = (powers.reshape(block * 2 * n, 2 * n) @ starts.T).reshape(block, 2 * n, blocks)
+    ahead = ahead.transpose(2, 0, 1) + loads[None, :, :]
+    path = np.empty((count + 1, 2 * n))
+    path[0] = starts[0]
+    path[1:] = ahead.reshape(blocks * block, 2 * n)[:count]
+    x, w = path[:, :n], path[:, n:]
+    tip[:] = x[1:, model.deflection_index[-1]]
+    v1, s1 = x[1:, model.deflection_index[0]], x[1:, model.slope_index[0]]
+    root[:] = model.beam.slenderness * (6.0 * v1 / model.grid.dx ** 2 - 2.0 * s1 / model.grid.dx)
+    inertia = model.rigid_inertia - np.einsum('ki,ki->k', x, x @ model.spin.to_dense())
+    column = np.broadcast_to(model.coupling, x.shape)
+    if model.cross is not None:
+        inertia += 2.0 * x @ model.centrifugal_load
+        column = column + x @ model.cross.to_dense().T
+    momentum = inertia * r + np.einsum('ki,ki->k', column, w)
+    torque[:] = np.diff(momentum) / h
+    theta[:] = state.theta + r * h * np.arange(1, count + 1)
+    state.theta_prev = theta[-2] if count > 1 else state.theta
+    state.v_prev = x[-2].copy()
+    state.theta = float(theta[-1])
+    state.v, state.v_rate = x[-1].copy(), w[-1].copy()
+    state.step += count
+    state.torque = float(torque[-1])
+    state.work = r * (momentum[-1] - momentum[-2])

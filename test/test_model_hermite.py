@@ -1,0 +1,350 @@
+"""
+The Hermite element model and its Gauss-Legendre steps, against independent oracles.
+
+Observed orders of convergence of the frequencies for each effect
+(test/oracles.py), the time scheme's phase error, the exact power balance,
+the torque drive against the velocity drive, stability at large steps,
+velocity jumps between steps, and the held-rate transition advance.
+"""
+import dataclasses
+import math
+from pathlib import Path
+
+from flexbeam_sim.model import methods
+from flexbeam_sim.model.fd import Effects
+from flexbeam_sim.model.gauss_legendre import phase_error_per_period
+from flexbeam_sim.model.hermite import HermiteModel
+from flexbeam_sim.model.hermite import run
+from flexbeam_sim.model.maneuvers import rectangular_pulse
+from flexbeam_sim.model.maneuvers import SmoothedPulse
+from flexbeam_sim.model.modal import cancelling_final_time
+from flexbeam_sim.model.modal import ModalBeam
+from flexbeam_sim.model.modal import rectangular_pulse as exact_pulse
+from flexbeam_sim.model.scene import load_scene
+import numpy as np
+import oracles
+import pytest
+
+THESIS = load_scene(Path(__file__).resolve().parent.parent / 'config' / 'scenes' / 'thesis.yaml')
+BEAM = THESIS.beam.nondimensional()
+W1 = oracles.cantilever_beta(1)[0] ** 2 * math.sqrt(BEAM.slenderness)
+PERIOD = 2 * math.pi / W1
+
+
+def _frequencies(effects, count, n, beam=BEAM, spin=0.0):
+    return HermiteModel.compile(beam, n, 1.0, effects=effects).modes(count, spin)[0]
+
+
+def _orders(errors_coarse, errors_fine):
+    return np.log2(np.abs(errors_coarse) / np.abs(errors_fine))
+
+
+def _observed_order(effects, exact, count, beam=BEAM, spin=0.0, grids=(8, 16)):
+    coarse = _frequencies(effects, count, grids[0], beam, spin) / exact - 1
+    fine = _frequencies(effects, count, grids[1], beam, spin) / exact - 1
+    return _orders(coarse, fine), fine
+
+
+def test_simple_flexure_frequencies_converge_at_fourth_order():
+    exact = oracles.cantilever_beta(4) ** 2 * math.sqrt(BEAM.slenderness)
+    order, fine = _observed_order(Effects(), exact, 4, grids=(8, 16))
+    assert np.all(order > 3.8), order
+    assert np.all(fine > 0)          # a consistent mass: the frequencies come from above
+    # at the default grid the first four are closer than 2e-4
+    assert np.abs(_frequencies(Effects(), 4, 20) / exact - 1).max() < 2e-4
+
+
+def test_rotary_inertia_frequencies_converge_at_fourth_order():
+    s = 1e-3                         # a stubby beam, so rotary inertia matters
+    beam = dataclasses.replace(BEAM, slenderness=s)
+    exact = np.asarray(oracles.rayleigh_cantilever_frequencies(s, 3))
+    order, _ = _observed_order(Effects(rotary_inertia=True), exact, 3, beam)
+    assert np.all(order > 3.8), order
+
+
+@pytest.mark.parametrize('mu,j', [(1.0, 0.0), (1.5, 0.05)])
+def test_payload_frequencies_converge_at_fourth_order(mu, j):
+    exact = np.asarray(oracles.tip_mass_cantilever_frequencies(BEAM.slenderness, mu, j, 3))
+    # the oracle's roots carry about 1e-8: the coarse pair stays above that
+    order, fine = _observed_order(Effects(payload_mass=mu, payload_inertia=j), exact, 3,
+                                  grids=(4, 8))
+    assert np.all(order > 3.8), order
+    assert np.abs(fine).max() < 2e-3
+
+
+@pytest.mark.parametrize('hub_radius,spin_ratio', [(0.0, 10.0), (None, 1.5), (None, 10.0)])
+def test_stiffened_frequencies_converge_at_fourth_order(hub_radius, spin_ratio):
+    """In-plane frequencies at steady spin; spin_ratio in units of sqrt(EI/(rho A L^4))."""
+    beam = BEAM if hub_radius is None else dataclasses.replace(BEAM, hub_radius=hub_radius)
+    spin = spin_ratio * math.sqrt(beam.slenderness)
+    exact = np.asarray(oracles.rotating_cantilever_frequencies(
+        beam.slenderness, spin, beam.hub_radius, 2, in_plane=True))
+    effects = Effects(centrifugal_stiffening=True)
+    order, fine = _observed_order(effects, exact, 2, beam, spin)
+    assert np.all(order > 3.7), order
+    assert abs(fine[0]) < 1e-4
+
+
+def test_stiffened_in_plane_frequency_at_high_spin_converges_to_the_published_value():
+    """Mu = 50 on a hub of radius 0: sqrt(flap^2 - mu^2) with flap = 51.0805 (issue 10).
+
+    The in-plane frequency is a small difference of large terms there; the
+    series oracle loses its digits, so the published flapwise value is the
+    reference and the order is observed from the model's own successive grids.
+    """
+    beam = dataclasses.replace(BEAM, hub_radius=0.0)
+    scale = math.sqrt(beam.slenderness)
+    expected = math.sqrt(51.0805 ** 2 - 50.0 ** 2) * scale
+    effects = Effects(centrifugal_stiffening=True)
+    f = [_frequencies(effects, 1, n, beam, 50.0 * scale)[0] for n in (20, 32, 64, 128)]
+    assert f[0] == pytest.approx(expected, rel=5e-3)      # the default grid: within 0.5 %
+    assert f[-1] == pytest.approx(expected, rel=5e-4)
+    assert math.log2((f[1] - f[2]) / (f[2] - f[3])) > 3.5
+
+
+def test_extension_axial_frequencies_converge_faster_than_fourth_order():
+    """The clamped-free rod: w_k = (k - 1/2) pi with EA = rho A = L = 1 in these units."""
+    effects = Effects(extension=True)
+    exact = (np.arange(1, 4) - 0.5) * math.pi
+    found = []
+    for n in (4, 8):
+        model = HermiteModel.compile(BEAM, n, 1.0, effects=effects)
+        w, shapes = model.modes(model.mass.n)
+        # a mode is axial when its kinetic energy sits on the axial unknowns
+        mass_shapes = model.mass.to_dense() @ shapes
+        share = np.zeros(len(w))
+        axial_rows = np.setdiff1d(np.arange(model.mass.n),
+                                  np.concatenate([model.deflection_index, model.slope_index]))
+        share = np.sum(shapes[axial_rows] * mass_shapes[axial_rows], axis=0)
+        found.append(w[share > 0.5][:3] / exact - 1)
+    assert np.all(_orders(*found) > 3.8), _orders(*found)
+    # the bending frequencies are those of simple flexure
+    bend = _frequencies(effects, 3, 8)
+    assert np.allclose(bend, _frequencies(Effects(), 3, 8), rtol=1e-12)
+
+
+def _damped_rates(eta, n):
+    model = HermiteModel.compile(BEAM, n, 1.0, effects=Effects(damping=eta))
+    m, k, c = (getattr(model, a).to_dense() for a in ('mass', 'stiffness', 'damping'))
+    size = len(m)
+    # first-order form: eigenvalues -sigma +- i w_d
+    big = np.block([[np.zeros((size, size)), np.eye(size)],
+                    [-np.linalg.solve(m, k), -np.linalg.solve(m, c)]])
+    lam = np.linalg.eigvals(big)
+    lam = lam[lam.imag > 0]
+    return lam[np.argsort(lam.imag)][:3]
+
+
+def test_damping_decay_rates_converge_at_fourth_order():
+    eta = 0.02 / W1 * 2              # zeta = 2 % on the first mode
+    w = oracles.cantilever_beta(3) ** 2 * math.sqrt(BEAM.slenderness)
+    sigma, wd = oracles.kelvin_voigt_decay(eta, w)
+    coarse, fine = (_damped_rates(eta, n) for n in (4, 8))
+    assert np.all(_orders(-coarse.real / sigma - 1, -fine.real / sigma - 1) > 3.5)
+    assert np.all(_orders(coarse.imag / wd - 1, fine.imag / wd - 1) > 3.5)
+
+
+@pytest.mark.parametrize('mode', [1, 2, 3, 4])
+def test_phase_error_per_period_is_fourth_order_and_small_at_the_default_step(mode):
+    """A free mode at rest hub, stepped: its period against the exact one."""
+    model_fine = HermiteModel.compile(BEAM, 20, 1.0)
+    w = model_fine.modes(4)[0][mode - 1]
+    errors = []
+    for per_period in (20, 40):
+        h = 2 * math.pi / w / per_period
+        model = HermiteModel.compile(BEAM, 20, h)
+        _, shapes = model.modes(4)
+        state = model.initial_state()
+        state.v = shapes[:, mode - 1].copy()
+        q = []
+        for _ in range(4 * per_period):
+            model.step_angle(state, 0.0)
+            q.append(float(shapes[:, mode - 1] @ model.mass.matvec(state.v)))
+        # the phase after four periods: cos(4 * 2 pi (1 + e)) = q[-1]
+        phase = math.atan2(-float(shapes[:, mode - 1] @ model.mass.matvec(state.v_rate)) / w,
+                           q[-1])
+        errors.append(phase / (4 * 2 * math.pi))
+        assert errors[-1] == pytest.approx(phase_error_per_period(w, h), rel=1e-3, abs=1e-12)
+    assert math.log2(errors[0] / errors[1]) > 3.9
+    # at the default 1 ms the time error of modes 1-4 is far below the space error
+    dt = 1e-3 / THESIS.beam.time_scale
+    assert abs(phase_error_per_period(w, dt)) < 2e-5
+
+
+CONSERVATIVE = {
+    'thesis': Effects(),
+    'rayleigh': Effects(rotary_inertia=True),
+    'payload': Effects(payload_mass=1.5, payload_inertia=0.05),
+    'stiffening': Effects(centrifugal_stiffening=True),
+    'extension': Effects(extension=True),
+    'extension+payload+stiffening': Effects(extension=True, payload_mass=0.5,
+                                            centrifugal_stiffening=True),
+    'stiffening+payload+rotary': Effects(centrifugal_stiffening=True, payload_mass=1.0,
+                                         rotary_inertia=True),
+}
+
+
+@pytest.mark.parametrize('name', CONSERVATIVE)
+def test_hub_work_equals_energy_change_to_rounding(name):
+    model = HermiteModel.compile(BEAM, 12, PERIOD / 50, effects=CONSERVATIVE[name])
+    profile = SmoothedPulse(math.pi / 2, 2 * PERIOD, 0.5 * PERIOD)
+    state = model.initial_state()
+    energies, work = [model.energy(state)], 0.0
+    for j in range(1, 150):
+        model.step_angle(state, profile.angle(j * model.time_step))
+        work += state.work
+        energies.append(model.energy(state))
+    scale = max(map(abs, energies))
+    assert abs(work - (energies[-1] - energies[0])) < 1e-9 * scale
+    # the work is the torque's: the mean torque times the angle turned, impulses apart
+    assert abs(energies[-1] - energies[0]) > 1e-3 * scale
+
+
+def test_work_in_a_step_is_its_mean_torque_times_the_angle_when_the_rate_is_held():
+    model = HermiteModel.compile(BEAM, 12, PERIOD / 50, effects=Effects(extension=True))
+    state = model.initial_state()
+    model.step_angle(state, 0.01)
+    for _ in range(20):
+        before = state.theta
+        torque = model.step_angle(state, state.theta + 0.01)
+        assert state.work == pytest.approx(torque * model.time_step * (state.theta - before)
+                                           / model.time_step, rel=1e-9, abs=1e-18)
+
+
+def test_damping_only_takes_energy_out():
+    model = HermiteModel.compile(BEAM, 12, PERIOD / 50, effects=Effects(damping=0.04 / W1))
+    state = model.initial_state()
+    _, shapes = model.modes(2)
+    state.v = 1e-3 * (shapes[:, 0] + shapes[:, 1])
+    energies = [model.energy(state)]
+    for _ in range(300):
+        model.step_angle(state, 0.0)
+        energies.append(model.energy(state))
+    assert np.all(np.diff(energies) < 0)
+    sigma, _ = oracles.kelvin_voigt_decay(0.04 / W1, W1)
+    # mode 1's energy decays as exp(-2 sigma t); mode 2 is gone by the end
+    t = 300 * model.time_step
+    assert energies[-1] / energies[0] < math.exp(-2 * sigma * t) * 0.6
+
+
+def _drive_mismatch(per_period):
+    """The velocity drive's mean torques fed to a free hub: angle and tip differences."""
+    profile = SmoothedPulse(math.pi / 2, 2 * PERIOD, 0.25 * PERIOD)
+    dt = PERIOD / per_period
+    driven_model = HermiteModel.compile(BEAM, 12, dt)
+    free_model = HermiteModel.compile(BEAM, 12, dt)
+    driven, free = driven_model.initial_state(), free_model.initial_state()
+    thetas, thetas_free, tips, tips_free = [], [], [], []
+    for j in range(1, int(2.5 * per_period)):
+        torque = driven_model.step_angle(driven, profile.angle(j * dt))
+        free_model.step_torque(free, torque)
+        thetas.append(driven.theta)
+        thetas_free.append(free.theta)
+        tips.append(driven_model.tip_deflection(driven))
+        tips_free.append(free_model.tip_deflection(free))
+    return (np.abs(np.subtract(thetas, thetas_free)).max() / (math.pi / 2),
+            np.abs(np.subtract(tips, tips_free)).max() / np.abs(tips).max())
+
+
+def test_torque_drive_reproduces_the_velocity_drive_motion():
+    """A held rate jumps at the step's start, a held torque spreads over it:
+    the two drives differ by half a step's turning, so by O(dt)."""
+    coarse, fine = _drive_mismatch(200), _drive_mismatch(400)
+    assert fine[0] < 2e-3 and fine[1] < 1e-2
+    assert fine[0] < 0.6 * coarse[0] and fine[1] < 0.6 * coarse[1]
+
+
+@pytest.mark.parametrize('per_period', [20, 5])
+def test_light_hub_in_torque_mode_keeps_its_energy_at_large_steps(per_period):
+    light = dataclasses.replace(BEAM, hub_inertia=BEAM.hub_inertia / 1000)
+    dt = PERIOD / per_period
+    model = HermiteModel.compile(light, 20, dt)
+    state = model.initial_state()
+    push = max(per_period, 4)
+    torque = 0.1 * W1 * light.rigid_inertia / (push * dt)
+    shape = 1.0 - np.cos(2 * np.pi * (np.arange(push) + 0.5) / push)
+    for j in range(push):
+        model.step_torque(state, torque * shape[j])
+    start = model.energy(state)
+    energies = []
+    for _ in range(100 * per_period):
+        model.step_torque(state, 0.0)
+        energies.append(model.energy(state))
+    assert np.all(np.isfinite(energies))
+    # the shape- and rate-dependent coefficients at the step's middle: no drift
+    assert max(energies) < 1.005 * start
+    assert min(energies) > 0.995 * start
+
+
+def test_velocity_drive_is_stable_far_beyond_the_highest_frequency():
+    """Two steps per first-mode period: the top mode of 40 elements gets w h ~ 1e4."""
+    model = HermiteModel.compile(BEAM, 40, PERIOD / 2)
+    state = model.initial_state()
+    model.step_angle(state, 0.05)
+    rate = state.rate
+    # at a held rate the rotating frame's energy E - rate H is what is kept
+    jacobi, energies = [], []
+    for _ in range(400):
+        model.step_angle(state, state.theta + 0.05)
+        energies.append(model.energy(state))
+        jacobi.append(energies[-1] - rate * model.momentum(state.v, state.v_rate, rate))
+    # kept to the rounding of stage solves whose w h reach 1e4
+    assert np.ptp(jacobi) < 1e-6 * np.abs(energies).max()
+    assert np.abs(state.v).max() < 1.0
+
+
+def _pulse_error(te, n, h, pulse_end=None):
+    modes = ModalBeam.build(BEAM, 30)
+    rate = (math.pi / 2) / te
+    steps = int(round(1.3 * te / h))
+    model = HermiteModel.compile(BEAM, n, h)
+    tip, *_ = run(model, rectangular_pulse(rate * te / (pulse_end or te), pulse_end or te),
+                  steps)
+    ref = exact_pulse(modes, rate, te, np.arange(steps + 1) * h).tip_deflection
+    return np.abs(tip - ref).max() / np.abs(ref).max()
+
+
+def test_thesis_pulse_with_its_edge_between_steps_is_split_not_rounded():
+    te = cancelling_final_time(W1, math.pi / 2, 6)
+    h = te / 2000.5                                 # te falls half way through a step
+    split = _pulse_error(te, 20, h)
+    rounded = _pulse_error(te, 20, h, pulse_end=round(te / h) * h)
+    assert split < 3e-3
+    assert rounded > 2 * split
+
+
+def test_thesis_pulse_converges_in_the_step_and_the_grid():
+    te = cancelling_final_time(W1, math.pi / 2, 6) / 3
+    errors = [_pulse_error(te, n, te / steps) for n, steps in ((6, 500), (12, 1000))]
+    assert errors[1] < 0.3 * errors[0]
+
+
+def test_held_stretches_by_transition_match_single_steps():
+    effects = Effects(centrifugal_stiffening=True, extension=True, damping=0.01 / W1)
+    model = HermiteModel.compile(BEAM, 8, PERIOD / 100, effects=effects)
+    profile = SmoothedPulse(math.pi / 2, 3 * PERIOD, 0.2 * PERIOD)
+    steps = 400
+    tip, root, torque, theta, state = run(model, profile, steps)
+    single = model.initial_state()
+    tips = [0.0]
+    torques = []
+    for j in range(1, steps + 1):
+        torques.append(model.step_angle(single, profile.angle(j * model.time_step)))
+        tips.append(model.tip_deflection(single))
+    scale = np.abs(tips).max()
+    assert np.abs(tip - tips).max() < 1e-9 * scale
+    assert np.abs(torque[:-1] - torques).max() < 1e-8 * np.abs(torques).max()
+    assert state.theta == pytest.approx(single.theta, rel=1e-12)
+
+
+def test_simulate_runs_hermite_and_its_smooth_maneuver_error_is_fourth_order_in_the_grid():
+    profile = SmoothedPulse(math.pi / 2, 3 * PERIOD, 0.5 * PERIOD)
+    reference = methods.exact_solution(BEAM, profile, 4 * PERIOD, time_step=PERIOD / 200,
+                                       n_modes=12)
+    errors = []
+    for n in (3, 6):
+        sol = methods.simulate(BEAM, profile, 4 * PERIOD, 'hermite', grid_points=n,
+                               time_step=PERIOD / 200)
+        errors.append(np.abs(sol.tip_deflection - reference.tip_deflection).max()
+                      / np.abs(reference.tip_deflection).max())
+    assert math.log2(errors[0] / errors[1]) > 3.5, errors
