@@ -86,7 +86,8 @@ def test_stiffened_frequencies_converge_at_fourth_order(hub_radius, spin_ratio):
 
 
 def test_stiffened_in_plane_frequency_at_high_spin_converges_to_the_published_value():
-    """Mu = 50 on a hub of radius 0: sqrt(flap^2 - mu^2) with flap = 51.0805 (issue 10).
+    """
+    Mu = 50 on a hub of radius 0: sqrt(flap^2 - mu^2) with flap = 51.0805 (issue 10).
 
     The in-plane frequency is a small difference of large terms there; the
     series oracle loses its digits, so the published flapwise value is the
@@ -228,7 +229,7 @@ def test_damping_only_takes_energy_out():
 
 
 def _drive_mismatch(per_period):
-    """The velocity drive's mean torques fed to a free hub: angle and tip differences."""
+    """Feed the velocity drive's mean torques to a free hub; give the angle and tip gaps."""
     profile = SmoothedPulse(math.pi / 2, 2 * PERIOD, 0.25 * PERIOD)
     dt = PERIOD / per_period
     driven_model = HermiteModel.compile(BEAM, 12, dt)
@@ -247,8 +248,12 @@ def _drive_mismatch(per_period):
 
 
 def test_torque_drive_reproduces_the_velocity_drive_motion():
-    """A held rate jumps at the step's start, a held torque spreads over it:
-    the two drives differ by half a step's turning, so by O(dt)."""
+    """
+    Check the torque drive against the velocity drive's torques.
+
+    A held rate jumps at the step's start, a held torque spreads over it:
+    the two drives differ by half a step's turning, so by O(dt).
+    """
     coarse, fine = _drive_mismatch(200), _drive_mismatch(400)
     assert fine[0] < 2e-3 and fine[1] < 1e-2
     assert fine[0] < 0.6 * coarse[0] and fine[1] < 0.6 * coarse[1]

@@ -1,4 +1,5 @@
-"""The 2-stage Gauss-Legendre Runge-Kutta scheme for M x'' + D x' + K x = f.
+"""
+The 2-stage Gauss-Legendre Runge-Kutta scheme for M x'' + D x' + K x = f.
 
 Fourth order, A-stable, and it keeps every quadratic invariant of the
 system it integrates, so a linear system's energy is kept to rounding.
@@ -66,7 +67,8 @@ def stage_matrix(mass_ab, damping_ab, stiffness_ab, h: float) -> np.ndarray:
 
 
 def step_update(h: float, x_rate, omega):
-    """(dx, dx') from the complex stage solution omega, given x' at the start.
+    """
+    (dx, dx') from the complex stage solution omega, given x' at the start.
 
     xi = h x'0 + a h omega is the position part of the complex stage
     unknown; the real update is 2 Re(alpha xi), 2 Re(alpha omega).
@@ -76,7 +78,8 @@ def step_update(h: float, x_rate, omega):
 
 
 def phase_error_per_period(frequency: float, h: float) -> float:
-    """Relative frequency error of the scheme on x'' + w^2 x = 0 (no damping).
+    """
+    Relative frequency error of the scheme on x'' + w^2 x = 0 (no damping).
 
     |R(i w h)| = 1 and arg R = 2 atan(wh/2 / (1 - (wh)^2/12)); the scheme
     rings at arg R / h, slightly slower than w.

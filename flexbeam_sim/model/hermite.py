@@ -1,4 +1,5 @@
-"""The cubic Hermite element model, stepped by the 2-stage Gauss-Legendre scheme.
+"""
+The cubic Hermite element model, stepped by the 2-stage Gauss-Legendre scheme.
 
 Each node carries the deflection and the slope (and, with extension, the
 axial displacement and its slope); cubic Hermite shape functions on each
@@ -40,6 +41,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from dataclasses import field
 import math
+
 from flexbeam_sim.model.banded import Banded
 from flexbeam_sim.model.base import ArmState
 from flexbeam_sim.model.base import BeamMotion
@@ -48,8 +50,8 @@ from flexbeam_sim.model.fd import SIMPLE_FLEXURE
 from flexbeam_sim.model.gauss_legendre import A as STAGE_ROOT
 from flexbeam_sim.model.gauss_legendre import band_layout
 from flexbeam_sim.model.gauss_legendre import bandwidth
-from flexbeam_sim.model.gauss_legendre import phase_error_per_period
 from flexbeam_sim.model.gauss_legendre import ComplexBandedLU
+from flexbeam_sim.model.gauss_legendre import phase_error_per_period
 from flexbeam_sim.model.gauss_legendre import stage_matrix
 from flexbeam_sim.model.gauss_legendre import step_update
 from flexbeam_sim.model.params import NondimensionalBeam
@@ -66,7 +68,8 @@ TORQUE_PASSES = 2
 
 
 def _shapes(xi: np.ndarray, h: float):
-    """Cubic Hermite shape functions of an element of length h and their x-derivatives.
+    """
+    Cubic Hermite shape functions of an element of length h and their x-derivatives.
 
     Unknowns (w_a, w'_a, w_b, w'_b); returns arrays (3, 4, len(xi)): value,
     first and second derivative in x.
@@ -146,13 +149,15 @@ class HermiteModel:
     _mass_lu: list = field(default_factory=list, repr=False)
 
     @classmethod
-    def compile(cls, beam: NondimensionalBeam, elements: int, time_step: float, *,
+    def compile(cls, beam: NondimensionalBeam, elements: int,  # noqa: A003
+                time_step: float, *,
                 effects: Effects = SIMPLE_FLEXURE) -> 'HermiteModel':
         if not (isinstance(time_step, (int, float)) and np.isfinite(time_step) and time_step > 0):
             raise ValueError(f'time_step must be positive and finite, got {time_step!r}')
         if not isinstance(elements, (int, np.integer)) or isinstance(elements, bool) \
                 or elements < 1:
-            raise ValueError(f'grid_points (N, elements) must be an integer >= 1, got {elements!r}')
+            raise ValueError(f'grid_points (N, elements) must be an integer >= 1, '
+                             f'got {elements!r}')
         parts = _assemble(beam, int(elements), effects)
         n = int(elements)
         position = np.arange(1, n + 1) / n
@@ -196,8 +201,7 @@ class HermiteModel:
         return lu
 
     def _restoring(self, x, w, rate):
-        """(K - rate^2 G) x and the force on the beam rows at rate:
-        -(K - rate^2 G) x - (C + 2 rate A) w + rate^2 c."""
+        """Give the beam rows' force at a held rate r: -(K - r^2 G) x - (C + 2 r A) w + r^2 c."""
         stiff = self.stiffness.matvec(x)
         if rate:
             stiff = stiff + (rate * rate) * self.spin.matvec(x)
@@ -242,7 +246,7 @@ class HermiteModel:
         return state
 
     def flat_state(self, state: HermiteState) -> np.ndarray:
-        """The beam's part of the state as one vector (x, x'), for transition.HeldRate."""
+        """Give the beam's unknowns and their rates as one vector (x, x')."""
         return np.concatenate([state.v, state.v_rate])
 
     def set_flat_state(self, state: HermiteState, y: np.ndarray) -> None:
@@ -251,14 +255,14 @@ class HermiteModel:
         state.v_prev = state.v.copy()
 
     def tip_row(self) -> np.ndarray:
-        """Tip deflection = tip_row() @ flat_state(state)."""
+        """Give the row that reads the tip deflection off `flat_state`."""
         row = np.zeros(2 * self.n_bending)
         row[self.deflection_index[-1]] = 1.0
         return row
 
     # -- hub quantities --------------------------------------------------------------
     def _hub_column(self, x) -> np.ndarray:
-        """b + A x: the beam rows' coefficient of theta''."""
+        """Give b + A x, the beam rows' coefficient of theta''."""
         return self.coupling + self.cross.matvec(x) if self.cross is not None else self.coupling
 
     def _inertia(self, x) -> float:
@@ -280,7 +284,7 @@ class HermiteModel:
 
     # -- stepping ----------------------------------------------------------------------
     def _jump(self, state: HermiteState, rate: float) -> None:
-        """The hub's rate jumps to `rate`: the beam's momentum M x' + thetadot (b + A x) is kept."""
+        """Jump the hub's rate to `rate`, keeping the beam's momentum M x' + thetadot (b + A x)."""
         change = rate - state.rate
         if change:
             state.v_rate = state.v_rate - change * self._mass_lu[0].solve(
@@ -299,8 +303,11 @@ class HermiteModel:
         state.theta += r * h
 
     def step_rates(self, state: HermiteState, pieces) -> float:
-        """Advance one step made of pieces (duration, rate) held in turn; the
-        durations add up to the step.  Returns the mean hub torque."""
+        """
+        Advance one step made of pieces (duration, rate) held in turn.
+
+        The durations add up to the step.  Returns the mean hub torque.
+        """
         start_momentum = self.momentum(state.v, state.v_rate, state.rate)
         theta, x = state.theta, state.v
         work, total = 0.0, 0.0
@@ -321,7 +328,8 @@ class HermiteModel:
         return state.torque
 
     def step_angle(self, state: HermiteState, theta_next: float) -> float:
-        """Advance with the hub angle prescribed at the next level (rate held over the step).
+        """
+        Advance with the hub angle prescribed at the next level (rate held over the step).
 
         Returns the mean hub torque over the step (what the motor delivers).
         """
@@ -338,7 +346,7 @@ class HermiteModel:
         iterating the step (TORQUE_PASSES): symmetric in time, so the energy
         of a free arm does not drift.
         """
-        h, r = self.time_step, state.rate
+        r = state.rate
         x, w = state.v, state.v_rate
         x_mid, r_mid = x, r
         for _ in range(TORQUE_PASSES):
@@ -422,7 +430,7 @@ class HermiteModel:
         return self.modes(count, spin)[0]
 
     def step_frequency(self, mode: int, spin: float = 0.0) -> float:
-        """The mode's frequency at the held rate as the Gauss scheme rings it."""
+        """Give the mode's frequency at the held rate as the Gauss scheme rings it."""
         frequencies = self.natural_frequencies(mode, spin)
         if mode > len(frequencies):
             raise ValueError(f'mode {mode} does not exist on {self.grid.cells} elements')
@@ -437,9 +445,12 @@ class HermiteModel:
         return np.hypot(q, qd / frequency)
 
     def transition(self, rate: float):
-        """Phi, psi of one held-rate step, z' = Phi z + psi with z = (x, x'):
-        the same step as `step_angle` at a constant rate, as a dense matrix,
-        so that a long held stretch costs one matrix product a step."""
+        """
+        Give Phi, psi of one held-rate step: z' = Phi z + psi with z = (x, x').
+
+        The same step as `step_angle` at a constant rate, as a dense matrix,
+        so that a long held stretch costs one matrix product a step.
+        """
         n, h = self.n_bending, self.time_step
         lu = self._stage(h, rate)
         dense = {name: getattr(self, name).to_dense() for name in ('stiffness', 'spin')}
@@ -462,7 +473,8 @@ class HermiteModel:
 
 
 def _dof_map(elements: int, extension: bool):
-    """Indices of the unknowns, interleaved node by node so every matrix is banded.
+    """
+    Give the unknowns' numbers, node by node, so that every matrix is banded.
 
     Node 0 (the clamp) has v = v' = u = 0; only u'(0) is free with extension.
     Returns per-node arrays (length N+1, -1 where fixed) for v, v', u, u'.
@@ -542,8 +554,8 @@ def _assemble(beam: NondimensionalBeam, elements: int, effects: Effects) -> dict
     dense['spin'] = spin
     dense['stiffness'] = dense['bending'] + dense['axial']
     keep = lambda idx: idx[idx >= 0]    # noqa: E731
-    return dict(dense=dense, coupling=coupling, load=load, rigid=rigid,
-                v=keep(v_idx), s=keep(s_idx), u=keep(u_idx) if effects.extension else None)
+    return {'dense': dense, 'coupling': coupling, 'load': load, 'rigid': rigid,
+            'v': keep(v_idx), 's': keep(s_idx), 'u': keep(u_idx) if effects.extension else None}
 
 
 def _scatter(matrix, rows, cols, block):
@@ -561,15 +573,17 @@ def _scatter_vec(vector, rows, values):
             vector[i] += values[a]
 
 
-
 # Held-rate stretches at least this long are advanced by their transition matrix
 TRANSITION_MIN_STEPS = 64
 TRANSITION_BLOCK = 64
 
 
 def pieces_of_step(profile, start: float, end: float, jumps) -> list:
-    """The step [start, end] split at the profile's velocity jumps inside it;
-    each piece holds the rate that turns the hub by the profile's angle over it."""
+    """
+    Split the step [start, end] at the profile's velocity jumps inside it.
+
+    Each piece holds the rate that turns the hub by the profile's angle over it.
+    """
     cuts = [start] + [t for t in jumps if start < t < end] + [end]
     angles = profile.angle(np.asarray(cuts))
     return [(b - a, (angles[k + 1] - angles[k]) / (b - a))
@@ -577,7 +591,8 @@ def pieces_of_step(profile, start: float, end: float, jumps) -> list:
 
 
 def run(model: HermiteModel, profile, steps: int, progress=None):
-    """Drive `model` through `profile` for `steps` steps from rest.
+    """
+    Drive `model` through `profile` for `steps` steps from rest.
 
     Returns the states' outputs per level: tip deflection, root moment,
     the mean torque of each step, the angles, and the final state.  Jumps
@@ -623,7 +638,8 @@ def run(model: HermiteModel, profile, steps: int, progress=None):
 
 
 def _held_lengths(plan) -> np.ndarray:
-    """For each step, how many steps from it on hold one and the same rate.
+    """
+    For each step, how many steps from it on hold one and the same rate.
 
     Rates sampled from a profile's angles differ in the last digits along a
     held stretch; differences below 1e-9 of the largest rate are rounding.
