@@ -1,4 +1,5 @@
 """The maneuver planner against the exact modal solution (no ROS)."""
+import dataclasses
 import math
 
 from flexbeam_sim.model import methods
@@ -7,6 +8,8 @@ from flexbeam_sim.model.modal import cancelling_final_time
 from flexbeam_sim.model.modal import ModalBeam
 from flexbeam_sim.model.modal import pulse_residual_amplitude
 from flexbeam_sim.model.params import load_beam
+from flexbeam_sim.model.plant import Plant
+from flexbeam_sim.model.scene import load_scene
 from flexbeam_sim.planning import planner
 from flexbeam_sim.planning.planner import PlanError
 from flexbeam_sim.planning.planner import PlanningModel
@@ -162,3 +165,27 @@ def test_refusals_give_the_reason(call, reason):
     with pytest.raises(PlanError, match=reason):
         call()
     assert issubclass(PlanError, ValueError)
+
+
+def test_stiffened_scene_torque_is_what_the_simulator_measures_and_says_where_from():
+    # fast_spin has no closed form: the plan's torque comes from a reference grid,
+    # whose steps at the rate jumps hold the jumps' impulses; between the jumps it
+    # must be what the simulator measures there (an independent run of the plant).
+    scene = load_scene('scenes/fast_spin.yaml')
+    effects = dataclasses.replace(scene, damping_ratio=0.0).effects()
+    plan = planner.plan_maneuver(PlanningModel(scene.beam, effects=effects), ANGLE)
+    plant = Plant(scene, 20, 1e-3)
+    steps, torques = plan.profile, []
+    rate_before = 0.0
+    for i in range(int(round((steps.times[-1] + 1.0) / 1e-3))):
+        t = (i + 0.5) * 1e-3
+        rate = float((steps.angle(t + 0.5e-3) - steps.angle(t - 0.5e-3)) / 1e-3)
+        plant.step_velocity(rate)
+        if abs(rate - rate_before) < 1e-9:        # not a step that takes a jump
+            torques.append(abs(plant.hub_torque))
+        rate_before = rate
+    measured = max(torques)
+    assert plan.peak_torque == pytest.approx(measured, rel=0.05)
+    text = plan.describe()
+    assert 'between the jumps' in text and 'finite differences' in text
+    assert 'mode series' not in text

@@ -196,6 +196,7 @@ class Plan:
     mode_frequencies: tuple = ()  # Hz, the first modes at rest, of the exact beam
     grid_residual: tuple = ()     # m, as `residual` but in the simulator's grid and time scheme
                                   # (only when planned for a grid with its time step)
+    prediction: str = ''          # what predicted torque, tip and residual (series or reference grid)
 
     def residual_ratio(self, other: 'Plan', mode: int = 1) -> float:
         return self.residual[mode - 1] / other.residual[mode - 1]
@@ -219,10 +220,10 @@ class Plan:
                          f'step, e.g. {biggest / 1e-3:.3g} N m at 1 ms)')
         impulsive = self.edge_impulses and self.shape != 'smoothed'
         lines.append(f'  peak hub torque {"between the jumps " if impulsive else ""}'
-                     f'{self.peak_torque:.4g} N m ({PREDICTION_MODES}-mode series)')
+                     f'{self.peak_torque:.4g} N m ({self.prediction})')
         lines.append(f'  peak tip deflection {self.peak_tip_deflection * 1e3:.4g} mm '
                      f'({self.peak_tip_deflection / beam.length:.2%} of L; the limit is {VALIDITY_LIMIT:.0%})')
-        lines.append('  vibration left after the maneuver (tip amplitude, exact solution):')
+        lines.append(f'  vibration left after the maneuver (tip amplitude, {self.prediction}):')
         for n, (amplitude, hz) in enumerate(zip(self.residual, self.mode_frequencies), start=1):
             lines.append(f'    mode {n} ({hz:.4f} Hz): {amplitude:.3e} m'
                          + (f'; in the simulator {self.grid_residual[n - 1]:.3e} m'
@@ -451,13 +452,16 @@ def _finish(model, shape, angle, final_time, rate, profile: VelocitySteps, cance
     # twelve samples per period of the highest mode in the series
     end = duration / ts + 2.0 * math.pi / modes.frequency[0]
     step = 2.0 * math.pi / modes.frequency[-1] / 12.0
-    if model.effects == SIMPLE_FLEXURE:
+    exact = model.effects == SIMPLE_FLEXURE
+    if exact:
+        source = f'exact solution, {PREDICTION_MODES}-mode series'
         solution = methods.exact_solution(nd, nd_profile, end,
                                           time_step=end / math.ceil(end / step),
                                           n_modes=PREDICTION_MODES, residual_modes=RESIDUAL_MODES)
     else:
         # no closed form with these effects: the scene's model on a fine grid
         reference_step = 2.0 * math.pi / modes.frequency[0] / 400.0
+        source = f'finite differences, N = {REFERENCE_GRID // 2}'
         solution = methods.simulate(nd, nd_profile, end, 'fd', grid_points=REFERENCE_GRID // 2,
                                     time_step=reference_step, residual_modes=RESIDUAL_MODES,
                                     effects=model.effects)
@@ -471,10 +475,19 @@ def _finish(model, shape, angle, final_time, rate, profile: VelocitySteps, cance
             f'take a longer final time (a slower rate)')
     impulses = tuple((tj, beam.hub_inertia * dv) for tj, dv in profile.jumps())
     torque = solution.hub_torque * beam.torque_scale
-    if shape == 'smoothed':
+    t = solution.t * ts
+    if not exact:
+        # The grid's torque holds each rate jump's impulse in the step that takes
+        # it (Ih * jump / step); between the jumps means without those steps.  A
+        # smoothed pulse's staircase is spread over every step already.
+        if shape != 'smoothed':
+            near = np.zeros(len(t), dtype=bool)
+            for tj, _ in profile.jumps():
+                near |= np.abs(t - tj) <= 1.5 * reference_step * ts
+            torque = torque[~near]
+    elif shape == 'smoothed':
         # A staircase's many small impulses are the smooth pulse's hub-inertia torque
         # Ih * acceleration: add it, spread over each step, to the beam's part.
-        t = solution.t * ts
         times = np.asarray(profile.times)
         step = np.clip(np.searchsorted(times, t, side='right') - 1, 1, len(times) - 1)
         rates = np.asarray(profile.rates)
@@ -490,6 +503,6 @@ def _finish(model, shape, angle, final_time, rate, profile: VelocitySteps, cance
     return Plan(shape=shape, angle=angle, final_time=final_time, rate=rate, duration=duration,
                 grid_residual=grid_residual,
                 profile=profile, model=model, cancels=cancels, composition=composition,
-                peak_torque=methods.peak(torque),
+                peak_torque=methods.peak(torque), prediction=source,
                 edge_impulses=impulses, residual=residual, peak_tip_deflection=peak_tip,
                 mode_frequencies=tuple(modes.frequency[:RESIDUAL_MODES] / ts / (2 * math.pi)))
