@@ -415,10 +415,11 @@ def test_real_time_pacing_does_not_run_ahead(make_sim):
     assert first + sim_time <= time.time() - started + 0.05
     assert float(sim.value('clock', 'requested real-time factor')) == 1.0
     assert float(sim.value('clock', 'achieved real-time factor')) >= 0.0
-    # on the wall clock: stamps are wall time, and there is no /clock
-    wait_for(lambda: sim.joint_states, what='joint_states')
+    # on the wall clock: stamps are wall time, and /clock carries the same stamps
+    wait_for(lambda: sim.joint_states and sim.clocks, what='joint_states and /clock')
     assert abs(stamp_s(sim.joint_states[-1]) - time.time()) < 5.0
-    assert not sim.clocks
+    clock_times = {c.clock.sec + c.clock.nanosec * 1e-9 for c in list(sim.clocks)}
+    assert stamp_s(sim.joint_states[0]) in clock_times
 
 
 def test_params_file_is_read(tmp_path):

@@ -15,8 +15,8 @@ Topics (relative names; SI units):
 - publishes at ``publish_rate`` (simulation time) ``joint_states`` (position,
   velocity, effort = hub torque), ``tip/deflection`` and ``hub/torque``
   (std_msgs/Float64), ``beam/marker`` (visualization_msgs/Marker LINE_STRIP of
-  the deformed beam in ``frame_id``), ``/clock`` whenever ``real_time_factor``
-  is not 1; ``diagnostics`` every ``diagnostics_period`` wall seconds (clock,
+  the deformed beam in ``frame_id``), ``/clock`` (the same stamp, at every
+  ``real_time_factor``); ``diagnostics`` every ``diagnostics_period`` wall seconds (clock,
   drive and model status; a refused command raises a WARN there and a
   throttled warning in the log).
 - service ``~/reset`` (std_srvs/Trigger): hub back to angle 0 at rest, beam
@@ -25,8 +25,10 @@ Topics (relative names; SI units):
 Clock: with ``real_time_factor`` k > 0 a timer advances the model to k times
 the elapsed wall time (see flexbeam_sim/sim/pacing.py); stamps then start at
 the wall-clock time of start-up, so with k = 1 they follow the wall clock.
-With k = 0 it steps as fast as it can from t = 0 and publishes ``/clock``
-(other nodes use ``use_sim_time``).  After a validity fault the node stops
+With k = 0 it steps as fast as it can from t = 0.  In every mode ``/clock``
+carries the simulation clock, the stamp of every output: a node with
+``use_sim_time:=true`` follows the simulation whatever the factor, as with
+Gazebo.  After a validity fault the node stops
 advancing and publishing the state, reports ERROR and waits for ``~/reset``.
 
 Recording: every publication goes through ``_emit`` and every accepted or
@@ -47,6 +49,7 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray
 from flexbeam_sim.model.methods import METHODS
 from flexbeam_sim.model.scene import DEFAULT_SCENE
+from flexbeam_sim.nodes import arguments
 from flexbeam_sim.nodes import messages
 from flexbeam_sim.nodes.parameters import describe as _describe
 from flexbeam_sim.planning import accuracy
@@ -103,7 +106,8 @@ PARAMETERS = {
     'method': ('fd', _describe('Finite-difference scheme.',
                                constraints='one of: ' + ', '.join(METHODS))),
     'real_time_factor': (1.0, _describe(
-        'Simulated seconds per wall second; 0 = as fast as possible, publishing /clock.',
+        'Simulated seconds per wall second; 0 = as fast as possible (/clock is published '
+        'at every factor).',
         floating=(0.0, 1000.0))),
     'publish_rate': (100.0, _describe(
         'Output rate in simulation time, Hz (at most one output per model step).',
@@ -319,8 +323,7 @@ class SimNode(Node):
         plant = self._engine.plant
         ns = self._engine.stamp_ns()
         t = messages.stamp(ns)
-        if self._settings['real_time_factor'] != 1.0:
-            self._emit('/clock', messages.clock(t), ns)
+        self._emit('/clock', messages.clock(t), ns)
         angle, torque = plant.hub_angle, plant.hub_torque
         self._emit('joint_states', messages.joint_state(t, angle, plant.hub_rate, torque), ns)
         self._emit('tip/deflection', messages.float64(plant.tip_deflection), ns)
@@ -415,23 +418,13 @@ class SimNode(Node):
         return self._engine
 
 
-def split_record_flag(args):
-    """(args without `--record FILE` / `--record=FILE`, FILE or None); only before --ros-args."""
-    args = list(sys.argv if args is None else args)
-    end = args.index('--ros-args') if '--ros-args' in args else len(args)
-    path = None
-    for i, arg in enumerate(args[:end]):
-        if arg == '--record' and i + 1 < end:
-            path = args[i + 1]
-            return args[:i] + args[i + 2:], path
-        if arg.startswith('--record='):
-            return args[:i] + args[i + 1:], arg.split('=', 1)[1]
-    return args, path
-
-
 def main(args=None) -> int:
     """`sim [--record FILE] [--ros-args ...]`; --record is the `record` parameter."""
-    args, record = split_record_flag(args)
+    args = list(sys.argv if args is None else args)
+    flags = arguments.parser('sim', 'The flexible beam on its hub, simulated as a ROS 2 node.')
+    flags.add_argument('--record', metavar='FILE', help='MCAP file to record to (the record '
+                       'parameter); it must not exist')
+    record = arguments.parse(flags, args).record
     # rclpy's own SIGINT/SIGTERM handlers shut the context down under a running
     # callback (RCLError 'context is invalid' mid-publish); ours only ask the
     # loop below to stop between callbacks, so the recording closes cleanly.

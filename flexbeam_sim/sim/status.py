@@ -68,7 +68,7 @@ class StatusReport:
         else:
             level = OK
             text = (f'running at {achieved:.3g}x' if rtf > 0
-                    else f'free-running at {achieved:.3g}x, publishing /clock')
+                    else f'free-running at {achieved:.3g}x')
         return Status('clock', level, text, {
             'simulation time (s)': f'{sim:.6f}',
             'requested real-time factor': rtf,
