@@ -21,6 +21,7 @@ from flexbeam_sim.model.modal import cantilever_roots
 from flexbeam_sim.model.modal import mode_shape
 from flexbeam_sim.model.params import load_beam
 from flexbeam_sim.nodes.sim_node import SimNode
+from flexbeam_sim.nodes.trajectory_node import EXIT_FAILED
 from flexbeam_sim.nodes.trajectory_node import EXIT_OK
 from flexbeam_sim.nodes.trajectory_node import EXIT_REFUSED
 from flexbeam_sim.nodes.trajectory_node import TrajectoryNode
@@ -230,7 +231,20 @@ def test_entry_point_exit_status_and_reason():
     assert run.returncode == EXIT_REFUSED
     assert 'refused' in run.stderr and 'beyond the 10%' in run.stderr
     dry = subprocess.run(
-        [sys.executable, '-m', 'flexbeam_sim.nodes.trajectory_node', '--ros-args', '-p', 'dry_run:=true'],
+        [sys.executable, '-m', 'flexbeam_sim.nodes.trajectory_node', '--ros-args',
+         '-p', 'dry_run:=true', '-p', "simulator:=''"],
         capture_output=True, text=True, timeout=60)
     assert dry.returncode == EXIT_OK, dry.stderr
     assert 'te = 4.980684 s' in dry.stdout and 'mode 1 (1.2057 Hz)' in dry.stdout
+    # a dry run asks the simulator as a real run does; without one it fails and says what to do
+    alone = subprocess.run(
+        [sys.executable, '-m', 'flexbeam_sim.nodes.trajectory_node', '--ros-args',
+         '-p', 'dry_run:=true', '-p', 'wait_timeout:=0.5', '-r', '__ns:=/nobody_here'],
+        capture_output=True, text=True, timeout=60)
+    assert alone.returncode == EXIT_FAILED
+    assert "did not answer" in alone.stderr and "simulator:=''" in alone.stderr
+    assert 'te =' not in alone.stdout
+    bogus = subprocess.run(
+        [sys.executable, '-m', 'flexbeam_sim.nodes.trajectory_node', '--bogus-flag'],
+        capture_output=True, text=True, timeout=60)
+    assert bogus.returncode == 2 and 'unrecognized arguments: --bogus-flag' in bogus.stderr

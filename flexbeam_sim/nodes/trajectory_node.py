@@ -43,6 +43,7 @@ from flexbeam_sim.model.methods import METHODS
 from flexbeam_sim.model.params import ParameterError
 from flexbeam_sim.model.scene import DEFAULT_SCENE
 from flexbeam_sim.model.scene import load_scene
+from flexbeam_sim.nodes import arguments
 from flexbeam_sim.nodes.parameters import describe
 from flexbeam_sim.planning import planner
 from flexbeam_sim.sim.engine import HUB_JOINT
@@ -56,6 +57,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.time import Time
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 from trajectory_msgs.msg import JointTrajectory
 from trajectory_msgs.msg import JointTrajectoryPoint
@@ -101,7 +103,11 @@ PARAMETERS = {
     'time_step': (0.0, _read_only("The simulator's time step, s, with grid_points; 0 = ignore the "
                                  "time scheme's frequency shift.")),
     'wait_timeout': (10.0, _read_only('Wall seconds to wait for the simulator to subscribe; 0 = forever.')),
-    'dry_run': (False, _read_only('Print the plan and exit without sending.')),
+    'dry_run': (False, _read_only('Print the plan a real run would send (asking the simulator '
+                                  'as a real run does) and exit without sending.')),
+    'wait_until_done': (False, _read_only(
+        'After sending, wait until the maneuver has run on the simulation clock (the stamps '
+        'of joint_states), then exit; the launch file ends the run this way.')),
 }
 
 
@@ -125,6 +131,9 @@ class TrajectoryNode(Node):
             self.plan = make_plan(self.settings)
         except (planner.PlanError, ParameterError) as err:
             self.refusal = str(err)
+        self._latest_stamp_ns = None    # of the simulator's joint_states, with wait_until_done
+        if self.settings['wait_until_done']:
+            self.create_subscription(JointState, 'joint_states', self._on_joint_state, 10)
         transport = self.settings['transport']
         if transport == 'stream':
             self._publisher = self.create_publisher(Float64, 'hub/cmd_velocity', 10)
@@ -145,8 +154,7 @@ class TrajectoryNode(Node):
             self._spinner = SingleThreadedExecutor(context=self.context)
             self._spinner.add_node(self)
         try:
-            if not self.settings['dry_run'] and self.settings['simulator'] \
-                    and not self.settings['grid_points']:
+            if self.settings['simulator'] and not self.settings['grid_points']:
                 status = self._plan_for_simulator()
                 if status is not None:
                     return status
@@ -167,14 +175,19 @@ class TrajectoryNode(Node):
         names = ['scene', 'grid_points', 'time_step', 'method']
         client = AsyncParameterClient(self, self.settings['simulator'])
         wait = self.settings['wait_timeout']
+        simulator = self.settings['simulator']
+        # without the simulator there is nothing to plan for: a plan for the exact
+        # beam would not cancel the mode where it is simulated
+        hint = ("is it running, in this namespace and ROS domain? To plan for the exact beam "
+                "without a simulator, pass simulator:=''")
         if not self._wait(client.services_are_ready, wait):
-            log.warning(f"simulator '{self.settings['simulator']}' did not answer within {wait:g} s: "
-                        'planning for the exact beam')
-            return None
+            log.error(f"simulator '{simulator}' did not answer within {wait:g} s ({hint})")
+            return EXIT_FAILED
         future = client.get_parameters(names)
         if not self._wait(future.done, wait) or future.result() is None:
-            log.warning('the simulator did not send its parameters: planning for the exact beam')
-            return None
+            log.error(f"simulator '{simulator}' did not send its parameters within {wait:g} s "
+                      f'({hint})')
+            return EXIT_FAILED
         values = {name: value_of(v) for name, v in zip(names, future.result().values)}
         settings = {**self.settings, **values}
         try:
@@ -200,6 +213,31 @@ class TrajectoryNode(Node):
         if not self._publisher.wait_for_all_acked(Span(seconds=5.0)):
             log.warning('the simulator did not acknowledge the trajectory within 5 s')
         log.info(f'sent {len(msg.points)} trajectory points on {topic}')
+        if self.settings['wait_until_done']:
+            return self._wait_until_done(msg)
+        return EXIT_OK
+
+    def _on_joint_state(self, msg: JointState) -> None:
+        self._latest_stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+
+    def _wait_until_done(self, msg: JointTrajectory) -> int:
+        """Wait until the simulator's stamps pass the maneuver's end; 1 if it stops first."""
+        log = self.get_logger()
+        states = self.resolve_topic_name('joint_states')
+
+        def gone():
+            return self.count_publishers(states) == 0
+        if not self._wait(lambda: self._latest_stamp_ns is not None or gone(), 0.0) or gone():
+            log.error(f'no {states} from the simulator: cannot tell when the maneuver ends')
+            return EXIT_FAILED
+        # the simulator starts a zero-stamped trajectory at its next step after receipt
+        requested = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        start = max(self._latest_stamp_ns, requested)
+        end = start + int(round(self.plan.profile.times[-1] * 1e9))
+        if not self._wait(lambda: self._latest_stamp_ns >= end or gone(), 0.0) or gone():
+            log.error('the simulator stopped before the maneuver ended')
+            return EXIT_FAILED
+        log.info(f'the maneuver ran to its end at {end * 1e-9:.3f} s of simulation time')
         return EXIT_OK
 
     def trajectory_message(self) -> JointTrajectory:
@@ -282,6 +320,8 @@ def make_plan(settings) -> planner.Plan:
 
 
 def main(args=None) -> int:
+    args = list(sys.argv if args is None else args)
+    arguments.parse(arguments.parser('trajectory', __doc__.strip().split('\n')[0]), args)
     rclpy.init(args=args)
     status = EXIT_FAILED
     node = None
