@@ -20,12 +20,13 @@ import shutil
 
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument
+from launch.actions import EmitEvent
 from launch.actions import LogInfo
 from launch.actions import OpaqueFunction
 from launch.actions import RegisterEventHandler
-from launch.actions import Shutdown
 from launch.actions import TimerAction
 from launch.event_handlers import OnProcessExit
+from launch.events import Shutdown as ShutdownEvent
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
@@ -42,7 +43,7 @@ def _on_simulator_exit(event, context):
     if event.returncode != 0:
         raise ProcessFailed(f'the simulator exited with status {event.returncode} '
                             '(its log above says why); stopping the launch')
-    return [Shutdown(reason='the simulator exited')]
+    return [EmitEvent(event=ShutdownEvent(reason='the simulator exited'))]
 
 
 def _on_trajectory_exit(event, context):
@@ -52,7 +53,8 @@ def _on_trajectory_exit(event, context):
         raise ProcessFailed(f'the trajectory node exited with status {event.returncode} '
                             '(its log above says why); stopping the launch')
     linger = float(LaunchConfiguration('linger').perform(context))
-    return [TimerAction(period=linger, actions=[Shutdown(reason='the maneuver is done')])]
+    return [TimerAction(period=linger, actions=[
+        EmitEvent(event=ShutdownEvent(reason='the maneuver is done'))])]
 
 
 def _rviz(context):

@@ -17,7 +17,7 @@ def parse(parser: argparse.ArgumentParser, argv):
 
 
 def parser(prog: str, description: str) -> argparse.ArgumentParser:
-    """An ArgumentParser whose help says where the node's parameters go."""
+    """Make an ArgumentParser whose help says where the node's parameters go."""
     return argparse.ArgumentParser(
         prog=prog, description=description,
         epilog='Parameters: --ros-args -p NAME:=VALUE (ros2 param list shows them); '

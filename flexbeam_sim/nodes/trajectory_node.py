@@ -133,7 +133,8 @@ class TrajectoryNode(Node):
             self.refusal = str(err)
         self._latest_stamp_ns = None    # of the simulator's joint_states, with wait_until_done
         if self.settings['wait_until_done']:
-            self.create_subscription(JointState, 'joint_states', self._on_joint_state, 10)
+            # depth 1: a message waiting in the queue is the latest one, never a stale backlog
+            self.create_subscription(JointState, 'joint_states', self._on_joint_state, 1)
         transport = self.settings['transport']
         if transport == 'stream':
             self._publisher = self.create_publisher(Float64, 'hub/cmd_velocity', 10)
@@ -227,6 +228,7 @@ class TrajectoryNode(Node):
 
         def gone():
             return self.count_publishers(states) == 0
+        self._latest_stamp_ns = None     # the first stamp from now on is the trajectory's start
         if not self._wait(lambda: self._latest_stamp_ns is not None or gone(), 0.0) or gone():
             log.error(f'no {states} from the simulator: cannot tell when the maneuver ends')
             return EXIT_FAILED
@@ -234,7 +236,7 @@ class TrajectoryNode(Node):
         requested = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         start = max(self._latest_stamp_ns, requested)
         end = start + int(round(self.plan.profile.times[-1] * 1e9))
-        if not self._wait(lambda: self._latest_stamp_ns >= end or gone(), 0.0) or gone():
+        if not self._wait(lambda: self._latest_stamp_ns > end or gone(), 0.0) or gone():
             log.error('the simulator stopped before the maneuver ended')
             return EXIT_FAILED
         log.info(f'the maneuver ran to its end at {end * 1e-9:.3f} s of simulation time')

@@ -196,7 +196,7 @@ class Plan:
     mode_frequencies: tuple = ()  # Hz, the first modes at rest, of the exact beam
     grid_residual: tuple = ()     # m, as `residual` but in the simulator's grid and time scheme
                                   # (only when planned for a grid with its time step)
-    prediction: str = ''          # what predicted torque, tip and residual (series or reference grid)
+    prediction: str = ''          # what predicted torque, tip and residual (series or grid)
 
     def residual_ratio(self, other: 'Plan', mode: int = 1) -> float:
         return self.residual[mode - 1] / other.residual[mode - 1]
