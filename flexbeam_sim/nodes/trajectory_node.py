@@ -46,6 +46,7 @@ from flexbeam_sim.model.scene import load_scene
 from flexbeam_sim.nodes import arguments
 from flexbeam_sim.nodes.parameters import describe
 from flexbeam_sim.planning import planner
+from flexbeam_sim.planning import sensitivity
 from flexbeam_sim.sim.engine import HUB_JOINT
 from rcl_interfaces.msg import Parameter as ParameterMsg
 import rclpy
@@ -82,6 +83,12 @@ PARAMETERS = {
     'k': (6, _read_only('Vibration periods of the mode during the pulse, for the cancelling te.',
                        integer=(1, 100000))),
     'shape': ('rectangular', _read_only('Pulse shape.', constraints='one of: ' + ', '.join(planner.SHAPES))),
+    'robust': (False, _read_only('Ignore shape and k: plan the shortest shape (and k) whose residual '
+                                 'stays under `threshold` for frequency errors across `band`.')),
+    'band': (0.05, _read_only('Half-width of the frequency-error band for robust, as a fraction '
+                              '(0.05 = the frequency within +-5 %).', floating=(0.0, 0.5))),
+    'threshold': (0.05, _read_only("Largest residual for robust, as a fraction of the unshaped "
+                                   "pulse's residual.", floating=(0.001, 1.0))),
     'ramp': (0.0, _read_only('Edge length of the smoothed pulse, s; 0 = 1.5 periods of the mode.')),
     'sample_period': (1e-3, _read_only('Step length of the smoothed pulse across its edges, s.',
                                       floating=(1e-5, 1.0))),
@@ -159,7 +166,7 @@ class TrajectoryNode(Node):
                 status = self._plan_for_simulator()
                 if status is not None:
                     return status
-            out(self.plan.describe())
+            out(describe_plan(self.plan, self.settings))
             if self.settings['dry_run']:
                 return EXIT_OK
             return self._send()
@@ -314,11 +321,25 @@ def make_plan(settings) -> planner.Plan:
     effects = dataclasses.replace(scene, damping_ratio=0.0).effects()
     model = planner.PlanningModel(scene.beam, settings['grid_points'], settings['method'],
                                   settings['time_step'] if settings['grid_points'] else 0.0, effects)
-    plan = planner.plan_maneuver(
-        model, settings['angle'], final_time=settings['final_time'], rate=settings['rate'],
-        mode=settings['mode'], k=settings['k'], shape=settings['shape'], ramp=settings['ramp'],
-        sample_period=settings['sample_period'])
+    if settings['robust']:
+        plan = sensitivity.robust_plan(
+            model, settings['angle'], settings['band'], settings['threshold'],
+            final_time=settings['final_time'], rate=settings['rate'], mode=settings['mode'],
+            ramp=settings['ramp'], sample_period=settings['sample_period'])
+    else:
+        plan = planner.plan_maneuver(
+            model, settings['angle'], final_time=settings['final_time'], rate=settings['rate'],
+            mode=settings['mode'], k=settings['k'], shape=settings['shape'], ramp=settings['ramp'],
+            sample_period=settings['sample_period'])
     return planner.sequence(plan, settings['repeat'], settings['back_and_forth'], settings['dwell'])
+
+
+def describe_plan(plan: planner.Plan, settings) -> str:
+    """The plan, then how every shape on the same pulse length copes with frequency errors."""
+    rows = sensitivity.compare_shapes(
+        plan.model, settings['angle'], final_time=plan.final_time, mode=settings['mode'],
+        ramp=settings['ramp'], sample_period=settings['sample_period'])
+    return plan.describe() + '\n' + sensitivity.describe_comparison(rows, settings['mode'])
 
 
 def main(args=None) -> int:

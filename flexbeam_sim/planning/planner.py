@@ -8,8 +8,9 @@ kappa_n(angle/te) te = 2 k pi (thesis eq. 4.15, generalised to mode n and to
 any model whose frequency depends on the spin).
 
 Beside it: a pulse with half-cosine edges, and input-shaped pulses (ZV, ZVD,
-Singer & Seering 1990) in which each edge is split into a few smaller steps
-half a vibration period apart; and sequences of any of these.
+Singer & Seering 1990; EI, Singhose et al. 1994; see shapers.py) in which each
+edge is split into a few smaller steps half a vibration period apart; and
+sequences of any of these.
 
 A `Plan` carries the command in SI units and what the exact modal solution
 predicts for it: the hub torque, the peak tip deflection, and the vibration
@@ -31,15 +32,13 @@ from flexbeam_sim.model.maneuvers import VelocitySteps
 from flexbeam_sim.model.modal import ModalBeam
 from flexbeam_sim.model.params import BeamParameters
 from flexbeam_sim.model.plant import VALIDITY_LIMIT
+from flexbeam_sim.planning.shapers import SHAPERS
 import numpy as np
 from scipy.optimize import brentq
 
-SHAPES = ('rectangular', 'smoothed', 'zv', 'zvd')
+SHAPES = ('rectangular', 'smoothed', 'zv', 'zvd', 'ei')
 RESIDUAL_MODES = 4       # modes whose residual vibration a plan reports
 PREDICTION_MODES = 8     # modes of the series that predicts deflection and torque (the thesis's 8)
-# Impulse amplitudes of the shapers (undamped): each edge of the pulse becomes
-# these fractions of the rate jump, half a period apart (Singer & Seering 1990).
-SHAPERS = {'zv': (0.5, 0.5), 'zvd': (0.25, 0.5, 0.25)}
 
 
 class PlanError(ValueError):
@@ -232,7 +231,8 @@ class Plan:
 
 
 _SHAPE_NAMES = {'rectangular': 'rectangular rate pulse', 'smoothed': 'rate pulse with half-cosine edges',
-                'zv': 'ZV-shaped rate pulse', 'zvd': 'ZVD-shaped rate pulse', 'sequence': 'sequence'}
+                'zv': 'ZV-shaped rate pulse', 'zvd': 'ZVD-shaped rate pulse',
+                'ei': 'EI-shaped rate pulse', 'sequence': 'sequence'}
 
 
 def pulse_for_time(model: PlanningModel, angle: float, final_time: float) -> Plan:
@@ -289,11 +289,12 @@ def smoothed_pulse(model: PlanningModel, angle: float, final_time: float, ramp: 
 def shaped_pulse(model: PlanningModel, angle: float, final_time: float, mode: int = 1,
                  shaper: str = 'zv') -> Plan:
     """Rectangular pulse through `angle`, base length `final_time`, with each edge
-    split by a ZV or ZVD shaper tuned to `mode`.
+    split by a ZV, ZVD or EI shaper tuned to `mode`.
 
     Each step of the staircase lasts half a period of the mode at the spin rate
     of that step, so by the exact solution every edge leaves the mode at rest
-    (ZVD additionally tolerates frequency errors).  The plateau rate is
+    (ZVD additionally tolerates frequency errors; EI leaves a little, see
+    shapers.py, and tolerates more).  The plateau rate is
     adjusted so the staircase still turns the hub by exactly `angle`.
     """
     if shaper not in SHAPERS:

@@ -1,4 +1,6 @@
-"""Accuracy against cost: python -m flexbeam_sim.tools.study [--out docs/study] [--quick]
+"""Accuracy against cost: python -m flexbeam_sim.tools.study [--out docs/study] [--quick].
+
+    [--workers N | --scheduler ADDRESS]: where the runs execute (tools/executor.py).
 
 Sweeps the grid size N and the time step dt for the finite-difference
 methods ("thesis": the published closure as the thesis's program runs it;
@@ -34,6 +36,7 @@ from flexbeam_sim.model import methods
 from flexbeam_sim.model.fd import scheme_frequency
 from flexbeam_sim.model.maneuvers import rectangular_pulse
 from flexbeam_sim.model.maneuvers import SmoothedPulse
+from flexbeam_sim.tools import executor as executors
 from flexbeam_sim.tools.thesis import ANGLE
 from flexbeam_sim.tools.thesis import ThesisCase
 import numpy as np
@@ -182,7 +185,12 @@ def measure(case, m: Maneuver, method: str, *, grid_points=None, modal_terms=Non
 
 
 # -- the sweep -------------------------------------------------------------------
-def sweep(case, plan: dict, log) -> tuple[list[Row], list[Maneuver]]:
+def _measure_task(task) -> Row:
+    case, m, name, kw = task
+    return measure(case, m, name, **kw)
+
+
+def sweep(case, plan: dict, log, executor=None) -> tuple[list[Row], list[Maneuver]]:
     finest = max(plan['steps_per_te'] + (MODAL_STEPS_PER_TE,))
     maneuvers = build_maneuvers(case, finest, log)
     cases = []
@@ -193,11 +201,15 @@ def sweep(case, plan: dict, log) -> tuple[list[Row], list[Maneuver]]:
                     cases.append((m, name, dict(grid_points=n, steps_per_te=steps)))
         for terms in plan['modal_terms'][m.name]:
             cases.append((m, 'modal', dict(modal_terms=terms, steps_per_te=MODAL_STEPS_PER_TE)))
-    rows = []
-    for i, (m, name, kw) in enumerate(cases, 1):
-        row = measure(case, m, name, **kw)
-        rows.append(row)
-        log(f'[{i:3d}/{len(cases)}] {m.name:11s} {row.label:28s} tip rms {row.tip_rms:8.2e}  '
+    executor = executor or executors.LocalPool()
+    log(f'{len(cases)} runs on {executor.describe()}')
+
+    def progress(done, total):
+        log(f'[{done:3d}/{total}] runs done')
+
+    rows = executor.map(_measure_task, [(case, m, name, kw) for m, name, kw in cases], progress)
+    for row in rows:
+        log(f'{row.maneuver:11s} {row.label:28s} tip rms {row.tip_rms:8.2e}  '
             f'max {row.tip_max:8.2e}  {row.rtf:8.1f}x real time')
     for name in ('rectangular', 'smooth'):
         mark_pareto([r for r in rows if r.maneuver == name])
@@ -343,7 +355,8 @@ def plot(rows, path: Path) -> None:
     plt.close(fig)
 
 
-def run(out_dir: Path, plan: dict | None = None, plan_name: str = 'full', log=None) -> list[Row]:
+def run(out_dir: Path, plan: dict | None = None, plan_name: str = 'full', log=None,
+        executor=None) -> list[Row]:
     if log is None:
         def log(msg):
             print(msg, file=sys.stderr, flush=True)
@@ -351,7 +364,7 @@ def run(out_dir: Path, plan: dict | None = None, plan_name: str = 'full', log=No
     out_dir.mkdir(parents=True, exist_ok=True)
     case = ThesisCase.build()
     started = time.perf_counter()
-    rows, info = sweep(case, plan, log)
+    rows, info = sweep(case, plan, log, executor)
     goals = goal_lines(rows)
     write_csv(rows, out_dir / 'accuracy_cost.csv')
     write_markdown(case, rows, info, goals, out_dir / 'accuracy_cost.md', plan_name)
@@ -372,8 +385,15 @@ def main(argv=None):
     parser.add_argument('--cost-model', type=Path, default=None,
                         help="also install the table as the simulator's cost model "
                              '(config/accuracy_cost.csv, read by its accuracy_target)')
+    executors.add_arguments(parser)
     args = parser.parse_args(argv)
-    run(args.out, QUICK if args.quick else FULL, 'quick' if args.quick else 'full')
+    executor = executors.make_executor(args.workers, args.scheduler)
+    try:
+        run(args.out, QUICK if args.quick else FULL, 'quick' if args.quick else 'full',
+            executor=executor)
+    finally:
+        if hasattr(executor, 'close'):
+            executor.close()
     if args.cost_model:
         shutil.copyfile(args.out / 'accuracy_cost.csv', args.cost_model)
         print(f'wrote {args.cost_model}')

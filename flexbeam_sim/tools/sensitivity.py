@@ -1,0 +1,283 @@
+"""Insensitivity curves and a Monte-Carlo check: python -m flexbeam_sim.sensitivity.
+
+    python -m flexbeam_sim.sensitivity [--out docs/sensitivity] [--samples 100]
+                                       [--workers N | --scheduler ADDRESS] [--quick]
+
+1. Curves: the residual vibration of the first mode that each shape
+   (rectangular, smoothed, ZV, ZVD, EI; all on the thesis's 90 degree turn
+   with the k = 6 cancelling te) leaves when the true frequency is off by
+   -30 % .. +30 %, as a percentage of the unshaped pulse's residual
+   (planning/sensitivity.py), on the thesis case (the exact modal solution)
+   and on the payload scene (config/scenes/payload.yaml; its frequencies from
+   the planner's reference grid, since the modal solution has no payload).
+   Writes curves.csv and curves.png.
+
+2. Monte Carlo: each shape, planned for the nominal thesis beam on the
+   simulator's grid, runs in the FD simulator on beams drawn at random
+   (the same draws for every shape):
+
+   - bending stiffness E I: nominal x uniform(0.85, 1.15)
+   - hub inertia: nominal x uniform(0.8, 1.2)
+   - tip payload mass: uniform(0, 2 g) (the beam is 33 g), no own inertia
+
+   and reports the first mode's residual tip amplitude after the maneuver:
+   median and 95th percentile per shape, in mm and in % of the nominal
+   unshaped pulse's residual.  Writes monte_carlo.csv and monte_carlo.png.
+   The runs go through flexbeam_sim.tools.executor: a local process pool
+   (every core) or, with --scheduler, a Dask cluster.
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses
+from dataclasses import dataclass
+import math
+from pathlib import Path
+import sys
+import time
+
+from flexbeam_sim.model import methods
+from flexbeam_sim.model.fd import Effects
+from flexbeam_sim.model.maneuvers import VelocitySteps
+from flexbeam_sim.model.params import load_beam
+from flexbeam_sim.model.scene import load_scene
+from flexbeam_sim.planning import planner
+from flexbeam_sim.planning import sensitivity
+from flexbeam_sim.tools import executor as executors
+from flexbeam_sim.tools.thesis import default_beam_file
+import numpy as np
+
+ANGLE = math.pi / 2
+K_INDEX = 6
+CURVE_ERRORS = np.linspace(-0.30, 0.30, 601)
+GRID_POINTS = 20            # the simulator's default grid, method and step
+METHOD = 'fd'
+TIME_STEP = 1e-3            # s
+STIFFNESS = (0.85, 1.15)    # uniform factor on E I
+HUB_INERTIA = (0.8, 1.2)    # uniform factor on the hub inertia
+PAYLOAD_MASS = (0.0, 2e-3)  # kg, uniform
+SEED = 15
+
+
+# -- the curves ------------------------------------------------------------------
+def planning_models():
+    """(name, planning model) of the thesis case and of the payload scene."""
+    thesis = planner.PlanningModel(load_beam(default_beam_file()))
+    scene = load_scene('scenes/payload.yaml')
+    effects = dataclasses.replace(scene, damping_ratio=0.0).effects()
+    return [('thesis', thesis), ('payload', planner.PlanningModel(scene.beam, effects=effects))]
+
+
+def curves(log) -> list:
+    """Rows (case, shape, duration s, error, fraction, amplitude m)."""
+    rows = []
+    for case, model in planning_models():
+        for shape in planner.SHAPES:
+            plan = planner.plan_maneuver(model, ANGLE, k=K_INDEX, shape=shape)
+            result = sensitivity.sensitivity(plan, CURVE_ERRORS)
+            lo, hi = sensitivity.band_width(plan)
+            log(f'curves: {case:8s} {shape:12s} duration {plan.duration:7.3f} s, '
+                f'band under 5 %: {hi - lo:6.1%} ({lo:+.1%}..{hi:+.1%})')
+            rows += [(case, shape, plan.duration, float(e), float(f), float(a))
+                     for e, f, a in zip(result.errors, result.fraction, result.amplitude)]
+    return rows
+
+
+def plot_curves(rows, path: Path) -> None:
+    plt = _pyplot()
+    cases = list(dict.fromkeys(r[0] for r in rows))
+    fig, axes = plt.subplots(1, len(cases), figsize=(6 * len(cases), 4.5), sharey=True)
+    for ax, case in zip(np.atleast_1d(axes), cases):
+        for shape in planner.SHAPES:
+            sub = [r for r in rows if r[0] == case and r[1] == shape]
+            ax.plot([100 * r[3] for r in sub], [100 * r[4] for r in sub],
+                    label=f'{shape} ({sub[0][2]:.2f} s)')
+        ax.axhline(100 * sensitivity.BAND_LEVEL, color='grey', ls=':', lw=0.8)
+        ax.set(xlabel='frequency error (%)', title=f'{case}: 90 deg, k = {K_INDEX}',
+               ylim=(0, 100))
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    np.atleast_1d(axes)[0].set_ylabel("residual, % of the unshaped pulse's")
+    fig.suptitle('Insensitivity curves of the first mode (dotted: 5 %)')
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+# -- the Monte Carlo --------------------------------------------------------------
+@dataclass(frozen=True)
+class Draw:
+    """One random beam: factors on the nominal E I and hub inertia, payload kg."""
+
+    index: int
+    stiffness: float
+    hub_inertia: float
+    payload_mass: float
+
+
+@dataclass(frozen=True)
+class Task:
+    """One FD run: a plan's command (SI) on one drawn beam."""
+
+    shape: str
+    times: tuple
+    rates: tuple
+    draw: Draw
+
+
+def draws(count: int, seed: int = SEED) -> list:
+    rng = np.random.default_rng(seed)
+    return [Draw(i, float(rng.uniform(*STIFFNESS)), float(rng.uniform(*HUB_INERTIA)),
+                 float(rng.uniform(*PAYLOAD_MASS))) for i in range(count)]
+
+
+def run_task(task: Task) -> tuple:
+    """(residual tip amplitude of the first mode m, its frequency Hz, wall s) of one run."""
+    start = time.perf_counter()
+    nominal = load_beam(default_beam_file())
+    beam = dataclasses.replace(nominal,
+                               youngs_modulus=nominal.youngs_modulus * task.draw.stiffness,
+                               hub_inertia=nominal.hub_inertia * task.draw.hub_inertia)
+    ts = beam.time_scale
+    effects = Effects(payload_mass=task.draw.payload_mass
+                      / (beam.density * beam.area * beam.length))
+    profile = VelocitySteps(tuple(t / ts for t in task.times), tuple(r * ts for r in task.rates))
+    step = TIME_STEP / ts
+    end = (math.ceil(task.times[-1] / TIME_STEP) + 10) * step
+    solution = methods.simulate(beam.nondimensional(), profile, end, METHOD,
+                                grid_points=GRID_POINTS, time_step=step, residual_modes=1,
+                                effects=effects)
+    frequency, shapes = methods.fd_modes(solution.model, 1)
+    tip = abs(float(solution.model.grid.tip @ shapes[:solution.model.n_bending, 0]))
+    amplitude = float(solution.residual[0]) * tip * beam.length
+    return amplitude, float(frequency[0]) / ts / (2 * math.pi), time.perf_counter() - start
+
+
+def monte_carlo(samples: int, executor, log) -> tuple:
+    """Rows (shape, draw..., residual m, f1 Hz, % of nominal unshaped) and the sweep's wall time."""
+    model = planner.PlanningModel(load_beam(default_beam_file()), GRID_POINTS, METHOD, TIME_STEP)
+    exact = planner.PlanningModel(model.beam)
+    plans = {shape: planner.plan_maneuver(model, ANGLE, k=K_INDEX, shape=shape)
+             for shape in planner.SHAPES}
+    sample = draws(samples)
+    tasks = [Task(shape, plan.profile.times, plan.profile.rates, d)
+             for shape, plan in plans.items() for d in sample]
+    log(f'Monte Carlo: {len(tasks)} FD runs ({samples} beams x {len(plans)} shapes) on '
+        f'{executor.describe()}')
+    started = time.perf_counter()
+    every = max(1, len(tasks) // 20)
+
+    def progress(done, total):
+        if done % every == 0 or done == total:
+            elapsed = time.perf_counter() - started
+            log(f'  [{done:5d}/{total}] {elapsed:7.1f} s, about '
+                f'{elapsed / done * (total - done):6.0f} s to go')
+
+    results = executor.map(run_task, tasks, progress)
+    wall = time.perf_counter() - started
+    rows = []
+    for task, (amplitude, f1, run_wall) in zip(tasks, results):
+        unshaped = sensitivity.unshaped_residual_per_rate(exact) * plans[task.shape].rate
+        d = task.draw
+        rows.append((task.shape, d.index, d.stiffness, d.hub_inertia, d.payload_mass,
+                     amplitude, f1, amplitude / unshaped, run_wall))
+    return rows, wall, {s: p.duration for s, p in plans.items()}
+
+
+def summary(rows, durations) -> list:
+    """Lines: median and p95 of the residual per shape."""
+    lines = [f'{"shape":12s} {"duration":>9s} {"median":>10s} {"p95":>10s} '
+             f'{"median %":>9s} {"p95 %":>7s}']
+    for shape in planner.SHAPES:
+        amp = np.array([r[5] for r in rows if r[0] == shape])
+        frac = np.array([r[7] for r in rows if r[0] == shape])
+        if not len(amp):
+            continue
+        lines.append(f'{shape:12s} {durations[shape]:8.3f}s {np.median(amp) * 1e3:7.3f} mm '
+                     f'{np.percentile(amp, 95) * 1e3:7.3f} mm {np.median(frac):9.2%} '
+                     f'{np.percentile(frac, 95):7.2%}')
+    return lines
+
+
+def plot_monte_carlo(rows, path: Path) -> None:
+    plt = _pyplot()
+    fig, (left, right) = plt.subplots(1, 2, figsize=(12, 4.5))
+    data = [[100 * r[7] for r in rows if r[0] == s] for s in planner.SHAPES]
+    left.boxplot(data, whis=(5, 95), showfliers=False)
+    left.set_xticks(range(1, len(planner.SHAPES) + 1), planner.SHAPES)
+    left.set(ylabel="residual, % of the nominal unshaped pulse's",
+             title='first-mode residual (box: quartiles, whiskers: 5-95 %)')
+    left.grid(alpha=0.3)
+    for shape in planner.SHAPES:
+        sub = [r for r in rows if r[0] == shape]
+        right.scatter([r[6] for r in sub], [100 * r[7] for r in sub], s=8, label=shape)
+    right.set(xlabel='first natural frequency of the drawn beam (Hz)', yscale='log',
+              title='each run')
+    right.grid(alpha=0.3)
+    right.legend(fontsize=8)
+    fig.suptitle('Monte Carlo in the FD simulator: E I, hub inertia and payload drawn at random')
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def write_csv(path: Path, header, rows) -> None:
+    with open(path, 'w', newline='') as f:
+        writer = csv.writer(f)
+        writer.writerow(header)
+        writer.writerows(rows)
+
+
+def _pyplot():
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def run(out_dir: Path, samples: int, executor, log) -> dict:
+    out_dir.mkdir(parents=True, exist_ok=True)
+    curve_rows = curves(log)
+    write_csv(out_dir / 'curves.csv', ('case', 'shape', 'duration_s', 'frequency_error',
+                                       'residual_fraction', 'residual_tip_m'), curve_rows)
+    plot_curves(curve_rows, out_dir / 'curves.png')
+    rows, wall, durations = monte_carlo(samples, executor, log)
+    write_csv(out_dir / 'monte_carlo.csv',
+              ('shape', 'draw', 'stiffness_factor', 'hub_inertia_factor', 'payload_kg',
+               'residual_tip_m', 'f1_hz', 'residual_fraction', 'run_wall_s'), rows)
+    plot_monte_carlo(rows, out_dir / 'monte_carlo.png')
+    print(f'Monte Carlo, {len(rows)} FD runs in {wall:.1f} s wall on {executor.describe()} '
+          f'(mean {np.mean([r[8] for r in rows]):.3f} s per run inside a worker)')
+    for line in summary(rows, durations):
+        print('  ' + line)
+    for name in ('curves.csv', 'curves.png', 'monte_carlo.csv', 'monte_carlo.png'):
+        print(f'wrote {out_dir / name}')
+    return {'curves': curve_rows, 'monte_carlo': rows, 'wall': wall}
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--out', type=Path, default=Path('docs/sensitivity'), help='output folder')
+    parser.add_argument('--samples', type=int, default=100,
+                        help='random beams of the Monte Carlo (each runs every shape)')
+    parser.add_argument('--quick', action='store_true', help='8 beams, for a smoke test')
+    executors.add_arguments(parser)
+    args = parser.parse_args(argv)
+    if args.samples < 1:
+        parser.error(f'--samples must be at least 1, got {args.samples}')
+
+    def log(message):
+        print(message, file=sys.stderr, flush=True)
+
+    executor = executors.make_executor(args.workers, args.scheduler)
+    try:
+        run(args.out, 8 if args.quick else args.samples, executor, log)
+    finally:
+        if hasattr(executor, 'close'):
+            executor.close()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
