@@ -38,6 +38,10 @@
   <test_depend>ament_pep257</test_depend>
   <!-- An MCAP reader independent of ours; from PyPI (pip install rosbags). -->
   <test_depend>python3-rosbags</test_depend>
+  <!-- Dask runs the sweeps on a cluster (the scheduler option); optional at run time, imported
+       only then; the executor's test runs it on a LocalCluster. -->
+  <test_depend>python3-dask</test_depend>
+  <test_depend>python3-distributed</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

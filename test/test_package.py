@@ -20,6 +20,7 @@ EXECUTABLES = {
     'replay': 'flexbeam_sim.nodes.replay_node:main',
     'thesis': 'flexbeam_sim.tools.thesis:main',
     'study': 'flexbeam_sim.tools.study:main',
+    'sensitivity': 'flexbeam_sim.tools.sensitivity:main',
 }
 
 

@@ -1,4 +1,5 @@
-"""How a plan's residual vibration degrades when the beam's frequency is off.
+"""
+How a plan's residual vibration degrades when the beam's frequency is off.
 
 The insensitivity curve of Singer & Seering 1990: the vibration a maneuver
 leaves in the mode it was designed for, when the true frequency of that
@@ -88,7 +89,7 @@ def residual_fraction(plan: planner.Plan, errors, mode: int = 1) -> np.ndarray:
 
 
 def sensitivity(plan: planner.Plan, errors, mode: int = 1) -> Sensitivity:
-    """The residual fraction and tip amplitude (m) at each frequency error."""
+    """Return the residual fraction and tip amplitude (m) at each frequency error."""
     errors = np.atleast_1d(np.asarray(errors, dtype=float))
     fraction = residual_fraction(plan, errors, mode)
     unshaped = unshaped_residual_per_rate(plan.model, mode) * abs(plan.rate) / (1.0 + errors)
@@ -96,8 +97,12 @@ def sensitivity(plan: planner.Plan, errors, mode: int = 1) -> Sensitivity:
 
 
 def band_width(plan: planner.Plan, level: float = BAND_LEVEL, mode: int = 1) -> tuple:
-    """(lowest, highest) frequency error of the band around 0 inside which the
-    residual stays under `level` of the unshaped one; (0, 0) if it is above already at 0."""
+    """
+    Return the band of frequency errors around 0 where the residual stays low.
+
+    (lowest, highest) error inside which the residual stays under `level` of
+    the unshaped one; (0, 0) if it is above already at 0.
+    """
     if residual_fraction(plan, [0.0], mode)[0] >= level:
         return 0.0, 0.0
     step = 5e-4
@@ -122,8 +127,11 @@ def worst_fraction(plan: planner.Plan, band: float, mode: int = 1) -> float:
 
 
 def unshaped_residual_per_rate(model: planner.PlanningModel, mode: int = 1) -> float:
-    """Tip amplitude (m) per rad/s of plateau rate that the unshaped pulse leaves in its
-    worst phase, on the planning model (the same scale as Plan.residual)."""
+    """
+    Return the unshaped pulse's residual tip amplitude (m) per rad/s of plateau rate.
+
+    In its worst phase, on the planning model (the same scale as Plan.residual).
+    """
     return _unshaped_per_rate(model.beam, model.effects, mode)
 
 
@@ -188,12 +196,13 @@ def compare_shapes(model: planner.PlanningModel, angle: float, *, final_time: fl
 
 
 def describe_comparison(rows, mode: int = 1) -> str:
-    """The table the trajectory node prints under its plan."""
+    """Format the table the trajectory node prints under its plan."""
     errors = next((r.at_errors.errors for r in rows if r.at_errors is not None), REPORTED_ERRORS)
+    band_head = f'band < {BAND_LEVEL:.0%}'
     head = ''.join(f'{e:+.0%}'.rjust(19) for e in errors)
     lines = [f'  robustness to a frequency error of mode {mode} (exact solution; tip amplitude, '
-             f'% of the unshaped pulse\'s residual):',
-             f'    {"shape":12s}{"duration":>10s}{head}  {"band < " + format(BAND_LEVEL, ".0%"):>18s}']
+             "% of the unshaped pulse's residual):",
+             f'    {"shape":12s}{"duration":>10s}{head}  {band_head:>18s}']
     for row in rows:
         if row.plan is None:
             lines.append(f'    {row.shape:12s}{"refused":>10s}  {row.refusal[:80]}')
@@ -211,9 +220,13 @@ def robust_plan(model: planner.PlanningModel, angle: float, band: float, thresho
                 final_time: float = 0.0, rate: float = 0.0, mode: int = 1, ramp: float = 0.0,
                 sample_period: float = 1e-3, shapes=planner.SHAPES,
                 k_max: int = ROBUST_K_MAX) -> planner.Plan:
-    """The shortest maneuver (shape, and k unless final_time or rate fix te) whose residual
-    of `mode` stays under `threshold` of the unshaped pulse's for frequency errors in
-    [-band, +band]."""
+    """
+    Plan the shortest maneuver that stays under `threshold` across the band.
+
+    The shape, and k unless final_time or rate fix te, whose residual of
+    `mode` stays under `threshold` of the unshaped pulse's for frequency
+    errors in [-band, +band].
+    """
     if not (isinstance(band, (int, float)) and math.isfinite(band) and 0.0 <= band < 0.9):
         raise PlanError(f'band must be a fraction between 0 and 0.9 (0.05 = +-5 %), got {band}')
     if not (isinstance(threshold, (int, float)) and math.isfinite(threshold)
@@ -231,8 +244,8 @@ def robust_plan(model: planner.PlanningModel, angle: float, band: float, thresho
     candidates = []
     for k in ks:
         try:
-            te = final_time if final_time > 0.0 else (
-                angle / rate if rate > 0.0 else planner.cancelling_final_time(model, angle, mode, k))
+            te = final_time if final_time > 0.0 else angle / rate if rate > 0.0 else \
+                planner.cancelling_final_time(model, angle, mode, k)
         except PlanError:
             continue
         candidates += [(te + extra[s] * period, planner.SHAPES.index(s), k) for s in shapes]

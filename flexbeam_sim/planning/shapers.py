@@ -1,4 +1,5 @@
-"""Input shapers: how each edge of a rate pulse is split into smaller steps.
+"""
+Input shapers: how each edge of a rate pulse is split into smaller steps.
 
 Each shaper is the list of impulse amplitudes (fractions of the rate jump,
 summing to 1) applied half a vibration period apart, for an undamped mode:

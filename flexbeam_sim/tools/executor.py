@@ -1,4 +1,5 @@
-"""Where a sweep's runs execute: a local process pool, or a Dask cluster.
+"""
+Where a sweep's runs execute: a local process pool, or a Dask cluster.
 
     executor = make_executor(workers=0, scheduler='')   # every core of this machine
     executor = make_executor(scheduler='tcp://head:8786')
@@ -27,13 +28,14 @@ class LocalPool:
 
     def __init__(self, workers: int = 0):
         if not (isinstance(workers, int) and workers >= 0):
-            raise ValueError(f'workers must be 0 (one per core) or a positive integer, got {workers!r}')
+            raise ValueError('workers must be 0 (one per core) or a positive integer, '
+                             f'got {workers!r}')
         self.workers = workers or os.cpu_count() or 1
 
     def describe(self) -> str:
         return f'local process pool, {self.workers} worker(s)'
 
-    def map(self, function, tasks, progress=None) -> list:
+    def map(self, function, tasks, progress=None) -> list:  # noqa: A003
         tasks = list(tasks)
         results = [None] * len(tasks)
         # fork would copy the caller's threads and locks (ROS, Dask) into the workers
@@ -65,7 +67,7 @@ class DaskCluster:
         return f'Dask cluster at {self.client.scheduler.address}, {len(workers)} worker(s), ' \
                f'{threads} thread(s)'
 
-    def map(self, function, tasks, progress=None) -> list:
+    def map(self, function, tasks, progress=None) -> list:  # noqa: A003
         from dask.distributed import as_completed as dask_completed
         tasks = list(tasks)
         # pure=False: equal tasks are separate runs (timings), not one cached result
@@ -84,14 +86,14 @@ class DaskCluster:
 
 
 def make_executor(workers: int = 0, scheduler: str = ''):
-    """The local pool, or the Dask cluster at `scheduler` when an address is given."""
+    """Return the local pool, or the Dask cluster at `scheduler` when an address is given."""
     if scheduler:
         return DaskCluster(scheduler)
     return LocalPool(workers)
 
 
 def add_arguments(parser) -> None:
-    """The command-line options every sweep takes to choose its executor."""
+    """Add the command-line options every sweep takes to choose its executor."""
     parser.add_argument('--workers', type=int, default=0,
                         help='local worker processes (default 0: one per core)')
     parser.add_argument('--scheduler', default='',

@@ -1,4 +1,5 @@
-"""Insensitivity curves and a Monte-Carlo check: python -m flexbeam_sim.sensitivity.
+"""
+Insensitivity curves and a Monte-Carlo check: python -m flexbeam_sim.sensitivity.
 
     python -m flexbeam_sim.sensitivity [--out docs/sensitivity] [--samples 100]
                                        [--workers N | --scheduler ADDRESS] [--quick]
@@ -155,7 +156,7 @@ def run_task(task: Task) -> tuple:
 
 
 def monte_carlo(samples: int, executor, log) -> tuple:
-    """Rows (shape, draw..., residual m, f1 Hz, % of nominal unshaped) and the sweep's wall time."""
+    """Return rows (shape, draw, residual m, f1 Hz, % of unshaped) and the wall time."""
     model = planner.PlanningModel(load_beam(default_beam_file()), GRID_POINTS, METHOD, TIME_STEP)
     exact = planner.PlanningModel(model.beam)
     plans = {shape: planner.plan_maneuver(model, ANGLE, k=K_INDEX, shape=shape)
