@@ -35,8 +35,8 @@ def true_residual(plan, error):
     nd = beam.nondimensional()
     profile = VelocitySteps(tuple(t / ts for t in plan.profile.times),
                             tuple(r * ts for r in plan.profile.rates))
-    solution = methods.simulate(nd, profile, plan.duration / ts * 1.01, 'modal', n_modes=8,
-                                residual_modes=1)
+    solution = methods.exact_solution(nd, profile, plan.duration / ts * 1.01, n_modes=8,
+                                      residual_modes=1)
     return float(solution.residual[0]) * abs(ModalBeam.build(nd, 1).tip[0]) * BEAM.length
 
 

@@ -17,7 +17,7 @@ def small_sweep():
     tasks = []
     for shape in ('rectangular', 'zv'):
         plan = planner.plan_maneuver(model, math.pi / 2, k=6, shape=shape)
-        tasks += [sensitivity.Task(shape, plan.profile.times, plan.profile.rates, d)
+        tasks += [sensitivity.Task(shape, plan.profile.times, plan.profile.rates, d, model.beam)
                   for d in sensitivity.draws(3)]
     return tasks
 

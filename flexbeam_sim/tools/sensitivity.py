@@ -41,6 +41,7 @@ import time
 from flexbeam_sim.model import methods
 from flexbeam_sim.model.fd import Effects
 from flexbeam_sim.model.maneuvers import VelocitySteps
+from flexbeam_sim.model.params import BeamParameters
 from flexbeam_sim.model.params import load_beam
 from flexbeam_sim.model.scene import load_scene
 from flexbeam_sim.planning import planner
@@ -88,18 +89,23 @@ def curves(log) -> list:
 def plot_curves(rows, path: Path) -> None:
     plt = _pyplot()
     cases = list(dict.fromkeys(r[0] for r in rows))
-    fig, axes = plt.subplots(1, len(cases), figsize=(6 * len(cases), 4.5), sharey=True)
-    for ax, case in zip(np.atleast_1d(axes), cases):
+    fig, axes = plt.subplots(2, len(cases), figsize=(6 * len(cases), 8), sharex=True,
+                             squeeze=False)
+    for column, case in enumerate(cases):
+        top, bottom = axes[0][column], axes[1][column]
         for shape in planner.SHAPES:
             sub = [r for r in rows if r[0] == case and r[1] == shape]
-            ax.plot([100 * r[3] for r in sub], [100 * r[4] for r in sub],
-                    label=f'{shape} ({sub[0][2]:.2f} s)')
-        ax.axhline(100 * sensitivity.BAND_LEVEL, color='grey', ls=':', lw=0.8)
-        ax.set(xlabel='frequency error (%)', title=f'{case}: 90 deg, k = {K_INDEX}',
-               ylim=(0, 100))
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
-    np.atleast_1d(axes)[0].set_ylabel("residual, % of the unshaped pulse's")
+            errors = [100 * r[3] for r in sub]
+            top.plot(errors, [100 * r[4] for r in sub], label=f'{shape} ({sub[0][2]:.2f} s)')
+            bottom.plot(errors, [max(1e3 * r[5], 1e-6) for r in sub], label=shape)
+        top.axhline(100 * sensitivity.BAND_LEVEL, color='grey', ls=':', lw=0.8)
+        top.set(title=f'{case}: 90 deg, k = {K_INDEX}', ylim=(0, 100))
+        bottom.set(xlabel='frequency error (%)', yscale='log', ylim=(1e-3, 300))
+        for ax in (top, bottom):
+            ax.grid(alpha=0.3)
+        top.legend(fontsize=8)
+    axes[0][0].set_ylabel("residual, % of the unshaped pulse's")
+    axes[1][0].set_ylabel('residual tip amplitude (mm)')
     fig.suptitle('Insensitivity curves of the first mode (dotted: 5 %)')
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -125,6 +131,7 @@ class Task:
     times: tuple
     rates: tuple
     draw: Draw
+    beam: BeamParameters      # the nominal beam the draw scales
 
 
 def draws(count: int, seed: int = SEED) -> list:
@@ -136,7 +143,7 @@ def draws(count: int, seed: int = SEED) -> list:
 def run_task(task: Task) -> tuple:
     """(residual tip amplitude of the first mode m, its frequency Hz, wall s) of one run."""
     start = time.perf_counter()
-    nominal = load_beam(default_beam_file())
+    nominal = task.beam
     beam = dataclasses.replace(nominal,
                                youngs_modulus=nominal.youngs_modulus * task.draw.stiffness,
                                hub_inertia=nominal.hub_inertia * task.draw.hub_inertia)
@@ -162,7 +169,7 @@ def monte_carlo(samples: int, executor, log) -> tuple:
     plans = {shape: planner.plan_maneuver(model, ANGLE, k=K_INDEX, shape=shape)
              for shape in planner.SHAPES}
     sample = draws(samples)
-    tasks = [Task(shape, plan.profile.times, plan.profile.rates, d)
+    tasks = [Task(shape, plan.profile.times, plan.profile.rates, d, model.beam)
              for shape, plan in plans.items() for d in sample]
     log(f'Monte Carlo: {len(tasks)} FD runs ({samples} beams x {len(plans)} shapes) on '
         f'{executor.describe()}')
@@ -223,6 +230,24 @@ def plot_monte_carlo(rows, path: Path) -> None:
     plt.close(fig)
 
 
+def profile_one_run() -> int:
+    """Print where one Monte-Carlo run (ZVD, the first drawn beam) spends its time."""
+    import cProfile
+    import pstats
+    model = planner.PlanningModel(load_beam(default_beam_file()), GRID_POINTS, METHOD, TIME_STEP)
+    plan = planner.plan_maneuver(model, ANGLE, k=K_INDEX, shape='zvd')
+    task = Task('zvd', plan.profile.times, plan.profile.rates, draws(1)[0], model.beam)
+    run_task(task)        # warm: imports and caches
+    profiler = cProfile.Profile()
+    profiler.enable()
+    _, _, wall = run_task(task)
+    profiler.disable()
+    print(f'one FD run: {wall:.3f} s wall ({len(task.times)} rate steps, '
+          f'{task.times[-1]:.3f} s of maneuver, N = {GRID_POINTS}, dt = {TIME_STEP * 1e3:g} ms)')
+    pstats.Stats(profiler).sort_stats('tottime').print_stats(10)
+    return 0
+
+
 def write_csv(path: Path, header, rows) -> None:
     with open(path, 'w', newline='') as f:
         writer = csv.writer(f)
@@ -263,6 +288,8 @@ def main(argv=None) -> int:
     parser.add_argument('--samples', type=int, default=100,
                         help='random beams of the Monte Carlo (each runs every shape)')
     parser.add_argument('--quick', action='store_true', help='8 beams, for a smoke test')
+    parser.add_argument('--profile', action='store_true',
+                        help='profile one Monte-Carlo run here (cProfile) and exit')
     executors.add_arguments(parser)
     args = parser.parse_args(argv)
     if args.samples < 1:
@@ -271,6 +298,8 @@ def main(argv=None) -> int:
     def log(message):
         print(message, file=sys.stderr, flush=True)
 
+    if args.profile:
+        return profile_one_run()
     executor = executors.make_executor(args.workers, args.scheduler)
     try:
         run(args.out, 8 if args.quick else args.samples, executor, log)
