@@ -22,6 +22,14 @@ static_axial_stretch(spin, hub_radius, x)        steady axial deflection
 kelvin_voigt_decay(eta, w)                       decay rate and damped frequency
 rigid_torque(hub_inertia, hub_radius, accel, mass_ratio=0, inertia_ratio=0)
 rigid_inertia(hub_inertia, hub_radius, mass_ratio=0, inertia_ratio=0)
+viscous_spin_down(rate0, viscous, inertia, t)    free hub under viscous friction
+coulomb_spin_down(rate0, coulomb, inertia, t)    free hub under Coulomb friction
+breakaway_rate(t, ramp, coulomb, breakaway, inertia)  hub at rest under a torque ramp
+saturated_torque(command, limit)                 the clipped torque
+first_order_step(t, bandwidth)                   torque lag's step response
+pi_velocity_step(t, bandwidth, damping)          PI velocity loop on a rigid inertia
+sample_variance_bounds(sigma, n, p)              chi-square interval of a sample variance
+encoder_reading(angle, counts)                   an incremental encoder's angle
 
 The self-checks are in test_oracles.py.
 """
@@ -36,6 +44,8 @@ __all__ = [
     'rotating_cantilever_flapwise', 'ROTATING_CANTILEVER_TABLE',
     'rotating_cantilever_frequencies', 'static_axial_stretch',
     'kelvin_voigt_decay', 'rigid_torque', 'rigid_inertia',
+    'viscous_spin_down', 'coulomb_spin_down', 'breakaway_rate', 'saturated_torque',
+    'first_order_step', 'pi_velocity_step', 'sample_variance_bounds', 'encoder_reading',
 ]
 
 
@@ -447,3 +457,77 @@ def rigid_torque(hub_inertia, hub_radius, accel, mass_ratio=0.0, inertia_ratio=0
     Nondimensional: tau* = It* theta_dd*, It* in units rho A L^3.
     """
     return rigid_inertia(hub_inertia, hub_radius, mass_ratio, inertia_ratio) * np.asarray(accel)
+
+
+# ---------------------------------------------------------------------------
+# 7. A real arm: hub friction, actuator, sensors (any consistent units)
+# ---------------------------------------------------------------------------
+
+def viscous_spin_down(rate0, viscous, inertia, t):
+    """Rate of a free rigid hub, J w' = -c w:  w = w0 exp(-c t / J)."""
+    return float(rate0) * np.exp(-float(viscous) / float(inertia) * np.asarray(t, dtype=float))
+
+
+def coulomb_spin_down(rate0, coulomb, inertia, t):
+    """Rate of a free rigid hub, J w' = -F sgn(w): it falls linearly and
+    stays at rest from t = J |w0| / F on (the friction then holds it)."""
+    t = np.asarray(t, dtype=float)
+    speed = np.maximum(abs(float(rate0)) - float(coulomb) / float(inertia) * t, 0.0)
+    return math.copysign(1.0, rate0) * speed
+
+
+def breakaway_rate(t, ramp, coulomb, breakaway, inertia):
+    """Rate of a rigid hub at rest under the torque ramp tau = ramp t (ramp > 0):
+    stuck until tau reaches the breakaway torque at tb = breakaway / ramp,
+    then J w' = ramp t - coulomb, so w = (ramp (t^2 - tb^2) / 2 - coulomb (t - tb)) / J."""
+    t = np.asarray(t, dtype=float)
+    tb = float(breakaway) / float(ramp)
+    after = np.maximum(t, tb)
+    return (0.5 * ramp * (after ** 2 - tb ** 2) - coulomb * (after - tb)) / float(inertia)
+
+
+def saturated_torque(command, limit):
+    """A torque command through a motor whose peak torque is `limit`."""
+    return np.minimum(np.maximum(np.asarray(command, dtype=float), -limit), limit)
+
+
+def first_order_step(t, bandwidth):
+    """Unit step response of tau' = (u - tau) / T, T = 1 / (2 pi bandwidth)."""
+    return 1.0 - np.exp(-2.0 * math.pi * float(bandwidth) * np.asarray(t, dtype=float))
+
+
+def pi_velocity_step(t, bandwidth, damping):
+    """Unit step response of a rigid inertia J under the PI loop
+    tau = Kp e + Ki int e, e = w_ref - w, Kp = 2 zeta W J, Ki = W^2 J,
+    W = 2 pi bandwidth:  W/W_ref = (2 zeta W s + W^2) / (s^2 + 2 zeta W s + W^2).
+
+    Evaluated as the matrix exponential of the loop's state (w, integral of e):
+    independent of any closed form.
+    """
+    from scipy.linalg import expm
+    w = 2.0 * math.pi * float(bandwidth)
+    # states: w (per unit J), and z = int e; w' = 2 zeta W e + W^2 z, z' = e, e = 1 - w
+    a = np.array([[-2.0 * damping * w, w * w], [-1.0, 0.0]])
+    b = np.array([2.0 * damping * w, 1.0])
+    x_end = np.linalg.solve(a, -b)            # the equilibrium: w = 1, z = 0
+    out = []
+    for time in np.atleast_1d(np.asarray(t, dtype=float)):
+        x = x_end + expm(a * time) @ (-x_end)
+        out.append(x[0])
+    return np.array(out)
+
+
+def sample_variance_bounds(sigma, n, p=1e-6):
+    """Interval that holds the sample variance of n independent N(0, sigma^2)
+    draws (about their known mean 0) with probability 1 - p: n s^2 / sigma^2
+    is chi-square with n degrees of freedom."""
+    from scipy.stats import chi2
+    lo, hi = chi2.ppf([0.5 * p, 1.0 - 0.5 * p], n)
+    return sigma ** 2 * lo / n, sigma ** 2 * hi / n
+
+
+def encoder_reading(angle, counts):
+    """Angle an incremental encoder with `counts` per revolution reports:
+    the whole counts passed, floor(angle / resolution) * resolution."""
+    resolution = 2.0 * math.pi / counts
+    return np.floor(np.asarray(angle, dtype=float) / resolution) * resolution

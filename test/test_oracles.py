@@ -8,8 +8,13 @@ import math
 
 import numpy as np
 import oracles
+from oracles import breakaway_rate
 from oracles import cantilever_beta
+from oracles import coulomb_spin_down
+from oracles import encoder_reading
+from oracles import first_order_step
 from oracles import kelvin_voigt_decay
+from oracles import pi_velocity_step
 from oracles import rayleigh_boundary_matrix
 from oracles import rayleigh_cantilever_frequencies
 from oracles import rigid_inertia
@@ -17,11 +22,15 @@ from oracles import rigid_torque
 from oracles import rotating_cantilever_flapwise
 from oracles import rotating_cantilever_frequencies
 from oracles import ROTATING_CANTILEVER_TABLE
+from oracles import sample_variance_bounds
+from oracles import saturated_torque
 from oracles import static_axial_stretch
 from oracles import tip_mass_cantilever_frequencies
 from oracles import tip_mass_frequency_equation
+from oracles import viscous_spin_down
 import pytest
 from scipy.integrate import quad
+from scipy.integrate import solve_ivp
 from scipy.integrate import solve_bvp
 from scipy.linalg import eigh
 from scipy.linalg import eigvals
@@ -348,3 +357,100 @@ def test_rigid_torque_is_inertia_times_acceleration():
     acc = np.array([0.0, 1e-9, -2e-9])
     assert np.allclose(rigid_torque(0.1, 0.0, acc), (0.1 + 1 / 3) * acc, rtol=1e-14)
     assert rigid_torque(0.1, 0.0, 2.0, 1.0, 0.5) == pytest.approx((0.1 + 1 / 3 + 1 + 0.5) * 2)
+
+
+# ---------------------------------------------------------------------------
+# 7. A real arm: friction, actuator, sensors (checked by direct integration)
+# ---------------------------------------------------------------------------
+
+def _integrate(rhs, y0, t_end, events=None):
+    return solve_ivp(rhs, (0.0, t_end), y0, events=events, rtol=1e-10, atol=1e-12,
+                     dense_output=True, max_step=t_end / 200)
+
+
+def test_viscous_spin_down_solves_the_ode():
+    j, c = 0.02, 0.005
+    t = np.linspace(0.0, 10.0, 11)
+    sol = _integrate(lambda _, y: [-c / j * y[0]], [1.5], 10.0)
+    assert np.allclose(viscous_spin_down(1.5, c, j, t), sol.sol(t)[0], rtol=1e-7)
+
+
+@pytest.mark.parametrize('rate0', [2.0, -2.0])
+def test_coulomb_spin_down_solves_the_ode_and_stays_stopped(rate0):
+    j, f = 0.02, 0.004
+    stop = j * abs(rate0) / f
+
+    def stopped(_, y):
+        return y[0]
+    stopped.terminal = True
+    sol = _integrate(lambda _, y: [-f / j * math.copysign(1.0, rate0)], [rate0], 2 * stop,
+                     events=stopped)
+    assert sol.t_events[0][0] == pytest.approx(stop, rel=1e-9)
+    t = np.linspace(0.0, 0.99 * stop, 9)
+    assert np.allclose(coulomb_spin_down(rate0, f, j, t), sol.sol(t)[0], atol=1e-9)
+    assert np.all(coulomb_spin_down(rate0, f, j, [stop, 1.5 * stop, 3 * stop]) == 0.0)
+
+
+def test_breakaway_rate_is_zero_until_the_breakaway_torque_then_integrates_the_ode():
+    ramp, fc, fs, j = 0.5, 0.01, 0.02, 0.03
+    tb = fs / ramp
+    assert np.all(breakaway_rate(np.linspace(0, tb, 5), ramp, fc, fs, j) == 0.0)
+    sol = solve_ivp(lambda t, y: [(ramp * t - fc) / j], (tb, 3 * tb), [0.0], rtol=1e-11,
+                    atol=1e-13, dense_output=True)
+    t = np.linspace(tb, 3 * tb, 7)
+    assert np.allclose(breakaway_rate(t, ramp, fc, fs, j), sol.sol(t)[0], atol=1e-10)
+
+
+def test_saturated_torque_clips_and_passes_small_commands():
+    assert np.array_equal(saturated_torque([-3.0, -0.5, 0.0, 0.7, 9.0], 1.0),
+                          [-1.0, -0.5, 0.0, 0.7, 1.0])
+
+
+def test_first_order_step_solves_the_ode():
+    f = 40.0
+    tau = 1.0 / (2 * math.pi * f)
+    sol = _integrate(lambda _, y: [(1.0 - y[0]) / tau], [0.0], 5 * tau)
+    t = np.linspace(0, 5 * tau, 11)
+    assert np.allclose(first_order_step(t, f), sol.sol(t)[0], atol=1e-9)
+    assert first_order_step(tau, f) == pytest.approx(1 - math.exp(-1))
+
+
+@pytest.mark.parametrize('damping', [0.5, 1.0, 2.0])
+def test_pi_velocity_step_solves_the_loop_ode(damping):
+    f, j = 3.0, 0.04
+    w = 2 * math.pi * f
+    kp, ki = 2 * damping * w * j, w * w * j
+
+    def loop(_, y):            # y = (rate, integral of the error)
+        e = 1.0 - y[0]
+        return [(kp * e + ki * y[1]) / j, e]
+    t = np.linspace(0.0, 1.0, 21)
+    sol = _integrate(loop, [0.0, 0.0], 1.0)
+    assert np.allclose(pi_velocity_step(t, f, damping), sol.sol(t)[0], atol=1e-8)
+
+
+def test_pi_velocity_step_critically_damped_closed_form():
+    f = 2.0
+    w = 2 * math.pi * f
+    t = np.linspace(0.0, 2.0, 9)
+    # (2 w s + w^2) / (s + w)^2 by partial fractions: 1 - e^{-wt} + w t e^{-wt}
+    assert np.allclose(pi_velocity_step(t, f, 1.0), 1 - np.exp(-w * t) + w * t * np.exp(-w * t),
+                       atol=1e-12)
+
+
+def test_sample_variance_bounds_hold_the_variance_as_often_as_they_say():
+    rng = np.random.default_rng(3)
+    sigma, n, p = 0.3, 200, 0.05
+    lo, hi = sample_variance_bounds(sigma, n, p)
+    assert lo < sigma ** 2 < hi
+    variances = np.mean((sigma * rng.standard_normal((4000, n))) ** 2, axis=1)
+    outside = np.mean((variances < lo) | (variances > hi))
+    assert 0.03 < outside < 0.07
+    lo2, hi2 = sample_variance_bounds(sigma, 100 * n, p)
+    assert lo < lo2 < sigma ** 2 < hi2 < hi
+
+
+def test_encoder_reading_counts_whole_steps():
+    res = 2 * math.pi / 1000
+    angles = np.array([0.0, 0.4 * res, 0.999 * res, 1.0 * res, 7.5 * res, -0.2 * res])
+    assert np.allclose(encoder_reading(angles, 1000) / res, [0, 0, 0, 1, 7, -1])

@@ -364,8 +364,30 @@ class FDModel:
         return torque
 
     def step_torque(self, state: FDState, torque: float) -> float:
-        """Advance with the hub torque given at the present level: hub and beam
+        """Advance with the hub torque given at the present level (see _bordered)."""
+        theta_next, _, y, z = self._bordered(state, torque)
+        self._advance(state, theta_next, y - z * theta_next, torque)
+        return torque
+
+    def step_torque_with(self, state: FDState, torque: float, hub) -> float:
+        """Advance as step_torque, with a law at the hub (friction, hub.py).
+
+        `hub(state, theta_free, compliance)` returns the hub angle at the next
+        level and the torque the law adds: theta_free is the next angle under
+        `torque` alone and compliance is d theta_next / d torque in this step,
+        so an implicit law is solved exactly on the bordered row.
+        """
+        theta_free, compliance, y, z = self._bordered(state, torque)
+        theta_next, _ = hub(state, theta_free, compliance)
+        self._advance(state, theta_next, y - z * theta_next, torque)
+        return torque
+
+    def _bordered(self, state: FDState, torque: float):
+        """Solve the hub row for the next angle under `torque`: hub and beam
         are solved together, so a light hub stays stable at any step.
+
+        Returns the next angle, its compliance (d theta_next / d torque) and
+        y, z with the next beam unknowns y - z theta_next.
 
         theta'' and x'' enter both the hub equation and the beam equations;
         the bordered system is solved with the factors of the beam matrix and
@@ -395,10 +417,8 @@ class FDModel:
         hub_rhs = (torque - gyro
                    + inertia * (2.0 * state.theta - state.theta_prev) / dt ** 2
                    + float(q @ (2.0 * state.v - state.v_prev)) / dt ** 2)
-        theta_next = (hub_rhs - float(q @ y) / dt ** 2) / ((inertia - float(q @ z)) / dt ** 2)
-        v_next = y - z * theta_next
-        self._advance(state, theta_next, v_next, torque)
-        return torque
+        pivot = (inertia - float(q @ z)) / dt ** 2
+        return (hub_rhs - float(q @ y) / dt ** 2) / pivot, 1.0 / pivot, y, z
 
     def _inertia(self, x, quadrature) -> float:
         """Hub inertia at the present shape: J + x.(-S)x (+ 2 c.u with extension)."""

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 
+from flexbeam_sim.model.actuator import ArmDrive
 from flexbeam_sim.model.methods import compile_scene
 from flexbeam_sim.model.methods import DEFAULT_METHOD
 from flexbeam_sim.model.params import BeamParameters
@@ -33,6 +34,13 @@ class Plant:
         self.method = method
         self.model = compile_scene(scene, grid_points, time_step / scene.beam.time_scale, method)
         self.state = self.model.initial_state()
+        self.motor = None
+        if scene.hub_friction is not None or scene.actuator is not None:
+            # compiled in: commands pass the motor and the friction; absent, they do not
+            self.motor = ArmDrive(self, scene.hub_friction, scene.actuator)
+            self.step_velocity = self.motor.step_velocity
+            self.step_angle = self.motor.step_angle
+            self.step_torque = self.motor.step_torque
 
     # -- commands -----------------------------------------------------------------
     def step_velocity(self, rate: float) -> None:
@@ -50,6 +58,8 @@ class Plant:
     # -- state ----------------------------------------------------------------------
     def reset(self) -> None:
         self.state = self.model.initial_state()
+        if self.motor is not None:
+            self.motor.reset()
 
     # -- outputs (SI) ---------------------------------------------------------------
     @property
@@ -66,8 +76,14 @@ class Plant:
 
     @property
     def hub_torque(self) -> float:
-        """Torque at the hub over the last step (N m): what the motor delivered."""
+        """Torque at the hub over the last step (N m): what the motor delivered
+        (with hub friction, also what it spent on the friction)."""
         return self.state.torque * self.beam.torque_scale
+
+    @property
+    def friction_torque(self) -> float:
+        """Friction torque on the hub over the last step (N m), 0 without friction."""
+        return 0.0 if self.motor is None else self.motor.friction_torque
 
     @property
     def tip_deflection(self) -> float:

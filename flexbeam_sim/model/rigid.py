@@ -48,6 +48,14 @@ class RigidModel:
         self._advance(state, theta_next, torque)
         return torque
 
+    def step_torque_with(self, state: ArmState, torque: float, hub) -> float:
+        """Advance as step_torque with a law at the hub (FDModel.step_torque_with)."""
+        compliance = self.time_step ** 2 / self.rigid_inertia
+        theta_free = 2.0 * state.theta - state.theta_prev + compliance * torque
+        theta_next, _ = hub(state, theta_free, compliance)
+        self._advance(state, theta_next, torque)
+        return torque
+
     @staticmethod
     def _advance(state, theta_next, torque):
         state.theta_prev, state.theta = state.theta, theta_next

@@ -18,6 +18,10 @@ config/beam_thesis.yaml), an optional tip `payload`, how the hub is
 The model is compiled from the effects that are on and only from those
 (fd.Effects, rigid.RigidModel).  A plain beam file is a scene too: simple
 flexure, velocity drive.
+
+What a real arm adds to the beam has its own sections, each off when
+absent: `hub_friction` (hub.py), `actuator` (actuator.py), `sensors` and
+the noise's `seed` (sim/sensors.py); docs/arm_effects.md lists the fields.
 """
 from __future__ import annotations
 
@@ -26,18 +30,26 @@ from dataclasses import replace
 import math
 from pathlib import Path
 
+from flexbeam_sim.model.actuator import Actuator
+from flexbeam_sim.model.actuator import actuator_from_mapping
 from flexbeam_sim.model.fd import Effects
+from flexbeam_sim.model.hub import friction_from_mapping
+from flexbeam_sim.model.hub import HubFriction
 from flexbeam_sim.model.params import beam_from_mapping
 from flexbeam_sim.model.params import BeamParameters
 from flexbeam_sim.model.params import ParameterError
 from flexbeam_sim.paths import config_dir
+from flexbeam_sim.sim.sensors import seed_from
+from flexbeam_sim.sim.sensors import SensorSpec
+from flexbeam_sim.sim.sensors import sensors_from_mapping
 import yaml
 
 DEFAULT_SCENE = 'beam_thesis.yaml'
 
 DRIVES = ('velocity', 'torque')
 EFFECTS = ('flexure', 'rotary_inertia', 'extension', 'centrifugal_stiffening', 'damping_ratio')
-_TOP = ('name', 'description', 'beam_file', 'beam', 'hub', 'payload', 'drive', 'effects')
+_TOP = ('name', 'description', 'beam_file', 'beam', 'hub', 'payload', 'drive', 'effects',
+        'hub_friction', 'actuator', 'sensors', 'seed')
 
 
 @dataclass(frozen=True)
@@ -52,6 +64,10 @@ class Scene:
     damping_ratio: float = 0.0
     payload_mass: float = 0.0       # kg
     payload_inertia: float = 0.0    # kg m^2
+    hub_friction: HubFriction | None = None
+    actuator: Actuator | None = None
+    sensors: SensorSpec | None = None
+    seed: int = 0                   # of the sensors' noise
     source: str = '<scene>'
 
     @classmethod
@@ -87,7 +103,9 @@ class Scene:
         if self.payload_mass or self.payload_inertia:
             on.append(f'payload {self.payload_mass:g} kg')
         body = 'rigid arm' if not self.flexure else 'flexure' + ''.join(f' + {e}' for e in on)
-        return f'{self.name}: {body}, {self.drive}-driven hub'
+        real = [part.describe() for part in (self.hub_friction, self.actuator, self.sensors)
+                if part is not None]
+        return f'{self.name}: {body}, {self.drive}-driven hub' + ''.join(f'; {r}' for r in real)
 
 
 def resolve_scene(value) -> Path:
@@ -125,6 +143,7 @@ def load_scene(value) -> Scene:
     scene = replace(scene, drive=drive)
     scene = replace(scene, **_payload(data.get('payload'), source))
     scene = replace(scene, **_effects(data.get('effects', {}), source))
+    scene = replace(scene, **_arm(data, source))
     _check_combination(scene)
     return scene
 
@@ -179,6 +198,20 @@ def _effects(effects, source) -> dict:
             raise ParameterError(f'{source}: effects.{key} must be true or false, got {value!r}')
         else:
             values[key] = value
+    return values
+
+
+def _arm(data, source) -> dict:
+    """The sections of what a real arm adds: friction, actuator, sensors."""
+    values = {}
+    if data.get('hub_friction') is not None:
+        values['hub_friction'] = friction_from_mapping(data['hub_friction'], source)
+    if data.get('actuator') is not None:
+        values['actuator'] = actuator_from_mapping(data['actuator'], source)
+    if data.get('sensors') is not None:
+        values['sensors'] = sensors_from_mapping(data['sensors'], source)
+    if 'seed' in data:
+        values['seed'] = seed_from(data['seed'], source)
     return values
 
 
