@@ -146,7 +146,7 @@ class Sensors:
     def __init__(self, spec: SensorSpec, time_step: float, seed: int = 0,
                  source: str = '<scene>'):
         step_rate = 1.0 / time_step
-        if spec.rate > step_rate * (1.0 + 1e-9):
+        if math.isfinite(spec.rate) and spec.rate > step_rate * (1.0 + 1e-9):
             raise ParameterError(
                 f'{source}: sensors.rate {spec.rate:g} Hz is above the model step rate '
                 f'{step_rate:g} Hz (time_step {time_step:g} s); a sensor samples at most '

@@ -1,0 +1,103 @@
+"""The sensor chain against independent oracles (test/oracles.py): noise, delay, hold, encoder."""
+from dataclasses import replace
+import math
+
+import numpy as np
+from oracles import encoder_reading
+from oracles import sample_variance_bounds
+from flexbeam_sim.model.params import ParameterError
+from flexbeam_sim.model.plant import Plant
+from flexbeam_sim.model.scene import load_scene
+from flexbeam_sim.sim.sensors import Noise
+from flexbeam_sim.sim.sensors import Sensors
+from flexbeam_sim.sim.sensors import SensorSpec
+import pytest
+
+THESIS = load_scene('scenes/thesis.yaml')
+DT = 1e-3
+
+
+def _measure(spec, steps, seed=0, rate=0.3, dt=DT):
+    """Truth and measurement series of the thesis arm turning at `rate` then stopping."""
+    plant = Plant(THESIS, 20, dt)
+    sensors = Sensors(spec, dt, seed)
+    sensors.restart(plant, 0, 0.0)
+    truth, measured = [], []
+    for n in range(1, steps + 1):
+        plant.step_velocity(rate if n < steps // 2 else 0.0)
+        sensors.observe(plant, n, n * dt)
+        m = sensors.measure(n)
+        truth.append((plant.hub_angle, plant.hub_rate, plant.tip_deflection))
+        measured.append((m.hub_angle, m.hub_rate, m.tip_deflection))
+    return np.array(truth), np.array(measured)
+
+
+def test_ideal_sensors_deliver_the_truth():
+    truth, measured = _measure(SensorSpec(), 500)
+    assert np.array_equal(truth, measured)
+
+
+def test_noise_has_the_seeded_variance_and_bias():
+    sigma_rate, sigma_tip, bias = 0.01, 2e-4, 0.003
+    spec = SensorSpec(hub_rate=Noise(sigma_rate, bias), tip_deflection=Noise(sigma_tip, -bias))
+    steps = 6000
+    truth, measured = _measure(spec, steps, seed=5)
+    error = measured - truth
+    for column, sigma, offset in ((1, sigma_rate, bias), (2, sigma_tip, -bias)):
+        lo, hi = sample_variance_bounds(sigma, steps, 1e-6)
+        centred = error[:, column] - offset
+        assert lo < np.mean(centred ** 2) < hi
+        assert abs(np.mean(centred)) < 5 * sigma / math.sqrt(steps)
+    assert np.corrcoef(error[:, 1], error[:, 2])[0, 1] == pytest.approx(0.0, abs=0.06)
+    assert np.array_equal(error[:, 0], np.zeros(steps))     # no noise asked on the angle
+
+
+def test_one_seed_gives_one_series_and_another_seed_another():
+    spec = SensorSpec(hub_rate=Noise(0.01), tip_deflection=Noise(1e-4))
+    _, first = _measure(spec, 800, seed=9)
+    _, again = _measure(spec, 800, seed=9)
+    _, other = _measure(spec, 800, seed=10)
+    assert np.array_equal(first, again)
+    assert not np.allclose(first, other)
+
+
+@pytest.mark.parametrize('k', [1, 3, 17])
+def test_a_delay_of_k_steps_shifts_the_series_by_exactly_k_steps(k):
+    noisy = SensorSpec(hub_rate=Noise(0.01, 0.001), tip_deflection=Noise(1e-4),
+                       counts_per_revolution=2048)
+    _, prompt = _measure(noisy, 1000, seed=4)
+    _, late = _measure(replace(noisy, delay_steps=k), 1000, seed=4)
+    assert np.array_equal(late[k:], prompt[:-k])
+    assert np.all(late[:k] == late[0])        # before the first sample arrives: the initial one
+
+
+def test_sample_and_hold_holds_each_sample_until_the_next():
+    rate_hz = 40.0                              # every 25 steps of 1 ms
+    truth, measured = _measure(SensorSpec(rate=rate_hz), 1000)
+    steps = np.arange(1, 1001)
+    taken = steps % 25 == 0
+    assert np.array_equal(measured[taken], truth[taken])
+    held = np.repeat(truth[taken], 25, axis=0)[: 1000 - 24]
+    assert np.array_equal(measured[24:], held)
+    assert len(np.unique(measured[:, 0])) <= 1 + taken.sum()
+
+
+def test_hold_and_delay_compose():
+    truth, measured = _measure(SensorSpec(rate=100.0, delay_steps=4), 600)
+    steps = np.arange(1, 601)
+    for n in (50, 123, 404, 599):
+        source = ((n - 4) // 10) * 10           # the newest sample that has arrived
+        assert np.array_equal(measured[n - 1], truth[source - 1])
+    assert np.array_equal(measured[steps < 14], np.repeat(measured[:1], 13, axis=0))
+
+
+def test_the_encoder_reports_whole_counts():
+    truth, measured = _measure(SensorSpec(counts_per_revolution=1000), 1500)
+    assert np.array_equal(measured[:, 0], encoder_reading(truth[:, 0], 1000))
+    assert np.all((truth[:, 0] - measured[:, 0] >= 0) & (truth[:, 0] - measured[:, 0] < 2 * math.pi / 1000))
+
+
+def test_a_sensor_rate_above_the_step_rate_is_refused_naming_the_field_and_the_file():
+    with pytest.raises(ParameterError, match=r'scene\.yaml: sensors\.rate 2000 Hz is above'):
+        Sensors(SensorSpec(rate=2000.0), 1e-3, 0, 'scene.yaml')
+    Sensors(SensorSpec(rate=1000.0), 1e-3)      # once per step is allowed
