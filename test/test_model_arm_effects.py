@@ -1,4 +1,5 @@
-"""Hub friction and the actuator against independent oracles (test/oracles.py).
+"""
+Hub friction and the actuator against independent oracles (test/oracles.py).
 
 The rigid scene isolates the hub (its equation is J theta'' = tau), so the
 friction and actuator laws meet their closed forms there; the flexible arm
@@ -7,13 +8,6 @@ then shows that they act the same way on the bordered hub row.
 from dataclasses import replace
 import math
 
-import numpy as np
-from oracles import breakaway_rate
-from oracles import coulomb_spin_down
-from oracles import first_order_step
-from oracles import pi_velocity_step
-from oracles import saturated_torque
-from oracles import viscous_spin_down
 from flexbeam_sim.model.actuator import Actuator
 from flexbeam_sim.model.actuator import VelocityLoop
 from flexbeam_sim.model.hub import HubFriction
@@ -21,6 +15,13 @@ from flexbeam_sim.model.params import ParameterError
 from flexbeam_sim.model.plant import Plant
 from flexbeam_sim.model.scene import load_scene
 from flexbeam_sim.paths import config_dir
+import numpy as np
+from oracles import breakaway_rate
+from oracles import coulomb_spin_down
+from oracles import first_order_step
+from oracles import pi_velocity_step
+from oracles import saturated_torque
+from oracles import viscous_spin_down
 import pytest
 
 RIGID = load_scene('scenes/rigid.yaml')

@@ -2,15 +2,15 @@
 from dataclasses import replace
 import math
 
-import numpy as np
-from oracles import encoder_reading
-from oracles import sample_variance_bounds
 from flexbeam_sim.model.params import ParameterError
 from flexbeam_sim.model.plant import Plant
 from flexbeam_sim.model.scene import load_scene
 from flexbeam_sim.sim.sensors import Noise
 from flexbeam_sim.sim.sensors import Sensors
 from flexbeam_sim.sim.sensors import SensorSpec
+import numpy as np
+from oracles import encoder_reading
+from oracles import sample_variance_bounds
 import pytest
 
 THESIS = load_scene('scenes/thesis.yaml')
@@ -94,10 +94,56 @@ def test_hold_and_delay_compose():
 def test_the_encoder_reports_whole_counts():
     truth, measured = _measure(SensorSpec(counts_per_revolution=1000), 1500)
     assert np.array_equal(measured[:, 0], encoder_reading(truth[:, 0], 1000))
-    assert np.all((truth[:, 0] - measured[:, 0] >= 0) & (truth[:, 0] - measured[:, 0] < 2 * math.pi / 1000))
+    lag = truth[:, 0] - measured[:, 0]
+    assert np.all((lag >= 0) & (lag < 2 * math.pi / 1000))
 
 
 def test_a_sensor_rate_above_the_step_rate_is_refused_naming_the_field_and_the_file():
     with pytest.raises(ParameterError, match=r'scene\.yaml: sensors\.rate 2000 Hz is above'):
         Sensors(SensorSpec(rate=2000.0), 1e-3, 0, 'scene.yaml')
     Sensors(SensorSpec(rate=1000.0), 1e-3)      # once per step is allowed
+
+
+def _engine(scene, dt=DT):
+    from flexbeam_sim.sim.engine import Engine
+    from flexbeam_sim.sim.engine import Limits
+    engine = Engine(Plant(scene, 20, dt), Limits(10.0, 10.0))
+    engine.command('velocity', 0.3)
+    return engine
+
+
+def test_the_engine_has_sensors_only_when_the_scene_asks():
+    ideal = _engine(THESIS)
+    assert ideal.sensors is None and 'step' not in vars(ideal)
+    ideal.step()
+    m = ideal.measurement()
+    assert (m.hub_angle, m.hub_rate, m.tip_deflection) == (
+        ideal.plant.hub_angle, ideal.plant.hub_rate, ideal.plant.tip_deflection)
+    noisy = _engine(load_scene('scenes/noisy_sensors.yaml'))
+    assert noisy.sensors is not None
+    for _ in range(100):
+        noisy.step()
+    assert noisy.measurement().tip_deflection != noisy.plant.tip_deflection
+
+
+def test_engine_measurement_is_the_same_in_two_runs_through_a_rebuild_and_a_reset():
+    scene = load_scene('scenes/noisy_sensors.yaml')
+
+    def run():
+        engine = _engine(scene)
+        series = []
+        for n in range(900):
+            if n == 300:
+                engine.replace_plant(Plant(scene, 24, DT))
+            if n == 600:
+                engine.command('reset')
+                engine.command('velocity', -0.2)
+            engine.step()
+            m = engine.measurement()
+            series.append((m.hub_angle, m.hub_rate, m.tip_deflection))
+        return np.array(series), engine
+    first, engine = run()
+    again, _ = run()
+    assert np.array_equal(first, again)
+    assert engine.sensors.samples > 900 * 50 * DT    # the noise stream ran on through both
+    assert first[650, 1] < 0.0                       # after the reset, turning back

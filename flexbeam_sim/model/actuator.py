@@ -1,4 +1,5 @@
-"""The motor between a command and the hub: torque limit, torque bandwidth, velocity loop.
+"""
+The motor between a command and the hub: torque limit, torque bandwidth, velocity loop.
 
 The scene section (SI units, torques at the hub, after the gearbox):
 
@@ -59,7 +60,7 @@ class Actuator:
 
 
 def actuator_from_mapping(section, source: str) -> Actuator:
-    """The scene's `actuator` section; refusals name the field and the file."""
+    """Read the scene's `actuator` section; refusals name the field and the file."""
     if not isinstance(section, dict):
         raise ParameterError(f"{source}: actuator must be a mapping of {', '.join(FIELDS)}")
     _known(section, FIELDS, 'actuator', source)
@@ -86,7 +87,7 @@ def actuator_from_mapping(section, source: str) -> Actuator:
 def _known(section, fields, prefix, source):
     unknown = sorted(set(section) - set(fields))
     if unknown:
-        raise ParameterError(f"{source}: unknown field {prefix}.{unknown[0]} "
+        raise ParameterError(f'{source}: unknown field {prefix}.{unknown[0]} '
                              f"(known: {', '.join(fields)})")
 
 
@@ -103,7 +104,8 @@ def lag_factor(bandwidth: float, time_step: float) -> float:
 
 
 class ArmDrive:
-    """The plant's commands through the actuator and friction, onto the model.
+    """
+    The plant's commands through the actuator and friction, onto the model.
 
     Works on the plant's model and state (the plant may replace the state);
     SI in, the model's units out.
@@ -141,6 +143,11 @@ class ArmDrive:
         self.torque = 0.0          # motor torque, N m (the lag's output)
         self.integral = 0.0        # velocity loop's integral term, N m
         self.reference = None      # angle the velocity loop is tracking, while in step_angle
+
+    def resume(self, old: 'ArmDrive') -> None:
+        """Carry the motor's torque and loop state over from `old` (a rebuilt model)."""
+        self.torque = max(-self.limit, min(self.limit, old.torque))
+        self.integral = max(-self.limit, min(self.limit, old.integral))
 
     @property
     def friction_torque(self) -> float:
@@ -191,8 +198,12 @@ class ArmDrive:
         plant.model.step_angle(plant.state, float(theta_next))
 
     def _ideal_angle(self, theta_next: float) -> None:
-        """Prescribed motion: the motor delivers what the motion needs less the
-        friction's share, and over the friction it overcomes."""
+        """
+        Prescribe the hub angle; the motor delivers what the friction does not.
+
+        What the motion needs less the friction's share at rest, and that
+        plus the friction it overcomes while moving.
+        """
         plant = self.plant
         state, model = plant.state, plant.model
         rate = (theta_next - state.theta_prev) / (2.0 * model.time_step)

@@ -1,4 +1,5 @@
-"""Hub friction: viscous and Coulomb, with a breakaway (static) torque.
+"""
+Hub friction: viscous and Coulomb, with a breakaway (static) torque.
 
 The scene section (SI units):
 
@@ -40,12 +41,12 @@ class HubFriction:
 
 
 def friction_from_mapping(section, source: str) -> HubFriction:
-    """The scene's `hub_friction` section; refusals name the field and the file."""
+    """Read the scene's `hub_friction` section; refusals name the field and the file."""
     if not isinstance(section, dict):
         raise ParameterError(f"{source}: hub_friction must be a mapping of {', '.join(FIELDS)}")
     unknown = sorted(set(section) - set(FIELDS))
     if unknown:
-        raise ParameterError(f"{source}: unknown field hub_friction.{unknown[0]} "
+        raise ParameterError(f'{source}: unknown field hub_friction.{unknown[0]} '
                              f"(known: {', '.join(FIELDS)})")
     values = {name: _non_negative(section.get(name, 0.0), f'hub_friction.{name}', source)
               for name in ('viscous', 'coulomb')}
@@ -66,7 +67,8 @@ def _non_negative(value, field, source) -> float:
 
 
 class FrictionLaw:
-    """The friction of one scene in the model's units, for one time step.
+    """
+    The friction of one scene in the model's units, for one time step.
 
     `viscous`, `coulomb` and `breakaway` are nondimensional (torque in units
     of the model's torque scale, time in its time unit); `time_step` too.
@@ -87,7 +89,8 @@ class FrictionLaw:
                    friction.breakaway / torque_scale, time_step)
 
     def __call__(self, state, theta_free: float, compliance: float):
-        """Hub angle at the next level and the friction torque over the step.
+        """
+        Hub angle at the next level and the friction torque over the step.
 
         theta_free: where the hub would be without friction; compliance:
         d theta_next / d torque in this step (the model's bordered row).
@@ -109,9 +112,12 @@ class FrictionLaw:
         return state.theta + rate * dt, self.torque
 
     def held(self, rate: float, torque: float) -> float:
-        """Friction on a hub moved at `rate` (prescribed) when the motion needs
-        `torque` on the hub: at rest the friction supplies as much of it as
-        it can, the motor the rest."""
+        """
+        Return the friction on a hub moved at a prescribed `rate`.
+
+        The motion needs `torque` on the hub: at rest the friction supplies
+        as much of it as it can, the motor the rest.
+        """
         if rate == 0.0:
             self.torque = max(-self.breakaway, min(self.breakaway, torque))
         else:

@@ -16,7 +16,10 @@ Topics (relative names; SI units):
   velocity, effort = hub torque), ``tip/deflection`` and ``hub/torque``
   (std_msgs/Float64), ``beam/marker`` (visualization_msgs/Marker LINE_STRIP of
   the deformed beam in ``frame_id``), ``/clock`` (the same stamp, at every
-  ``real_time_factor``); ``diagnostics`` every ``diagnostics_period`` wall seconds (clock,
+  ``real_time_factor``); with a scene's ``sensors`` (flexbeam_sim/sim/sensors.py)
+  the angle, rate and tip deflection on those topics are the measured ones,
+  and the true state is published beside them on ``truth/joint_states`` and
+  ``truth/tip/deflection``; ``diagnostics`` every ``diagnostics_period`` wall seconds (clock,
   drive and model status; a refused command raises a WARN there and a
   throttled warning in the log).
 - service ``~/reset`` (std_srvs/Trigger): hub back to angle 0 at rest, beam
@@ -154,6 +157,8 @@ class SimNode(Node):
         self._outputs = {
             'joint_states': self.create_publisher(JointState, 'joint_states', 10),
             'tip/deflection': self.create_publisher(Float64, 'tip/deflection', 10),
+            'truth/joint_states': self.create_publisher(JointState, 'truth/joint_states', 10),
+            'truth/tip/deflection': self.create_publisher(Float64, 'truth/tip/deflection', 10),
             'hub/torque': self.create_publisher(Float64, 'hub/torque', 10),
             'beam/marker': self.create_publisher(Marker, 'beam/marker', 10),
             '/clock': self.create_publisher(ClockMsg, '/clock', 10),
@@ -325,8 +330,15 @@ class SimNode(Node):
         t = messages.stamp(ns)
         self._emit('/clock', messages.clock(t), ns)
         angle, torque = plant.hub_angle, plant.hub_torque
-        self._emit('joint_states', messages.joint_state(t, angle, plant.hub_rate, torque), ns)
-        self._emit('tip/deflection', messages.float64(plant.tip_deflection), ns)
+        sensed = plant
+        if self._engine.sensors is not None:
+            sensed = self._engine.measurement()
+            self._emit('truth/joint_states',
+                       messages.joint_state(t, angle, plant.hub_rate, torque), ns)
+            self._emit('truth/tip/deflection', messages.float64(plant.tip_deflection), ns)
+        self._emit('joint_states', messages.joint_state(
+            t, sensed.hub_angle, sensed.hub_rate, torque), ns)
+        self._emit('tip/deflection', messages.float64(sensed.tip_deflection), ns)
         self._emit('hub/torque', messages.float64(torque), ns)
         x, v = plant.beam_shape()
         self._emit('beam/marker', messages.beam_marker(

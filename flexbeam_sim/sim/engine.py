@@ -55,6 +55,8 @@ from dataclasses import dataclass
 import math
 
 from flexbeam_sim.model.plant import Plant
+from flexbeam_sim.sim.sensors import Measurement
+from flexbeam_sim.sim.sensors import Sensors
 from flexbeam_sim.sim.trajectory import AngleProfile
 from flexbeam_sim.sim.trajectory import build_profile
 from flexbeam_sim.sim.trajectory import TrajectoryError
@@ -214,6 +216,8 @@ class Engine:
         self.refused = 0
         self.last_refusal = ''
         self.reset_hint = 'a reset'   # how a user clears a fault, named in refusals
+        self.sensors: Sensors | None = None
+        self._fit_sensors(None)
 
     @property
     def time(self) -> float:
@@ -233,6 +237,31 @@ class Engine:
             self.fault = fault
             return False
         return True
+
+    def _sensed_step(self) -> bool:
+        """`step` for a scene with sensors: they observe every step's truth."""
+        valid = Engine.step(self)
+        self.sensors.observe(self.plant, self.steps, self.time)
+        return valid
+
+    def measurement(self) -> Measurement:
+        """Return what the sensors deliver now: the true state when the scene has none."""
+        if self.sensors is None:
+            plant = self.plant
+            return Measurement(plant.hub_angle, plant.hub_rate, plant.tip_deflection)
+        return self.sensors.measure(self.steps)
+
+    def _fit_sensors(self, previous: Sensors | None) -> None:
+        """Sensors for the plant's scene and time step (compiled in: absent when off)."""
+        scene = self.plant.scene
+        if scene.sensors is None:
+            self.sensors = None
+            vars(self).pop('step', None)
+            return
+        self.sensors = Sensors(scene.sensors, self.plant.time_step, scene.seed, scene.source,
+                               stream=previous)
+        self.sensors.restart(self.plant, self.steps, self.time)
+        self.step = self._sensed_step
 
     def command(self, kind: str, value=None, stamp_ns: int = 0) -> None:
         """
@@ -289,7 +318,10 @@ class Engine:
                                         torque, motion)
         self.offset = self.time
         new.state = state
+        if new.motor is not None and old.motor is not None:
+            new.motor.resume(old.motor)
         self.plant = new
+        self._fit_sensors(self.sensors)
 
     def reset(self) -> None:
         """
@@ -301,3 +333,5 @@ class Engine:
         self.plant.reset()
         self.drive = Drive(_initial_mode(self.plant))
         self.fault = None
+        if self.sensors is not None:
+            self.sensors.restart(self.plant, self.steps, self.time)

@@ -15,7 +15,8 @@ messages are read field by field).  How it works:
 - A parameter record applies once the simulation has reached its time and
   as many commands as were accepted before it have been fed (commands and
   changes at one instant keep their order).
-- Every recorded output (tip deflection, hub torque, joint state) is
+- Every recorded output (tip deflection, hub torque, joint state, as
+  measured, and their truth/ topics when the scene has sensors) is
   compared with the engine's at its time; every recorded diagnostics message
   is compared on the model's validity, so a fault must happen at the same
   step in both.  While the model is stopped by a fault, the recording must
@@ -39,7 +40,8 @@ from flexbeam_sim.sim.engine import VELOCITY
 # relative topic name in the recording -> command kind
 COMMAND_TOPICS = {'hub/cmd_velocity': VELOCITY, 'hub/cmd_torque': TORQUE,
                   'hub/trajectory': TRAJECTORY, 'reset': RESET}
-OUTPUT_TOPICS = ('tip/deflection', 'hub/torque', 'joint_states', 'diagnostics')
+OUTPUT_TOPICS = ('tip/deflection', 'hub/torque', 'joint_states', 'diagnostics',
+                 'truth/tip/deflection', 'truth/joint_states')
 
 
 @dataclass(frozen=True)
@@ -167,13 +169,14 @@ class Resimulation:
                                        f'resimulated {engine.fault or "valid"!r}')
             return
         result.outputs += 1
-        if topic == 'tip/deflection':
-            result.differ('tip deflection (m)', msg.data, plant.tip_deflection)
+        sensed = plant if topic.startswith('truth/') else engine.measurement()
+        if topic.endswith('tip/deflection'):
+            result.differ('tip deflection (m)', msg.data, sensed.tip_deflection)
         elif topic == 'hub/torque':
             result.differ('hub torque (N m)', msg.data, plant.hub_torque)
         else:
-            result.differ('joint position (rad)', msg.position[0], plant.hub_angle)
-            result.differ('joint velocity (rad/s)', msg.velocity[0], plant.hub_rate)
+            result.differ('joint position (rad)', msg.position[0], sensed.hub_angle)
+            result.differ('joint velocity (rad/s)', msg.velocity[0], sensed.hub_rate)
             result.differ('joint effort (N m)', msg.effort[0], plant.hub_torque)
 
 

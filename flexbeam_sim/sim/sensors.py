@@ -1,4 +1,5 @@
-"""The sensors between the simulated arm and its published outputs.
+"""
+The sensors between the simulated arm and its published outputs.
 
 The scene section (SI units; every part optional, all off by default):
 
@@ -65,7 +66,7 @@ class SensorSpec:
 
 
 def sensors_from_mapping(section, source: str) -> SensorSpec:
-    """The scene's `sensors` section; refusals name the field and the file."""
+    """Read the scene's `sensors` section; refusals name the field and the file."""
     if not isinstance(section, dict):
         raise ParameterError(f"{source}: sensors must be a mapping of {', '.join(FIELDS)}")
     _known(section, FIELDS, 'sensors', source)
@@ -106,7 +107,7 @@ def sensors_from_mapping(section, source: str) -> SensorSpec:
 def _known(section, fields, prefix, source):
     unknown = sorted(set(section) - set(fields))
     if unknown:
-        raise ParameterError(f"{source}: unknown field {prefix}.{unknown[0]} "
+        raise ParameterError(f'{source}: unknown field {prefix}.{unknown[0]} '
                              f"(known: {', '.join(fields)})")
 
 
@@ -127,7 +128,7 @@ def _noise(section, prefix, source) -> Noise:
 
 
 def seed_from(value, source: str) -> int:
-    """The scene's top-level `seed`."""
+    """Read the scene's top-level `seed`."""
     if isinstance(value, bool) or not isinstance(value, int) or value < 0:
         raise ParameterError(f'{source}: seed must be a whole number >= 0, got {value!r}')
     return value
@@ -144,7 +145,8 @@ class Sensors:
     """The measurement chain of one scene at one model time step."""
 
     def __init__(self, spec: SensorSpec, time_step: float, seed: int = 0,
-                 source: str = '<scene>'):
+                 source: str = '<scene>', stream: 'Sensors | None' = None):
+        """`stream`: sensors whose noise stream these continue (a rebuilt model)."""
         step_rate = 1.0 / time_step
         if math.isfinite(spec.rate) and spec.rate > step_rate * (1.0 + 1e-9):
             raise ParameterError(
@@ -160,6 +162,9 @@ class Sensors:
         self._draws = np.empty((0, 2))
         self._drawn = 0
         self.samples = 0         # samples taken since the start (the noise index)
+        if stream is not None:
+            self._rng, self._draws, self._drawn = stream._rng, stream._draws, stream._drawn
+            self.samples = stream.samples
         self._history = deque()
         self._next = 0.0
 
@@ -197,7 +202,7 @@ class Sensors:
             history.popleft()
 
     def measure(self, step: int) -> Measurement:
-        """What the sensors deliver after model step `step`."""
+        """Return what the sensors deliver after model step `step`."""
         history = self._history
         due = step - self.spec.delay_steps
         while len(history) > 1 and history[1][0] <= due:
