@@ -107,8 +107,10 @@ def _topic_names(bag, wanted):
             names.append(name)
             continue
         matches = [t for t in present if t.endswith('/' + name.lstrip('/'))]
-        if len(matches) == 1:
-            names.append(matches[0])
+        # 'tip/deflection' also ends '/ns/truth/tip/deflection': the shortest is the one meant
+        shortest = [t for t in matches if len(t) == min(map(len, matches))]
+        if len(shortest) == 1:
+            names.append(shortest[0])
         else:
             names.append(name)   # bag.messages raises, naming the topics present
     return names
