@@ -370,7 +370,8 @@ class FDModel:
         return torque
 
     def step_torque_with(self, state: FDState, torque: float, hub) -> float:
-        """Advance as step_torque, with a law at the hub (friction, hub.py).
+        """
+        Advance as step_torque, with a law at the hub (friction, hub.py).
 
         `hub(state, theta_free, compliance)` returns the hub angle at the next
         level and the torque the law adds: theta_free is the next angle under
@@ -383,10 +384,10 @@ class FDModel:
         return torque
 
     def _bordered(self, state: FDState, torque: float):
-        """Solve the hub row for the next angle under `torque`: hub and beam
-        are solved together, so a light hub stays stable at any step.
+        """
+        Solve the hub row for the next angle under `torque`, hub and beam together.
 
-        Returns the next angle, its compliance (d theta_next / d torque) and
+        A light hub stays stable at any step.  Returns the next angle, its compliance (d theta_next / d torque) and
         y, z with the next beam unknowns y - z theta_next.
 
         theta'' and x'' enter both the hub equation and the beam equations;
