@@ -202,7 +202,7 @@ def _effects(effects, source) -> dict:
 
 
 def _arm(data, source) -> dict:
-    """The sections of what a real arm adds: friction, actuator, sensors."""
+    """Read the sections of what a real arm adds: friction, actuator, sensors."""
     values = {}
     if data.get('hub_friction') is not None:
         values['hub_friction'] = friction_from_mapping(data['hub_friction'], source)
