@@ -286,3 +286,10 @@ def test_the_shipped_real_arm_scenes_load_and_run(name):
         plant.step_velocity(0.3)
     assert plant.validity() is None
     assert plant.hub_rate == pytest.approx(0.3, rel=0.1)
+
+
+def test_friction_with_a_method_that_cannot_take_a_hub_law_is_refused_naming_the_scene():
+    scene = load_scene('scenes/lab_motor.yaml')
+    with pytest.raises(ValueError, match=r'lab_motor\.yaml: hub_friction needs .*hermite'):
+        Plant(scene, 20, DT, 'hermite')
+    Plant(replace(scene, hub_friction=None), 20, DT, 'hermite')    # the actuator alone is fine

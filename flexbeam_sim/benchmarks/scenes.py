@@ -92,7 +92,8 @@ def thesis_pulse_figure(path, grid_points: int) -> None:
     motor = load_scene(SCENES / 'lab_motor.yaml').actuator
     for name, style in (('thesis', '-'), ('lab_motor', '-')):
         t, rates, torques = hub[name]
-        label = 'ideal rate (thesis)' if name == 'thesis' else 'lab_motor (PI loop, limit, friction)'
+        label = ('ideal rate (thesis)' if name == 'thesis'
+                 else 'lab_motor (PI loop, limit, friction)')
         ax_rate.plot(t, rates, style, lw=0.9, label=label)
         ax_torque.plot(t, torques, style, lw=0.9, label=label)
     for sign in (1, -1):
