@@ -81,15 +81,6 @@ class ArmModel(Protocol):
     def step_torque(self, state: ArmState, torque: float) -> float:
         """Advance one step with the hub torque given; the hub turns freely."""
 
-    def step_torque_with(self, state: ArmState, torque: float, hub) -> float:
-        """
-        Advance as step_torque with a law at the hub (friction, model/hub.py).
-
-        `hub(state, theta_free, compliance)` returns the next hub angle and
-        the torque the law adds, given the next angle under `torque` alone
-        and d theta_next / d torque in this step.
-        """
-
     # -- outputs ------------------------------------------------------------------
     def tip_deflection(self, state: ArmState) -> float:
         """Deflection of the tip, in the turning frame."""
