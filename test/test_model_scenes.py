@@ -304,3 +304,38 @@ def test_stiffening_refactors_only_when_the_spin_moves():
     assert _refactors(Plant(load_scene(SCENES / 'fast_spin.yaml'), 20, 1e-3), pulse) == 2
     rocking = [1e-4 * math.sin(j / 50) for j in range(2000)]      # a hub rocking about rest
     assert _refactors(Plant(load_scene(SCENES / 'fast_spin.yaml'), 20, 1e-3), rocking) == 0
+
+
+@pytest.mark.parametrize('offset', [0.0, 0.37, 0.81])
+def test_a_held_spin_runs_with_the_matrix_of_that_spin_whatever_the_alignment(offset):
+    # issue 10: spin up smoothly to mu = 50 on a hub of radius 0, hold, read
+    # the in-plane frequency off the tip; the trajectory's knots fall
+    # differently against the steps for each offset
+    from flexbeam_sim.benchmarks.spin_hold import spin_up_and_hold
+    result = spin_up_and_hold(50.0, 20, 2e-3, spin_up=8.0, hold=5.0, offset=offset)
+    assert result.factored_spin2 == pytest.approx(result.held_spin2, rel=1e-9)
+    assert result.frequency == pytest.approx(result.model_frequency, rel=1e-5)
+    # and that frequency is the grid's: within its O(dx^2) error of sqrt(flap^2 - mu^2)
+    reference = math.sqrt(51.0805 ** 2 - 50.0 ** 2)
+    assert 1.0 < result.frequency / reference < 1.25
+
+
+def test_stiffening_refactors_against_the_net_stiffness_of_the_lowest_mode():
+    # at mu = 50 the net in-plane stiffness is a small part of the spin's
+    # terms: the matrix follows the spin closely enough that the explicit
+    # remainder stays a small part of it
+    from flexbeam_sim.benchmarks.spin_hold import stiffened_scene
+    from flexbeam_sim.benchmarks.spin_hold import spin_unit
+    scene = stiffened_scene()
+    plant = Plant(scene, 20, 1e-3)
+    model = plant.model
+    top = 50.0 / spin_unit(scene.beam) * scene.beam.time_scale
+    worst = 0.0
+    for j in range(1, 3001):
+        rate = top * min(1.0, j / 2500)
+        plant.step_velocity(rate / scene.beam.time_scale)
+        spin2 = (plant.hub_rate * scene.beam.time_scale) ** 2
+        net = float(model.natural_frequencies(1, math.sqrt(spin2))[0]) ** 2 if j % 100 == 0 else None
+        if net is not None:
+            worst = max(worst, abs(spin2 - plant.state.factors.spin2) / net)
+    assert worst <= 0.021

@@ -49,14 +49,18 @@ import numpy as np
 
 THESIS_BETA = 0.5
 TRAPEZOIDAL_BETA = 0.25
-# With stiffening the step matrix depends on the spin rate: it is
-# refactored when thetadot^2 moves by more than this fraction from the rate
-# it was factored at; the small remainder is taken explicitly.  Changes
-# below SPIN_FLOOR (times the first clamped frequency squared) matter to
-# neither accuracy nor stability, so a hub rocking about rest does not
-# refactor every step.
+# With stiffening the step matrix depends on the spin rate; the change of
+# thetadot^2 since it was factored is taken explicitly.  At high spin the
+# first mode's net stiffness (flap^2 - spin^2) is a small difference of
+# large terms, so that remainder is measured against it: the matrix is
+# refactored once thetadot^2 has moved by more than this fraction of the
+# net stiffness of the lowest mode.  A hub rocking about rest stays far
+# below it and never refactors.
 SPIN_REFACTOR_TOLERANCE = 0.02
-SPIN_FLOOR = 1e-4
+# A rate held from one step to the next (to this fraction of thetadot^2 or
+# of the net stiffness) has settled: the matrix is then refactored at it,
+# so a held rate runs with the matrix of that rate, whatever the history.
+SPIN_SETTLED = 1e-9
 
 
 def scheme_frequency(stiffness_frequency: float, time_step: float, beta: float,
@@ -107,6 +111,7 @@ class FDState(ArmState):
     v: np.ndarray
     v_prev: np.ndarray
     factors: '_StepOperators'
+    spin2_behind: float = 0.0    # thetadot^2 of the last step: has the rate settled?
 
     def copy(self) -> 'FDState':
         # the factors are never written, only replaced: sharing them is safe
@@ -122,6 +127,8 @@ class _StepOperators:
     now: Banded       # multiplies x^j on the right side
     prev: Banded      # multiplies x^{j-1}
     border: np.ndarray  # A^-1 b / dt^2, for torque mode
+    net_stiffness: float = 0.0   # lowest eigenvalue of K + spin2 S (with stiffening)
+    lowest_shape: np.ndarray | None = None   # its mode shape, to start the next estimate
 
 
 @dataclass(frozen=True)
@@ -260,7 +267,11 @@ class FDModel:
                     spin_quadrature=parts['spin_quadrature'], rigid_inertia=parts['rigid'],
                     n_bending=parts['n_bending'], couplings=couplings,
                     quadrature=TORQUE_RULES[torque_rule])
-        return replace(model, rest_factors=model._factor(0.0))
+        rest = model._factor(0.0)
+        if effects.centrifugal_stiffening:
+            w, shapes = model.modes(1)
+            rest = replace(rest, net_stiffness=float(w[0]) ** 2, lowest_shape=shapes[:, 0])
+        return replace(model, rest_factors=rest)
 
     # -- compile-time pieces ----------------------------------------------------------
     def _factor(self, spin2: float) -> _StepOperators:
@@ -289,12 +300,37 @@ class FDModel:
         """Give the state's factors, refactored into it when the spin has moved."""
         ops = state.factors
         if self.effects.centrifugal_stiffening:
-            ref = ops.spin2
-            floor = SPIN_FLOOR * 1.8751041 ** 4 * self.beam.slenderness
-            if abs(spin2 - ref) > SPIN_REFACTOR_TOLERANCE * max(spin2, ref, floor):
-                ops = self._factor(spin2)
+            net = ops.net_stiffness
+            moved = abs(spin2 - ops.spin2)
+            settled = SPIN_SETTLED * max(spin2, net)
+            if moved > SPIN_REFACTOR_TOLERANCE * net or (
+                    moved > settled and abs(spin2 - state.spin2_behind) <= settled):
+                ops = self._refactor(spin2, ops)
                 state.factors = ops
+            state.spin2_behind = spin2
         return ops
+
+    def _refactor(self, spin2: float, old: _StepOperators) -> _StepOperators:
+        """Factor at spin2, with the lowest mode's net stiffness there.
+
+        One step of inverse iteration on K + spin2 S from the shape of the
+        last refactor, then its Rayleigh quotient: the spin moves little
+        between refactors and the lowest eigenvalue is well separated from
+        the next, so the estimate is far better than the tolerance it sets.
+        """
+        ops = self._factor(spin2)
+        try:
+            shape = (self.stiffness + self.spin.scaled(spin2)).factor().solve(
+                self.mass.matvec(old.lowest_shape))
+        except np.linalg.LinAlgError:     # a spin that buckles the beam: no net stiffness
+            shape, net = old.lowest_shape, 0.0
+        else:
+            shape /= math.sqrt(float(shape @ self.mass.matvec(shape)))
+            net = float(shape @ self.stiffness.matvec(shape)) \
+                + spin2 * float(shape @ self.spin.matvec(shape))
+        # a floor at a small part of the rest value: the threshold never vanishes
+        net = max(net, SPIN_REFACTOR_TOLERANCE * self.rest_factors.net_stiffness)
+        return replace(ops, net_stiffness=net, lowest_shape=shape)
 
     # -- state ---------------------------------------------------------------
     @property
