@@ -1,60 +1,123 @@
-"""The accuracy target: the pick is the cheapest measured one, and it keeps its promise."""
+"""
+The accuracy target: in every scene its pick meets it against an oracle.
+
+The oracles do not come from the code under test: the published rotating
+cantilever (flapwise 11.2023 at mu = 10, 51.0805 at mu = 50; in-plane
+sqrt(flap^2 - mu^2)), the tip-body cantilever's frequency equation and the
+exact cantilever modes (test/oracles.py).
+"""
 import math
 import os
 
+from flexbeam_sim.benchmarks.spin_hold import spin_unit
+from flexbeam_sim.benchmarks.spin_hold import spin_up_and_hold
+from flexbeam_sim.benchmarks.spin_hold import stiffened_scene
 from flexbeam_sim.model import methods
-from flexbeam_sim.model.maneuvers import rectangular_pulse
-from flexbeam_sim.model.modal import cancelling_final_time
-from flexbeam_sim.model.modal import ModalBeam
-from flexbeam_sim.model.params import load_beam
+from flexbeam_sim.model.scene import load_scene
 from flexbeam_sim.nodes.sim_node import SimNode
 from flexbeam_sim.planning import accuracy
-from flexbeam_sim.tools.thesis import default_beam_file
+import oracles
 import pytest
 import rclpy
+from ros_domains import release_domain
 from ros_domains import take_domain
 
+FLAPWISE = {10.0: oracles.ROTATING_CANTILEVER_TABLE[10], 50.0: 51.0805}
 
-def test_the_pick_is_the_cheapest_measured_configuration_meeting_the_target():
-    rows = accuracy.load_cost_model()
-    choice = accuracy.choose(0.01, 'fd', rows)
-    assert choice.expected_error <= 0.01
-    for other in (accuracy.choose(t, 'fd', rows) for t in (0.02, 0.05)):
-        assert other.wall_per_simulated_second <= choice.wall_per_simulated_second
-    tighter = accuracy.choose(0.005, 'fd', rows)
+
+def _pick_model(choice, scene):
+    return methods.compile_scene(scene, choice.grid_points,
+                                 choice.time_step / scene.beam.time_scale, choice.method)
+
+
+@pytest.mark.parametrize('mu', [10.0, 50.0])
+def test_the_pick_holds_the_in_plane_frequency_at_high_spin(mu):
+    scene = stiffened_scene(hub_radius=0.0)
+    unit = spin_unit(scene.beam)
+    choice = accuracy.choose(0.01, scene, mu / unit)
+    reference = math.sqrt(FLAPWISE[mu] ** 2 - mu ** 2)
+    model = _pick_model(choice, scene)
+    rate = mu / unit * scene.beam.time_scale
+    own = model.step_frequency(1, rate) / scene.beam.time_scale * unit
+    assert abs(own / reference - 1.0) <= 0.01
+    # the estimate tracks the true error of the first mode at the top of the range
+    assert choice.worst_rate == pytest.approx(mu / unit)
+    assert abs(own / reference - 1.0) == pytest.approx(choice.expected_error, abs=2e-3)
+    # and the simulator run with the pick rings at it: spun up, held, read off the tip
+    run = spin_up_and_hold(mu, choice.grid_points, choice.time_step, spin_up=8.0, hold=6.0,
+                           offset=0.37, method=choice.method)
+    assert abs(run.frequency / reference - 1.0) <= 0.01
+
+
+def test_the_pick_follows_the_scene_not_the_thesis():
+    scene = stiffened_scene(hub_radius=0.0)
+    unit = spin_unit(scene.beam)
+    slow = accuracy.choose(0.01, scene, 10.0 / unit)
+    fast = accuracy.choose(0.01, scene, 50.0 / unit)
+    # at mu = 50 the net stiffness is a small difference: the grid error is magnified
+    assert fast.wall_per_simulated_second > slow.wall_per_simulated_second
+    # the node's defaults (fd, N = 20) are far from 1 % there
+    default = methods.compile_scene(scene, 20, 1e-3 / scene.beam.time_scale, 'fd')
+    rate = 50.0 / unit * scene.beam.time_scale
+    own = default.step_frequency(1, rate) / scene.beam.time_scale * unit
+    assert own / math.sqrt(FLAPWISE[50.0] ** 2 - 2500.0) - 1.0 > 0.1
+
+
+def test_the_pick_holds_the_first_frequency_with_a_tip_payload():
+    scene = load_scene('scenes/payload.yaml')
+    choice = accuracy.choose(0.01, scene, 1.0)
+    nd = scene.beam.nondimensional()
+    effects = scene.effects()
+    exact = oracles.tip_mass_cantilever_frequencies(nd.slenderness, effects.payload_mass,
+                                                    effects.payload_inertia, 2)
+    own = _pick_model(choice, scene).step_frequencies(2, 0.0)
+    assert abs(own[0] / exact[0] - 1.0) <= 0.01
+    assert abs(own[0] / exact[0] - 1.0) == pytest.approx(choice.expected_error, abs=2e-3)
+
+
+def test_the_pick_holds_the_first_frequencies_on_the_thesis():
+    scene = load_scene('scenes/thesis.yaml')
+    choice = accuracy.choose(0.01, scene, 1.0)
+    nd = scene.beam.nondimensional()
+    exact = oracles.cantilever_beta(2) ** 2 * math.sqrt(nd.slenderness)
+    own = _pick_model(choice, scene).step_frequencies(2, 0.0)
+    assert abs(own[0] / exact[0] - 1.0) <= 0.01
+    tighter = accuracy.choose(0.001, scene, 1.0)
     assert tighter.wall_per_simulated_second >= choice.wall_per_simulated_second
+    own = _pick_model(tighter, scene).step_frequencies(1, 0.0)
+    assert abs(own[0] / exact[0] - 1.0) <= 0.001
 
 
-def test_the_pick_meets_the_target_when_run():
-    choice = accuracy.choose(0.01, 'fd')
-    beam = load_beam(default_beam_file())
-    nd = beam.nondimensional()
-    te = cancelling_final_time(ModalBeam.build(nd, 1).frequency[0], math.pi / 2, 6)
-    profile = rectangular_pulse(math.pi / 2 / te, te)
-    dt = choice.time_step / beam.time_scale
-    end = 1.2 * te
-    fd = methods.simulate(nd, profile, end, 'fd', grid_points=choice.grid_points, time_step=dt)
-    exact = methods.exact_solution(nd, profile, end, time_step=dt, n_modes=60)
-    assert methods.relative_error(fd.tip_deflection, exact.tip_deflection)[1] <= 0.01
+def test_every_registered_method_is_a_candidate():
+    scene = load_scene('scenes/thesis.yaml')
+    for name in methods.METHODS:
+        choice = accuracy.choose(0.01, scene, 1.0, (name,))
+        assert choice.method == name and choice.expected_error <= 0.01
 
 
-@pytest.mark.parametrize('target,says', [(0.0001, 'most accurate measured'), (1.5, 'fraction')])
+@pytest.mark.parametrize('target,says', [(1e-9, 'most accurate'), (1.5, 'fraction')])
 def test_an_unreachable_or_invalid_target_is_refused_with_what_can_be_had(target, says):
     with pytest.raises(accuracy.AccuracyError, match=says):
-        accuracy.choose(target)
+        accuracy.choose(target, load_scene('scenes/thesis.yaml'), 1.0)
 
 
 def test_the_simulator_takes_an_accuracy_target_instead_of_a_grid():
     context = rclpy.Context()
-    rclpy.init(context=context, domain_id=take_domain())
+    domain = take_domain()
+    rclpy.init(context=context, domain_id=domain)
     try:
         node = SimNode(context=context, namespace=f'/t{os.getpid()}_acc',
-                       parameter_overrides=[rclpy.parameter.Parameter('accuracy_target', value=0.01),
-                                            rclpy.parameter.Parameter('real_time_factor', value=0.0),
-                                            rclpy.parameter.Parameter('stop_time', value=0.01)])
-        choice = accuracy.choose(0.01, 'fd')
+                       parameter_overrides=[
+                           rclpy.parameter.Parameter('accuracy_target', value=0.01),
+                           rclpy.parameter.Parameter('scene', value='scenes/fast_spin.yaml'),
+                           rclpy.parameter.Parameter('max_velocity', value=20.0),
+                           rclpy.parameter.Parameter('real_time_factor', value=0.0),
+                           rclpy.parameter.Parameter('stop_time', value=0.01)])
+        choice = accuracy.choose(0.01, load_scene('scenes/fast_spin.yaml'), 20.0)
         plant = node.engine.plant
-        assert (plant.grid_points, plant.time_step) == (choice.grid_points, choice.time_step)
+        assert (plant.method, plant.grid_points, plant.time_step) == \
+            (choice.method, choice.grid_points, choice.time_step)
         node.destroy_node()
     finally:
         rclpy.shutdown(context=context)
+        release_domain(domain)

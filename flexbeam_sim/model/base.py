@@ -132,6 +132,9 @@ class ArmModel(Protocol):
         modes' (int Phi^2 = 1); meaningful once the hub is at rest.
         """
 
+    def step_frequencies(self, count: int, spin: float = 0.0) -> np.ndarray:
+        """Give `step_frequency` of the first `count` modes at once (fewer if the grid has fewer)."""
+
     def step_frequency(self, mode: int, spin: float = 0.0) -> float:
         """
         Give the frequency at which the model, stepped at its time step, rings `mode`.

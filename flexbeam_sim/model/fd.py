@@ -269,8 +269,13 @@ class FDModel:
                     quadrature=TORQUE_RULES[torque_rule])
         rest = model._factor(0.0)
         if effects.centrifugal_stiffening:
-            w, shapes = model.modes(1)
-            rest = replace(rest, net_stiffness=float(w[0]) ** 2, lowest_shape=shapes[:, 0])
+            # the first mode at rest by inverse iteration from a uniform shape:
+            # the next eigenvalue is forty times larger, so a few steps converge
+            start = replace(rest, lowest_shape=np.ones(model.mass.n))
+            for _ in range(4):
+                start = model._refactor(0.0, start, floor=0.0)
+            rest = replace(rest, net_stiffness=start.net_stiffness,
+                           lowest_shape=start.lowest_shape)
         return replace(model, rest_factors=rest)
 
     # -- compile-time pieces ----------------------------------------------------------
@@ -310,7 +315,8 @@ class FDModel:
             state.spin2_behind = spin2
         return ops
 
-    def _refactor(self, spin2: float, old: _StepOperators) -> _StepOperators:
+    def _refactor(self, spin2: float, old: _StepOperators, floor: float | None = None
+                  ) -> _StepOperators:
         """Factor at spin2, with the lowest mode's net stiffness there.
 
         One step of inverse iteration on K + spin2 S from the shape of the
@@ -329,7 +335,9 @@ class FDModel:
             net = float(shape @ self.stiffness.matvec(shape)) \
                 + spin2 * float(shape @ self.spin.matvec(shape))
         # a floor at a small part of the rest value: the threshold never vanishes
-        net = max(net, SPIN_REFACTOR_TOLERANCE * self.rest_factors.net_stiffness)
+        if floor is None:
+            floor = SPIN_REFACTOR_TOLERANCE * self.rest_factors.net_stiffness
+        net = max(net, floor)
         return replace(ops, net_stiffness=net, lowest_shape=shape)
 
     # -- state ---------------------------------------------------------------
@@ -566,10 +574,9 @@ class FDModel:
     def modes(self, count: int, spin: float = 0.0):
         """Natural frequencies and mass-normalised shapes of the discrete beam,
         hub held at the constant rate `spin`: K + spin^2 S."""
-        from scipy.linalg import eigh
         count = min(count, self.mass.n)
-        stiffness = self.stiffness.to_dense() + spin ** 2 * self.spin.to_dense()
-        w2, shapes = eigh(stiffness, self.mass.to_dense(), subset_by_index=(0, count - 1))
+        stiffness = self.stiffness + self.spin.scaled(spin ** 2) if spin else self.stiffness
+        w2, shapes = lowest_modes(stiffness, self.mass, count)
         return np.sqrt(np.maximum(w2, 0.0)), shapes     # 0 for a mode the spin has made unstable
 
     def mode_amplitudes(self, state: FDState, count: int) -> np.ndarray:
@@ -590,13 +597,45 @@ class FDModel:
         the held rate); without, the spin's softening is taken at the
         present level, explicitly.
         """
-        frequencies = self.natural_frequencies(mode, spin)
+        frequencies = self.step_frequencies(mode, spin)
         if mode > len(frequencies):
             raise ValueError(f'mode {mode} does not exist on a grid of {self.grid.cells} cells')
-        w2 = float(frequencies[mode - 1]) ** 2
+        return float(frequencies[mode - 1])
+
+    def step_frequencies(self, count: int, spin: float = 0.0) -> np.ndarray:
         explicit = 0.0 if self.effects.centrifugal_stiffening else spin
-        return scheme_frequency(math.sqrt(max(w2 + explicit ** 2, 0.0)), self.time_step,
-                                self.beta, explicit)
+        return np.array([scheme_frequency(math.sqrt(max(float(w) ** 2 + explicit ** 2, 0.0)),
+                                          self.time_step, self.beta, explicit)
+                         for w in self.natural_frequencies(count, spin)])
+
+
+def lowest_modes(stiffness: Banded, mass: Banded, count: int):
+    """
+    Give the lowest `count` eigenpairs of stiffness x = w2 mass x, shapes mass-normalised.
+
+    A few modes of a large grid by sparse shift-invert about 0 (O(N) per
+    iteration); all of them, small grids, or an indefinite stiffness (a
+    spin that has made a mode unstable) by the dense solver.
+    """
+    from scipy.linalg import eigh
+    n = mass.n
+    if n > 60 and count <= n // 4:
+        from scipy.sparse import diags
+        from scipy.sparse.linalg import eigsh
+
+        def sparse(matrix):
+            offsets = sorted(matrix.diagonals)
+            return diags([matrix.diagonals[k] for k in offsets], offsets, shape=(n, n)).tocsc()
+        try:
+            w2, shapes = eigsh(sparse(stiffness), k=count, M=sparse(mass), sigma=0.0, which='LM')
+        except (RuntimeError, ValueError):
+            w2 = None
+        if w2 is not None and np.all(w2 > 0.0):
+            order = np.argsort(w2)
+            shapes = shapes[:, order]
+            norms = np.sqrt(np.einsum('ij,ij->j', shapes, sparse(mass) @ shapes))
+            return w2[order], shapes / norms
+    return eigh(stiffness.to_dense(), mass.to_dense(), subset_by_index=(0, count - 1))
 
 
 def _assemble(beam: NondimensionalBeam, grid: Grid, effects: Effects) -> dict:

@@ -429,6 +429,11 @@ class HermiteModel:
     def natural_frequencies(self, count: int, spin: float = 0.0) -> np.ndarray:
         return self.modes(count, spin)[0]
 
+    def step_frequencies(self, count: int, spin: float = 0.0) -> np.ndarray:
+        """Give the first modes' frequencies at the held rate as the Gauss scheme rings them."""
+        return np.array([w * (1.0 + phase_error_per_period(w, self.time_step)) if w > 0 else 0.0
+                         for w in (float(v) for v in self.natural_frequencies(count, spin))])
+
     def step_frequency(self, mode: int, spin: float = 0.0) -> float:
         """Give the mode's frequency at the held rate as the Gauss scheme rings it."""
         frequencies = self.natural_frequencies(mode, spin)

@@ -101,5 +101,8 @@ class RigidModel:
     def mode_amplitudes(self, state, count: int) -> np.ndarray:
         return np.zeros(0)
 
+    def step_frequencies(self, count: int, spin: float = 0.0) -> np.ndarray:
+        return np.zeros(0)
+
     def step_frequency(self, mode: int, spin: float = 0.0) -> float:
         raise ValueError('a rigid arm has no vibration modes')

@@ -55,7 +55,6 @@ from flexbeam_sim.model.scene import DEFAULT_SCENE
 from flexbeam_sim.nodes import arguments
 from flexbeam_sim.nodes import messages
 from flexbeam_sim.nodes.parameters import describe as _describe
-from flexbeam_sim.planning import accuracy
 from flexbeam_sim.sim import settings as sim_settings
 from flexbeam_sim.sim.engine import CommandRefused
 from flexbeam_sim.sim.engine import Engine
@@ -102,9 +101,10 @@ PARAMETERS = {
         'Scene YAML (beam and hub, SI units): a path, or a file name in the package config/.')),
     'grid_points': (20, _describe('Grid cells N along the beam.', integer=(5, 2000))),
     'accuracy_target': (0.0, _describe(
-        'RMS tip-deflection error / peak to meet (e.g. 0.01); picks the cheapest grid_points and '
-        'time_step the measured cost model (config/accuracy_cost.csv) expects to meet it, '
-        'overriding both. 0 = off.', floating=(0.0, 0.5))),
+        'Largest relative error of the vibration frequencies to meet in the scene, up to '
+        'max_velocity (e.g. 0.01); picks the cheapest method, grid_points and time_step that '
+        'meet it there (by config/step_cost.csv), overriding all three. 0 = off.',
+        floating=(0.0, 0.5))),
     'time_step': (1e-3, _describe('Model time step, s.', floating=(1e-6, 0.1))),
     'method': ('fd', _describe('Finite-difference scheme.',
                                constraints='one of: ' + ', '.join(METHODS))),
@@ -225,7 +225,7 @@ class SimNode(Node):
     def _log_start(self):
         s, plant = self._settings, self._engine.plant
         if s['accuracy_target'] > 0.0:
-            self.get_logger().info(accuracy.choose(s['accuracy_target'], s['method']).describe(
+            self.get_logger().info(sim_settings.accuracy_choice(s, plant.scene).describe(
                 s['accuracy_target']))
         self.get_logger().info(
             f"simulating {s['scene']} with N = {plant.grid_points}, "

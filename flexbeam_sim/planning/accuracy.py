@@ -1,77 +1,248 @@
-"""Pick the grid and step from an accuracy target, by the measured cost model.
+"""
+Pick the method, grid and step from an accuracy target, for the scene at hand.
 
-The accuracy-against-cost study (`python -m flexbeam_sim.tools.study`) measures,
-for each method and (N, Δt), the RMS tip-deflection error against the exact
-solution on the thesis pulse and on a smoothed one, and the wall time per
-simulated second; it writes that table to config/accuracy_cost.csv.  Given
-a target ("tip deflection within 1 %"), `choose` returns the cheapest
-measured configuration whose error on both maneuvers is within it.  The
-costs are this machine's, at the time of the study.
+The target is the largest relative error of the arm's vibration
+frequencies the simulator may make: of the modes that carry the tip's
+motion, at every hub rate the scene may spin at, as the method steps them
+(its grid's error and its time scheme's together).  Most of the error a
+simulation of the beam shows is the phase of its first modes, and that
+phase drifts at exactly this relative rate.
+
+For the scene it is given, `choose`:
+
+1. takes the scene's spin range: 0 to the largest accepted hub rate (with
+   no centrifugal stiffening, at most CRITICAL_FRACTION of the first
+   natural frequency, beyond which the linear beam has no bounded motion);
+2. computes a converged reference of the scene's own frequencies there
+   (the default FD method on two fine grids, Richardson-extrapolated at
+   its second order), and how much each mode moves the tip when the hub's
+   rate jumps (the node holds rate commands, so every command is a jump);
+3. asks each candidate model (every method in methods.METHODS that models
+   the scene, on a ladder of grids and steps) for its own frequencies
+   (base.ArmModel.step_frequency), and weighs each mode's error by its
+   share of the tip's motion;
+4. keeps the cheapest that meets the target, by the measured wall time of
+   a step of each method and grid (config/step_cost.csv, written by
+   `python -m flexbeam_sim.benchmarks.step_cost`; a table, not a timing
+   taken now, so that the pick is the same in every run and a
+   resimulation rebuilds the same model); `Choice.describe` says what it
+   picked and what it expects.
+
+Method-agnostic: a new method in methods.METHODS is a candidate as soon as
+it is registered.
 """
 from __future__ import annotations
 
 import csv
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 
+from flexbeam_sim.model import methods
+from flexbeam_sim.model.scene import Scene
 from flexbeam_sim.paths import config_dir
+import numpy as np
 
-COST_MODEL_NAME = 'accuracy_cost.csv'
+GRIDS = (8, 10, 14, 20, 28, 40, 56, 80, 112, 160, 224)
+TIME_STEPS = (4e-3, 2e-3, 1e-3, 5e-4, 2.5e-4)      # s
+MODES = 4                 # the modes that carry the tip's motion
+SPIN_SAMPLES = 3          # rates from 0 to the top of the spin range
+CRITICAL_FRACTION = 0.5   # of the first frequency, the top of an unstiffened scene's range
+REFERENCE_GRIDS = (160, 320)
+REFERENCE_METHOD = 'fd'
+COST_TABLE = 'step_cost.csv'
 
 
 class AccuracyError(ValueError):
-    """No measured configuration meets the target; the message says what can."""
+    """No candidate meets the target; the message says what can be had."""
 
 
 @dataclass(frozen=True)
 class Choice:
+    """What the target picked for a scene, and what it expects of it."""
+
     method: str
     grid_points: int
     time_step: float               # s
-    expected_error: float          # RMS tip error / peak, the worse of the two maneuvers
+    expected_error: float          # largest weighted relative frequency error
+    worst_mode: int                # where it is largest
+    worst_rate: float              # rad/s
     wall_per_simulated_second: float
+    scene: str = ''
+    top_rate: float = 0.0          # rad/s, the top of the spin range judged
 
     @property
     def real_time_factor(self) -> float:
         return 1.0 / self.wall_per_simulated_second
 
     def describe(self, target: float) -> str:
-        return (f'accuracy target {target:.3g} (RMS tip deflection / peak): picked N = {self.grid_points}, '
-                f'dt = {self.time_step * 1e3:.4g} ms ({self.method}); expected error {self.expected_error:.2%}, '
-                f'expected cost {self.wall_per_simulated_second * 1e3:.3g} ms of wall time per simulated '
-                f'second ({self.real_time_factor:.0f}x real time, as measured by the study)')
+        """Say what was picked and what it is expected to give."""
+        return (f'accuracy target {target:.3g} (relative frequency error of the modes that '
+                f'carry the tip, hub rate 0 to {self.top_rate:.4g} rad/s) on scene {self.scene}: '
+                f'picked method {self.method}, N = {self.grid_points}, '
+                f'dt = {self.time_step * 1e3:.4g} ms; expected error {self.expected_error:.2%} '
+                f'(largest at mode {self.worst_mode}, {self.worst_rate:.4g} rad/s), '
+                f'expected cost {self.wall_per_simulated_second * 1e3:.3g} ms of wall time per '
+                f'simulated second ({self.real_time_factor:.0f}x real time, by {COST_TABLE})')
 
 
-def load_cost_model(path: Path | None = None) -> list[dict]:
-    path = Path(path) if path else config_dir() / COST_MODEL_NAME
-    try:
-        with open(path, newline='') as f:
-            return list(csv.DictReader(f))
-    except OSError as err:
-        raise AccuracyError(f'cost model {path} cannot be read ({err.strerror}); '
-                            'run python -m flexbeam_sim.tools.study to measure it') from None
+def spin_range(scene: Scene, max_rate: float) -> np.ndarray:
+    """Give the hub rates (nondimensional) at which the scene's frequencies are judged."""
+    top = max_rate * scene.beam.time_scale
+    if not scene.centrifugal_stiffening:
+        first = _reference(scene, 0.0)[0][0]
+        top = min(top, CRITICAL_FRACTION * first)
+    return np.linspace(0.0, top, SPIN_SAMPLES)
 
 
-def choose(target: float, method: str = 'fd', rows: list[dict] | None = None) -> Choice:
+@lru_cache(maxsize=64)
+def choose(target: float, scene: Scene, max_rate: float,
+           candidates: tuple | None = None) -> Choice:
+    """
+    Give the cheapest (method, grid, step) whose expected error meets `target` in `scene`.
+
+    max_rate (rad/s) is the largest hub rate the scene may spin at (the
+    node's max_velocity); candidates are method names (all by default).
+    """
     if not 0.0 < target < 1.0:
         raise AccuracyError(f'accuracy target must be a fraction in (0, 1), got {target!r}')
-    rows = load_cost_model() if rows is None else rows
-    # one configuration per (N, steps per te), judged by its worse maneuver
-    configs: dict[tuple, list[dict]] = {}
-    for row in rows:
-        if row['method'] == method and row['grid_points']:
-            configs.setdefault((int(row['grid_points']), int(row['steps_per_te'])), []).append(row)
-    candidates = [Choice(method, n, float(group[0]['dt_ms']) * 1e-3,
-                         max(float(r['tip_rms_rel']) for r in group),
-                         max(float(r['wall_s_per_simulated_s']) for r in group))
-                  for (n, _), group in configs.items()]
-    if not candidates:
-        raise AccuracyError(f'the cost model has no measurements for method {method!r}')
-    meeting = [c for c in candidates if c.expected_error <= target]
+    names = tuple(candidates or methods.METHODS)
+    costs = step_costs()
+    unknown = [m for m in names if m not in methods.METHODS]
+    if unknown:
+        raise AccuracyError(f'unknown method {unknown[0]!r}; choose from {tuple(methods.METHODS)}')
+    if not scene.flexure:
+        # a rigid arm has no frequencies to get wrong: the coarsest is exact
+        return Choice(names[0], GRIDS[0], TIME_STEPS[0], 0.0, 0, 0.0,
+                      _wall(costs, names[0], GRIDS[0], TIME_STEPS[0]), scene.name)
+    rates = spin_range(scene, max_rate)
+    meeting, best = [], None
+    for name in names:
+        # a finer grid or a shorter step only costs more: for each shorter
+        # step, only the grids below the last one found are worth trying
+        below = len(GRIDS)
+        for dt in TIME_STEPS:
+            found = _smallest_grid(scene, name, dt, rates, target, below)
+            if found is None:
+                break
+            index, estimate = found
+            if best is None or estimate[0] < best[0]:
+                best = (estimate[0], name, GRIDS[index], dt)
+            if estimate[0] > target:
+                break
+            meeting.append((name, GRIDS[index], dt, estimate))
+            below = index
     if not meeting:
-        best = min(candidates, key=lambda c: c.expected_error)
+        if best is None:
+            raise AccuracyError(f'none of the methods {names} models scene {scene.name}')
         raise AccuracyError(
-            f'no measured configuration of method {method!r} reaches {target:.3g}; the most accurate '
-            f'measured is N = {best.grid_points}, dt = {best.time_step * 1e3:.4g} ms with '
-            f'{best.expected_error:.2%}')
-    return min(meeting, key=lambda c: (c.wall_per_simulated_second, c.expected_error))
+            f'no candidate reaches {target:.3g} on scene {scene.name}; the most accurate is '
+            f'method {best[1]}, N = {best[2]}, dt = {best[3] * 1e3:.4g} ms with {best[0]:.2%}')
+    top = float(rates[-1]) / scene.beam.time_scale
+    choices = [Choice(name, n, dt, err, mode, float(rates[k]) / scene.beam.time_scale,
+                      _wall(costs, name, n, dt), scene.name, top)
+               for name, n, dt, (err, mode, k) in meeting]
+    return min(choices, key=lambda c: (c.wall_per_simulated_second, c.expected_error))
+
+
+def _smallest_grid(scene, method, dt, rates, target, below):
+    """
+    Give (index, estimate) of the coarsest grid under GRIDS[below] that meets the target.
+
+    Coarse grids first, so the costly eigenproblems are solved only near
+    the answer.  If none meets it, the most accurate tried; None if the
+    method does not model the scene.
+    """
+    best = None
+    for index in range(below):
+        estimate = expected_error(scene, method, GRIDS[index], dt, rates)
+        if estimate is None:
+            return best
+        if estimate[0] <= target:
+            return index, estimate
+        if best is not None and estimate[0] > 0.9 * best[1][0]:
+            return best           # the time step's error is the floor
+        best = (index, estimate)
+    return best
+
+
+def expected_error(scene: Scene, method: str, grid_points: int, time_step: float,
+                   rates) -> tuple | None:
+    """Give (error, mode, rate index) of the largest weighted frequency error (None: unmodelled)."""
+    model = _model(scene, method, grid_points, time_step)
+    if model is None:
+        return None
+    worst = (0.0, 1, 0)
+    for k, rate in enumerate(rates):
+        reference, weight = _reference(scene, float(rate))
+        own = np.zeros(MODES)
+        frequencies = model.step_frequencies(MODES, float(rate))
+        own[: len(frequencies)] = frequencies     # a grid too coarse to have a mode: 0
+        for mode in range(1, MODES + 1):
+            error = weight[mode - 1] * abs(own[mode - 1] / reference[mode - 1] - 1.0)
+            if error > worst[0]:
+                worst = (error, mode, k)
+    return worst
+
+
+@lru_cache(maxsize=512)
+def _model(scene: Scene, method: str, grid_points: int, time_step: float):
+    try:
+        return methods.compile_scene(scene, grid_points, time_step / scene.beam.time_scale, method)
+    except ValueError:            # e.g. the thesis's scheme and any effect
+        return None
+
+
+@lru_cache(maxsize=64)
+def _reference(scene: Scene, rate: float) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Give the converged frequencies of the first modes at `rate`, and their weights.
+
+    The weight of a mode is its share of the tip's motion after a jump in
+    hub rate, relative to the first mode's (at most 1).
+    """
+    coarse, fine = (_compiled_reference(scene, n) for n in REFERENCE_GRIDS)
+    w_coarse = coarse.natural_frequencies(MODES, rate)
+    w_fine, shapes = fine.modes(MODES, rate)
+    ratio = REFERENCE_GRIDS[1] / REFERENCE_GRIDS[0]
+    reference = w_fine + (w_fine - w_coarse) / (ratio ** 2 - 1.0)
+    share = np.abs(fine.coupling @ shapes) * np.abs(fine.grid.tip @ shapes[: fine.n_bending])
+    share = share / np.maximum(w_fine, 1e-300)
+    return reference, np.minimum(share / share[0], 1.0)
+
+
+@lru_cache(maxsize=16)
+def _compiled_reference(scene: Scene, grid_points: int):
+    return methods.compile_scene(scene, grid_points, 1.0, REFERENCE_METHOD)
+
+
+def step_costs(path: Path | None = None) -> dict:
+    """
+    Give each method's wall seconds of a step as (a, b): a + b N for N cells.
+
+    A straight line fitted to the measured table, so that the noise of a
+    shared machine does not reorder neighbouring grids.
+    """
+    path = Path(path) if path else config_dir() / COST_TABLE
+    try:
+        with open(path, newline='') as f:
+            rows = list(csv.DictReader(f))
+    except OSError as err:
+        raise AccuracyError(f'step cost table {path} cannot be read ({err.strerror}); run '
+                            'python -m flexbeam_sim.benchmarks.step_cost to measure it') from None
+    lines = {}
+    for method in {row['method'] for row in rows}:
+        n = [int(r['grid_points']) for r in rows if r['method'] == method]
+        cost = [float(r['us_per_step']) * 1e-6 for r in rows if r['method'] == method]
+        b, a = np.polyfit(n, cost, 1) if len(n) > 1 else (0.0, cost[0])
+        lines[method] = (float(a), float(b))
+    return lines
+
+
+def _wall(costs: dict, method: str, grid_points: int, time_step: float) -> float:
+    """Give the wall seconds per simulated second of the candidate, by the cost table."""
+    if method not in costs:
+        raise AccuracyError(f'the step cost table has no figures for method {method!r}; '
+                            'rerun python -m flexbeam_sim.benchmarks.step_cost')
+    a, b = costs[method]
+    return max(a + b * grid_points, 0.0) / time_step

@@ -26,26 +26,31 @@ def check(settings: dict) -> str | None:
 
 
 def model_changed(old: dict, new: dict) -> bool:
-    return any(old[k] != new[k] for k in MODEL_SETTINGS)
+    # the accuracy target judges the scene up to the largest accepted rate
+    spin_range = ('max_velocity',) if new['accuracy_target'] > 0.0 else ()
+    return any(old[k] != new[k] for k in MODEL_SETTINGS + spin_range)
 
 
-def grid_and_step(settings: dict) -> tuple[int, float]:
-    """grid_points and time_step, or those the accuracy target picks when it is set."""
+def accuracy_choice(settings: dict, scene) -> accuracy.Choice | None:
+    """Give the method, grid and step the accuracy target picks for the scene (None if off)."""
     if settings['accuracy_target'] > 0.0:
-        choice = accuracy.choose(settings['accuracy_target'], settings['method'])
-        return choice.grid_points, choice.time_step
-    return settings['grid_points'], settings['time_step']
+        return accuracy.choose(settings['accuracy_target'], scene, settings['max_velocity'])
+    return None
 
 
 def build_plant(settings: dict, scene_path: str = '') -> Plant:
     """
     Build the plant the settings describe; `scene_path` (if given) stands for `scene`.
 
-    Raises ValueError (scene.ParameterError included) naming what is wrong.
+    With an accuracy target, its pick replaces grid_points, time_step and
+    method.  Raises ValueError (scene.ParameterError included) naming what
+    is wrong.
     """
-    grid_points, time_step = grid_and_step(settings)
     scene = load_scene(scene_path or settings['scene'])
-    return Plant(scene, grid_points, time_step, settings['method'])
+    choice = accuracy_choice(settings, scene)
+    if choice is not None:
+        return Plant(scene, choice.grid_points, choice.time_step, choice.method)
+    return Plant(scene, settings['grid_points'], settings['time_step'], settings['method'])
 
 
 def limits(settings: dict) -> Limits:
