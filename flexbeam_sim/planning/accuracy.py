@@ -168,7 +168,7 @@ def _smallest_grid(scene, method, dt, rates, target, below):
 
 def expected_error(scene: Scene, method: str, grid_points: int, time_step: float,
                    rates) -> tuple | None:
-    """Give (error, mode, rate index) of the largest weighted frequency error (None: unmodelled)."""
+    """Give (error, mode, rate index) of the largest weighted frequency error, or None."""
     model = _model(scene, method, grid_points, time_step)
     if model is None:
         return None
