@@ -77,7 +77,7 @@ class HoldResult:
     crossing_frequency: float  # what counting zero crossings of the tip reads, units of mu
     model_frequency: float    # the model's own at the held spin, units of mu
     held_spin2: float         # thetadot^2 of the hold (model units)
-    factored_spin2: float     # thetadot^2 the step matrix was last factored at
+    factored_spin2: float     # thetadot^2 the FD step matrix was last factored at (else nan)
     wall: float               # s
 
 
@@ -108,7 +108,10 @@ def spin_up_and_hold(mu: float, grid_points: int, time_step: float, spin_up: flo
     window = tips[up:]
     measured = peak_frequency(window, time_step, 0.5 * own / unit, 1.5 * own / unit) * unit
     crossing = zero_crossing_frequency(window, time_step) * unit
-    return HoldResult(offset, measured, crossing, own, held ** 2, plant.state.factors.spin2, wall)
+    # the spin the FD model's step matrix was last factored at (other methods keep none)
+    factors = getattr(plant.state, 'factors', None)
+    factored = factors.spin2 if factors is not None else float('nan')
+    return HoldResult(offset, measured, crossing, own, held ** 2, factored, wall)
 
 
 def reference_frequency(mu: float) -> float:
