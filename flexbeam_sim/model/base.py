@@ -133,7 +133,7 @@ class ArmModel(Protocol):
         """
 
     def step_frequencies(self, count: int, spin: float = 0.0) -> np.ndarray:
-        """Give `step_frequency` of the first `count` modes at once (fewer if the grid has fewer)."""
+        """Give `step_frequency` of the first `count` modes at once (fewer on a coarse grid)."""
 
     def step_frequency(self, mode: int, spin: float = 0.0) -> float:
         """
