@@ -41,7 +41,7 @@ def test_local_pool_and_dask_cluster_give_the_same_numbers():
         finally:
             dask.close()
     assert len(local) == len(remote) == len(tasks)
-    for (amplitude, frequency, _), (amplitude_d, frequency_d, _) in zip(local, remote):
+    for (amplitude, frequency, *_), (amplitude_d, frequency_d, *_) in zip(local, remote):
         assert amplitude == amplitude_d and frequency == frequency_d
     # and the numbers are the physics: the rectangular pulse rings far more off-tune
     rectangular = [r[0] for t, r in zip(tasks, local) if t.shape == 'rectangular']

@@ -141,8 +141,8 @@ def draws(count: int, seed: int = SEED) -> list:
 
 
 def run_task(task: Task) -> tuple:
-    """(residual tip amplitude of the first mode m, its frequency Hz, wall s) of one run."""
-    start = time.perf_counter()
+    """Return (first-mode residual tip amplitude m, its frequency Hz, wall s, CPU s) of one run."""
+    start, cpu = time.perf_counter(), time.process_time()
     nominal = task.beam
     beam = dataclasses.replace(nominal,
                                youngs_modulus=nominal.youngs_modulus * task.draw.stiffness,
@@ -159,7 +159,8 @@ def run_task(task: Task) -> tuple:
     frequency, shapes = methods.fd_modes(solution.model, 1)
     tip = abs(float(solution.model.grid.tip @ shapes[:solution.model.n_bending, 0]))
     amplitude = float(solution.residual[0]) * tip * beam.length
-    return amplitude, float(frequency[0]) / ts / (2 * math.pi), time.perf_counter() - start
+    return (amplitude, float(frequency[0]) / ts / (2 * math.pi), time.perf_counter() - start,
+            time.process_time() - cpu)
 
 
 def monte_carlo(samples: int, executor, log) -> tuple:
@@ -185,11 +186,11 @@ def monte_carlo(samples: int, executor, log) -> tuple:
     results = executor.map(run_task, tasks, progress)
     wall = time.perf_counter() - started
     rows = []
-    for task, (amplitude, f1, run_wall) in zip(tasks, results):
+    for task, (amplitude, f1, run_wall, run_cpu) in zip(tasks, results):
         unshaped = sensitivity.unshaped_residual_per_rate(exact) * plans[task.shape].rate
         d = task.draw
         rows.append((task.shape, d.index, d.stiffness, d.hub_inertia, d.payload_mass,
-                     amplitude, f1, amplitude / unshaped, run_wall))
+                     amplitude, f1, amplitude / unshaped, run_wall, run_cpu))
     return rows, wall, {s: p.duration for s, p in plans.items()}
 
 
@@ -240,7 +241,7 @@ def profile_one_run() -> int:
     run_task(task)        # warm: imports and caches
     profiler = cProfile.Profile()
     profiler.enable()
-    _, _, wall = run_task(task)
+    _, _, wall, _ = run_task(task)
     profiler.disable()
     print(f'one FD run: {wall:.3f} s wall ({len(task.times)} rate steps, '
           f'{task.times[-1]:.3f} s of maneuver, N = {GRID_POINTS}, dt = {TIME_STEP * 1e3:g} ms)')
@@ -271,10 +272,11 @@ def run(out_dir: Path, samples: int, executor, log) -> dict:
     rows, wall, durations = monte_carlo(samples, executor, log)
     write_csv(out_dir / 'monte_carlo.csv',
               ('shape', 'draw', 'stiffness_factor', 'hub_inertia_factor', 'payload_kg',
-               'residual_tip_m', 'f1_hz', 'residual_fraction', 'run_wall_s'), rows)
+               'residual_tip_m', 'f1_hz', 'residual_fraction', 'run_wall_s', 'run_cpu_s'), rows)
     plot_monte_carlo(rows, out_dir / 'monte_carlo.png')
     print(f'Monte Carlo, {len(rows)} FD runs in {wall:.1f} s wall on {executor.describe()} '
-          f'(mean {np.mean([r[8] for r in rows]):.3f} s per run inside a worker)')
+          f'(per run inside a worker: mean {np.mean([r[8] for r in rows]):.3f} s wall, '
+          f'{np.mean([r[9] for r in rows]):.3f} s CPU)')
     for line in summary(rows, durations):
         print('  ' + line)
     for name in ('curves.csv', 'curves.png', 'monte_carlo.csv', 'monte_carlo.png'):
