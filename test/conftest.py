@@ -1,6 +1,7 @@
-"""Test-wide environment, set before any test imports rclpy or matplotlib."""
+"""Test-wide environment (set before any test imports rclpy or matplotlib) and the ROS fixtures."""
 import os
 
+import pytest
 from ros_domains import take_domain
 
 # A domain of its own per pytest process (and one per test that asks with
@@ -12,3 +13,25 @@ os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ['RMW_IMPLEMENTATION'] = 'rmw_fastrtps_cpp'
 # No display on CI.
 os.environ['MPLBACKEND'] = 'Agg'
+
+
+@pytest.fixture
+def make_sim():
+    """Make ros_harness.SimHarness(**params) on call; all closed at the end of the test."""
+    from ros_harness import SimHarness    # imports rclpy: after the environment above
+    sims = []
+
+    def make(**params):
+        sims.append(SimHarness(**params))
+        return sims[-1]
+    yield make
+    for sim in sims:
+        sim.close()
+
+
+@pytest.fixture
+def ros():
+    """Yield (context, domain): an rclpy context on a domain of its own."""
+    from ros_harness import ros_context
+    with ros_context() as context_and_domain:
+        yield context_and_domain

@@ -52,7 +52,7 @@ def test_step_far_above_the_highest_grid_mode_period_conserves_energy(method):
     assert np.abs(energies / energies[0] - 1).max() < 1e-5
 
 
-@pytest.mark.parametrize('n', [400, 800])
+@pytest.mark.parametrize('n', [400, pytest.param(800, marks=pytest.mark.slow)])
 def test_fine_grids_stay_accurate_despite_conditioning(n):
     model = methods.compile_model(BEAM, n, 10.0, 'fd')
     frequency = methods.fd_modes(model, 1)[0][0]
@@ -115,6 +115,7 @@ def test_simulator_reports_the_unstable_spin_instead_of_hiding_it():
     assert np.all(np.isfinite(plant.state.v))
 
 
+@pytest.mark.slow
 def test_a_million_steps_of_free_vibration_keep_the_energy():
     model = methods.compile_model(BEAM, 6, 2 * math.pi / W1 / 50, 'fd')
     state = _excited_state(model, seed=3)

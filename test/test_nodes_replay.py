@@ -11,23 +11,22 @@ from pathlib import Path
 import signal
 import subprocess
 import sys
-import threading
 import time
 
+from diagnostic_msgs.msg import DiagnosticStatus
 from flexbeam_sim.bag.reader import BagError
 from flexbeam_sim.bag.reader import open_bag
 from flexbeam_sim.nodes import replay_node
 import pytest
-import rclpy
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from ros_domains import take_domain
+from ros_harness import SimHarness
+from ros_harness import Spinner
+from ros_harness import stamp_s
+from ros_harness import trajectory
+from ros_harness import wait_for
 from rosbags.highlevel import AnyReader
+from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
-from std_srvs.srv import Trigger
-from test_nodes_sim import Sim  # the sim-node harness
-from test_nodes_sim import trajectory
-from test_nodes_sim import wait_for
 
 REPO = Path(__file__).resolve().parents[1]
 OUTPUT_TYPES = {
@@ -53,19 +52,19 @@ def recorded(tmp_path_factory):
     """A recorded run: velocity command, a refused one, a limit change, a
     trajectory, a reset, and a velocity command after it."""
     path = tmp_path_factory.mktemp('rec') / 'run.mcap'
-    sim = Sim(record=str(path), publish_rate=200.0)
+    sim = SimHarness(record=str(path), publish_rate=200.0)
     try:
         sim.cmd_velocity.publish(Float64(data=0.1))
         sim.cmd_velocity.publish(Float64(data=math.nan))          # refused
         sim.wait_commands(accepted=1, refused=1)
         sim.run_until(0.2)
-        (result,) = sim.set(max_velocity=5.0)
+        (result,) = sim.set_params(max_velocity=5.0)
         assert result.successful
         sim.trajectory.publish(trajectory([0.1, 0.3], velocities=[0.05, 0.0]))
         sim.wait_commands(accepted=2, refused=1)
         sim.run_until(0.6)
         wait_for(lambda: len(sim.tips) >= 121, what='tip messages before the reset')
-        assert sim.call(sim.reset_client, Trigger.Request()).success
+        assert sim.reset().success
         sim.cmd_velocity.publish(Float64(data=-0.2))
         sim.wait_commands(accepted=4, refused=1)
         sim.run_until(0.8)
@@ -124,20 +123,47 @@ def test_resimulation_reproduces_the_recorded_outputs(recorded, capsys):
     assert 'tip deflection' in capsys.readouterr().out
 
 
-def test_replay_over_dds_is_received(recorded):
+def test_resimulation_follows_a_fault_and_its_reset(tmp_path, capsys):
+    """A run that leaves its validity, is reset and goes on resimulates exactly, all of it."""
+    path = tmp_path / 'fault.mcap'
+    sim = SimHarness(record=str(path), publish_rate=200.0, stop_time=0.0)
+    try:
+        sim.cmd_velocity.publish(Float64(data=5.0))     # bends the beam beyond 10 % of L
+        wait_for(lambda: sim.status('model').level == DiagnosticStatus.ERROR, what='model fault')
+        sim.cmd_velocity.publish(Float64(data=0.1))     # refused while stopped
+        sim.wait_commands(accepted=1, refused=1)
+        stopped = float(sim.value('clock', 'simulation time (s)'))
+        end = math.ceil((stopped + 0.3) * 200.0) / 200.0
+        (result,) = sim.set_params(stop_time=end)
+        assert result.successful
+        assert sim.reset().success
+        sim.cmd_velocity.publish(Float64(data=-0.2))
+        sim.wait_commands(accepted=3, refused=1)
+        wait_for(lambda: sim.joint_states and stamp_s(sim.joint_states[-1]) >= end - 1e-9,
+                 what='joint_states at the end')
+        after_reset = [m for m in sim.joint_states if stamp_s(m) >= stopped - 1e-9]
+        assert len(after_reset) >= 55 and any(m.velocity[0] != 0.0 for m in after_reset)
+    finally:
+        sim.close()
+    result = replay_node.resimulate(open_bag(path))
+    assert not result.problems, result.report()
+    assert (result.faults, result.resets, result.commands) == (1, 1, 3)
+    assert result.largest == 0.0, result.report()
+    recorded_outputs = sum(open_bag(path).contents.topics[f'{sim.ns}/{t}'].message_count
+                           for t in ('tip/deflection', 'hub/torque', 'joint_states'))
+    assert result.outputs == recorded_outputs
+    assert replay_node.main(['replay', str(path), '--resimulate', '--tolerance', '0']) == 0
+    assert '1 validity faults' in capsys.readouterr().out
+
+
+def test_replay_over_dds_is_received(recorded, ros):
     path, ns, live_tips = recorded
-    domain = take_domain()
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=domain)
+    context, domain = ros
     probe = Node('replay_probe', context=context)
     got, clocks = [], []
     probe.create_subscription(Float64, f'{ns}/tip/deflection', lambda m: got.append(m.data), 1000)
-    from rosgraph_msgs.msg import Clock
     probe.create_subscription(Clock, '/clock', clocks.append, 1000)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(probe)
-    thread = threading.Thread(target=executor.spin, daemon=True)
-    thread.start()
+    spinner = Spinner(context, probe)
     try:
         e = env()
         e['ROS_DOMAIN_ID'] = str(domain)
@@ -146,16 +172,15 @@ def test_replay_over_dds_is_received(recorded):
              '--topics', 'tip/deflection', '--clock', '--wait-subscribers', '15', '--delay', '0.3'],
             capture_output=True, text=True, timeout=30, env=e, cwd=REPO)
         assert result.returncode == 0, result.stderr
-        wait_for(lambda: len(got) >= len(live_tips), timeout=5, what=f'replayed tips (got {len(got)} of {len(live_tips)}, {len(clocks)} clocks)')
+        wait_for(lambda: len(got) >= len(live_tips), timeout=5,
+                 what=f'replayed tips (got {len(got)} of {len(live_tips)}, {len(clocks)} clocks)')
         assert got == live_tips
         assert clocks
         times = [c.clock.sec + c.clock.nanosec * 1e-9 for c in clocks]
         assert times == sorted(times) and times[-1] == pytest.approx(0.8)
     finally:
-        executor.shutdown()
-        thread.join(timeout=5)
+        spinner.stop()
         probe.destroy_node()
-        rclpy.shutdown(context=context)
 
 
 def _recording_sim(path, ns):

@@ -1,22 +1,16 @@
 """The `sim` node over real rclpy and DDS: commands in, topics out.
 
-Each test gets its own rclpy context on its own ROS_DOMAIN_ID, and a
-namespace holding the process id, so parallel runs do not hear each other.
-The node runs as fast as it can (real_time_factor 0) and is paused with
-`stop_time` while a command is delivered, so each run is deterministic:
-results are compared with the plant stepped directly.
+The harness (ros_harness.py, fixture `make_sim`) gives each test its own
+context, domain and namespace, and runs the node paused at HOLD while a
+command is delivered, so each run is deterministic: results are compared
+with the plant stepped directly.
 """
-import itertools
 import math
-import os
 from pathlib import Path
 import subprocess
 import sys
-import threading
 import time
 
-from builtin_interfaces.msg import Duration
-from diagnostic_msgs.msg import DiagnosticArray
 from diagnostic_msgs.msg import DiagnosticStatus
 from flexbeam_sim.model.maneuvers import VelocitySteps
 from flexbeam_sim.model.params import load_beam
@@ -24,19 +18,12 @@ from flexbeam_sim.model.plant import Plant
 from flexbeam_sim.nodes.sim_node import SimNode
 import numpy as np
 import pytest
-from rcl_interfaces.srv import SetParameters
-import rclpy
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
-from rclpy.parameter import Parameter
-from ros_domains import release_domain
-from ros_domains import take_domain
-from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
+from ros_harness import HOLD
+from ros_harness import stamp_s
+from ros_harness import trajectory
+from ros_harness import unique_namespace
+from ros_harness import wait_for
 from std_msgs.msg import Float64
-from std_srvs.srv import Trigger
-from trajectory_msgs.msg import JointTrajectory
-from trajectory_msgs.msg import JointTrajectoryPoint
 from visualization_msgs.msg import Marker
 import yaml
 
@@ -44,131 +31,6 @@ REPO = Path(__file__).resolve().parents[1]
 BEAM_FILE = REPO / 'config' / 'beam_thesis.yaml'
 BEAM = load_beam(BEAM_FILE)
 DT = 1e-3
-HOLD = 0.01        # the node pauses here while a command is delivered
-_count = itertools.count()
-
-
-def stamp_s(msg):
-    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-
-
-def wait_for(predicate, timeout=15.0, what='condition'):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        value = predicate()
-        if value:
-            return value
-        time.sleep(0.005)
-    raise AssertionError(f'timed out waiting for {what}')
-
-
-class Sim:
-    """A SimNode and a probe node spinning in a thread of their own context."""
-
-    def __init__(self, **params):
-        k = next(_count)
-        self.context = rclpy.Context()
-        self.domain = take_domain()
-        rclpy.init(context=self.context, domain_id=self.domain)
-        self.ns = f'/t{os.getpid()}_{k}'
-        params = {'real_time_factor': 0.0, 'stop_time': HOLD, 'diagnostics_period': 0.05, **params}
-        probe = self.probe = Node('probe', context=self.context, namespace=self.ns)
-        self.joint_states, self.tips, self.torques, self.clocks = [], [], [], []
-        self.marker = self.diagnostics = None
-        probe.create_subscription(JointState, 'joint_states', self.joint_states.append, 10000)
-        probe.create_subscription(Float64, 'tip/deflection', lambda m: self.tips.append(m.data), 10000)
-        probe.create_subscription(Float64, 'hub/torque', lambda m: self.torques.append(m.data), 10000)
-        probe.create_subscription(Clock, '/clock', self.clocks.append, 10000)
-        probe.create_subscription(Marker, 'beam/marker', lambda m: setattr(self, 'marker', m), 10)
-        probe.create_subscription(DiagnosticArray, 'diagnostics',
-                                  lambda m: setattr(self, 'diagnostics', m), 10)
-        self.cmd_velocity = probe.create_publisher(Float64, 'hub/cmd_velocity', 10)
-        self.cmd_torque = probe.create_publisher(Float64, 'hub/cmd_torque', 10)
-        self.trajectory = probe.create_publisher(JointTrajectory, 'hub/trajectory', 10)
-        self.set_client = probe.create_client(SetParameters, 'sim/set_parameters')
-        self.reset_client = probe.create_client(Trigger, 'sim/reset')
-        self.node = SimNode(context=self.context, namespace=self.ns, parameter_overrides=[
-            Parameter(name, value=value) for name, value in params.items()])
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self.executor.add_node(probe)
-        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
-        self.thread.start()
-        for pub in (self.cmd_velocity, self.cmd_torque, self.trajectory):
-            wait_for(lambda: pub.get_subscription_count() > 0, what='command subscription')
-        assert self.set_client.wait_for_service(timeout_sec=10.0)
-        assert self.reset_client.wait_for_service(timeout_sec=10.0)
-        wait_for(lambda: self.diagnostics is not None, what='diagnostics')
-
-    def close(self):
-        self.executor.shutdown()
-        self.thread.join(timeout=5.0)
-        self.node.destroy_node()
-        self.probe.destroy_node()
-        rclpy.shutdown(context=self.context)
-        release_domain(self.domain)
-
-    # -- diagnostics ---------------------------------------------------------------
-    def status(self, part):
-        for status in self.diagnostics.status:
-            if status.name.endswith(': ' + part):
-                return status
-        raise KeyError(part)
-
-    def value(self, part, key):
-        return {kv.key: kv.value for kv in self.status(part).values}[key]
-
-    def wait_value(self, part, key, predicate, what=None):
-        return wait_for(lambda: predicate(self.value(part, key)), what=what or f'{part} {key}')
-
-    def wait_commands(self, accepted=0, refused=0):
-        self.wait_value('drive', 'accepted commands', lambda v: int(v) >= accepted)
-        self.wait_value('drive', 'refused commands', lambda v: int(v) >= refused)
-        assert int(self.value('drive', 'accepted commands')) == accepted
-        assert int(self.value('drive', 'refused commands')) == refused
-
-    # -- services ------------------------------------------------------------------
-    def call(self, client, request):
-        future = client.call_async(request)
-        wait_for(future.done, what='service response')
-        return future.result()
-
-    def set(self, **params):
-        request = SetParameters.Request(parameters=[
-            Parameter(n, value=v).to_parameter_msg() for n, v in params.items()])
-        return self.call(self.set_client, request).results
-
-    def run_until(self, t):
-        """Resume to simulation time t (a multiple of the publish period) and wait for it."""
-        (result,) = self.set(stop_time=t)
-        assert result.successful, result.reason
-        wait_for(lambda: self.joint_states and stamp_s(self.joint_states[-1]) >= t - 1e-9,
-                 what=f'joint_states at t = {t}')
-        return self.joint_states[-1]
-
-
-@pytest.fixture
-def make_sim():
-    sims = []
-
-    def make(**params):
-        sims.append(Sim(**params))
-        return sims[-1]
-    yield make
-    for sim in sims:
-        sim.close()
-
-
-def trajectory(times, velocities=None, positions=None, joint='hub', stamp=None):
-    msg = JointTrajectory(joint_names=[joint])
-    for i, t in enumerate(times):
-        point = JointTrajectoryPoint(time_from_start=Duration(sec=int(t), nanosec=int(round((t % 1) * 1e9))))
-        if velocities is not None:
-            point.velocities = [float(velocities[i])]
-        if positions is not None:
-            point.positions = [float(positions[i])]
-        msg.points.append(point)
-    return msg
 
 
 def plant_at_hold(beam=BEAM, **kw):
@@ -350,12 +212,12 @@ def test_run_time_parameter_refusals_say_why_and_rebuild_carries_state(make_sim)
         'frame_id': ('', 'frame_id'),
     }
     for name, (value, says) in refusals.items():
-        (result,) = sim.set(**{name: value})
+        (result,) = sim.set_params(**{name: value})
         assert not result.successful, name
         assert says in result.reason, (name, result.reason)
-    (ok,) = sim.set(grid_points=21)
+    (ok,) = sim.set_params(grid_points=21)
     assert ok.successful, ok.reason
-    (result,) = sim.set(method='thesis')      # Simpson's rule needs an even N
+    (result,) = sim.set_params(method='thesis')      # Simpson's rule needs an even N
     assert not result.successful and 'even' in result.reason, result.reason
     assert sim.node.get_parameter('method').value == 'fd'
 
@@ -364,7 +226,7 @@ def test_run_time_parameter_refusals_say_why_and_rebuild_carries_state(make_sim)
     before = sim.run_until(0.5)
     sim.wait_value('clock', 'simulation time (s)', lambda v: float(v) >= 0.5 - 1e-9)
     tip_before = float(sim.value('model', 'tip deflection (m)'))
-    (ok,) = sim.set(grid_points=40, time_step=5e-4)[:1]
+    (ok,) = sim.set_params(grid_points=40, time_step=5e-4)[:1]
     assert ok.successful
     sim.wait_value('clock', 'grid points', lambda v: v == '40')
     sim.wait_value('clock', 'time step (s)', lambda v: float(v) == 5e-4)
@@ -389,7 +251,7 @@ def test_leaving_validity_stops_the_model_until_reset(make_sim):
     assert all(stamp_s(m) < stopped for m in sim.joint_states)
     assert all(abs(t) <= 0.1 * BEAM.length for t in sim.tips), 'published a state beyond validity'
 
-    response = sim.call(sim.reset_client, Trigger.Request())
+    response = sim.reset()
     assert response.success and 'cleared' in response.message
     wait_for(lambda: sim.status('model').level == DiagnosticStatus.OK, what='model valid again')
 
@@ -422,24 +284,22 @@ def test_real_time_pacing_does_not_run_ahead(make_sim):
     assert stamp_s(sim.joint_states[0]) in clock_times
 
 
-def test_params_file_is_read(tmp_path):
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=take_domain())
-    try:
-        node = SimNode(context=context, namespace=f'/t{os.getpid()}_file',
-                       cli_args=['--ros-args', '--params-file', str(REPO / 'config' / 'sim.yaml')])
-        expected = yaml.safe_load((REPO / 'config' / 'sim.yaml').read_text())['/**']['ros__parameters']
-        for name, value in expected.items():
-            assert node.get_parameter(name).value == value, name
-        node.destroy_node()
-    finally:
-        rclpy.shutdown(context=context)
+def test_params_file_is_read(ros):
+    context, _ = ros
+    node = SimNode(context=context, namespace=unique_namespace(),
+                   cli_args=['--ros-args', '--params-file', str(REPO / 'config' / 'sim.yaml')])
+    expected = yaml.safe_load((REPO / 'config' / 'sim.yaml').read_text())['/**']['ros__parameters']
+    for name, value in expected.items():
+        assert node.get_parameter(name).value == value, name
+    node.destroy_node()
 
 
 @pytest.mark.parametrize('args, says', [
     (['-p', 'grid_points:=2'], 'grid_points'),
     (['-p', 'scene:=/no/such/scene.yaml'], '/no/such/scene.yaml'),
     (['-p', 'method:=thesis', '-p', 'grid_points:=21'], 'even'),
+    # a misspelt name is named (and ignored) before the start-up fails on the bad method
+    (['-p', 'gird_points:=30', '-p', 'method:=bogus'], 'ignoring unknown parameter(s): gird_points'),
 ])
 def test_invalid_start_up_parameters_exit_non_zero(args, says):
     result = subprocess.run(

@@ -8,19 +8,15 @@ into the hub frame, projected on a cantilever mode, and the projection's
 free oscillation after the stop is fitted by sinusoids at the simulator's
 own frequencies.
 """
-import itertools
 import math
-import os
 import subprocess
 import sys
-import threading
 import time
 
 from flexbeam_sim.model import methods
 from flexbeam_sim.model.modal import cantilever_roots
 from flexbeam_sim.model.modal import mode_shape
 from flexbeam_sim.model.params import load_beam
-from flexbeam_sim.nodes.sim_node import SimNode
 from flexbeam_sim.nodes.trajectory_node import EXIT_FAILED
 from flexbeam_sim.nodes.trajectory_node import EXIT_OK
 from flexbeam_sim.nodes.trajectory_node import EXIT_REFUSED
@@ -28,100 +24,47 @@ from flexbeam_sim.nodes.trajectory_node import TrajectoryNode
 from flexbeam_sim.tools.thesis import default_beam_file
 import numpy as np
 import pytest
-import rclpy
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
 from rclpy.parameter import Parameter
-from ros_domains import release_domain
-from ros_domains import take_domain
-from sensor_msgs.msg import JointState
-from visualization_msgs.msg import Marker
+from ros_harness import HOLD
+from ros_harness import stamp_s
+from ros_harness import wait_for
 
 BEAM = load_beam(default_beam_file())
-HOLD = 0.01          # s of simulation time the simulator waits at for the command
 SETTLE = 3.0         # s of free vibration observed after the maneuver
 GRID = {'grid_points': 20, 'method': 'fd', 'time_step': 1e-3}   # the simulator's defaults
-_count = itertools.count()
 
 
-def wait_for(predicate, timeout=30.0, what='condition'):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if predicate():
-            return
-        time.sleep(0.005)
-    raise AssertionError(f'timed out waiting for {what}')
+def send(sim, **params):
+    """Run the trajectory node beside `sim`; (exit status, its plan, printed text)."""
+    printed = []
+    node = TrajectoryNode(context=sim.context, namespace=sim.ns, parameter_overrides=[
+        Parameter(n, value=v) for n, v in params.items()])
+    try:
+        status = node.run(out=printed.append)
+    finally:
+        node.destroy_node()
+    return status, node.plan, '\n'.join(printed)
 
 
-def stamp_s(msg):
-    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-
-
-class Rig:
-    """A sim node and a probe spinning in a thread, in a context and domain of their own."""
-
-    def __init__(self):
-        k = next(_count)
-        self.context = rclpy.Context()
-        self.domain = take_domain()
-        rclpy.init(context=self.context, domain_id=self.domain)
-        self.ns = f'/traj{os.getpid()}_{k}'
-        self.sim = SimNode(context=self.context, namespace=self.ns, parameter_overrides=[
-            Parameter('real_time_factor', value=0.0), Parameter('stop_time', value=HOLD),
-            Parameter('publish_rate', value=100.0), Parameter('diagnostics_period', value=0.2)])
-        self.probe = Node('probe', context=self.context, namespace=self.ns)
-        self.markers, self.joint_states = [], []
-        self.probe.create_subscription(Marker, 'beam/marker', self.markers.append, 100000)
-        self.probe.create_subscription(JointState, 'joint_states', self.joint_states.append, 100000)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.sim)
-        self.executor.add_node(self.probe)
-        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
-        self.thread.start()
-
-    def close(self):
-        self.executor.shutdown()
-        self.thread.join(timeout=5.0)
-        self.sim.destroy_node()
-        self.probe.destroy_node()
-        rclpy.shutdown(context=self.context)
-        release_domain(self.domain)
-
-    def send(self, **params):
-        """Run the trajectory node with these parameters; (exit status, its plan, printed text)."""
-        printed = []
-        node = TrajectoryNode(context=self.context, namespace=self.ns, parameter_overrides=[
-            Parameter(n, value=v) for n, v in params.items()])
-        try:
-            status = node.run(out=printed.append)
-        finally:
-            node.destroy_node()
-        return status, node.plan, '\n'.join(printed)
-
-    def run_maneuver(self, **params):
-        status, plan, text = self.send(**params)
-        assert status == EXIT_OK, text
-        wait_for(lambda: self.sim.engine.drive.mode == 'trajectory', what='the trajectory to arrive')
-        assert self.sim.simulation_time == pytest.approx(HOLD)
-        end = math.ceil((HOLD + plan.duration + SETTLE) * 100.0) / 100.0   # on a publication
-        self.sim.set_parameters([Parameter('stop_time', value=end)])
-        wait_for(lambda: self.joint_states and stamp_s(self.joint_states[-1]) >= end - 1e-6,
-                 what='the simulator to run past the maneuver')
-        assert self.sim.engine.fault is None
-        assert self.joint_states[-1].position[0] == pytest.approx(plan.angle, abs=1e-9)
-        return plan, text
+def run_maneuver(sim, **params):
+    """Plan and send a maneuver, run the simulator past it and the settling time."""
+    status, plan, text = send(sim, **params)
+    assert status == EXIT_OK, text
+    wait_for(lambda: sim.node.engine.drive.mode == 'trajectory', what='the trajectory to arrive')
+    assert sim.node.simulation_time == pytest.approx(HOLD)
+    end = math.ceil((HOLD + plan.duration + SETTLE) * 100.0) / 100.0   # on a publication
+    sim.node.set_parameters([Parameter('stop_time', value=end)])
+    wait_for(lambda: sim.joint_states and stamp_s(sim.joint_states[-1]) >= end - 1e-6,
+             what='the simulator to run past the maneuver')
+    assert sim.node.engine.fault is None
+    assert sim.joint_states[-1].position[0] == pytest.approx(plan.angle, abs=1e-9)
+    return plan, text
 
 
 @pytest.fixture
-def rig():
-    rigs = []
-
-    def make():
-        rigs.append(Rig())
-        return rigs[-1]
-    yield make
-    for r in rigs:
-        r.close()
+def rig(make_sim):
+    """Make a simulator as the trajectory node expects it by default."""
+    return lambda: make_sim(publish_rate=100.0, diagnostics_period=0.2)
 
 
 def hub_frame_shape(marker):
@@ -146,7 +89,7 @@ def free_vibration_amplitude(rig, start, mode, fit_modes=3):
             times.append(t)
     t, q = np.array(times) - start, np.array(coordinates)
     assert len(t) > 100
-    grid_model = rig.sim.engine.plant.model
+    grid_model = rig.node.engine.plant.model
     w = methods.fd_modes(grid_model, fit_modes)[0] / BEAM.time_scale      # rad/s of the simulator
     columns = [np.ones_like(t)] + [f(wn * t) for wn in w for f in (np.cos, np.sin)]
     coef, *_ = np.linalg.lstsq(np.column_stack(columns), q, rcond=None)
@@ -163,22 +106,23 @@ def quarter_period_off(plan, mode):
 RESULTS = {}
 
 
+@pytest.mark.slow
 def test_thesis_maneuver_leaves_first_mode_at_rest(rig):
     thesis = dict(angle=math.pi / 2, mode=1, k=6)
     on_grid = rig()
     # by default the node asks the simulator for its model and plans for it
-    plan, text = on_grid.run_maneuver(**thesis)
+    plan, text = run_maneuver(on_grid, **thesis)
     assert "planned on the simulator's grid (N = 20, method fd, time step 1 ms)" in text
     assert 'te = 4.97' in text and 'mode 1 (1.2057 Hz)' in text
     cancelled = free_vibration_amplitude(on_grid, HOLD + plan.duration + 0.02, 1)
 
     exact = rig()
-    exact_plan, text = exact.run_maneuver(**thesis, simulator='')
+    exact_plan, text = run_maneuver(exact, **thesis, simulator='')
     assert 'te = 4.98' in text
     exact_left = free_vibration_amplitude(exact, HOLD + exact_plan.duration + 0.02, 1)
 
     missed = rig()
-    missed_plan, _ = missed.run_maneuver(angle=math.pi / 2, final_time=quarter_period_off(plan, 1))
+    missed_plan, _ = run_maneuver(missed, angle=math.pi / 2, final_time=quarter_period_off(plan, 1))
     reference = free_vibration_amplitude(missed, HOLD + missed_plan.duration + 0.02, 1)
     RESULTS['mode 1'] = (cancelled / reference, exact_left / reference, reference)
     print(f'\nmode 1 left, relative to a pulse a quarter period off ({reference:.3e} m): '
@@ -190,14 +134,15 @@ def test_thesis_maneuver_leaves_first_mode_at_rest(rig):
     assert reference > 0.2 * missed_plan.residual[0]
 
 
+@pytest.mark.slow
 def test_mode_two_cancelled(rig):
     case = dict(angle=math.pi / 2, mode=2, k=50, **GRID)
     cancelling = rig()
-    plan, text = cancelling.run_maneuver(**case)
+    plan, text = run_maneuver(cancelling, **case)
     assert 'designed to leave mode 2' in text
     cancelled = free_vibration_amplitude(cancelling, HOLD + plan.duration + 0.02, 2)
     missed = rig()
-    missed_plan, _ = missed.run_maneuver(angle=math.pi / 2, final_time=quarter_period_off(plan, 2), **GRID)
+    missed_plan, _ = run_maneuver(missed, angle=math.pi / 2, final_time=quarter_period_off(plan, 2), **GRID)
     reference = free_vibration_amplitude(missed, HOLD + missed_plan.duration + 0.02, 2)
     RESULTS['mode 2'] = (cancelled / reference, reference)
     print(f'\nmode 2 left, relative to a pulse a quarter period off ({reference:.3e} m): '
@@ -219,8 +164,9 @@ def test_refused_plans_send_nothing(rig):
             assert node.run(out=lambda text: pytest.fail('printed a plan')) == EXIT_REFUSED
         finally:
             node.destroy_node()
-    time.sleep(0.2)
-    assert r.sim.engine.drive.mode == 'velocity' and r.sim.engine.drive.rate == 0.0
+    time.sleep(0.2)      # a wrongly sent trajectory would have arrived
+    r.wait_commands(accepted=0, refused=0)
+    assert r.node.engine.drive.mode == 'velocity' and r.node.engine.drive.rate == 0.0
 
 
 def test_entry_point_exit_status_and_reason():

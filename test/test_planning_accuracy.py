@@ -7,20 +7,15 @@ sqrt(flap^2 - mu^2)), the tip-body cantilever's frequency equation and the
 exact cantilever modes (test/oracles.py).
 """
 import math
-import os
 
 from flexbeam_sim.benchmarks.spin_hold import spin_unit
 from flexbeam_sim.benchmarks.spin_hold import spin_up_and_hold
 from flexbeam_sim.benchmarks.spin_hold import stiffened_scene
 from flexbeam_sim.model import methods
 from flexbeam_sim.model.scene import load_scene
-from flexbeam_sim.nodes.sim_node import SimNode
 from flexbeam_sim.planning import accuracy
 import oracles
 import pytest
-import rclpy
-from ros_domains import release_domain
-from ros_domains import take_domain
 
 FLAPWISE = {10.0: oracles.ROTATING_CANTILEVER_TABLE[10], 50.0: 51.0805}
 
@@ -101,23 +96,9 @@ def test_an_unreachable_or_invalid_target_is_refused_with_what_can_be_had(target
         accuracy.choose(target, load_scene('scenes/thesis.yaml'), 1.0)
 
 
-def test_the_simulator_takes_an_accuracy_target_instead_of_a_grid():
-    context = rclpy.Context()
-    domain = take_domain()
-    rclpy.init(context=context, domain_id=domain)
-    try:
-        node = SimNode(context=context, namespace=f'/t{os.getpid()}_acc',
-                       parameter_overrides=[
-                           rclpy.parameter.Parameter('accuracy_target', value=0.01),
-                           rclpy.parameter.Parameter('scene', value='scenes/fast_spin.yaml'),
-                           rclpy.parameter.Parameter('max_velocity', value=20.0),
-                           rclpy.parameter.Parameter('real_time_factor', value=0.0),
-                           rclpy.parameter.Parameter('stop_time', value=0.01)])
-        choice = accuracy.choose(0.01, load_scene('scenes/fast_spin.yaml'), 20.0)
-        plant = node.engine.plant
-        assert (plant.method, plant.grid_points, plant.time_step) == \
-            (choice.method, choice.grid_points, choice.time_step)
-        node.destroy_node()
-    finally:
-        rclpy.shutdown(context=context)
-        release_domain(domain)
+def test_the_simulator_takes_an_accuracy_target_instead_of_a_grid(make_sim):
+    sim = make_sim(accuracy_target=0.01, scene='scenes/fast_spin.yaml', max_velocity=20.0)
+    choice = accuracy.choose(0.01, load_scene('scenes/fast_spin.yaml'), 20.0)
+    plant = sim.node.engine.plant
+    assert (plant.method, plant.grid_points, plant.time_step) == \
+        (choice.method, choice.grid_points, choice.time_step)

@@ -1,4 +1,5 @@
-"""Engine.command without ROS: what is accepted, what is refused, and that a refusal changes nothing.
+"""
+Engine.command without ROS: what is accepted, what is refused; a refusal changes nothing.
 
 Trajectories are plain objects with the fields of trajectory_msgs/JointTrajectory:
 the engine reads a message field by field and imports no ROS.
@@ -32,7 +33,7 @@ def trajectory(times, velocities=(), positions=(), joint='hub'):
         return SimpleNamespace(
             time_from_start=SimpleNamespace(sec=int(t), nanosec=int(round((t % 1) * 1e9))),
             velocities=[velocities[i]] if velocities else [],
-            positions=[positions[i]] if positions else [])
+            positions=[positions[i]] if positions else [], accelerations=[], effort=[])
     return SimpleNamespace(joint_names=[joint], points=[point(i, t) for i, t in enumerate(times)])
 
 

@@ -85,7 +85,8 @@ def test_timer_period_and_publication_times():
 
 
 def _report_of(report, engine, pacer, rtf=1.0, stop=0.0):
-    statuses = report.statuses(engine, pacer, Settings(rtf, stop, 100.0, 'thesis.yaml', '/sim/reset'))
+    settings = Settings(rtf, stop, 100.0, 'thesis.yaml', '/sim/reset')
+    statuses = report.statuses(engine, pacer, settings)
     assert [s.part for s in statuses] == ['clock', 'drive', 'model']
     return {s.part: s for s in statuses}
 

@@ -1,4 +1,5 @@
-"""Resimulation alone, on recordings made here by an engine stepped like the node steps it.
+"""
+Resimulation alone, on recordings made here by an engine stepped like the node steps it.
 
 The node-level test (test_nodes_replay.py) resimulates real MCAP files of the
 real node; these cover the rules: following a fault through its reset,
@@ -117,8 +118,9 @@ def test_a_fault_the_recording_runs_through_is_a_problem():
 
 def test_a_fault_at_another_step_is_a_problem():
     records, messages = record(FAULTING, 800)
-    k, (topic, t, msg) = next((k, m) for k, m in enumerate(messages)
-                              if m[0] == 'diagnostics' and m[2].status[1].values[0].value != 'valid')
+    k, (topic, t, msg) = next(
+        (k, m) for k, m in enumerate(messages)
+        if m[0] == 'diagnostics' and m[2].status[1].values[0].value != 'valid')
     messages[k] = (topic, t, diagnostics(Msg(fault=None)))
     result = resimulate(records, messages)
     assert any(p.startswith('validity at') for p in result.problems), result.report()
