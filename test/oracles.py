@@ -3,7 +3,7 @@ Independent physics oracles for the flexbeam_sim tests.
 
 Nothing here imports flexbeam_sim: these functions are the reference that
 the finite-difference model is checked against (issue 6).  Every function
-works in the nondimensional variables of SPEC.md section 3: x in [0, 1]
+works in the nondimensional variables of the thesis (eq. 3.2): x in [0, 1]
 (units of L), time in units of L/c with c = sqrt(E/rho), slenderness
 s = I* = I/(A L^2).  A clamped-free Bernoulli-Euler beam then has the
 frequencies w_n = beta_n^2 sqrt(s), cosh(beta) cos(beta) = -1.
@@ -357,7 +357,7 @@ def rotating_cantilever_frequencies(s, spin, hub_radius, n, in_plane=False):
         X(0) = X'(0) = 0, X''(1) = X'''(1) = 0.
 
     Flapwise (out of the plane of rotation) the eigenvalue is w^2.  In-plane
-    (the beam of SPEC.md, bending in the plane of rotation) the -spin^2 v
+    (the thesis's beam, bending in the plane of rotation) the -spin^2 v
     term of the rotating frame lowers it: w_inplane^2 = w_flap^2 - spin^2;
     a negative value (not reached for r0 >= 0 uniform beams) gives nan.
 

@@ -8,7 +8,7 @@ from flexbeam_sim.model.modal import integrate
 from flexbeam_sim.model.modal import ModalBeam
 from flexbeam_sim.model.modal import mode_shape
 from flexbeam_sim.model.modal import pulse_residual_amplitude
-from flexbeam_sim.model.modal import rectangular_pulse as pulse_solution
+from flexbeam_sim.model.modal import pulse_response
 from flexbeam_sim.model.params import load_beam
 from flexbeam_sim.tools.thesis import default_beam_file
 import numpy as np
@@ -67,7 +67,7 @@ def test_closed_form_pulse_agrees_with_the_piecewise_integrator():
     te = cancelling_final_time(modes.frequency[0], ANGLE, 6)
     rate = ANGLE / te
     t = np.linspace(0.0, 1.5 * te, 777)
-    closed = pulse_solution(modes, rate, te, t)
+    closed = pulse_response(modes, rate, te, t)
     stepped = integrate(modes, rectangular_pulse(rate, te), t)
     assert np.abs(closed.q - stepped.q).max() < 1e-12 * np.abs(closed.q).max() + 1e-15
 
@@ -76,7 +76,7 @@ def test_smooth_integrator_tends_to_the_pulse_as_the_ramps_vanish():
     modes = ModalBeam.build(BEAM, 4)
     te = cancelling_final_time(modes.frequency[0], ANGLE, 2)
     t = np.linspace(0.0, 1.2 * te, 400)
-    exact = pulse_solution(modes, ANGLE / te, te, t).tip_deflection
+    exact = pulse_response(modes, ANGLE / te, te, t).tip_deflection
     errors = []
     for ramp in (400.0, 100.0, 25.0):
         smooth = integrate(modes, SmoothedPulse(ANGLE, te + ramp, ramp), t + 0.5 * ramp).tip_deflection
@@ -89,7 +89,7 @@ def test_smooth_integrator_tends_to_the_pulse_as_the_ramps_vanish():
 def test_series_converges_as_terms_are_added():
     te = cancelling_final_time(ModalBeam.build(BEAM, 1).frequency[0], ANGLE, 6)
     t = np.linspace(0.0, 1.2 * te, 3000)
-    tips = {n: pulse_solution(ModalBeam.build(BEAM, n), ANGLE / te, te, t).tip_deflection
+    tips = {n: pulse_response(ModalBeam.build(BEAM, n), ANGLE / te, te, t).tip_deflection
             for n in (2, 4, 8, 16, 64)}
     diffs = [np.abs(tips[n] - tips[64]).max() for n in (2, 4, 8, 16)]
     assert all(a > b for a, b in zip(diffs, diffs[1:]))
@@ -100,7 +100,7 @@ def test_thesis_pulse_leaves_no_first_mode_residual():
     modes = ModalBeam.build(BEAM, 4)
     te = cancelling_final_time(modes.frequency[0], ANGLE, 6)
     rate = ANGLE / te
-    peak = np.abs(pulse_solution(modes, rate, te, np.linspace(0, te, 5000)).tip_deflection).max()
+    peak = np.abs(pulse_response(modes, rate, te, np.linspace(0, te, 5000)).tip_deflection).max()
     residual = pulse_residual_amplitude(modes, rate, te)
     assert residual[0] * abs(modes.tip[0]) < 1e-9 * peak
     assert residual[1] > 1e-3 * peak          # other modes do ring

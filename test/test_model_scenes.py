@@ -283,7 +283,7 @@ def test_planner_cancels_the_mode_of_the_stiffened_model():
     residual = {}
     for label, effects in (('stiffened', stiff), ('simple', SIMPLE_FLEXURE)):
         model = planner.PlanningModel(scene.beam, 20, 'fd', 1e-3, effects)
-        te = planner.cancelling_final_time(model, math.pi / 2, 1, 6) / ts
+        te = planner.cancelling_pulse_time(model, math.pi / 2, 1, 6) / ts
         sol = methods.simulate(BEAM, rectangular_pulse(math.pi / 2 / te, te), 1.1 * te, 'fd',
                                grid_points=20, time_step=1e-3 / ts, residual_modes=1, effects=stiff)
         residual[label] = sol.residual[0]

@@ -26,7 +26,7 @@ ANGLE = math.pi / 2
 def missed(model, mode, angle=ANGLE, k=6):
     """A pulse through the same angle that misses the cancelling te by a quarter period.
     (Half a period, the worst case, bends the thesis's beam beyond 10 % of L.)"""
-    te = planner.cancelling_final_time(model, angle, mode, k)
+    te = planner.cancelling_pulse_time(model, angle, mode, k)
     kappa = planner.frequency_at_spin(model, mode, angle / te * BEAM.time_scale) / BEAM.time_scale
     return planner.pulse_for_time(model, angle, te + 0.5 * math.pi / kappa)
 
@@ -75,7 +75,7 @@ def test_grid_plan_uses_the_grid_frequency():
     model = methods.compile_model(nd, 20, 1e-3 / BEAM.time_scale, 'fd')
     w_grid = methods.fd_modes(model, 1)[0][0]
     # without the time scheme's shift it is the core's fd_cancelling_final_time
-    untimed = planner.cancelling_final_time(PlanningModel(BEAM, 20, 'fd'), ANGLE, 1, 6)
+    untimed = planner.cancelling_pulse_time(PlanningModel(BEAM, 20, 'fd'), ANGLE, 1, 6)
     assert untimed / BEAM.time_scale == pytest.approx(cancelling_final_time(w_grid, ANGLE, 6), rel=1e-10)
     assert grid.final_time < exact.final_time      # the grid is 0.13 % stiffer
     assert grid.final_time == pytest.approx(untimed, rel=1e-4)

@@ -9,7 +9,7 @@ and the factors at the spin the state last refactored at (with centrifugal
 stiffening the step matrix depends on the spin).  Stepping costs one
 banded solve, O(N).
 
-The time scheme is the thesis's (SPEC §5) generalised by one weight: the
+The time scheme is the thesis's (chapter 5, Appendix A) generalised by one weight: the
 stiffness term is taken as K (beta x^{j+1} + (1 - 2 beta) x^j + beta x^{j-1}).
 beta = 1/2 is the thesis's average of the new and old levels; beta = 1/4
 (trapezoidal, Newmark's average acceleration) has 2.5 times less phase
@@ -29,7 +29,7 @@ S: spin operator (centrifugal softening -M_s, plus the stiffening K_g),
 b: how the hub's acceleration loads the beam, f: the Coriolis and axial
 coupling terms of the extension model, taken at the present level.
 
-Everything is nondimensional (SPEC §3): x in units of L, time in units of
+Everything is nondimensional (thesis eq. 3.2): x in units of L, time in units of
 L/c, torque in units of A E L.
 """
 from __future__ import annotations

@@ -19,7 +19,7 @@ n_modes terms.  It is the oracle the methods are measured against: it
 solves a prescribed hub profile of simple flexure in closed form, mode by
 mode, so it has no state to step, no torque drive and no scene effects.
 
-All work in nondimensional units (SPEC §3) and return a `Solution`.
+All work in nondimensional units (thesis eq. 3.2) and return a `Solution`.
 """
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The exact modal solution of the simple-flexure model (SPEC §4).
+"""The exact modal solution of the simple-flexure model (thesis chapters 3-4, Appendix B).
 
 With v(x,t) = sum_n q_n(t) Phi_n(x) over the clamped-free cantilever modes,
 each modal coordinate obeys
@@ -134,9 +134,9 @@ def cancelling_final_time(frequency: float, angle: float, k: int) -> float:
     return math.sqrt(4.0 * k * k * math.pi ** 2 + angle * angle) / frequency
 
 
-def rectangular_pulse(modes: ModalBeam, rate: float, final_time: float, t) -> ModalResponse:
+def pulse_response(modes: ModalBeam, rate: float, final_time: float, t) -> ModalResponse:
     """Closed-form response to thetadot = rate for 0 < t < te, zero after,
-    beam at rest at t = 0 (SPEC §4)."""
+    beam at rest at t = 0 (thesis chapter 4)."""
     t = np.asarray(t, dtype=float)
     w = modes.frequency[:, None]
     a = modes.load[:, None]
@@ -163,7 +163,7 @@ def rectangular_pulse(modes: ModalBeam, rate: float, final_time: float, t) -> Mo
 
 def pulse_residual_amplitude(modes: ModalBeam, rate: float, final_time: float) -> np.ndarray:
     """Residual amplitude of each mode after a rectangular pulse, closed form."""
-    return rectangular_pulse(modes, rate, final_time, [final_time * 1.5]).residual_amplitude()
+    return pulse_response(modes, rate, final_time, [final_time * 1.5]).residual_amplitude()
 
 
 def integrate(modes: ModalBeam, profile, t, rtol: float = 1e-10) -> ModalResponse:

@@ -1,6 +1,6 @@
 """Beam and hub parameters in SI units, and their nondimensional form.
 
-The thesis works in nondimensional variables (SPEC §3): lengths in units of
+The thesis works in nondimensional variables (thesis eq. 3.2): lengths in units of
 the beam length L, time in units of L/c with c = sqrt(E/rho) the bar wave
 speed.  The numerical core works in those units; everything a user sees
 (YAML files, ROS topics) is SI.
@@ -78,7 +78,7 @@ class BeamParameters:
 
 @dataclass(frozen=True)
 class NondimensionalBeam:
-    """The three numbers that define the simple-flexure problem (SPEC §3).
+    """The three numbers that define the simple-flexure problem (thesis eq. 3.2).
 
     slenderness is the thesis's I* = I/(A L^2); the first natural frequency
     of the clamped beam is beta_1^2 sqrt(I*) in units of 1/time_scale.

@@ -229,4 +229,4 @@ def _check_combination(scene: Scene) -> None:
         raise ParameterError(f'{source}: drive is torque but hub.inertia is 0 on a rigid arm')
     if scene.extension and scene.rotary_inertia:
         raise ParameterError(f'{source}: effects.extension with effects.rotary_inertia is not '
-                             'modelled (the coupled model is Bernoulli-Euler, SPEC §2)')
+                             'modelled (the coupled model is Bernoulli-Euler)')

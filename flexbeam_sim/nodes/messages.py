@@ -22,9 +22,9 @@ OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.E
 # invisible next to a 0.76 m arm.
 MARKER_WIDTH = 0.01
 MARKER_COLOR = ColorRGBA(r=0.55, g=0.6, b=0.7, a=1.0)
-# A drawing needs no more vertices than this to look smooth; building a
-# message Point costs microseconds each, which at 1 kHz and N = 200 was most
-# of the node's time.
+# A drawing needs no more vertices than this to look smooth; a message Point
+# per grid point would cost more than a model step on fine grids
+# (docs/architecture.md has the figures).
 MARKER_MAX_POINTS = 41
 
 

@@ -13,7 +13,7 @@ sending, the node prints te, the rate, the expected hub torque and the
 vibration each of the first modes is predicted to keep; a plan the model
 cannot honour is refused with the reason and exit status 2.
 
-Transports (SPEC §7, relative names):
+Transports (relative names):
 
 - ``trajectory``: one trajectory_msgs/JointTrajectory on ``hub/trajectory``,
   joint ``hub``, one point per rate step with its velocity (zero-order hold

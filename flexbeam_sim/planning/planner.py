@@ -142,7 +142,7 @@ def _exact_frequencies(beam: BeamParameters, count: int) -> np.ndarray:
     return ModalBeam.build(beam.nondimensional(), count).frequency
 
 
-def cancelling_final_time(model: PlanningModel, angle: float, mode: int, k: int) -> float:
+def cancelling_pulse_time(model: PlanningModel, angle: float, mode: int, k: int) -> float:
     """te (s) of the rectangular pulse through `angle` that leaves `mode` at rest:
     kappa_mode(angle/te) te = 2 k pi, solved for any kappa(rate)."""
     _check_angle(angle)
@@ -256,7 +256,7 @@ def pulse_for_rate(model: PlanningModel, angle: float, rate: float) -> Plan:
 
 def cancelling_pulse(model: PlanningModel, angle: float, mode: int = 1, k: int = 6) -> Plan:
     """Rectangular pulse that leaves `mode` at rest, mode oscillating k times during it."""
-    te = cancelling_final_time(model, angle, mode, k)
+    te = cancelling_pulse_time(model, angle, mode, k)
     plan = pulse_for_time(model, angle, te)
     return _replace(plan, cancels=f'mode {mode} (k = {k}: kappa_{mode} te = {2 * k} pi)')
 
@@ -357,7 +357,7 @@ def plan_maneuver(model: PlanningModel, angle: float, *, final_time: float = 0.0
         _check_rate(model, rate)
         te = angle / rate
     else:
-        te = cancelling_final_time(model, angle, mode, k)
+        te = cancelling_pulse_time(model, angle, mode, k)
     if shape == 'rectangular':
         if final_time == 0.0 and rate == 0.0:
             return cancelling_pulse(model, angle, mode, k)

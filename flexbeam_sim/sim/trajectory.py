@@ -45,8 +45,8 @@ class AngleProfile:
 
     Segment i runs from times[i] to times[i + 1] (s after `start`) and gives
     the angle as sum(c[k] * s**k) in s = time - times[i].  Pure Python on
-    purpose: it is evaluated once per model step, where numpy's per-call
-    overhead would cost a fifth of the step.
+    purpose: it is evaluated once per model step, and numpy's per-call
+    overhead is larger than the whole evaluation (docs/architecture.md).
     """
 
     start: float          # simulation time at which time_from_start is zero

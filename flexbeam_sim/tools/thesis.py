@@ -1,4 +1,4 @@
-"""Reproduce the thesis's results (SPEC §6): Plots 1-4 and a table of numbers.
+"""Reproduce the thesis's results: Plots 1-4 and a table of numbers.
 
     python -m flexbeam_sim.tools.thesis [--out DIR]
 
