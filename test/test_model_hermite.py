@@ -19,7 +19,7 @@ from flexbeam_sim.model.maneuvers import rectangular_pulse
 from flexbeam_sim.model.maneuvers import SmoothedPulse
 from flexbeam_sim.model.modal import cancelling_final_time
 from flexbeam_sim.model.modal import ModalBeam
-from flexbeam_sim.model.modal import rectangular_pulse as exact_pulse
+from flexbeam_sim.model.modal import pulse_response as exact_pulse
 from flexbeam_sim.model.scene import load_scene
 import numpy as np
 import oracles
