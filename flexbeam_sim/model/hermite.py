@@ -34,7 +34,7 @@ velocity jump inside a step is taken by splitting the step there
 system (one more banded solve); the shape-dependent hub inertia and the
 spin terms are taken at the step's start.
 
-Everything is nondimensional (SPEC §3).
+Everything is nondimensional (thesis eq. 3.2).
 """
 from __future__ import annotations
 

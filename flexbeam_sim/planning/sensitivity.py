@@ -245,7 +245,7 @@ def robust_plan(model: planner.PlanningModel, angle: float, band: float, thresho
     for k in ks:
         try:
             te = final_time if final_time > 0.0 else angle / rate if rate > 0.0 else \
-                planner.cancelling_final_time(model, angle, mode, k)
+                planner.cancelling_pulse_time(model, angle, mode, k)
         except PlanError:
             continue
         candidates += [(te + extra[s] * period, planner.SHAPES.index(s), k) for s in shapes]
