@@ -191,9 +191,18 @@ def _recording_sim(path, ns):
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env(), cwd=REPO)
 
 
-def _wait_recording(path, min_bytes=20_000):
-    wait_for(lambda: path.exists() and path.stat().st_size > min_bytes, timeout=20,
-             what='recorded chunks')
+def _wait_recording(path, min_messages=150):
+    """
+    Wait until the flushed part of a live recording holds min_messages.
+
+    A loaded machine may take long to get there; a size in bytes would count the schemas.
+    """
+    def flushed():
+        try:
+            return open_bag(path).contents.message_count
+        except BagError:         # not created yet, or the header not yet written
+            return 0
+    wait_for(lambda: flushed() >= min_messages, timeout=60, what='recorded chunks')
 
 
 def test_sigterm_finalises_the_file(tmp_path):
