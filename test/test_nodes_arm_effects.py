@@ -9,15 +9,14 @@ from flexbeam_sim.bag.reader import open_bag
 from flexbeam_sim.nodes import replay_node
 import numpy as np
 from oracles import encoder_reading
+from ros_harness import SimHarness
+from ros_harness import wait_for
 from rosbags.highlevel import AnyReader
 from std_msgs.msg import Float64
-from test_nodes_sim import make_sim  # noqa: F401 - the fixture
-from test_nodes_sim import Sim
-from test_nodes_sim import wait_for
 
 
 def _record(path, scene, until=0.6):
-    sim = Sim(record=str(path), scene=scene, publish_rate=200.0)
+    sim = SimHarness(record=str(path), scene=scene, publish_rate=200.0)
     try:
         sim.cmd_velocity.publish(Float64(data=0.3))
         sim.wait_commands(accepted=1)
@@ -66,7 +65,7 @@ def test_an_ideal_scene_publishes_no_truth_topics(tmp_path):
     assert bag.contents.topics[f'{ns}/tip/deflection'].message_count > 30
 
 
-def test_lab_motor_reports_the_friction_and_limit_in_the_hub_torque(make_sim):  # noqa: F811
+def test_lab_motor_reports_the_friction_and_limit_in_the_hub_torque(make_sim):
     sim = make_sim(scene='scenes/lab_motor.yaml', publish_rate=200.0)
     sim.cmd_velocity.publish(Float64(data=0.3))
     sim.wait_commands(accepted=1)
