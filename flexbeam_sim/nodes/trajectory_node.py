@@ -83,12 +83,15 @@ PARAMETERS = {
     'k': (6, _read_only('Vibration periods of the mode during the pulse, for the cancelling te.',
                        integer=(1, 100000))),
     'shape': ('rectangular', _read_only('Pulse shape.', constraints='one of: ' + ', '.join(planner.SHAPES))),
-    'robust': (False, _read_only('Ignore shape and k: plan the shortest shape (and k) whose residual '
-                                 'stays under `threshold` for frequency errors across `band`.')),
-    'band': (0.05, _read_only('Half-width of the frequency-error band for robust, as a fraction '
-                              '(0.05 = the frequency within +-5 %).', floating=(0.0, 0.5))),
-    'threshold': (0.05, _read_only("Largest residual for robust, as a fraction of the unshaped "
-                                   "pulse's residual.", floating=(0.001, 1.0))),
+    'robust': (False, _read_only(
+        'Ignore shape and k: plan the shortest shape (and k) whose residual '
+        'stays under `threshold` for frequency errors across `band`.')),
+    'band': (0.05, _read_only(
+        'Half-width of the frequency-error band for robust, as a fraction '
+        '(0.05 = the frequency within +-5 %).', floating=(0.0, 0.5))),
+    'threshold': (0.05, _read_only(
+        'Largest residual for robust, as a fraction of the unshaped '
+        "pulse's residual.", floating=(0.001, 1.0))),
     'ramp': (0.0, _read_only('Edge length of the smoothed pulse, s; 0 = 1.5 periods of the mode.')),
     'sample_period': (1e-3, _read_only('Step length of the smoothed pulse across its edges, s.',
                                       floating=(1e-5, 1.0))),
@@ -335,7 +338,7 @@ def make_plan(settings) -> planner.Plan:
 
 
 def describe_plan(plan: planner.Plan, settings) -> str:
-    """The plan, then how every shape on the same pulse length copes with frequency errors."""
+    """Describe the plan, then how every shape of the same pulse length copes with errors."""
     rows = sensitivity.compare_shapes(
         plan.model, settings['angle'], final_time=plan.final_time, mode=settings['mode'],
         ramp=settings['ramp'], sample_period=settings['sample_period'])
