@@ -464,22 +464,30 @@ def rigid_torque(hub_inertia, hub_radius, accel, mass_ratio=0.0, inertia_ratio=0
 # ---------------------------------------------------------------------------
 
 def viscous_spin_down(rate0, viscous, inertia, t):
-    """Rate of a free rigid hub, J w' = -c w:  w = w0 exp(-c t / J)."""
+    """Return the rate of a free rigid hub, J w' = -c w:  w = w0 exp(-c t / J)."""
     return float(rate0) * np.exp(-float(viscous) / float(inertia) * np.asarray(t, dtype=float))
 
 
 def coulomb_spin_down(rate0, coulomb, inertia, t):
-    """Rate of a free rigid hub, J w' = -F sgn(w): it falls linearly and
-    stays at rest from t = J |w0| / F on (the friction then holds it)."""
+    """
+    Return the rate of a free rigid hub under Coulomb friction, J w' = -F sgn(w).
+
+    It falls linearly and stays at rest from t = J |w0| / F on (the friction
+    then holds it).
+    """
     t = np.asarray(t, dtype=float)
     speed = np.maximum(abs(float(rate0)) - float(coulomb) / float(inertia) * t, 0.0)
     return math.copysign(1.0, rate0) * speed
 
 
 def breakaway_rate(t, ramp, coulomb, breakaway, inertia):
-    """Rate of a rigid hub at rest under the torque ramp tau = ramp t (ramp > 0):
-    stuck until tau reaches the breakaway torque at tb = breakaway / ramp,
-    then J w' = ramp t - coulomb, so w = (ramp (t^2 - tb^2) / 2 - coulomb (t - tb)) / J."""
+    """
+    Return the rate of a rigid hub at rest under the torque ramp tau = ramp t (ramp > 0).
+
+    Stuck until tau reaches the breakaway torque at tb = breakaway / ramp,
+    then J w' = ramp t - coulomb, so
+    w = (ramp (t^2 - tb^2) / 2 - coulomb (t - tb)) / J.
+    """
     t = np.asarray(t, dtype=float)
     tb = float(breakaway) / float(ramp)
     after = np.maximum(t, tb)
@@ -487,17 +495,19 @@ def breakaway_rate(t, ramp, coulomb, breakaway, inertia):
 
 
 def saturated_torque(command, limit):
-    """A torque command through a motor whose peak torque is `limit`."""
+    """Return a torque command through a motor whose peak torque is `limit`."""
     return np.minimum(np.maximum(np.asarray(command, dtype=float), -limit), limit)
 
 
 def first_order_step(t, bandwidth):
-    """Unit step response of tau' = (u - tau) / T, T = 1 / (2 pi bandwidth)."""
+    """Return the unit step response of tau' = (u - tau) / T, T = 1 / (2 pi bandwidth)."""
     return 1.0 - np.exp(-2.0 * math.pi * float(bandwidth) * np.asarray(t, dtype=float))
 
 
 def pi_velocity_step(t, bandwidth, damping):
-    """Unit step response of a rigid inertia J under the PI loop
+    """
+    Return the unit step response of a rigid inertia J under a PI velocity loop.
+
     tau = Kp e + Ki int e, e = w_ref - w, Kp = 2 zeta W J, Ki = W^2 J,
     W = 2 pi bandwidth:  W/W_ref = (2 zeta W s + W^2) / (s^2 + 2 zeta W s + W^2).
 
@@ -518,16 +528,22 @@ def pi_velocity_step(t, bandwidth, damping):
 
 
 def sample_variance_bounds(sigma, n, p=1e-6):
-    """Interval that holds the sample variance of n independent N(0, sigma^2)
-    draws (about their known mean 0) with probability 1 - p: n s^2 / sigma^2
-    is chi-square with n degrees of freedom."""
+    """
+    Return the interval that holds a sample variance with probability 1 - p.
+
+    The variance of n independent N(0, sigma^2) draws about their known
+    mean 0: n s^2 / sigma^2 is chi-square with n degrees of freedom.
+    """
     from scipy.stats import chi2
     lo, hi = chi2.ppf([0.5 * p, 1.0 - 0.5 * p], n)
     return sigma ** 2 * lo / n, sigma ** 2 * hi / n
 
 
 def encoder_reading(angle, counts):
-    """Angle an incremental encoder with `counts` per revolution reports:
-    the whole counts passed, floor(angle / resolution) * resolution."""
+    """
+    Return the angle an incremental encoder with `counts` per revolution reports.
+
+    The whole counts passed: floor(angle / resolution) * resolution.
+    """
     resolution = 2.0 * math.pi / counts
     return np.floor(np.asarray(angle, dtype=float) / resolution) * resolution

@@ -431,8 +431,9 @@ class FDModel:
         """
         Solve the hub row for the next angle under `torque`, hub and beam together.
 
-        A light hub stays stable at any step.  Returns the next angle, its compliance (d theta_next / d torque) and
-        y, z with the next beam unknowns y - z theta_next.
+        A light hub stays stable at any step.  Returns the next angle, its
+        compliance (d theta_next / d torque) and y, z with the next beam
+        unknowns y - z theta_next.
 
         theta'' and x'' enter both the hub equation and the beam equations;
         the bordered system is solved with the factors of the beam matrix and

@@ -76,8 +76,11 @@ class Plant:
 
     @property
     def hub_torque(self) -> float:
-        """Torque at the hub over the last step (N m): what the motor delivered
-        (with hub friction, also what it spent on the friction)."""
+        """
+        Torque at the hub over the last step (N m): what the motor delivered.
+
+        With hub friction, also what it spent on the friction.
+        """
         return self.state.torque * self.beam.torque_scale
 
     @property

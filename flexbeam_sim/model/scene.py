@@ -40,8 +40,8 @@ from flexbeam_sim.model.params import BeamParameters
 from flexbeam_sim.model.params import ParameterError
 from flexbeam_sim.paths import config_dir
 from flexbeam_sim.sim.sensors import seed_from
-from flexbeam_sim.sim.sensors import SensorSpec
 from flexbeam_sim.sim.sensors import sensors_from_mapping
+from flexbeam_sim.sim.sensors import SensorSpec
 import yaml
 
 DEFAULT_SCENE = 'beam_thesis.yaml'
