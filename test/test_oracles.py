@@ -30,8 +30,8 @@ from oracles import tip_mass_frequency_equation
 from oracles import viscous_spin_down
 import pytest
 from scipy.integrate import quad
-from scipy.integrate import solve_ivp
 from scipy.integrate import solve_bvp
+from scipy.integrate import solve_ivp
 from scipy.linalg import eigh
 from scipy.linalg import eigvals
 from scipy.optimize import brentq
