@@ -76,3 +76,11 @@ def test_lab_motor_reports_the_friction_and_limit_in_the_hub_torque(make_sim):
     assert math.isclose(rate, 0.3, rel_tol=0.1)
     # cruising, the motor carries at least the Coulomb friction
     assert np.mean(torques[-40:]) > 0.006
+
+
+def test_a_time_step_too_long_for_the_sensors_is_refused_and_changes_nothing(make_sim):  # noqa: F811
+    sim = make_sim(scene='scenes/noisy_sensors.yaml')
+    (result,) = sim.set(time_step=0.05)
+    assert not result.successful
+    assert 'sensors.rate' in result.reason and 'noisy_sensors.yaml' in result.reason
+    assert sim.node.engine.plant.time_step == 1e-3

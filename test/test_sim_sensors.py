@@ -147,3 +147,9 @@ def test_engine_measurement_is_the_same_in_two_runs_through_a_rebuild_and_a_rese
     assert np.array_equal(first, again)
     assert engine.sensors.samples > 900 * 50 * DT    # the noise stream ran on through both
     assert first[650, 1] < 0.0                       # after the reset, turning back
+
+
+def test_a_plant_whose_step_is_slower_than_its_sensors_is_refused():
+    scene = load_scene('scenes/noisy_sensors.yaml')
+    with pytest.raises(ParameterError, match=r'noisy_sensors\.yaml: sensors\.rate 50 Hz'):
+        Plant(scene, 20, 0.05)

@@ -13,6 +13,7 @@ from flexbeam_sim.model.methods import compile_scene
 from flexbeam_sim.model.methods import DEFAULT_METHOD
 from flexbeam_sim.model.params import BeamParameters
 from flexbeam_sim.model.scene import Scene
+from flexbeam_sim.sim.sensors import check_rate
 import numpy as np
 
 VALIDITY_LIMIT = 0.10   # |tip deflection| / L beyond which the linear model is not trusted
@@ -27,6 +28,8 @@ class Plant:
             raise ValueError(f'time_step must be a positive number of seconds, got {time_step!r}')
         if isinstance(scene, BeamParameters):
             scene = Scene.from_beam(scene)
+        if scene.sensors is not None:     # refused here, so a rebuild is refused before it applies
+            check_rate(scene.sensors, float(time_step), scene.source)
         self.scene = scene
         self.beam = scene.beam
         self.time_step = float(time_step)

@@ -134,6 +134,16 @@ def seed_from(value, source: str) -> int:
     return value
 
 
+def check_rate(spec: SensorSpec, time_step: float, source: str) -> None:
+    """Refuse a sensor rate above the model's step rate (s), naming the field and the file."""
+    step_rate = 1.0 / time_step
+    if math.isfinite(spec.rate) and spec.rate > step_rate * (1.0 + 1e-9):
+        raise ParameterError(
+            f'{source}: sensors.rate {spec.rate:g} Hz is above the model step rate '
+            f'{step_rate:g} Hz (time_step {time_step:g} s); a sensor samples at most '
+            'once per step')
+
+
 @dataclass(frozen=True)
 class Measurement:
     hub_angle: float        # rad
@@ -147,12 +157,7 @@ class Sensors:
     def __init__(self, spec: SensorSpec, time_step: float, seed: int = 0,
                  source: str = '<scene>', stream: 'Sensors | None' = None):
         """`stream`: sensors whose noise stream these continue (a rebuilt model)."""
-        step_rate = 1.0 / time_step
-        if math.isfinite(spec.rate) and spec.rate > step_rate * (1.0 + 1e-9):
-            raise ParameterError(
-                f'{source}: sensors.rate {spec.rate:g} Hz is above the model step rate '
-                f'{step_rate:g} Hz (time_step {time_step:g} s); a sensor samples at most '
-                'once per step')
+        check_rate(spec, time_step, source)
         self.spec = spec
         self.time_step = time_step
         self.period = 1.0 / spec.rate if math.isfinite(spec.rate) else 0.0
