@@ -78,9 +78,9 @@ def test_lab_motor_reports_the_friction_and_limit_in_the_hub_torque(make_sim):
     assert np.mean(torques[-40:]) > 0.006
 
 
-def test_a_time_step_too_long_for_the_sensors_is_refused_and_changes_nothing(make_sim):  # noqa: F811
+def test_a_time_step_too_long_for_the_sensors_is_refused_and_changes_nothing(make_sim):
     sim = make_sim(scene='scenes/noisy_sensors.yaml')
-    (result,) = sim.set(time_step=0.05)
+    (result,) = sim.set_params(time_step=0.05)
     assert not result.successful
     assert 'sensors.rate' in result.reason and 'noisy_sensors.yaml' in result.reason
     assert sim.node.engine.plant.time_step == 1e-3
