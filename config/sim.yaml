@@ -7,7 +7,7 @@
     grid_points: 20             # N, cells along the beam (>= 5)
     accuracy_target: 0.0      # e.g. 0.01: pick grid_points and time_step for 1 % RMS tip error
     time_step: 0.001            # s; the thesis's step is te/5000 = 0.996 ms
-    method: fd                  # fd | fd-ghost | thesis
+    method: hermite             # hermite | fd-staggered | fd-ghost | thesis
     real_time_factor: 1.0       # 1 = wall clock, k = k times faster, 0 = as fast as possible
     publish_rate: 100.0         # Hz of simulation time, for joint_states, tip, torque, marker
     record: ''                  # MCAP path; empty = no recording

@@ -24,7 +24,7 @@ def observed_order(errors, ratio=2.0):
     return [math.log(a / b) / math.log(ratio) for a, b in zip(errors, errors[1:])]
 
 
-@pytest.mark.parametrize('method', ['fd', 'fd-ghost', 'thesis'])
+@pytest.mark.parametrize('method', ['fd-staggered', 'fd-ghost', 'thesis'])
 def test_natural_frequencies_converge_at_second_order(method):
     errors = []
     for n in (10, 20, 40, 80):
@@ -47,7 +47,7 @@ def _tip_error(method, profile, end_time, n, steps, n_modes=60):
     return methods.relative_error(fd.tip_deflection, exact)[1]
 
 
-@pytest.mark.parametrize('method', ['fd', 'fd-ghost'])
+@pytest.mark.parametrize('method', ['fd-staggered', 'fd-ghost'])
 def test_thesis_pulse_tip_deflection_converges(method):
     """The velocity jumps excite every mode; the phase error of the high
     modes limits the observed order of the RMS tip error below 2 (measured
@@ -59,7 +59,7 @@ def test_thesis_pulse_tip_deflection_converges(method):
     assert errors[-1] < 0.025
 
 
-@pytest.mark.parametrize('method', ['fd', 'fd-ghost'])
+@pytest.mark.parametrize('method', ['fd-staggered', 'fd-ghost'])
 def test_smooth_maneuver_converges_at_second_order(method):
     ramp = 0.25 * TE / 6                      # a quarter of a first-mode period
     profile = SmoothedPulse(ANGLE, TE, ramp)
@@ -70,9 +70,9 @@ def test_smooth_maneuver_converges_at_second_order(method):
 
 
 def test_published_closure_is_more_accurate_than_ours():
-    """Measured, which is why the default 'fd' keeps the published matrix."""
+    """Measured, which is why the default 'fd-staggered' keeps the published matrix."""
     profile = rectangular_pulse(ANGLE / TE, TE)
-    published = _tip_error('fd', profile, 1.2 * TE, 20, 5000)
+    published = _tip_error('fd-staggered', profile, 1.2 * TE, 20, 5000)
     ghost = _tip_error('fd-ghost', profile, 1.2 * TE, 20, 5000)
     assert published < 0.6 * ghost
 
@@ -84,7 +84,7 @@ def _first_mode_residual(method, final_time, n=20, steps=5000):
     return sol.residual[0]
 
 
-@pytest.mark.parametrize('method', ['fd', 'thesis'])
+@pytest.mark.parametrize('method', ['fd-staggered', 'thesis'])
 def test_fd_leaves_no_first_mode_residual_with_its_own_final_time(method):
     te_fd = methods.fd_cancelling_final_time(lambda dt: methods.compile_model(BEAM, 20, dt, method),
                                              ANGLE, 6)
@@ -105,7 +105,7 @@ def test_rigid_limit_torque_is_rigid_inertia_times_acceleration():
     errors = []
     for factor in (1e4, 1e6, 1e8):
         stiff = dataclasses.replace(BEAM, slenderness=BEAM.slenderness * factor)
-        sol = methods.simulate(stiff, profile, te, 'fd', grid_points=40, time_step=te / 4000)
+        sol = methods.simulate(stiff, profile, te, 'fd-staggered', grid_points=40, time_step=te / 4000)
         expected = BEAM.rigid_inertia * np.asarray(profile.acceleration(sol.t))
         errors.append(np.abs(sol.hub_torque[1:-1] - expected[1:-1]).max() / np.abs(expected).max())
     assert errors[0] > 5 * errors[1] > 25 * errors[2]
@@ -128,7 +128,7 @@ def _work_and_energy(method, profile, end_time, n, steps):
     return work, energies
 
 
-@pytest.mark.parametrize('method', ['fd', 'fd-ghost'])
+@pytest.mark.parametrize('method', ['fd-staggered', 'fd-ghost'])
 def test_power_balance_hub_work_equals_energy_change(method):
     ramp = 0.5 * TE / 6
     profile = SmoothedPulse(ANGLE, TE / 6, ramp)
@@ -151,7 +151,7 @@ def test_light_hub_in_torque_mode_stays_bounded_at_a_large_step(steps_per_period
     light = dataclasses.replace(BEAM, hub_inertia=BEAM.hub_inertia / 1000)
     period = 2 * math.pi / MODES.frequency[0]
     dt = period / steps_per_period
-    model = methods.compile_model(light, 40, dt, 'fd')
+    model = methods.compile_model(light, 40, dt, 'fd-staggered')
     state = model.initial_state()
     push = steps_per_period
     torque = 0.1 * MODES.frequency[0] * light.rigid_inertia / (push * dt)
@@ -174,8 +174,8 @@ def test_light_hub_in_torque_mode_stays_bounded_at_a_large_step(steps_per_period
 def test_torque_mode_reproduces_the_velocity_mode_motion():
     profile = SmoothedPulse(ANGLE, TE / 3, TE / 24)
     dt = TE / 3 / 2000
-    velocity_model = methods.compile_model(BEAM, 20, dt, 'fd')
-    torque_model = methods.compile_model(BEAM, 20, dt, 'fd')
+    velocity_model = methods.compile_model(BEAM, 20, dt, 'fd-staggered')
+    torque_model = methods.compile_model(BEAM, 20, dt, 'fd-staggered')
     driven, free = velocity_model.initial_state(), torque_model.initial_state()
     angles = profile.angle(np.arange(1, 2401) * dt)
     tips, tips_free, thetas, thetas_free = [], [], [], []

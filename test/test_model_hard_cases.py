@@ -38,7 +38,7 @@ def _free_run(model, state, steps):
     return energies
 
 
-@pytest.mark.parametrize('method', ['fd', 'thesis'])
+@pytest.mark.parametrize('method', ['fd-staggered', 'thesis'])
 def test_step_far_above_the_highest_grid_mode_period_conserves_energy(method):
     model0 = methods.compile_model(BEAM, 40, 1.0, method)
     highest = methods.fd_modes(model0, model0.grid.size)[0].max()
@@ -54,14 +54,14 @@ def test_step_far_above_the_highest_grid_mode_period_conserves_energy(method):
 
 @pytest.mark.parametrize('n', [400, pytest.param(800, marks=pytest.mark.slow)])
 def test_fine_grids_stay_accurate_despite_conditioning(n):
-    model = methods.compile_model(BEAM, n, 10.0, 'fd')
+    model = methods.compile_model(BEAM, n, 10.0, 'fd-staggered')
     frequency = methods.fd_modes(model, 1)[0][0]
     # the O(dx^2) error of the published matrix is 0.53 / N^2 (3e-6 at
     # N = 400); the dense eigensolver's round-off on a matrix of condition
     # ~N^4 is of the same size, so only its scale is checked here
     assert abs(frequency / W1 - 1) < 1e-5
     te = cancelling_final_time(W1, ANGLE, 1)
-    sol = methods.simulate(BEAM, rectangular_pulse(ANGLE / te, te), 0.3 * te, 'fd',
+    sol = methods.simulate(BEAM, rectangular_pulse(ANGLE / te, te), 0.3 * te, 'fd-staggered',
                            grid_points=n, time_step=te / 2000)
     exact = methods.exact_solution(BEAM, rectangular_pulse(ANGLE / te, te), 0.3 * te,
                                    time_step=te / 2000, n_modes=60)
@@ -72,7 +72,7 @@ def _spin_growth(ratio, n=40, periods=6):
     """Spin the hub at ratio * w1 from a small first-mode deflection and fit
     the growth of the first mode's amplitude."""
     dt = 2 * math.pi / W1 / 200
-    model = methods.compile_model(BEAM, n, dt, 'fd')
+    model = methods.compile_model(BEAM, n, dt, 'fd-staggered')
     frequency, shapes = methods.fd_modes(model, 1)
     state = model.initial_state()
     rate = ratio * W1
@@ -117,7 +117,7 @@ def test_simulator_reports_the_unstable_spin_instead_of_hiding_it():
 
 @pytest.mark.slow
 def test_a_million_steps_of_free_vibration_keep_the_energy():
-    model = methods.compile_model(BEAM, 6, 2 * math.pi / W1 / 50, 'fd')
+    model = methods.compile_model(BEAM, 6, 2 * math.pi / W1 / 50, 'fd-staggered')
     state = _excited_state(model, seed=3)
     e0 = model.energy(state)
     worst = 0.0
@@ -150,7 +150,7 @@ def test_stiff_and_very_soft_beams_match_the_exact_solution(factor, angle):
     modes = ModalBeam.build(beam, 60)
     te = cancelling_final_time(modes.frequency[0], angle, 6)
     profile = rectangular_pulse(angle / te, te)
-    sol = methods.simulate(beam, profile, 1.1 * te, 'fd', grid_points=40, time_step=te / 10000)
+    sol = methods.simulate(beam, profile, 1.1 * te, 'fd-staggered', grid_points=40, time_step=te / 10000)
     exact = methods.exact_solution(beam, profile, 1.1 * te, time_step=te / 10000, n_modes=60)
     peak = np.abs(exact.tip_deflection).max()
     assert peak < 0.1                  # inside the model's validity, the soft one near its edge

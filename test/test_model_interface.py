@@ -77,7 +77,7 @@ def test_two_states_stepped_alternately_on_one_model_match_each_alone(scene, dri
 
 
 def test_the_compiled_model_is_frozen_and_the_factors_live_in_the_state():
-    model = Plant(load_scene(SCENES / 'fast_spin.yaml'), 20, 1e-3).model
+    model = Plant(load_scene(SCENES / 'fast_spin.yaml'), 20, 1e-3, 'fd-staggered').model
     with pytest.raises(dataclasses.FrozenInstanceError):
         model.time_step = 2e-3
     state = model.initial_state()
@@ -89,6 +89,6 @@ def test_the_compiled_model_is_frozen_and_the_factors_live_in_the_state():
 
 
 def test_a_model_without_extension_has_no_coupling_component():
-    thesis = Plant(load_scene(SCENES / 'thesis.yaml'), 20, 1e-3).model
-    coupled = Plant(load_scene(SCENES / 'coupled.yaml'), 20, 1e-3).model
+    thesis = Plant(load_scene(SCENES / 'thesis.yaml'), 20, 1e-3, 'fd-staggered').model
+    coupled = Plant(load_scene(SCENES / 'coupled.yaml'), 20, 1e-3, 'fd-staggered').model
     assert thesis.couplings == () and len(coupled.couplings) == 1

@@ -42,8 +42,8 @@ def test_every_shipped_scene_loads_and_says_what_it_simulates():
 def test_effects_that_are_off_cost_nothing_in_the_model():
     rigid = Plant(load_scene(SCENES / 'rigid.yaml'), 20, 1e-3)
     assert rigid.model.unknowns == 0 and not hasattr(rigid.state, 'v')
-    thesis = Plant(THESIS, 20, 1e-3)
-    coupled = Plant(load_scene(SCENES / 'coupled.yaml'), 20, 1e-3)
+    thesis = Plant(THESIS, 20, 1e-3, 'fd-staggered')
+    coupled = Plant(load_scene(SCENES / 'coupled.yaml'), 20, 1e-3, 'fd-staggered')
     assert thesis.model.mass.n == thesis.model.grid.size          # no axial unknowns
     assert coupled.model.mass.n == coupled.model.grid.size + 20   # N axial cells
     assert thesis.model.damping is None
@@ -79,7 +79,7 @@ def test_rigid_scene_torque_is_rigid_inertia_times_acceleration():
 
 def _frequencies(effects, count, slenderness=None, n=80):
     beam = BEAM if slenderness is None else dataclasses.replace(BEAM, slenderness=slenderness)
-    model = methods.compile_model(beam, n, 1.0, 'fd', effects)
+    model = methods.compile_model(beam, n, 1.0, 'fd-staggered', effects)
     return methods.fd_modes(model, count)[0]
 
 
@@ -118,7 +118,7 @@ def test_tip_mass_frequencies_match_the_cantilever_with_a_tip_body(mu, j, tolera
 def test_stiffened_in_plane_frequency_rises_as_in_the_published_table(spin_ratio):
     """Wright et al. 1982 flapwise table (hub radius 0); in-plane w^2 = w_flap^2 - spin^2."""
     beam = dataclasses.replace(BEAM, hub_radius=0.0)
-    model = methods.compile_model(beam, 40, 1.0, 'fd', Effects(centrifugal_stiffening=True))
+    model = methods.compile_model(beam, 40, 1.0, 'fd-staggered', Effects(centrifugal_stiffening=True))
     scale = math.sqrt(beam.slenderness)          # sqrt(EI / (m L^4)) in these units
     spin = spin_ratio * scale
     flap = oracles.rotating_cantilever_flapwise([spin_ratio])[0]
@@ -128,7 +128,7 @@ def test_stiffened_in_plane_frequency_rises_as_in_the_published_table(spin_ratio
 
 
 def test_stiffened_frequency_with_the_thesis_hub_matches_the_series_solution():
-    model = methods.compile_model(BEAM, 40, 1.0, 'fd', Effects(centrifugal_stiffening=True))
+    model = methods.compile_model(BEAM, 40, 1.0, 'fd-staggered', Effects(centrifugal_stiffening=True))
     w1 = oracles.cantilever_beta(1)[0] ** 2 * math.sqrt(BEAM.slenderness)
     for ratio in (0.5, 1.5):
         exact = oracles.rotating_cantilever_frequencies(BEAM.slenderness, ratio * w1, BEAM.hub_radius,
@@ -139,7 +139,7 @@ def test_stiffened_frequency_with_the_thesis_hub_matches_the_series_solution():
 def _spin_amplitude(effects, ratio, periods=8):
     w1 = oracles.cantilever_beta(1)[0] ** 2 * math.sqrt(BEAM.slenderness)
     dt = 2 * math.pi / w1 / 100
-    model = methods.compile_model(BEAM, 20, dt, 'fd', effects)
+    model = methods.compile_model(BEAM, 20, dt, 'fd-staggered', effects)
     state = model.initial_state()
     _, shapes = methods.fd_modes(model, 1)
     state.v = 1e-5 * shapes[:, 0]
@@ -182,7 +182,7 @@ def test_damping_decays_free_vibration_at_the_rate_set():
     plant = Plant(scene, 20, 1e-3)
     model = plant.model
     _, shapes = methods.fd_modes(model, 1)
-    w1 = methods.fd_modes(methods.compile_model(BEAM, 20, model.time_step, 'fd'), 1)[0][0]
+    w1 = methods.fd_modes(methods.compile_model(BEAM, 20, model.time_step, 'fd-staggered'), 1)[0][0]
     plant.state.v = 1e-3 * shapes[:, 0]
     plant.state.v_prev = plant.state.v.copy()
     amplitude = []
@@ -216,7 +216,7 @@ def test_hub_work_equals_energy_change(name):
     mismatch = []
     for steps_per_period in (200, 400):
         dt = period / steps_per_period
-        model = methods.compile_model(BEAM, 20, dt, 'fd', effects)
+        model = methods.compile_model(BEAM, 20, dt, 'fd-staggered', effects)
         state = model.initial_state()
         work, theta_prev = 0.0, 0.0
         energies = [model.energy(state)]
@@ -282,9 +282,9 @@ def test_planner_cancels_the_mode_of_the_stiffened_model():
     ts = scene.beam.time_scale
     residual = {}
     for label, effects in (('stiffened', stiff), ('simple', SIMPLE_FLEXURE)):
-        model = planner.PlanningModel(scene.beam, 20, 'fd', 1e-3, effects)
+        model = planner.PlanningModel(scene.beam, 20, 'fd-staggered', 1e-3, effects)
         te = planner.cancelling_pulse_time(model, math.pi / 2, 1, 6) / ts
-        sol = methods.simulate(BEAM, rectangular_pulse(math.pi / 2 / te, te), 1.1 * te, 'fd',
+        sol = methods.simulate(BEAM, rectangular_pulse(math.pi / 2 / te, te), 1.1 * te, 'fd-staggered',
                                grid_points=20, time_step=1e-3 / ts, residual_modes=1, effects=stiff)
         residual[label] = sol.residual[0]
     assert residual['simple'] > 1000 * residual['stiffened']
@@ -301,9 +301,9 @@ def _refactors(plant, rates):
 
 def test_stiffening_refactors_only_when_the_spin_moves():
     pulse = [0.315 if j < 2000 else 0.0 for j in range(3000)]
-    assert _refactors(Plant(load_scene(SCENES / 'fast_spin.yaml'), 20, 1e-3), pulse) == 2
+    assert _refactors(Plant(load_scene(SCENES / 'fast_spin.yaml'), 20, 1e-3, 'fd-staggered'), pulse) == 2
     rocking = [1e-4 * math.sin(j / 50) for j in range(2000)]      # a hub rocking about rest
-    assert _refactors(Plant(load_scene(SCENES / 'fast_spin.yaml'), 20, 1e-3), rocking) == 0
+    assert _refactors(Plant(load_scene(SCENES / 'fast_spin.yaml'), 20, 1e-3, 'fd-staggered'), rocking) == 0
 
 
 @pytest.mark.parametrize('offset', [0.0, 0.37, 0.81])

@@ -19,7 +19,7 @@ DT = 1e-3
 SCENES = ('thesis', 'fast_spin', 'coupled', 'damped', 'payload', 'rayleigh')
 
 
-def spun_up(scene: str, method: str = 'fd', grid_points: int = 12, rate: float = 2.0):
+def spun_up(scene: str, method: str = 'fd-staggered', grid_points: int = 12, rate: float = 2.0):
     """Return a plant that accelerated, then held `rate` for one step (the step is linear)."""
     plant = Plant(load_scene(f'scenes/{scene}.yaml'), grid_points, DT, method)
     for j in range(40):                     # a ramp leaves the beam ringing

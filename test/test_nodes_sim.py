@@ -219,7 +219,7 @@ def test_run_time_parameter_refusals_say_why_and_rebuild_carries_state(make_sim)
     assert ok.successful, ok.reason
     (result,) = sim.set_params(method='thesis')      # Simpson's rule needs an even N
     assert not result.successful and 'even' in result.reason, result.reason
-    assert sim.node.get_parameter('method').value == 'fd'
+    assert sim.node.get_parameter('method').value == 'hermite'
 
     sim.cmd_velocity.publish(Float64(data=0.3))
     sim.wait_commands(accepted=1)

@@ -31,7 +31,7 @@ from ros_harness import wait_for
 
 BEAM = load_beam(default_beam_file())
 SETTLE = 3.0         # s of free vibration observed after the maneuver
-GRID = {'grid_points': 20, 'method': 'fd', 'time_step': 1e-3}   # the simulator's defaults
+GRID = {'grid_points': 20, 'method': 'hermite', 'time_step': 1e-3}   # the simulator's defaults
 
 
 def send(sim, **params):
@@ -112,8 +112,8 @@ def test_thesis_maneuver_leaves_first_mode_at_rest(rig):
     on_grid = rig()
     # by default the node asks the simulator for its model and plans for it
     plan, text = run_maneuver(on_grid, **thesis)
-    assert "planned on the simulator's grid (N = 20, method fd, time step 1 ms)" in text
-    assert 'te = 4.97' in text and 'mode 1 (1.2057 Hz)' in text
+    assert "planned on the simulator's grid (N = 20, method hermite, time step 1 ms)" in text
+    assert 'te = 4.98' in text and 'mode 1 (1.2057 Hz)' in text
     cancelled = free_vibration_amplitude(on_grid, HOLD + plan.duration + 0.02, 1)
 
     exact = rig()
@@ -129,7 +129,7 @@ def test_thesis_maneuver_leaves_first_mode_at_rest(rig):
           f'planned on the grid {cancelled / reference:.2e}, on the exact beam {exact_left / reference:.2e}')
     assert cancelled < 0.02 * reference
     assert cancelled < 1e-3 * reference          # in fact: measured about 1e-4
-    # the exact te misses the grid's 0.13 % stiffer first mode by 12 pi x 0.13 %
+    # the Hermite grid's first mode is within 1e-6 of the exact one: its te works there too
     assert exact_left < 0.06 * reference
     assert reference > 0.2 * missed_plan.residual[0]
 

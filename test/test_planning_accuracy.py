@@ -52,7 +52,7 @@ def test_the_pick_follows_the_scene_not_the_thesis():
     # at mu = 50 the net stiffness is a small difference: the grid error is magnified
     assert fast.wall_per_simulated_second > slow.wall_per_simulated_second
     # the node's defaults (fd, N = 20) are far from 1 % there
-    default = methods.compile_scene(scene, 20, 1e-3 / scene.beam.time_scale, 'fd')
+    default = methods.compile_scene(scene, 20, 1e-3 / scene.beam.time_scale, 'fd-staggered')
     rate = 50.0 / unit * scene.beam.time_scale
     own = default.step_frequency(1, rate) / scene.beam.time_scale * unit
     assert own / math.sqrt(FLAPWISE[50.0] ** 2 - 2500.0) - 1.0 > 0.1

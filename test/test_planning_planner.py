@@ -19,7 +19,7 @@ import pytest
 
 BEAM = load_beam(default_beam_file())
 EXACT = PlanningModel(BEAM)
-GRID = PlanningModel(BEAM, grid_points=20, method='fd', time_step=1e-3)
+GRID = PlanningModel(BEAM, grid_points=20, method='fd-staggered', time_step=1e-3)
 ANGLE = math.pi / 2
 
 
@@ -72,10 +72,10 @@ def test_mode_two_cancelled():
 def test_grid_plan_uses_the_grid_frequency():
     exact, grid = (planner.cancelling_pulse(m, ANGLE) for m in (EXACT, GRID))
     nd = BEAM.nondimensional()
-    model = methods.compile_model(nd, 20, 1e-3 / BEAM.time_scale, 'fd')
+    model = methods.compile_model(nd, 20, 1e-3 / BEAM.time_scale, 'fd-staggered')
     w_grid = methods.fd_modes(model, 1)[0][0]
     # without the time scheme's shift it is the core's fd_cancelling_final_time
-    untimed = planner.cancelling_pulse_time(PlanningModel(BEAM, 20, 'fd'), ANGLE, 1, 6)
+    untimed = planner.cancelling_pulse_time(PlanningModel(BEAM, 20, 'fd-staggered'), ANGLE, 1, 6)
     assert untimed / BEAM.time_scale == pytest.approx(cancelling_final_time(w_grid, ANGLE, 6), rel=1e-10)
     assert grid.final_time < exact.final_time      # the grid is 0.13 % stiffer
     assert grid.final_time == pytest.approx(untimed, rel=1e-4)

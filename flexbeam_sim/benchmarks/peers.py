@@ -9,9 +9,10 @@ the rotating frame.
 - MuJoCo: a 1D flexcomp (discrete elastic rod) clamped to a hinged hub whose
   state is prescribed every step;
 - Exudyn: ANCF Cable2D elements whose first node is driven kinematically;
-- ours: the finite-difference scheme ("fd"), simple flexure against its exact
-  solution, and with centrifugal stiffening (the fast_spin scene's effects)
-  against the stiffened reference, like the peers.
+- ours: the Hermite element model ("hermite", the default) and the
+  finite-difference schemes ("fd-staggered", "fd-ghost"), simple flexure
+  against its exact solution, and with centrifugal stiffening (the
+  fast_spin scene's effects) against the stiffened reference, like the peers.
 
 Both peers are geometrically nonlinear, so they contain centrifugal
 stiffening.  They are compared with the exact solution of the STIFFENED
@@ -126,7 +127,7 @@ def errors(tip, t, ref_t, ref_tip):
 
 
 # --------------------------------------------------------------------------- ours
-def run_fd(beam, grid_points: int, dt: float, method: str = 'fd', stiffening: bool = False):
+def run_fd(beam, grid_points: int, dt: float, method: str = 'fd-staggered', stiffening: bool = False):
     """Our FD, simple flexure or with centrifugal stiffening (the fast_spin scene's effects)."""
     nd, T = beam.nondimensional(), beam.time_scale
     profile = SmoothedPulse(ANGLE, FINAL_TIME / T, RAMP / T)
@@ -317,12 +318,16 @@ def run_mujoco(beam, elements: int, dt: float, setup: str = 'careful'):
 # --------------------------------------------------------------------------- driver
 def configurations(quick: bool):
     if quick:
-        return ([('ours FD', 'fd', 12, 1e-3), ('ours FD', 'fd+stiffening', 12, 1e-3)],
+        return ([('ours FD', 'fd-staggered', 12, 1e-3), ('ours FD', 'fd-staggered+stiffening', 12, 1e-3),
+                 ('ours Hermite', 'hermite+stiffening', 12, 4e-3)],
                 [('Exudyn', 'ANCF Cable2D', n, dt) for n, dt in ((8, 2e-3),)],
                 [('MuJoCo', 'careful', n, dt) for n, dt in ((10, 1e-3),)])
-    fd = [('ours FD', 'fd', n, dt) for n in (8, 12, 20, 40) for dt in (2e-3, 1e-3, 5e-4)]
+    fd = [('ours FD', 'fd-staggered', n, dt) for n in (8, 12, 20, 40) for dt in (2e-3, 1e-3, 5e-4)]
     fd += [('ours FD', 'fd-ghost', n, dt) for n in (8, 12, 20, 40) for dt in (2e-3, 1e-3)]
-    fd += [('ours FD', 'fd+stiffening', n, dt) for n in (20, 40, 80) for dt in (2e-3, 1e-3)]
+    fd += [('ours FD', 'fd-staggered+stiffening', n, dt) for n in (20, 40, 80) for dt in (2e-3, 1e-3)]
+    fd += [('ours Hermite', 'hermite', n, dt) for n in (5, 10, 20) for dt in (4e-3, 2e-3, 1e-3)]
+    fd += [('ours Hermite', 'hermite+stiffening', n, dt) for n in (8, 10, 12, 20)
+           for dt in (4e-3, 2e-3, 1e-3)]
     ex = [('Exudyn', 'ANCF Cable2D', n, dt) for n in (4, 8, 16) for dt in (2e-3, 1e-3)]
     mj = [('MuJoCo', 'careful', n, dt) for n in (10, 20, 40) for dt in (1e-3, 1e-4)]
     mj += [('MuJoCo', 'rim-clamp', n, 1e-4) for n in (10, 40)]
@@ -377,7 +382,7 @@ def main(argv=None) -> int:
                    wall_per_sim_s=wall / END, real_time_factor=END / wall,
                    peak_tip_mm=1e3 * float(np.max(np.abs(tip))) if np.all(np.isfinite(tip)) else math.inf,
                    note=extra)
-        if sim == 'ours FD':
+        if sim.startswith('ours'):
             smax, srms = errors(tip, t, t_ref, ref_tip)
             row['max_err_vs_stiffened_pct'], row['rms_err_vs_stiffened_pct'] = 100 * smax, 100 * srms
         rows.append(row)
@@ -515,10 +520,12 @@ SETUP_NOTES = """## Set-ups
   `section="box" sectionsize="b/2 h/2"`, else as careful. *defaults*: only the physics filled in the
   documented way (`young` = E, flexcomp `mass` = beam mass) and everything else left at the documented
   defaults: circle section with the default radius 0.005 m, Euler integrator, default solref.
-- **ours**: `flexbeam_sim.model.methods.simulate(..., "fd")`, nondimensional, wall time of the whole call
-  (compile included): *fd*, simple flexure against its exact solution; *fd+stiffening*, with the
-  centrifugal-stiffening effect of the fast_spin scene, against the stiffened reference (the
-  like-for-like comparison with the peers).
+- **ours**: `flexbeam_sim.model.methods.simulate(..., method)`, nondimensional, wall time of the
+  whole call (compile included). *hermite* (the default): cubic Hermite elements stepped by 2-stage
+  Gauss-Legendre, held stretches by the step's transition matrix (docs/numerics.md);
+  *fd-staggered*, *fd-ghost*: the finite-difference schemes. Without a suffix: simple flexure against
+  its exact solution; *+stiffening*: with the centrifugal-stiffening effect of the fast_spin scene,
+  against the stiffened reference (the like-for-like comparison with the peers).
 """
 
 
@@ -527,8 +534,10 @@ def figure(out, rows):
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
     fig, axes = plt.subplots(1, 2, figsize=(12, 5), sharex=True)
-    styles = {('ours FD', 'fd'): ('C0', 'o'), ('ours FD', 'fd-ghost'): ('C9', 'o'),
-              ('ours FD', 'fd+stiffening'): ('C3', 'D'), ('Exudyn', 'ANCF Cable2D'): ('C1', 's'),
+    styles = {('ours FD', 'fd-staggered'): ('C0', 'o'), ('ours FD', 'fd-ghost'): ('C9', 'o'),
+              ('ours FD', 'fd-staggered+stiffening'): ('C3', 'D'),
+              ('ours Hermite', 'hermite'): ('C6', 'P'),
+              ('ours Hermite', 'hermite+stiffening'): ('k', 'P'), ('Exudyn', 'ANCF Cable2D'): ('C1', 's'),
               ('MuJoCo', 'careful'): ('C2', '^'), ('MuJoCo', 'box'): ('C4', 'D'),
               ('MuJoCo', 'rim-clamp'): ('C5', '<'),
               ('MuJoCo', 'defaults'): ('C3', 'v')}
@@ -539,7 +548,7 @@ def figure(out, rows):
             if not pts:
                 continue
             ax.scatter([r['real_time_factor'] for r in pts], [r[key] for r in pts], color=color,
-                       marker=marker, label=f'{sim} ({setup})' if sim != 'ours FD' else
+                       marker=marker, label=f'{sim} ({setup})' if not sim.startswith('ours') else
                        f"ours {setup} ({'stiffened' if 'stiffening' in setup else 'simple flexure'})")
             for r in pts:
                 ax.annotate(f"{r['elements']}/{1e3 * r['dt_s']:g}ms", (r['real_time_factor'], r[key]),
@@ -578,7 +587,7 @@ def traces(out, t_ref, ref_tip, flex_ref, samples):
         label = f'{sim} {setup} N={key[2]} dt={1e3 * key[3]:g} ms'
         axes[0].plot(t, 1e3 * tip, lw=0.8, label=label)
         idx = np.rint(t / GRID).astype(int)
-        own = flex_ref if sim == 'ours FD' else ref_tip
+        own = flex_ref if sim.startswith('ours') and 'stiffening' not in setup else ref_tip
         axes[1].plot(t, 1e3 * (tip - own[idx]), lw=0.8, label=label)
     axes[0].set_ylabel('tip deflection (mm)')
     axes[1].set_ylabel('error vs own model (mm)')

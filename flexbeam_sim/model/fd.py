@@ -240,9 +240,9 @@ class FDModel:
         if torque_rule == 'simpson' and (grid.closure, grid.reading, grid_points % 2) != ('published', 'nodal', 0):
             raise ValueError("Simpson's torque rule needs the published nodal grid with even N")
         if torque_rule == 'simpson' and effects != SIMPLE_FLEXURE:
-            raise ValueError("the thesis's scheme models simple flexure only; use method 'fd' for other effects")
+            raise ValueError("the thesis's scheme models simple flexure only; use method 'fd-staggered' for other effects")
         if effects.extension and (grid.closure, grid.reading) != ('published', 'staggered'):
-            raise ValueError("extension needs the staggered grid of method 'fd'")
+            raise ValueError("extension needs the staggered grid of method 'fd-staggered'")
         parts = _assemble(beam, grid, effects)
         if torque_rule == 'simpson':
             dx = grid.dx

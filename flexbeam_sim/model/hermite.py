@@ -580,7 +580,7 @@ def _scatter_vec(vector, rows, values):
 
 # Held-rate stretches at least this long are advanced by their transition matrix
 TRANSITION_MIN_STEPS = 64
-TRANSITION_BLOCK = 64
+TRANSITION_BLOCK = 16
 
 
 def pieces_of_step(profile, start: float, end: float, jumps) -> list:

@@ -10,9 +10,10 @@ plant and the nodes step; all keep every scene effect and both drives.
   it is (tip half a cell past node N), the trapezoidal time weight, and a
   torque quadrature consistent with the discrete mass.
 - "fd-ghost": our own ghost-node closure with the trapezoidal weight.
-- "hermite": cubic Hermite elements (deflection and slope at each node) in
-  the discrete Lagrangian, stepped by the 2-stage Gauss-Legendre scheme
-  (model/hermite.py): frequencies converge as dx^4, the time error as dt^4.
+- "hermite", the default: cubic Hermite elements (deflection and slope at
+  each node) in the discrete Lagrangian, stepped by the 2-stage
+  Gauss-Legendre scheme (model/hermite.py): frequencies converge as dx^4,
+  the time error as dt^4, at about the cost of an FD step (docs/numerics.md).
 
 Not a simulation method: `exact_solution`, the exact modal solution with
 n_modes terms.  It is the oracle the methods are measured against: it
@@ -44,12 +45,12 @@ import numpy as np
 METHODS = {
     'thesis': partial(FDModel.compile, closure='published', reading='nodal', beta=THESIS_BETA,
                       torque_rule='simpson'),
-    'fd': partial(FDModel.compile, closure='published', reading='staggered',
+    'fd-staggered': partial(FDModel.compile, closure='published', reading='staggered',
                   beta=TRAPEZOIDAL_BETA),
     'fd-ghost': partial(FDModel.compile, closure='ghost', beta=TRAPEZOIDAL_BETA),
     'hermite': hermite.HermiteModel.compile,
 }
-DEFAULT_METHOD = 'fd'
+DEFAULT_METHOD = 'hermite'
 
 
 def compile_model(beam: NondimensionalBeam, grid_points: int, time_step: float,
@@ -102,7 +103,11 @@ def simulate(beam: NondimensionalBeam, profile, end_time: float, method: str = D
     steps = int(round(end_time / time_step))
     if isinstance(model, hermite.HermiteModel):
         # jumps inside a step split it; held stretches go by the transition matrix
-        tip, root, torque, theta, state = hermite.run(model, profile, steps, progress)
+        tip, root, mean_torque, theta, state = hermite.run(model, profile, steps, progress)
+        # the torque at a level from the means of the steps on either side of it
+        torque = np.full(steps + 1, np.nan)
+        torque[0] = mean_torque[0]
+        torque[1:steps] = 0.5 * (mean_torque[:steps - 1] + mean_torque[1:steps])
         return Solution(method, np.arange(steps + 1) * time_step, tip, torque, theta, root,
                         model.mode_amplitudes(state, residual_modes), model)
     angles = profile.angle(np.arange(1, steps + 1) * time_step)

@@ -50,6 +50,7 @@ import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
+from flexbeam_sim.model.methods import DEFAULT_METHOD
 from flexbeam_sim.model.methods import METHODS
 from flexbeam_sim.model.scene import DEFAULT_SCENE
 from flexbeam_sim.nodes import arguments
@@ -106,7 +107,7 @@ PARAMETERS = {
         'meet it there (by config/step_cost.csv), overriding all three. 0 = off.',
         floating=(0.0, 0.5))),
     'time_step': (1e-3, _describe('Model time step, s.', floating=(1e-6, 0.1))),
-    'method': ('fd', _describe('Finite-difference scheme.',
+    'method': (DEFAULT_METHOD, _describe('Beam model (docs/numerics.md).',
                                constraints='one of: ' + ', '.join(METHODS))),
     'real_time_factor': (1.0, _describe(
         'Simulated seconds per wall second; 0 = as fast as possible (/clock is published '

@@ -39,6 +39,7 @@ import sys
 import time
 
 from builtin_interfaces.msg import Duration
+from flexbeam_sim.model.methods import DEFAULT_METHOD
 from flexbeam_sim.model.methods import METHODS
 from flexbeam_sim.model.params import ParameterError
 from flexbeam_sim.model.scene import DEFAULT_SCENE
@@ -108,7 +109,7 @@ PARAMETERS = {
     'simulator': ('sim', _read_only('Name of the simulator node whose scene, grid, step and method '
                                     'the plan is made for (asked over its parameter services) when '
                                     "grid_points is 0; '' = plan for the exact beam.")),
-    'method': ('fd', _read_only("The simulator's finite-difference method, with grid_points.",
+    'method': (DEFAULT_METHOD, _read_only("The simulator's beam model, with grid_points.",
                                constraints='one of: ' + ', '.join(METHODS))),
     'time_step': (0.0, _read_only("The simulator's time step, s, with grid_points; 0 = ignore the "
                                  "time scheme's frequency shift.")),

@@ -49,7 +49,7 @@ MODES = 4                 # the modes that carry the tip's motion
 SPIN_SAMPLES = 3          # rates from 0 to the top of the spin range
 CRITICAL_FRACTION = 0.5   # of the first frequency, the top of an unstiffened scene's range
 REFERENCE_GRIDS = (160, 320)
-REFERENCE_METHOD = 'fd'
+REFERENCE_METHOD = 'fd-staggered'
 COST_TABLE = 'step_cost.csv'
 
 

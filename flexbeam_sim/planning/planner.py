@@ -463,7 +463,7 @@ def _finish(model, shape, angle, final_time, rate, profile: VelocitySteps, cance
         # no closed form with these effects: the scene's model on a fine grid
         reference_step = 2.0 * math.pi / modes.frequency[0] / 400.0
         source = f'finite differences, N = {REFERENCE_GRID // 2}'
-        solution = methods.simulate(nd, nd_profile, end, 'fd', grid_points=REFERENCE_GRID // 2,
+        solution = methods.simulate(nd, nd_profile, end, 'fd-staggered', grid_points=REFERENCE_GRID // 2,
                                     time_step=reference_step, residual_modes=RESIDUAL_MODES,
                                     effects=model.effects)
     tip = np.abs(modes.tip[:RESIDUAL_MODES])

@@ -33,7 +33,6 @@ import sys
 import time
 
 from flexbeam_sim.model import methods
-from flexbeam_sim.model.fd import scheme_frequency
 from flexbeam_sim.model.maneuvers import rectangular_pulse
 from flexbeam_sim.model.maneuvers import SmoothedPulse
 from flexbeam_sim.tools import executor as executors
@@ -41,12 +40,14 @@ from flexbeam_sim.tools.thesis import ANGLE
 from flexbeam_sim.tools.thesis import ThesisCase
 import numpy as np
 
-FD_NAMES = ('thesis', 'fd', 'fd-ghost')
+FD_NAMES = ('thesis', 'fd-staggered', 'fd-ghost', 'hermite')
+# fourth-order elements reach the FD's accuracy on far fewer nodes
+GRIDS = {'hermite': {'full': (5, 10, 20, 40), 'quick': (5, 10)}}
 # Steps per te: dt = te / M.  The finest divides every coarser one, so the
 # reference evaluated at te / max(M) contains every run's time points.
-FULL = dict(grids=(10, 20, 40, 80), steps_per_te=(1250, 2500, 5000, 10000),
+FULL = dict(name='full', grids=(10, 20, 40, 80), steps_per_te=(1250, 2500, 5000, 10000),
             modal_terms={'rectangular': (2, 4, 8, 16), 'smooth': (2, 4, 8, 16)})
-QUICK = dict(grids=(10, 20, 40), steps_per_te=(1250,),
+QUICK = dict(name='quick', grids=(10, 20, 40), steps_per_te=(1250,),
              modal_terms={'rectangular': (2, 4), 'smooth': (2,)})
 MODAL_STEPS_PER_TE = 2500     # output spacing of the modal runs (te/2500, 2 ms)
 RECT_REFERENCE_TERMS = 60
@@ -174,9 +175,9 @@ def measure(case, m: Maneuver, method: str, *, grid_points=None, modal_terms=Non
     if method == 'modal':
         freq_space = freq_spacetime = 0.0
     else:
-        w_grid = float(methods.fd_modes(sol.model, 1)[0][0])
+        w_grid = float(sol.model.natural_frequencies(1)[0])
         freq_space = w_grid / w1 - 1.0
-        freq_spacetime = scheme_frequency(w_grid, dt, sol.model.beta) / w1 - 1.0
+        freq_spacetime = sol.model.step_frequency(1) / w1 - 1.0
     scale = 2.0 * case.modes.load[0] * m.rate / w1      # the non-cancelling residual
     residual_error = abs(float(sol.residual[0]) - m.reference.residual1) / scale
     return Row(m.name, method, grid_points, modal_terms, steps_per_te, dt * ts * 1e3,
@@ -196,7 +197,8 @@ def sweep(case, plan: dict, log, executor=None) -> tuple[list[Row], list[Maneuve
     cases = []
     for m in maneuvers:
         for name in FD_NAMES:
-            for n in plan['grids']:
+            grids = GRIDS.get(name, {}).get(plan.get('name', 'full'), plan['grids'])
+            for n in grids:
                 for steps in plan['steps_per_te']:
                     cases.append((m, name, dict(grid_points=n, steps_per_te=steps)))
         for terms in plan['modal_terms'][m.name]:
@@ -277,9 +279,10 @@ def write_markdown(case, rows, maneuvers_info, goals, path: Path, plan_name: str
            '**tip max / tip RMS**: largest and RMS difference of the tip deflection over the whole '
            "run, relative to the exact peak. **f1 (space)**: relative error of the grid's first "
            'natural frequency (generalised eigenproblem of the discrete beam); **f1 (space+time)**: '
-           'the frequency at which the time scheme rings that mode at this dt, '
-           'cos(W dt) = (1 - (1/2 - beta) w^2 dt^2) / (1 + beta w^2 dt^2); the modal solution has '
-           'exact frequencies (0). **residual**: |A1 - A1_exact| of the first-mode amplitude '
+           'the frequency at which the time scheme rings that mode at this dt (the model\'s '
+           '`step_frequency`: for FD cos(W dt) = (1 - (1/2 - beta) w^2 dt^2) / (1 + beta w^2 dt^2), '
+           'for the Gauss-Legendre steps 2 atan((w dt/2) / (1 - (w dt)^2/12)) / dt); the modal '
+           'solution has exact frequencies (0). **residual**: |A1 - A1_exact| of the first-mode amplitude '
            "sqrt(q^2 + (q'/w1)^2) at the end of the run (hub at rest), divided by the residual a "
            "non-cancelling pulse would leave, 2 a1 rate / w1 (the rectangular pulse's te cancels "
            'the first mode exactly, so there A1_exact = 0). **torque RMS**: RMS hub-torque '
@@ -321,7 +324,8 @@ def plot(rows, path: Path) -> None:
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
 
-    style = {'thesis': ('o', 'tab:red'), 'fd': ('s', 'tab:blue'), 'fd-ghost': ('^', 'tab:green'),
+    style = {'thesis': ('o', 'tab:red'), 'fd-staggered': ('s', 'tab:blue'),
+             'fd-ghost': ('^', 'tab:green'), 'hermite': ('P', 'tab:orange'),
              'modal': ('D', 'tab:purple')}
     fig, axes = plt.subplots(1, 2, figsize=(12, 5), sharey=True)
     floor = 1e-9

@@ -71,7 +71,7 @@ def run(out_dir: Path, log=print) -> dict:
     series = methods.exact_solution(case.beam, profile, case.end_time, time_step=case.time_step,
                                     n_modes=THESIS['series_terms'])
     solutions = {'series (8 terms)': series}
-    for name in ('thesis', 'fd'):
+    for name in ('thesis', 'fd-staggered'):
         log(f"  finite differences, method '{name}' ...")
         solutions[name] = methods.simulate(
             case.beam, profile, case.end_time, name, grid_points=THESIS['grid_points'],
@@ -99,7 +99,7 @@ def run(out_dir: Path, log=print) -> dict:
 def _table(case, solutions, reference):
     w1 = case.modes.frequency[0]
     thesis_w1 = 1.8751041 ** 2 * math.sqrt(THESIS['slenderness'])
-    fd = solutions['fd']
+    fd = solutions['fd-staggered']
     th = solutions['thesis']
     rows = [
         ('te* (nondimensional final time)', f"{THESIS['final_time']:.2f}", f'{case.final_time:.2f}',
@@ -136,7 +136,7 @@ def _own_final_time_rows(case):
     """First-mode residual of each FD method with the te computed from its
     own grid's first frequency, against the exact te and a non-cancelling te."""
     rows = []
-    for name in ('thesis', 'fd'):
+    for name in ('thesis', 'fd-staggered'):
         te_own = methods.fd_cancelling_final_time(
             lambda dt: methods.compile_model(case.beam, THESIS['grid_points'], dt, name), ANGLE, K_INDEX)
         residual = {}
@@ -163,7 +163,7 @@ def _convergence(case) -> str:
              '|---|---|' + '---|' * len(grids) + '---|']
     exact_modes = ModalBeam.build(case.beam, 60)
     references = {}
-    for name in ('thesis', 'fd', 'fd-ghost'):
+    for name in ('thesis', 'fd-staggered', 'fd-ghost'):
         freq_err, tip_err = [], []
         for n in grids:
             steps = 300 * n
@@ -211,7 +211,7 @@ def _plot(case, solutions, reference, out_dir):
 
     fig, ax = plt.subplots(figsize=(8, 4))
     ax.plot(solutions['thesis'].t, solutions['thesis'].tip_deflection, lw=1, label='thesis scheme (N=20, M=5000)')
-    ax.plot(solutions['fd'].t, solutions['fd'].tip_deflection, lw=1, ls='--', label='our scheme (N=20, M=5000)')
+    ax.plot(solutions['fd-staggered'].t, solutions['fd-staggered'].tip_deflection, lw=1, ls='--', label='our scheme (N=20, M=5000)')
     ax.plot(reference.t, reference.tip_deflection, lw=0.8, color='k', alpha=0.5, label='exact (60 modes)')
     ax.axvline(te, color='grey', ls=':', lw=1)
     ax.legend(loc='lower left', fontsize=8)
