@@ -57,11 +57,13 @@ def test_missing_file_and_bad_yaml_are_named(tmp_path):
         load_beam(_write(tmp_path, 'beam: [unclosed'))
 
 
-@pytest.mark.parametrize('grid_points', [2, 4, 3.5])
-def test_grid_too_small_for_the_stencil_is_refused(grid_points):
+@pytest.mark.parametrize('method,grid_points', [('fd-staggered', 2), ('fd-staggered', 4),
+                                                ('fd-staggered', 3.5), ('hermite', 0),
+                                                ('hermite', 3.5)])
+def test_grid_too_small_for_the_stencil_is_refused(method, grid_points):
     nd = load_beam(THESIS_YAML).nondimensional()
     with pytest.raises(ValueError, match='grid_points'):
-        compile_model(nd, grid_points, 1.0)
+        compile_model(nd, grid_points, 1.0, method)
 
 
 @pytest.mark.parametrize('time_step', [0.0, -1.0, float('nan'), float('inf')])

@@ -101,11 +101,15 @@ def test_trajectory_pulse_has_exact_edges_then_holds(make_sim):
     assert sim.tips[-1] == pytest.approx(plant.tip_deflection, rel=1e-9)
 
 
-def test_torque_mode_reproduces_the_velocity_mode(make_sim):
+# FD time-centres both drives alike; the Hermite model's held rate jumps at a
+# step's start where a held torque spreads over the step: O(dt) apart
+@pytest.mark.parametrize('method,angle_tol,tip_tol', [('fd-staggered', 1e-4, 1e-4),
+                                                      ('hermite', 5e-3, 2e-2)])
+def test_torque_mode_reproduces_the_velocity_mode(make_sim, method, angle_tol, tip_tol):
     # Run a pulse in velocity mode, take the hub torque it needed at every
     # step, drive the hub with that torque: the motion must come back.
     rate, end, total = 0.3, 0.3, 0.5
-    sim = make_sim(publish_rate=1000.0)
+    sim = make_sim(publish_rate=1000.0, method=method)
     sim.trajectory.publish(trajectory([0.0, end], velocities=[rate, 0.0]))
     sim.wait_commands(accepted=1)
     sim.run_until(total)
@@ -118,17 +122,16 @@ def test_torque_mode_reproduces_the_velocity_mode(make_sim):
     effort = np.array([m.effort[0] for m in states])     # torque over the step that ended there
     tips = np.array(sim.tips[-len(states):])
 
-    plant = plant_at_hold()
+    plant = plant_at_hold(method=method)
     replay_angle, replay_tip = [], []
     for torque in effort:
         plant.step_torque(torque)
         replay_angle.append(plant.hub_angle)
         replay_tip.append(plant.tip_deflection)
     replay_angle, replay_tip = np.array(replay_angle), np.array(replay_tip)
-    # the two modes differ in how they time-centre the spin terms: O(dt), 1e-5 here
-    assert np.max(np.abs(replay_angle - angle)) < 1e-4 * rate * end
-    assert np.max(np.abs(replay_tip - tips)) < 1e-4 * np.max(np.abs(tips))
-    assert abs(replay_angle[-1] - rate * end) < 1e-4 * rate * end
+    assert np.max(np.abs(replay_angle - angle)) < angle_tol * rate * end
+    assert np.max(np.abs(replay_tip - tips)) < tip_tol * np.max(np.abs(tips))
+    assert abs(replay_angle[-1] - rate * end) < angle_tol * rate * end
 
 
 def test_light_hub_in_torque_mode_stays_bounded(make_sim, tmp_path):
