@@ -6,7 +6,7 @@ plant and the nodes step; all keep every scene effect and both drives.
 - "thesis": the thesis's scheme as its program runs it (Appendix A): the
   published matrix with loads at x = i dx and the tip at node N, the
   stiffness averaged between the new and old levels, Simpson's torque.
-- "fd": our default: the same published matrix read as the staggered grid
+- "fd-staggered": the same published matrix read as the staggered grid
   it is (tip half a cell past node N), the trapezoidal time weight, and a
   torque quadrature consistent with the discrete mass.
 - "fd-ghost": our own ghost-node closure with the trapezoidal weight.
@@ -46,7 +46,7 @@ METHODS = {
     'thesis': partial(FDModel.compile, closure='published', reading='nodal', beta=THESIS_BETA,
                       torque_rule='simpson'),
     'fd-staggered': partial(FDModel.compile, closure='published', reading='staggered',
-                  beta=TRAPEZOIDAL_BETA),
+                            beta=TRAPEZOIDAL_BETA),
     'fd-ghost': partial(FDModel.compile, closure='ghost', beta=TRAPEZOIDAL_BETA),
     'hermite': hermite.HermiteModel.compile,
 }

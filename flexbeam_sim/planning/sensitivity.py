@@ -149,7 +149,7 @@ def _unshaped_per_rate(beam, effects, mode) -> float:
     te = math.pi / w
     step = te / 400.0
     end = te + 2.0 * math.pi / w
-    solution = methods.simulate(nd, VelocitySteps((0.0, te), (rate, 0.0)), end, 'fd',
+    solution = methods.simulate(nd, VelocitySteps((0.0, te), (rate, 0.0)), end, 'fd-staggered',
                                 grid_points=planner.REFERENCE_GRID // 2, time_step=step,
                                 residual_modes=mode, effects=effects)
     return float(solution.residual[mode - 1]) * tip / rate * beam.time_scale

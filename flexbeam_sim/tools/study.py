@@ -2,11 +2,12 @@
 
     [--workers N | --scheduler ADDRESS]: where the runs execute (tools/executor.py).
 
-Sweeps the grid size N and the time step dt for the finite-difference
-methods ("thesis": the published closure as the thesis's program runs it;
-"fd": the published matrix read as a staggered grid, our default;
-"fd-ghost": our ghost-node closure) and the number of terms n of the modal
-solution, on two maneuvers of the thesis beam:
+Sweeps the grid size N and the time step dt for the simulation methods
+("hermite": cubic Hermite elements stepped by 2-stage Gauss-Legendre, our
+default; the finite-difference schemes "thesis", the published closure as
+the thesis's program runs it, "fd-staggered", the published matrix read as
+a staggered grid, and "fd-ghost", our ghost-node closure) and the number
+of terms n of the modal solution, on two maneuvers of the thesis beam:
 
 - "rectangular": the thesis's pulse through 90 degrees (te = 4.98 s,
   cancelling the first mode), observed to 1.2 te as the thesis's program;
