@@ -24,13 +24,15 @@ from oracles import saturated_torque
 from oracles import viscous_spin_down
 import pytest
 
+# hub friction is solved on a bordered hub row, which the FD model offers (not hermite)
+FD = 'fd-staggered'
 RIGID = load_scene('scenes/rigid.yaml')
 THESIS = load_scene('scenes/thesis.yaml')
 DT = 1e-3
 
 
 def _spinning(scene, rate, dt=DT):
-    plant = Plant(replace(scene, drive='torque'), 20, dt)
+    plant = Plant(replace(scene, drive='torque'), 20, dt, FD)
     plant.state.theta = rate * dt          # hub turning at `rate`, beam at rest
     return plant
 
@@ -77,7 +79,7 @@ def test_coulomb_hub_breaks_away_at_the_breakaway_torque():
     fc, fs, j = 0.01, 0.025, RIGID.rigid_inertia
     ramp = 0.05                                 # N m/s
     plant = Plant(replace(RIGID, drive='torque',
-                          hub_friction=HubFriction(coulomb=fc, breakaway=fs)), 20, DT)
+                          hub_friction=HubFriction(coulomb=fc, breakaway=fs)), 20, DT, FD)
     steps = 1000
     rate = _run(plant, lambda p, k: p.step_torque(ramp * k * DT), steps)
     torque_at = np.arange(steps) * DT * ramp    # the torque over each step
@@ -94,7 +96,7 @@ def test_coulomb_hub_breaks_away_at_the_breakaway_torque():
 def test_a_flexible_arm_stays_exactly_at_rest_below_the_breakaway_torque():
     fs = 0.05
     plant = Plant(replace(THESIS, drive='torque',
-                          hub_friction=HubFriction(coulomb=0.02, breakaway=fs)), 20, DT)
+                          hub_friction=HubFriction(coulomb=0.02, breakaway=fs)), 20, DT, FD)
     angles = _run(plant, lambda p, k: p.step_torque(0.9 * fs), 3000, 'hub_angle')
     assert np.all(angles == 0.0)
     assert plant.friction_torque == pytest.approx(-0.9 * fs, rel=1e-9)
@@ -118,9 +120,9 @@ def test_friction_slows_the_torque_driven_flexible_arm_as_it_does_the_rigid_one(
 
 def test_velocity_drive_reports_the_friction_in_the_hub_torque():
     c, f, rate = 0.01, 0.004, 0.3
-    plain = Plant(THESIS, 20, DT)
+    plain = Plant(THESIS, 20, DT, FD)
     rubbed = Plant(replace(THESIS, hub_friction=HubFriction(viscous=c, coulomb=f,
-                                                            breakaway=2 * f)), 20, DT)
+                                                            breakaway=2 * f)), 20, DT, FD)
     for k in range(500):
         plain.step_velocity(rate)
         rubbed.step_velocity(rate)
@@ -166,7 +168,7 @@ def test_torque_bandwidth_step_response_is_the_first_order_lag(bandwidth):
 def test_pi_velocity_loop_step_response_on_the_rigid_arm():
     bandwidth, damping, dt = 2.0, 0.7, 1e-4
     scene = replace(RIGID, actuator=Actuator(velocity_loop=VelocityLoop(bandwidth, damping)))
-    plant = Plant(scene, 20, dt)
+    plant = Plant(scene, 20, dt, FD)
     steps = 15000
     rate = _run(plant, lambda p, k: p.step_velocity(0.2), steps)
     t = np.arange(1, steps + 1) * dt
@@ -180,7 +182,7 @@ def test_pi_velocity_loop_with_a_torque_limit_reaches_the_rate_at_the_limit():
     limit, j = 0.01, RIGID.rigid_inertia
     scene = replace(RIGID, actuator=Actuator(torque_limit=limit,
                                              velocity_loop=VelocityLoop(5.0)))
-    plant = Plant(scene, 20, DT)
+    plant = Plant(scene, 20, DT, FD)
     torque = _run(plant, lambda p, k: p.step_velocity(1.0), 200, 'hub_torque')
     assert np.all(np.abs(torque) <= limit)
     assert plant.hub_rate == pytest.approx(limit / j * 0.2, rel=0.02)   # accelerating at the limit
@@ -190,7 +192,7 @@ def test_pi_velocity_loop_with_a_torque_limit_reaches_the_rate_at_the_limit():
 
 def test_velocity_loop_follows_a_prescribed_angle_by_its_rate():
     scene = replace(RIGID, actuator=Actuator(velocity_loop=VelocityLoop(10.0)))
-    plant = Plant(scene, 20, DT)
+    plant = Plant(scene, 20, DT, FD)
     for k in range(1, 3001):
         plant.step_angle(0.3 * k * DT)
     assert plant.hub_rate == pytest.approx(0.3, rel=1e-3)
@@ -200,10 +202,10 @@ def test_velocity_loop_follows_a_prescribed_angle_by_its_rate():
 # -- off costs nothing ---------------------------------------------------------------
 
 def test_an_ideal_scene_steps_the_model_directly():
-    plant = Plant(THESIS, 20, DT)
+    plant = Plant(THESIS, 20, DT, FD)
     assert plant.motor is None
     assert 'step_torque' not in vars(plant) and 'step_velocity' not in vars(plant)
-    real = Plant(replace(THESIS, hub_friction=HubFriction(viscous=1e-3)), 20, DT)
+    real = Plant(replace(THESIS, hub_friction=HubFriction(viscous=1e-3)), 20, DT, FD)
     assert real.motor is not None and real.model.mass.n == plant.model.mass.n
 
 
@@ -219,7 +221,7 @@ def test_zero_friction_and_no_limits_reproduce_the_ideal_arm_exactly():
 
 def test_reset_clears_the_motor_state():
     scene = replace(RIGID, actuator=Actuator(bandwidth=10.0, velocity_loop=VelocityLoop(2.0)))
-    plant = Plant(scene, 20, DT)
+    plant = Plant(scene, 20, DT, FD)
     for _ in range(100):
         plant.step_velocity(0.5)
     plant.reset()
@@ -281,7 +283,7 @@ def test_arm_sections_load(tmp_path):
 @pytest.mark.parametrize('name', ['lab_motor', 'noisy_sensors'])
 def test_the_shipped_real_arm_scenes_load_and_run(name):
     scene = load_scene(f'scenes/{name}.yaml')
-    plant = Plant(scene, 20, DT)
+    plant = Plant(scene, 20, DT, FD)
     for _ in range(2000):
         plant.step_velocity(0.3)
     assert plant.validity() is None

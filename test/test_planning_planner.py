@@ -174,7 +174,9 @@ def test_stiffened_scene_torque_is_what_the_simulator_measures_and_says_where_fr
     scene = load_scene('scenes/fast_spin.yaml')
     effects = dataclasses.replace(scene, damping_ratio=0.0).effects()
     plan = planner.plan_maneuver(PlanningModel(scene.beam, effects=effects), ANGLE)
-    plant = Plant(scene, 20, 1e-3)
+    # the peak right after a jump holds the ringing of every mode a grid resolves, so it is
+    # compared on the reference's own scheme (the finite differences)
+    plant = Plant(scene, 20, 1e-3, 'fd-staggered')
     steps, torques = plan.profile, []
     rate_before = 0.0
     for i in range(int(round((steps.times[-1] + 1.0) / 1e-3))):
