@@ -18,7 +18,7 @@ from flexbeam_sim.sim.resimulate import ParameterRecord
 from flexbeam_sim.sim.resimulate import resimulate
 import pytest
 
-SETTINGS = {'scene': DEFAULT_SCENE, 'grid_points': 12, 'time_step': 1e-3, 'method': 'fd',
+SETTINGS = {'scene': DEFAULT_SCENE, 'grid_points': 12, 'time_step': 1e-3, 'method': 'fd-staggered',
             'accuracy_target': 0.0, 'max_velocity': 50.0, 'max_torque': 10.0,
             'command_timeout': 0.0}
 TOPIC = {VELOCITY: 'hub/cmd_velocity', TORQUE: 'hub/cmd_torque', RESET: 'reset'}

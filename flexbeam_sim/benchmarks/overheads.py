@@ -31,7 +31,7 @@ def main(argv=None) -> None:
     n = parser.parse_args(argv).repeat
     scene = load_scene(DEFAULT_SCENE)
 
-    plant = Plant(scene, 20, 1e-3, 'fd')
+    plant = Plant(scene, 20, 1e-3, 'fd-staggered')
     step = per_call(lambda: plant.step_velocity(0.1), n)
     times = [0.1 * i for i in range(11)]
     profile = build_profile(times, velocities=[0.3] * 11, start=0.0, hub_angle=0.0)
@@ -44,7 +44,7 @@ def main(argv=None) -> None:
     print(f'the same with numpy.interp:             {interp:8.2f} us '
           f'({interp / step:.1%} of a step)')
 
-    fine = Plant(scene, 200, 1e-3, 'fd')
+    fine = Plant(scene, 200, 1e-3, 'fd-staggered')
     fine.step_velocity(0.1)
     x, v = fine.beam_shape()
     stamp = messages.stamp(0)

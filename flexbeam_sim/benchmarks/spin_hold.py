@@ -83,7 +83,7 @@ class HoldResult:
 
 def spin_up_and_hold(mu: float, grid_points: int, time_step: float, spin_up: float,
                      hold: float, offset: float, knot: float = 0.1,
-                     method: str = 'fd') -> HoldResult:
+                     method: str = 'fd-staggered') -> HoldResult:
     """Run the scenario of the module docstring once."""
     scene = stiffened_scene()
     unit = spin_unit(scene.beam)
@@ -126,7 +126,7 @@ def main(argv=None) -> int:
     parser.add_argument('--mu', type=float, default=50.0)
     parser.add_argument('--grid-points', type=int, default=40)
     parser.add_argument('--time-step', type=float, default=1e-3)
-    parser.add_argument('--method', default='fd')
+    parser.add_argument('--method', default='fd-staggered')
     parser.add_argument('--spin-up', type=float, default=60.0, help='s')
     parser.add_argument('--hold', type=float, default=8.0, help='s')
     parser.add_argument('--knot', type=float, default=0.1, help='s between trajectory points')
