@@ -40,7 +40,7 @@ from flexbeam_sim.model.maneuvers import rectangular_pulse
 from flexbeam_sim.model.modal import cancelling_final_time
 from flexbeam_sim.model.modal import cantilever_roots
 from flexbeam_sim.model.modal import ModalBeam
-from flexbeam_sim.model.modal import rectangular_pulse as exact_pulse
+from flexbeam_sim.model.modal import pulse_response as exact_pulse
 from flexbeam_sim.model.params import load_beam
 from flexbeam_sim.model.plant import Plant
 from flexbeam_sim.model.scene import Scene
