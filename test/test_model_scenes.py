@@ -327,7 +327,7 @@ def test_stiffening_refactors_against_the_net_stiffness_of_the_lowest_mode():
     from flexbeam_sim.benchmarks.spin_hold import stiffened_scene
     from flexbeam_sim.benchmarks.spin_hold import spin_unit
     scene = stiffened_scene()
-    plant = Plant(scene, 20, 1e-3)
+    plant = Plant(scene, 20, 1e-3, 'fd-staggered')   # the FD's refactoring rule
     model = plant.model
     top = 50.0 / spin_unit(scene.beam) * scene.beam.time_scale
     worst = 0.0
