@@ -1,0 +1,69 @@
+"""
+`ros2 launch flexbeam_sim thesis.launch.py` under real launch_ros.
+
+The launch runs the thesis maneuver to its end and stops by itself with
+status 0, leaving a complete recording (read by rosbags and mcap_check.js);
+when the simulator cannot start (its record file exists) the launch ends at
+once with a non-zero status and says why.
+"""
+import re
+import time
+
+from cli_support import check_recording
+from cli_support import REPO
+from cli_support import require_ros2
+from cli_support import run
+from cli_support import workspace
+from flexbeam_sim.bag.reader import open_bag
+import pytest
+from ros_domains import release_domain
+from ros_domains import take_domain
+
+
+@pytest.fixture
+def domain():
+    require_ros2()
+    taken = take_domain()
+    yield taken
+    release_domain(taken)
+
+
+def test_launch_runs_the_maneuver_to_its_end_and_stops(domain, tmp_path):
+    record = tmp_path / 'launch.mcap'
+    result = run(['ros2', 'launch', 'flexbeam_sim', 'thesis.launch.py', f'record:={record}',
+                  'linger:=0.5'], domain, timeout=150)
+    assert result.returncode == 0, result.stdout
+    assert 'the maneuver ran to its end' in result.stdout, result.stdout
+    te = float(re.search(r'te = ([0-9.]+) s', result.stdout).group(1))
+    bag = open_bag(record)
+    assert not bag.contents.truncated
+    trajectories = [m for m in bag.messages() if m.topic == '/hub/trajectory']
+    assert len(trajectories) == 1
+    # the recording covers the whole pulse: outputs beyond its end
+    assert (bag.contents.end_time_ns - trajectories[0].log_time_ns) * 1e-9 >= te
+    assert check_recording(record) == bag.contents.message_count
+
+
+def test_launch_fails_when_the_simulator_fails(domain, tmp_path):
+    record = tmp_path / 'exists.mcap'
+    record.write_bytes(b'a recording of someone else')
+    started = time.monotonic()
+    result = run(['ros2', 'launch', 'flexbeam_sim', 'thesis.launch.py', f'record:={record}',
+                  'rviz:=true'], domain, timeout=120)
+    elapsed = time.monotonic() - started
+    assert result.returncode != 0, result.stdout
+    assert 'the file exists' in result.stdout
+    assert 'the simulator exited with status 1' in result.stdout
+    assert 'pass overwrite' not in result.stdout
+    assert record.read_bytes() == b'a recording of someone else'
+    # it stops at once, not after the trajectory node's waits (10 s each)
+    assert elapsed < 60 and 'did not answer' not in result.stdout
+    # rviz:=true starts RViz 2 where it is installed, and says so where it is not
+    assert 'RViz 2 is not installed' in result.stdout or '[rviz-' in result.stdout
+
+
+def test_the_viewer_configs_are_installed():
+    require_ros2()
+    share = workspace() / 'install' / 'flexbeam_sim' / 'share' / 'flexbeam_sim' / 'config'
+    for name in ('rviz/flexbeam.rviz', 'foxglove/flexbeam_layout.json'):
+        assert (share / name).read_bytes() == (REPO / 'config' / name).read_bytes()

@@ -1,0 +1,126 @@
+"""
+The `sim` node as a ROS 2 user drives it: ros2 run, topic echo, param set, service call.
+
+One simulator per module (`ros2 run flexbeam_sim sim`, recording), in its
+own namespace and ROS domain; every check is a real `ros2` process.  The
+recording it leaves on Ctrl-C, and the one a SIGKILL leaves once
+`replay --recover` has made it whole, are read by rosbags and by the
+toolbox's mcap_check.js (Foxglove's decoder).
+"""
+import re
+import signal
+
+from cli_support import Background
+from cli_support import check_recording
+from cli_support import require_ros2
+from cli_support import retry
+from cli_support import run
+from flexbeam_sim.bag.reader import open_bag
+import pytest
+from ros_domains import release_domain
+from ros_domains import take_domain
+
+NS = '/cli_sim'
+
+
+@pytest.fixture(scope='module')
+def sim(tmp_path_factory):
+    require_ros2()
+    domain = take_domain()
+    folder = tmp_path_factory.mktemp('cli_sim')
+    record = folder / 'run.mcap'
+    node = Background(['ros2', 'run', 'flexbeam_sim', 'sim', '--record', record,
+                       '--ros-args', '-r', f'__ns:={NS}', '-p', 'publish_rate:=50.0'],
+                      domain, folder / 'sim.log')
+    node.wait_for_output('simulating', timeout=60)
+    node.domain, node.record = domain, record
+    yield node
+    node.stop()
+    release_domain(domain)
+
+
+def test_topics_echo(sim):
+    tip = run(['ros2', 'topic', 'echo', '--once', '--no-daemon', f'{NS}/tip/deflection',
+               'std_msgs/msg/Float64'], sim.domain, timeout=60)
+    assert tip.returncode == 0 and re.search(r'data: -?\d', tip.stdout), tip.stdout
+    states = run(['ros2', 'topic', 'echo', '--once', '--no-daemon', f'{NS}/joint_states',
+                  'sensor_msgs/msg/JointState'], sim.domain, timeout=60)
+    assert '- hub' in states.stdout and 'velocity:' in states.stdout, states.stdout
+    clock = run(['ros2', 'topic', 'echo', '--once', '--no-daemon', '/clock',
+                 'rosgraph_msgs/msg/Clock'], sim.domain, timeout=60)
+    assert 'sec:' in clock.stdout, clock.stdout   # /clock also at real_time_factor 1
+
+
+def test_param_set_accepted_and_refused(sim):
+    node = f'{NS}/sim'
+    accepted = retry(lambda: run(['ros2', 'param', 'set', '--no-daemon', node, 'max_velocity',
+                                  '5.0'], sim.domain),
+                     lambda r: 'Set parameter successful' in r.stdout, what='param set')
+    assert accepted.returncode == 0
+    got = run(['ros2', 'param', 'get', '--no-daemon', node, 'max_velocity'], sim.domain)
+    assert 'Double value is: 5.0' in got.stdout, got.stdout
+    refused = run(['ros2', 'param', 'set', '--no-daemon', node, 'record', 'other.mcap'],
+                  sim.domain)
+    assert 'Setting parameter failed' in refused.stdout, refused.stdout
+    assert 'read at start-up' in refused.stdout
+    listed = retry(lambda: run(['ros2', 'param', 'list', '--no-daemon', node], sim.domain),
+                   lambda r: 'real_time_factor' in r.stdout, what='param list')
+    assert 'frame_id' in listed.stdout
+
+
+def test_service_call_resets(sim):
+    called = retry(lambda: run(['ros2', 'service', 'call', f'{NS}/sim/reset',
+                                'std_srvs/srv/Trigger'], sim.domain),
+                   lambda r: 'success=True' in r.stdout, what='service call')
+    assert 'reset: hub at 0 rad and at rest' in called.stdout
+
+
+def test_dry_run_prints_the_plan_a_real_run_sends(sim):
+    args = ['ros2', 'run', 'flexbeam_sim', 'trajectory', '--ros-args', '-r', f'__ns:={NS}']
+    dry = run([*args, '-p', 'dry_run:=true'], sim.domain, timeout=90)
+    real = run(args, sim.domain, timeout=90)
+    assert dry.returncode == 0 and real.returncode == 0, dry.stdout + real.stdout
+    te = re.compile(r'te = ([0-9.]+) s')
+    assert te.search(dry.stdout).group(1) == te.search(real.stdout).group(1)
+    assert "planned on the simulator's grid" in dry.stdout
+    assert 'sent 2 trajectory points' in real.stdout
+
+
+def test_unknown_flags_are_refused_with_status_2(sim):
+    for exe, extra in (('sim', []), ('trajectory', []), ('replay', [str(sim.record)])):
+        result = run(['ros2', 'run', 'flexbeam_sim', exe, *extra, '--bogus-flag'], sim.domain)
+        assert result.returncode == 2, (exe, result.stdout)
+        assert 'unrecognized arguments: --bogus-flag' in result.stdout, result.stdout
+
+
+def test_zz_ctrl_c_leaves_a_complete_recording(sim):
+    # named to run last in the module: it stops the module's simulator
+    assert sim.stop() == 0, sim.output
+    assert not open_bag(sim.record).contents.truncated
+    assert check_recording(sim.record) > 100
+
+
+def test_a_sigkilled_recording_is_recovered_for_every_reader(tmp_path):
+    require_ros2()
+    domain = take_domain()
+    try:
+        killed = tmp_path / 'killed.mcap'
+        node = Background(['ros2', 'run', 'flexbeam_sim', 'sim', '--record', killed,
+                           '--ros-args', '-r', '__ns:=/cli_kill', '-p', 'publish_rate:=200.0'],
+                          domain, tmp_path / 'sim.log')
+        node.wait_for_output('simulating', timeout=60)
+        retry(lambda: killed.stat().st_size, lambda size: size > 30_000, timeout=30,
+              what='recorded chunks')
+        node.signal(signal.SIGKILL)
+        node.wait(timeout=10)
+        with pytest.raises(Exception, match='magic'):     # the indexed reader refuses it
+            check_recording(killed)
+        recovered = tmp_path / 'recovered.mcap'
+        result = run(['ros2', 'run', 'flexbeam_sim', 'replay', '--recover', killed, recovered],
+                     domain)
+        assert result.returncode == 0, result.stdout
+        found = re.search(r'recovered (\d+) messages', result.stdout)
+        assert found, result.stdout
+        assert check_recording(recovered) == int(found.group(1))
+    finally:
+        release_domain(domain)
