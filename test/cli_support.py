@@ -193,6 +193,16 @@ def retry(query, accept, timeout=30, what='a graph query'):
         time.sleep(0.5)
 
 
+GRAPH_MISSES = ('Node not found', 'not available', 'Waiting for service')
+
+
+def graph(command, domain, timeout=30):
+    """Run a graph query (ros2 param/service/node), again while it misses the node."""
+    return retry(lambda: run(command, domain),
+                 lambda r: not any(miss in r.stdout for miss in GRAPH_MISSES),
+                 timeout=timeout, what=' '.join(str(c) for c in command[:3]))
+
+
 def check_recording(path):
     """Read a recording with rosbags and with mcap_check.js; the rosbags message count."""
     from rosbags.highlevel import AnyReader

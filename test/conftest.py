@@ -35,3 +35,19 @@ def ros():
     from ros_harness import ros_context
     with ros_context() as context_and_domain:
         yield context_and_domain
+
+
+@pytest.fixture
+def domain():
+    """Yield a ROS domain id of its own, for the ros2 processes a test starts."""
+    from ros_harness import ros_domain
+    with ros_domain() as taken:
+        yield taken
+
+
+@pytest.fixture(scope='module')
+def module_domain():
+    """Yield a ROS domain id for a module's ros2 processes (one simulator for all its tests)."""
+    from ros_harness import ros_domain
+    with ros_domain() as taken:
+        yield taken

@@ -86,6 +86,16 @@ def ros_context():
         release_domain(domain)
 
 
+@contextmanager
+def ros_domain():
+    """Yield a domain id of its own (for ros2 command-line processes); give it back after."""
+    domain = take_domain()
+    try:
+        yield domain
+    finally:
+        release_domain(domain)
+
+
 class Spinner:
     """Nodes of one context spun by an executor in a thread of their own."""
 

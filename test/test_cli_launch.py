@@ -16,16 +16,11 @@ from cli_support import run
 from cli_support import workspace
 from flexbeam_sim.bag.reader import open_bag
 import pytest
-from ros_domains import release_domain
-from ros_domains import take_domain
 
 
-@pytest.fixture
-def domain():
+@pytest.fixture(autouse=True)
+def _ros2():
     require_ros2()
-    taken = take_domain()
-    yield taken
-    release_domain(taken)
 
 
 def test_launch_runs_the_maneuver_to_its_end_and_stops(domain, tmp_path):

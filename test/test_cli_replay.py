@@ -6,7 +6,6 @@ and, like a sim recording, the commands it took); a real subscriber in
 this process times what `ros2 run` replays.  The recorded commands are
 not republished unless asked (a live simulator would execute them).
 """
-import threading
 import time
 
 from cli_support import check_recording
@@ -14,11 +13,9 @@ from cli_support import require_ros2
 from cli_support import run
 from flexbeam_sim.bag.writer import McapRecorder
 import pytest
-import rclpy
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from ros_domains import release_domain
-from ros_domains import take_domain
+from ros_harness import Spinner
+from ros_harness import wait_for
 from std_msgs.msg import Float64
 
 NS = '/cli_replay'
@@ -37,30 +34,23 @@ def _recording(path):
     return path
 
 
-def test_replay_republishes_on_schedule_and_leaves_commands_out(tmp_path):
+def test_replay_republishes_on_schedule_and_leaves_commands_out(tmp_path, ros):
     require_ros2()
+    context, domain = ros
     path = _recording(tmp_path / 'schedule.mcap')
     check_recording(path)
-    domain = take_domain()
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=domain)
     probe = Node('replay_probe', context=context)
     tips, commands = [], []
     probe.create_subscription(Float64, f'{NS}/tip/deflection',
                               lambda m: tips.append((time.monotonic(), m.data)), 100)
     probe.create_subscription(Float64, f'{NS}/hub/cmd_velocity', commands.append, 100)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(probe)
-    spinner = threading.Thread(target=executor.spin, daemon=True)
-    spinner.start()
+    spinner = Spinner(context, probe)
     try:
         result = run(['ros2', 'run', 'flexbeam_sim', 'replay', path, '--wait-subscribers', '20'],
                      domain, timeout=90)
         assert result.returncode == 0, result.stdout
         assert f'replaying {COUNT} messages on 1 topics' in result.stdout, result.stdout
-        deadline = time.monotonic() + 5
-        while len(tips) < COUNT and time.monotonic() < deadline:
-            time.sleep(0.05)
+        wait_for(lambda: len(tips) >= COUNT, timeout=5, what='the replayed tips')
         assert [v for _, v in tips] == [float(i) for i in range(COUNT)]
         span = tips[-1][0] - tips[0][0]
         # on the recorded schedule (1.9 s), give or take a loaded machine's scheduling
@@ -69,8 +59,5 @@ def test_replay_republishes_on_schedule_and_leaves_commands_out(tmp_path):
         assert min(gaps) > PERIOD / 4, gaps      # not a burst
         assert commands == []
     finally:
-        executor.shutdown()
-        spinner.join(timeout=5)
+        spinner.stop()
         probe.destroy_node()
-        rclpy.shutdown(context=context)
-        release_domain(domain)

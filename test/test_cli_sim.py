@@ -12,21 +12,20 @@ import signal
 
 from cli_support import Background
 from cli_support import check_recording
+from cli_support import graph
 from cli_support import require_ros2
 from cli_support import retry
 from cli_support import run
 from flexbeam_sim.bag.reader import open_bag
 import pytest
-from ros_domains import release_domain
-from ros_domains import take_domain
 
 NS = '/cli_sim'
 
 
 @pytest.fixture(scope='module')
-def sim(tmp_path_factory):
+def sim(tmp_path_factory, module_domain):
     require_ros2()
-    domain = take_domain()
+    domain = module_domain
     folder = tmp_path_factory.mktemp('cli_sim')
     record = folder / 'run.mcap'
     node = Background(['ros2', 'run', 'flexbeam_sim', 'sim', '--record', record,
@@ -36,7 +35,6 @@ def sim(tmp_path_factory):
     node.domain, node.record = domain, record
     yield node
     node.stop()
-    release_domain(domain)
 
 
 def test_topics_echo(sim):
@@ -53,14 +51,13 @@ def test_topics_echo(sim):
 
 def test_param_set_accepted_and_refused(sim):
     node = f'{NS}/sim'
-    accepted = retry(lambda: run(['ros2', 'param', 'set', '--no-daemon', node, 'max_velocity',
-                                  '5.0'], sim.domain),
-                     lambda r: 'Set parameter successful' in r.stdout, what='param set')
-    assert accepted.returncode == 0
-    got = run(['ros2', 'param', 'get', '--no-daemon', node, 'max_velocity'], sim.domain)
+    accepted = graph(['ros2', 'param', 'set', '--no-daemon', node, 'max_velocity', '5.0'],
+                     sim.domain)
+    assert 'Set parameter successful' in accepted.stdout, accepted.stdout
+    got = graph(['ros2', 'param', 'get', '--no-daemon', node, 'max_velocity'], sim.domain)
     assert 'Double value is: 5.0' in got.stdout, got.stdout
-    refused = run(['ros2', 'param', 'set', '--no-daemon', node, 'record', 'other.mcap'],
-                  sim.domain)
+    refused = graph(['ros2', 'param', 'set', '--no-daemon', node, 'record', 'other.mcap'],
+                    sim.domain)
     assert 'Setting parameter failed' in refused.stdout, refused.stdout
     assert 'read at start-up' in refused.stdout
     listed = retry(lambda: run(['ros2', 'param', 'list', '--no-daemon', node], sim.domain),
@@ -69,9 +66,9 @@ def test_param_set_accepted_and_refused(sim):
 
 
 def test_service_call_resets(sim):
-    called = retry(lambda: run(['ros2', 'service', 'call', f'{NS}/sim/reset',
-                                'std_srvs/srv/Trigger'], sim.domain),
-                   lambda r: 'success=True' in r.stdout, what='service call')
+    called = graph(['ros2', 'service', 'call', f'{NS}/sim/reset', 'std_srvs/srv/Trigger'],
+                   sim.domain)
+    assert 'success=True' in called.stdout, called.stdout
     assert 'reset: hub at 0 rad and at rest' in called.stdout
 
 
@@ -100,27 +97,24 @@ def test_zz_ctrl_c_leaves_a_complete_recording(sim):
     assert check_recording(sim.record) > 100
 
 
-def test_a_sigkilled_recording_is_recovered_for_every_reader(tmp_path):
+def test_a_sigkilled_recording_is_recovered_for_every_reader(tmp_path, domain):
     require_ros2()
-    domain = take_domain()
-    try:
-        killed = tmp_path / 'killed.mcap'
-        node = Background(['ros2', 'run', 'flexbeam_sim', 'sim', '--record', killed,
-                           '--ros-args', '-r', '__ns:=/cli_kill', '-p', 'publish_rate:=200.0'],
-                          domain, tmp_path / 'sim.log')
-        node.wait_for_output('simulating', timeout=60)
-        retry(lambda: killed.stat().st_size, lambda size: size > 30_000, timeout=30,
-              what='recorded chunks')
-        node.signal(signal.SIGKILL)
-        node.wait(timeout=10)
-        with pytest.raises(Exception, match='magic'):     # the indexed reader refuses it
-            check_recording(killed)
-        recovered = tmp_path / 'recovered.mcap'
-        result = run(['ros2', 'run', 'flexbeam_sim', 'replay', '--recover', killed, recovered],
-                     domain)
-        assert result.returncode == 0, result.stdout
-        found = re.search(r'recovered (\d+) messages', result.stdout)
-        assert found, result.stdout
-        assert check_recording(recovered) == int(found.group(1))
-    finally:
-        release_domain(domain)
+    killed = tmp_path / 'killed.mcap'
+    node = Background(['ros2', 'run', 'flexbeam_sim', 'sim', '--record', killed,
+                       '--ros-args', '-r', '__ns:=/cli_kill', '-p', 'publish_rate:=200.0'],
+                      domain, tmp_path / 'sim.log')
+    node.wait_for_output('simulating', timeout=60)
+    # messages, not bytes: on a loaded machine the schemas alone make many bytes
+    retry(lambda: open_bag(killed).contents.message_count if killed.exists() else 0,
+          lambda count: count > 100, timeout=30, what='recorded chunks')
+    node.signal(signal.SIGKILL)
+    node.wait(timeout=10)
+    with pytest.raises(Exception, match='magic'):     # the indexed reader refuses it
+        check_recording(killed)
+    recovered = tmp_path / 'recovered.mcap'
+    result = run(['ros2', 'run', 'flexbeam_sim', 'replay', '--recover', killed, recovered],
+                 domain)
+    assert result.returncode == 0, result.stdout
+    found = re.search(r'recovered (\d+) messages', result.stdout)
+    assert found, result.stdout
+    assert check_recording(recovered) == int(found.group(1))
