@@ -12,6 +12,9 @@ from flexbeam_sim.benchmarks.spin_hold import spin_unit
 from flexbeam_sim.benchmarks.spin_hold import spin_up_and_hold
 from flexbeam_sim.benchmarks.spin_hold import stiffened_scene
 from flexbeam_sim.model import methods
+from flexbeam_sim.model.maneuvers import rectangular_pulse
+from flexbeam_sim.model.modal import cancelling_final_time
+from flexbeam_sim.model.modal import ModalBeam
 from flexbeam_sim.model.scene import load_scene
 from flexbeam_sim.planning import accuracy
 import oracles
@@ -83,6 +86,50 @@ def test_the_pick_holds_the_first_frequencies_on_the_thesis():
     assert abs(own[0] / exact[0] - 1.0) <= 0.001
 
 
+def _thesis_pulse_error(scene, method, grid_points, time_step):
+    """Give the RMS tip error of a model on the thesis pulse against the exact modal solution."""
+    nd = scene.beam.nondimensional()
+    te = cancelling_final_time(ModalBeam.build(nd, 1).frequency[0], math.pi / 2, 6)
+    profile = rectangular_pulse(math.pi / 2 / te, te)
+    dt = time_step / scene.beam.time_scale
+    horizon = accuracy.DEFAULT_HORIZON / scene.beam.time_scale
+    sim = methods.simulate(nd, profile, horizon, method, grid_points=grid_points, time_step=dt)
+    exact = methods.exact_solution(nd, profile, horizon, time_step=dt, n_modes=60)
+    return methods.relative_error(sim.tip_deflection, exact.tip_deflection)[1]
+
+
+@pytest.mark.parametrize('target', [0.01, 0.005])
+def test_the_pick_holds_the_tip_deflection_on_the_thesis_pulse(target):
+    scene = load_scene('scenes/thesis.yaml')
+    choice = accuracy.choose(target, scene, 10.0)
+    assert choice.expected_tip_error <= target
+    true = _thesis_pulse_error(scene, choice.method, choice.grid_points, choice.time_step)
+    assert true <= target
+
+
+@pytest.mark.parametrize('method,grid_points', [('fd-ghost', 14), ('fd', 40), ('thesis', 20)])
+def test_the_tip_error_estimate_tracks_the_true_error_on_the_thesis_pulse(method, grid_points):
+    # models a few percent off, where the frequency error alone says far less
+    scene = load_scene('scenes/thesis.yaml')
+    nd = scene.beam.nondimensional()
+    te = cancelling_final_time(ModalBeam.build(nd, 1).frequency[0], math.pi / 2, 6)
+    rates = (0.0, math.pi / 2 / te)            # the pulse's own spin range
+    span = accuracy.DEFAULT_HORIZON / scene.beam.time_scale
+    frequency, _, _, tip = accuracy.expected_error(scene, method, grid_points, 1e-3, rates,
+                                                   span)
+    true = _thesis_pulse_error(scene, method, grid_points, 1e-3)
+    assert true > 0.005 and true > 3.0 * frequency
+    assert tip == pytest.approx(true, rel=0.15)
+
+
+def test_a_longer_horizon_asks_for_more():
+    scene = load_scene('scenes/payload.yaml')
+    short = accuracy.choose(0.01, scene, 1.0, horizon=1.0)
+    long = accuracy.choose(0.01, scene, 1.0, horizon=60.0)
+    assert long.wall_per_simulated_second > short.wall_per_simulated_second
+    assert long.expected_tip_error <= 0.01 and long.horizon == 60.0
+
+
 def test_every_registered_method_is_a_candidate():
     scene = load_scene('scenes/thesis.yaml')
     for name in methods.METHODS:
@@ -96,9 +143,16 @@ def test_an_unreachable_or_invalid_target_is_refused_with_what_can_be_had(target
         accuracy.choose(target, load_scene('scenes/thesis.yaml'), 1.0)
 
 
+@pytest.mark.parametrize('horizon', [0.0, -1.0, float('inf')])
+def test_an_invalid_horizon_is_refused(horizon):
+    with pytest.raises(accuracy.AccuracyError, match='horizon'):
+        accuracy.choose(0.01, load_scene('scenes/thesis.yaml'), 1.0, horizon=horizon)
+
+
 def test_the_simulator_takes_an_accuracy_target_instead_of_a_grid(make_sim):
-    sim = make_sim(accuracy_target=0.01, scene='scenes/fast_spin.yaml', max_velocity=20.0)
-    choice = accuracy.choose(0.01, load_scene('scenes/fast_spin.yaml'), 20.0)
+    sim = make_sim(accuracy_target=0.01, scene='scenes/fast_spin.yaml', max_velocity=20.0,
+                   accuracy_horizon=3.0)
+    choice = accuracy.choose(0.01, load_scene('scenes/fast_spin.yaml'), 20.0, horizon=3.0)
     plant = sim.node.engine.plant
     assert (plant.method, plant.grid_points, plant.time_step) == \
         (choice.method, choice.grid_points, choice.time_step)

@@ -102,10 +102,15 @@ PARAMETERS = {
         'Scene YAML (beam and hub, SI units): a path, or a file name in the package config/.')),
     'grid_points': (20, _describe('Grid cells N along the beam.', integer=(5, 2000))),
     'accuracy_target': (0.0, _describe(
-        'Largest relative error of the vibration frequencies to meet in the scene, up to '
-        'max_velocity (e.g. 0.01); picks the cheapest method, grid_points and time_step that '
-        'meet it there (by config/step_cost.csv), overriding all three. 0 = off.',
+        'Largest error to meet in the scene at every hub rate up to max_velocity (e.g. 0.01): '
+        'the RMS tip deflection error over accuracy_horizon relative to its peak, and the '
+        'relative error of the first natural frequency. Picks the cheapest method, grid_points '
+        'and time_step that meet both (by config/step_cost.csv), overriding all three. 0 = off.',
         floating=(0.0, 0.5))),
+    'accuracy_horizon': (sim_settings.accuracy.DEFAULT_HORIZON, _describe(
+        'Seconds of simulated motion the accuracy_target tip error is judged over (the error '
+        'grows with time beyond it); used only with accuracy_target > 0.',
+        floating=(0.01, 1e5))),
     'time_step': (1e-3, _describe('Model time step, s.', floating=(1e-6, 0.1))),
     'method': (DEFAULT_METHOD, _describe('Beam model (docs/numerics.md).',
                                constraints='one of: ' + ', '.join(METHODS))),

@@ -1,12 +1,21 @@
 """
 Pick the method, grid and step from an accuracy target, for the scene at hand.
 
-The target is the largest relative error of the arm's vibration
-frequencies the simulator may make: of the modes that carry the tip's
-motion, at every hub rate the scene may spin at, as the method steps them
-(its grid's error and its time scheme's together).  Most of the error a
-simulation of the beam shows is the phase of its first modes, and that
-phase drifts at exactly this relative rate.
+The target bounds two errors, at every hub rate the scene may spin at:
+
+- the RMS error of the tip deflection over a horizon (seconds of simulated
+  motion), relative to the tip's peak, after a jump in hub rate;
+- the relative error of the first natural frequency (more exactly: of the
+  modes that carry the tip, each weighed by its share of the tip's motion).
+
+Most of the tip error a simulation of the beam shows is the phase of its
+modes: mode j, stepped at a relative frequency error e_j, drifts by
+w_j t e_j, so over a horizon T it leaves a tip error of RMS
+a_j sqrt(1 - sinc(w_j T e_j)) (a_j its share of the tip's motion; sinc
+x = sin x / x), which is a_j w_j T e_j / sqrt(6) while small and a_j once
+the mode is out of phase.  The modes are independent, so their errors add
+in quadrature.  Both errors take the model's frequencies as it steps them
+(its grid's error and its time scheme's together).
 
 For the scene it is given, `choose`:
 
@@ -19,8 +28,8 @@ For the scene it is given, `choose`:
    rate jumps (the node holds rate commands, so every command is a jump);
 3. asks each candidate model (every method in methods.METHODS that models
    the scene, on a ladder of grids and steps) for its own frequencies
-   (base.ArmModel.step_frequency), and weighs each mode's error by its
-   share of the tip's motion;
+   (base.ArmModel.step_frequency), and from their errors the frequency
+   error and the tip error over the horizon above;
 4. keeps the cheapest that meets the target, by the measured wall time of
    a step of each method and grid (config/step_cost.csv, written by
    `python -m flexbeam_sim.benchmarks.step_cost`; a table, not a timing
@@ -45,7 +54,9 @@ import numpy as np
 
 GRIDS = (8, 10, 14, 20, 28, 40, 56, 80, 112, 160, 224)
 TIME_STEPS = (4e-3, 2e-3, 1e-3, 5e-4, 2.5e-4)      # s
-MODES = 4                 # the modes that carry the tip's motion
+MODES = 4                 # the modes whose frequency error is judged
+TIP_MODES = 8             # the modes whose phase drift makes the tip error
+DEFAULT_HORIZON = 6.0     # s, the thesis pulse as it is observed (to 1.2 te)
 SPIN_SAMPLES = 3          # rates from 0 to the top of the spin range
 CRITICAL_FRACTION = 0.5   # of the first frequency, the top of an unstiffened scene's range
 REFERENCE_GRIDS = (160, 320)
@@ -70,6 +81,8 @@ class Choice:
     wall_per_simulated_second: float
     scene: str = ''
     top_rate: float = 0.0          # rad/s, the top of the spin range judged
+    expected_tip_error: float = 0.0    # RMS over the horizon, relative to the peak
+    horizon: float = DEFAULT_HORIZON   # s
 
     @property
     def real_time_factor(self) -> float:
@@ -77,10 +90,12 @@ class Choice:
 
     def describe(self, target: float) -> str:
         """Say what was picked and what it is expected to give."""
-        return (f'accuracy target {target:.3g} (relative frequency error of the modes that '
-                f'carry the tip, hub rate 0 to {self.top_rate:.4g} rad/s) on scene {self.scene}: '
+        return (f'accuracy target {target:.3g} (RMS tip deflection error over '
+                f'{self.horizon:.3g} s relative to its peak, and first frequency error; hub rate '
+                f'0 to {self.top_rate:.4g} rad/s) on scene {self.scene}: '
                 f'picked method {self.method}, N = {self.grid_points}, '
-                f'dt = {self.time_step * 1e3:.4g} ms; expected error {self.expected_error:.2%} '
+                f'dt = {self.time_step * 1e3:.4g} ms; expected tip error '
+                f'{self.expected_tip_error:.2%}, frequency error {self.expected_error:.2%} '
                 f'(largest at mode {self.worst_mode}, {self.worst_rate:.4g} rad/s), '
                 f'expected cost {self.wall_per_simulated_second * 1e3:.3g} ms of wall time per '
                 f'simulated second ({self.real_time_factor:.0f}x real time, by {COST_TABLE})')
@@ -97,15 +112,19 @@ def spin_range(scene: Scene, max_rate: float) -> np.ndarray:
 
 @lru_cache(maxsize=64)
 def choose(target: float, scene: Scene, max_rate: float,
-           candidates: tuple | None = None) -> Choice:
+           candidates: tuple | None = None, horizon: float = DEFAULT_HORIZON) -> Choice:
     """
-    Give the cheapest (method, grid, step) whose expected error meets `target` in `scene`.
+    Give the cheapest (method, grid, step) whose expected errors meet `target` in `scene`.
 
     max_rate (rad/s) is the largest hub rate the scene may spin at (the
-    node's max_velocity); candidates are method names (all by default).
+    node's max_velocity); candidates are method names (all by default);
+    horizon (s) is the span of simulated motion the tip error is judged over.
     """
     if not 0.0 < target < 1.0:
         raise AccuracyError(f'accuracy target must be a fraction in (0, 1), got {target!r}')
+    if not 0.0 < horizon < float('inf'):
+        raise AccuracyError(f'accuracy horizon must be a positive number of seconds, '
+                            f'got {horizon!r}')
     names = tuple(candidates or methods.METHODS)
     costs = step_costs()
     unknown = [m for m in names if m not in methods.METHODS]
@@ -114,22 +133,24 @@ def choose(target: float, scene: Scene, max_rate: float,
     if not scene.flexure:
         # a rigid arm has no frequencies to get wrong: the coarsest is exact
         return Choice(names[0], GRIDS[0], TIME_STEPS[0], 0.0, 0, 0.0,
-                      _wall(costs, names[0], GRIDS[0], TIME_STEPS[0]), scene.name)
+                      _wall(costs, names[0], GRIDS[0], TIME_STEPS[0]), scene.name,
+                      horizon=horizon)
     rates = spin_range(scene, max_rate)
+    span = horizon / scene.beam.time_scale
     meeting, best = [], None
     for name in names:
         # a finer grid or a shorter step only costs more: for each shorter
         # step, only the grids below the last one found are worth trying
         below = len(GRIDS)
         for dt in TIME_STEPS:
-            found = _smallest_grid(scene, name, dt, rates, target, below)
+            found = _smallest_grid(scene, name, dt, rates, span, target, below)
             if found is None:
                 break
             index, estimate = found
-            if best is None or estimate[0] < best[0]:
-                best = (estimate[0], name, GRIDS[index], dt)
-            if estimate[0] > target:
-                break
+            if best is None or _judged(estimate) < best[0]:
+                best = (_judged(estimate), name, GRIDS[index], dt)
+            if _judged(estimate) > target:
+                continue          # the step's own error is the floor: try a shorter one
             meeting.append((name, GRIDS[index], dt, estimate))
             below = index
     if not meeting:
@@ -140,12 +161,17 @@ def choose(target: float, scene: Scene, max_rate: float,
             f'method {best[1]}, N = {best[2]}, dt = {best[3] * 1e3:.4g} ms with {best[0]:.2%}')
     top = float(rates[-1]) / scene.beam.time_scale
     choices = [Choice(name, n, dt, err, mode, float(rates[k]) / scene.beam.time_scale,
-                      _wall(costs, name, n, dt), scene.name, top)
-               for name, n, dt, (err, mode, k) in meeting]
-    return min(choices, key=lambda c: (c.wall_per_simulated_second, c.expected_error))
+                      _wall(costs, name, n, dt), scene.name, top, tip, horizon)
+               for name, n, dt, (err, mode, k, tip) in meeting]
+    return min(choices, key=lambda c: (c.wall_per_simulated_second, c.expected_tip_error))
 
 
-def _smallest_grid(scene, method, dt, rates, target, below):
+def _judged(estimate) -> float:
+    """Give the larger of an estimate's frequency and tip errors: both must meet the target."""
+    return max(estimate[0], estimate[3])
+
+
+def _smallest_grid(scene, method, dt, rates, span, target, below):
     """
     Give (index, estimate) of the coarsest grid under GRIDS[below] that meets the target.
 
@@ -155,34 +181,59 @@ def _smallest_grid(scene, method, dt, rates, target, below):
     """
     best = None
     for index in range(below):
-        estimate = expected_error(scene, method, GRIDS[index], dt, rates)
+        estimate = expected_error(scene, method, GRIDS[index], dt, rates, span)
         if estimate is None:
             return best
-        if estimate[0] <= target:
+        if _judged(estimate) <= target:
             return index, estimate
-        if best is not None and estimate[0] > 0.9 * best[1][0]:
+        if best is not None and estimate[0] > 0.9 * best[1][0] \
+                and _judged(estimate) > 0.9 * _judged(best[1]):
             return best           # the time step's error is the floor
+        # (the tip error alone may stall while it saturates: every mode out of phase)
         best = (index, estimate)
     return best
 
 
 def expected_error(scene: Scene, method: str, grid_points: int, time_step: float,
-                   rates) -> tuple | None:
-    """Give (error, mode, rate index) of the largest weighted frequency error, or None."""
+                   rates, span: float) -> tuple | None:
+    """
+    Give (frequency error, mode, rate index, tip error) of a candidate, or None.
+
+    The largest weighted frequency error over the first MODES modes and
+    where it is; the largest RMS tip error over `span` (nondimensional
+    time) relative to the peak, over the rates.  None if the method does
+    not model the scene.
+    """
     model = _model(scene, method, grid_points, time_step)
     if model is None:
         return None
-    worst = (0.0, 1, 0)
+    worst, tip = (0.0, 1, 0), 0.0
     for k, rate in enumerate(rates):
         reference, weight = _reference(scene, float(rate))
-        own = np.zeros(MODES)
-        frequencies = model.step_frequencies(MODES, float(rate))
+        own = np.zeros(len(reference))
+        frequencies = model.step_frequencies(len(reference), float(rate))
         own[: len(frequencies)] = frequencies     # a grid too coarse to have a mode: 0
+        relative = np.abs(own / reference - 1.0)
         for mode in range(1, MODES + 1):
-            error = weight[mode - 1] * abs(own[mode - 1] / reference[mode - 1] - 1.0)
+            error = weight[mode - 1] * relative[mode - 1]
             if error > worst[0]:
                 worst = (error, mode, k)
-    return worst
+        tip = max(tip, tip_error(reference, weight, relative, span))
+    return worst + (tip,)
+
+
+def tip_error(reference, weight, relative, span: float) -> float:
+    """
+    Give the RMS tip error over `span` from the modes' frequency errors, relative to the peak.
+
+    Mode j, excited at the start with amplitude weight[j] (the first
+    mode's is 1, a lower bound of the peak), drifts in phase by
+    reference[j] t relative[j]; the RMS of its error over the span is
+    weight[j] sqrt(1 - sinc(reference[j] span relative[j])).  The modes'
+    errors add in quadrature.
+    """
+    drift = np.asarray(reference) * span * np.asarray(relative)
+    return float(np.sqrt(np.sum(np.asarray(weight) ** 2 * (1.0 - np.sinc(drift / np.pi)))))
 
 
 @lru_cache(maxsize=512)
@@ -202,8 +253,8 @@ def _reference(scene: Scene, rate: float) -> tuple[np.ndarray, np.ndarray]:
     hub rate, relative to the first mode's (at most 1).
     """
     coarse, fine = (_compiled_reference(scene, n) for n in REFERENCE_GRIDS)
-    w_coarse = coarse.natural_frequencies(MODES, rate)
-    w_fine, shapes = fine.modes(MODES, rate)
+    w_coarse = coarse.natural_frequencies(TIP_MODES, rate)
+    w_fine, shapes = fine.modes(TIP_MODES, rate)
     ratio = REFERENCE_GRIDS[1] / REFERENCE_GRIDS[0]
     reference = w_fine + (w_fine - w_coarse) / (ratio ** 2 - 1.0)
     share = np.abs(fine.coupling @ shapes) * np.abs(fine.grid.tip @ shapes[: fine.n_bending])

@@ -26,15 +26,18 @@ def check(settings: dict) -> str | None:
 
 
 def model_changed(old: dict, new: dict) -> bool:
-    # the accuracy target judges the scene up to the largest accepted rate
-    spin_range = ('max_velocity',) if new['accuracy_target'] > 0.0 else ()
-    return any(old[k] != new[k] for k in MODEL_SETTINGS + spin_range)
+    # the accuracy target judges the scene up to the largest accepted rate, over its horizon
+    judged = ('max_velocity', 'accuracy_horizon') if new['accuracy_target'] > 0.0 else ()
+    return any(old.get(k) != new.get(k) for k in MODEL_SETTINGS + judged)
 
 
 def accuracy_choice(settings: dict, scene) -> accuracy.Choice | None:
     """Give the method, grid and step the accuracy target picks for the scene (None if off)."""
     if settings['accuracy_target'] > 0.0:
-        return accuracy.choose(settings['accuracy_target'], scene, settings['max_velocity'])
+        # a recording made before the horizon was a setting judged the thesis's span
+        horizon = settings.get('accuracy_horizon', accuracy.DEFAULT_HORIZON)
+        return accuracy.choose(settings['accuracy_target'], scene, settings['max_velocity'],
+                               horizon=horizon)
     return None
 
 
