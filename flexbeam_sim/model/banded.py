@@ -32,6 +32,25 @@ class Banded:
         return cls(n, diagonals)
 
     @classmethod
+    def from_sparse(cls, matrix, tol: float = 0.0) -> 'Banded':
+        """Collect a scipy sparse matrix by its diagonals, in O(nonzeros).
+
+        Assembly goes through sparse matrices so that no n x n array is ever
+        formed: at fine grids a dense intermediate costs more than the run.
+        """
+        coo = sparse.coo_matrix(matrix)
+        n = coo.shape[0]
+        offsets = coo.col - coo.row
+        diagonals = {}
+        for k in np.unique(offsets):
+            chosen = offsets == k
+            d = np.zeros(n - abs(int(k)))
+            np.add.at(d, np.minimum(coo.row[chosen], coo.col[chosen]), coo.data[chosen])
+            if np.any(np.abs(d) > tol):
+                diagonals[int(k)] = d
+        return cls(n, diagonals)
+
+    @classmethod
     def diagonal(cls, values) -> 'Banded':
         values = np.asarray(values, dtype=float)
         return cls(len(values), {0: values})
@@ -62,17 +81,21 @@ class Banded:
             dense += np.diag(v, k)
         return dense
 
-    def matvec(self, x: np.ndarray) -> np.ndarray:
-        # one compiled sparse product costs less than a Python loop over the diagonals
+    def sparse(self):
+        """The matrix as scipy CSR (built once, shared with matvec)."""
         if self._csr is None:
             offsets = sorted(self.diagonals)
             self._csr = sparse.csr_matrix(sparse.diags([self.diagonals[k] for k in offsets], offsets,
                                                         shape=(self.n, self.n))) \
                 if offsets else sparse.csr_matrix((self.n, self.n))
             self._csr.sort_indices()
+        return self._csr
+
+    def matvec(self, x: np.ndarray) -> np.ndarray:
+        # one compiled sparse product costs less than a Python loop over the diagonals
+        csr = self.sparse()
         if _csr_matvec is None or x.dtype != np.float64 or x.ndim != 1 or not x.flags.c_contiguous:
-            return self._csr @ x
-        csr = self._csr
+            return csr @ x
         y = np.zeros(self.n)
         _csr_matvec(self.n, self.n, csr.indptr, csr.indices, csr.data, x, y)
         return y

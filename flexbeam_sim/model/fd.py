@@ -46,6 +46,7 @@ from flexbeam_sim.model.grid import Grid
 from flexbeam_sim.model.grid import make_grid
 from flexbeam_sim.model.params import NondimensionalBeam
 import numpy as np
+from scipy import sparse
 
 THESIS_BETA = 0.5
 TRAPEZOIDAL_BETA = 0.25
@@ -645,7 +646,7 @@ def _assemble(beam: NondimensionalBeam, grid: Grid, effects: Effects) -> dict:
     r0, slender = beam.hub_radius, beam.slenderness
     x = r0 + grid.position
     translational = Banded.diagonal(dx * grid.mass_weight)
-    bending = Banded.from_dense(slender / dx ** 3 * grid.stencil.to_dense())
+    bending = grid.stencil.scaled(slender / dx ** 3)
     mass, spin_mass = translational, translational
     coupling = translational.matvec(x)
     fixed = dx * grid.fixed_weight
@@ -654,24 +655,25 @@ def _assemble(beam: NondimensionalBeam, grid: Grid, effects: Effects) -> dict:
     slope, face_length, face_position = _slopes(grid)
     if effects.rotary_inertia:
         # 1/2 I* int (v' + thetadot)^2 + (thetadot v')^2: mass, coupling, spin
-        gram = Banded.from_dense(slope.T @ (slender * face_length[:, None] * slope))
+        gram = _gram(slope, slender * face_length)
         mass = mass + gram
         spin_mass = spin_mass + gram
-        coupling = coupling + slender * slope.T @ face_length
+        coupling = coupling + slender * (slope.T @ face_length)
         rigid += slender * float(np.sum(face_length))
     if effects.has_payload:
         tip = grid.tip
-        tip_slope = (np.eye(n)[-1] - np.eye(n)[-2]) / dx
+        tip_slope = np.zeros(n)
+        tip_slope[-2:] = (-1.0 / dx, 1.0 / dx)
         mu, j = effects.payload_mass, effects.payload_inertia
-        mass = mass + Banded.from_dense(mu * np.outer(tip, tip) + j * np.outer(tip_slope, tip_slope))
-        spin_mass = spin_mass + Banded.from_dense(mu * np.outer(tip, tip))
+        mass = mass + Banded.from_sparse(mu * _outer(tip) + j * _outer(tip_slope))
+        spin_mass = spin_mass + Banded.from_sparse(mu * _outer(tip))
         coupling = coupling + mu * (r0 + 1.0) * tip + j * tip_slope
         rigid += mu * (r0 + 1.0) ** 2 + j
     spin = spin_mass.scaled(-1.0)
     if effects.centrifugal_stiffening:
         tension = r0 * (1.0 - face_position) + 0.5 * (1.0 - face_position ** 2) \
             + effects.payload_mass * (r0 + 1.0)
-        spin = spin + Banded.from_dense(slope.T @ ((tension * face_length)[:, None] * slope))
+        spin = spin + _gram(slope, tension * face_length)
     parts = dict(mass=mass, stiffness=bending, bending=bending, spin=spin, coupling=coupling,
                  rigid=rigid, n_bending=n, centrifugal_load=None)
     if effects.extension:
@@ -684,15 +686,27 @@ def _assemble(beam: NondimensionalBeam, grid: Grid, effects: Effects) -> dict:
 def _slopes(grid: Grid):
     """First differences between neighbouring nodes (the clamp-side fixed
     node included), their lengths and where they sit: int f v'^2 dx ~
-    sum_faces length * f(face) * (slope @ v)^2."""
+    sum_faces length * f(face) * (slope @ v)^2.  The slope matrix is sparse
+    (two entries a row): face 0 runs from the fixed node next to the clamp."""
     dx, n = grid.dx, grid.size
-    rows = [np.eye(n)[0] / dx]                    # from the fixed node next to the clamp
-    rows += [(np.eye(n)[i + 1] - np.eye(n)[i]) / dx for i in range(n - 1)]
+    slope = sparse.diags([np.full(n, 1.0 / dx), np.full(n - 1, -1.0 / dx)], [0, -1],
+                         shape=(n, n), format='csr')
     first_face = 0.5 * (grid.fixed_position[-1] + grid.position[0])
     positions = np.concatenate([[first_face], 0.5 * (grid.position[1:] + grid.position[:-1])])
     lengths = np.full(n, dx)
     lengths[-1] += 1.0 - grid.position[-1]   # the last face stands for the beam out to the tip
-    return np.array(rows), lengths, positions
+    return slope, lengths, positions
+
+
+def _gram(slope, weights) -> Banded:
+    """slope^T diag(weights) slope, banded: sum_faces weight * (slope @ v)^2."""
+    return Banded.from_sparse(slope.T @ sparse.diags(weights) @ slope)
+
+
+def _outer(vector):
+    """vector vector^T as a sparse matrix (the vectors here are nonzero at the tip only)."""
+    column = sparse.csr_matrix(vector.reshape(-1, 1))
+    return column @ column.T
 
 
 def _with_axial(parts: dict, grid: Grid, r0: float) -> dict:
@@ -701,12 +715,11 @@ def _with_axial(parts: dict, grid: Grid, r0: float) -> dict:
     dx, nb = grid.dx, grid.size
     na = grid.cells
     centre = (np.arange(1, na + 1) - 0.5) * dx
-    d = np.zeros((na, na))
-    d[0, 0] = 2.0 / dx                                  # face at the clamp, half a cell away
-    for k in range(1, na):
-        d[k, k - 1], d[k, k] = -1.0 / dx, 1.0 / dx
+    main = np.full(na, 1.0 / dx)
+    main[0] = 2.0 / dx                                  # face at the clamp, half a cell away
+    d = sparse.diags([main, np.full(na - 1, -1.0 / dx)], [0, -1], shape=(na, na), format='csr')
     lengths = np.concatenate([[0.5 * dx], np.full(na - 1, dx)])
-    axial = Banded.from_dense(d.T @ (lengths[:, None] * d))
+    axial = _gram(d, lengths)
     axial_mass = Banded.diagonal(np.full(na, dx))
 
     def stack(a: Banded, b: Banded) -> Banded:

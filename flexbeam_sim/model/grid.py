@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 from flexbeam_sim.model.banded import Banded
 import numpy as np
+from scipy import sparse
 
 CLOSURES = ('ghost', 'published')
 READINGS = ('nodal', 'staggered')
@@ -66,20 +67,19 @@ def make_grid(cells: int, closure: str = 'ghost', reading: str = 'nodal') -> Gri
     return _ghost(cells) if closure == 'ghost' else _published(cells, reading)
 
 
-def _interior_stencil(n: int) -> np.ndarray:
-    s = np.zeros((n, n))
-    for i in range(n):
-        for offset, c in zip(range(-2, 3), (1.0, -4.0, 6.0, -4.0, 1.0)):
-            if 0 <= i + offset < n:
-                s[i, i + offset] = c
-    return s
+def _interior_stencil(n: int):
+    """[1, -4, 6, -4, 1] as a sparse matrix whose end rows can be edited."""
+    coefficients = (1.0, -4.0, 6.0, -4.0, 1.0)
+    return sparse.diags([np.full(n - abs(k), c) for k, c in zip(range(-2, 3), coefficients)],
+                        list(range(-2, 3)), shape=(n, n), format='lil')
 
 
-def _free_end(s: np.ndarray) -> None:
+def _free_end(s) -> None:
     """v'' = 0 at the last node and a third difference of v''' = 0 close the
     stencil as rows [1, -4, 5, -2] and [1, -2, 1]."""
-    s[-2, -2:] = (5.0, -2.0)
-    s[-1, -3:] = (1.0, -2.0, 1.0)
+    n = s.shape[0]
+    s[n - 2, n - 2], s[n - 2, n - 1] = 5.0, -2.0
+    s[n - 1, n - 3], s[n - 1, n - 2], s[n - 1, n - 1] = 1.0, -2.0, 1.0
 
 
 def _ghost(cells: int) -> Grid:
@@ -95,7 +95,7 @@ def _ghost(cells: int) -> Grid:
     root = np.zeros(n)
     root[0] = 2.0 / dx ** 2                 # (v_1 - 2 v_0 + v_-1)/dx^2
     return Grid('ghost', 'nodal', cells, dx * np.arange(1, n + 1), weight,
-                np.array([0.0]), np.array([0.5]), Banded.from_dense(s), tip, root)
+                np.array([0.0]), np.array([0.5]), Banded.from_sparse(s), tip, root)
 
 
 def _published(cells: int, reading: str) -> Grid:
@@ -118,4 +118,4 @@ def _published(cells: int, reading: str) -> Grid:
         # curvature at nodes 1 and 2 (x = dx/2, 3dx/2), extrapolated to the clamp
         root[:2] = (2.5 / dx ** 2, -0.5 / dx ** 2)
     return Grid('published', reading, cells, position, np.ones(n),
-                fixed_position, np.array([1.0]), Banded.from_dense(s), tip, root)
+                fixed_position, np.array([1.0]), Banded.from_sparse(s), tip, root)

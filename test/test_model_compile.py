@@ -1,0 +1,40 @@
+"""The compile of a fine grid is O(N): no n x n array, no dense eigensolver."""
+import tracemalloc
+
+from flexbeam_sim.model import methods
+from flexbeam_sim.model.plant import Plant
+from flexbeam_sim.model.scene import load_scene
+import numpy as np
+import pytest
+from scipy.linalg import eigh
+
+SCENES = ['scenes/thesis.yaml', 'scenes/rayleigh.yaml', 'scenes/coupled.yaml',
+          'scenes/fast_spin.yaml', 'scenes/damped.yaml', 'scenes/payload.yaml']
+
+
+@pytest.mark.parametrize('scene', SCENES)
+def test_compiling_2000_cells_never_forms_a_dense_matrix(scene):
+    # one dense 2000 x 2000 array is 32 MB; the banded model needs well under 1 MB a matrix
+    loaded = load_scene(scene)
+    tracemalloc.start()
+    try:
+        Plant(loaded, 2000, 1e-3, 'fd')
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert peak < 8e6, f'{scene}: compile peaked at {peak / 1e6:.1f} MB'
+
+
+@pytest.mark.parametrize('scene', SCENES[:5])
+@pytest.mark.parametrize('spin', [0.0, 3e-3])
+def test_sparse_modes_match_the_dense_eigensolver(scene, spin):
+    loaded = load_scene(scene)
+    effects = loaded.effects(1.0) if loaded.damping_ratio else loaded.effects()
+    model = methods.compile_fd(loaded.beam.nondimensional(), 300, 1.0, 'fd', effects)
+    frequency, shapes = methods.fd_modes(model, 3, spin=spin)
+    stiffness = model.stiffness.to_dense() + spin ** 2 * model.spin.to_dense()
+    w2 = eigh(stiffness, model.mass.to_dense(), eigvals_only=True, subset_by_index=(0, 2))
+    # the dense solver loses digits on the lowest modes (K spans 1e16): its residual is the larger
+    assert frequency == pytest.approx(np.sqrt(np.maximum(w2, 0.0)), rel=1e-6, abs=1e-12)
+    gram = shapes.T @ (model.mass.to_dense() @ shapes)
+    assert gram == pytest.approx(np.eye(3), abs=1e-9)
