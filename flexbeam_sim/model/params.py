@@ -12,7 +12,8 @@ from dataclasses import fields
 import math
 from pathlib import Path
 
-import yaml
+from flexbeam_sim.model import safe_yaml
+from flexbeam_sim.model.safe_yaml import describe_value
 
 
 class ParameterError(ValueError):
@@ -38,14 +39,15 @@ class BeamParameters:
         non_negative = ('hub_inertia', 'hub_radius', 'thickness', 'height')
         for f in fields(self):
             value = getattr(self, f.name)
+            shown = describe_value(value)
             if not isinstance(value, (int, float)) or isinstance(value, bool):
-                raise ParameterError(f'{f.name} must be a number, got {value!r}')
+                raise ParameterError(f'{f.name} must be a number, got {shown}')
             if not math.isfinite(value):
-                raise ParameterError(f'{f.name} must be finite, got {value!r}')
+                raise ParameterError(f'{f.name} must be finite, got {shown}')
             if f.name in positive and value <= 0.0:
-                raise ParameterError(f'{f.name} must be positive, got {value!r}')
+                raise ParameterError(f'{f.name} must be positive, got {shown}')
             if f.name in non_negative and value < 0.0:
-                raise ParameterError(f'{f.name} must not be negative, got {value!r}')
+                raise ParameterError(f'{f.name} must not be negative, got {shown}')
 
     @property
     def time_scale(self) -> float:
@@ -114,23 +116,62 @@ def beam_from_mapping(data, source: str = '<mapping>') -> BeamParameters:
     values['hub_inertia'] = _required(hub, 'inertia', 'hub', source)
     values['hub_radius'] = _required(hub, 'radius', 'hub', source)
     try:
-        return BeamParameters(**values)
+        beam = BeamParameters(**values)
     except ParameterError as err:
         raise ParameterError(f'{source}: {_yaml_name(str(err))}') from None
+    for key, (low, high, unit, why) in LIMITS.items():
+        value = getattr(beam, key)
+        if not low <= value <= high:
+            raise ParameterError(f'{source}: beam.{key} {value:g} {unit} is not physical: {why} '
+                                 f'(accepted: {low:g} to {high:g} {unit})')
+    return beam
 
 
 def load_beam(path) -> BeamParameters:
     """Read beam and hub parameters from a YAML file (see config/beam_thesis.yaml)."""
-    path = Path(path)
+    return beam_from_mapping(read_yaml(Path(path), 'beam file'), str(path))
+
+
+def read_yaml(path, what: str):
+    """A bounded YAML file (safe_yaml: regular, small, shallow), refusals as ParameterError."""
     try:
-        text = path.read_text()
-    except OSError as err:
-        raise ParameterError(f'{path}: cannot read beam file ({err.strerror})') from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as err:
-        raise ParameterError(f'{path}: not valid YAML ({err})') from None
-    return beam_from_mapping(data, str(path))
+        return safe_yaml.load(path, what)
+    except safe_yaml.FileRefused as err:
+        raise ParameterError(str(err)) from None
+
+
+# Values outside these ranges are not a material or a beam on a hub; a typo
+# of units is the usual cause.  (low, high, unit, reason)
+LIMITS = {
+    'density': (1.0, 3.0e4, 'kg/m^3', 'no solid is lighter than 1 or denser than osmium'),
+    'youngs_modulus': (1.0e3, 1.3e12, 'Pa', 'no solid is stiffer than diamond'),
+    'length': (1.0e-4, 1.0e3, 'm', 'lengths are in metres'),
+    'area': (1.0e-12, 10.0, 'm^2', 'areas are in m^2'),
+}
+
+
+def plausibility(beam: BeamParameters) -> list:
+    """Warnings for values a real arm may have but that are more likely a typo."""
+    warnings = []
+    if beam.length > 20.0:
+        warnings.append(f'beam.length {beam.length:g} m is long for a hub-driven arm: '
+                        'lengths are in metres (was it typed in mm?)')
+    radius_of_gyration = math.sqrt(beam.second_moment / beam.area)
+    if radius_of_gyration > 0.1 * beam.length:
+        warnings.append(f'the beam is not slender (sqrt(I/A) = {radius_of_gyration:.3g} m, more '
+                        f'than a tenth of its length {beam.length:g} m): beam theory fails')
+    if beam.thickness and beam.height:
+        ratio = beam.thickness * beam.height / beam.area
+        if not 0.5 <= ratio <= 2.0:
+            warnings.append(f'beam.thickness x beam.height is {ratio:.3g} times beam.area: '
+                            'one of them is likely in other units')
+    if not 500.0 <= beam.density <= 2.3e4:
+        warnings.append(f'beam.density {beam.density:g} kg/m^3 is outside the range of '
+                        'structural materials (500 to 23000)')
+    if not 1.0e8 <= beam.youngs_modulus <= 1.2e12:
+        warnings.append(f'beam.youngs_modulus {beam.youngs_modulus:g} Pa is outside the range of '
+                        'structural materials (1e8 to 1.2e12): is it in Pa?')
+    return warnings
 
 
 def _section(data, name, source):
@@ -149,13 +190,13 @@ def _required(section, key, section_name, source):
         try:
             value = float(value)
         except ValueError:
-            raise ParameterError(
-                f'{source}: {section_name}.{key} must be a number, got {value!r}') from None
+            raise ParameterError(f'{source}: {section_name}.{key} must be a number, '
+                                 f'got {describe_value(value)}') from None
     return value
 
 
 def _reject_unknown(section, known, section_name, source):
-    unknown = sorted(set(section) - known)
+    unknown = sorted((safe_yaml.key_name(k) for k in section if k not in known), key=str)
     if unknown:
         raise ParameterError(
             f'{source}: unknown field {section_name}.{unknown[0]} '

@@ -26,6 +26,7 @@ the noise's `seed` (sim/sensors.py); docs/arm_effects.md lists the fields.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from dataclasses import field
 from dataclasses import replace
 import math
 from pathlib import Path
@@ -38,11 +39,14 @@ from flexbeam_sim.model.hub import HubFriction
 from flexbeam_sim.model.params import beam_from_mapping
 from flexbeam_sim.model.params import BeamParameters
 from flexbeam_sim.model.params import ParameterError
+from flexbeam_sim.model.params import plausibility
+from flexbeam_sim.model.params import read_yaml
+from flexbeam_sim.model.safe_yaml import describe_value
+from flexbeam_sim.model.safe_yaml import key_name
 from flexbeam_sim.paths import config_dir
 from flexbeam_sim.sim.sensors import seed_from
 from flexbeam_sim.sim.sensors import sensors_from_mapping
 from flexbeam_sim.sim.sensors import SensorSpec
-import yaml
 
 DEFAULT_SCENE = 'beam_thesis.yaml'
 
@@ -69,6 +73,8 @@ class Scene:
     sensors: SensorSpec | None = None
     seed: int = 0                   # of the sensors' noise
     source: str = '<scene>'
+    # implausible but possible values, each with its reason (the node logs them)
+    warnings: tuple = field(default=(), compare=False)
 
     @classmethod
     def from_beam(cls, beam: BeamParameters, **effects) -> 'Scene':
@@ -123,23 +129,22 @@ def load_scene(value) -> Scene:
     """Read a scene file (a path, or a name in the package's config/, e.g.
     'scenes/fast_spin.yaml'); every refusal names the field and the file."""
     path = resolve_scene(value)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except OSError as err:
-        raise ParameterError(f'{path}: cannot read scene file ({err.strerror})') from None
-    except yaml.YAMLError as err:
-        raise ParameterError(f'{path}: not valid YAML ({err})') from None
+    data = read_yaml(path, 'scene file')
     if not isinstance(data, dict):
-        raise ParameterError(f'{path}: a scene is a mapping (see config/scenes/thesis.yaml)')
+        raise ParameterError(f'{path}: a scene is a mapping (see config/scenes/thesis.yaml), '
+                             f'this file holds {describe_value(data)}')
     source = str(path)
-    unknown = sorted(set(data) - set(_TOP))
+    unknown = sorted((key_name(k) for k in data if k not in _TOP), key=str)
     if unknown:
         raise ParameterError(f"{source}: unknown field '{unknown[0]}' (known: {', '.join(_TOP)})")
     beam = _beam(data, path)
-    scene = Scene(beam=beam, name=str(data.get('name', path.stem)), source=source)
+    scene = Scene(beam=beam, name=_text(data, 'name', path.stem, source), source=source,
+                  warnings=tuple(plausibility(beam)))
+    _text(data, 'description', '', source)
     drive = data.get('drive', 'velocity')
-    if drive not in DRIVES:
-        raise ParameterError(f"{source}: drive must be one of {', '.join(DRIVES)}, got {drive!r}")
+    if not isinstance(drive, str) or drive not in DRIVES:
+        raise ParameterError(f"{source}: drive must be one of {', '.join(DRIVES)}, "
+                             f'got {describe_value(drive)}')
     scene = replace(scene, drive=drive)
     scene = replace(scene, **_payload(data.get('payload'), source))
     scene = replace(scene, **_effects(data.get('effects', {}), source))
@@ -153,21 +158,33 @@ def _beam(data, path: Path) -> BeamParameters:
     if 'beam_file' in data:
         if 'beam' in data or 'hub' in data:
             raise ParameterError(f'{source}: give either beam_file or beam and hub sections, not both')
-        beam_path = (path.parent / str(data['beam_file'])).resolve()
+        if not isinstance(data['beam_file'], str):
+            raise ParameterError(f"{source}: beam_file must be a path, "
+                                 f"got {describe_value(data['beam_file'])}")
+        beam_path = (path.parent / data['beam_file']).resolve()
         try:
-            beam_data = yaml.safe_load(beam_path.read_text())
-        except OSError as err:
-            raise ParameterError(f'{source}: beam_file {beam_path} cannot be read ({err.strerror})') from None
+            beam_data = read_yaml(beam_path, 'beam file')
+        except ParameterError as err:
+            raise ParameterError(f'{source}: beam_file: {err}') from None
         return beam_from_mapping(beam_data, str(beam_path))
     return beam_from_mapping({'beam': data.get('beam'), 'hub': data.get('hub')}, source)
 
 
+def _text(data, key, default, source) -> str:
+    value = data.get(key, default)
+    if not isinstance(value, str) or len(value) > 200:
+        raise ParameterError(f'{source}: {key} must be a text of at most 200 characters, '
+                             f'got {describe_value(value)}')
+    return value
+
+
 def _number(value, field, source, *, minimum=0.0, below=None):
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ParameterError(f'{source}: {field} must be a number, got {value!r}')
+        raise ParameterError(f'{source}: {field} must be a number, got {describe_value(value)}')
     if not math.isfinite(value) or value < minimum or (below is not None and value >= below):
         bound = f'in [{minimum:g}, {below:g})' if below is not None else f'>= {minimum:g}'
-        raise ParameterError(f'{source}: {field} must be finite and {bound}, got {value!r}')
+        raise ParameterError(f'{source}: {field} must be finite and {bound}, '
+                             f'got {describe_value(value)}')
     return float(value)
 
 
@@ -176,7 +193,7 @@ def _payload(payload, source) -> dict:
         return {}
     if not isinstance(payload, dict):
         raise ParameterError(f'{source}: payload must be a mapping with mass and inertia')
-    unknown = sorted(set(payload) - {'mass', 'inertia'})
+    unknown = sorted((key_name(k) for k in payload if k not in ('mass', 'inertia')), key=str)
     if unknown:
         raise ParameterError(f'{source}: unknown field payload.{unknown[0]} (known: inertia, mass)')
     if 'mass' not in payload:
@@ -191,11 +208,13 @@ def _effects(effects, source) -> dict:
     values = {}
     for key, value in effects.items():
         if key not in EFFECTS:
-            raise ParameterError(f"{source}: unknown effect effects.{key} (known: {', '.join(EFFECTS)})")
+            raise ParameterError(f'{source}: unknown effect effects.{key_name(key)} '
+                                 f"(known: {', '.join(EFFECTS)})")
         if key == 'damping_ratio':
             values[key] = _number(value, 'effects.damping_ratio', source, below=1.0)
         elif not isinstance(value, bool):
-            raise ParameterError(f'{source}: effects.{key} must be true or false, got {value!r}')
+            raise ParameterError(f'{source}: effects.{key} must be true or false, '
+                                 f'got {describe_value(value)}')
         else:
             values[key] = value
     return values
