@@ -30,7 +30,7 @@ def test_compiling_2000_cells_never_forms_a_dense_matrix(scene):
 def test_sparse_modes_match_the_dense_eigensolver(scene, spin):
     loaded = load_scene(scene)
     effects = loaded.effects(1.0) if loaded.damping_ratio else loaded.effects()
-    model = methods.compile_fd(loaded.beam.nondimensional(), 300, 1.0, 'fd', effects)
+    model = methods.compile_model(loaded.beam.nondimensional(), 300, 1.0, 'fd', effects)
     frequency, shapes = methods.fd_modes(model, 3, spin=spin)
     stiffness = model.stiffness.to_dense() + spin ** 2 * model.spin.to_dense()
     w2 = eigh(stiffness, model.mass.to_dense(), eigvals_only=True, subset_by_index=(0, 2))
