@@ -51,8 +51,13 @@ from flexbeam_sim.planning import sensitivity
 from flexbeam_sim.sim.engine import HUB_JOINT
 from rcl_interfaces.msg import Parameter as ParameterMsg
 import rclpy
+from rclpy.clock import Clock
+from rclpy.clock import ClockType
 from rclpy.duration import Duration as Span
+from rclpy.exceptions import InvalidServiceNameException
+from rclpy.exceptions import InvalidTopicNameException
 from rclpy.exceptions import ParameterException
+from rclpy.expand_topic_name import expand_topic_name
 from rclpy.executors import ExternalShutdownException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -60,12 +65,18 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.time import Time
 from sensor_msgs.msg import JointState
+from rclpy.validate_full_topic_name import validate_full_topic_name
 from std_msgs.msg import Float64
 from trajectory_msgs.msg import JointTrajectory
 from trajectory_msgs.msg import JointTrajectoryPoint
 
 EXIT_OK, EXIT_FAILED, EXIT_REFUSED = 0, 1, 2
 TRANSPORTS = ('trajectory', 'stream')
+MAX_START_DELAY = 86400.0   # s; a stamp must stay far inside builtin_interfaces/Time's int32 s
+# While streaming, the simulator is taken for dead when nobody has subscribed
+# for this long (wall s), or, with use_sim_time, when /clock stood still for
+# wait_timeout wall seconds.
+LOST_SUBSCRIBER_GRACE = 1.0
 
 
 def _read_only(text, **ranges):
@@ -103,7 +114,8 @@ PARAMETERS = {
     'back_and_forth': (False, _read_only('Reverse every other copy.')),
     'dwell': (0.0, _read_only('Rest between copies, s.')),
     'start_delay': (0.0, _read_only('Start this long after sending, s on this node\'s clock; '
-                                   '0 = at the simulator\'s next step.')),
+                                   '0 = at the simulator\'s next step.',
+                                   floating=(0.0, MAX_START_DELAY))),
     'grid_points': (0, _read_only('Plan for a grid of N cells (its frequencies); 0 = ask the '
                                  'simulator for its model, else the exact beam.', integer=(0, 2000))),
     'simulator': ('sim', _read_only('Name of the simulator node whose scene, grid, step and method '
@@ -127,6 +139,7 @@ class TrajectoryNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('trajectory', **kwargs)
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)   # runs when /clock does not
         self.plan: planner.Plan | None = None
         self.refusal: str | None = None
         try:
@@ -138,6 +151,9 @@ class TrajectoryNode(Node):
             self.settings = {}
             return
         self.settings = {name: self.get_parameter(name).value for name in PARAMETERS}
+        self.refusal = self._simulator_name_problem(self.settings['simulator'])
+        if self.refusal is not None:
+            return
         try:
             self.plan = make_plan(self.settings)
         except (planner.PlanError, ParameterError) as err:
@@ -151,6 +167,19 @@ class TrajectoryNode(Node):
             self._publisher = self.create_publisher(Float64, 'hub/cmd_velocity', 10)
         else:
             self._publisher = self.create_publisher(JointTrajectory, 'hub/trajectory', 10)
+
+    def _simulator_name_problem(self, name) -> str | None:
+        """Why `name` cannot name a node whose parameter services we can call, or None."""
+        if not name:
+            return None
+        service = f'{name}/get_parameters'
+        try:
+            full = expand_topic_name(service, self.get_name(), self.get_namespace())
+            validate_full_topic_name(full, is_service=True)
+        except (InvalidServiceNameException, InvalidTopicNameException, ValueError):
+            return (f"simulator {name!r} is not a valid node name (a name such as 'sim' or "
+                    "'/robot/sim'; '' plans for the exact beam)")
+        return None
 
     # -- running --------------------------------------------------------------------------
     def run(self, spin: bool = True, out=print) -> int:
@@ -219,11 +248,17 @@ class TrajectoryNode(Node):
             return EXIT_FAILED
         if self.settings['transport'] == 'stream':
             return self._stream()
+        if self.settings['start_delay'] > 0.0 and self._now_when_clock_runs() is None:
+            log.error(f"no /clock within {self.settings['wait_timeout']:g} s (use_sim_time): "
+                      'cannot stamp the start; is the simulator running? nothing sent')
+            return EXIT_FAILED
         msg = self.trajectory_message()
         self._publisher.publish(msg)
         # the node exits right after: make sure the message got there first
         if not self._publisher.wait_for_all_acked(Span(seconds=5.0)):
-            log.warning('the simulator did not acknowledge the trajectory within 5 s')
+            log.error('the simulator did not acknowledge the trajectory within 5 s: '
+                      'it may not have arrived')
+            return EXIT_FAILED
         log.info(f'sent {len(msg.points)} trajectory points on {topic}')
         if self.settings['wait_until_done']:
             return self._wait_until_done(msg)
@@ -269,10 +304,22 @@ class TrajectoryNode(Node):
     def _stream(self) -> int:
         steps = self.plan.profile
         period = 1.0 / self.settings['stream_rate']
-        start = self._now_when_clock_runs() + Span(seconds=self.settings['start_delay'])
-        state = {'done': False}
+        log = self.get_logger()
+        now = self._now_when_clock_runs()
+        if now is None:
+            log.error(f"no /clock within {self.settings['wait_timeout']:g} s (use_sim_time): "
+                      'is the simulator running? nothing sent')
+            return EXIT_FAILED
+        start = now + Span(seconds=self.settings['start_delay'])
+        state = {'done': False, 'dead': None}
+        watch = _Liveness(self._publisher, self.get_clock(), self.settings['wait_timeout'])
+
+        def check():
+            state['dead'] = state['dead'] or watch.problem()
 
         def tick():
+            if state['dead'] is not None:
+                return
             elapsed = (self.get_clock().now() - start).nanoseconds * 1e-9
             if elapsed < 0.0:
                 return
@@ -284,16 +331,24 @@ class TrajectoryNode(Node):
             self._publisher.publish(Float64(data=float(rate)))
 
         timer = self.create_timer(period, tick)
-        self._wait(lambda: state['done'], 0.0)
+        watchdog = self.create_timer(0.1, check, clock=self._steady)
+        self._wait(lambda: state['done'] or state['dead'] is not None, 0.0)
         self.destroy_timer(timer)
-        self._publisher.wait_for_all_acked(Span(seconds=5.0))
-        self.get_logger().info('streamed the maneuver on hub/cmd_velocity')
+        self.destroy_timer(watchdog)
+        if state['dead'] is not None:
+            log.error(f"streaming stopped: {state['dead']}; the maneuver is incomplete")
+            return EXIT_FAILED
+        if not self._publisher.wait_for_all_acked(Span(seconds=5.0)):
+            log.error('the simulator did not acknowledge the last commands within 5 s')
+            return EXIT_FAILED
+        log.info('streamed the maneuver on hub/cmd_velocity')
         return EXIT_OK
 
-    def _now_when_clock_runs(self) -> Time:
-        """Now on this node's clock; with use_sim_time, after the first /clock."""
+    def _now_when_clock_runs(self) -> Time | None:
+        """Return now on this node's clock; with use_sim_time after the first /clock, else None."""
         clock = self.get_clock()
-        self._wait(lambda: clock.now().nanoseconds != 0, 0.0)
+        if not self._wait(lambda: clock.now().nanoseconds != 0, self.settings['wait_timeout']):
+            return None
         return clock.now()
 
     def _wait(self, predicate, timeout) -> bool:
@@ -306,6 +361,32 @@ class TrajectoryNode(Node):
             else:
                 time.sleep(0.01)
         return True
+
+
+class _Liveness:
+    """Tell a simulator that stopped listening, or whose /clock stopped, while streaming."""
+
+    def __init__(self, publisher, clock, clock_timeout):
+        self._publisher, self._clock = publisher, clock
+        self._clock_timeout = clock_timeout if clock.ros_time_is_active else 0.0
+        now = time.monotonic()
+        self._heard, self._ticked, self._last_stamp = now, now, clock.now().nanoseconds
+
+    def problem(self) -> str | None:
+        now = time.monotonic()
+        if self._publisher.get_subscription_count() > 0:
+            self._heard = now
+        elif now - self._heard > LOST_SUBSCRIBER_GRACE:
+            return (f'nobody subscribes to {self._publisher.topic_name} any more '
+                    f'(for {now - self._heard:.1f} s): the simulator is gone')
+        if self._clock_timeout > 0.0:
+            stamp = self._clock.now().nanoseconds
+            if stamp != self._last_stamp:
+                self._last_stamp, self._ticked = stamp, now
+            elif now - self._ticked > self._clock_timeout:
+                return (f'/clock has not moved for {now - self._ticked:.1f} s (use_sim_time): '
+                        'the simulator stopped or paused')
+        return None
 
 
 def value_of(parameter_value):

@@ -39,6 +39,13 @@ from scipy.optimize import brentq
 SHAPES = ('rectangular', 'smoothed', 'zv', 'zvd', 'ei')
 RESIDUAL_MODES = 4       # modes whose residual vibration a plan reports
 PREDICTION_MODES = 8     # modes of the series that predicts deflection and torque (the thesis's 8)
+# What one plan may cost, checked before anything is allocated: the points
+# of the command sent, the samples of its prediction by the exact modal
+# series (about 400 bytes each), and the steps of a finite-difference
+# prediction (the scene's reference model, or the simulator's grid).
+MAX_PROFILE_POINTS = 100_000
+MAX_PREDICTION_SAMPLES = 600_000
+MAX_SIMULATED_STEPS = 500_000
 
 
 class PlanError(ValueError):
@@ -279,6 +286,8 @@ def smoothed_pulse(model: PlanningModel, angle: float, final_time: float, ramp: 
     if ramp > 0.5 * final_time:
         raise PlanError(f'ramp {ramp:.4g} s is longer than half the final time {final_time:.4g} s')
     _check_time(sample_period, 'sample period')
+    _check_points(2 * math.ceil(ramp / sample_period) + 2,
+                  f'edges of {ramp:.4g} s sampled every {sample_period:.4g} s')
     smooth = SmoothedPulse(angle, final_time, ramp)
     _check_rate(model, smooth.rate)
     cancels = f'mode {mode} (edges 1.5 of its periods long)' if tuned else ''
@@ -382,6 +391,9 @@ def sequence(plan: Plan, repeat: int = 1, back_and_forth: bool = False, dwell: f
     if repeat == 1:
         return plan
     period = plan.duration + dwell
+    what = f'{repeat} copies of {len(plan.profile.times)} points'
+    _check_points(repeat * len(plan.profile.times), what)
+    _check_prediction(plan.model, repeat * period, f'{repeat} copies of {period:.4g} s')
     signs = [(-1.0 if back_and_forth and i % 2 else 1.0) for i in range(repeat)]
     profile = _join_steps(plan.profile, signs, period)
     what = f'{repeat} copies, {dwell:g} s apart' + (', every other one reversed' if back_and_forth else '')
@@ -398,6 +410,33 @@ def _check_angle(angle):
 def _check_time(value, name):
     if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
         raise PlanError(f'{name} must be a positive finite number of seconds, got {value}')
+
+
+def _check_points(points, what):
+    if points > MAX_PROFILE_POINTS:
+        raise PlanError(f'{what} make {points} command points, more than the '
+                        f'{MAX_PROFILE_POINTS} a plan may send; sample more coarsely or send '
+                        'fewer copies')
+
+
+def _check_prediction(model, duration, what):
+    """Refuse a maneuver whose prediction would take more samples or steps than allowed."""
+    ts = model.time_scale
+    modes = ModalBeam.build(model.beam.nondimensional(), PREDICTION_MODES)
+    end = duration / ts + 2.0 * math.pi / modes.frequency[0]
+    if model.effects == SIMPLE_FLEXURE:
+        count, limit = end / (2.0 * math.pi / modes.frequency[-1] / 12.0), MAX_PREDICTION_SAMPLES
+        kind = 'samples of its modal prediction'
+    else:
+        count, limit = end / (2.0 * math.pi / modes.frequency[0] / 400.0), MAX_SIMULATED_STEPS
+        kind = 'steps of its reference simulation'
+    if count <= limit and model.grid_points and model.time_step:
+        count, limit = end * ts / model.time_step, MAX_SIMULATED_STEPS
+        kind = "steps of its prediction in the simulator's grid"
+    if count > limit:
+        raise PlanError(f'{what}: a maneuver of {duration:.4g} s needs {count:.3g} {kind}, more '
+                        f'than the {limit} a plan may take (the longest is about '
+                        f'{duration * limit / count:.4g} s); plan a shorter maneuver')
 
 
 def _check_rate(model, rate):
@@ -447,6 +486,7 @@ def _finish(model, shape, angle, final_time, rate, profile: VelocitySteps, cance
     nd = beam.nondimensional()
     duration = profile.times[-1]
     _check_rate(model, max(abs(r) for r in profile.rates))
+    _check_prediction(model, duration, f'{shape} pulse')
     modes = ModalBeam.build(nd, PREDICTION_MODES)
     nd_profile = VelocitySteps(tuple(t / ts for t in profile.times), tuple(r * ts for r in profile.rates))
     # one first-mode period after the stop, so that the ringing's peak is seen;
