@@ -303,7 +303,7 @@ def test_non_mcap_files_raise(tmp_path):
         open_bag(tmp_path / 'absent.mcap')
 
 
-def test_corrupted_chunk_raises(tmp_path):
+def test_corrupted_chunk_is_skipped_and_reported(tmp_path):
     path = tmp_path / 'run.mcap'
     write_samples(path, repeat=1)
     data = bytearray(path.read_bytes())
@@ -311,8 +311,9 @@ def test_corrupted_chunk_raises(tmp_path):
     assert offset > 0
     data[offset:offset + 5] = b'XXXXX'
     path.write_bytes(bytes(data))
-    with pytest.raises(BagError, match=f'{path} is corrupt.*crc'):
-        open_bag(path)
+    contents = open_bag(path).contents       # test_bag_damage: the other chunks come back
+    assert contents.damage and 'crc' in contents.damage[0][1].lower()
+    assert 'damaged' in contents.describe()
 
 
 def test_corrupted_length_in_finished_file_is_not_mistaken_for_truncation(tmp_path):
@@ -321,8 +322,8 @@ def test_corrupted_length_in_finished_file_is_not_mistaken_for_truncation(tmp_pa
     data = bytearray(path.read_bytes())
     data[9:17] = (10**9).to_bytes(8, 'little')  # length of the Header record
     path.write_bytes(bytes(data))
-    with pytest.raises(BagError, match=f'{path} is corrupt'):
-        open_bag(path)
+    contents = open_bag(path).contents
+    assert not contents.truncated and contents.damage[0][0] == 8
 
 
 def _chunks(path):

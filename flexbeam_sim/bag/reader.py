@@ -1,9 +1,11 @@
 """Read MCAP recordings (ours or rosbag2's), including ones cut off by a crash.
 
 A file whose writer was killed has no summary and no footer, and usually ends
-inside a chunk. We read it front to back with mcap's StreamReader and keep
-everything up to the last complete record; `BagContents` says how much that
-was. A file that is not MCAP, or whose records are damaged, raises `BagError`.
+inside a chunk. We read it front to back, record by record, and keep
+everything up to the last complete record; a damaged record (a flipped byte:
+the chunk's CRC fails, or a length field is wrong) costs only itself, and the
+reader goes on with the next intact chunk.  `BagContents` says how much was
+read and what was skipped.  A file that is not MCAP raises `BagError`.
 
     bag = open_bag('run.mcap')
     print(bag.contents.describe())
@@ -14,17 +16,24 @@ was. A file that is not MCAP, or whose records are damaged, raises `BagError`.
 from dataclasses import dataclass
 from dataclasses import field
 import importlib
+import importlib.util
+import io
 import os
+import re
 import struct
 from typing import Any, NamedTuple
 
+from mcap.data_stream import ReadDataStream
+from mcap.exceptions import EndOfFile
 from mcap.exceptions import McapError
 from mcap.exceptions import UnsupportedCompressionError
 from mcap.records import Channel
+from mcap.records import Chunk
 from mcap.records import Header
 from mcap.records import Message
 from mcap.records import Metadata
 from mcap.records import Schema
+from mcap.stream_reader import breakup_chunk
 from mcap.stream_reader import CRCValidationError
 from mcap.stream_reader import StreamReader
 from rclpy.serialization import deserialize_message
@@ -68,11 +77,20 @@ class BagContents:
     message_count: int = 0
     start_time_ns: int | None = None
     end_time_ns: int | None = None
+    damage: list = field(default_factory=list)   # (byte offset, reason) of each piece skipped
+    lost_messages: int = 0     # intact messages whose channel was in a damaged piece
 
     def describe(self):
         span = ('no messages' if self.message_count == 0 else
                 f'{self.message_count} messages from {self.start_time_ns * 1e-9:.3f} s '
                 f'to {self.end_time_ns * 1e-9:.3f} s')
+        if self.damage:
+            where = ', '.join(str(at) for at, _ in self.damage[:5])
+            lost = f', {self.lost_messages} messages on undeclared channels' \
+                if self.lost_messages else ''
+            return (f'{self.path}: damaged; recovered {span} on {len(self.topics)} topics, '
+                    f'skipping {len(self.damage)} damaged piece(s) at byte {where}{lost}'
+                    + ('; the file is also cut off' if self.truncated else ''))
         if not self.truncated:
             return f'{self.path}: {span} on {len(self.topics)} topics'
         return (f'{self.path}: file is cut off (no summary); recovered {span} on '
@@ -81,7 +99,98 @@ class BagContents:
 
 
 class _CutOff(Exception):
-    pass
+
+    def __init__(self, offset=0):
+        super().__init__(offset)
+        self.offset = offset   # end of the last complete record
+
+
+_DAMAGE_ERRORS = (McapError, CRCValidationError, struct.error, UnicodeDecodeError, ValueError,
+                  KeyError, IndexError, EndOfFile)
+_CHUNK = 0x06
+_DATA_END = 0x0F
+_FOOTER = 0x02
+
+
+def _parse_record(blob):
+    """The records in one top-level record's bytes (a chunk's inner records, CRC checked)."""
+    if blob[0] == _CHUNK:
+        chunk = Chunk.read(ReadDataStream(io.BytesIO(blob[9:])))
+        return list(breakup_chunk(chunk, validate_crc=True))
+    records = []
+    try:
+        for record in StreamReader(io.BytesIO(blob), skip_magic=True).records:
+            records.append(record)
+    except EndOfFile:
+        pass
+    if not records and blob[0] not in (0x07, 0x08, 0x0A, 0x0B, 0x0D, 0x0E):
+        # only index and statistics records may be dropped: they are rebuilt from the rest
+        raise McapError(f'record with opcode {blob[0]:#x} does not parse')
+    return records
+
+
+def iter_records(stream, size, finished, damage):
+    """Yield the records of an MCAP file (magic already checked), skipping damage.
+
+    Each top-level record is read by its own length and parsed alone, so a
+    bad byte inside a chunk costs that chunk only (its CRC tells); the
+    reader then goes on with the next record.  When a length field itself is
+    damaged, it looks ahead for the next chunk or the data end whose content
+    checks out.  `damage` receives (offset, reason) for every piece
+    skipped.  A file that ends inside a record without a footer was cut off:
+    _CutOff carries the end of the last complete record.
+    """
+    pos = 8
+    while True:
+        stream.seek(pos)
+        head = stream.read(9)
+        if len(head) < 9:
+            if finished:
+                damage(pos, 'the file ends without its footer')
+                return
+            raise _CutOff(pos)
+        length = int.from_bytes(head[1:], 'little')
+        end = pos + 9 + length
+        records = None
+        if end <= size:
+            blob = head + stream.read(length)
+            try:
+                records = _parse_record(blob)
+            except UnsupportedCompressionError:
+                raise
+            except _DAMAGE_ERRORS as err:
+                damage(pos, f'{type(err).__name__}: {str(err)[:120]}')
+        elif not finished:
+            raise _CutOff(pos)
+        else:
+            damage(pos, 'a record length runs past the end of the file')
+        if records is None:
+            pos = _resync(stream, size, pos + 1)
+            if pos is None:
+                return
+            continue
+        yield records, end
+        if head[0] == _FOOTER:
+            return
+        pos = end
+
+
+def _resync(stream, size, start):
+    """The offset of the next chunk whose CRC checks, or of the data end; None if none."""
+    stream.seek(start)
+    data = stream.read(size - start)
+    data_end = data.find(bytes([_DATA_END]) + (4).to_bytes(8, 'little'))
+    i = data.find(bytes([_CHUNK]))
+    while i != -1 and (data_end == -1 or i < data_end):
+        length = int.from_bytes(data[i + 1:i + 9], 'little')
+        if length >= 40 and i + 9 + length <= len(data):
+            try:
+                _parse_record(data[i:i + 9 + length])
+                return start + i
+            except _DAMAGE_ERRORS:
+                pass
+        i = data.find(bytes([_CHUNK]), i + 1)
+    return start + data_end if data_end != -1 else None
 
 
 class _ExactReader:
@@ -112,14 +221,31 @@ def _has_footer(stream, size):
 
 
 def message_class(type_name):
-    """The installed Python class for 'pkg/msg/Type' (or 'pkg/Type')."""
+    """Return the installed Python class for 'pkg/msg/Type' (or 'pkg/Type').
+
+    The name comes from the file, so nothing is imported unless it is a
+    generated ROS message: an installed package whose msg/__init__.py
+    (rosidl's) imports that type.  A schema such as 'this/msg/Zen' never
+    reaches importlib.
+    """
     parts = type_name.split('/')
     if len(parts) == 2:
         parts.insert(1, 'msg')
-    if len(parts) != 3:
-        raise ValueError(f'type name {type_name!r} not understood')
-    module = importlib.import_module(f'{parts[0]}.{parts[1]}')
-    return getattr(module, parts[2])
+    if len(parts) != 3 or parts[1] != 'msg' or not all(
+            p.isidentifier() and p.isascii() for p in parts):
+        raise ValueError(f'type name {type_name[:80]!r} is not a ROS message type (pkg/msg/Type)')
+    package, _, name = parts
+    spec = importlib.util.find_spec(package)       # a top-level find runs no code
+    locations = list(spec.submodule_search_locations or []) if spec is not None else []
+    index = next((os.path.join(d, 'msg', '__init__.py') for d in locations
+                  if os.path.isfile(os.path.join(d, 'msg', '__init__.py'))), None)
+    if index is None:
+        raise ImportError(f'{package} is not an installed ROS interface package')
+    with open(index, encoding='utf-8', errors='replace') as f:
+        generated = re.search(rf'^from {package}\.msg\._\w+ import {name}\b', f.read(), re.M)
+    if generated is None:
+        raise ImportError(f'{package} has no generated message {name}')
+    return getattr(importlib.import_module(f'{package}.msg'), name)
 
 
 class Bag:
@@ -154,33 +280,28 @@ class Bag:
             stream.seek(0)
             finished = _has_footer(stream, size)
             contents = BagContents(self.path, size, 0, truncated=False)
-            reader = _ExactReader(stream)
+            def damaged(at, why):
+                contents.damage.append((at, why))
             try:
-                for record in StreamReader(reader, validate_crcs=True).records:
-                    self._take(record, contents)
-                    contents.bytes_read = reader.offset
-                contents.bytes_read = reader.offset  # the closing magic after the footer
-            except _CutOff:
-                if finished:  # a finished file cannot end early: a length field is wrong
-                    raise BagError(
-                        f'{self.path} is corrupt: the record after byte {contents.bytes_read} '
-                        f'runs past the end of the file') from None
+                for records, end in iter_records(stream, size, finished, damaged):
+                    for record in records:
+                        self._take(record, contents)
+                    contents.bytes_read = end
+                if finished and not contents.damage:
+                    contents.bytes_read = size    # the closing magic after the footer
+            except _CutOff as cut:
+                contents.bytes_read = cut.offset
                 contents.truncated = True
             except UnsupportedCompressionError as err:
                 raise BagError(f'{self.path}: cannot read its chunks, {err} '
                                f'(install the Python package zstandard or lz4)') from None
-            except (McapError, CRCValidationError, struct.error, UnicodeDecodeError,
-                    ValueError) as err:
-                raise BagError(
-                    f'{self.path} is corrupt near byte {reader.offset}: {err}') from None
         self._messages.sort(key=lambda m: m[0])  # stable: file order breaks ties
         self._summarise(contents)
         return contents
 
     def _take(self, record, contents):
         if isinstance(record, Message):
-            if record.channel_id not in self._channels:
-                raise McapError(f'message on undeclared channel {record.channel_id}')
+            # the channel may be declared later (in the summary, when its chunk was damaged)
             self._messages.append((record.log_time, record.channel_id, record.data))
         elif isinstance(record, Channel):
             self._channels[record.id] = record
@@ -192,6 +313,9 @@ class Bag:
             contents.profile = record.profile
 
     def _summarise(self, contents):
+        declared = [m for m in self._messages if m[1] in self._channels]
+        contents.lost_messages = len(self._messages) - len(declared)
+        self._messages = declared
         counts = {}
         for _, channel_id, _ in self._messages:
             counts[channel_id] = counts.get(channel_id, 0) + 1

@@ -16,8 +16,8 @@ from dataclasses import dataclass
 import os
 
 from flexbeam_sim.bag.reader import _CutOff
-from flexbeam_sim.bag.reader import _ExactReader
 from flexbeam_sim.bag.reader import BagError
+from flexbeam_sim.bag.reader import iter_records
 from flexbeam_sim.bag.reader import open_bag
 from flexbeam_sim.bag.writer import CUSTOM_METADATA_NAME
 from flexbeam_sim.bag.writer import rosbag2_metadata
@@ -30,7 +30,6 @@ from mcap.records import Header
 from mcap.records import Message
 from mcap.records import Metadata
 from mcap.records import Schema
-from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType
 from mcap.writer import LIBRARY_IDENTIFIER
 from mcap.writer import Writer
@@ -83,50 +82,72 @@ def recover(source, target) -> Recovery:
                       contents.file_size)
     try:
         with out, open(source, 'rb') as stream:
-            _copy(StreamReader(_ExactReader(stream), validate_crcs=True), out, result,
-                  os.path.basename(target))
+            _copy(_intact_records(stream, contents), out, result, os.path.basename(target))
     except BaseException:
         os.unlink(target)
         raise
     return result
 
 
-def _copy(reader, out, result, file_name):
+def _intact_records(stream, contents):
+    """Every record that reads, damaged pieces skipped, up to a cut (reader.iter_records)."""
+    records = []
+    try:
+        for found, _ in iter_records(stream, contents.file_size, not contents.truncated,
+                                     lambda at, why: None):
+            records.extend(found)
+    except _CutOff:
+        pass
+    # declarations first: with a damaged chunk they may survive only in the summary
+    declared = [r for r in records if isinstance(r, (Header, Schema, Channel))]
+    data = []
+    for record in records:
+        if isinstance(record, DataEnd):
+            break
+        if not isinstance(record, (Header, Schema, Channel)):
+            data.append(record)
+    seen = set()
+    for record in declared:
+        key = (type(record).__name__, getattr(record, 'id', None))
+        if key not in seen:
+            seen.add(key)
+            yield record
+    yield from data
+
+
+def _copy(records, out, result, file_name):
     writer = Writer(out, compression=CompressionType.NONE)
     schemas, channels, counts, times = {}, {}, {}, []
     channel_records = {}
     custom = {}
     started = False
-    try:
-        for record in reader.records:
-            if isinstance(record, DataEnd):      # the summary that follows is rebuilt
-                break
-            if isinstance(record, Header):
-                writer.start(profile=record.profile,
-                             library=f'flexbeam_sim recover; {LIBRARY_IDENTIFIER}')
-                started = True
-            elif isinstance(record, Schema):
-                schemas[record.id] = (record, writer.register_schema(
-                    name=record.name, encoding=record.encoding, data=record.data))
-            elif isinstance(record, Channel):
-                new_schema = schemas[record.schema_id][1] if record.schema_id in schemas else 0
-                channels[record.id] = writer.register_channel(
-                    topic=record.topic, message_encoding=record.message_encoding,
-                    schema_id=new_schema, metadata=dict(record.metadata))
-                channel_records[record.id] = record
-            elif isinstance(record, Message):
-                writer.add_message(channel_id=channels[record.channel_id],
-                                   log_time=record.log_time, data=record.data,
-                                   publish_time=record.publish_time, sequence=record.sequence)
-                counts[record.channel_id] = counts.get(record.channel_id, 0) + 1
-                times.append(record.log_time)
-            elif isinstance(record, Metadata) and record.name != ROSBAG2_METADATA_NAME:
-                writer.add_metadata(record.name, dict(record.metadata))
-                result.metadata_records += 1
-                if record.name == CUSTOM_METADATA_NAME:
-                    custom = dict(record.metadata)
-    except _CutOff:
-        pass
+    for record in records:
+        if isinstance(record, Header):
+            writer.start(profile=record.profile,
+                         library=f'flexbeam_sim recover; {LIBRARY_IDENTIFIER}')
+            started = True
+        elif isinstance(record, Schema):
+            schemas[record.id] = (record, writer.register_schema(
+                name=record.name, encoding=record.encoding, data=record.data))
+        elif isinstance(record, Channel):
+            new_schema = schemas[record.schema_id][1] if record.schema_id in schemas else 0
+            channels[record.id] = writer.register_channel(
+                topic=record.topic, message_encoding=record.message_encoding,
+                schema_id=new_schema, metadata=dict(record.metadata))
+            channel_records[record.id] = record
+        elif isinstance(record, Message):
+            if record.channel_id not in channels:
+                continue                     # its declaration was in a damaged piece
+            writer.add_message(channel_id=channels[record.channel_id],
+                               log_time=record.log_time, data=record.data,
+                               publish_time=record.publish_time, sequence=record.sequence)
+            counts[record.channel_id] = counts.get(record.channel_id, 0) + 1
+            times.append(record.log_time)
+        elif isinstance(record, Metadata) and record.name != ROSBAG2_METADATA_NAME:
+            writer.add_metadata(record.name, dict(record.metadata))
+            result.metadata_records += 1
+            if record.name == CUSTOM_METADATA_NAME:
+                custom = dict(record.metadata)
     if not started:
         raise BagError(f'{result.source} has no MCAP header record')
     topics = []

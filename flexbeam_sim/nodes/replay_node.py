@@ -89,10 +89,13 @@ def parse_args(argv):
     a = p.parse_args(argv)
     if (a.file is None) == (a.recover is None):
         p.error('give one recording FILE, or --recover IN OUT')
-    if a.rate < 0 or not math.isfinite(a.rate):
-        p.error('--rate must be >= 0')
-    if a.start < 0:
-        p.error('--start must be >= 0')
+    for name, value in (('--rate', a.rate), ('--start', a.start), ('--delay', a.delay),
+                        ('--wait-subscribers', a.wait_subscribers)):
+        if not (math.isfinite(value) and value >= 0):
+            p.error(f'{name} must be a finite number >= 0, got {value}')
+    if a.tolerance is not None and not (math.isfinite(a.tolerance) and a.tolerance >= 0):
+        p.error(f'--tolerance must be a finite number >= 0, got {a.tolerance} '
+                '(a NaN tolerance would pass any difference)')
     return a
 
 
@@ -265,6 +268,10 @@ def main(args=None) -> int:
         if contents.truncated:
             print(f'warning: {options.file} was not closed (cut off); replaying the '
                   f'{contents.message_count} messages recovered', file=sys.stderr, flush=True)
+        if contents.damage:
+            print(f'warning: {options.file} is damaged: {len(contents.damage)} piece(s) skipped '
+                  f'(first at byte {contents.damage[0][0]}: {contents.damage[0][1]}); replaying '
+                  f'the {contents.message_count} intact messages', file=sys.stderr, flush=True)
         if options.resimulate:
             if options.topics:   # only checked: resimulation uses the model's own topics
                 bag.messages(_topic_names(bag, options.topics))

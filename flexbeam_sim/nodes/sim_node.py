@@ -443,6 +443,9 @@ def main(args=None) -> int:
     flags.add_argument('--record', metavar='FILE', help='MCAP file to record to (the record '
                        'parameter); it must not exist')
     record = arguments.parse(flags, args).record
+    if record == '':            # --record= : argparse takes the empty name
+        print('sim: error: --record needs a file name', file=sys.stderr, flush=True)
+        return 2
     # rclpy's own SIGINT/SIGTERM handlers shut the context down under a running
     # callback (RCLError 'context is invalid' mid-publish); ours only ask the
     # loop below to stop between callbacks, so the recording closes cleanly.
