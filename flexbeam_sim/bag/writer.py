@@ -462,6 +462,19 @@ class McapRecorder:
             finally:
                 self._file.close()
 
+    def abandon(self):
+        """Stop after a write failed (a full disk): close the file as it is, no summary.
+
+        What reached the disk stays a cut-off recording that the reader and
+        `replay --recover` read up to its last complete record.
+        """
+        with self._lock:
+            self._closed = True
+            try:
+                self._file.close()
+            except OSError:
+                pass      # the buffered tail cannot be written either
+
     @property
     def closed(self):
         return self._closed

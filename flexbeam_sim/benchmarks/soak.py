@@ -7,26 +7,27 @@ queue deep enough to hold everything, and for MINUTES counts what arrives.
 It prints:
 
 - messages received and expected from the first to the last stamp (a gap
-  in the stamps is a lost message);
+  in the stamps is a lost message), and how many of those the node itself
+  never published because it fell behind and dropped the backlog (the
+  'dropped simulation time' of its diagnostics);
 - the inter-arrival time of joint_states on the wall clock at the
   subscriber (median, p99, p99.9, max), the jitter a controller sees;
 - the achieved real-time factor: stamp span over wall span;
 - the node's resident memory at start and end and its slope (MB/min).
 
-A progress line is printed every 10 s.  The ROS domain is taken from
-test/ros_domains.py when the tests folder is next to the package, else
-from ROS_DOMAIN_ID.
+A progress line is printed every 10 s.  The ROS domain is ROS_DOMAIN_ID
+(set it to a free one on a shared machine), else one derived from the pid.
 """
 from __future__ import annotations
 
 import argparse
 import os
-from pathlib import Path
 import signal
 import subprocess
 import sys
 import time
 
+from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
@@ -36,12 +37,10 @@ from sensor_msgs.msg import JointState
 
 
 def _domain() -> int:
-    tests = Path(__file__).resolve().parents[2] / 'test'
-    if (tests / 'ros_domains.py').exists():
-        sys.path.insert(0, str(tests))
-        from ros_domains import take_domain
-        return take_domain()
-    return int(os.environ.get('ROS_DOMAIN_ID', '0'))
+    """ROS_DOMAIN_ID if set, else one derived from the process id (tests use 1-232 by lock)."""
+    if os.environ.get('ROS_DOMAIN_ID'):
+        return int(os.environ['ROS_DOMAIN_ID'])
+    return 150 + os.getpid() % 80
 
 
 def _rss_mb(pid: int) -> float:
@@ -72,6 +71,14 @@ def soak(rate: float, minutes: float, grid_points: int = 20) -> dict:
         stamps.append(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
     node.create_subscription(JointState, 'joint_states', on_state,
                              QoSProfile(depth=int(rate * 2) + 100))
+    dropped = {'s': 0.0}
+
+    def on_diagnostics(msg):
+        for status in msg.status:
+            for kv in status.values:
+                if kv.key == 'dropped simulation time (s)':
+                    dropped['s'] = float(kv.value)
+    node.create_subscription(DiagnosticArray, 'diagnostics', on_diagnostics, 100)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
     memory = []
@@ -86,6 +93,7 @@ def soak(rate: float, minutes: float, grid_points: int = 20) -> dict:
         next_report = start + 10.0
         arrivals.clear()
         stamps.clear()
+        dropped_before = dropped['s']
         while time.monotonic() < end:
             executor.spin_once(timeout_sec=0.05)
             if time.monotonic() >= next_report:
@@ -111,6 +119,7 @@ def soak(rate: float, minutes: float, grid_points: int = 20) -> dict:
     return {
         'rate': rate, 'minutes': minutes, 'received': len(stamps), 'expected': expected,
         'lost': expected - len(set(stamps)),
+        'dropped_by_node': int(round((dropped['s'] - dropped_before) * rate)),
         'median_ms': float(np.median(gaps)), 'p99_ms': float(np.percentile(gaps, 99)),
         'p999_ms': float(np.percentile(gaps, 99.9)), 'max_ms': float(np.max(gaps)),
         'real_time_factor': span_ns * 1e-9 / (arrivals[-1] - arrivals[0]),
@@ -128,12 +137,14 @@ def main(argv=None) -> int:
     for rate in a.rate:
         print(f'soaking at {rate:g} Hz for {a.minutes:g} min', flush=True)
         rows.append(soak(rate, a.minutes))
-    print('| rate (Hz) | minutes | received | expected | lost | median (ms) | p99 (ms) | '
+    print('| rate (Hz) | minutes | received | expected | missing | of which dropped by the node '
+          '| median (ms) | p99 (ms) | '
           'p99.9 (ms) | max (ms) | real-time factor | RSS start/end (MB) | RSS slope (MB/min) |')
-    print('|---|---|---|---|---|---|---|---|---|---|---|---|')
+    print('|---|---|---|---|---|---|---|---|---|---|---|---|---|')
     for r in rows:
         print(f"| {r['rate']:g} | {r['minutes']:g} | {r['received']} | {r['expected']} | "
-              f"{r['lost']} | {r['median_ms']:.3f} | {r['p99_ms']:.3f} | {r['p999_ms']:.3f} | "
+              f"{r['lost']} | {r['dropped_by_node']} | {r['median_ms']:.3f} | "
+              f"{r['p99_ms']:.3f} | {r['p999_ms']:.3f} | "
               f"{r['max_ms']:.2f} | {r['real_time_factor']:.5f} | "
               f"{r['rss_start_mb']:.1f}/{r['rss_end_mb']:.1f} | {r['rss_slope_mb_min']:+.3f} |")
     return 0

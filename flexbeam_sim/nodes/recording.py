@@ -21,6 +21,12 @@ str -> str), so types survive: ``json.loads(record['time_step'])``.
 
 A steady timer flushes the open chunk; ``close()`` (called by the node's
 ``destroy_node``) writes the summary.
+
+A write that fails (a full disk, ENOSPC, or any OSError) stops the
+recording and only the recording: the file is closed as it stands (a cut-off
+recording that ``replay --recover`` makes whole), the error is logged once,
+``status()`` reports it as ERROR in the node's diagnostics, and the
+simulation goes on.
 """
 from __future__ import annotations
 
@@ -28,6 +34,9 @@ import json
 
 from flexbeam_sim.bag.writer import McapRecorder
 from flexbeam_sim.bag.writer import RecordingError
+from flexbeam_sim.sim.status import ERROR
+from flexbeam_sim.sim.status import OK
+from flexbeam_sim.sim.status import Status
 from std_msgs.msg import Empty
 from std_msgs.msg import Float64
 from std_msgs.msg import String
@@ -54,6 +63,8 @@ class NodeRecording:
         self._node = node
         self.path = str(path)
         self._closed = False
+        self._timer = None
+        self.failure = ''         # why the recording stopped early, '' while it runs
         self.recorder = McapRecorder(
             self.path, chunk_size=chunk_size, flush_interval=flush_period,
             metadata={'recorded_by': 'flexbeam_sim sim',
@@ -86,20 +97,46 @@ class NodeRecording:
     # -- taps -----------------------------------------------------------------------
     def _on_output(self, topic, msg, stamp_ns):
         if not self._closed:
-            self.recorder.write(self._names[topic], msg, stamp_ns)
+            self._safely(self.recorder.write, self._names[topic], msg, stamp_ns)
 
     def _on_command(self, topic, msg, accepted, reason):
         if self._closed:
             return
         stamp_ns = self._node.engine.stamp_ns()   # the node holds its lock: time is stable
         if accepted:
-            self.recorder.write(self._names[topic], msg, stamp_ns)
+            self._safely(self.recorder.write, self._names[topic], msg, stamp_ns)
             return
         refusal = {'topic': self._names[topic], 'reason': reason}
         if hasattr(msg, 'data'):
             refusal['value'] = repr(msg.data)   # repr: NaN and inf are not JSON
-        self.recorder.write(self._names[REJECTED_TOPIC],
-                            String(data=json.dumps(refusal)), stamp_ns)
+        self._safely(self.recorder.write, self._names[REJECTED_TOPIC],
+                     String(data=json.dumps(refusal)), stamp_ns)
+
+    def _safely(self, operation, *args):
+        """Run a write; a failing disk stops the recording, never the node."""
+        try:
+            operation(*args)
+        except RecordingError as err:
+            if self._closed:
+                return
+            self._closed = True
+            self.failure = str(err)
+            self.recorder.abandon()
+            if self._timer is not None:
+                self._timer.cancel()
+            self._node.get_logger().error(
+                f'recording stopped, the simulation goes on: {err}. What was written is '
+                f'readable: replay --recover {self.path} OUT')
+
+    def status(self):
+        """Return the recording's part of the node's diagnostics (a status.Status)."""
+        values = {'file': self.path, 'messages': self.recorder.message_count}
+        if self.failure:
+            return Status('recording', ERROR, f'stopped: {self.failure}; the simulation goes '
+                          f'on; replay --recover {self.path} OUT makes the file whole', values)
+        if self._closed:
+            return Status('recording', OK, f'closed: {self.path}', values)
+        return Status('recording', OK, f'recording to {self.path}', values)
 
     def write_parameters(self, changed=None):
         if self._closed:
@@ -116,11 +153,11 @@ class NodeRecording:
             record['_scene_path'] = str(resolve_scene(settings['scene']).resolve())
         except Exception:   # noqa: BLE001 - the node already checked the scene
             pass
-        self.recorder.write_metadata(PARAMETERS_RECORD, record)
+        self._safely(self.recorder.write_metadata, PARAMETERS_RECORD, record)
 
     def _flush(self):
         if not self._closed:
-            self.recorder.flush()
+            self._safely(self.recorder.flush)
 
     # -- end ------------------------------------------------------------------------
     def close(self):

@@ -360,6 +360,8 @@ class SimNode(Node):
         statuses = self._report.statuses(self._engine, self._pacer, StatusSettings(
             s['real_time_factor'], s['stop_time'], s['publish_rate'], s['scene'],
             self._reset_name()))
+        if self.recording is not None:
+            statuses.append(self.recording.status())
         name, ns = self.get_name(), self._engine.stamp_ns()
         self._emit('diagnostics', messages.diagnostics(messages.stamp(ns), [
             messages.diagnostic_status(f'{name}: {st.part}', LEVELS[st.level], st.message,
