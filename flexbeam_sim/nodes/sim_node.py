@@ -136,6 +136,9 @@ PARAMETERS = {
         floating=(0.0, 1e9))),
     'diagnostics_period': (1.0, _describe('Wall seconds between diagnostics.',
                                           floating=(0.01, 60.0))),
+    'allow_scene_change': (True, _describe(
+        'Whether `scene` may be set at run time (any peer on the graph can set parameters); '
+        'false locks it. Read-only: fixed at start-up.', read_only=True)),
 }
 
 
@@ -228,7 +231,12 @@ class SimNode(Node):
         self.get_logger().info(f'recording to {recording.path}')
         return recording
 
+    def _warn_about_scene(self):
+        for warning in self._engine.plant.scene.warnings:
+            self.get_logger().warning(f'scene {self._settings["scene"]}: {warning}')
+
     def _log_start(self):
+        self._warn_about_scene()
         s, plant = self._settings, self._engine.plant
         if s['accuracy_target'] > 0.0:
             self.get_logger().info(sim_settings.accuracy_choice(s, plant.scene).describe(
@@ -247,6 +255,11 @@ class SimNode(Node):
                 return SetParametersResult(
                     successful=False,
                     reason=f'{name} is read at start-up; restart the node to change it')
+        if 'scene' in changed and changed['scene'] != self._settings['scene'] \
+                and not self._settings['allow_scene_change']:
+            return SetParametersResult(
+                successful=False,
+                reason='scene changes at run time are locked (allow_scene_change is false)')
         candidate = {**self._settings, **changed}
         problem = sim_settings.check(candidate)
         if problem is not None:
@@ -271,6 +284,7 @@ class SimNode(Node):
                 self.get_logger().info(
                     f'rebuilt the model: N = {p.grid_points}, dt = {p.time_step:g} s, '
                     f'method {p.method}, scene {self._settings["scene"]}')
+                self._warn_about_scene()
             self._apply_settings()
         if {'real_time_factor', 'publish_rate', 'diagnostics_period'} & set(changed):
             self._restart_timers()

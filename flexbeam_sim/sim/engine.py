@@ -55,6 +55,7 @@ from dataclasses import dataclass
 import math
 
 from flexbeam_sim.model.plant import Plant
+from flexbeam_sim.model.plant import VALIDITY_LIMIT
 from flexbeam_sim.sim.sensors import Measurement
 from flexbeam_sim.sim.sensors import Sensors
 from flexbeam_sim.sim.trajectory import AngleProfile
@@ -93,8 +94,72 @@ def check_torque(torque: float, limits: Limits) -> float:
     return _check(torque, limits.max_torque, 'torque', 'N m', 'max_torque')
 
 
+def _name(name) -> str:
+    return repr(name if len(name) <= 40 else name[:40] + '...')
+
+
+def _names(names) -> str:
+    shown = ', '.join(_name(n) for n in names[:_SHOWN_NAMES])
+    return shown + (f' and {len(names) - _SHOWN_NAMES} more' if len(names) > _SHOWN_NAMES else '')
+
+
 def _duration(d) -> float:
     return d.sec + d.nanosec * 1e-9
+
+
+# A trajectory may be stamped at most this far ahead of the simulation clock:
+# further is a stamp on another clock (or a typo), and the hub would wait for years.
+MAX_START_AHEAD = 86400.0     # s
+_SHOWN_NAMES = 5
+
+
+@dataclass(frozen=True)
+class PhysicalLimits:
+    """
+    What the scene's linear model can take, whatever max_velocity and max_torque allow.
+
+    critical_rate: the first natural frequency (rad/s).  Without centrifugal
+    stiffening the linear model softens as the spin grows and diverges at
+    this rate; with stiffening (or a rigid arm) there is no such limit.
+    step_torque: the largest torque step that keeps the tip within the
+    model's validity: a step of torque tau accelerates the arm at
+    tau / J, which loads the beam with rho A alpha (r0 + x) (and the
+    payload's m alpha (r0 + L) at the tip); the response to a step bends
+    the tip twice the static deflection of that load.
+    """
+
+    critical_rate: float = math.inf
+    step_torque: float = math.inf
+
+    @classmethod
+    def of(cls, plant: Plant, validity: float) -> 'PhysicalLimits':
+        scene, beam = plant.scene, plant.beam
+        if not scene.flexure:
+            return cls()
+        critical = math.inf
+        if not scene.centrifugal_stiffening:
+            critical = float(plant.model.modes(1)[0][0]) / beam.time_scale
+        stiffness = beam.youngs_modulus * beam.second_moment
+        r0, length, rho_a = beam.hub_radius, beam.length, beam.density * beam.area
+        tip_per_acceleration = (
+            rho_a / (6.0 * stiffness) * (0.75 * r0 * length ** 4 + 0.55 * length ** 5)
+            + scene.payload_mass * (r0 + length) * length ** 3 / (3.0 * stiffness))
+        torque = validity * length / (2.0 * tip_per_acceleration) * scene.rigid_inertia
+        return cls(critical, torque)
+
+    def check_velocity(self, rate: float) -> None:
+        if math.isfinite(rate) and abs(rate) >= self.critical_rate:
+            raise CommandRefused(
+                f'velocity {rate:g} rad/s is at or above the first natural frequency '
+                f'{self.critical_rate:.4g} rad/s: without centrifugal stiffening the linear '
+                'model diverges there (turn effects.centrifugal_stiffening on to go faster)')
+
+    def check_torque(self, torque: float) -> None:
+        if math.isfinite(torque) and abs(torque) > self.step_torque:
+            raise CommandRefused(
+                f'torque {torque:g} N m would bend the tip beyond the validity of the linear '
+                f'model at once (a step of more than {self.step_torque:.3g} N m takes the tip '
+                f'past {VALIDITY_LIMIT:.0%} of the beam length)')
 
 
 def trajectory_profile(msg, start: float, hub_angle: float, limits: Limits,
@@ -109,7 +174,11 @@ def trajectory_profile(msg, start: float, hub_angle: float, limits: Limits,
     """
     names = list(msg.joint_names)
     if HUB_JOINT not in names:
-        raise CommandRefused(f"trajectory has no joint '{HUB_JOINT}' (joints: {names})")
+        raise CommandRefused(f"trajectory has no joint '{HUB_JOINT}' (joints: {_names(names)})")
+    if len(set(names)) != len(names):
+        twice = next(n for i, n in enumerate(names) if n in names[:i])
+        raise CommandRefused(f'trajectory names joint {_name(twice)} more than once '
+                             f'(joints: {_names(names)})')
     j = names.index(HUB_JOINT)
     points = list(msg.points)
 
@@ -117,12 +186,16 @@ def trajectory_profile(msg, start: float, hub_angle: float, limits: Limits,
         given = [len(getattr(p, field)) for p in points]
         if all(n == 0 for n in given):
             return None
-        if any(n != len(names) for n in given):
+        wrong = next((i for i, n in enumerate(given) if n != len(names)), None)
+        if wrong is not None:
             raise CommandRefused(f'trajectory {field}: every point needs one value per joint '
-                                 f'({len(names)}), got {given}')
+                                 f'({len(names)}); point {wrong} of {len(points)} has '
+                                 f'{given[wrong]}')
         values = [float(getattr(p, field)[j]) for p in points]
-        if not all(math.isfinite(v) for v in values):
-            raise CommandRefused(f'trajectory {field} are not all finite: {values}')
+        bad = next((i for i, v in enumerate(values) if not math.isfinite(v)), None)
+        if bad is not None:
+            raise CommandRefused(f'trajectory: {len(values)} {field}, first non-finite at '
+                                 f'index {bad} ({values[bad]})')
         return values
 
     try:
@@ -218,6 +291,7 @@ class Engine:
         self.reset_hint = 'a reset'   # how a user clears a fault, named in refusals
         self.sensors: Sensors | None = None
         self._fit_sensors(None)
+        self.physics = PhysicalLimits.of(plant, VALIDITY_LIMIT)
 
     @property
     def time(self) -> float:
@@ -287,14 +361,28 @@ class Engine:
                                  f'call {self.reset_hint} first')
         now = self.time
         if kind == VELOCITY:
-            self.drive.command_velocity(check_velocity(value, self.limits), now)
+            rate = check_velocity(value, self.limits)
+            self.physics.check_velocity(rate)
+            self.drive.command_velocity(rate, now)
         elif kind == TORQUE:
-            self.drive.command_torque(check_torque(value, self.limits), now)
+            torque = check_torque(value, self.limits)
+            self.physics.check_torque(torque)
+            self.drive.command_torque(torque, now)
         elif kind == TRAJECTORY:
             start = max(now, (stamp_ns - self.origin_ns) * 1e-9) if stamp_ns else now
+            if start - now > MAX_START_AHEAD:
+                raise CommandRefused(
+                    f'trajectory stamped {start - now:.4g} s ahead of the simulation clock, more '
+                    f'than {MAX_START_AHEAD:g} s: stamp it on the simulator\'s clock '
+                    '(use_sim_time with a free-running simulator) or 0 to start now')
+            velocities = [p.velocities[value.joint_names.index(HUB_JOINT)]
+                          for p in value.points if len(p.velocities) == len(value.joint_names)] \
+                if HUB_JOINT in value.joint_names else []
+            fastest = max((abs(v) for v in velocities if math.isfinite(v)), default=0.0)
             rate = self.plant.hub_rate if start <= now else 0.0   # a later start waits at rest
-            self.drive.command_trajectory(
-                trajectory_profile(value, start, self.plant.hub_angle, self.limits, rate))
+            profile = trajectory_profile(value, start, self.plant.hub_angle, self.limits, rate)
+            self.physics.check_velocity(fastest)
+            self.drive.command_trajectory(profile)
         else:
             raise ValueError(f'unknown command kind {kind!r}; one of {", ".join(COMMANDS)}')
 
@@ -322,6 +410,7 @@ class Engine:
             new.motor.resume(old.motor)
         self.plant = new
         self._fit_sensors(self.sensors)
+        self.physics = PhysicalLimits.of(new, VALIDITY_LIMIT)
 
     def reset(self) -> None:
         """

@@ -1,0 +1,118 @@
+"""A peer sets `scene` to hostile files at run time: each refused at once, the node runs on."""
+import os
+import threading
+import time
+
+from flexbeam_sim.nodes.sim_node import SimNode
+import pytest
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
+from ros_domains import release_domain
+from ros_domains import take_domain
+from sensor_msgs.msg import JointState
+
+SECRET = 'sk-live-0123456789abcdef'
+
+
+class Peer:
+    """A sim node and a remote peer (parameter client, joint_states probe) over DDS."""
+
+    def __init__(self, **overrides):
+        self.context = rclpy.Context()
+        self.domain = take_domain()
+        rclpy.init(context=self.context, domain_id=self.domain)
+        self.ns = f'/attack{os.getpid()}_{id(self)}'
+        self.sim = SimNode(context=self.context, namespace=self.ns, parameter_overrides=[
+            Parameter(k, value=v) for k, v in overrides.items()])
+        self.peer = Node('peer', context=self.context, namespace=self.ns)
+        self.states = []
+        self.peer.create_subscription(JointState, 'joint_states', self.states.append, 1000)
+        self.client = AsyncParameterClient(self.peer, f'{self.ns}/sim')
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.sim)
+        self.executor.add_node(self.peer)
+        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self.thread.start()
+        assert self.client.wait_for_services(timeout_sec=20.0)
+
+    def set_scene(self, value, within=5.0):
+        """Return (successful, reason) of a remote set; fail if it takes longer than `within`."""
+        start = time.monotonic()
+        future = self.client.set_parameters([Parameter('scene', value=str(value))])
+        while not future.done():
+            assert time.monotonic() - start < within, f'setting scene {value} stalls the node'
+            time.sleep(0.01)
+        result = future.result().results[0]
+        return result.successful, result.reason
+
+    def still_publishing(self):
+        before = len(self.states)
+        end = time.monotonic() + 10.0
+        while len(self.states) < before + 20:
+            assert time.monotonic() < end, 'the node stopped publishing'
+            time.sleep(0.01)
+
+    def close(self):
+        self.executor.shutdown()
+        self.thread.join(timeout=5.0)
+        self.sim.destroy_node()
+        self.peer.destroy_node()
+        rclpy.shutdown(context=self.context)
+        release_domain(self.domain)
+
+
+@pytest.fixture
+def peer():
+    made = []
+
+    def make(**overrides):
+        made.append(Peer(**overrides))
+        return made[-1]
+    yield make
+    for p in made:
+        p.close()
+
+
+def hostile_files(tmp_path):
+    fifo = tmp_path / 'fifo.yaml'
+    os.mkfifo(fifo)
+    deep = tmp_path / 'deep.yaml'
+    deep.write_text('name: ' + '[' * 5000 + ']' * 5000 + '\n')
+    laughs = tmp_path / 'laughs.yaml'
+    lines = ['l0: &l0 [' + ', '.join(['lol'] * 9) + ']']
+    lines += [f'l{i}: &l{i} [' + ', '.join([f'*l{i - 1}'] * 9) + ']' for i in range(1, 8)]
+    lines.append('name: [' + ', '.join(['*l7'] * 9) + ']')
+    laughs.write_text('\n'.join(lines) + '\n')
+    big = tmp_path / 'big.yaml'
+    with open(big, 'wb') as f:
+        f.truncate(100 * 1024 * 1024)
+    secret = tmp_path / 'credentials.yaml'
+    secret.write_text(f'api_key: {SECRET}\n')
+    return [('/dev/zero', 'a device'), ('/dev/urandom', 'a device'), (fifo, 'a FIFO'),
+            (deep, 'nests deeper'), (laughs, 'expands to more than'), (big, 'bytes, more than'),
+            (secret, "unknown field 'api_key'")]
+
+
+def test_hostile_scene_files_are_refused_and_the_node_runs_on(peer, tmp_path):
+    p = peer(publish_rate=100.0)
+    p.still_publishing()
+    for path, reason in hostile_files(tmp_path):
+        successful, text = p.set_scene(path)
+        assert not successful and reason in text, (path, text)
+        assert SECRET not in text and len(text) < 400
+        p.still_publishing()
+    assert p.sim.engine.fault is None and p.sim.get_parameter('scene').value == 'beam_thesis.yaml'
+
+
+def test_scene_changes_can_be_locked(peer):
+    p = peer(allow_scene_change=False)
+    successful, text = p.set_scene('scenes/rayleigh.yaml')
+    assert not successful and 'locked' in text
+    future = p.client.set_parameters([Parameter('allow_scene_change', value=True)])
+    while not future.done():
+        time.sleep(0.01)
+    assert not future.result().results[0].successful       # read-only: the lock stays
+    p.still_publishing()
