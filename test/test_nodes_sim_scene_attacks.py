@@ -116,3 +116,38 @@ def test_scene_changes_can_be_locked(peer):
         time.sleep(0.01)
     assert not future.result().results[0].successful       # read-only: the lock stays
     p.still_publishing()
+
+
+def test_a_best_effort_publisher_is_reported_in_diagnostics(peer):
+    from diagnostic_msgs.msg import DiagnosticArray
+    from diagnostic_msgs.msg import DiagnosticStatus
+    from rclpy.qos import QoSProfile
+    from rclpy.qos import ReliabilityPolicy
+    from std_msgs.msg import Float64
+    p = peer(diagnostics_period=0.1)
+    seen = []
+    p.peer.create_subscription(DiagnosticArray, 'diagnostics', seen.append, 100)
+    p.peer.create_publisher(Float64, 'hub/cmd_velocity',
+                            QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
+
+    def reported():
+        return any(s.name.endswith('commands') and s.level == DiagnosticStatus.WARN
+                   and 'incompatible QoS (RELIABILITY)' in s.message
+                   for d in list(seen) for s in d.status)
+    end = time.monotonic() + 20.0
+    while not reported():
+        assert time.monotonic() < end, 'the incompatible publisher is not reported'
+        time.sleep(0.05)
+
+
+def test_commands_at_1khz_with_bursts_all_arrive():
+    # the node as `ros2 run` starts it (its own process and executor), flooded from here
+    from flexbeam_sim.benchmarks.command_flood import flood
+    domain = take_domain()
+    try:
+        os.environ['ROS_DOMAIN_ID'] = str(domain)
+        result = flood(1000.0, 2.0, 200)
+    finally:
+        os.environ.pop('ROS_DOMAIN_ID', None)
+        release_domain(domain)
+    assert result['sent'] == 2400 and result['lost'] == 0, result

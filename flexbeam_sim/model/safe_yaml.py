@@ -124,9 +124,48 @@ def read_text(path, what: str = 'file') -> str:
                           f'(byte {err.start})') from None
 
 
+def _flow_depth_problem(text):
+    """
+    Find where flow brackets nest deeper than MAX_DEPTH (line, column), else None.
+
+    Quoted text and comments are skipped.
+
+    PyYAML's scanner looks up to 1024 characters ahead at every opening
+    bracket, so a document of nothing but brackets takes seconds to reach
+    the composer's depth check: this pass refuses it first.
+    """
+    depth, quote, line, column = 0, '', 1, 0
+    comment = False
+    for char in text:
+        column += 1
+        if char == '\n':
+            line, column, comment = line + 1, 0, False
+            continue
+        if comment:
+            continue
+        if quote:
+            if char == quote:
+                quote = ''
+        elif char in '\'"':
+            quote = char
+        elif char == '#':
+            comment = True
+        elif char in '[{':
+            depth += 1
+            if depth > MAX_DEPTH:
+                return line, column
+        elif char in ']}':
+            depth = max(0, depth - 1)
+    return None
+
+
 def load(path, what: str = 'file'):
     """Parse a bounded YAML file; every failure is a FileRefused naming the place."""
     text = read_text(path, what)
+    deep = _flow_depth_problem(text)
+    if deep is not None:
+        raise FileRefused(f'{path}: refused as {what}: it nests deeper than {MAX_DEPTH} levels '
+                          f'(line {deep[0]}, column {deep[1]})')
     loader = BoundedLoader(text)
     try:
         node = loader.get_single_node()

@@ -55,6 +55,8 @@ from flexbeam_sim.model.methods import METHODS
 from flexbeam_sim.model.scene import DEFAULT_SCENE
 from flexbeam_sim.nodes import arguments
 from flexbeam_sim.nodes import messages
+from flexbeam_sim.nodes.intake import COMMAND_DEPTH
+from flexbeam_sim.nodes.intake import IntakeWatch
 from flexbeam_sim.nodes.parameters import describe as _describe
 from flexbeam_sim.sim import settings as sim_settings
 from flexbeam_sim.sim.engine import CommandRefused
@@ -173,9 +175,13 @@ class SimNode(Node):
             '/clock': self.create_publisher(ClockMsg, '/clock', 10),
             'diagnostics': self.create_publisher(DiagnosticArray, 'diagnostics', 10),
         }
-        self.create_subscription(Float64, 'hub/cmd_velocity', self._on_cmd_velocity, 10)
-        self.create_subscription(Float64, 'hub/cmd_torque', self._on_cmd_torque, 10)
-        self.create_subscription(JointTrajectory, 'hub/trajectory', self._on_trajectory, 10)
+        self.intake = IntakeWatch()
+        for msg_type, topic, callback in (
+                (Float64, 'hub/cmd_velocity', self._on_cmd_velocity),
+                (Float64, 'hub/cmd_torque', self._on_cmd_torque),
+                (JointTrajectory, 'hub/trajectory', self._on_trajectory)):
+            self.create_subscription(msg_type, topic, callback, COMMAND_DEPTH,
+                                     event_callbacks=self.intake.callbacks(topic))
         self.create_service(Trigger, '~/reset', self._on_reset)
         self.add_on_set_parameters_callback(self._check_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
@@ -374,6 +380,7 @@ class SimNode(Node):
         statuses = self._report.statuses(self._engine, self._pacer, StatusSettings(
             s['real_time_factor'], s['stop_time'], s['publish_rate'], s['scene'],
             self._reset_name()))
+        statuses.append(self.intake.status())
         if self.recording is not None:
             statuses.append(self.recording.status())
         name, ns = self.get_name(), self._engine.stamp_ns()
@@ -452,6 +459,21 @@ class SimNode(Node):
         return self._engine
 
 
+def make_executor(context=None):
+    """rclpy's events executor where there is one, else the single-threaded one.
+
+    The single-threaded executor rebuilds its wait set for every batch and
+    takes one message per subscription per batch, so the node took commands
+    at well under 1 kHz; the events executor takes each as it arrives
+    (docs/robustness.md: command_flood).
+    """
+    try:
+        from rclpy.experimental import EventsExecutor
+    except ImportError:         # pragma: no cover - rclpy before Jazzy
+        return SingleThreadedExecutor(context=context)
+    return EventsExecutor(context=context)
+
+
 def main(args=None) -> int:
     """`sim [--record FILE] [--ros-args ...]`; --record is the `record` parameter."""
     args = list(sys.argv if args is None else args)
@@ -476,7 +498,7 @@ def main(args=None) -> int:
         rclpy.logging.get_logger('sim').fatal(f'cannot start: {err}')
         rclpy.try_shutdown()
         return 1
-    executor = SingleThreadedExecutor()
+    executor = make_executor()
     executor.add_node(node)
     try:
         while not stop.is_set() and rclpy.ok():

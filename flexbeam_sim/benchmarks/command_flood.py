@@ -1,0 +1,112 @@
+"""
+Command intake of the `sim` node under a flood: python -m flexbeam_sim.benchmarks.command_flood.
+
+Starts the node as `ros2 run` would (its own process, real time), publishes
+hub/cmd_velocity from this process at each RATE for SECONDS, each second
+ending with a burst of BURST messages back to back, and reads the node's
+count of accepted commands from its diagnostics.  Prints sent, accepted,
+lost and the node's own count of lost messages and incompatible peers.
+The ROS domain is ROS_DOMAIN_ID, else one derived from the pid.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import subprocess
+import sys
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from std_msgs.msg import Float64
+
+
+def _domain() -> int:
+    if os.environ.get('ROS_DOMAIN_ID'):
+        return int(os.environ['ROS_DOMAIN_ID'])
+    return 150 + os.getpid() % 80
+
+
+def flood(rate: float, seconds: float, burst: int) -> dict:
+    domain = _domain()
+    namespace = f'/flood{os.getpid()}_{int(rate)}'
+    env = {**os.environ, 'ROS_DOMAIN_ID': str(domain),
+           'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
+    sim = subprocess.Popen(
+        [sys.executable, '-m', 'flexbeam_sim.nodes.sim_node', '--ros-args', '-r',
+         f'__ns:={namespace}', '-p', 'diagnostics_period:=0.2'],
+        env=env, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=domain)
+    node = Node('flood', namespace=namespace, context=context)
+    seen = {}
+
+    def on_diagnostics(msg):
+        for status in msg.status:
+            for kv in status.values:
+                seen[kv.key] = kv.value
+    node.create_subscription(DiagnosticArray, 'diagnostics', on_diagnostics, 100)
+    publisher = node.create_publisher(Float64, 'hub/cmd_velocity', 1000)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    try:
+        end = time.monotonic() + 60.0
+        while ('accepted commands' not in seen or publisher.get_subscription_count() == 0) \
+                and time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.05)
+        before = int(seen['accepted commands'])
+        sent = 0
+        start = time.monotonic()
+        for second in range(int(seconds)):
+            for i in range(int(rate)):
+                publisher.publish(Float64(data=0.001 * (i % 100)))
+                sent += 1
+                target = start + second + (i + 1) / rate
+                while time.monotonic() < target:
+                    pass
+            for _ in range(burst):
+                publisher.publish(Float64(data=0.0))
+                sent += 1
+        end = time.monotonic() + 10.0
+        while time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.05)
+            if int(seen['accepted commands']) - before >= sent:
+                break
+        end = time.monotonic() + 1.0       # one more report for the loss counts
+        while time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.05)
+        accepted = int(seen['accepted commands']) - before
+    finally:
+        os.killpg(sim.pid, signal.SIGINT)
+        try:
+            sim.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            os.killpg(sim.pid, signal.SIGKILL)
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.shutdown(context=context)
+    lost_reported = sum(int(v) for k, v in seen.items() if k.startswith('lost on'))
+    return {'rate': rate, 'sent': sent, 'accepted': accepted, 'lost': sent - accepted,
+            'lost_reported': lost_reported}
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.strip().split('\n')[0])
+    p.add_argument('--rate', type=float, nargs='+', default=[1000.0, 5000.0, 10000.0])
+    p.add_argument('--seconds', type=float, default=5.0)
+    p.add_argument('--burst', type=int, default=200)
+    a = p.parse_args(argv)
+    print('| rate (Hz) | burst each second | sent | accepted | lost | node reports lost |')
+    print('|---|---|---|---|---|---|')
+    for rate in a.rate:
+        r = flood(rate, a.seconds, a.burst)
+        print(f"| {rate:g} | {a.burst} | {r['sent']} | {r['accepted']} | {r['lost']} | "
+              f"{r['lost_reported']} |", flush=True)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
