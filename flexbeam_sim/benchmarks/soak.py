@@ -30,7 +30,7 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 import rclpy
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
@@ -79,7 +79,8 @@ def soak(rate: float, minutes: float, grid_points: int = 20) -> dict:
                 if kv.key == 'dropped simulation time (s)':
                     dropped['s'] = float(kv.value)
     node.create_subscription(DiagnosticArray, 'diagnostics', on_diagnostics, 100)
-    executor = SingleThreadedExecutor(context=context)
+    # the listener must keep up at 1 kHz itself: the single-threaded executor does not
+    executor = EventsExecutor(context=context)
     executor.add_node(node)
     memory = []
     try:
