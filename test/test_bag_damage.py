@@ -1,5 +1,4 @@
 """Damaged and hostile recordings: intact chunks recovered, foreign schemas never imported."""
-import os
 import subprocess
 import sys
 
@@ -10,8 +9,6 @@ from flexbeam_sim.nodes.replay_node import parse_args
 from mcap.reader import make_reader
 from mcap.writer import Writer
 import pytest
-from ros_domains import release_domain
-from ros_domains import take_domain
 from rosbags.highlevel import AnyReader
 from std_msgs.msg import Float64
 
@@ -106,15 +103,9 @@ def test_a_schema_naming_a_python_module_is_never_imported(tmp_path):
         writer.add_message(channel, log_time=1, data=b'\x00\x01\x00\x00' + bytes(8),
                            publish_time=1)
         writer.finish()
-    domain = take_domain()
-    try:
-        run = subprocess.run(
-            [sys.executable, '-m', 'flexbeam_sim.nodes.replay_node', str(path), '--rate', '0'],
-            capture_output=True, text=True, timeout=60,
-            env={**os.environ, 'ROS_DOMAIN_ID': str(domain),
-                 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'})
-    finally:
-        release_domain(domain)
+    run = subprocess.run(     # conftest gives the process (and its children) a domain
+        [sys.executable, '-m', 'flexbeam_sim.nodes.replay_node', str(path), '--rate', '0'],
+        capture_output=True, text=True, timeout=60)
     assert 'Beautiful is better than ugly' not in run.stdout + run.stderr
     assert run.returncode == 1 and 'not an installed ROS interface package' in run.stderr
 

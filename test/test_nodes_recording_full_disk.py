@@ -8,12 +8,9 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from flexbeam_sim.bag.reader import open_bag
 from flexbeam_sim.bag.recover import recover
 from flexbeam_sim.nodes.sim_node import SimNode
-import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from ros_domains import release_domain
-from ros_domains import take_domain
 from rosbags.highlevel import AnyReader
 from sensor_msgs.msg import JointState
 
@@ -27,11 +24,9 @@ def wait_for(predicate, timeout, what):
     raise AssertionError(f'timed out waiting for {what}')
 
 
-def test_enospc_stops_the_recording_and_the_simulation_goes_on(tmp_path):
+def test_enospc_stops_the_recording_and_the_simulation_goes_on(tmp_path, ros):
     path = tmp_path / 'run.mcap'
-    context = rclpy.Context()
-    domain = take_domain()
-    rclpy.init(context=context, domain_id=domain)
+    context, _ = ros
     ns = f'/full{os.getpid()}'
     sim = SimNode(context=context, namespace=ns, parameter_overrides=[
         Parameter('record', value=str(path)), Parameter('diagnostics_period', value=0.1)])
@@ -65,8 +60,6 @@ def test_enospc_stops_the_recording_and_the_simulation_goes_on(tmp_path):
         thread.join(timeout=5.0)
         sim.destroy_node()
         probe.destroy_node()
-        rclpy.shutdown(context=context)
-        release_domain(domain)
     kept = open_bag(path).contents
     assert kept.truncated and kept.message_count > 0
     out = tmp_path / 'recovered.mcap'

@@ -5,13 +5,11 @@ import time
 
 from flexbeam_sim.nodes.sim_node import SimNode
 import pytest
-import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
-from ros_domains import release_domain
-from ros_domains import take_domain
+from ros_harness import ros_context
 from sensor_msgs.msg import JointState
 
 SECRET = 'sk-live-0123456789abcdef'
@@ -21,9 +19,8 @@ class Peer:
     """A sim node and a remote peer (parameter client, joint_states probe) over DDS."""
 
     def __init__(self, **overrides):
-        self.context = rclpy.Context()
-        self.domain = take_domain()
-        rclpy.init(context=self.context, domain_id=self.domain)
+        self._ros = ros_context()
+        self.context, self.domain = self._ros.__enter__()
         self.ns = f'/attack{os.getpid()}_{id(self)}'
         self.sim = SimNode(context=self.context, namespace=self.ns, parameter_overrides=[
             Parameter(k, value=v) for k, v in overrides.items()])
@@ -60,8 +57,7 @@ class Peer:
         self.thread.join(timeout=5.0)
         self.sim.destroy_node()
         self.peer.destroy_node()
-        rclpy.shutdown(context=self.context)
-        release_domain(self.domain)
+        self._ros.__exit__(None, None, None)
 
 
 @pytest.fixture
@@ -143,11 +139,5 @@ def test_a_best_effort_publisher_is_reported_in_diagnostics(peer):
 def test_commands_at_1khz_with_bursts_all_arrive():
     # the node as `ros2 run` starts it (its own process and executor), flooded from here
     from flexbeam_sim.benchmarks.command_flood import flood
-    domain = take_domain()
-    try:
-        os.environ['ROS_DOMAIN_ID'] = str(domain)
-        result = flood(1000.0, 2.0, 200)
-    finally:
-        os.environ.pop('ROS_DOMAIN_ID', None)
-        release_domain(domain)
+    result = flood(1000.0, 2.0, 200)      # on the process's domain (conftest)
     assert result['sent'] == 2400 and result['lost'] == 0, result

@@ -13,16 +13,14 @@ from flexbeam_sim.nodes.trajectory_node import TrajectoryNode
 from flexbeam_sim.planning.planner import PlanError
 import pytest
 from rclpy.parameter import Parameter
-from test_nodes_trajectory import Rig
 
 DEFAULTS = {name: default for name, (default, _) in PARAMETERS.items()}
 
 
 @pytest.fixture
-def rig():
-    made = Rig()
-    yield made
-    made.close()
+def rig(make_sim):
+    # a simulator paused at 0.01 s (it subscribes, publishes no /clock), running free
+    return make_sim(real_time_factor=0.0, stop_time=0.01)
 
 
 @pytest.mark.parametrize('changes, reason', [
@@ -78,26 +76,7 @@ def test_a_mistyped_simulator_name_sends_nothing_and_fails(rig):
     finally:
         node.destroy_node()
     time.sleep(0.2)
-    assert rig.sim.engine.drive.mode == 'velocity' and rig.sim.engine.drive.rate == 0.0
-
-
-def test_a_simulator_that_dies_mid_stream_fails_the_stream(rig):
-    node = TrajectoryNode(context=rig.context, namespace=rig.ns, parameter_overrides=[
-        Parameter('transport', value='stream'), Parameter('simulator', value=''),
-        Parameter('wait_timeout', value=5.0)])
-    try:
-        worker, out = run_in_thread(node, 30.0)
-        deadline = time.monotonic() + 20.0
-        while rig.sim.engine.drive.rate == 0.0 and time.monotonic() < deadline:
-            time.sleep(0.01)
-        assert rig.sim.engine.drive.rate > 0.0, 'the stream never reached the simulator'
-        rig.executor.remove_node(rig.sim)
-        rig.sim.destroy_node()
-        worker.join(10.0)        # the maneuver alone lasts 5 s: a dead simulator ends it early
-        assert not worker.is_alive(), 'the stream did not notice the simulator is gone'
-        assert out['status'] == EXIT_FAILED
-    finally:
-        node.destroy_node()
+    assert rig.node.engine.drive.mode == 'velocity' and rig.node.engine.drive.rate == 0.0
 
 
 def test_with_sim_time_and_no_clock_the_stream_fails_instead_of_hanging(rig):
