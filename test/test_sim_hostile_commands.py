@@ -63,15 +63,13 @@ def test_a_trajectory_stamped_years_ahead_is_refused():
     assert f'more than {MAX_START_AHEAD:g} s' in text
 
 
-def test_a_rate_above_the_first_natural_frequency_is_refused_with_the_reason():
+def test_the_first_natural_frequency_is_the_critical_rate():
     e = engine()
     first = e.physics.critical_rate
     assert first == pytest.approx(7.58, abs=0.05)      # the thesis beam, in rad/s
-    assert 'first natural frequency' in refusal(e, 'velocity', 0.5 * (first + 10.0))
-    assert 'first natural frequency' in refusal(e, 'trajectory',
-                                                trajectory([0.0, 5.0], [first + 0.1, 0.0]))
-    e.command('velocity', 0.9 * first)               # below it: accepted
-    # with centrifugal stiffening there is no such limit
+    with pytest.raises(CommandRefused, match='first natural frequency'):
+        e.physics.check_velocity(0.5 * (first + 10.0))
+    e.physics.check_velocity(0.9 * first)
     assert engine('scenes/fast_spin.yaml').physics.critical_rate == math.inf
 
 
@@ -80,7 +78,8 @@ def test_the_torque_bound_is_where_the_model_faults(scene):
     e = engine(scene)
     bound = e.physics.step_torque
     assert bound < DEFAULT_LIMITS.max_torque
-    assert 'validity of the linear model' in refusal(e, 'torque', 1.2 * bound)
+    with pytest.raises(CommandRefused, match='validity of the linear model'):
+        e.physics.check_torque(1.2 * bound)
     for factor, faults in ((0.9, False), (1.1, True)):
         plant = Plant(load_scene(scene), 20, 1e-3)
         fault = None

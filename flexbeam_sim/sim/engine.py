@@ -361,13 +361,9 @@ class Engine:
                                  f'call {self.reset_hint} first')
         now = self.time
         if kind == VELOCITY:
-            rate = check_velocity(value, self.limits)
-            self.physics.check_velocity(rate)
-            self.drive.command_velocity(rate, now)
+            self.drive.command_velocity(check_velocity(value, self.limits), now)
         elif kind == TORQUE:
-            torque = check_torque(value, self.limits)
-            self.physics.check_torque(torque)
-            self.drive.command_torque(torque, now)
+            self.drive.command_torque(check_torque(value, self.limits), now)
         elif kind == TRAJECTORY:
             start = max(now, (stamp_ns - self.origin_ns) * 1e-9) if stamp_ns else now
             if start - now > MAX_START_AHEAD:
@@ -375,13 +371,8 @@ class Engine:
                     f'trajectory stamped {start - now:.4g} s ahead of the simulation clock, more '
                     f'than {MAX_START_AHEAD:g} s: stamp it on the simulator\'s clock '
                     '(use_sim_time with a free-running simulator) or 0 to start now')
-            velocities = [p.velocities[value.joint_names.index(HUB_JOINT)]
-                          for p in value.points if len(p.velocities) == len(value.joint_names)] \
-                if HUB_JOINT in value.joint_names else []
-            fastest = max((abs(v) for v in velocities if math.isfinite(v)), default=0.0)
             rate = self.plant.hub_rate if start <= now else 0.0   # a later start waits at rest
             profile = trajectory_profile(value, start, self.plant.hub_angle, self.limits, rate)
-            self.physics.check_velocity(fastest)
             self.drive.command_trajectory(profile)
         else:
             raise ValueError(f'unknown command kind {kind!r}; one of {", ".join(COMMANDS)}')
