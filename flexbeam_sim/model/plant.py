@@ -114,11 +114,17 @@ class Plant:
         return motion.position * self.beam.length, motion.deflection * self.beam.length
 
     def validity(self) -> str | None:
-        """None while the model can be trusted, else what is wrong."""
-        if not self.model.is_finite(self.state):
+        """
+        None while the model can be trusted, else what is wrong.
+
+        O(1): it runs every step.  A non-finite value anywhere in the beam
+        reaches the tip within a step (every solve couples all unknowns), so
+        the tip and the hub angle stand for the whole state.
+        """
+        tip = self.model.tip_deflection(self.state)
+        if abs(tip) <= VALIDITY_LIMIT and math.isfinite(self.state.theta):
+            return None
+        if not (math.isfinite(tip) and math.isfinite(self.state.theta)):
             return 'state is not finite'
-        ratio = abs(self.tip_deflection) / self.beam.length
-        if ratio > VALIDITY_LIMIT:
-            return (f'tip deflection {ratio:.1%} of the beam length exceeds the '
-                    f'{VALIDITY_LIMIT:.0%} validity limit of the linear model')
-        return None
+        return (f'tip deflection {abs(tip):.1%} of the beam length exceeds the '
+                f'{VALIDITY_LIMIT:.0%} validity limit of the linear model')

@@ -13,9 +13,8 @@ and k steps are one product with the precomputed A^k and the summed
 inputs.  `Transition` builds that map from any function that takes one
 step of a flat state (by probing it with unit vectors), so the result is
 the model's own discrete solution, up to round-off; it knows nothing of a
-particular scheme.  `HeldRate` adapts a model with a hub angle and a beam
-state (FD, and any model that offers `flat_state` / `set_flat_state`) to
-it.
+particular scheme.  `HeldRate` adapts any model of the interface in
+model/base.py (its `flat_state` / `set_flat_state` and `step_angle`) to it.
 
 Not covered, stepped one by one: the torque drive (the hub rate is part of
 its state and the spin terms go with its square, so that step is not linear
@@ -117,22 +116,6 @@ class Transition:
         return self._powers[key]
 
 
-def _flat(model, state) -> np.ndarray:
-    flat = getattr(model, 'flat_state', None)
-    if flat is not None:
-        return flat(state)
-    return np.concatenate([state.v, state.v_prev])
-
-
-def _set_flat(model, state, y: np.ndarray) -> None:
-    setter = getattr(model, 'set_flat_state', None)
-    if setter is not None:
-        setter(state, y)
-        return
-    n = len(state.v)
-    state.v, state.v_prev = y[:n].copy(), y[n:].copy()
-
-
 class HeldRate:
     """
     Several steps of a model whose hub turns at one rate (model units).
@@ -147,28 +130,28 @@ class HeldRate:
         self.model, self.rate = model, float(rate)
         dt = model.time_step
         scratch = state.copy()
-        base = _flat(model, state)
+        base = model.flat_state(state)
         self.size = len(base)
         tip = getattr(model, 'tip_row', None)
-        self.tip_row = tip() if tip is not None else self._tip_row(model, len(state.v))
+        self.tip_row = tip() if tip is not None else self._tip_row(model, self.size)
         # the hub angle matters only through its differences: probe at rest angle
         theta0, theta1, theta2 = 0.0, self.rate * dt, 2.0 * self.rate * dt
 
         def step(y, _inputs):
             scratch.theta_prev, scratch.theta = theta0, theta1
-            _set_flat(model, scratch, y)
+            model.set_flat_state(scratch, y)
             model.step_angle(scratch, theta2)
-            return _flat(model, scratch)
+            return model.flat_state(scratch)
 
         start = time.perf_counter()
         self.transition = Transition.probe(step, self.size)
         self.step_cost = (time.perf_counter() - start) / (self.size + 1)
 
     @staticmethod
-    def _tip_row(model, n: int) -> np.ndarray:
-        row = np.zeros(2 * n)
+    def _tip_row(model, size: int) -> np.ndarray:
+        row = np.zeros(size)
         grid = getattr(model, 'grid', None)
-        if grid is not None:
+        if grid is not None and size:
             row[:len(grid.tip)] = grid.tip
         return row
 
@@ -196,10 +179,10 @@ class HeldRate:
         for the validity check; the state's torque is left as it was (an
         output, computed by the one real step that ends a publish interval).
         """
-        y = _flat(self.model, state)
+        y = self.model.flat_state(state)
         rows, offsets = self.transition.readout(self.tip_row, k)
         tips = rows @ y + offsets
-        _set_flat(self.model, state, self.transition.advance(y, k))
+        self.model.set_flat_state(state, self.transition.advance(y, k))
         state.theta_prev, state.theta = angles
         state.step += k
         return tips

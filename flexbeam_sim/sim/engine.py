@@ -48,6 +48,15 @@ Drive rules:
 - validity: when the tip deflection passes the plant's validity limit or the
   state stops being finite, `Engine.step` returns False, `fault` says why
   and the engine does not step again until a ``reset``.
+
+Several steps at once (`Engine.advance`): while the hub holds one rate (a
+velocity command, or a trajectory between two knots) the model's step is
+linear and time-invariant, and `model.transition.HeldRate` takes many steps
+as one product; the last step of every call is a plain step, so the hub
+torque (which needs three levels) comes from the model itself.  The
+validity check still sees every step's tip deflection.  Torque drive, the
+first step at a new rate, a step across a knot or a command timeout are
+plain steps.
 """
 from __future__ import annotations
 
@@ -56,11 +65,13 @@ import math
 
 from flexbeam_sim.model.plant import Plant
 from flexbeam_sim.model.plant import VALIDITY_LIMIT
+from flexbeam_sim.model.transition import HeldRate
 from flexbeam_sim.sim.sensors import Measurement
 from flexbeam_sim.sim.sensors import Sensors
 from flexbeam_sim.sim.trajectory import AngleProfile
 from flexbeam_sim.sim.trajectory import build_profile
 from flexbeam_sim.sim.trajectory import TrajectoryError
+import numpy as np
 
 VELOCITY, TORQUE, TRAJECTORY, RESET = 'velocity', 'torque', 'trajectory', 'reset'
 COMMANDS = (VELOCITY, TORQUE, TRAJECTORY, RESET)
@@ -292,6 +303,8 @@ class Engine:
         self.sensors: Sensors | None = None
         self._fit_sensors(None)
         self.physics = PhysicalLimits.of(plant, VALIDITY_LIMIT)
+        self.linear_steps = 0       # steps taken through a transition matrix
+        self._forget_hold()
 
     @property
     def time(self) -> float:
@@ -303,9 +316,14 @@ class Engine:
 
     def step(self) -> bool:
         """One model step; False (and `fault` set) when the state left the model's validity."""
-        plant = self.plant
-        self.drive.step(plant, self.time + plant.time_step, self.timeout)
+        plant, drive = self.plant, self.drive
+        t_next = self.time + plant.time_step
+        held = drive.mode is VELOCITY
+        profile = drive.profile
+        drive.step(plant, t_next, self.timeout)
         self.steps += 1
+        self._note_hold(_held_rate(held, drive, profile, t_next - plant.time_step, t_next,
+                                   plant.time_step))
         fault = plant.validity()
         if fault is not None:
             self.fault = fault
@@ -336,6 +354,101 @@ class Engine:
                                stream=previous)
         self.sensors.restart(self.plant, self.steps, self.time)
         self.step = self._sensed_step
+
+    def advance(self, count: int) -> bool:
+        """
+        Take `count` steps, several at once where the model is linear (module docstring).
+
+        Returns False (and `fault` set) at the step where the state left the
+        model's validity, exactly as `step` one by one would.
+        """
+        while count > 0:
+            span = self._linear_span(count - 1)
+            if span and not self._advance_linear(span):
+                return False
+            count -= span
+            if not self.step():
+                return False
+            count -= 1
+        return True
+
+    # -- several steps at once ----------------------------------------------------
+    def _forget_hold(self) -> None:
+        self._hold_rate = None      # rate (rad/s) of the consecutive steps just taken
+        self._hold_steps = 0
+        self._segment = None        # HeldRate for that rate, once it has held long enough
+        self._pays_off = {}         # span -> measured verdict, for this segment
+
+    def _note_hold(self, rate) -> None:
+        if rate is not None and rate == self._hold_rate:
+            self._hold_steps += 1
+        else:
+            self._hold_rate, self._hold_steps = rate, (0 if rate is None else 1)
+
+    def _linear_span(self, limit: int) -> int:
+        """Count the steps (at most `limit`) that may go as one product from here; 0 if none."""
+        if limit < 2 or self._hold_steps == 0 or self.fault is not None:
+            return 0
+        drive, plant = self.drive, self.plant
+        if self.sensors is not None or plant.motor is not None:
+            return 0      # sensors observe every step; a motor's own dynamics are not held
+        dt, now = plant.time_step, self.time
+        if drive.mode is VELOCITY:
+            if drive.rate != self._hold_rate:
+                return 0
+            span = limit
+            if self.timeout > 0.0 and drive.commanded_at is not None and not drive.timed_out:
+                # the step that times the command out must be a plain one
+                span = min(span, int((drive.commanded_at + self.timeout - now) / dt) - 1)
+        elif drive.mode is TRAJECTORY:
+            rate, segment_end = drive.profile.segment(now)
+            if rate != self._hold_rate:
+                return 0
+            # up to one step before the knot: the step onto it is taken plainly
+            span = min(limit, int((segment_end - now) / dt) - 1)
+        else:
+            return 0
+        if span < 2:
+            return 0
+        segment = self._segment
+        if segment is None or segment.rate_si != self._hold_rate:
+            # building costs about one step per unknown: only for a rate held that long
+            if self._hold_steps < max(2 * plant.model.unknowns, 1):
+                return 0
+            segment = HeldRate(plant.model, plant.state,
+                               self._hold_rate * plant.beam.time_scale)
+            segment.rate_si = self._hold_rate
+            self._segment, self._pays_off = segment, {}
+        if span not in self._pays_off:
+            self._pays_off[span] = _pays_off(segment, span)
+        return span if self._pays_off[span] else 0
+
+    def _advance_linear(self, span: int) -> bool:
+        plant, drive = self.plant, self.drive
+        dt = plant.time_step
+        state = plant.state
+        if drive.mode is VELOCITY:
+            theta_prev, theta, rate = state.theta_prev, state.theta, drive.rate
+            for _ in range(span):       # the plant's own arithmetic, so the angle is exact
+                theta_prev, theta = theta, float(theta + rate * dt)
+        else:
+            # the times single steps would evaluate the profile at, to the last bit
+            first = state.step + span - 2
+            theta_prev = float(drive.profile.angle(self.offset + first * dt + dt))
+            theta = float(drive.profile.angle(self.offset + (first + 1) * dt + dt))
+        saved = state.copy()
+        tips = self._segment.advance(state, span, (theta_prev, theta))
+        if not np.max(np.abs(tips)) <= VALIDITY_LIMIT:    # in units of L; NaN fails too
+            # find the very step that left validity, as single steps would
+            plant.state = saved
+            for _ in range(span):
+                if not self.step():
+                    return False
+            return True
+        self.steps += span
+        self.linear_steps += span
+        self._hold_steps += span
+        return True
 
     def command(self, kind: str, value=None, stamp_ns: int = 0) -> None:
         """
@@ -402,6 +515,7 @@ class Engine:
         self.plant = new
         self._fit_sensors(self.sensors)
         self.physics = PhysicalLimits.of(new, VALIDITY_LIMIT)
+        self._forget_hold()
 
     def reset(self) -> None:
         """
@@ -415,3 +529,20 @@ class Engine:
         self.fault = None
         if self.sensors is not None:
             self.sensors.restart(self.plant, self.steps, self.time)
+        self._forget_hold()
+
+
+def _held_rate(was_velocity, drive, profile, t, t_next, dt):
+    """Return the rate (rad/s) a step from t to t_next held the hub at, or None."""
+    if was_velocity:
+        return drive.rate
+    if profile is not None:
+        rate, end = profile.segment(t)
+        if t_next <= end + 1e-6 * dt and rate is not None:
+            return rate
+    return None
+
+
+def _pays_off(segment: HeldRate, span: int) -> bool:
+    # a clear margin, so that two runs of one setup decide alike
+    return segment.product_cost(span) < 0.5 * span * segment.step_cost

@@ -74,6 +74,24 @@ class AngleProfile:
         i = bisect_right(times, tau) - 1
         return _poly(self.coefficients[i], tau - times[i])
 
+    def segment(self, t: float) -> tuple[float | None, float]:
+        """
+        Return (rate, end) of the piece a step from t lies on: rad/s, s.
+
+        rate is None where the piece is curved (cubic, quintic): only a
+        straight piece holds the hub at one rate (model/transition.py).
+        """
+        tau = t - self.start
+        times = self.times
+        if tau < times[0]:
+            return 0.0, self.start + times[0]
+        if tau >= times[-1]:
+            return self.final_rate, math.inf
+        i = bisect_right(times, tau) - 1
+        c = self.coefficients[i]
+        straight = all(a == 0.0 for a in c[2:])
+        return (c[1] if len(c) > 1 else 0.0) if straight else None, self.start + times[i + 1]
+
     def rate(self, t: float) -> float:
         """Hub rate at simulation time t, rad/s (the profile's own, before the plant)."""
         tau = t - self.start

@@ -1,0 +1,129 @@
+"""
+Engine.advance (several steps at once) against Engine.step one by one.
+
+Same commands, same times; the two runs must agree to round-off (TOLERANCE,
+relative to the peak of the compared signal), the hub angle and the step
+count exactly, and the transition-matrix path must really have been taken
+(else the comparison proves nothing).
+"""
+from builtin_interfaces.msg import Duration
+from flexbeam_sim.model.plant import Plant
+from flexbeam_sim.model.scene import load_scene
+from flexbeam_sim.sim.engine import Engine
+from flexbeam_sim.sim.engine import Limits
+from flexbeam_sim.sim.engine import TORQUE
+from flexbeam_sim.sim.engine import TRAJECTORY
+from flexbeam_sim.sim.engine import VELOCITY
+import numpy as np
+import pytest
+from trajectory_msgs.msg import JointTrajectory
+from trajectory_msgs.msg import JointTrajectoryPoint
+
+TOLERANCE = 1e-9
+LIMITS = Limits(10.0, 10.0)
+INTERVAL = 10          # steps per call, as at 100 Hz outputs and a 1 ms step
+
+
+def engine(scene='thesis', timeout=0.0):
+    return Engine(Plant(load_scene(f'scenes/{scene}.yaml'), 20, 1e-3), LIMITS, timeout)
+
+
+def trajectory(points):
+    msg = JointTrajectory()
+    msg.joint_names = ['hub']
+    for t, position in points:
+        p = JointTrajectoryPoint()
+        p.positions = [position]
+        p.time_from_start = Duration(sec=int(t), nanosec=int(round((t % 1) * 1e9)))
+        msg.points.append(p)
+    return msg
+
+
+def run(e, script, total, chunk):
+    """Step to `total` steps in calls of `chunk` (1 = Engine.step), commands on the way."""
+    tips, angles, torques = [], [], []
+    script = dict(script)
+    done = 0
+    while done < total:
+        if done in script:
+            kind, value = script[done]
+            e.command(kind, value)
+        upcoming = [s for s in script if s > done] + [total]
+        n = min(chunk, min(upcoming) - done)
+        if chunk == 1:
+            assert e.step()
+        else:
+            assert e.advance(n)
+        done += n
+        tips.append(e.plant.tip_deflection)
+        angles.append(e.plant.hub_angle)
+        torques.append(e.plant.hub_torque)
+    return np.array(tips), np.array(angles), np.array(torques), done
+
+
+def compare(script, total, scene='thesis', timeout=0.0):
+    single, several = engine(scene, timeout), engine(scene, timeout)
+    ref = run(single, script, total, 1)
+    got = run(several, script, total, INTERVAL)
+    # the chunked run sampled at its call ends: pick the same steps from the single run
+    ends = np.cumsum(_chunks(script, total, INTERVAL)) - 1
+    assert several.plant.state.step == single.plant.state.step
+    assert several.steps == single.steps
+    for name, a, b in zip(('tip', 'angle', 'torque'), got[:3], ref[:3]):
+        b = b[ends]
+        scale = np.max(np.abs(b))
+        assert scale > 0.0, name
+        err = np.max(np.abs(a - b)) / scale
+        assert err < TOLERANCE, f'{name}: differs by {err:.2e} of its peak'
+    assert several.linear_steps > total // 2, 'the transition matrix was hardly used'
+    assert single.linear_steps == 0
+    return several
+
+
+def _chunks(script, total, chunk):
+    sizes, done = [], 0
+    while done < total:
+        upcoming = [s for s in script if s > done] + [total]
+        n = min(chunk, min(upcoming) - done)
+        sizes.append(n)
+        done += n
+    return sizes
+
+
+@pytest.mark.parametrize('scene', ['thesis', 'fast_spin', 'coupled', 'damped'])
+def test_held_velocities(scene):
+    compare({0: (VELOCITY, 0.3), 700: (VELOCITY, -0.2), 1500: (VELOCITY, 0.0)}, 2400, scene)
+
+
+def test_a_command_timeout_falls_on_a_plain_step():
+    e = compare({0: (VELOCITY, 0.3)}, 1500, timeout=0.8)
+    assert e.drive.timed_out and e.drive.rate == 0.0
+
+
+def test_a_trajectory_of_straight_pieces():
+    msg = trajectory([(0.4, 0.04), (1.0, 0.04), (1.6, -0.02)])
+    compare({0: (TRAJECTORY, msg)}, 2400)
+
+
+def test_torque_drive_steps_one_by_one():
+    single, several = engine('thesis'), engine('thesis')
+    for e in (single, several):
+        e.command(TORQUE, 0.02)
+    for _ in range(50):
+        single.step()
+    several.advance(50)
+    assert several.linear_steps == 0
+    assert several.plant.state.v.tolist() == single.plant.state.v.tolist()
+
+
+def test_a_fault_inside_a_span_stops_at_the_same_step():
+    single, several = engine('thesis'), engine('thesis')
+    steps = {}
+    for name, e in (('single', single), ('several', several)):
+        e.command(VELOCITY, 9.0)       # spun this fast the beam passes the validity limit
+        ok = True
+        while ok and e.steps < 20000:
+            ok = e.step() if name == 'single' else e.advance(INTERVAL)
+        steps[name] = e.steps
+        assert e.fault is not None and 'validity limit' in e.fault
+    assert steps['several'] == steps['single']
