@@ -132,8 +132,7 @@ class HeldRate:
         scratch = state.copy()
         base = model.flat_state(state)
         self.size = len(base)
-        tip = getattr(model, 'tip_row', None)
-        self.tip_row = tip() if tip is not None else self._tip_row(model, self.size)
+        self.tip_row = model.tip_row()
         # the hub angle matters only through its differences: probe at rest angle
         theta0, theta1, theta2 = 0.0, self.rate * dt, 2.0 * self.rate * dt
 
@@ -146,14 +145,6 @@ class HeldRate:
         start = time.perf_counter()
         self.transition = Transition.probe(step, self.size)
         self.step_cost = (time.perf_counter() - start) / (self.size + 1)
-
-    @staticmethod
-    def _tip_row(model, size: int) -> np.ndarray:
-        row = np.zeros(size)
-        grid = getattr(model, 'grid', None)
-        if grid is not None and size:
-            row[:len(grid.tip)] = grid.tip
-        return row
 
     def product_cost(self, k: int) -> float:
         """Measured wall seconds of one k-step advance with its validity readout."""
