@@ -42,7 +42,7 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
-LISTENER = r'''
+LISTENER = r"""
 import sys, time, rclpy
 from rclpy.node import Node
 from diagnostic_msgs.msg import DiagnosticArray
@@ -72,7 +72,7 @@ except BaseException:
     pass
 gaps = [b - a for a, b in zip(arrivals, arrivals[1:])]
 print(' '.join(f'{g:.7f}' for g in gaps), flush=True)
-'''
+"""
 
 GROUPS = (   # (label, substrings of 'file:function' that belong to it), first match wins
     ('hub torque (model)', ('fd.py:_torque', 'fd.py:_spin_product', 'fd.py:_inertia')),
@@ -102,7 +102,7 @@ def _environment(domain: int) -> dict:
 
 
 def model_only(grid_points: int, time_step: float, duration: float, several: int) -> float:
-    """Simulated s per wall s of the plant under a held rate, in calls of `several` steps."""
+    """Measure simulated s per wall s of the plant at a held rate, `several` steps a call."""
     from flexbeam_sim.sim.engine import Engine
     from flexbeam_sim.sim.engine import Limits
     engine = Engine(Plant(load_scene('scenes/thesis.yaml'), grid_points, time_step),
@@ -277,8 +277,9 @@ def main(argv=None) -> int:
         print(f'\nnode, real_time_factor 0, {duration:g} s simulated per run '
               '(simulated s per wall s):')
         print(f"{'case':<52} {'no subscriber':>14} {'subscriber':>11}")
-        for n, rate, listen, label in ((20, 100.0, 'clock', 'N = 20, outputs 100 Hz, /clock subscriber'),
-                                       (200, 1000.0, 'all', 'N = 200, outputs 1 kHz, every topic')):
+        cases = ((20, 100.0, 'clock', 'N = 20, outputs 100 Hz, /clock subscriber'),
+                 (200, 1000.0, 'all', 'N = 200, outputs 1 kHz, every topic'))
+        for n, rate, listen, label in cases:
             alone = node_rate(domain, n, dt, rate, duration, None, f'{n}a')
             heard = node_rate(domain, n, dt, rate, duration, listen, f'{n}b')
             print(f'{label:<52} {alone:>14.1f} {heard:>11.1f}', flush=True)

@@ -14,16 +14,33 @@ Topics (relative names; SI units):
   joint ``hub``, started at ``header.stamp``);
 - publishes at ``publish_rate`` (simulation time) ``joint_states`` (position,
   velocity, effort = hub torque), ``tip/deflection`` and ``hub/torque``
-  (std_msgs/Float64), ``beam/marker`` (visualization_msgs/Marker LINE_STRIP of
-  the deformed beam in ``frame_id``), ``/clock`` (the same stamp, at every
-  ``real_time_factor``); with a scene's ``sensors`` (flexbeam_sim/sim/sensors.py)
-  the angle, rate and tip deflection on those topics are the measured ones,
-  and the true state is published beside them on ``truth/joint_states`` and
-  ``truth/tip/deflection``; ``diagnostics`` every ``diagnostics_period`` wall seconds (clock,
+  (std_msgs/Float64); at ``marker_rate`` ``beam/marker``
+  (visualization_msgs/Marker LINE_STRIP of the deformed beam in
+  ``frame_id``); at ``clock_rate`` ``/clock`` (at every ``real_time_factor``);
+  with a scene's ``sensors`` (flexbeam_sim/sim/sensors.py) the angle, rate
+  and tip deflection on those topics are the measured ones, and the true
+  state is published beside them on ``truth/joint_states`` and
+  ``truth/tip/deflection``; ``diagnostics`` every ``diagnostics_period`` wall
+  seconds (clock,
   drive and model status; a refused command raises a WARN there and a
-  throttled warning in the log).
+  throttled warning in the log).  Each output is computed only at the
+  instants it is published.
 - service ``~/reset`` (std_srvs/Trigger): hub back to angle 0 at rest, beam
   undeformed, velocity drive at 0; clears a validity fault.
+- service ``~/pause`` (std_srvs/SetBool): true pauses, false resumes;
+  topic ``~/step`` (std_msgs/UInt32): while paused, advance that many model
+  steps (outputs at their usual instants), then pause again.
+
+Lockstep (``lockstep`` true): the node advances one control period
+(1 / ``publish_rate``), publishes, and waits for the next velocity or
+torque command before it goes on, so a controller in the loop closes it
+deterministically at any speed.  It starts once a controller is there (a
+publisher on ``hub/cmd_velocity`` or ``hub/cmd_torque`` and a subscriber on
+``joint_states`` and ``tip/deflection``): then it publishes the first state.
+
+Several steps at once: between two output instants the engine takes the
+steps as one product where the model is linear (flexbeam_sim/sim/engine.py,
+Engine.advance); the result is the same discrete solution up to round-off.
 
 Clock: with ``real_time_factor`` k > 0 a timer advances the model to k times
 the elapsed wall time (see flexbeam_sim/sim/pacing.py); stamps then start at
@@ -43,6 +60,7 @@ SIGTERM.
 """
 from __future__ import annotations
 
+import math
 from pathlib import Path
 import signal
 import sys
@@ -85,6 +103,8 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Empty
 from std_msgs.msg import Float64
+from std_msgs.msg import UInt32
+from std_srvs.srv import SetBool
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import Marker
@@ -121,8 +141,18 @@ PARAMETERS = {
         'at every factor).',
         floating=(0.0, 1000.0))),
     'publish_rate': (100.0, _describe(
-        'Output rate in simulation time, Hz (at most one output per model step).',
+        'Rate of joint_states, tip/deflection and hub/torque in simulation time, Hz '
+        '(at most one output per model step); the control period in lockstep.',
         floating=(0.01, 1e5))),
+    'marker_rate': (30.0, _describe(
+        'Rate of beam/marker in simulation time, Hz; 0 = off. A viewer needs no more '
+        'than its frame rate.', floating=(0.0, 1e5))),
+    'clock_rate': (100.0, _describe(
+        'Rate of /clock in simulation time, Hz (at every real_time_factor): '
+        'the resolution of use_sim_time timers in other nodes.', floating=(1.0, 1e5))),
+    'lockstep': (False, _describe(
+        'Advance one control period (1 / publish_rate), publish, then wait for the next '
+        'velocity or torque command.')),
     'record': ('', _describe('MCAP file to record to; empty = off. Read at start-up.')),
     'max_velocity': (10.0, _describe('Largest accepted hub rate command, rad/s.',
                                      floating=(0.0, 1000.0))),
@@ -163,6 +193,10 @@ class SimNode(Node):
         self._pacer = Pacer()
         self._report = StatusReport()
         self._pending_plant = None
+        self._paused = False
+        self._step_budget = 0         # steps granted by ~/step while paused
+        self._awaiting = False        # lockstep: published, waiting for a command
+        self._connected = False       # lockstep: a controller is there
         self._apply_settings()
 
         self._outputs = {
@@ -183,6 +217,8 @@ class SimNode(Node):
             self.create_subscription(msg_type, topic, callback, COMMAND_DEPTH,
                                      event_callbacks=self.intake.callbacks(topic))
         self.create_service(Trigger, '~/reset', self._on_reset)
+        self.create_service(SetBool, '~/pause', self._on_pause)
+        self.create_subscription(UInt32, '~/step', self._on_step, 10)
         self.add_on_set_parameters_callback(self._check_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
 
@@ -193,7 +229,8 @@ class SimNode(Node):
         self._diag_timer = None
         self._restart_timers()
         self.recording = self._start_recording()
-        self._publish_outputs()
+        if not self._settings['lockstep']:
+            self._publish_all()
         self._log_start()
 
     # -- start-up -------------------------------------------------------------------
@@ -292,7 +329,7 @@ class SimNode(Node):
                     f'method {p.method}, scene {self._settings["scene"]}')
                 self._warn_about_scene()
             self._apply_settings()
-        if {'real_time_factor', 'publish_rate', 'diagnostics_period'} & set(changed):
+        if {'real_time_factor', 'publish_rate', 'diagnostics_period', 'lockstep'} & set(changed):
             self._restart_timers()
 
     def _apply_settings(self):
@@ -300,8 +337,19 @@ class SimNode(Node):
         engine.limits = sim_settings.limits(s)
         engine.timeout = s['command_timeout']
         self._publish_period = 1.0 / s['publish_rate']
-        self._next_publish = next_publication(engine.time, self._publish_period)
+        self._marker_period = 1.0 / s['marker_rate'] if s['marker_rate'] > 0 else math.inf
+        self._clock_period = 1.0 / s['clock_rate']
+        self._schedule(engine.time)
+        if not s['lockstep']:
+            self._awaiting = False
         self._pacer.reanchor(engine.time)
+
+    def _schedule(self, t: float) -> None:
+        """Set the next instant of each output after simulation time t."""
+        self._next_publish = next_publication(t, self._publish_period)
+        self._next_marker = next_publication(t, self._marker_period) \
+            if math.isfinite(self._marker_period) else math.inf
+        self._next_clock = next_publication(t, self._clock_period)
 
     # -- clock ----------------------------------------------------------------------
     def _restart_timers(self):
@@ -315,31 +363,66 @@ class SimNode(Node):
 
     def _tick(self):
         with self._lock:
-            engine, s = self._engine, self._settings
-            if engine.fault is not None:
-                return
-            dt, rtf = engine.plant.time_step, s['real_time_factor']
-            due = self._pacer.due(engine.time, dt, rtf, s['stop_time'])
-            if due <= 0:
-                return
-            self._advance(due, time.perf_counter() + BATCH_BUDGET)
-            if engine.fault is None:
-                dropped = self._pacer.settle(engine.time, dt, rtf)
-                if dropped:
-                    self.get_logger().warning(
-                        f'cannot keep up with real-time factor {rtf:g}: dropped {dropped:.3f} s '
-                        f'of simulation time (see diagnostics)', throttle_duration_sec=5.0)
+            self._run()
+
+    def _run(self):
+        """Advance as far as is due now; the caller holds the lock."""
+        engine, s = self._engine, self._settings
+        if engine.fault is not None:
+            return
+        if s['lockstep'] and not self._connected and self._controller_present():
+            self._connected = True
+            self._publish_all()
+            self._awaiting = True
+        if self._holding_text():
+            self._pacer.reanchor(engine.time)    # no backlog accrues while held
+            return
+        dt, rtf = engine.plant.time_step, s['real_time_factor']
+        due = self._pacer.due(engine.time, dt, rtf, s['stop_time'])
+        if self._paused:
+            due = min(due, self._step_budget)
+        if due <= 0:
+            return
+        self._advance(due, time.perf_counter() + BATCH_BUDGET)
+        if engine.fault is None:
+            dropped = self._pacer.settle(engine.time, dt, rtf)
+            if dropped:
+                self.get_logger().warning(
+                    f'cannot keep up with real-time factor {rtf:g}: dropped {dropped:.3f} s '
+                    f'of simulation time (see diagnostics)', throttle_duration_sec=5.0)
+
+    def _controller_present(self) -> bool:
+        commands = self.count_publishers(self.resolve_topic_name('hub/cmd_velocity')) \
+            + self.count_publishers(self.resolve_topic_name('hub/cmd_torque'))
+        return commands > 0 and all(self._outputs[t].get_subscription_count() > 0
+                                    for t in ('joint_states', 'tip/deflection'))
 
     def _advance(self, count: int, deadline: float) -> None:
+        """
+        Take up to `count` steps, one output instant to the next.
+
+        Each call to the engine ends at an output instant (or at `count`), so
+        it can take the steps between as one product; the wall deadline is
+        looked at only there, so a run at real_time_factor 0 cuts the same
+        calls every time.
+        """
         engine = self._engine
-        tolerance = 1e-6 * engine.plant.time_step
+        dt = engine.plant.time_step
+        tolerance = 1e-6 * dt
         clock = time.perf_counter
-        for _ in range(count):
-            if not engine.step():
+        while count > 0:
+            upcoming = min(self._next_publish, self._next_marker, self._next_clock)
+            steps = min(count, max(1, math.ceil((upcoming - engine.time - tolerance) / dt)))
+            if not engine.advance(steps):
+                self._step_budget = 0
                 self._on_fault()
                 return
-            if engine.time >= self._next_publish - tolerance:
-                self._publish_outputs()
+            count -= steps
+            if self._paused:
+                self._step_budget -= steps
+            if self._publish_due() and self._settings['lockstep']:
+                self._awaiting = True
+                return
             if clock() > deadline:
                 return
 
@@ -350,26 +433,47 @@ class SimNode(Node):
         for tap in self.output_taps:
             tap(topic, msg, stamp_ns)
 
-    def _publish_outputs(self) -> None:
-        plant = self._engine.plant
-        ns = self._engine.stamp_ns()
+    def _publish_due(self) -> bool:
+        """Publish what is due at the present instant; True if the state outputs were."""
+        t = self._engine.time
+        tolerance = 1e-6 * self._engine.plant.time_step
+        state = t >= self._next_publish - tolerance
+        marker = t >= self._next_marker - tolerance
+        clock = t >= self._next_clock - tolerance
+        if state or marker or clock:
+            self._publish(state, marker, clock)
+        return state
+
+    def _publish_all(self) -> None:
+        """Publish every output now (at start-up and after a reset)."""
+        self._publish(True, math.isfinite(self._marker_period), True)
+
+    def _publish(self, state: bool, marker: bool, clock: bool) -> None:
+        engine = self._engine
+        plant = engine.plant
+        ns = engine.stamp_ns()
         t = messages.stamp(ns)
-        self._emit('/clock', messages.clock(t), ns)
-        angle, torque = plant.hub_angle, plant.hub_torque
-        sensed = plant
-        if self._engine.sensors is not None:
-            sensed = self._engine.measurement()
-            self._emit('truth/joint_states',
-                       messages.joint_state(t, angle, plant.hub_rate, torque), ns)
-            self._emit('truth/tip/deflection', messages.float64(plant.tip_deflection), ns)
-        self._emit('joint_states', messages.joint_state(
-            t, sensed.hub_angle, sensed.hub_rate, torque), ns)
-        self._emit('tip/deflection', messages.float64(sensed.tip_deflection), ns)
-        self._emit('hub/torque', messages.float64(torque), ns)
-        x, v = plant.beam_shape()
-        self._emit('beam/marker', messages.beam_marker(
-            t, self._settings['frame_id'], angle, plant.beam.hub_radius, x, v), ns)
-        self._next_publish = next_publication(self._engine.time, self._publish_period)
+        if clock:
+            self._emit('/clock', messages.clock(t), ns)
+            self._next_clock = next_publication(engine.time, self._clock_period)
+        if state:
+            angle, torque = plant.hub_angle, plant.hub_torque
+            sensed = plant
+            if engine.sensors is not None:
+                sensed = engine.measurement()
+                self._emit('truth/joint_states',
+                           messages.joint_state(t, angle, plant.hub_rate, torque), ns)
+                self._emit('truth/tip/deflection', messages.float64(plant.tip_deflection), ns)
+            self._emit('joint_states', messages.joint_state(
+                t, sensed.hub_angle, sensed.hub_rate, torque), ns)
+            self._emit('tip/deflection', messages.float64(sensed.tip_deflection), ns)
+            self._emit('hub/torque', messages.float64(torque), ns)
+            self._next_publish = next_publication(engine.time, self._publish_period)
+        if marker:
+            x, v = plant.beam_shape()
+            self._emit('beam/marker', messages.beam_marker(
+                t, self._settings['frame_id'], plant.hub_angle, plant.beam.hub_radius, x, v), ns)
+            self._next_marker = next_publication(engine.time, self._marker_period)
 
     def _publish_diagnostics(self) -> None:
         with self._lock:
@@ -379,7 +483,7 @@ class SimNode(Node):
         s = self._settings
         statuses = self._report.statuses(self._engine, self._pacer, StatusSettings(
             s['real_time_factor'], s['stop_time'], s['publish_rate'], s['scene'],
-            self._reset_name()))
+            self._reset_name(), self._holding_text()))
         statuses.append(self.intake.status())
         if self.recording is not None:
             statuses.append(self.recording.status())
@@ -407,12 +511,47 @@ class SimNode(Node):
             self._engine.command(RESET)
             self._apply_settings()
             self._note_command('reset', Empty(), True, '')   # so a recording can replay it
-            self._publish_outputs()
+            if not self._settings['lockstep'] or self._connected:
+                self._publish_all()
+                self._awaiting = self._settings['lockstep']
         response.success = True
         response.message = ('reset: hub at 0 rad and at rest, beam undeformed, velocity 0'
                             + (f' (cleared: {fault})' if fault else ''))
         self.get_logger().info(response.message)
         return response
+
+    # -- pause, step, lockstep ---------------------------------------------------------
+    def _holding_text(self) -> str:
+        """Say why the node does not advance now ('' if it does)."""
+        if self._paused and self._step_budget <= 0:
+            return 'paused (~/pause)'
+        if self._settings['lockstep']:
+            if not self._connected:
+                return 'lockstep: waiting for a controller'
+            if self._awaiting:
+                return 'lockstep: waiting for the next command'
+        return ''
+
+    def _on_pause(self, request, response):
+        with self._lock:
+            self._paused = bool(request.data)
+            self._step_budget = 0
+            self._pacer.reanchor(self._engine.time)
+        response.success = True
+        response.message = (f'paused at t = {self._engine.time:.6f} s' if request.data
+                            else f'resumed at t = {self._engine.time:.6f} s')
+        self.get_logger().info(response.message)
+        return response
+
+    def _on_step(self, msg: UInt32) -> None:
+        with self._lock:
+            if not self._paused:
+                self.get_logger().warning(
+                    f'{self.resolve_topic_name("~/step")}: ignored, the node is not paused '
+                    f'(call {self.get_fully_qualified_name()}/pause with data: true first)',
+                    throttle_duration_sec=1.0)
+                return
+            self._step_budget += int(msg.data)
 
     # -- commands -----------------------------------------------------------------
     def _on_cmd_velocity(self, msg: Float64) -> None:
@@ -434,6 +573,9 @@ class SimNode(Node):
                 self._note_command(topic, msg, False, str(err))
                 return
             self._note_command(topic, msg, True, '')
+            if kind in (VELOCITY, TORQUE) and self._awaiting:
+                self._awaiting = False     # lockstep: the next period starts now
+                self._run()
 
     def _note_command(self, topic, msg, accepted: bool, reason: str) -> None:
         """Every command's outcome goes through here (a recorder taps it)."""

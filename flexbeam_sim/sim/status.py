@@ -35,6 +35,7 @@ class Settings:
     publish_rate: float
     scene: str
     reset_name: str    # how a user clears a fault
+    holding: str = ''  # why the node is not advancing (paused, lockstep), if it is not
 
 
 class StatusReport:
@@ -61,6 +62,8 @@ class StatusReport:
             level, text = OK, 'stopped (model fault)'
         elif paused:
             level, text = OK, f'paused at stop_time {stop:g} s'
+        elif s.holding:
+            level, text = OK, s.holding
         elif rtf > 0 and (slipped or pacer.lag > 2 * max(publish_period, SLOWEST_PERIOD) * rtf):
             level = WARN
             text = (f'behind real time: achieved {achieved:.3g}x of {rtf:g}x, '
@@ -74,6 +77,7 @@ class StatusReport:
             'requested real-time factor': rtf,
             'achieved real-time factor': f'{achieved:.4g}',
             'model steps': engine.steps,
+            'steps taken several at once': engine.linear_steps,
             'steps behind': steps_behind,
             'overruns': pacer.overruns,
             'backlog drops': pacer.slips,

@@ -1,0 +1,205 @@
+"""
+Lockstep: the example controller closes the loop with the simulator, deterministically.
+
+The `sim` node (lockstep, real_time_factor 0, recording) and `pd_controller`
+run as processes of their own over real DDS, twice; the two recordings,
+read back by rosbags, must hold the same messages with the same log times
+and the same value in every field, on every topic but diagnostics
+(published on the wall clock, so their number and their achieved rate
+differ from run to run).  Fields, not raw bytes: the CDR serializer leaves
+its alignment padding uninitialised, so equal messages can differ there.
+Pause, step-N and resume are tried on a node in this process.
+"""
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+from flexbeam_sim.nodes.sim_node import SimNode
+import pytest
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from ros_domains import release_domain
+from ros_domains import take_domain
+from rosbags.highlevel import AnyReader
+from sensor_msgs.msg import JointState
+from std_msgs.msg import UInt32
+from std_srvs.srv import SetBool
+
+REPO = Path(__file__).resolve().parents[1]
+STOP = 0.5         # s of simulation time per run
+RATE = 1000.0      # Hz: the control period is one model step
+
+
+def wait_for(predicate, timeout, what):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if predicate():
+            return
+        time.sleep(0.01)
+    raise AssertionError(f'timed out waiting for {what}')
+
+
+def _environment(domain):
+    return {**os.environ, 'ROS_DOMAIN_ID': str(domain),
+            'PYTHONPATH': os.pathsep.join([str(REPO), os.environ.get('PYTHONPATH', '')])}
+
+
+def _start(args, domain):
+    return subprocess.Popen([sys.executable, '-m', *args], env=_environment(domain), cwd=REPO,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            start_new_session=True)
+
+
+def _stop(process):
+    if process.poll() is None:
+        os.killpg(process.pid, signal.SIGINT)
+    try:
+        out, _ = process.communicate(timeout=20)
+    except subprocess.TimeoutExpired:
+        os.killpg(process.pid, signal.SIGKILL)
+        out, _ = process.communicate()
+    return out
+
+
+def _accepted(diagnostics):
+    for status in diagnostics.status:
+        if status.name.endswith(': drive'):
+            return int({kv.key: kv.value for kv in status.values}['accepted commands'])
+    return 0
+
+
+def record_run(path, ns):
+    """One lockstep run to STOP, recorded to `path`; wall seconds it took."""
+    domain = take_domain()
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=domain)
+    probe = Node('probe', context=context, namespace=ns)
+    states, accepted = [], [0]
+    probe.create_subscription(JointState, 'joint_states', states.append, 10000)
+    probe.create_subscription(DiagnosticArray, 'diagnostics',
+                              lambda m: accepted.__setitem__(0, _accepted(m)), 100)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(probe)
+    thread = threading.Thread(target=executor.spin, daemon=True)
+    thread.start()
+    sim = _start(['flexbeam_sim.nodes.sim_node', '--record', str(path), '--ros-args',
+                  '-r', f'__ns:={ns}', '-p', 'lockstep:=true', '-p', 'real_time_factor:=0.0',
+                  '-p', f'publish_rate:={RATE}', '-p', f'stop_time:={STOP}',
+                  '-p', 'scene:=scenes/thesis.yaml', '-p', 'diagnostics_period:=0.05'], domain)
+    controller = _start(['flexbeam_sim.nodes.pd_controller', '--ros-args',
+                         '-r', f'__ns:={ns}'], domain)
+    try:
+        start = time.monotonic()
+        steps = int(round(STOP * RATE))
+        # every state answered: the command for the state at STOP is in the recording too
+        wait_for(lambda: accepted[0] >= steps + 1, 120, 'the controller to answer every state')
+        wall = time.monotonic() - start
+    finally:
+        controller_out = _stop(controller)
+        sim_out = _stop(sim)
+        executor.shutdown()
+        thread.join(timeout=5)
+        probe.destroy_node()
+        rclpy.shutdown(context=context)
+        release_domain(domain)
+    assert sim.returncode == 0, sim_out
+    assert controller.returncode == 0, controller_out
+    assert states[-1].header.stamp.sec + states[-1].header.stamp.nanosec * 1e-9 \
+        == pytest.approx(STOP)
+    return wall
+
+
+def plain(value):
+    """Give a deserialized message as nested tuples of plain values, for ==."""
+    if hasattr(value, '__dataclass_fields__'):
+        return tuple((name, plain(getattr(value, name))) for name in value.__dataclass_fields__)
+    if hasattr(value, 'tolist'):
+        return tuple(value.tolist()) if getattr(value, 'ndim', 0) else value.tolist()
+    if isinstance(value, (list, tuple)):
+        return tuple(plain(v) for v in value)
+    return value
+
+
+def messages(path):
+    """Give (topic, log time, message as plain values) rows and the messages by topic."""
+    rows, typed = [], {}
+    with AnyReader([path]) as reader:
+        for connection, t, raw in reader.messages():
+            msg = reader.deserialize(raw, connection.msgtype)
+            rows.append((connection.topic, t, plain(msg)))
+            typed.setdefault(connection.topic, []).append(msg)
+    return rows, typed
+
+
+def test_two_lockstep_runs_record_identical_messages(tmp_path):
+    ns = f'/lock{os.getpid()}'
+    first, second = tmp_path / 'first.mcap', tmp_path / 'second.mcap'
+    record_run(first, ns)
+    record_run(second, ns)
+    rows_a, typed = messages(first)
+    rows_b, _ = messages(second)
+    diag = f'{ns}/diagnostics'
+    kept_a = [r for r in rows_a if r[0] != diag]
+    kept_b = [r for r in rows_b if r[0] != diag]
+    assert kept_a == kept_b
+    steps = int(round(STOP * RATE))
+    # one command per control period, each taking effect at the state it answers
+    commands = [t for topic, t, _ in kept_a if topic == f'{ns}/hub/cmd_torque']
+    states = [t for topic, t, _ in kept_a if topic == f'{ns}/joint_states']
+    assert len(states) == steps + 1 and commands == states
+    # the loop did close: the hub turned toward the target under the PD torque
+    angles = [m.position[0] for m in typed[f'{ns}/joint_states']]
+    torques = [m.data for m in typed[f'{ns}/hub/cmd_torque']]
+    assert angles[0] == 0.0 and 0.0 < angles[-1] < 0.5
+    assert torques[0] > 0.0 and len(set(torques)) > steps // 2
+
+
+@pytest.fixture
+def paused_sim():
+    domain = take_domain()
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=domain)
+    ns = f'/pause{os.getpid()}'
+    node = SimNode(context=context, namespace=ns, parameter_overrides=[
+        Parameter('real_time_factor', value=0.0)])
+    client_node = Node('client', context=context, namespace=ns)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    executor.add_node(client_node)
+    thread = threading.Thread(target=executor.spin, daemon=True)
+    thread.start()
+    try:
+        yield node, client_node
+    finally:
+        executor.shutdown()
+        thread.join(timeout=5)
+        node.destroy_node()
+        client_node.destroy_node()
+        rclpy.shutdown(context=context)
+        release_domain(domain)
+
+
+def test_pause_step_and_resume(paused_sim):
+    node, client_node = paused_sim
+    pause = client_node.create_client(SetBool, 'sim/pause')
+    step = client_node.create_publisher(UInt32, 'sim/step', 10)
+    assert pause.wait_for_service(timeout_sec=10)
+    assert pause.call(SetBool.Request(data=True)).success
+    held = node.simulation_time
+    time.sleep(0.3)
+    assert node.simulation_time == held
+    wait_for(lambda: step.get_subscription_count() > 0, 10, 'the step topic')
+    step.publish(UInt32(data=25))
+    dt = node.engine.plant.time_step
+    wait_for(lambda: node.simulation_time >= held + 25 * dt - 1e-9, 10, 'the 25 steps')
+    time.sleep(0.3)
+    assert node.simulation_time == pytest.approx(held + 25 * dt)
+    assert pause.call(SetBool.Request(data=False)).success
+    wait_for(lambda: node.simulation_time > held + 1.0, 30, 'the node to run on')
