@@ -64,7 +64,7 @@ def run_maneuver(sim, **params):
 @pytest.fixture
 def rig(make_sim):
     """Make a simulator as the trajectory node expects it by default."""
-    return lambda: make_sim(publish_rate=100.0, diagnostics_period=0.2)
+    return lambda: make_sim(publish_rate=100.0, marker_rate=100.0, diagnostics_period=0.2)
 
 
 def hub_frame_shape(marker):
