@@ -28,7 +28,6 @@ from rclpy.parameter import Parameter
 from ros_domains import release_domain
 from ros_domains import take_domain
 from rosbags.highlevel import AnyReader
-from sensor_msgs.msg import JointState
 from std_msgs.msg import UInt32
 from std_srvs.srv import SetBool
 
@@ -81,8 +80,7 @@ def record_run(path, ns):
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=domain)
     probe = Node('probe', context=context, namespace=ns)
-    states, accepted = [], [0]
-    probe.create_subscription(JointState, 'joint_states', states.append, 10000)
+    accepted = [0]
     probe.create_subscription(DiagnosticArray, 'diagnostics',
                               lambda m: accepted.__setitem__(0, _accepted(m)), 100)
     executor = SingleThreadedExecutor(context=context)
@@ -111,8 +109,6 @@ def record_run(path, ns):
         release_domain(domain)
     assert sim.returncode == 0, sim_out
     assert controller.returncode == 0, controller_out
-    assert states[-1].header.stamp.sec + states[-1].header.stamp.nanosec * 1e-9 \
-        == pytest.approx(STOP)
     return wall
 
 
@@ -154,6 +150,7 @@ def test_two_lockstep_runs_record_identical_messages(tmp_path):
     commands = [t for topic, t, _ in kept_a if topic == f'{ns}/hub/cmd_torque']
     states = [t for topic, t, _ in kept_a if topic == f'{ns}/joint_states']
     assert len(states) == steps + 1 and commands == states
+    assert states[-1] == int(round(STOP * 1e9))
     # the loop did close: the hub turned toward the target under the PD torque
     angles = [m.position[0] for m in typed[f'{ns}/joint_states']]
     torques = [m.data for m in typed[f'{ns}/hub/cmd_torque']]

@@ -38,6 +38,7 @@ from flexbeam_sim.model.plant import Plant
 from flexbeam_sim.model.scene import load_scene
 from flexbeam_sim.nodes import sim_node
 from flexbeam_sim.nodes.sim_node import SimNode
+from flexbeam_sim.sim.engine import Engine
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
@@ -117,6 +118,28 @@ def model_only(grid_points: int, time_step: float, duration: float, several: int
         for _ in range(steps // several):
             engine.advance(several)
     return duration / (time.perf_counter() - start)
+
+
+def roundoff(grid_points: int, time_step: float, steps: int, several: int) -> float:
+    """Give the largest tip difference, several-step against one by one, over its peak."""
+    from flexbeam_sim.sim.engine import Engine
+    from flexbeam_sim.sim.engine import Limits
+    runs = []
+    for chunk in (1, several):
+        engine = Engine(Plant(load_scene('scenes/thesis.yaml'), grid_points, time_step),
+                        Limits(10.0, 10.0))
+        engine.command('velocity', 0.3)
+        tips = []
+        for _ in range(steps // several):
+            if chunk == 1:
+                for _ in range(several):
+                    engine.step()
+            else:
+                engine.advance(several)
+            tips.append(engine.plant.tip_deflection)
+        runs.append(tips)
+    peak = max(abs(v) for v in runs[0])
+    return max(abs(a - b) for a, b in zip(*runs)) / peak
 
 
 def _overrides(values: dict) -> list:
@@ -268,11 +291,17 @@ def main(argv=None) -> int:
           f'{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f} at start')
     if 'model' not in args.skip:
         print('\nmodel alone (simulated s per wall s, held rate 0.3 rad/s):')
-        print(f"{'N':>5} {'one by one':>11} {'10 per call':>12} {'1 per call':>11}")
+        print(f"{'N':>5} {'one by one':>11} {'10 per call':>12} {'100 per call':>13}")
         for n in (20, 40, 200):
             print(f'{n:>5} {model_only(n, dt, duration, 1):>11.1f} '
                   f'{model_only(n, dt, duration, 10):>12.1f} '
-                  f'{model_only(n, dt, duration, 2):>11.1f}', flush=True)
+                  f'{model_only(n, dt, duration, 100):>13.1f}', flush=True)
+        if hasattr(Engine, 'advance'):
+            steps = int(round(duration / dt))
+            print(f'several-step against one by one, {steps} steps in calls of 10, '
+                  'largest tip difference / peak:')
+            for n in (20, 40, 200):
+                print(f'{n:>5} {roundoff(n, dt, steps, 10):.2e}', flush=True)
     if 'node' not in args.skip:
         print(f'\nnode, real_time_factor 0, {duration:g} s simulated per run '
               '(simulated s per wall s):')
