@@ -145,6 +145,15 @@ class HeldRate:
         start = time.perf_counter()
         self.transition = Transition.probe(step, self.size)
         self.step_cost = (time.perf_counter() - start) / (self.size + 1)
+        # One real step of the state itself must agree: a model that would
+        # change its step here (a refactor pending, a state-dependent term the
+        # probe cannot see) is not linear here, and is stepped one by one.
+        check = state.copy()
+        model.step_angle(check, state.theta + (state.theta - state.theta_prev))
+        expected = model.flat_state(check)
+        got = self.transition.advance(base, 1)
+        scale = max(float(np.max(np.abs(expected), initial=0.0)), 1e-300)
+        self.valid = bool(np.max(np.abs(got - expected), initial=0.0) <= 1e-9 * scale)
 
     def product_cost(self, k: int) -> float:
         """Measured wall seconds of one k-step advance with its validity readout."""
@@ -160,7 +169,7 @@ class HeldRate:
 
     def pays_off(self, k: int) -> bool:
         """Tell whether one k-step product beats k single steps on this model (measured)."""
-        return k > 1 and self.product_cost(k) < k * self.step_cost
+        return self.valid and k > 1 and self.product_cost(k) < k * self.step_cost
 
     def advance(self, state, k: int, angles) -> np.ndarray:
         """

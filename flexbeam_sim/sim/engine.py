@@ -545,4 +545,4 @@ def _held_rate(was_velocity, drive, profile, t, t_next, dt):
 
 def _pays_off(segment: HeldRate, span: int) -> bool:
     # a clear margin, so that two runs of one setup decide alike
-    return segment.product_cost(span) < 0.5 * span * segment.step_cost
+    return segment.valid and segment.product_cost(span) < 0.5 * span * segment.step_cost
