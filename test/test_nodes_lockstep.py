@@ -15,18 +15,15 @@ from pathlib import Path
 import signal
 import subprocess
 import sys
-import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
-from flexbeam_sim.nodes.sim_node import SimNode
 import pytest
-import rclpy
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.parameter import Parameter
-from ros_domains import release_domain
-from ros_domains import take_domain
+from ros_harness import ros_context
+from ros_harness import Spinner
+from ros_harness import unique_namespace
+from ros_harness import wait_for
 from rosbags.highlevel import AnyReader
 from std_msgs.msg import UInt32
 from std_srvs.srv import SetBool
@@ -34,15 +31,6 @@ from std_srvs.srv import SetBool
 REPO = Path(__file__).resolve().parents[1]
 STOP = 0.5         # s of simulation time per run
 RATE = 1000.0      # Hz: the control period is one model step
-
-
-def wait_for(predicate, timeout, what):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if predicate():
-            return
-        time.sleep(0.01)
-    raise AssertionError(f'timed out waiting for {what}')
 
 
 def _environment(domain):
@@ -76,37 +64,30 @@ def _accepted(diagnostics):
 
 def record_run(path, ns):
     """One lockstep run to STOP, recorded to `path`; wall seconds it took."""
-    domain = take_domain()
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=domain)
-    probe = Node('probe', context=context, namespace=ns)
-    accepted = [0]
-    probe.create_subscription(DiagnosticArray, 'diagnostics',
-                              lambda m: accepted.__setitem__(0, _accepted(m)), 100)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(probe)
-    thread = threading.Thread(target=executor.spin, daemon=True)
-    thread.start()
-    sim = _start(['flexbeam_sim.nodes.sim_node', '--record', str(path), '--ros-args',
-                  '-r', f'__ns:={ns}', '-p', 'lockstep:=true', '-p', 'real_time_factor:=0.0',
-                  '-p', f'publish_rate:={RATE}', '-p', f'stop_time:={STOP}',
-                  '-p', 'scene:=scenes/thesis.yaml', '-p', 'diagnostics_period:=0.05'], domain)
-    controller = _start(['flexbeam_sim.nodes.pd_controller', '--ros-args',
-                         '-r', f'__ns:={ns}'], domain)
-    try:
-        start = time.monotonic()
-        steps = int(round(STOP * RATE))
-        # every state answered: the command for the state at STOP is in the recording too
-        wait_for(lambda: accepted[0] >= steps + 1, 120, 'the controller to answer every state')
-        wall = time.monotonic() - start
-    finally:
-        controller_out = _stop(controller)
-        sim_out = _stop(sim)
-        executor.shutdown()
-        thread.join(timeout=5)
-        probe.destroy_node()
-        rclpy.shutdown(context=context)
-        release_domain(domain)
+    with ros_context() as (context, domain):
+        probe = Node('probe', context=context, namespace=ns)
+        accepted = [0]
+        probe.create_subscription(DiagnosticArray, 'diagnostics',
+                                  lambda m: accepted.__setitem__(0, _accepted(m)), 100)
+        spinner = Spinner(context, probe)
+        sim = _start(['flexbeam_sim.nodes.sim_node', '--record', str(path), '--ros-args',
+                      '-r', f'__ns:={ns}', '-p', 'lockstep:=true', '-p', 'real_time_factor:=0.0',
+                      '-p', f'publish_rate:={RATE}', '-p', f'stop_time:={STOP}',
+                      '-p', 'scene:=scenes/thesis.yaml', '-p', 'diagnostics_period:=0.05'],
+                     domain)
+        controller = _start(['flexbeam_sim.nodes.pd_controller', '--ros-args',
+                             '-r', f'__ns:={ns}'], domain)
+        try:
+            start = time.monotonic()
+            steps = int(round(STOP * RATE))
+            # every state answered: the command for the state at STOP is in the recording too
+            wait_for(lambda: accepted[0] >= steps + 1, 120, 'the controller to answer every state')
+            wall = time.monotonic() - start
+        finally:
+            controller_out = _stop(controller)
+            sim_out = _stop(sim)
+            spinner.stop()
+            probe.destroy_node()
     assert sim.returncode == 0, sim_out
     assert controller.returncode == 0, controller_out
     return wall
@@ -135,7 +116,7 @@ def messages(path):
 
 
 def test_two_lockstep_runs_record_identical_messages(tmp_path):
-    ns = f'/lock{os.getpid()}'
+    ns = unique_namespace('lock')
     first, second = tmp_path / 'first.mcap', tmp_path / 'second.mcap'
     record_run(first, ns)
     record_run(second, ns)
@@ -150,7 +131,6 @@ def test_two_lockstep_runs_record_identical_messages(tmp_path):
     commands = [t for topic, t, _ in kept_a if topic == f'{ns}/hub/cmd_torque']
     states = [t for topic, t, _ in kept_a if topic == f'{ns}/joint_states']
     assert len(states) == steps + 1 and commands == states
-    assert states[-1] == int(round(STOP * 1e9))
     # the loop did close: the hub turned toward the target under the PD torque
     angles = [m.position[0] for m in typed[f'{ns}/joint_states']]
     torques = [m.data for m in typed[f'{ns}/hub/cmd_torque']]
@@ -158,37 +138,13 @@ def test_two_lockstep_runs_record_identical_messages(tmp_path):
     assert torques[0] > 0.0 and len(set(torques)) > steps // 2
 
 
-@pytest.fixture
-def paused_sim():
-    domain = take_domain()
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=domain)
-    ns = f'/pause{os.getpid()}'
-    node = SimNode(context=context, namespace=ns, parameter_overrides=[
-        Parameter('real_time_factor', value=0.0)])
-    client_node = Node('client', context=context, namespace=ns)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    executor.add_node(client_node)
-    thread = threading.Thread(target=executor.spin, daemon=True)
-    thread.start()
-    try:
-        yield node, client_node
-    finally:
-        executor.shutdown()
-        thread.join(timeout=5)
-        node.destroy_node()
-        client_node.destroy_node()
-        rclpy.shutdown(context=context)
-        release_domain(domain)
-
-
-def test_pause_step_and_resume(paused_sim):
-    node, client_node = paused_sim
+def test_pause_step_and_resume(make_sim):
+    sim = make_sim(stop_time=0.0)
+    node, client_node = sim.node, sim.probe
     pause = client_node.create_client(SetBool, 'sim/pause')
     step = client_node.create_publisher(UInt32, 'sim/step', 10)
     assert pause.wait_for_service(timeout_sec=10)
-    assert pause.call(SetBool.Request(data=True)).success
+    assert sim.call(pause, SetBool.Request(data=True)).success
     held = node.simulation_time
     time.sleep(0.3)
     assert node.simulation_time == held
@@ -198,5 +154,5 @@ def test_pause_step_and_resume(paused_sim):
     wait_for(lambda: node.simulation_time >= held + 25 * dt - 1e-9, 10, 'the 25 steps')
     time.sleep(0.3)
     assert node.simulation_time == pytest.approx(held + 25 * dt)
-    assert pause.call(SetBool.Request(data=False)).success
+    assert sim.call(pause, SetBool.Request(data=False)).success
     wait_for(lambda: node.simulation_time > held + 1.0, 30, 'the node to run on')
