@@ -229,6 +229,8 @@ class SimNode(Node):
         self._diag_timer = None
         self._restart_timers()
         self.recording = self._start_recording()
+        # a recording is resimulated one step at a time: record the same arithmetic
+        self._engine.several_at_once = self.recording is None
         if not self._settings['lockstep']:
             self._publish_all()
         self._log_start()

@@ -304,6 +304,8 @@ class Engine:
         self._fit_sensors(None)
         self.physics = PhysicalLimits.of(plant, VALIDITY_LIMIT)
         self.linear_steps = 0       # steps taken through a transition matrix
+        # off: every step plain, so a resimulation (single steps) repeats the run bit for bit
+        self.several_at_once = True
         self._forget_hold()
 
     @property
@@ -387,7 +389,8 @@ class Engine:
 
     def _linear_span(self, limit: int) -> int:
         """Count the steps (at most `limit`) that may go as one product from here; 0 if none."""
-        if limit < 2 or self._hold_steps == 0 or self.fault is not None:
+        if limit < 2 or self._hold_steps == 0 or self.fault is not None \
+                or not self.several_at_once:
             return 0
         drive, plant = self.drive, self.plant
         if self.sensors is not None or plant.motor is not None:
