@@ -134,11 +134,15 @@ def test_resimulation_follows_a_fault_and_its_reset(tmp_path, capsys):
         sim.wait_commands(accepted=1, refused=1)
         stopped = float(sim.value('clock', 'simulation time (s)'))
         end = math.ceil((stopped + 0.3) * 200.0) / 200.0
-        (result,) = sim.set_params(stop_time=end)
+        # held at the reset instant until the command is in: a fast node would
+        # otherwise run on to the end before the command arrives
+        (result,) = sim.set_params(stop_time=stopped)
         assert result.successful
         assert sim.reset().success
         sim.cmd_velocity.publish(Float64(data=-0.2))
         sim.wait_commands(accepted=3, refused=1)
+        (result,) = sim.set_params(stop_time=end)
+        assert result.successful
         wait_for(lambda: sim.joint_states and stamp_s(sim.joint_states[-1]) >= end - 1e-9,
                  what='joint_states at the end')
         after_reset = [m for m in sim.joint_states if stamp_s(m) >= stopped - 1e-9]
