@@ -107,7 +107,8 @@ def test_the_pick_holds_the_tip_deflection_on_the_thesis_pulse(target):
     assert true <= target
 
 
-@pytest.mark.parametrize('method,grid_points', [('fd-ghost', 14), ('fd', 40), ('thesis', 20)])
+@pytest.mark.parametrize('method,grid_points', [('fd-ghost', 14), ('fd-staggered', 40),
+                                                ('thesis', 20)])
 def test_the_tip_error_estimate_tracks_the_true_error_on_the_thesis_pulse(method, grid_points):
     # models a few percent off, where the frequency error alone says far less
     scene = load_scene('scenes/thesis.yaml')
