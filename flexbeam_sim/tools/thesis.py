@@ -1,4 +1,5 @@
-"""Reproduce the thesis's results: Plots 1-4 and a table of numbers.
+"""
+Reproduce the thesis's results: Plots 1-4 and a table of numbers.
 
     python -m flexbeam_sim.tools.thesis [--out DIR]
 
@@ -26,9 +27,9 @@ from flexbeam_sim.model.params import load_beam
 from flexbeam_sim.paths import config_dir
 import numpy as np
 
-THESIS = dict(final_time=33457.35, slenderness=1.0288e-7, hub_inertia=0.091146, hub_radius=0.125,
-              first_frequency_hz=1.2, series_terms=8, grid_points=20, steps_to_te=5000,
-              total_steps=6000)
+THESIS = {'final_time': 33457.35, 'slenderness': 1.0288e-7, 'hub_inertia': 0.091146,
+          'hub_radius': 0.125, 'first_frequency_hz': 1.2, 'series_terms': 8, 'grid_points': 20,
+          'steps_to_te': 5000, 'total_steps': 6000}
 ANGLE = math.pi / 2
 K_INDEX = 6
 
@@ -102,7 +103,8 @@ def _table(case, solutions, reference):
     fd = solutions['fd-staggered']
     th = solutions['thesis']
     rows = [
-        ('te* (nondimensional final time)', f"{THESIS['final_time']:.2f}", f'{case.final_time:.2f}',
+        ('te* (nondimensional final time)', f"{THESIS['final_time']:.2f}",
+         f'{case.final_time:.2f}',
          'from I* = 1.028862e-7 of the SI data; the thesis rounded I* to 1.0288e-7'),
         ('te (s)', '-', f'{case.final_time * case.time_scale:.4f}', ''),
         ('rate* = w1*/sqrt(1+16k^2)', f'{thesis_w1 / math.sqrt(1 + 16 * K_INDEX ** 2):.6e}',
@@ -113,37 +115,50 @@ def _table(case, solutions, reference):
         ('f1 of the FD grid, N = 20 (Hz)', '-',
          f'{methods.fd_modes(fd.model, 1)[0][0] / case.time_scale / (2 * math.pi):.4f}',
          'published matrix'),
-        ('peak tip deflection v*(1) (series, 8 terms)', 'plot only', f"{methods.peak(solutions['series (8 terms)'].tip_deflection):.5f}", ''),
-        ('peak tip deflection v*(1) (exact, 60 terms)', 'plot only', f'{methods.peak(reference.tip_deflection):.5f}', ''),
-        ('peak tip deflection, thesis FD (N=20, M=5000)', 'plot only', f'{methods.peak(th.tip_deflection):.5f}', ''),
-        ('peak tip deflection, our FD (N=20, M=5000)', 'plot only', f'{methods.peak(fd.tip_deflection):.5f}', ''),
+        ('peak tip deflection v*(1) (series, 8 terms)', 'plot only',
+         f"{methods.peak(solutions['series (8 terms)'].tip_deflection):.5f}", ''),
+        ('peak tip deflection v*(1) (exact, 60 terms)', 'plot only',
+         f'{methods.peak(reference.tip_deflection):.5f}', ''),
+        ('peak tip deflection, thesis FD (N=20, M=5000)', 'plot only',
+         f'{methods.peak(th.tip_deflection):.5f}', ''),
+        ('peak tip deflection, our FD (N=20, M=5000)', 'plot only',
+         f'{methods.peak(fd.tip_deflection):.5f}', ''),
     ]
     exact = pulse_residual_amplitude(ModalBeam.build(case.beam, 4), case.rate, case.final_time)
     for n in range(4):
         rows.append((f'residual amplitude of mode {n + 1} after te (q*)',
                      'zero' if n == 0 else '-',
-                     f'exact {exact[n]:.3e}; thesis FD {th.residual[n]:.3e}; our FD {fd.residual[n]:.3e}',
+                     f'exact {exact[n]:.3e}; thesis FD {th.residual[n]:.3e}; '
+                     f'our FD {fd.residual[n]:.3e}',
                      "FD measured by projecting on the grid's own modes at the end of the run"))
     return rows
 
 
 def _non_cancelling_time(case) -> float:
     """Half-way between two cancelling times: the largest first-mode residual."""
-    return math.sqrt(4 * (K_INDEX + 0.5) ** 2 * math.pi ** 2 + ANGLE ** 2) / case.modes.frequency[0]
+    phase = math.sqrt(4 * (K_INDEX + 0.5) ** 2 * math.pi ** 2 + ANGLE ** 2)
+    return phase / case.modes.frequency[0]
 
 
 def _own_final_time_rows(case):
-    """First-mode residual of each FD method with the te computed from its
-    own grid's first frequency, against the exact te and a non-cancelling te."""
+    """
+    Return rows of each FD method's first-mode residual at three final times.
+
+    The te computed from its own grid's first frequency and the exact te, each against
+    a non-cancelling te.
+    """
     rows = []
     for name in ('thesis', 'fd-staggered'):
         te_own = methods.fd_cancelling_final_time(
-            lambda dt: methods.compile_model(case.beam, THESIS['grid_points'], dt, name), ANGLE, K_INDEX)
+            lambda dt: methods.compile_model(case.beam, THESIS['grid_points'], dt, name),
+            ANGLE, K_INDEX)
         residual = {}
-        for label, te in (('own', te_own), ('exact', case.final_time), ('non', _non_cancelling_time(case))):
+        final_times = (('own', te_own), ('exact', case.final_time),
+                       ('non', _non_cancelling_time(case)))
+        for label, te in final_times:
             sol = methods.simulate(case.beam, rectangular_pulse(ANGLE / te, te), 1.1 * te, name,
-                                   grid_points=THESIS['grid_points'], time_step=te / THESIS['steps_to_te'],
-                                   residual_modes=1)
+                                   grid_points=THESIS['grid_points'],
+                                   time_step=te / THESIS['steps_to_te'], residual_modes=1)
             residual[label] = sol.residual[0]
         rows.append((f'{name} FD first-mode residual / non-cancelling residual', '-',
                      f"{residual['own'] / residual['non']:.2e} with its own te* = {te_own:.1f}; "
@@ -154,12 +169,16 @@ def _own_final_time_rows(case):
 
 
 def _convergence(case) -> str:
-    """Observed orders of the first natural frequency and of the RMS tip
-    error (thesis pulse, N and M refined together, M = 300 N)."""
+    """
+    Measure the observed orders of the first natural frequency and of the RMS tip error.
+
+    Thesis pulse, N and M refined together, M = 300 N.
+    """
     profile = rectangular_pulse(case.rate, case.final_time)
     end = 1.2 * case.final_time
     grids = (10, 20, 40, 80)
-    lines = ['| method | quantity | N = ' + ' | N = '.join(map(str, grids)) + ' | observed orders |',
+    header = '| method | quantity | N = ' + ' | N = '.join(map(str, grids))
+    lines = [header + ' | observed orders |',
              '|---|---|' + '---|' * len(grids) + '---|']
     exact_modes = ModalBeam.build(case.beam, 60)
     references = {}
@@ -169,8 +188,8 @@ def _convergence(case) -> str:
             steps = 300 * n
             model = methods.compile_model(case.beam, n, end / steps, name)
             freq_err.append(abs(methods.fd_modes(model, 1)[0][0] / exact_modes.frequency[0] - 1))
-            sol = methods.simulate(case.beam, profile, end, name, grid_points=n, time_step=end / steps,
-                                   residual_modes=1)
+            sol = methods.simulate(case.beam, profile, end, name, grid_points=n,
+                                   time_step=end / steps, residual_modes=1)
             if steps not in references:
                 references[steps] = methods.exact_solution(
                     case.beam, profile, end, time_step=end / steps, n_modes=60).tip_deflection
@@ -210,9 +229,12 @@ def _plot(case, solutions, reference, out_dir):
     paths.append(_save(fig, out_dir / 'plot1_tip_series.png'))
 
     fig, ax = plt.subplots(figsize=(8, 4))
-    ax.plot(solutions['thesis'].t, solutions['thesis'].tip_deflection, lw=1, label='thesis scheme (N=20, M=5000)')
-    ax.plot(solutions['fd-staggered'].t, solutions['fd-staggered'].tip_deflection, lw=1, ls='--', label='our scheme (N=20, M=5000)')
-    ax.plot(reference.t, reference.tip_deflection, lw=0.8, color='k', alpha=0.5, label='exact (60 modes)')
+    ax.plot(solutions['thesis'].t, solutions['thesis'].tip_deflection, lw=1,
+            label='thesis scheme (N=20, M=5000)')
+    ax.plot(solutions['fd-staggered'].t, solutions['fd-staggered'].tip_deflection, lw=1, ls='--',
+            label='our scheme (N=20, M=5000)')
+    ax.plot(reference.t, reference.tip_deflection, lw=0.8, color='k', alpha=0.5,
+            label='exact (60 modes)')
     ax.axvline(te, color='grey', ls=':', lw=1)
     ax.legend(loc='lower left', fontsize=8)
     ax.set(title='Plot 2: tip deflection from the finite-difference scheme', xlabel='t*',
@@ -222,7 +244,8 @@ def _plot(case, solutions, reference, out_dir):
     thesis = solutions['thesis']
     fig, (top, zoom) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
     for ax in (top, zoom):
-        ax.plot(thesis.t, thesis.hub_torque * 1e6, lw=0.8, label='thesis scheme (one-step impulses)')
+        ax.plot(thesis.t, thesis.hub_torque * 1e6, lw=0.8,
+                label='thesis scheme (one-step impulses)')
         ax.plot(series.t, series.hub_torque * 1e6, lw=0.8, color='k', alpha=0.6,
                 label='series, 8 terms (between the impulses)')
         ax.axvline(te, color='grey', ls=':', lw=1)
@@ -239,7 +262,8 @@ def _plot(case, solutions, reference, out_dir):
     for n in (4, 8, 32):
         ax.plot(x, ModalBeam.build(case.beam, n).body_force_series(x), lw=1, label=f'{n} terms')
     ax.legend(fontsize=8)
-    ax.set(title='Plot 4: body force and its modal series', xlabel='x*', ylabel='sum a_n Phi_n(x*)')
+    ax.set(title='Plot 4: body force and its modal series', xlabel='x*',
+           ylabel='sum a_n Phi_n(x*)')
     paths.append(_save(fig, out_dir / 'plot4_body_force.png'))
     return paths
 
