@@ -1,4 +1,5 @@
-"""Maneuver planning: hub velocity commands that leave chosen modes at rest.
+"""
+Maneuver planning: hub velocity commands that leave chosen modes at rest.
 
 The thesis's maneuver is a rectangular pulse of hub rate: the hub turns by
 `angle` at a constant rate in time te.  While the hub spins at rate r, mode n
@@ -55,7 +56,8 @@ class PlanError(ValueError):
 # -- the model the plan is made for ----------------------------------------------------
 @dataclass(frozen=True)
 class PlanningModel:
-    """The beam a plan is for, and whose frequencies it cancels.
+    """
+    The beam a plan is for, and whose frequencies it cancels.
 
     grid_points = 0 plans for the exact continuum (the thesis's te).
     grid_points = N plans for the simulator's finite-difference grid of that
@@ -76,18 +78,21 @@ class PlanningModel:
 
     def __post_init__(self):
         if self.grid_points and self.method not in methods.METHODS:
-            raise PlanError(f'unknown method {self.method!r}; choose from {tuple(methods.METHODS)}')
+            raise PlanError(f'unknown method {self.method!r}; '
+                            f'choose from {tuple(methods.METHODS)}')
         if self.grid_points < 0 or (self.grid_points and self.grid_points < 5):
-            raise PlanError(f'grid_points must be 0 (exact beam) or at least 5, got {self.grid_points}')
+            raise PlanError('grid_points must be 0 (exact beam) or at least 5, '
+                            f'got {self.grid_points}')
         if not (math.isfinite(self.time_step) and self.time_step >= 0.0):
-            raise PlanError(f'time_step must be 0 or a positive number of seconds, got {self.time_step}')
+            raise PlanError('time_step must be 0 or a positive number of seconds, '
+                            f'got {self.time_step}')
 
     @property
     def time_scale(self) -> float:
         return self.beam.time_scale
 
     def natural_frequency(self, mode: int) -> float:
-        """rad/s of `mode` with the hub at rest."""
+        """Rad/s of `mode` with the hub at rest."""
         return frequency_at_spin(self, mode, 0.0) / self.time_scale
 
     def describe(self) -> str:
@@ -100,8 +105,11 @@ class PlanningModel:
 
 
 def frequency_at_spin(model: PlanningModel, mode: int, rate: float) -> float:
-    """Nondimensional frequency at which `mode` oscillates in the turning frame
-    while the hub spins at the nondimensional `rate`; 0 if it does not oscillate.
+    """
+    Return the nondimensional frequency of `mode` in the turning frame at spin `rate`.
+
+    It is the frequency at which `mode` oscillates while the hub spins at the
+    nondimensional `rate`; 0 if it does not oscillate.
 
     The one place that knows where the frequencies come from: the exact
     cantilever modes for the exact beam of simple flexure (kappa^2 = w^2 -
@@ -150,8 +158,11 @@ def _exact_frequencies(beam: BeamParameters, count: int) -> np.ndarray:
 
 
 def cancelling_pulse_time(model: PlanningModel, angle: float, mode: int, k: int) -> float:
-    """te (s) of the rectangular pulse through `angle` that leaves `mode` at rest:
-    kappa_mode(angle/te) te = 2 k pi, solved for any kappa(rate)."""
+    """
+    Te (s) of the rectangular pulse through `angle` that leaves `mode` at rest.
+
+    kappa_mode(angle/te) te = 2 k pi, solved for any kappa(rate).
+    """
     _check_angle(angle)
     if not (isinstance(k, (int, np.integer)) and k >= 1):
         raise PlanError(f'k (the number of vibration periods of the mode during the pulse) '
@@ -168,7 +179,8 @@ def cancelling_pulse_time(model: PlanningModel, angle: float, mode: int, k: int)
     if excess(shortest) >= 0.0:
         raise PlanError(
             f'no pulse through {angle:g} rad cancels mode {mode} with k = {k} at a rate below the '
-            f'first natural frequency ({w1 / ts:.4g} rad/s): it would take te < {shortest * ts:.4g} s; '
+            f'first natural frequency ({w1 / ts:.4g} rad/s): '
+            f'it would take te < {shortest * ts:.4g} s; '
             f'choose a larger k')
     longest = max(2.0 * shortest, 2.0 * target / frequency_at_spin(model, mode, 0.0))
     while excess(longest) < 0.0:
@@ -180,7 +192,8 @@ def cancelling_pulse_time(model: PlanningModel, angle: float, mode: int, k: int)
 # -- plans ------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class Plan:
-    """A hub maneuver in SI units and what the exact modal solution predicts for it.
+    """
+    A hub maneuver in SI units and what the exact modal solution predicts for it.
 
     profile: the command exactly as it is sent, piecewise-constant rates
     (rad/s) from the start of the maneuver (s): a VelocitySteps.
@@ -197,11 +210,13 @@ class Plan:
     composition: str = ''         # how copies of one maneuver make up a sequence
     peak_torque: float = 0.0      # N m, largest hub torque between the rate jumps
     edge_impulses: tuple = ()     # (time s, angular impulse N m s) at each rate jump
-    residual: tuple = ()          # m, tip amplitude of each first mode's vibration after the maneuver
+    # m, tip amplitude of each first mode's vibration after the maneuver
+    residual: tuple = ()
     peak_tip_deflection: float = 0.0   # m
     mode_frequencies: tuple = ()  # Hz, the first modes at rest, of the exact beam
-    grid_residual: tuple = ()     # m, as `residual` but in the simulator's grid and time scheme
-                                  # (only when planned for a grid with its time step)
+    # m, as `residual` but in the simulator's grid and time scheme
+    # (only when planned for a grid with its time step)
+    grid_residual: tuple = ()
     prediction: str = ''          # what predicted torque, tip and residual (series or grid)
 
     def residual_ratio(self, other: 'Plan', mode: int = 1) -> float:
@@ -209,7 +224,8 @@ class Plan:
 
     def describe(self) -> str:
         beam = self.model.beam
-        lines = [f'maneuver: {_SHAPE_NAMES[self.shape]} through {math.degrees(self.angle):.4g} deg '
+        lines = [f'maneuver: {_SHAPE_NAMES[self.shape]} '
+                 f'through {math.degrees(self.angle):.4g} deg '
                  f'({self.angle:.6g} rad), planned on {self.model.describe()}']
         if self.cancels:
             lines.append(f'  designed to leave {self.cancels} at rest')
@@ -218,17 +234,20 @@ class Plan:
         lines.append(f'  te = {self.final_time:.6f} s, rate = {self.rate:.6f} rad/s; '
                      f'the hub is at rest from {self.duration:.6f} s')
         if self.shape == 'smoothed':
-            lines.append(f'  sent as {len(self.profile.times)} rate steps; the hub torque is smooth')
+            lines.append(f'  sent as {len(self.profile.times)} rate steps; '
+                         'the hub torque is smooth')
         elif self.edge_impulses:
             biggest = max(abs(j) for _, j in self.edge_impulses)
-            lines.append(f'  hub torque: {len(self.edge_impulses)} impulse(s) at the rate jumps, largest '
-                         f'{biggest:.4g} N m s (hub inertia x jump; a simulator spreads each over one time '
+            lines.append(f'  hub torque: {len(self.edge_impulses)} impulse(s) at the rate jumps, '
+                         f'largest {biggest:.4g} N m s (hub inertia x jump; '
+                         'a simulator spreads each over one time '
                          f'step, e.g. {biggest / 1e-3:.3g} N m at 1 ms)')
         impulsive = self.edge_impulses and self.shape != 'smoothed'
         lines.append(f'  peak hub torque {"between the jumps " if impulsive else ""}'
                      f'{self.peak_torque:.4g} N m ({self.prediction})')
         lines.append(f'  peak tip deflection {self.peak_tip_deflection * 1e3:.4g} mm '
-                     f'({self.peak_tip_deflection / beam.length:.2%} of L; the limit is {VALIDITY_LIMIT:.0%})')
+                     f'({self.peak_tip_deflection / beam.length:.2%} of L; '
+                     f'the limit is {VALIDITY_LIMIT:.0%})')
         lines.append(f'  vibration left after the maneuver (tip amplitude, {self.prediction}):')
         for n, (amplitude, hz) in enumerate(zip(self.residual, self.mode_frequencies), start=1):
             lines.append(f'    mode {n} ({hz:.4f} Hz): {amplitude:.3e} m'
@@ -237,7 +256,8 @@ class Plan:
         return '\n'.join(lines)
 
 
-_SHAPE_NAMES = {'rectangular': 'rectangular rate pulse', 'smoothed': 'rate pulse with half-cosine edges',
+_SHAPE_NAMES = {'rectangular': 'rectangular rate pulse',
+                'smoothed': 'rate pulse with half-cosine edges',
                 'zv': 'ZV-shaped rate pulse', 'zvd': 'ZVD-shaped rate pulse',
                 'ei': 'EI-shaped rate pulse', 'sequence': 'sequence'}
 
@@ -270,8 +290,11 @@ def cancelling_pulse(model: PlanningModel, angle: float, mode: int = 1, k: int =
 
 def smoothed_pulse(model: PlanningModel, angle: float, final_time: float, ramp: float = 0.0,
                    mode: int = 1, sample_period: float = 1e-3) -> Plan:
-    """Pulse with half-cosine edges of `ramp` s, through `angle` in `final_time` s,
-    sent as steps of `sample_period` s across the edges (the prediction is of those).
+    """
+    Plan a pulse with half-cosine edges of `ramp` s, through `angle` in `final_time` s.
+
+    It is sent as steps of `sample_period` s across the edges (the prediction
+    is of those).
 
     ramp = 0 picks 1.5 periods of `mode`: the spectrum of a half-sine burst of
     acceleration of that length is zero at the mode's frequency, so each edge
@@ -291,14 +314,16 @@ def smoothed_pulse(model: PlanningModel, angle: float, final_time: float, ramp: 
     smooth = SmoothedPulse(angle, final_time, ramp)
     _check_rate(model, smooth.rate)
     cancels = f'mode {mode} (edges 1.5 of its periods long)' if tuned else ''
-    return _finish(model, 'smoothed', angle, final_time, smooth.rate, _staircase(smooth, sample_period),
-                   cancels=cancels)
+    return _finish(model, 'smoothed', angle, final_time, smooth.rate,
+                   _staircase(smooth, sample_period), cancels=cancels)
 
 
 def shaped_pulse(model: PlanningModel, angle: float, final_time: float, mode: int = 1,
                  shaper: str = 'zv') -> Plan:
-    """Rectangular pulse through `angle`, base length `final_time`, with each edge
-    split by a ZV, ZVD or EI shaper tuned to `mode`.
+    """
+    Plan a rectangular pulse through `angle`, base length `final_time`, with shaped edges.
+
+    Each edge is split by a ZV, ZVD or EI shaper tuned to `mode`.
 
     Each step of the staircase lasts half a period of the mode at the spin rate
     of that step, so by the exact solution every edge leaves the mode at rest
@@ -325,7 +350,8 @@ def shaped_pulse(model: PlanningModel, angle: float, final_time: float, mode: in
         up = [half_period(f * rate) for f in fractions]
         down = [half_period(f * rate) for f in fractions[::-1]]
         if final_time < sum(up):
-            raise PlanError(f'final time {final_time:.4g} s is shorter than the shaper ({sum(up):.4g} s)')
+            raise PlanError(f'final time {final_time:.4g} s is shorter than the shaper '
+                            f'({sum(up):.4g} s)')
         times, rates = [0.0], [fractions[0] * rate]
         for length, level in zip(up, list(fractions[1:]) + [1.0]):
             times.append(times[-1] + length)
@@ -345,10 +371,11 @@ def shaped_pulse(model: PlanningModel, angle: float, final_time: float, mode: in
                    cancels=f'mode {mode} ({shaper.upper()} shaper)')
 
 
-def plan_maneuver(model: PlanningModel, angle: float, *, final_time: float = 0.0, rate: float = 0.0,
-                  mode: int = 1, k: int = 6, shape: str = 'rectangular', ramp: float = 0.0,
-                  sample_period: float = 1e-3) -> Plan:
-    """One maneuver from the trajectory node's parameters.
+def plan_maneuver(model: PlanningModel, angle: float, *, final_time: float = 0.0,
+                  rate: float = 0.0, mode: int = 1, k: int = 6, shape: str = 'rectangular',
+                  ramp: float = 0.0, sample_period: float = 1e-3) -> Plan:
+    """
+    One maneuver from the trajectory node's parameters.
 
     The base pulse length: final_time if given (> 0), else from rate if given,
     else the te that cancels `mode` with index k.  The shape then decides the
@@ -358,7 +385,8 @@ def plan_maneuver(model: PlanningModel, angle: float, *, final_time: float = 0.0
         raise PlanError(f'unknown shape {shape!r}; choose from {SHAPES}')
     for name, value in (('final_time', final_time), ('rate', rate), ('ramp', ramp)):
         if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0):
-            raise PlanError(f'{name} must be 0 (derive it) or a positive finite number, got {value}')
+            raise PlanError(f'{name} must be 0 (derive it) or a positive finite number, '
+                            f'got {value}')
     _check_angle(angle)
     if final_time > 0.0:
         te = final_time
@@ -376,9 +404,12 @@ def plan_maneuver(model: PlanningModel, angle: float, *, final_time: float = 0.0
     return shaped_pulse(model, angle, te, mode, shape)
 
 
-def sequence(plan: Plan, repeat: int = 1, back_and_forth: bool = False, dwell: float = 0.0) -> Plan:
-    """`repeat` copies of `plan`, each starting `dwell` s after the previous one
-    has stopped; back_and_forth reverses every other one.
+def sequence(plan: Plan, repeat: int = 1, back_and_forth: bool = False,
+             dwell: float = 0.0) -> Plan:
+    """
+    Chain `repeat` copies of `plan`, each `dwell` s after the previous one has stopped.
+
+    back_and_forth reverses every other one.
 
     A copy that leaves a mode at rest still does so after another: the mode is
     at rest when the next one starts, whatever the dwell (with no dwell,
@@ -396,9 +427,10 @@ def sequence(plan: Plan, repeat: int = 1, back_and_forth: bool = False, dwell: f
     _check_prediction(plan.model, repeat * period, f'{repeat} copies of {period:.4g} s')
     signs = [(-1.0 if back_and_forth and i % 2 else 1.0) for i in range(repeat)]
     profile = _join_steps(plan.profile, signs, period)
-    what = f'{repeat} copies, {dwell:g} s apart' + (', every other one reversed' if back_and_forth else '')
-    return _finish(plan.model, plan.shape, plan.angle * sum(signs), plan.final_time, plan.rate, profile,
-                   cancels=plan.cancels, composition=what)
+    what = (f'{repeat} copies, {dwell:g} s apart'
+            + (', every other one reversed' if back_and_forth else ''))
+    return _finish(plan.model, plan.shape, plan.angle * sum(signs), plan.final_time, plan.rate,
+                   profile, cancels=plan.cancels, composition=what)
 
 
 # -- internals ------------------------------------------------------------------------
@@ -443,8 +475,9 @@ def _check_rate(model, rate):
     limit = model.natural_frequency(1)
     if not abs(rate) < limit:
         raise PlanError(
-            f'rate {abs(rate):.4g} rad/s is at or above the first natural frequency {limit:.4g} rad/s '
-            f'({limit / (2 * math.pi):.4g} Hz): spinning that fast the beam has no bounded solution '
+            f'rate {abs(rate):.4g} rad/s is at or above the first natural frequency '
+            f'{limit:.4g} rad/s ({limit / (2 * math.pi):.4g} Hz): '
+            'spinning that fast the beam has no bounded solution '
             f'in this model; take a longer final time')
 
 
@@ -458,7 +491,8 @@ def _join_steps(steps: VelocitySteps, signs, period) -> VelocitySteps:
     for i, sign in enumerate(signs):
         for t, r in zip(steps.times, steps.rates):
             start, rate = i * period + t, sign * r
-            if segments and math.isclose(segments[-1][0], start, rel_tol=0.0, abs_tol=1e-12 * period):
+            if segments and math.isclose(segments[-1][0], start, rel_tol=0.0,
+                                         abs_tol=1e-12 * period):
                 segments.pop()        # a zero-length rest between copies
             if segments and segments[-1][1] == rate:
                 continue
@@ -468,12 +502,19 @@ def _join_steps(steps: VelocitySteps, signs, period) -> VelocitySteps:
 
 
 def _staircase(profile: SmoothedPulse, sample_period: float) -> VelocitySteps:
-    """A smoothed pulse as the steps that are sent: steps of at most sample_period
-    across the ramps, one step for the plateau, the angle exact at every knot."""
+    """
+    Turn a smoothed pulse into the steps that are sent.
+
+    Steps of at most sample_period across the ramps, one step for the plateau, the angle exact at
+    every knot.
+    """
     r, te = profile.ramp, profile.final_time
     pieces = max(1, int(math.ceil(r / sample_period - 1e-9)))
     up = np.linspace(0.0, r, pieces + 1)
-    knots = np.concatenate([up, te - r + up]) if te > 2 * r else np.concatenate([up, te - r + up[1:]])
+    if te > 2 * r:
+        knots = np.concatenate([up, te - r + up])
+    else:
+        knots = np.concatenate([up, te - r + up[1:]])
     angles = np.asarray(profile.angle(knots), dtype=float)
     rates = np.diff(angles) / np.diff(knots)
     return VelocitySteps(tuple(knots.tolist()), tuple(rates.tolist()) + (0.0,))
@@ -481,14 +522,19 @@ def _staircase(profile: SmoothedPulse, sample_period: float) -> VelocitySteps:
 
 def _finish(model, shape, angle, final_time, rate, profile: VelocitySteps, cancels='',
             composition='') -> Plan:
-    """Predict a profile's outcome by the exact modal solution; refuse what the model cannot honour."""
+    """
+    Predict a profile's outcome by the exact modal solution.
+
+    Refuse what the model cannot honour.
+    """
     beam, ts = model.beam, model.time_scale
     nd = beam.nondimensional()
     duration = profile.times[-1]
     _check_rate(model, max(abs(r) for r in profile.rates))
     _check_prediction(model, duration, f'{shape} pulse')
     modes = ModalBeam.build(nd, PREDICTION_MODES)
-    nd_profile = VelocitySteps(tuple(t / ts for t in profile.times), tuple(r * ts for r in profile.rates))
+    nd_profile = VelocitySteps(tuple(t / ts for t in profile.times),
+                               tuple(r * ts for r in profile.rates))
     # one first-mode period after the stop, so that the ringing's peak is seen;
     # twelve samples per period of the highest mode in the series
     end = duration / ts + 2.0 * math.pi / modes.frequency[0]
@@ -503,7 +549,8 @@ def _finish(model, shape, angle, final_time, rate, profile: VelocitySteps, cance
         # no closed form with these effects: the scene's model on a fine grid
         reference_step = 2.0 * math.pi / modes.frequency[0] / 400.0
         source = f'finite differences, N = {REFERENCE_GRID // 2}'
-        solution = methods.simulate(nd, nd_profile, end, 'fd-staggered', grid_points=REFERENCE_GRID // 2,
+        solution = methods.simulate(nd, nd_profile, end, 'fd-staggered',
+                                    grid_points=REFERENCE_GRID // 2,
                                     time_step=reference_step, residual_modes=RESIDUAL_MODES,
                                     effects=model.effects)
     tip = np.abs(modes.tip[:RESIDUAL_MODES])
@@ -512,7 +559,8 @@ def _finish(model, shape, angle, final_time, rate, profile: VelocitySteps, cance
     if peak_tip > VALIDITY_LIMIT * beam.length:
         raise PlanError(
             f'the beam would bend {peak_tip / beam.length:.1%} of its length at the tip '
-            f'({peak_tip * 1e3:.4g} mm), beyond the {VALIDITY_LIMIT:.0%} the linear model is valid for; '
+            f'({peak_tip * 1e3:.4g} mm), '
+            f'beyond the {VALIDITY_LIMIT:.0%} the linear model is valid for; '
             f'take a longer final time (a slower rate)')
     impulses = tuple((tj, beam.hub_inertia * dv) for tj, dv in profile.jumps())
     torque = solution.hub_torque * beam.torque_scale
@@ -532,13 +580,14 @@ def _finish(model, shape, angle, final_time, rate, profile: VelocitySteps, cance
         times = np.asarray(profile.times)
         step = np.clip(np.searchsorted(times, t, side='right') - 1, 1, len(times) - 1)
         rates = np.asarray(profile.rates)
-        torque = torque + beam.hub_inertia * (rates[step] - rates[step - 1]) / (times[step] - times[step - 1])
+        torque = (torque + beam.hub_inertia * (rates[step] - rates[step - 1])
+                  / (times[step] - times[step - 1]))
     grid_residual = ()
     if model.grid_points and model.time_step:
         h = model.time_step / ts
-        fd = methods.simulate(nd, nd_profile, duration / ts + 2.0 * math.pi / modes.frequency[0], model.method,
-                              grid_points=model.grid_points, time_step=h, residual_modes=RESIDUAL_MODES,
-                              effects=model.effects)
+        fd = methods.simulate(nd, nd_profile, duration / ts + 2.0 * math.pi / modes.frequency[0],
+                              model.method, grid_points=model.grid_points, time_step=h,
+                              residual_modes=RESIDUAL_MODES, effects=model.effects)
         # the grid's mass-normalised shapes have tips close to the exact +-2
         grid_residual = tuple(float(x) for x in fd.residual * tip[:len(fd.residual)] * beam.length)
     return Plan(shape=shape, angle=angle, final_time=final_time, rate=rate, duration=duration,
