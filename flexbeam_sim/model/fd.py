@@ -1,4 +1,5 @@
-"""The finite-difference beam model: compiled once, stepped many times.
+"""
+The finite-difference beam model: compiled once, stepped many times.
 
 `FDModel` (a base.ArmModel) holds everything that stays fixed while the
 time step does: the mass, stiffness and coupling of the discrete beam, the
@@ -66,7 +67,8 @@ SPIN_SETTLED = 1e-9
 
 def scheme_frequency(stiffness_frequency: float, time_step: float, beta: float,
                      explicit_spin: float = 0.0) -> float:
-    """Frequency at which the time scheme rings a mode of the discrete beam.
+    """
+    Frequency at which the time scheme rings a mode of the discrete beam.
 
     For a mode of stiffness frequency w (K phi = w^2 M phi, spin terms held
     implicitly included) with an explicit spin term -rate^2 at the present
@@ -76,7 +78,8 @@ def scheme_frequency(stiffness_frequency: float, time_step: float, beta: float,
     """
     h2 = time_step * time_step
     w2 = stiffness_frequency * stiffness_frequency
-    c = (2.0 - (1.0 - 2.0 * beta) * w2 * h2 + explicit_spin ** 2 * h2) / (2.0 + 2.0 * beta * w2 * h2)
+    c = ((2.0 - (1.0 - 2.0 * beta) * w2 * h2 + explicit_spin ** 2 * h2)
+         / (2.0 + 2.0 * beta * w2 * h2))
     return math.acos(c) / time_step if -1.0 < c < 1.0 else 0.0
 
 
@@ -238,10 +241,12 @@ class FDModel:
         if torque_rule not in TORQUE_RULES:
             raise ValueError(f"torque_rule must be 'mass' or 'simpson', got {torque_rule!r}")
         grid = make_grid(grid_points, closure, reading)
-        if torque_rule == 'simpson' and (grid.closure, grid.reading, grid_points % 2) != ('published', 'nodal', 0):
+        simpson_grid = (grid.closure, grid.reading, grid_points % 2) == ('published', 'nodal', 0)
+        if torque_rule == 'simpson' and not simpson_grid:
             raise ValueError("Simpson's torque rule needs the published nodal grid with even N")
         if torque_rule == 'simpson' and effects != SIMPLE_FLEXURE:
-            raise ValueError("the thesis's scheme models simple flexure only; use method 'fd-staggered' for other effects")
+            raise ValueError("the thesis's scheme models simple flexure only; "
+                             "use method 'fd-staggered' for other effects")
         if effects.extension and (grid.closure, grid.reading) != ('published', 'staggered'):
             raise ValueError("extension needs the staggered grid of method 'fd-staggered'")
         parts = _assemble(beam, grid, effects)
@@ -294,7 +299,7 @@ class FDModel:
         return _StepOperators(spin2, lu, now, prev, lu.solve(self.coupling / dt ** 2))
 
     def _padded(self, matrix: Banded) -> Banded:
-        """A bending-only matrix on the full vector of unknowns."""
+        """Pad a bending-only matrix to the full vector of unknowns."""
         n = self.mass.n
         if matrix.n == n:
             return matrix
@@ -318,7 +323,8 @@ class FDModel:
 
     def _refactor(self, spin2: float, old: _StepOperators, floor: float | None = None
                   ) -> _StepOperators:
-        """Factor at spin2, with the lowest mode's net stiffness there.
+        """
+        Factor at spin2, with the lowest mode's net stiffness there.
 
         One step of inverse iteration on K + spin2 S from the shape of the
         last refactor, then its Rayleigh quotient: the spin moves little
@@ -385,7 +391,8 @@ class FDModel:
         return column
 
     def step_angle(self, state: FDState, theta_next: float) -> float:
-        """Advance with the hub angle prescribed at the next level.
+        """
+        Advance with the hub angle prescribed at the next level.
 
         Returns the hub torque at the present level (what the motor must
         deliver), which needs the next level to form x''.
@@ -475,7 +482,7 @@ class FDModel:
         return inertia
 
     def _spin_product(self, quadrature, x_rate) -> float:
-        """x_rate.(-S)x (+ c.u_rate with extension): the gyroscopic torque / 2 thetadot."""
+        """X_rate.(-S)x (+ c.u_rate with extension): the gyroscopic torque / 2 thetadot."""
         product = float(x_rate @ quadrature)
         for coupling in self.couplings:
             product += coupling.spin_product(x_rate)
@@ -500,7 +507,7 @@ class FDModel:
 
     # -- outputs ---------------------------------------------------------------
     def deflection(self, state: FDState) -> np.ndarray:
-        """The bending unknowns v (the axial ones follow them in the state)."""
+        """Return the bending unknowns v (the axial ones follow them in the state)."""
         return state.v[: self.n_bending]
 
     def tip_deflection(self, state: FDState) -> float:
@@ -522,15 +529,20 @@ class FDModel:
         return state.step * self.time_step
 
     def energy(self, state: FDState) -> float:
-        """Discrete kinetic plus strain energy at the half level between the
-        state's two levels; changed only by the hub's work and by damping."""
+        """
+        Return the discrete kinetic plus strain energy at the half level.
+
+        The half level lies between the state's two levels; the energy is changed
+        only by the hub's work and by damping.
+        """
         dt = self.time_step
         rate = (state.theta - state.theta_prev) / dt
         x_rate = (state.v - state.v_prev) / dt
         x_mid = 0.5 * (state.v + state.v_prev)
         quadrature = self.quadrature(self.spin_quadrature, x_mid, self.spin.matvec(x_mid))
         kinetic = 0.5 * self._inertia(x_mid, quadrature) * rate ** 2 \
-            + rate * float(self.hub_coupling @ x_rate) + 0.5 * float(x_rate @ self.mass.matvec(x_rate))
+            + rate * float(self.hub_coupling @ x_rate) \
+            + 0.5 * float(x_rate @ self.mass.matvec(x_rate))
         for coupling in self.couplings:
             kinetic += coupling.kinetic(x_mid, x_rate, rate)
         dx = state.v - state.v_prev
@@ -539,8 +551,11 @@ class FDModel:
         return kinetic + strain
 
     def beam_motion(self, state: FDState) -> BeamMotion:
-        """Deflection and rate at the clamp, the clamp-side fixed nodes, the
-        unknowns and the tip."""
+        """
+        Return deflection and rate along the beam.
+
+        At the clamp, the clamp-side fixed nodes, the unknowns and the tip.
+        """
         g = self.grid
         fixed = np.zeros(len(g.fixed_position))
         bend = state.v[: self.n_bending]
@@ -574,17 +589,23 @@ class FDModel:
         return self.modes(count, spin)[0]
 
     def modes(self, count: int, spin: float = 0.0):
-        """Natural frequencies and mass-normalised shapes of the discrete beam,
-        hub held at the constant rate `spin`: K + spin^2 S."""
+        """
+        Return natural frequencies and mass-normalised shapes of the discrete beam.
+
+        The hub is held at the constant rate `spin`: K + spin^2 S.
+        """
         count = min(count, self.mass.n)
         stiffness = self.stiffness + self.spin.scaled(spin ** 2) if spin else self.stiffness
         w2, shapes = lowest_modes(stiffness, self.mass, count)
         return np.sqrt(np.maximum(w2, 0.0)), shapes     # 0 for a mode the spin has made unstable
 
     def mode_amplitudes(self, state: FDState, count: int) -> np.ndarray:
-        """Free-vibration amplitude sqrt(q^2 + (q'/w)^2) of each of the first
-        discrete modes, from the state's two levels (meaningful once the hub
-        is at rest)."""
+        """
+        Return the free-vibration amplitude of each of the first discrete modes.
+
+        The amplitude is sqrt(q^2 + (q'/w)^2), from the state's two levels
+        (meaningful once the hub is at rest).
+        """
         frequency, shapes = self.modes(count)
         v_mid = 0.5 * (state.v + state.v_prev)
         v_rate = (state.v - state.v_prev) / self.time_step
@@ -593,7 +614,8 @@ class FDModel:
         return np.hypot(q, qd / frequency)
 
     def step_frequency(self, mode: int, spin: float = 0.0) -> float:
-        """The mode's frequency at the held rate, shifted as the time scheme shifts it.
+        """
+        Return the mode's frequency at the held rate, shifted as the time scheme shifts it.
 
         With stiffening the spin terms sit in the step matrix (factored at
         the held rate); without, the spin's softening is taken at the
@@ -674,8 +696,8 @@ def _assemble(beam: NondimensionalBeam, grid: Grid, effects: Effects) -> dict:
         tension = r0 * (1.0 - face_position) + 0.5 * (1.0 - face_position ** 2) \
             + effects.payload_mass * (r0 + 1.0)
         spin = spin + _gram(slope, tension * face_length)
-    parts = dict(mass=mass, stiffness=bending, bending=bending, spin=spin, coupling=coupling,
-                 rigid=rigid, n_bending=n, centrifugal_load=None)
+    parts = {'mass': mass, 'stiffness': bending, 'bending': bending, 'spin': spin,
+             'coupling': coupling, 'rigid': rigid, 'n_bending': n, 'centrifugal_load': None}
     if effects.extension:
         parts.update(_with_axial(parts, grid, r0))
     parts['hub_coupling'] = parts['coupling']
@@ -684,10 +706,13 @@ def _assemble(beam: NondimensionalBeam, grid: Grid, effects: Effects) -> dict:
 
 
 def _slopes(grid: Grid):
-    """First differences between neighbouring nodes (the clamp-side fixed
-    node included), their lengths and where they sit: int f v'^2 dx ~
-    sum_faces length * f(face) * (slope @ v)^2.  The slope matrix is sparse
-    (two entries a row): face 0 runs from the fixed node next to the clamp."""
+    """
+    Return the first differences between neighbouring nodes, their lengths and positions.
+
+    The clamp-side fixed node is included; they serve as
+    int f v'^2 dx ~ sum_faces length * f(face) * (slope @ v)^2.  The slope matrix
+    is sparse (two entries a row): face 0 runs from the fixed node next to the clamp.
+    """
     dx, n = grid.dx, grid.size
     slope = sparse.diags([np.full(n, 1.0 / dx), np.full(n - 1, -1.0 / dx)], [0, -1],
                          shape=(n, n), format='csr')
@@ -699,19 +724,23 @@ def _slopes(grid: Grid):
 
 
 def _gram(slope, weights) -> Banded:
-    """slope^T diag(weights) slope, banded: sum_faces weight * (slope @ v)^2."""
+    """Slope^T diag(weights) slope, banded: sum_faces weight * (slope @ v)^2."""
     return Banded.from_sparse(slope.T @ sparse.diags(weights) @ slope)
 
 
 def _outer(vector):
-    """vector vector^T as a sparse matrix (the vectors here are nonzero at the tip only)."""
+    """Vector vector^T as a sparse matrix (the vectors here are nonzero at the tip only)."""
     column = sparse.csr_matrix(vector.reshape(-1, 1))
     return column @ column.T
 
 
 def _with_axial(parts: dict, grid: Grid, r0: float) -> dict:
-    """Append the axial unknowns: N cells centred at (i - 1/2) dx, u(0) = 0 by
-    an odd mirror, u'(1) = 0 at the free face; EA u'' is 1 in these units."""
+    """
+    Append the axial unknowns.
+
+    N cells centred at (i - 1/2) dx, u(0) = 0 by an odd mirror, u'(1) = 0 at the free face; EA u''
+    is 1 in these units.
+    """
     dx, nb = grid.dx, grid.size
     na = grid.cells
     centre = (np.arange(1, na + 1) - 0.5) * dx
@@ -733,8 +762,8 @@ def _with_axial(parts: dict, grid: Grid, r0: float) -> dict:
         return Banded(n, diags)
 
     load = axial_mass.matvec(r0 + centre)
-    return dict(mass=stack(parts['mass'], axial_mass),
-                stiffness=stack(parts['stiffness'], axial),
-                spin=stack(parts['spin'], axial_mass.scaled(-1.0)),
-                coupling=np.concatenate([parts['coupling'], np.zeros(na)]),
-                centrifugal_load=load, n_bending=nb)
+    return {'mass': stack(parts['mass'], axial_mass),
+            'stiffness': stack(parts['stiffness'], axial),
+            'spin': stack(parts['spin'], axial_mass.scaled(-1.0)),
+            'coupling': np.concatenate([parts['coupling'], np.zeros(na)]),
+            'centrifugal_load': load, 'n_bending': nb}
