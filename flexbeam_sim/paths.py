@@ -7,7 +7,12 @@ PACKAGE = 'flexbeam_sim'
 
 
 def config_dir() -> Path:
-    """The installed share/flexbeam_sim/config of a colcon install, else the source tree's config/."""
+    """
+    Return the config directory of the package.
+
+    That is the installed share/flexbeam_sim/config of a colcon install, else
+    the source tree's config/.
+    """
     try:
         from ament_index_python.packages import get_package_share_directory
         from ament_index_python.packages import PackageNotFoundError
