@@ -1,4 +1,5 @@
-"""The arm in SI units: a compiled model and its state, stepped one Δt at a time.
+"""
+The arm in SI units: a compiled model and its state, stepped one Δt at a time.
 
 This is what the ROS nodes drive.  It converts SI commands and outputs to
 the nondimensional units the model (any base.ArmModel) works in, and holds
@@ -22,9 +23,10 @@ VALIDITY_LIMIT = 0.10   # |tip deflection| / L beyond which the linear model is 
 class Plant:
     """`scene` is a scene.Scene, or BeamParameters for the thesis's simple flexure."""
 
-    def __init__(self, scene: Scene | BeamParameters, grid_points: int = 20, time_step: float = 1e-3,
-                 method: str = DEFAULT_METHOD):
-        if not (isinstance(time_step, (int, float)) and math.isfinite(time_step) and time_step > 0):
+    def __init__(self, scene: Scene | BeamParameters, grid_points: int = 20,
+                 time_step: float = 1e-3, method: str = DEFAULT_METHOD):
+        if not (isinstance(time_step, (int, float)) and math.isfinite(time_step)
+                and time_step > 0):
             raise ValueError(f'time_step must be a positive number of seconds, got {time_step!r}')
         if isinstance(scene, BeamParameters):
             scene = Scene.from_beam(scene)
