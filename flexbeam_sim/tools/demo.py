@@ -1,4 +1,5 @@
-"""The main job: the thesis maneuver through the ROS nodes, recorded, then plotted.
+"""
+The main job: the thesis maneuver through the ROS nodes, recorded, then plotted.
 
     python -m flexbeam_sim.tools.demo [--out DIR] [--real-time-factor K]
 
@@ -115,8 +116,9 @@ def plot(bag: Path, out_dir: Path, log=print) -> Path:
                                    time_step=(exact_t[1] - exact_t[0]) / scale)
     fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
     axes[0].plot(t_joint - t0, rate, lw=1)
-    axes[0].set(ylabel='hub rate (rad/s)',
-                title=f'Thesis maneuver through the ROS nodes: {math.degrees(angle[-1]):.1f} deg in {te:.3f} s')
+    title = (f'Thesis maneuver through the ROS nodes: {math.degrees(angle[-1]):.1f} deg '
+             f'in {te:.3f} s')
+    axes[0].set(ylabel='hub rate (rad/s)', title=title)
     axes[1].plot(tip[:, 0] - t0, tip[:, 1] * 1e3, lw=1, label='sim node (recorded)')
     axes[1].plot(exact.t * scale, exact.tip_deflection * beam.length * 1e3, lw=0.8, color='k',
                  alpha=0.6, label='exact modal solution')
