@@ -18,7 +18,8 @@ class Banded:
 
     def __init__(self, n: int, diagonals: dict[int, np.ndarray] | None = None):
         self.n = n
-        self.diagonals = {k: np.asarray(v, dtype=float).copy() for k, v in (diagonals or {}).items()}
+        self.diagonals = {k: np.asarray(v, dtype=float).copy()
+                          for k, v in (diagonals or {}).items()}
         self._csr = None    # built on the first product: the step's hot path
 
     @classmethod
@@ -85,9 +86,12 @@ class Banded:
         """The matrix as scipy CSR (built once, shared with matvec)."""
         if self._csr is None:
             offsets = sorted(self.diagonals)
-            self._csr = sparse.csr_matrix(sparse.diags([self.diagonals[k] for k in offsets], offsets,
-                                                        shape=(self.n, self.n))) \
-                if offsets else sparse.csr_matrix((self.n, self.n))
+            if offsets:
+                bands = [self.diagonals[k] for k in offsets]
+                self._csr = sparse.csr_matrix(sparse.diags(bands, offsets,
+                                                           shape=(self.n, self.n)))
+            else:
+                self._csr = sparse.csr_matrix((self.n, self.n))
             self._csr.sort_indices()
         return self._csr
 
