@@ -124,8 +124,8 @@ class ArmDrive:
         if friction is not None:
             if not hasattr(model, 'step_torque_with'):
                 raise ValueError(f'{plant.scene.source}: hub_friction needs a model whose torque '
-                                 f"step solves a hub law (method 'fd-staggered' or a rigid arm), not "
-                                 f"method {plant.method!r}")
+                                 "step solves a hub law (method 'fd-staggered' or a rigid "
+                                 f'arm), not method {plant.method!r}')
             self.law = FrictionLaw.of(friction, beam.torque_scale, beam.time_scale,
                                       model.time_step)
         loop = actuator.velocity_loop
