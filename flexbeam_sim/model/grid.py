@@ -1,4 +1,5 @@
-"""Spatial grids for the beam: where the unknowns sit and how the ends close.
+"""
+Spatial grids for the beam: where the unknowns sit and how the ends close.
 
 Both closures share the fourth-difference stencil in the interior and give
 a symmetric stiffness, so the discrete equations derive from a discrete
@@ -75,8 +76,12 @@ def _interior_stencil(n: int):
 
 
 def _free_end(s) -> None:
-    """v'' = 0 at the last node and a third difference of v''' = 0 close the
-    stencil as rows [1, -4, 5, -2] and [1, -2, 1]."""
+    """
+    Close the stencil at the free end.
+
+    v'' = 0 at the last node and a third difference of v''' = 0 close the
+    stencil as rows [1, -4, 5, -2] and [1, -2, 1].
+    """
     n = s.shape[0]
     s[n - 2, n - 2], s[n - 2, n - 1] = 5.0, -2.0
     s[n - 1, n - 3], s[n - 1, n - 2], s[n - 1, n - 1] = 1.0, -2.0, 1.0

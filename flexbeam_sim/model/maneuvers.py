@@ -1,4 +1,5 @@
-"""Hub motion profiles: what the hub does over time.
+"""
+Hub motion profiles: what the hub does over time.
 
 A profile gives the hub angle, its rate, the smooth part of its
 acceleration, the instants where the rate jumps, and the breakpoints
@@ -18,9 +19,13 @@ import numpy as np
 
 @dataclass(frozen=True)
 class VelocitySteps:
-    """Piecewise-constant hub rate: rates[i] on [times[i], times[i+1]), zero before
-    times[0] and rates[-1] after times[-1].  A rectangular pulse is
-    VelocitySteps((0, te), (rate, 0))."""
+    """
+    Piecewise-constant hub rate.
+
+    The rate is rates[i] on [times[i], times[i+1]), zero before times[0] and
+    rates[-1] after times[-1].  A rectangular pulse is
+    VelocitySteps((0, te), (rate, 0)).
+    """
 
     times: tuple
     rates: tuple
@@ -43,7 +48,7 @@ class VelocitySteps:
         return np.zeros_like(np.asarray(t, dtype=float)) if np.ndim(t) else 0.0
 
     def breakpoints(self):
-        """Times where the rate jumps or changes character."""
+        """Return the times where the rate jumps or changes character."""
         return list(self.times)
 
     def steady(self, t) -> bool:
@@ -65,7 +70,7 @@ class VelocitySteps:
 
 
 def rectangular_pulse(rate: float, final_time: float) -> VelocitySteps:
-    """The thesis's maneuver: rate for 0 <= t < te, then rest."""
+    """Return the thesis's maneuver: `rate` for 0 <= t < final_time, then rest."""
     if not final_time > 0.0:
         raise ValueError(f'final time must be positive, got {final_time}')
     return VelocitySteps((0.0, final_time), (rate, 0.0))
@@ -73,8 +78,11 @@ def rectangular_pulse(rate: float, final_time: float) -> VelocitySteps:
 
 @dataclass(frozen=True)
 class SmoothedPulse:
-    """A rectangular pulse whose edges are half-cosine ramps of length `ramp`,
-    turning the hub through the same `total_angle` in `final_time`."""
+    """
+    A rectangular pulse whose edges are half-cosine ramps of length `ramp`.
+
+    It turns the hub through the same `total_angle` in `final_time`.
+    """
 
     total_angle: float
     final_time: float
