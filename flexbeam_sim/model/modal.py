@@ -1,4 +1,5 @@
-"""The exact modal solution of the simple-flexure model (thesis chapters 3-4, Appendix B).
+"""
+The exact modal solution of the simple-flexure model (thesis chapters 3-4, Appendix B).
 
 With v(x,t) = sum_n q_n(t) Phi_n(x) over the clamped-free cantilever modes,
 each modal coordinate obeys
@@ -20,7 +21,8 @@ from scipy.optimize import brentq
 
 
 def cantilever_roots(n_modes: int) -> np.ndarray:
-    """The first n roots beta_n of cosh(beta) cos(beta) = -1.
+    """
+    Return the first n roots beta_n of cosh(beta) cos(beta) = -1.
 
     cos(b) + 1/cosh(b) has the same roots and stays O(1), so the root
     finder keeps full precision for high modes where cosh overflows.
@@ -33,8 +35,10 @@ def cantilever_roots(n_modes: int) -> np.ndarray:
 
 
 def _mode_parts(beta):
-    """e_n and the decaying-exponential factor of Phi_n, evaluated without
-    cancelling cosh against sinh.
+    """
+    Return e_n and the decaying-exponential factors of Phi_n.
+
+    They are evaluated without cancelling cosh against sinh:
 
     Phi(x) = gp e^{beta(x-1)} + gm e^{-beta x} - cos(beta x) + e sin(beta x),
     with gp = (1-e) e^{beta}/2 and gm = (1+e)/2.
@@ -50,7 +54,8 @@ def _mode_parts(beta):
 
 
 def mode_shape(beta, x, derivative: int = 0) -> np.ndarray:
-    """Phi_n(x) or its derivative (0..3) for roots beta (shape (n,)) at points x.
+    """
+    Return Phi_n(x) or its derivative (0..3) for roots beta (shape (n,)) at points x.
 
     Returns an array of shape (n, len(x)); int_0^1 Phi_n^2 dx = 1.
     """
@@ -116,17 +121,23 @@ class ModalResponse:
         return self.modes.tip @ self.q
 
     def residual_amplitude(self) -> np.ndarray:
-        """Amplitude of each mode's free vibration, sqrt(q^2 + (q_dot/w)^2),
-        at the last time (valid once the hub is at rest)."""
+        """
+        Return the amplitude of each mode's free vibration at the last time.
+
+        The amplitude is sqrt(q^2 + (q_dot/w)^2), valid once the hub is at rest.
+        """
         w = self.modes.frequency
         return np.hypot(self.q[:, -1], self.q_dot[:, -1] / w)
 
 
 def cancelling_final_time(frequency: float, angle: float, k: int) -> float:
-    """te for which a mode of frequency w leaves no residual vibration after a
-    rectangular velocity pulse through `angle`: kappa te = 2 k pi with
-    kappa^2 = w^2 - (angle/te)^2, hence te = sqrt(4 k^2 pi^2 + angle^2) / w
-    (thesis eq. 4.15)."""
+    """
+    Return the pulse length te that leaves a mode of frequency w at rest.
+
+    A rectangular velocity pulse through `angle` leaves no residual vibration
+    in that mode when kappa te = 2 k pi with kappa^2 = w^2 - (angle/te)^2,
+    hence te = sqrt(4 k^2 pi^2 + angle^2) / w (thesis eq. 4.15).
+    """
     if k < 1:
         raise ValueError(f'k must be a positive integer, got {k}')
     if not angle > 0.0:
@@ -135,8 +146,12 @@ def cancelling_final_time(frequency: float, angle: float, k: int) -> float:
 
 
 def pulse_response(modes: ModalBeam, rate: float, final_time: float, t) -> ModalResponse:
-    """Closed-form response to thetadot = rate for 0 < t < te, zero after,
-    beam at rest at t = 0 (thesis chapter 4)."""
+    """
+    Return the closed-form response to a rectangular velocity pulse.
+
+    The hub turns at thetadot = rate for 0 < t < te (te = final_time), zero
+    after, with the beam at rest at t = 0 (thesis chapter 4).
+    """
     t = np.asarray(t, dtype=float)
     w = modes.frequency[:, None]
     a = modes.load[:, None]
@@ -167,7 +182,8 @@ def pulse_residual_amplitude(modes: ModalBeam, rate: float, final_time: float) -
 
 
 def integrate(modes: ModalBeam, profile, t, rtol: float = 1e-10) -> ModalResponse:
-    """Modal response to any hub profile (see maneuvers.py).
+    """
+    Return the modal response to any hub profile (see maneuvers.py).
 
     Between the profile's breakpoints the modal equations are integrated
     exactly (harmonic propagation) where the rate is steady, numerically
@@ -231,7 +247,8 @@ def _integrate_smooth(modes, profile, lo, hi, y, t, inside, q, q_dot, rtol):
         return np.concatenate([state[n:], -(w2 - rate * rate) * state[:n]
                                - a * profile.acceleration(time)])
 
-    t_eval = t[inside] if inside.any() and t[inside][-1] == hi else np.concatenate([t[inside], [hi]])
+    ends_at_hi = inside.any() and t[inside][-1] == hi
+    t_eval = t[inside] if ends_at_hi else np.concatenate([t[inside], [hi]])
     sol = solve_ivp(rhs, (lo, hi), y, method='DOP853', t_eval=t_eval, rtol=rtol, atol=1e-16,
                     max_step=0.25 * 2.0 * math.pi / modes.frequency[-1])
     if not sol.success:
