@@ -141,7 +141,7 @@ def plot(bag: Path, out_dir: Path, log=print) -> Path:
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--out', type=Path, default=Path('out/main'), help='output folder')
     parser.add_argument('--real-time-factor', type=float, default=2.0,
                         help='how much faster than the wall clock the simulator runs')
