@@ -1,4 +1,5 @@
-"""Side by side with peer simulators: python -m flexbeam_sim.benchmarks.peers [--out docs/peers]
+"""
+Side by side with peer simulators: python -m flexbeam_sim.benchmarks.peers [--out docs/peers].
 
 The thesis's aluminium beam (config/beam_thesis.yaml), clamped radially to a
 hub whose angle is prescribed: the smoothed pulse (90 degrees in
@@ -62,8 +63,11 @@ GRID = 1e-4                # s, the reference's output grid (every step time is 
 
 # --------------------------------------------------------------------------- reference
 class Reference:
-    """Exact (converged Galerkin) solution of the linear in-plane model, with
-    or without centrifugal stiffening, nondimensional inside, SI outside."""
+    """
+    Exact (converged Galerkin) solution of the linear in-plane model.
+
+    With or without centrifugal stiffening; nondimensional inside, SI outside.
+    """
 
     def __init__(self, beam, n_modes: int = 10, stiffening: bool = True, quad_points: int = 400):
         self.beam, self.nd = beam, beam.nondimensional()
@@ -75,7 +79,10 @@ class Reference:
         p_hat = r0 * (1.0 - x) + 0.5 * (1.0 - x * x)      # int_x^1 (r0+xi) dxi
         phi, dphi = self.modes.shapes(x), self.modes.shapes(x, 1)
         self.mass = (phi * w) @ phi.T                        # = I (checked below)
-        self.tension = (dphi * (w * p_hat)) @ dphi.T if stiffening else np.zeros((n_modes, n_modes))
+        if stiffening:
+            self.tension = (dphi * (w * p_hat)) @ dphi.T
+        else:
+            self.tension = np.zeros((n_modes, n_modes))
         self.load = (phi * w) @ (r0 + x)                     # = a_n
         self.n = n_modes
         self.profile = SmoothedPulse(ANGLE, FINAL_TIME / self.T, RAMP / self.T)
@@ -84,7 +91,7 @@ class Reference:
         return float(np.max(np.abs(self.mass - np.eye(self.n))))
 
     def tip(self, t_si, rtol: float = 1e-10) -> np.ndarray:
-        """Tip deflection (m) at the times t_si (s), sorted."""
+        """Return the tip deflection (m) at the times t_si (s), sorted."""
         n, prof = self.n, self.profile
         w2 = self.modes.frequency ** 2
         soft = np.eye(n) - self.tension                      # thetadot^2 (I - G)
@@ -93,7 +100,8 @@ class Reference:
         def rhs(t, y):
             q, qd = y[:n], y[n:]
             rate = prof.velocity(t)
-            return np.concatenate([qd, -w2 * q + rate * rate * (soft @ q) - a * prof.acceleration(t)])
+            qdd = -w2 * q + rate * rate * (soft @ q) - a * prof.acceleration(t)
+            return np.concatenate([qd, qdd])
 
         t_nd = np.asarray(t_si, dtype=float) / self.T
         edges = [0.0, prof.ramp, prof.final_time - prof.ramp, prof.final_time, t_nd[-1]]
@@ -114,8 +122,12 @@ class Reference:
 
 
 def errors(tip, t, ref_t, ref_tip):
-    """Largest and RMS difference from the reference on the run's own times,
-    relative to the reference's peak (over the whole 8 s)."""
+    """
+    Return the largest and RMS difference from the reference.
+
+    Both are taken on the run's own times, relative to the reference's peak
+    (over the whole 8 s).
+    """
     idx = np.rint(np.asarray(t) / GRID).astype(int)
     if np.max(np.abs(idx * GRID - t)) > 1e-7:
         raise ValueError('output times are not on the reference grid')
@@ -127,8 +139,13 @@ def errors(tip, t, ref_t, ref_tip):
 
 
 # --------------------------------------------------------------------------- ours
-def run_fd(beam, grid_points: int, dt: float, method: str = 'fd-staggered', stiffening: bool = False):
-    """Our FD, simple flexure or with centrifugal stiffening (the fast_spin scene's effects)."""
+def run_fd(beam, grid_points: int, dt: float, method: str = 'fd-staggered',
+           stiffening: bool = False):
+    """
+    Run our FD scheme.
+
+    Simple flexure, or with centrifugal stiffening (the fast_spin scene's effects).
+    """
     nd, T = beam.nondimensional(), beam.time_scale
     profile = SmoothedPulse(ANGLE, FINAL_TIME / T, RAMP / T)
     effects = Effects(centrifugal_stiffening=stiffening)
@@ -142,8 +159,12 @@ def run_fd(beam, grid_points: int, dt: float, method: str = 'fd-staggered', stif
 
 # --------------------------------------------------------------------------- Exudyn
 def run_exudyn(beam, elements: int, dt: float, relative_tolerance: float = 1e-5):
-    """ANCF Cable2D elements; node 0 follows the hub rim and the hub's
-    direction (four coordinate constraints with offset user functions)."""
+    """
+    Run Exudyn on ANCF Cable2D elements.
+
+    Node 0 follows the hub rim and the hub's direction (four coordinate
+    constraints with offset user functions).
+    """
     import exudyn as exu
     from exudyn.itemInterface import CoordinateConstraint
     from exudyn.itemInterface import MarkerNodeCoordinate
@@ -169,8 +190,12 @@ def run_exudyn(beam, elements: int, dt: float, relative_tolerance: float = 1e-5)
               lambda t: math.cos(prof.angle(t)) - 1.0, lambda t: math.sin(prof.angle(t)))
     for k, f in enumerate(drives):
         marker = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=nodes[0], coordinate=k))
+
+        def follow(mbs, t, item, offset, f=f):
+            return f(t)
+
         mbs.AddObject(CoordinateConstraint(markerNumbers=[m_ground, marker],
-                                           offsetUserFunction=lambda mbs, t, item, offset, f=f: f(t)))
+                                           offsetUserFunction=follow))
     sensor = mbs.AddSensor(SensorNode(nodeNumber=nodes[-1], storeInternal=True,
                                       outputVariableType=exu.OutputVariableType.Position))
     mbs.Assemble()
@@ -196,12 +221,15 @@ def run_exudyn(beam, elements: int, dt: float, relative_tolerance: float = 1e-5)
 
 # --------------------------------------------------------------------------- MuJoCo
 def mujoco_spacing(beam, elements: int, setup: str):
-    """Edge length and position of point 0.  The pinned first edge imposes
-    zero slope at its MIDPOINT, so the clamp sits half an edge inside the
-    pinned edge: with point 1 on the rim ("rim-clamp", "defaults") the rod is
-    effectively l/2 longer and its first frequency ~ (1 - 1/N) low.
-    "careful"/"box" centre the pinned edge on the rim: points at
-    r0 + (k - 1/2) l, k = 0..N+1, l = L/(N + 1/2), tip at r0 + L."""
+    """
+    Return the edge length and the position of point 0.
+
+    The pinned first edge imposes zero slope at its MIDPOINT, so the clamp
+    sits half an edge inside the pinned edge: with point 1 on the rim
+    ("rim-clamp", "defaults") the rod is effectively l/2 longer and its first
+    frequency ~ (1 - 1/N) low.  "careful"/"box" centre the pinned edge on the
+    rim: points at r0 + (k - 1/2) l, k = 0..N+1, l = L/(N + 1/2), tip at r0 + L.
+    """
     L, r0 = beam.length, beam.hub_radius
     if setup in ('careful', 'box'):
         ell = L / (elements + 0.5)
@@ -211,13 +239,17 @@ def mujoco_spacing(beam, elements: int, setup: str):
 
 
 def mujoco_xml(beam, elements: int, dt: float, setup: str) -> str:
-    """The rod as a flexcomp dim=1 whose first edge (points 0, 1) is pinned
-    inside the hub body, point 1 at the rim: a clamp.
+    """
+    Return the MJCF of the rod as a flexcomp dim=1 clamped in the hub.
 
-    setup "careful": pinned edge centred on the rim (see mujoco_spacing), circle section of the radius whose pi r^4/4 is the
-    beam's in-plane I (the plane problem sees only that one), integrator
-    "discrete" (the docs' recommendation for rods), masses corrected after
-    compiling (see mujoco_model).
+    Its first edge (points 0, 1) is pinned inside the hub body, point 1 at
+    the rim: a clamp.
+
+    setup "careful": pinned edge centred on the rim (see mujoco_spacing),
+    circle section of the radius whose pi r^4/4 is the beam's in-plane I
+    (the plane problem sees only that one), integrator "discrete" (the docs'
+    recommendation for rods), masses corrected after compiling (see
+    mujoco_model).
     setup "box": the real rectangular section via section="box",
     sectionsize = half of (b, h), else as careful.
     setup "rim-clamp": as careful but point 1 (not the pinned edge's midpoint)
@@ -231,7 +263,7 @@ def mujoco_xml(beam, elements: int, dt: float, setup: str) -> str:
     ell, first = mujoco_spacing(beam, elements, setup)
     count = elements + 2
     center = first + 0.5 * (count - 1) * ell
-    I = beam.second_moment
+    second_moment = beam.second_moment
     if setup == 'defaults':
         mass = beam.mass
         section = f'young="{beam.youngs_modulus}"'
@@ -246,7 +278,7 @@ def mujoco_xml(beam, elements: int, dt: float, setup: str) -> str:
                        f'sectionsize="{0.5 * b} {0.5 * h}"')
             radius = ''
         else:
-            r = (4.0 * I / math.pi) ** 0.25
+            r = (4.0 * second_moment / math.pi) ** 0.25
             section = f'young="{beam.youngs_modulus}" poisson="0.33"'
             radius = f'radius="{r}"'
     return f"""<mujoco model="flexbeam_peer">
@@ -275,17 +307,23 @@ def mujoco_model(beam, elements: int, dt: float, setup: str):
         # lumped masses of the continuum: rho A ell per interior point, half at the tip
         # (flexcomp divides its mass equally over all points, pinned ones included)
         ell, _ = mujoco_spacing(beam, elements, setup)
+        point_mass = beam.density * beam.area * ell
         for i in range(2, elements + 2):
-            m.body_mass[m.body(f'B_{i}').id] = beam.density * beam.area * ell * (0.5 if i == elements + 1 else 1.0)
+            share = 0.5 if i == elements + 1 else 1.0
+            m.body_mass[m.body(f'B_{i}').id] = point_mass * share
         # stiff edge equality (inextensible rod): time constant at the 2-step floor
         m.eq_solref[:, 0] = 2.0 * dt
     return m, tip_body
 
 
 def run_mujoco(beam, elements: int, dt: float, setup: str = 'careful'):
-    """Hub on a hinge with a huge armature; every step its angle and rate are
-    set to the profile's and the torque that gives the next rate is applied,
-    so the hub follows the profile whatever the rod does."""
+    """
+    Run MuJoCo with the hub on a hinge with a huge armature.
+
+    Every step the hub's angle and rate are set to the profile's and the
+    torque that gives the next rate is applied, so the hub follows the
+    profile whatever the rod does.
+    """
     import mujoco
     prof = SmoothedPulse(ANGLE, FINAL_TIME, RAMP)
     m, tip_body = mujoco_model(beam, elements, dt, setup)
@@ -318,13 +356,15 @@ def run_mujoco(beam, elements: int, dt: float, setup: str = 'careful'):
 # --------------------------------------------------------------------------- driver
 def configurations(quick: bool):
     if quick:
-        return ([('ours FD', 'fd-staggered', 12, 1e-3), ('ours FD', 'fd-staggered+stiffening', 12, 1e-3),
+        return ([('ours FD', 'fd-staggered', 12, 1e-3),
+                 ('ours FD', 'fd-staggered+stiffening', 12, 1e-3),
                  ('ours Hermite', 'hermite+stiffening', 12, 4e-3)],
                 [('Exudyn', 'ANCF Cable2D', n, dt) for n, dt in ((8, 2e-3),)],
                 [('MuJoCo', 'careful', n, dt) for n, dt in ((10, 1e-3),)])
     fd = [('ours FD', 'fd-staggered', n, dt) for n in (8, 12, 20, 40) for dt in (2e-3, 1e-3, 5e-4)]
     fd += [('ours FD', 'fd-ghost', n, dt) for n in (8, 12, 20, 40) for dt in (2e-3, 1e-3)]
-    fd += [('ours FD', 'fd-staggered+stiffening', n, dt) for n in (20, 40, 80) for dt in (2e-3, 1e-3)]
+    fd += [('ours FD', 'fd-staggered+stiffening', n, dt) for n in (20, 40, 80)
+           for dt in (2e-3, 1e-3)]
     fd += [('ours Hermite', 'hermite', n, dt) for n in (5, 10, 20) for dt in (4e-3, 2e-3, 1e-3)]
     fd += [('ours Hermite', 'hermite+stiffening', n, dt) for n in (8, 10, 12, 20)
            for dt in (4e-3, 2e-3, 1e-3)]
@@ -338,7 +378,7 @@ def configurations(quick: bool):
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--out', default=str(ROOT / 'docs' / 'peers'))
     parser.add_argument('--quick', action='store_true', help='one configuration each (smoke test)')
     parser.add_argument('--modes', type=int, default=10, help='modes of the reference')
@@ -369,7 +409,8 @@ def main(argv=None) -> int:
     model_gap = float(np.max(np.abs(flex_ref - ref_tip))) / peak_ref
     model_gap_rms = float(np.sqrt(np.mean((flex_ref - ref_tip) ** 2))) / peak_ref
     flex_conv = float(np.max(np.abs(flex_ref - flex_ref_fine))) / peak_ref
-    log(f'  simple flexure vs stiffened: max {100 * model_gap:.3f} %, rms {100 * model_gap_rms:.3f} % of peak')
+    log(f'  simple flexure vs stiffened: max {100 * model_gap:.3f} %, '
+        f'rms {100 * model_gap_rms:.3f} % of peak')
 
     fd, ex, mj = configurations(args.quick)
     rows = []
@@ -377,16 +418,18 @@ def main(argv=None) -> int:
 
     def record(sim, setup, n, dt, t, tip, wall, against, own_ref, extra=''):
         emax, erms = errors(tip, t, t_ref, own_ref)
-        row = dict(simulator=sim, setup=setup, elements=n, dt_s=dt, compared_with=against,
-                   max_err_pct=100 * emax, rms_err_pct=100 * erms, wall_s=wall,
-                   wall_per_sim_s=wall / END, real_time_factor=END / wall,
-                   peak_tip_mm=1e3 * float(np.max(np.abs(tip))) if np.all(np.isfinite(tip)) else math.inf,
-                   note=extra)
+        peak_tip_mm = 1e3 * float(np.max(np.abs(tip))) if np.all(np.isfinite(tip)) else math.inf
+        row = {'simulator': sim, 'setup': setup, 'elements': n, 'dt_s': dt,
+               'compared_with': against, 'max_err_pct': 100 * emax, 'rms_err_pct': 100 * erms,
+               'wall_s': wall, 'wall_per_sim_s': wall / END, 'real_time_factor': END / wall,
+               'peak_tip_mm': peak_tip_mm, 'note': extra}
         if sim.startswith('ours'):
             smax, srms = errors(tip, t, t_ref, ref_tip)
-            row['max_err_vs_stiffened_pct'], row['rms_err_vs_stiffened_pct'] = 100 * smax, 100 * srms
+            row['max_err_vs_stiffened_pct'] = 100 * smax
+            row['rms_err_vs_stiffened_pct'] = 100 * srms
         rows.append(row)
-        log(f"  {sim:8s} {setup:12s} N={n:3d} dt={dt * 1e3:5.2f} ms: max {row['max_err_pct']:8.3f} %"
+        log(f'  {sim:8s} {setup:12s} N={n:3d} dt={dt * 1e3:5.2f} ms: '
+            f"max {row['max_err_pct']:8.3f} %"
             f"  rms {row['rms_err_pct']:8.3f} %  wall {wall:7.2f} s  RTF {END / wall:8.2f}")
         return tip
 
@@ -405,7 +448,8 @@ def main(argv=None) -> int:
         try:
             __import__(label.lower())
         except ImportError as err:
-            notes.append(f'{label} not installed ({err}); skipped. pip install -r .ci/requirements-peers.txt')
+            notes.append(f'{label} not installed ({err}); skipped. '
+                         'pip install -r .ci/requirements-peers.txt')
             log(notes[-1])
             continue
         version = __import__(label.lower()).__version__
@@ -419,11 +463,12 @@ def main(argv=None) -> int:
                 else:
                     t, tip, wall, extra = runner(beam, n, dt, setup)
             except Exception as err:    # a configuration that fails is a result too
-                rows.append(dict(simulator=sim, setup=setup, elements=n, dt_s=dt,
-                                 compared_with='stiffened (exact)', max_err_pct=math.inf,
-                                 rms_err_pct=math.inf, wall_s=math.nan, wall_per_sim_s=math.nan,
-                                 real_time_factor=math.nan, peak_tip_mm=math.nan,
-                                 note=f'failed: {type(err).__name__}: {err}'[:200]))
+                rows.append({'simulator': sim, 'setup': setup, 'elements': n, 'dt_s': dt,
+                             'compared_with': 'stiffened (exact)', 'max_err_pct': math.inf,
+                             'rms_err_pct': math.inf, 'wall_s': math.nan,
+                             'wall_per_sim_s': math.nan, 'real_time_factor': math.nan,
+                             'peak_tip_mm': math.nan,
+                             'note': f'failed: {type(err).__name__}: {err}'[:200]})
                 log(f'  {sim} {setup} N={n} dt={dt}: FAILED {err}')
                 continue
             record(sim, setup, n, dt, t, tip, wall, 'stiffened (exact)', ref_tip, extra)
@@ -462,37 +507,42 @@ def write_outputs(out, rows, conv_rows, model_gap, model_gap_rms, flex_conv, pea
              'Generated by `python -m flexbeam_sim.benchmarks.peers` '
              f"(Python {platform.python_version()}, {platform.machine()}; {'; '.join(notes)}). "
              'All numbers below come from one run of that command.', '',
-             "Case: the thesis's aluminium beam (config/beam_thesis.yaml), clamped radially to a hub "
-             'whose angle is prescribed: 90 degrees in te = 4.9807 s with half-cosine rate ramps of '
-             "0.05 s at both edges, observed for 8 s, gravity off, in-plane bending. Output: the tip's "
-             'transverse deflection in the rotating frame.', '',
+             "Case: the thesis's aluminium beam (config/beam_thesis.yaml), clamped radially to a "
+             'hub whose angle is prescribed: 90 degrees in te = 4.9807 s with half-cosine rate '
+             'ramps of 0.05 s at both edges, observed for 8 s, gravity off, in-plane bending. '
+             "Output: the tip's transverse deflection in the rotating frame.", '',
              '## Reference', '',
-             'The peers are geometrically nonlinear and therefore contain centrifugal stiffening, so '
-             'they are compared with the exact solution of the stiffened linear model, '
+             'The peers are geometrically nonlinear and therefore contain centrifugal stiffening, '
+             'so they are compared with the exact solution of the stiffened linear model, '
              "rho A [v_tt - thetadot^2 v + (r0+x) thetaddot] + EI v'''' - (P v')' = 0, "
              'P = rho A thetadot^2 int_x^L (r0+xi) dxi, computed here by Galerkin in '
              f'{n_modes} cantilever modes (DOP853, rtol 1e-10, split at the ramp edges). '
              f'Its peak tip deflection is {1e3 * peak_ref:.3f} mm. Convergence '
              f'(largest tip difference from {finest} modes, relative to the peak):', '',
-             '| modes | max diff from finest | max abs(int Phi_m Phi_n - delta_mn) |', '|---|---|---|']
+             '| modes | max diff from finest | max abs(int Phi_m Phi_n - delta_mn) |',
+             '|---|---|---|']
     for n, d, o in conv_rows:
         lines.append(f'| {n} | {d:.2e} | {o:.1e} |')
-    lines += ['', f'Our FD simulates simple flexure (no stiffening) and is compared with the exact '
-              f'simple-flexure solution (same code, stiffening matrix off; {n_modes} vs {finest} modes '
-              f'differ by {flex_conv:.1e} of the peak). On this maneuver simple flexure is '
-              f'**{100 * model_gap:.3f} %** (max) / {100 * model_gap_rms:.3f} % (RMS) of the peak away '
+    lines += ['', 'Our FD simulates simple flexure (no stiffening) and is compared with the '
+              'exact simple-flexure solution (same code, stiffening matrix off; '
+              f'{n_modes} vs {finest} modes differ by {flex_conv:.1e} of the peak). '
+              f'On this maneuver simple flexure is **{100 * model_gap:.3f} %** (max) / '
+              f'{100 * model_gap_rms:.3f} % (RMS) of the peak away '
               'from the stiffened model: that is what leaving stiffening out costs here '
-              '(the columns `*_vs_stiffened_pct` give our FD against the stiffened reference).', '',
-              '## Results', '',
-              "Errors: largest and RMS tip difference over 0-8 s relative to the reference's peak, on "
-              "each run's own step times. Cost: wall time of the stepping (time.perf_counter) per "
+              '(the columns `*_vs_stiffened_pct` give our FD against the stiffened reference).',
+              '', '## Results', '',
+              'Errors: largest and RMS tip difference over 0-8 s relative to '
+              "the reference's peak, on each run's own step times. "
+              'Cost: wall time of the stepping (time.perf_counter) per '
               'simulated second, and the real-time factor (simulated / wall).', '',
               '| simulator | setup | elements | dt (ms) | compared with | max err % | RMS err % | '
-              'wall s / sim s | real-time factor | note |', '|---|---|---|---|---|---|---|---|---|---|']
+              'wall s / sim s | real-time factor | note |',
+              '|---|---|---|---|---|---|---|---|---|---|']
     for r in rows:
-        lines.append(f"| {r['simulator']} | {r['setup']} | {r['elements']} | {1e3 * r['dt_s']:g} | "
-                     f"{r['compared_with']} | {_fmt(r['max_err_pct'])} | {_fmt(r['rms_err_pct'])} | "
-                     f"{_fmt(r['wall_per_sim_s'])} | {_fmt(r['real_time_factor'])} | {r.get('note', '')} |")
+        cells = [r['simulator'], r['setup'], r['elements'], f"{1e3 * r['dt_s']:g}",
+                 r['compared_with'], _fmt(r['max_err_pct']), _fmt(r['rms_err_pct']),
+                 _fmt(r['wall_per_sim_s']), _fmt(r['real_time_factor']), r.get('note', '')]
+        lines.append('| ' + ' | '.join(str(c) for c in cells) + ' |')
     lines += ['', '![error against real-time factor](peers.png)', '',
               '![tip deflection traces](peers_traces.png)', '', SETUP_NOTES]
     (out / 'peers.md').write_text('\n'.join(lines) + '\n')
@@ -501,31 +551,32 @@ def write_outputs(out, rows, conv_rows, model_gap, model_gap_rms, flex_conv, pea
 SETUP_NOTES = """## Set-ups
 
 - **Exudyn**: `ObjectANCFCable2D` elements (mass per length rho A, bending stiffness EI, axial
-  stiffness EA) on `NodePoint2DSlope1` nodes; node 0 follows the hub rim (r0 cos theta, r0 sin theta)
-  and its slope the hub direction (cos theta, sin theta), four `CoordinateConstraint`s with Python
-  offset user functions. `SolveDynamic` (generalized-alpha, default spectral radius 0.9), Newton
-  relative tolerance 1e-5: at the default 1e-8 Newton does not converge (the residual is dominated by
-  the axial stiffness EA, 1e7 times EI/L^2) and the adaptive step shrinks to 1e-7 s, i.e. the run does
-  not finish in minutes; 1e-5 changes the tip by ~1e-5 of its peak against 1e-6.
+  stiffness EA) on `NodePoint2DSlope1` nodes; node 0 follows the hub rim (r0 cos theta, r0 sin
+  theta) and its slope the hub direction (cos theta, sin theta), four `CoordinateConstraint`s with
+  Python offset user functions. `SolveDynamic` (generalized-alpha, default spectral radius 0.9),
+  Newton relative tolerance 1e-5: at the default 1e-8 Newton does not converge (the residual is
+  dominated by the axial stiffness EA, 1e7 times EI/L^2) and the adaptive step shrinks to 1e-7 s,
+  i.e. the run does not finish in minutes; 1e-5 changes the tip by ~1e-5 of its peak against 1e-6.
 - **MuJoCo** (4.x: the `cable` plugin and `composite` are removed; the rod is a 1D `flexcomp` with
-  `<elasticity>`, a discrete elastic rod whose vertex bending stiffness is k = E I / (l0 + l1), i.e. EI
-  exactly for the in-plane I). The first edge is pinned inside the hub body (`<pin id="0 1"/>`, point 1
-  on the rim): a clamp. Hub: a hinge with armature 1e6; each step its angle and rate are set to the
-  profile's and the torque that gives the next rate is applied, so the rod sees the prescribed motion.
-  *careful*: circle section of radius (4I/pi)^(1/4) = 1.05 mm so that pi r^4/4 is the in-plane I
-  (out-of-plane stiffness plays no part in the plane problem), `integrator="discrete"` (the docs'
-  recommendation for rods; `implicit` is not supported), inextensible edges (`<edge equality="true"/>`,
-  solref time constant 2 dt), lumped masses rho A l per point and half at the tip (flexcomp divides its
-  `mass` equally over all points, the pinned ones included). *box*: the real section,
-  `section="box" sectionsize="b/2 h/2"`, else as careful. *defaults*: only the physics filled in the
-  documented way (`young` = E, flexcomp `mass` = beam mass) and everything else left at the documented
-  defaults: circle section with the default radius 0.005 m, Euler integrator, default solref.
+  `<elasticity>`, a discrete elastic rod whose vertex bending stiffness is k = E I / (l0 + l1),
+  i.e. EI exactly for the in-plane I). The first edge is pinned inside the hub body
+  (`<pin id="0 1"/>`, point 1 on the rim): a clamp. Hub: a hinge with armature 1e6; each step its
+  angle and rate are set to the profile's and the torque that gives the next rate is applied, so
+  the rod sees the prescribed motion. *careful*: circle section of radius (4I/pi)^(1/4) = 1.05 mm
+  so that pi r^4/4 is the in-plane I (out-of-plane stiffness plays no part in the plane problem),
+  `integrator="discrete"` (the docs' recommendation for rods; `implicit` is not supported),
+  inextensible edges (`<edge equality="true"/>`, solref time constant 2 dt), lumped masses rho A l
+  per point and half at the tip (flexcomp divides its `mass` equally over all points, the pinned
+  ones included). *box*: the real section, `section="box" sectionsize="b/2 h/2"`, else as careful.
+  *defaults*: only the physics filled in the documented way (`young` = E, flexcomp `mass` = beam
+  mass) and everything else left at the documented defaults: circle section with the default radius
+  0.005 m, Euler integrator, default solref.
 - **ours**: `flexbeam_sim.model.methods.simulate(..., method)`, nondimensional, wall time of the
   whole call (compile included). *hermite* (the default): cubic Hermite elements stepped by 2-stage
   Gauss-Legendre, held stretches by the step's transition matrix (docs/numerics.md);
-  *fd-staggered*, *fd-ghost*: the finite-difference schemes. Without a suffix: simple flexure against
-  its exact solution; *+stiffening*: with the centrifugal-stiffening effect of the fast_spin scene,
-  against the stiffened reference (the like-for-like comparison with the peers).
+  *fd-staggered*, *fd-ghost*: the finite-difference schemes. Without a suffix: simple flexure
+  against its exact solution; *+stiffening*: with the centrifugal-stiffening effect of the
+  fast_spin scene, against the stiffened reference (the like-for-like comparison with the peers).
 """
 
 
@@ -537,21 +588,29 @@ def figure(out, rows):
     styles = {('ours FD', 'fd-staggered'): ('C0', 'o'), ('ours FD', 'fd-ghost'): ('C9', 'o'),
               ('ours FD', 'fd-staggered+stiffening'): ('C3', 'D'),
               ('ours Hermite', 'hermite'): ('C6', 'P'),
-              ('ours Hermite', 'hermite+stiffening'): ('k', 'P'), ('Exudyn', 'ANCF Cable2D'): ('C1', 's'),
+              ('ours Hermite', 'hermite+stiffening'): ('k', 'P'),
+              ('Exudyn', 'ANCF Cable2D'): ('C1', 's'),
               ('MuJoCo', 'careful'): ('C2', '^'), ('MuJoCo', 'box'): ('C4', 'D'),
               ('MuJoCo', 'rim-clamp'): ('C5', '<'),
               ('MuJoCo', 'defaults'): ('C3', 'v')}
-    for ax, key, title in ((axes[0], 'max_err_pct', 'largest tip error'), (axes[1], 'rms_err_pct', 'RMS tip error')):
+    panels = ((axes[0], 'max_err_pct', 'largest tip error'),
+              (axes[1], 'rms_err_pct', 'RMS tip error'))
+    for ax, key, title in panels:
         for (sim, setup), (color, marker) in styles.items():
             pts = [r for r in rows if r['simulator'] == sim and r['setup'] == setup
                    and math.isfinite(r[key]) and math.isfinite(r['real_time_factor'])]
             if not pts:
                 continue
+            if sim.startswith('ours'):
+                model = 'stiffened' if 'stiffening' in setup else 'simple flexure'
+                label = f'ours {setup} ({model})'
+            else:
+                label = f'{sim} ({setup})'
             ax.scatter([r['real_time_factor'] for r in pts], [r[key] for r in pts], color=color,
-                       marker=marker, label=f'{sim} ({setup})' if not sim.startswith('ours') else
-                       f"ours {setup} ({'stiffened' if 'stiffening' in setup else 'simple flexure'})")
+                       marker=marker, label=label)
             for r in pts:
-                ax.annotate(f"{r['elements']}/{1e3 * r['dt_s']:g}ms", (r['real_time_factor'], r[key]),
+                ax.annotate(f"{r['elements']}/{1e3 * r['dt_s']:g}ms",
+                            (r['real_time_factor'], r[key]),
                             fontsize=6, xytext=(3, 3), textcoords='offset points')
         ax.axhline(1.0, color='grey', lw=0.8, ls='--')
         ax.axvline(100.0, color='grey', lw=0.8, ls=':')
