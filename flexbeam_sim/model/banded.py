@@ -34,7 +34,8 @@ class Banded:
 
     @classmethod
     def from_sparse(cls, matrix, tol: float = 0.0) -> 'Banded':
-        """Collect a scipy sparse matrix by its diagonals, in O(nonzeros).
+        """
+        Collect a scipy sparse matrix by its diagonals, in O(nonzeros).
 
         Assembly goes through sparse matrices so that no n x n array is ever
         formed: at fine grids a dense intermediate costs more than the run.
@@ -83,7 +84,7 @@ class Banded:
         return dense
 
     def sparse(self):
-        """The matrix as scipy CSR (built once, shared with matvec)."""
+        """Return the matrix as scipy CSR (built once, shared with matvec)."""
         if self._csr is None:
             offsets = sorted(self.diagonals)
             if offsets:
