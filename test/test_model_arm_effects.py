@@ -24,16 +24,20 @@ from oracles import saturated_torque
 from oracles import viscous_spin_down
 import pytest
 
-# hub friction is solved on a bordered hub row, which the FD model offers (not hermite)
+# hub friction is solved with the hub's own step: on the FD model's bordered hub row
+# and in hermite's stage system (a rigid scene is the rigid arm whatever the method)
 FD = 'fd-staggered'
+FRICTION_METHODS = ['fd-staggered', 'hermite']
 RIGID = load_scene('scenes/rigid.yaml')
 THESIS = load_scene('scenes/thesis.yaml')
 DT = 1e-3
 
 
-def _spinning(scene, rate, dt=DT):
-    plant = Plant(replace(scene, drive='torque'), 20, dt, FD)
-    plant.state.theta = rate * dt          # hub turning at `rate`, beam at rest
+def _spinning(scene, rate, dt=DT, method=FD):
+    plant = Plant(replace(scene, drive='torque'), 20, dt, method)
+    # hub turning at `rate` (rad/s; the model's rate is per its time unit), beam at rest
+    plant.state = plant.model.resumed_state(rate * dt, rate * plant.beam.time_scale, 0.0)
+    plant.state.theta_prev = 0.0
     return plant
 
 
@@ -93,10 +97,11 @@ def test_coulomb_hub_breaks_away_at_the_breakaway_torque():
     assert rate[-1] == pytest.approx(expected[-1], rel=0.01)
 
 
-def test_a_flexible_arm_stays_exactly_at_rest_below_the_breakaway_torque():
+@pytest.mark.parametrize('method', FRICTION_METHODS)
+def test_a_flexible_arm_stays_exactly_at_rest_below_the_breakaway_torque(method):
     fs = 0.05
     plant = Plant(replace(THESIS, drive='torque',
-                          hub_friction=HubFriction(coulomb=0.02, breakaway=fs)), 20, DT, FD)
+                          hub_friction=HubFriction(coulomb=0.02, breakaway=fs)), 20, DT, method)
     angles = _run(plant, lambda p, k: p.step_torque(0.9 * fs), 3000, 'hub_angle')
     assert np.all(angles == 0.0)
     assert plant.friction_torque == pytest.approx(-0.9 * fs, rel=1e-9)
@@ -104,10 +109,11 @@ def test_a_flexible_arm_stays_exactly_at_rest_below_the_breakaway_torque():
     assert plant.hub_rate > 0.0 and plant.friction_torque == pytest.approx(-0.02)
 
 
-def test_friction_slows_the_torque_driven_flexible_arm_as_it_does_the_rigid_one():
+@pytest.mark.parametrize('method', FRICTION_METHODS)
+def test_friction_slows_the_torque_driven_flexible_arm_as_it_does_the_rigid_one(method):
     c = 0.002
-    plain = _spinning(THESIS, 0.5)
-    rubbed = _spinning(replace(THESIS, hub_friction=HubFriction(viscous=c)), 0.5)
+    plain = _spinning(THESIS, 0.5, method=method)
+    rubbed = _spinning(replace(THESIS, hub_friction=HubFriction(viscous=c)), 0.5, method=method)
     free = _run(plain, lambda p, k: p.step_torque(0.0), 5000)
     slowed = _run(rubbed, lambda p, k: p.step_torque(0.0), 5000)
     # the friction's work is the energy lost: J dw = -c w dt, on average over the ringing
@@ -118,23 +124,62 @@ def test_friction_slows_the_torque_driven_flexible_arm_as_it_does_the_rigid_one(
         viscous_spin_down(1.0, c, THESIS.rigid_inertia, t[-250]), rel=0.02)
 
 
-def test_velocity_drive_reports_the_friction_in_the_hub_torque():
+def test_coulomb_friction_takes_a_hermite_arms_momentum_at_the_sliding_torque():
+    # the hub's angular momentum J(x) w + (b + A x).x' changes only by the torques on
+    # the hub: with Coulomb friction alone it falls at F while the hub slides (the
+    # rigid oracle with unit inertia), then the hub stays exactly at rest, held
+    f = 0.003
+    plant = _spinning(replace(THESIS, hub_friction=HubFriction(coulomb=f, breakaway=3 * f)),
+                      0.5, method='hermite')
+    model, scale = plant.model, plant.beam.torque_scale * plant.beam.time_scale
+    momentum0 = model.momentum(plant.state.v, plant.state.v_rate, plant.state.rate) * scale
+    steps = 4000
+    momentum, rate, friction = np.empty(steps), np.empty(steps), np.empty(steps)
+    for k in range(steps):
+        plant.step_torque(0.0)
+        momentum[k] = model.momentum(plant.state.v, plant.state.v_rate, plant.state.rate) * scale
+        rate[k], friction[k] = plant.hub_rate, plant.friction_torque
+    stop = np.flatnonzero(rate == 0.0)[0]
+    t = np.arange(1, steps + 1) * DT
+    # to the rounding of the shape-dependent coefficients, far below f DT a step
+    assert np.allclose(momentum[:stop], coulomb_spin_down(momentum0, f, 1.0, t[:stop]),
+                       rtol=0, atol=1e-8 * momentum0)
+    assert np.all(friction[:stop] == -f)
+    # the hub stops while the beam still carries some of the momentum, when the FD arm does
+    fd = _spinning(replace(THESIS, hub_friction=HubFriction(coulomb=f, breakaway=3 * f)), 0.5)
+    fd_rate = _run(fd, lambda p, k: p.step_torque(0.0), steps)
+    assert abs(stop - np.flatnonzero(fd_rate == 0.0)[0]) <= 2 and stop * DT < momentum0 / f
+    assert np.all(rate[stop:] == 0.0) and np.all(plant.state.v_rate != 0.0)  # the beam rings
+    held = np.diff(momentum[stop:]) / DT           # the friction holds the beam's pull
+    assert np.allclose(held, friction[stop + 1:], rtol=1e-6, atol=1e-12)
+    assert np.all(np.abs(friction[stop:]) <= 3 * f)
+
+
+# FD's torque is at the step's start level, the central rate: the first step and the
+# stopping one see half the rate; hermite's is the mean over the step, at the held rate
+HALF_RATE_STEPS = {'fd-staggered': 0.5, 'hermite': None}
+
+
+@pytest.mark.parametrize('method', FRICTION_METHODS)
+def test_velocity_drive_reports_the_friction_in_the_hub_torque(method):
     c, f, rate = 0.01, 0.004, 0.3
-    plain = Plant(THESIS, 20, DT, FD)
+    half = HALF_RATE_STEPS[method]
+    plain = Plant(THESIS, 20, DT, method)
     rubbed = Plant(replace(THESIS, hub_friction=HubFriction(viscous=c, coulomb=f,
-                                                            breakaway=2 * f)), 20, DT, FD)
+                                                            breakaway=2 * f)), 20, DT, method)
     for k in range(500):
         plain.step_velocity(rate)
         rubbed.step_velocity(rate)
-        # the torque is at the step's start level: the first one sees half the rate
-        mean_rate = rate if k else 0.5 * rate
+        mean_rate = rate if k or half is None else half * rate
         assert rubbed.hub_torque - plain.hub_torque == pytest.approx(c * mean_rate + f,
                                                                      abs=1e-12)
     assert np.array_equal(rubbed.state.v, plain.state.v)    # the motion is prescribed
     # held at rest, the friction carries the beam's pull up to the breakaway torque
     plain.step_velocity(0.0)
-    rubbed.step_velocity(0.0)      # the stopping step still slides at half the rate
-    assert rubbed.hub_torque - plain.hub_torque == pytest.approx(0.5 * c * rate + f, abs=1e-12)
+    rubbed.step_velocity(0.0)
+    if half is not None:           # the stopping step still slides at half the rate
+        assert rubbed.hub_torque - plain.hub_torque == pytest.approx(half * c * rate + f,
+                                                                     abs=1e-12)
     for _ in range(2000):
         plain.step_velocity(0.0)
         rubbed.step_velocity(0.0)
@@ -280,18 +325,12 @@ def test_arm_sections_load(tmp_path):
     assert 'hub friction' in text and 'torque limit' in text and 'sensors' in text
 
 
+@pytest.mark.parametrize('method', [None, FD])
 @pytest.mark.parametrize('name', ['lab_motor', 'noisy_sensors'])
-def test_the_shipped_real_arm_scenes_load_and_run(name):
+def test_the_shipped_real_arm_scenes_load_and_run(name, method):
     scene = load_scene(f'scenes/{name}.yaml')
-    plant = Plant(scene, 20, DT, FD)
+    plant = Plant(scene, 20, DT) if method is None else Plant(scene, 20, DT, method)
     for _ in range(2000):
         plant.step_velocity(0.3)
     assert plant.validity() is None
     assert plant.hub_rate == pytest.approx(0.3, rel=0.1)
-
-
-def test_friction_with_a_method_that_cannot_take_a_hub_law_is_refused_naming_the_scene():
-    scene = load_scene('scenes/lab_motor.yaml')
-    with pytest.raises(ValueError, match=r'lab_motor\.yaml: hub_friction needs .*hermite'):
-        Plant(scene, 20, DT, 'hermite')
-    Plant(replace(scene, hub_friction=None), 20, DT, 'hermite')    # the actuator alone is fine

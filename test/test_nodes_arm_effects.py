@@ -66,8 +66,8 @@ def test_an_ideal_scene_publishes_no_truth_topics(tmp_path):
 
 
 def test_lab_motor_reports_the_friction_and_limit_in_the_hub_torque(make_sim):
-    # hub friction is solved on the finite differences' bordered hub row
-    sim = make_sim(scene='scenes/lab_motor.yaml', publish_rate=200.0, method='fd-staggered')
+    # the default method: hub friction is solved with hermite's hub step
+    sim = make_sim(scene='scenes/lab_motor.yaml', publish_rate=200.0)
     sim.cmd_velocity.publish(Float64(data=0.3))
     sim.wait_commands(accepted=1)
     sim.run_until(2.0)

@@ -122,10 +122,6 @@ class ArmDrive:
             if math.isfinite(actuator.bandwidth) else 1.0
         self.law = None
         if friction is not None:
-            if not hasattr(model, 'step_torque_with'):
-                raise ValueError(f'{plant.scene.source}: hub_friction needs a model whose torque '
-                                 "step solves a hub law (method 'fd-staggered' or a rigid "
-                                 f'arm), not method {plant.method!r}')
             self.law = FrictionLaw.of(friction, beam.torque_scale, beam.time_scale,
                                       model.time_step)
         loop = actuator.velocity_loop
@@ -210,6 +206,6 @@ class ArmDrive:
         """
         plant = self.plant
         state, model = plant.state, plant.model
-        rate = (theta_next - state.theta_prev) / (2.0 * model.time_step)
+        rate = model.torque_rate(state, float(theta_next))
         needed = model.step_angle(state, float(theta_next))
         state.torque = needed - self.law.held(rate, needed)

@@ -415,6 +415,10 @@ class FDModel:
         self._advance(state, theta_next, v_next, torque)
         return torque
 
+    def torque_rate(self, state: FDState, theta_next: float) -> float:
+        """Give the hub rate at the level of step_angle's torque (the central one)."""
+        return (theta_next - state.theta_prev) / (2.0 * self.time_step)
+
     def step_torque(self, state: FDState, torque: float) -> float:
         """Advance with the hub torque given at the present level (see _bordered)."""
         theta_next, _, y, z = self._bordered(state, torque)

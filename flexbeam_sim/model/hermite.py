@@ -336,6 +336,10 @@ class HermiteModel:
         h = self.time_step
         return self.step_rates(state, ((h, (theta_next - state.theta) / h),))
 
+    def torque_rate(self, state: HermiteState, theta_next: float) -> float:
+        """Give the hub rate of step_angle's torque: the rate held over the step."""
+        return (theta_next - state.theta) / self.time_step
+
     def step_torque(self, state: HermiteState, torque: float) -> float:
         """
         Advance with the hub torque held over the step; the hub turns freely.
@@ -346,23 +350,77 @@ class HermiteModel:
         iterating the step (TORQUE_PASSES): symmetric in time, so the energy
         of a free arm does not drift.
         """
+        torque = float(torque)
+        self._commit(state, self._torque_step(state, torque), torque)
+        return state.torque
+
+    def step_torque_with(self, state: HermiteState, torque: float, hub) -> float:
+        """
+        Advance as step_torque, with the friction law `hub` (hub.FrictionLaw) at the hub.
+
+        The law is set-valued (Moreau): a hub that is at rest, or would
+        stop within the step, is held at rest over the step (`step_rates`
+        at rate 0) if the torque that takes stays within the grip
+        (breakaway at rest, Coulomb while moving); otherwise it slides with
+        the Coulomb torque against its motion and the viscous torque as
+        damping on the hub row of the stage system, so it is solved with the
+        hub's own step.  `hub.torque` is the friction over the step.
+        """
+        torque = float(torque)
+        if state.rate != 0.0:
+            coulomb = -math.copysign(hub.coulomb, state.rate)
+            slide = self._torque_step(state, torque + coulomb, hub.viscous)
+            if (state.rate + slide[3]) * state.rate > 0.0:    # still turning the same way
+                return self._slide(state, torque, coulomb, slide, hub)
+            grip = hub.coulomb
+        else:
+            grip = hub.breakaway
+        held = state.copy()
+        hold = self.step_rates(held, ((self.time_step, 0.0),)) - torque
+        if abs(hold) <= grip:
+            for name in ('theta', 'theta_prev', 'step', 'v', 'v_prev', 'rate', 'v_rate', 'work'):
+                setattr(state, name, getattr(held, name))
+            state.torque = torque
+            hub.torque = hold
+            return torque
+        coulomb = math.copysign(hub.coulomb, hold)
+        return self._slide(state, torque, coulomb,
+                           self._torque_step(state, torque + coulomb, hub.viscous), hub)
+
+    def _slide(self, state, torque, coulomb, step, hub) -> float:
+        """Commit a sliding step; the friction is its Coulomb and mean viscous torque."""
+        self._commit(state, step, torque)
+        hub.torque = coulomb - hub.viscous * step[2] / self.time_step
+        return torque
+
+    def _torque_step(self, state: HermiteState, torque: float, viscous: float = 0.0):
+        """Give (dx, dx', dtheta, dthetadot) of a torque-driven step, the state unchanged."""
         r = state.rate
         x, w = state.v, state.v_rate
         x_mid, r_mid = x, r
         for _ in range(TORQUE_PASSES):
-            dx, dw, dtheta, drate = self._torque_pass(x, w, r, float(torque), x_mid, r_mid)
+            dx, dw, dtheta, drate = self._torque_pass(x, w, r, torque, x_mid, r_mid, viscous)
             x_mid, r_mid = x + 0.5 * dx, r + 0.5 * drate
+        return dx, dw, dtheta, drate
+
+    @staticmethod
+    def _commit(state: HermiteState, step, torque: float) -> None:
+        dx, dw, dtheta, drate = step
+        x, w, r = state.v, state.v_rate, state.rate
         state.theta_prev, state.v_prev = state.theta, x
         state.v, state.v_rate = x + dx, w + dw
         state.theta += dtheta
         state.rate = r + drate
         state.step += 1
-        state.torque = float(torque)
-        state.work = float(torque) * dtheta
-        return state.torque
+        state.torque = torque
+        state.work = torque * dtheta
 
-    def _torque_pass(self, x, w, r, torque, x_c, r_c):
-        """One bordered Gauss step from (x, x', r) with the coefficients frozen at (x_c, r_c)."""
+    def _torque_pass(self, x, w, r, torque, x_c, r_c, viscous=0.0):
+        """
+        One bordered Gauss step from (x, x', r) with the coefficients frozen at (x_c, r_c).
+
+        `viscous` is a damping torque per unit hub rate on the hub row.
+        """
         h = self.time_step
         lu = self._stage(h, r_c)
         column = self._hub_column(x_c)
@@ -372,11 +430,16 @@ class HermiteModel:
         force = self._restoring(x, w, r_c)
         ah = STAGE_ROOT * h
         rhs_beam = h * force - (ah * h) * self._stiffness_at(w, r_c)
-        rhs_hub = h * (torque - 2.0 * r_c * float(gyro @ w))
+        hub_force = torque - 2.0 * r_c * float(gyro @ w)
+        pivot = self._inertia(x_c)
+        if viscous:
+            hub_force -= viscous * r
+            pivot = pivot + ah * viscous
+        rhs_hub = h * hub_force
         solved = lu.solve(np.column_stack([rhs_beam, column]).astype(complex))
         y_rhs, y_col = solved[:, 0], solved[:, 1]
         row = column + (2.0 * ah * r_c) * gyro
-        omega_hub = (rhs_hub - row @ y_rhs) / (self._inertia(x_c) - row @ y_col)
+        omega_hub = (rhs_hub - row @ y_rhs) / (pivot - row @ y_col)
         omega = y_rhs - y_col * omega_hub
         dx, dw = step_update(h, w, omega)
         dtheta, drate = step_update(h, r, omega_hub)

@@ -42,6 +42,10 @@ class RigidModel:
         self._advance(state, theta_next, torque)
         return torque
 
+    def torque_rate(self, state: ArmState, theta_next: float) -> float:
+        """Give the hub rate at the level of step_angle's torque (the central one)."""
+        return (theta_next - state.theta_prev) / (2.0 * self.time_step)
+
     def step_torque(self, state: ArmState, torque: float) -> float:
         dt = self.time_step
         theta_next = 2.0 * state.theta - state.theta_prev + dt ** 2 * torque / self.rigid_inertia
