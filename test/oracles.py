@@ -327,8 +327,8 @@ def _frobenius_end_values(lam2, om2, r0, kmax=None):
         a[2 + which] = 1.0
         for k in range(0, kmax):
             a[k + 4] = (lam2 * a[k] + om2 * ((r0 + 0.5) * (k + 1) * (k + 2) * a[k + 2]
-                                              - r0 * (k + 1) ** 2 * a[k + 1]
-                                              - 0.5 * k * (k + 1) * a[k])) \
+                                             - r0 * (k + 1) ** 2 * a[k + 1]
+                                             - 0.5 * k * (k + 1) * a[k])) \
                 / ((k + 1) * (k + 2) * (k + 3) * (k + 4))
         kk = np.arange(kmax + 5)[:, None]
         d2 = (kk * (kk - 1) * a).sum(axis=0)
@@ -369,6 +369,7 @@ def rotating_cantilever_frequencies(s, spin, hub_radius, n, in_plane=False):
     om = float(spin) / rs        # spin in units sqrt(EI/(m L^4))
     om2 = om * om
     r0 = float(hub_radius)
+
     # scan in q = sqrt(lambda) (like beta): roots spaced about pi
     def f(q):
         return _rotating_det(q ** 2, om2, r0)

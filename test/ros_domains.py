@@ -1,4 +1,5 @@
-"""ROS domain ids that no other process on this machine is using.
+"""
+ROS domain ids that no other process on this machine is using.
 
 Several pytest processes (developers, CI, helpers) run DDS tests on one
 machine at once; a domain is taken by holding an exclusive lock on a file

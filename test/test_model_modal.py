@@ -79,7 +79,8 @@ def test_smooth_integrator_tends_to_the_pulse_as_the_ramps_vanish():
     exact = pulse_response(modes, ANGLE / te, te, t).tip_deflection
     errors = []
     for ramp in (400.0, 100.0, 25.0):
-        smooth = integrate(modes, SmoothedPulse(ANGLE, te + ramp, ramp), t + 0.5 * ramp).tip_deflection
+        pulse = SmoothedPulse(ANGLE, te + ramp, ramp)
+        smooth = integrate(modes, pulse, t + 0.5 * ramp).tip_deflection
         errors.append(np.abs(smooth - exact).max() / np.abs(exact).max())
     # the ramps' offset from the jumps is first order in their length
     assert errors[0] > 2.5 * errors[1] > 6 * errors[2]
@@ -107,7 +108,8 @@ def test_thesis_pulse_leaves_no_first_mode_residual():
     # and a te in between leaves the largest first-mode residual
     te_bad = math.sqrt(4 * 6.5 ** 2 * math.pi ** 2 + ANGLE ** 2) / modes.frequency[0]
     bad = pulse_residual_amplitude(modes, ANGLE / te_bad, te_bad)
-    assert bad[0] == pytest.approx(2 * modes.load[0] * (ANGLE / te_bad) / modes.frequency[0], rel=1e-9)
+    expected = 2 * modes.load[0] * (ANGLE / te_bad) / modes.frequency[0]
+    assert bad[0] == pytest.approx(expected, rel=1e-9)
 
 
 def test_cancelling_time_generalises_to_mode_2():

@@ -1,4 +1,5 @@
-"""Every import the package makes is declared in package.xml, and the core stays ROS-free.
+"""
+Every import the package makes is declared in package.xml, and the core stays ROS-free.
 
 The imports are read from the source (every `import` statement, nested ones
 included), so a module that only a rarely used code path imports cannot
@@ -76,7 +77,8 @@ def test_every_import_is_stdlib_the_package_or_declared():
                 continue
             key = ROSDEP_KEYS.get(module) or ros_package_of(module)
             if key is None:
-                missing.append(f'{path.relative_to(REPO)}: {module} has no rosdep key in this test')
+                missing.append(
+                    f'{path.relative_to(REPO)}: {module} has no rosdep key in this test')
             elif key not in declared:
                 missing.append(f'{path.relative_to(REPO)}: {module} ({key}) not in package.xml')
     assert not missing, '\n'.join(missing)
@@ -102,7 +104,8 @@ def test_the_optional_imports_are_made_inside_functions():
             elif isinstance(node, ast.ImportFrom) and node.module:
                 names = [node.module.split('.')[0]]
             for name in names:
-                assert name not in OPTIONAL, f'{path.relative_to(REPO)} imports {name} at top level'
+                assert name not in OPTIONAL, (
+                    f'{path.relative_to(REPO)} imports {name} at top level')
 
 
 @pytest.mark.parametrize('layer', ROS_FREE_LAYERS)

@@ -4,8 +4,8 @@ import math
 
 from flexbeam_sim.tools import study
 
-TINY = dict(grids=(10, 20, 40), steps_per_te=(1250,),
-            modal_terms={'rectangular': (2, 4), 'smooth': (2,)})
+TINY = {'grids': (10, 20, 40), 'steps_per_te': (1250,),
+        'modal_terms': {'rectangular': (2, 4), 'smooth': (2,)}}
 
 
 def test_study_writes_its_outputs_and_errors_converge_with_the_grid(tmp_path):
