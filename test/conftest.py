@@ -1,8 +1,15 @@
 """Test-wide environment (set before any test imports rclpy or matplotlib) and the ROS fixtures."""
 import os
+from pathlib import Path
+import sys
 
 import pytest
 from ros_domains import take_domain
+
+# The tests import flexbeam_sim from this checkout, also where it is not installed.
+REPO = str(Path(__file__).resolve().parents[1])
+if REPO not in sys.path:
+    sys.path.insert(0, REPO)
 
 # A domain of its own per pytest process (and one per test that asks with
 # take_domain()), so parallel runs on one machine do not see each other's
@@ -18,7 +25,7 @@ os.environ['MPLBACKEND'] = 'Agg'
 @pytest.fixture
 def make_sim():
     """Make ros_harness.SimHarness(**params) on call; all closed at the end of the test."""
-    from ros_harness import SimHarness    # imports rclpy: after the environment above
+    from ros_harness import SimHarness  # imports rclpy: after the environment above
     sims = []
 
     def make(**params):

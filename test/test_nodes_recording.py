@@ -1,4 +1,5 @@
-"""MCAP recording: written by McapRecorder, read back by rosbags and by bag_reader.
+"""
+MCAP recording: written by McapRecorder, read back by rosbags and by bag_reader.
 
 Real files in tmp_path, real serialisation; no mocks. Content is compared after
 decoding, never as bytes (CDR padding bytes are uninitialised memory).
@@ -12,44 +13,43 @@ import subprocess
 import sys
 import time
 
-import pytest
-import yaml
-
-REPO = Path(__file__).resolve().parents[1]
-if str(REPO) not in sys.path:
-    sys.path.insert(0, str(REPO))
-
-from builtin_interfaces.msg import Duration  # noqa: E402
+from builtin_interfaces.msg import Duration
 from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray
 from diagnostic_msgs.msg import DiagnosticStatus
 from diagnostic_msgs.msg import KeyValue
-from flexbeam_sim.bag.reader import BagError  # noqa: E402
+from flexbeam_sim.bag.reader import BagError
 from flexbeam_sim.bag.reader import open_bag
 from flexbeam_sim.bag.reader import read_messages
-from flexbeam_sim.bag.writer import cdr_length  # noqa: E402
+from flexbeam_sim.bag.writer import cdr_length
 from flexbeam_sim.bag.writer import McapRecorder
 from flexbeam_sim.bag.writer import message_type_name
 from flexbeam_sim.bag.writer import RecordingError
-from geometry_msgs.msg import Point  # noqa: E402
-from mcap.reader import make_reader  # noqa: E402
-from rcl_interfaces.msg import Parameter  # noqa: E402
+from geometry_msgs.msg import Point
+from mcap.reader import make_reader
+import pytest
+from rcl_interfaces.msg import Parameter
 from rcl_interfaces.msg import ParameterEvent
 from rcl_interfaces.msg import ParameterType
 from rcl_interfaces.msg import ParameterValue
-from rclpy.serialization import serialize_message  # noqa: E402
-from rosbags.highlevel import AnyReader  # noqa: E402
-from rosbags.typesys import get_typestore  # noqa: E402
+from rclpy.serialization import serialize_message
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import get_typestore
 from rosbags.typesys import Stores
-from rosgraph_msgs.msg import Clock  # noqa: E402
-from sensor_msgs.msg import JointState  # noqa: E402
-from std_msgs.msg import ColorRGBA  # noqa: E402
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import ColorRGBA
 from std_msgs.msg import Float64
 from std_msgs.msg import Header
 from std_msgs.msg import String
-from trajectory_msgs.msg import JointTrajectory  # noqa: E402
+from trajectory_msgs.msg import JointTrajectory
 from trajectory_msgs.msg import JointTrajectoryPoint
-from visualization_msgs.msg import Marker  # noqa: E402
+from visualization_msgs.msg import Marker
+import yaml
+
+# The checkout this test belongs to: the writer subprocess imports flexbeam_sim from it.
+REPO = Path(__file__).resolve().parents[1]
+
 
 # -- sample data ---------------------------------------------------------------
 # Values are exact in float32 where the field is float32 (ColorRGBA), so the
@@ -174,7 +174,7 @@ def test_stored_messages_have_exact_cdr_length(tmp_path):
 
 
 def test_rclpy_padding_pitfall_is_what_the_recorder_fixes():
-    """rclpy appends stray bytes for empty trailing arrays; rosbags refuses the raw buffer."""
+    """Check that rclpy appends stray bytes for empty trailing arrays, which rosbags refuses."""
     typestore = get_typestore(Stores.ROS2_JAZZY)
     msg = JointState(name=['hub'], position=[0.25], velocity=[1.5], effort=[])
     raw = serialize_message(msg)
