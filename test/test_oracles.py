@@ -1,4 +1,5 @@
-"""Self-checks of the independent physics oracles in oracles.py.
+"""
+Self-checks of the independent physics oracles in oracles.py.
 
 Each oracle is checked against known limits, published values, and an
 independent discretisation written here (Hermite-cubic finite elements),
@@ -43,8 +44,11 @@ _GX, _GW = np.polynomial.legendre.leggauss(6)
 
 
 def _fe_beam(s, n_el=80, rotary=False, spin=0.0, r0=0.0, mu=0.0, j=0.0):
-    """K, M of s v'''' - spin^2 (P v')' (+ rotary inertia) with a tip body;
-    clamp removed.  Element matrices by 6-point Gauss quadrature."""
+    """
+    K, M of s v'''' - spin^2 (P v')' (+ rotary inertia) with a tip body; clamp removed.
+
+    Element matrices by 6-point Gauss quadrature.
+    """
     h = 1.0 / n_el
     ndof = 2 * (n_el + 1)
     K = np.zeros((ndof, ndof))
@@ -204,7 +208,8 @@ def test_tip_mass_roots_solve_the_classical_frequency_equation(mu, j):
     betas = oracles.tip_mass_cantilever_beta(mu, j, 4)
     # independent root of the classical (unscaled) equation, bracketed around ours
     for b in betas:
-        f = lambda z: tip_mass_frequency_equation(z, mu, j) / math.cosh(z)
+        def f(z):
+            return tip_mass_frequency_equation(z, mu, j) / math.cosh(z)
         r = brentq(f, b * (1 - 1e-3), b * (1 + 1e-3), xtol=1e-15)
         assert abs(r - b) < 1e-10
     # and no root of the classical equation is skipped below the 4th

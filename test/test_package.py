@@ -1,4 +1,5 @@
-"""The package as colcon and ROS 2 see it: package.xml, colcon, install layout.
+"""
+The package as colcon and ROS 2 see it: package.xml, colcon, install layout.
 
 These run colcon from the venv on the working tree, into a temporary
 directory, so they leave no build/ install/ log/ in the repo.
@@ -43,7 +44,7 @@ def test_package_xml_is_valid_ament_python():
     assert package.name == PKG
     assert package.package_format == 3
     assert package.get_build_type() == 'ament_python'
-    assert [lic for lic in package.licenses] == ['Apache-2.0']
+    assert list(package.licenses) == ['Apache-2.0']
     assert 'python3-pytest' in {d.name for d in package.test_depends}
 
 
@@ -98,7 +99,8 @@ def test_executable_installed_in_lib_pkg(install_prefix, exe):
 
 def test_entry_points_target_the_right_modules(install_prefix):
     # The target modules may not exist yet, so read the metadata, import nothing.
-    site = install_prefix / 'lib' / f'python{sys.version_info.major}.{sys.version_info.minor}' / 'site-packages'
+    python = f'python{sys.version_info.major}.{sys.version_info.minor}'
+    site = install_prefix / 'lib' / python / 'site-packages'
     (egg_info,) = site.glob(f'{PKG}-*.egg-info')
     cfg = configparser.ConfigParser(interpolation=None)
     cfg.read(egg_info / 'entry_points.txt')
@@ -143,9 +145,13 @@ def test_share_holds_the_launch_file_and_the_cost_model(install_prefix):
 
 
 def _installed_env(install_prefix):
-    """What sourcing install/setup.bash gives the executables: the ament index
-    and the installed package first on the path (not the working tree)."""
-    site = install_prefix / 'lib' / f'python{sys.version_info.major}.{sys.version_info.minor}' / 'site-packages'
+    """
+    Return the environment that sourcing install/setup.bash gives the executables.
+
+    That is the ament index and the installed package first on the path (not the working tree).
+    """
+    python = f'python{sys.version_info.major}.{sys.version_info.minor}'
+    site = install_prefix / 'lib' / python / 'site-packages'
     env = dict(os.environ, AMENT_PREFIX_PATH=str(install_prefix), PYTHONPATH=str(site))
     return env, site
 
@@ -162,7 +168,8 @@ def test_installed_executables_run_like_ros2_run_runs_them(install_prefix, tmp_p
     refused = subprocess.run([str(lib / 'sim'), '--ros-args', '-p', 'grid_points:=2'],
                              env=env, cwd=tmp_path, capture_output=True, text=True, timeout=120)
     assert refused.returncode != 0 and 'grid_points' in refused.stderr + refused.stdout
-    code = 'import flexbeam_sim, flexbeam_sim.paths as p; print(flexbeam_sim.__file__); print(p.config_dir())'
+    code = ('import flexbeam_sim, flexbeam_sim.paths as p; '
+            'print(flexbeam_sim.__file__); print(p.config_dir())')
     paths = subprocess.run([sys.executable, '-c', code], env=env, cwd=tmp_path,
                            capture_output=True, text=True, timeout=60)
     module, config = paths.stdout.split()

@@ -24,8 +24,11 @@ ANGLE = math.pi / 2
 
 
 def missed(model, mode, angle=ANGLE, k=6):
-    """A pulse through the same angle that misses the cancelling te by a quarter period.
-    (Half a period, the worst case, bends the thesis's beam beyond 10 % of L.)"""
+    """
+    Plan a pulse through the same angle that misses the cancelling te by a quarter period.
+
+    (Half a period, the worst case, bends the thesis's beam beyond 10 % of L.)
+    """
     te = planner.cancelling_pulse_time(model, angle, mode, k)
     kappa = planner.frequency_at_spin(model, mode, angle / te * BEAM.time_scale) / BEAM.time_scale
     return planner.pulse_for_time(model, angle, te + 0.5 * math.pi / kappa)
@@ -38,7 +41,8 @@ def test_thesis_case_final_time():
     assert plan.rate == pytest.approx(ANGLE / plan.final_time, rel=1e-15)
     # the general root finder agrees with the closed form of thesis eq. 4.15
     w1 = ModalBeam.build(BEAM.nondimensional(), 1).frequency[0]
-    assert plan.final_time / BEAM.time_scale == pytest.approx(cancelling_final_time(w1, ANGLE, 6), rel=1e-12)
+    closed_form = cancelling_final_time(w1, ANGLE, 6)
+    assert plan.final_time / BEAM.time_scale == pytest.approx(closed_form, rel=1e-12)
     assert plan.profile == VelocitySteps((0.0, plan.final_time), (plan.rate, 0.0))
     assert plan.residual[0] < 1e-12
     assert plan.residual[0] < 1e-9 * missed(EXACT, 1).residual[0]
@@ -76,7 +80,8 @@ def test_grid_plan_uses_the_grid_frequency():
     w_grid = methods.fd_modes(model, 1)[0][0]
     # without the time scheme's shift it is the core's fd_cancelling_final_time
     untimed = planner.cancelling_pulse_time(PlanningModel(BEAM, 20, 'fd-staggered'), ANGLE, 1, 6)
-    assert untimed / BEAM.time_scale == pytest.approx(cancelling_final_time(w_grid, ANGLE, 6), rel=1e-10)
+    grid_final_time = cancelling_final_time(w_grid, ANGLE, 6)
+    assert untimed / BEAM.time_scale == pytest.approx(grid_final_time, rel=1e-10)
     assert grid.final_time < exact.final_time      # the grid is 0.13 % stiffer
     assert grid.final_time == pytest.approx(untimed, rel=1e-4)
     # in the simulator's own scheme the grid plan cancels far better than the exact one
@@ -97,7 +102,8 @@ def test_input_shapers_cancel_their_mode(shaper):
     assert sum(impulses) == pytest.approx(0.0, abs=1e-15)
     # the shaper lengthens the maneuver by one (ZV) or two (ZVD) half periods per edge
     half = 0.5 / plan.mode_frequencies[0]
-    assert plan.duration - 5.0 == pytest.approx(half * (len(planner.SHAPERS[shaper]) - 1), rel=2e-3)
+    added_half_periods = len(planner.SHAPERS[shaper]) - 1
+    assert plan.duration - 5.0 == pytest.approx(half * added_half_periods, rel=2e-3)
     shaped_mode2 = planner.plan_maneuver(EXACT, ANGLE, final_time=5.0, mode=2, shape=shaper)
     assert shaped_mode2.residual[1] < 1e-10 * plain.residual[1]
 
@@ -109,7 +115,8 @@ def test_smoothed_pulse():
     assert plan.peak_tip_deflection < 0.5 * plain.peak_tip_deflection
     # edges of 1.5 first-mode periods leave mode 1 nearly at rest, whatever te
     assert plan.residual[0] < 0.01 * plain.residual[0]
-    assert max(abs(j) for _, j in plan.edge_impulses) < 0.01 * max(abs(j) for _, j in plain.edge_impulses)
+    plain_impulse = max(abs(j) for _, j in plain.edge_impulses)
+    assert max(abs(j) for _, j in plan.edge_impulses) < 0.01 * plain_impulse
     with pytest.raises(PlanError, match='longer than half'):
         planner.plan_maneuver(EXACT, ANGLE, final_time=1.0, shape='smoothed', ramp=0.6)
 
@@ -138,8 +145,8 @@ def test_torque_expectation():
     assert start == pytest.approx(BEAM.hub_inertia * plan.rate) and stop == pytest.approx(-start)
     assert 0.0 < plan.peak_torque < 1.0
     text = plan.describe()
-    for expected in ('te = 4.98', 'rate = 0.3153', 'N m s', 'peak hub torque', 'mode 1 (1.2057 Hz)',
-                     'mode 4'):
+    for expected in ('te = 4.98', 'rate = 0.3153', 'N m s', 'peak hub torque',
+                     'mode 1 (1.2057 Hz)', 'mode 4'):
         assert expected in text
 
 
@@ -151,7 +158,8 @@ def test_torque_expectation():
     (lambda: planner.pulse_for_time(EXACT, ANGLE, -2.0), 'final time must be a positive'),
     (lambda: planner.pulse_for_time(EXACT, ANGLE, math.inf), 'final time must be a positive'),
     (lambda: planner.pulse_for_rate(EXACT, ANGLE, 7.6), 'at or above the first natural frequency'),
-    (lambda: planner.pulse_for_rate(EXACT, 100.0, 7.5757), 'at or above the first natural frequency'),
+    (lambda: planner.pulse_for_rate(EXACT, 100.0, 7.5757),
+     'at or above the first natural frequency'),
     (lambda: planner.pulse_for_time(EXACT, ANGLE, 0.5), 'beyond the 10 %'.replace(' %', '%')),
     (lambda: planner.cancelling_pulse(EXACT, ANGLE, mode=2, k=1), 'choose a larger k'),
     (lambda: planner.cancelling_pulse(EXACT, ANGLE, mode=2, k=5), 'beyond the 10%'),
