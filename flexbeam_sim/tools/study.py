@@ -1,4 +1,5 @@
-"""Accuracy against cost: python -m flexbeam_sim.tools.study [--out docs/study] [--quick].
+"""
+Accuracy against cost: python -m flexbeam_sim.tools.study [--out docs/study] [--quick].
 
     [--workers N | --scheduler ADDRESS]: where the runs execute (tools/executor.py).
 
@@ -46,10 +47,10 @@ FD_NAMES = ('thesis', 'fd-staggered', 'fd-ghost', 'hermite')
 GRIDS = {'hermite': {'full': (5, 10, 20, 40), 'quick': (5, 10)}}
 # Steps per te: dt = te / M.  The finest divides every coarser one, so the
 # reference evaluated at te / max(M) contains every run's time points.
-FULL = dict(name='full', grids=(10, 20, 40, 80), steps_per_te=(1250, 2500, 5000, 10000),
-            modal_terms={'rectangular': (2, 4, 8, 16), 'smooth': (2, 4, 8, 16)})
-QUICK = dict(name='quick', grids=(10, 20, 40), steps_per_te=(1250,),
-             modal_terms={'rectangular': (2, 4), 'smooth': (2,)})
+FULL = {'name': 'full', 'grids': (10, 20, 40, 80), 'steps_per_te': (1250, 2500, 5000, 10000),
+        'modal_terms': {'rectangular': (2, 4, 8, 16), 'smooth': (2, 4, 8, 16)}}
+QUICK = {'name': 'quick', 'grids': (10, 20, 40), 'steps_per_te': (1250,),
+         'modal_terms': {'rectangular': (2, 4), 'smooth': (2,)}}
 MODAL_STEPS_PER_TE = 2500     # output spacing of the modal runs (te/2500, 2 ms)
 RECT_REFERENCE_TERMS = 60
 SMOOTH_REFERENCE_TERMS = 24
@@ -117,7 +118,8 @@ class Row:
 def build_maneuvers(case, finest: int, log) -> list[Maneuver]:
     te, ts = case.final_time, case.time_scale
     coarse = te / 1250.0
-    rect = Maneuver('rectangular', rectangular_pulse(case.rate, te), 1.2 * te, case.rate, (0.0, te))
+    rect = Maneuver('rectangular', rectangular_pulse(case.rate, te), 1.2 * te, case.rate,
+                    (0.0, te))
     smooth_end = round(SMOOTH_SECONDS / ts / coarse) * coarse
     smooth_profile = SmoothedPulse(ANGLE, te, RAMP_SECONDS / ts)
     smooth = Maneuver('smooth', smooth_profile, smooth_end, smooth_profile.rate, ())
@@ -128,7 +130,8 @@ def build_maneuvers(case, finest: int, log) -> list[Maneuver]:
         terms = RECT_REFERENCE_TERMS if m.name == 'rectangular' else SMOOTH_REFERENCE_TERMS
         sol = methods.exact_solution(case.beam, m.profile, m.end_time, time_step=te / finest,
                                      n_modes=terms, residual_modes=1)
-        ref = Reference(sol.t, sol.tip_deflection, sol.hub_torque, float(sol.residual[0]), 0.0, terms)
+        ref = Reference(sol.t, sol.tip_deflection, sol.hub_torque, float(sol.residual[0]), 0.0,
+                        terms)
         ref.wall = time.perf_counter() - start
         m.reference, m.ref_steps_per_te = ref, finest
         log(f'reference {m.name}: {ref.terms} modes, {len(ref.t)} times, {ref.wall:.1f} s wall')
@@ -146,9 +149,13 @@ def _reference_at(m: Maneuver, steps_per_te: int, count: int):
 
 
 def torque_error(m: Maneuver, t, torque, ref_torque, dt) -> float:
-    """RMS torque error relative to the exact peak, over the samples more than
-    two steps away from a rate jump (the one-step impulses of a rectangular
-    pulse and their neighbours are left out); NaNs (the last level) too."""
+    """
+    Return the RMS torque error relative to the exact peak.
+
+    Only the samples more than two steps away from a rate jump count (the
+    one-step impulses of a rectangular pulse and their neighbours are left
+    out); NaNs (the last level) are left out too.
+    """
     keep = np.isfinite(torque) & np.isfinite(ref_torque)
     for tj in m.jumps:
         keep &= np.abs(t - tj) > 2.0 * dt + 1e-9 * dt
@@ -201,9 +208,10 @@ def sweep(case, plan: dict, log, executor=None) -> tuple[list[Row], list[Maneuve
             grids = GRIDS.get(name, {}).get(plan.get('name', 'full'), plan['grids'])
             for n in grids:
                 for steps in plan['steps_per_te']:
-                    cases.append((m, name, dict(grid_points=n, steps_per_te=steps)))
+                    cases.append((m, name, {'grid_points': n, 'steps_per_te': steps}))
         for terms in plan['modal_terms'][m.name]:
-            cases.append((m, 'modal', dict(modal_terms=terms, steps_per_te=MODAL_STEPS_PER_TE)))
+            cases.append((m, 'modal', {'modal_terms': terms,
+                                       'steps_per_te': MODAL_STEPS_PER_TE}))
     executor = executor or executors.LocalPool()
     log(f'{len(cases)} runs on {executor.describe()}')
 
@@ -236,13 +244,15 @@ def goal_lines(rows: list[Row]) -> list[str]:
             if not ok:
                 best = min((r for r in rows if r.maneuver == maneuver and r.method == method),
                            key=lambda r: r.tip_rms, default=None)
-                tail = f'; best RMS {best.tip_rms:.2%} ({best.label}, {best.rtf:.0f}x)' if best else ''
+                tail = (f'; best RMS {best.tip_rms:.2%} ({best.label}, {best.rtf:.0f}x)'
+                        if best else '')
                 lines.append(f'{maneuver:11s} {method:9s}: no configuration within 1 % RMS{tail}')
                 continue
             r = max(ok, key=lambda r: r.rtf)
             verdict = 'meets' if r.rtf >= GOAL_RTF else 'misses'
             lines.append(f'{maneuver:11s} {method:9s}: {r.label} gives {r.tip_rms:.2%} RMS '
-                         f'({r.tip_max:.2%} max) at {r.rtf:.0f}x real time -> {verdict} 1 % at 100x')
+                         f'({r.tip_max:.2%} max) at {r.rtf:.0f}x real time -> '
+                         f'{verdict} 1 % at 100x')
     return lines
 
 
@@ -258,9 +268,10 @@ def write_csv(rows, path: Path) -> None:
         w = csv.writer(f)
         w.writerow(CSV_FIELDS)
         for r in rows:
-            w.writerow([r.maneuver, r.method, r.grid_points or '', r.modal_terms or '', r.steps_per_te,
-                        f'{r.dt_ms:.4f}', f'{r.tip_max:.4e}', f'{r.tip_rms:.4e}', f'{r.freq_space:.4e}',
-                        f'{r.freq_spacetime:.4e}', f'{r.residual_error:.4e}', f'{r.torque_rms:.4e}',
+            w.writerow([r.maneuver, r.method, r.grid_points or '', r.modal_terms or '',
+                        r.steps_per_te, f'{r.dt_ms:.4f}', f'{r.tip_max:.4e}', f'{r.tip_rms:.4e}',
+                        f'{r.freq_space:.4e}', f'{r.freq_spacetime:.4e}',
+                        f'{r.residual_error:.4e}', f'{r.torque_rms:.4e}',
                         f'{r.wall:.4f}', f'{r.simulated_s:.4f}', f'{r.wall_per_s:.4e}',
                         f'{r.rtf:.2f}', int(r.pareto)])
 
@@ -268,33 +279,42 @@ def write_csv(rows, path: Path) -> None:
 def write_markdown(case, rows, maneuvers_info, goals, path: Path, plan_name: str) -> None:
     te_s = case.final_time * case.time_scale
     out = ['# Accuracy against cost', '',
-           f'Generated by `python -m flexbeam_sim.tools.study` ({plan_name} sweep). Thesis beam, '
+           f'Generated by `python -m flexbeam_sim.tools.study` ({plan_name} sweep). '
+           'Thesis beam, '
            f'f1 = {case.modes.frequency[0] / case.time_scale / (2 * math.pi):.4f} Hz, '
            f'te = {te_s:.4f} s, 90 degrees.', '',
            '## How to read', '',
-           'Each row is one run of `methods.simulate` compared with the exact solution at the same '
-           'times. *Exact* is the modal series: '
+           'Each row is one run of `methods.simulate` compared with the exact solution at the '
+           'same times. *Exact* is the modal series: '
            f'{RECT_REFERENCE_TERMS} terms in closed form for the rectangular pulse, '
            f'{SMOOTH_REFERENCE_TERMS} terms for the smooth pulse (ramps integrated with DOP853 at '
            'rtol 1e-10, plateau and rest propagated in closed form, by `modal.integrate`). '
-           '**tip max / tip RMS**: largest and RMS difference of the tip deflection over the whole '
-           "run, relative to the exact peak. **f1 (space)**: relative error of the grid's first "
-           'natural frequency (generalised eigenproblem of the discrete beam); **f1 (space+time)**: '
-           'the frequency at which the time scheme rings that mode at this dt (the model\'s '
-           '`step_frequency`: for FD cos(W dt) = (1 - (1/2 - beta) w^2 dt^2) / (1 + beta w^2 dt^2), '
+           '**tip max / tip RMS**: largest and RMS difference of the tip deflection over the '
+           "whole run, relative to the exact peak. **f1 (space)**: relative error of the grid's "
+           'first natural frequency (generalised eigenproblem of the discrete beam); '
+           '**f1 (space+time)**: '
+           "the frequency at which the time scheme rings that mode at this dt (the model's "
+           '`step_frequency`: for FD '
+           'cos(W dt) = (1 - (1/2 - beta) w^2 dt^2) / (1 + beta w^2 dt^2), '
            'for the Gauss-Legendre steps 2 atan((w dt/2) / (1 - (w dt)^2/12)) / dt); the modal '
-           'solution has exact frequencies (0). **residual**: |A1 - A1_exact| of the first-mode amplitude '
+           'solution has exact frequencies (0). **residual**: |A1 - A1_exact| of the first-mode '
+           'amplitude '
            "sqrt(q^2 + (q'/w1)^2) at the end of the run (hub at rest), divided by the residual a "
            "non-cancelling pulse would leave, 2 a1 rate / w1 (the rectangular pulse's te cancels "
            'the first mode exactly, so there A1_exact = 0). **torque RMS**: RMS hub-torque '
            'difference relative to the exact peak, leaving out the samples within two steps of a '
            "rate jump (the rectangular pulse's one-step impulses at t = 0 and te) and the last "
-           "level (undefined); the modal runs' torque is the smooth part. On the rectangular pulse the torque reference itself is not converged (the modal torque series converges slowly after a rate jump: 16 terms still differ from 60 by about 10 % RMS), so those torque errors are dominated by the reference and read only as an upper bound; the smooth pulse's torque errors are meaningful. **cost**: wall time of "
+           "level (undefined); the modal runs' torque is the smooth part. On the rectangular "
+           'pulse the torque reference itself is not converged (the modal torque series '
+           'converges slowly after a rate jump: 16 terms still differ from 60 by about 10 % '
+           'RMS), so those torque errors are dominated by the reference and read only as an '
+           "upper bound; the smooth pulse's torque errors are meaningful. **cost**: wall time of "
            'the `simulate` call (compile, stepping, outputs, residual projection; one run, '
            'perf_counter, a shared 2-core machine, so +-30 %) per simulated second, and the '
            'real-time factor RTF = simulated s / wall s. FD runs step at dt = te/M; modal runs '
            f'are evaluated at te/{MODAL_STEPS_PER_TE} (cost of the modal method on the smooth '
-           'pulse is its adaptive ODE integrator, limited to a quarter period of its highest mode). '
+           'pulse is its adaptive ODE integrator, limited to a quarter period of its highest '
+           'mode). '
            '**P** marks the Pareto-optimal configurations in (wall time per simulated s, RMS tip '
            'error): nothing is both cheaper and more accurate.', '']
     out += ['## The goal: 1 % RMS tip error at 100x real time', '',
@@ -312,7 +332,8 @@ def write_markdown(case, rows, maneuvers_info, goals, path: Path, plan_name: str
                 '|---|---|---|---|---|---|---|---|---|---|---|---|']
         for r in sub:
             size = f'n={r.modal_terms}' if r.method == 'modal' else f'N={r.grid_points}'
-            out.append(f'| {r.method} | {size} | {r.dt_ms:.3f} | {r.tip_max:.2e} | {r.tip_rms:.2e} | '
+            out.append(f'| {r.method} | {size} | {r.dt_ms:.3f} | {r.tip_max:.2e} | '
+                       f'{r.tip_rms:.2e} | '
                        f'{r.freq_space:+.2e} | {r.freq_spacetime:+.2e} | {r.residual_error:.2e} | '
                        f'{r.torque_rms:.2e} | {r.wall_per_s * 1e3:.1f} | {r.rtf:.1f} | '
                        f"{'P' if r.pareto else ''} |")
@@ -335,8 +356,8 @@ def plot(rows, path: Path) -> None:
         for method, (marker, colour) in style.items():
             pts = [r for r in sub if r.method == method]
             if pts:
-                ax.scatter([r.rtf for r in pts], [max(r.tip_rms, floor) for r in pts], marker=marker,
-                           color=colour, label=method, alpha=0.8, s=28)
+                ax.scatter([r.rtf for r in pts], [max(r.tip_rms, floor) for r in pts],
+                           marker=marker, color=colour, label=method, alpha=0.8, s=28)
         front = sorted((r for r in sub if r.pareto), key=lambda r: -r.rtf)
         if front:
             xs, ys = [], []
