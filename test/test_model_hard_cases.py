@@ -1,5 +1,9 @@
-"""Hard cases that must stay numerically honest: each asserts boundedness,
-the energy balance, or the exact growth rate, never just 'it ran'."""
+"""
+Hard cases that must stay numerically honest.
+
+Each asserts boundedness, the energy balance, or the exact growth rate,
+never just 'it ran'.
+"""
 import dataclasses
 import math
 
@@ -20,7 +24,7 @@ ANGLE = math.pi / 2
 
 
 def _excited_state(model, seed=1):
-    """A state with every discrete mode excited, the hub at rest."""
+    """Return a state with every discrete mode excited, the hub at rest."""
     state = model.initial_state()
     rng = np.random.default_rng(seed)
     _, shapes = methods.fd_modes(model, model.grid.size)
@@ -69,8 +73,11 @@ def test_fine_grids_stay_accurate_despite_conditioning(n):
 
 
 def _spin_growth(ratio, n=40, periods=6):
-    """Spin the hub at ratio * w1 from a small first-mode deflection and fit
-    the growth of the first mode's amplitude."""
+    """
+    Spin the hub at ratio * w1 from a small first-mode deflection.
+
+    Fit the growth of the first mode's amplitude.
+    """
     dt = 2 * math.pi / W1 / 200
     model = methods.compile_model(BEAM, n, dt, 'fd-staggered')
     frequency, shapes = methods.fd_modes(model, 1)
@@ -150,7 +157,8 @@ def test_stiff_and_very_soft_beams_match_the_exact_solution(factor, angle):
     modes = ModalBeam.build(beam, 60)
     te = cancelling_final_time(modes.frequency[0], angle, 6)
     profile = rectangular_pulse(angle / te, te)
-    sol = methods.simulate(beam, profile, 1.1 * te, 'fd-staggered', grid_points=40, time_step=te / 10000)
+    sol = methods.simulate(beam, profile, 1.1 * te, 'fd-staggered', grid_points=40,
+                           time_step=te / 10000)
     exact = methods.exact_solution(beam, profile, 1.1 * te, time_step=te / 10000, n_modes=60)
     peak = np.abs(exact.tip_deflection).max()
     assert peak < 0.1                  # inside the model's validity, the soft one near its edge
