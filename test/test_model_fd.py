@@ -42,16 +42,21 @@ def _exact_tip(profile, end_time, steps, n_modes):
 
 
 def _tip_error(method, profile, end_time, n, steps, n_modes=60):
-    fd = methods.simulate(BEAM, profile, end_time, method, grid_points=n, time_step=end_time / steps)
+    fd = methods.simulate(BEAM, profile, end_time, method, grid_points=n,
+                          time_step=end_time / steps)
     exact = _exact_tip(profile, end_time, steps, n_modes)
     return methods.relative_error(fd.tip_deflection, exact)[1]
 
 
 @pytest.mark.parametrize('method', ['fd-staggered', 'fd-ghost'])
 def test_thesis_pulse_tip_deflection_converges(method):
-    """The velocity jumps excite every mode; the phase error of the high
+    """
+    Check that the RMS tip error on the thesis pulse converges with the grid.
+
+    The velocity jumps excite every mode; the phase error of the high
     modes limits the observed order of the RMS tip error below 2 (measured
-    1.3-1.7, see README)."""
+    1.3-1.7, see README).
+    """
     profile = rectangular_pulse(ANGLE / TE, TE)
     errors = [_tip_error(method, profile, 1.2 * TE, n, 300 * n) for n in (10, 20, 40)]
     orders = observed_order(errors)
@@ -86,8 +91,8 @@ def _first_mode_residual(method, final_time, n=20, steps=5000):
 
 @pytest.mark.parametrize('method', ['fd-staggered', 'thesis'])
 def test_fd_leaves_no_first_mode_residual_with_its_own_final_time(method):
-    te_fd = methods.fd_cancelling_final_time(lambda dt: methods.compile_model(BEAM, 20, dt, method),
-                                             ANGLE, 6)
+    te_fd = methods.fd_cancelling_final_time(
+        lambda dt: methods.compile_model(BEAM, 20, dt, method), ANGLE, 6)
     non_cancelling = _first_mode_residual(method, TE_NON_CANCELLING)
     own = _first_mode_residual(method, te_fd)
     exact_te = _first_mode_residual(method, TE)
@@ -98,14 +103,19 @@ def test_fd_leaves_no_first_mode_residual_with_its_own_final_time(method):
 
 
 def test_rigid_limit_torque_is_rigid_inertia_times_acceleration():
-    """As the beam stiffens the torque tends to It theta'' with the exact
-    It = Ih + int (r0+x)^2; what is left is the beam's own ringing."""
+    """
+    Check that the torque tends to the rigid inertia times the acceleration.
+
+    As the beam stiffens the torque tends to It theta'' with the exact
+    It = Ih + int (r0+x)^2; what is left is the beam's own ringing.
+    """
     te = 2000.0
     profile = SmoothedPulse(ANGLE, te, 0.5 * te)
     errors = []
     for factor in (1e4, 1e6, 1e8):
         stiff = dataclasses.replace(BEAM, slenderness=BEAM.slenderness * factor)
-        sol = methods.simulate(stiff, profile, te, 'fd-staggered', grid_points=40, time_step=te / 4000)
+        sol = methods.simulate(stiff, profile, te, 'fd-staggered', grid_points=40,
+                               time_step=te / 4000)
         expected = BEAM.rigid_inertia * np.asarray(profile.acceleration(sol.t))
         errors.append(np.abs(sol.hub_torque[1:-1] - expected[1:-1]).max() / np.abs(expected).max())
     assert errors[0] > 5 * errors[1] > 25 * errors[2]
@@ -143,11 +153,15 @@ def test_power_balance_hub_work_equals_energy_change(method):
 
 @pytest.mark.parametrize('steps_per_period', [20, 5])
 def test_light_hub_in_torque_mode_stays_bounded_at_a_large_step(steps_per_period):
-    """Ih at 1/1000 of the thesis's: the beam dominates the hub's inertia.
+    """
+    Check that a torque step on a very light hub stays bounded.
+
+    Ih at 1/1000 of the thesis's: the beam dominates the hub's inertia.
     A torque held for one first-mode period spins the arm up to a tenth of
     the first natural frequency, keeping the deflection inside the model's
     10 % validity (the spin terms are lagged, so far beyond it the energy
-    is not conserved)."""
+    is not conserved).
+    """
     light = dataclasses.replace(BEAM, hub_inertia=BEAM.hub_inertia / 1000)
     period = 2 * math.pi / MODES.frequency[0]
     dt = period / steps_per_period
