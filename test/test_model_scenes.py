@@ -1,6 +1,10 @@
-"""Scenes: each effect against an oracle that does not come from the code
-under test (test/oracles.py), the power balance of every conservative
-combination, and the refusals."""
+"""
+Scenes: each effect against an independent oracle, the power balance, the refusals.
+
+Each effect is checked against an oracle that does not come from the code
+under test (test/oracles.py), every conservative combination against the
+power balance, and the refusals.
+"""
 import dataclasses
 import math
 from pathlib import Path
@@ -31,7 +35,8 @@ def test_every_shipped_scene_loads_and_says_what_it_simulates():
         assert name.split('_')[0] in scene.describe() or name in ('thesis', 'coupled', 'damped')
         # describe() starts with the name: what matters is that each scene
         # switches on exactly the effect it is named for
-        on = {e for e in ('rotary_inertia', 'extension', 'centrifugal_stiffening') if getattr(scene, e)}
+        on = {e for e in ('rotary_inertia', 'extension', 'centrifugal_stiffening')
+              if getattr(scene, e)}
         on |= {'rigid'} if not scene.flexure else set()
         on |= {'damping'} if scene.damping_ratio else set()
         on |= {'payload'} if scene.payload_mass else set()
@@ -66,8 +71,9 @@ def test_rigid_scene_torque_is_rigid_inertia_times_acceleration():
     for j in range(1, 2001):
         plant.step_angle(profile.angle(j * dt))
         # torque of step j-1: the second difference of the prescribed angle
-        accel = (profile.angle(j * dt) - 2 * profile.angle((j - 1) * dt)
-                 + profile.angle(max(j - 2, 0) * dt)) / dt ** 2 if j > 1 else profile.angle(dt) / dt ** 2
+        accel = ((profile.angle(j * dt) - 2 * profile.angle((j - 1) * dt)
+                  + profile.angle(max(j - 2, 0) * dt)) / dt ** 2
+                 if j > 1 else profile.angle(dt) / dt ** 2)
         assert plant.hub_torque == pytest.approx(it * accel, rel=1e-12, abs=1e-15)
     free = Plant(scene, 20, 1e-3)
     for _ in range(1000):
@@ -118,7 +124,8 @@ def test_tip_mass_frequencies_match_the_cantilever_with_a_tip_body(mu, j, tolera
 def test_stiffened_in_plane_frequency_rises_as_in_the_published_table(spin_ratio):
     """Wright et al. 1982 flapwise table (hub radius 0); in-plane w^2 = w_flap^2 - spin^2."""
     beam = dataclasses.replace(BEAM, hub_radius=0.0)
-    model = methods.compile_model(beam, 40, 1.0, 'fd-staggered', Effects(centrifugal_stiffening=True))
+    model = methods.compile_model(beam, 40, 1.0, 'fd-staggered',
+                                  Effects(centrifugal_stiffening=True))
     scale = math.sqrt(beam.slenderness)          # sqrt(EI / (m L^4)) in these units
     spin = spin_ratio * scale
     flap = oracles.rotating_cantilever_flapwise([spin_ratio])[0]
@@ -128,11 +135,12 @@ def test_stiffened_in_plane_frequency_rises_as_in_the_published_table(spin_ratio
 
 
 def test_stiffened_frequency_with_the_thesis_hub_matches_the_series_solution():
-    model = methods.compile_model(BEAM, 40, 1.0, 'fd-staggered', Effects(centrifugal_stiffening=True))
+    model = methods.compile_model(BEAM, 40, 1.0, 'fd-staggered',
+                                  Effects(centrifugal_stiffening=True))
     w1 = oracles.cantilever_beta(1)[0] ** 2 * math.sqrt(BEAM.slenderness)
     for ratio in (0.5, 1.5):
-        exact = oracles.rotating_cantilever_frequencies(BEAM.slenderness, ratio * w1, BEAM.hub_radius,
-                                                        1, in_plane=True)[0]
+        exact = oracles.rotating_cantilever_frequencies(BEAM.slenderness, ratio * w1,
+                                                        BEAM.hub_radius, 1, in_plane=True)[0]
         assert methods.fd_modes(model, 1, spin=ratio * w1)[0][0] == pytest.approx(exact, rel=3e-3)
 
 
@@ -182,13 +190,15 @@ def test_damping_decays_free_vibration_at_the_rate_set():
     plant = Plant(scene, 20, 1e-3)
     model = plant.model
     _, shapes = methods.fd_modes(model, 1)
-    w1 = methods.fd_modes(methods.compile_model(BEAM, 20, model.time_step, 'fd-staggered'), 1)[0][0]
+    coarse = methods.compile_model(BEAM, 20, model.time_step, 'fd-staggered')
+    w1 = methods.fd_modes(coarse, 1)[0][0]
     plant.state.v = 1e-3 * shapes[:, 0]
     plant.state.v_prev = plant.state.v.copy()
     amplitude = []
     for _ in range(5000):
         plant.step_velocity(0.0)
-        amplitude.append(methods.fd_residual_amplitudes(model, plant.state, 1)[0]) if _ % 50 == 0 else None
+        if _ % 50 == 0:
+            amplitude.append(methods.fd_residual_amplitudes(model, plant.state, 1)[0])
     t = np.arange(len(amplitude)) * 50 * model.time_step
     decay = -np.polyfit(t, np.log(amplitude), 1)[0]
     sigma, _ = oracles.kelvin_voigt_decay(model.effects.damping, w1)
@@ -258,7 +268,8 @@ def test_bad_scenes_are_refused_naming_the_field_and_the_file(tmp_path, text, na
 
 def test_torque_driven_rigid_hub_with_no_inertia_is_refused(tmp_path):
     path = tmp_path / 'scene.yaml'
-    beam = (SCENES.parent / 'beam_thesis.yaml').read_text().replace('inertia: 1.7628e-3', 'inertia: 0.0')
+    beam = (SCENES.parent / 'beam_thesis.yaml').read_text().replace('inertia: 1.7628e-3',
+                                                                    'inertia: 0.0')
     path.write_text(beam + 'drive: torque\neffects:\n  flexure: false\n')
     with pytest.raises(ParameterError, match='hub.inertia'):
         load_scene(path)
@@ -272,8 +283,12 @@ def test_missing_beam_file_is_named(tmp_path):
 
 
 def test_planner_cancels_the_mode_of_the_stiffened_model():
-    """A simple-flexure te used on a stiffened beam leaves a first-mode
-    residual thousands of times larger than the te planned for that model."""
+    """
+    Check that the planner cancels the first mode of the stiffened model.
+
+    A simple-flexure te used on a stiffened beam leaves a first-mode
+    residual thousands of times larger than the te planned for that model.
+    """
     from flexbeam_sim.model.fd import SIMPLE_FLEXURE
     from flexbeam_sim.model.maneuvers import rectangular_pulse
     from flexbeam_sim.planning import planner
@@ -284,8 +299,9 @@ def test_planner_cancels_the_mode_of_the_stiffened_model():
     for label, effects in (('stiffened', stiff), ('simple', SIMPLE_FLEXURE)):
         model = planner.PlanningModel(scene.beam, 20, 'fd-staggered', 1e-3, effects)
         te = planner.cancelling_pulse_time(model, math.pi / 2, 1, 6) / ts
-        sol = methods.simulate(BEAM, rectangular_pulse(math.pi / 2 / te, te), 1.1 * te, 'fd-staggered',
-                               grid_points=20, time_step=1e-3 / ts, residual_modes=1, effects=stiff)
+        sol = methods.simulate(BEAM, rectangular_pulse(math.pi / 2 / te, te), 1.1 * te,
+                               'fd-staggered', grid_points=20, time_step=1e-3 / ts,
+                               residual_modes=1, effects=stiff)
         residual[label] = sol.residual[0]
     assert residual['simple'] > 1000 * residual['stiffened']
 
@@ -301,9 +317,10 @@ def _refactors(plant, rates):
 
 def test_stiffening_refactors_only_when_the_spin_moves():
     pulse = [0.315 if j < 2000 else 0.0 for j in range(3000)]
-    assert _refactors(Plant(load_scene(SCENES / 'fast_spin.yaml'), 20, 1e-3, 'fd-staggered'), pulse) == 2
+    scene_file = SCENES / 'fast_spin.yaml'
+    assert _refactors(Plant(load_scene(scene_file), 20, 1e-3, 'fd-staggered'), pulse) == 2
     rocking = [1e-4 * math.sin(j / 50) for j in range(2000)]      # a hub rocking about rest
-    assert _refactors(Plant(load_scene(SCENES / 'fast_spin.yaml'), 20, 1e-3, 'fd-staggered'), rocking) == 0
+    assert _refactors(Plant(load_scene(scene_file), 20, 1e-3, 'fd-staggered'), rocking) == 0
 
 
 @pytest.mark.parametrize('offset', [0.0, 0.37, 0.81])
@@ -335,7 +352,8 @@ def test_stiffening_refactors_against_the_net_stiffness_of_the_lowest_mode():
         rate = top * min(1.0, j / 2500)
         plant.step_velocity(rate / scene.beam.time_scale)
         spin2 = (plant.hub_rate * scene.beam.time_scale) ** 2
-        net = float(model.natural_frequencies(1, math.sqrt(spin2))[0]) ** 2 if j % 100 == 0 else None
+        net = (float(model.natural_frequencies(1, math.sqrt(spin2))[0]) ** 2
+               if j % 100 == 0 else None)
         if net is not None:
             worst = max(worst, abs(spin2 - plant.state.factors.spin2) / net)
     assert worst <= 0.021
