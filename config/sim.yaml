@@ -11,8 +11,8 @@
     real_time_factor: 1.0       # 1 = wall clock, k = k times faster, 0 = as fast as possible
     publish_rate: 100.0         # Hz of simulation time, for joint_states, tip, torque, marker
     record: ''                  # MCAP path; empty = no recording
-    max_velocity: 10.0          # rad/s, larger velocity commands are refused
-    max_torque: 10.0            # N m, larger torque commands are refused
+    max_velocity: 0.0           # rad/s, larger commands refused; 0 = derived from the scene
+    max_torque: 0.0             # N m, larger commands refused; 0 = derived from the scene
     command_timeout: 0.0        # s of simulation time; then rate 0 / torque 0; 0 = hold forever
     frame_id: world             # frame of beam/marker
     stop_time: 0.0              # s of simulation time at which to pause; 0 = never

@@ -154,10 +154,14 @@ PARAMETERS = {
         'Advance one control period (1 / publish_rate), publish, then wait for the next '
         'velocity or torque command.')),
     'record': ('', _describe('MCAP file to record to; empty = off. Read at start-up.')),
-    'max_velocity': (10.0, _describe('Largest accepted hub rate command, rad/s.',
-                                     floating=(0.0, 1000.0))),
-    'max_torque': (10.0, _describe('Largest accepted hub torque command, N m.',
-                                   floating=(0.0, 1e4))),
+    'max_velocity': (0.0, _describe(
+        'Largest accepted hub rate command, rad/s; 0 = derived from the scene (below the first '
+        'natural frequency, rate jumps bounded; logged at start-up).',
+        floating=(0.0, 1000.0))),
+    'max_torque': (0.0, _describe(
+        'Largest accepted hub torque command, N m; 0 = derived from the scene (the torque step '
+        'that keeps the tip inside the validity limit; logged at start-up).',
+        floating=(0.0, 1e4))),
     'command_timeout': (0.0, _describe(
         'Simulation seconds a velocity/torque command is held; then rate 0 / torque 0. '
         '0 = forever.',
@@ -290,6 +294,7 @@ class SimNode(Node):
             f"simulating {s['scene']} with N = {plant.grid_points}, "
             f'dt = {plant.time_step:g} s, method {plant.method}, '
             f"real-time factor {s['real_time_factor']:g}")
+        self.get_logger().info(f'command limits: {self._engine.derived.describe()}')
 
     # -- parameters at run time -------------------------------------------------------
     def _check_parameters(self, parameters) -> SetParametersResult:
@@ -329,6 +334,7 @@ class SimNode(Node):
                 self.get_logger().info(
                     f'rebuilt the model: N = {p.grid_points}, dt = {p.time_step:g} s, '
                     f'method {p.method}, scene {self._settings["scene"]}')
+                self.get_logger().info(f'command limits: {self._engine.derived.describe()}')
                 self._warn_about_scene()
             self._apply_settings()
         if {'real_time_factor', 'publish_rate', 'diagnostics_period', 'lockstep'} & set(changed):

@@ -9,7 +9,9 @@ one place the drive rules are written; the node and the docs point here.
 Commands (`Engine.command(kind, value, stamp_ns)`):
 
 - ``velocity`` (rad/s), ``torque`` (N m): refused if not finite or beyond
-  ``max_velocity`` / ``max_torque``.
+  ``max_velocity`` / ``max_torque``.  A limit of 0 is derived from the scene
+  (`derive_limits`); with a derived ``max_velocity`` a velocity command that
+  jumps the commanded rate by more than the scene's jump bound is refused too.
 - ``trajectory`` (a trajectory_msgs/JointTrajectory, read field by field):
   refused if it has no joint ``hub``, no points, negative or non-increasing
   times, non-finite values, fewer values than joints, a velocity beyond
@@ -84,8 +86,8 @@ class CommandRefused(ValueError):
 
 @dataclass(frozen=True)
 class Limits:
-    max_velocity: float   # rad/s
-    max_torque: float     # N m
+    max_velocity: float   # rad/s; 0 = derived from the scene
+    max_torque: float     # N m; 0 = derived from the scene
 
 
 def _check(value: float, limit: float, what: str, unit: str, limit_name: str) -> float:
@@ -137,26 +139,41 @@ class PhysicalLimits:
     tau / J, which loads the beam with rho A alpha (r0 + x) (and the
     payload's m alpha (r0 + L) at the tip); the response to a step bends
     the tip twice the static deflection of that load.
+    rate_jump: the largest jump of the hub rate in one step (a velocity
+    command is a one-step impulse) that keeps the tip within the validity:
+    for one mode the free swing after an impulse is the first natural
+    frequency times the static deflection per acceleration times the jump.
     """
 
     critical_rate: float = math.inf
     step_torque: float = math.inf
+    first_frequency: float = math.inf   # rad/s, the beam at rest (stiffening or not)
+    rate_jump: float = math.inf         # rad/s, largest rate jump in one step, as step_torque
 
     @classmethod
     def of(cls, plant: Plant, validity: float) -> 'PhysicalLimits':
         scene, beam = plant.scene, plant.beam
         if not scene.flexure:
             return cls()
-        critical = math.inf
-        if not scene.centrifugal_stiffening:
-            critical = float(plant.model.modes(1)[0][0]) / beam.time_scale
+        first = float(plant.model.modes(1)[0][0]) / beam.time_scale
+        critical = math.inf if scene.centrifugal_stiffening else first
         stiffness = beam.youngs_modulus * beam.second_moment
         r0, length, rho_a = beam.hub_radius, beam.length, beam.density * beam.area
         tip_per_acceleration = (
             rho_a / (6.0 * stiffness) * (0.75 * r0 * length ** 4 + 0.55 * length ** 5)
             + scene.payload_mass * (r0 + length) * length ** 3 / (3.0 * stiffness))
         torque = validity * length / (2.0 * tip_per_acceleration) * scene.rigid_inertia
-        return cls(critical, torque)
+        jump = validity * length / (tip_per_acceleration * first)
+        return cls(critical, torque, first, jump)
+
+    def check_rate_jump(self, rate: float, previous: float) -> None:
+        if abs(rate - previous) > SAFE_FRACTION * self.rate_jump:
+            raise CommandRefused(
+                f'velocity {rate:g} rad/s jumps the commanded rate by {abs(rate - previous):.3g} '
+                f'rad/s in one step, more than {SAFE_FRACTION * self.rate_jump:.3g} rad/s: the '
+                f'impulse would bend the tip past {VALIDITY_LIMIT:.0%} of the beam length, '
+                'beyond the validity of the linear model (step up in smaller jumps or send a '
+                'trajectory)')
 
     def check_velocity(self, rate: float) -> None:
         if math.isfinite(rate) and abs(rate) >= self.critical_rate:
@@ -171,6 +188,72 @@ class PhysicalLimits:
                 f'torque {torque:g} N m would bend the tip beyond the validity of the linear '
                 f'model at once (a step of more than {self.step_torque:.3g} N m takes the tip '
                 f'past {VALIDITY_LIMIT:.0%} of the beam length)')
+
+
+# Derived limits stay this fraction inside the physical bounds: the bounds
+# are one-mode estimates, and the measured faults lie within a few per cent.
+SAFE_FRACTION = 0.8
+# Derived limits of a rigid arm (nothing to bend): the parameters' range ends.
+RIGID_MAX_VELOCITY = 1000.0    # rad/s
+RIGID_MAX_TORQUE = 1e4         # N m
+
+
+@dataclass(frozen=True)
+class DerivedLimits:
+    """The limits in force: the given ones, or for a 0 the scene's, with why."""
+
+    limits: Limits
+    velocity_derived: bool
+    torque_derived: bool
+    velocity_reason: str
+    torque_reason: str
+    rate_jump: float = math.inf    # rad/s, enforced with a derived max_velocity
+
+    def describe(self) -> str:
+        jump = (f'; a velocity command may jump the rate by at most {self.rate_jump:.3g} rad/s'
+                if self.velocity_derived and math.isfinite(self.rate_jump) else '')
+        return (f'max_velocity {self.limits.max_velocity:.4g} rad/s ({self.velocity_reason}'
+                f'{jump}); max_torque {self.limits.max_torque:.4g} N m ({self.torque_reason})')
+
+
+def derive_limits(given: Limits, physics: PhysicalLimits) -> DerivedLimits:
+    """
+    Replace a limit of 0 by the scene's physical bound (an explicit value stays).
+
+    max_velocity: SAFE_FRACTION of the first natural frequency without
+    centrifugal stiffening (the linear model diverges at and above it);
+    with stiffening the model stays bounded, and the derived limit is the
+    first natural frequency of the beam at rest (faster spins are the
+    stiffened model's, set max_velocity explicitly for them).  max_torque:
+    SAFE_FRACTION of the torque-step bound (`PhysicalLimits.step_torque`).
+    """
+    velocity, torque = given.max_velocity, given.max_torque
+    v_reason = t_reason = 'given'
+    if velocity == 0.0:
+        first = physics.first_frequency
+        if not math.isfinite(first):
+            velocity, v_reason = RIGID_MAX_VELOCITY, 'derived: a rigid arm, nothing to bend'
+        elif math.isfinite(physics.critical_rate):
+            velocity = SAFE_FRACTION * physics.critical_rate
+            v_reason = (f'derived: {SAFE_FRACTION:g} of the first natural frequency '
+                        f'{physics.critical_rate:.3g} rad/s; without centrifugal stiffening '
+                        'the linear model diverges at and above it')
+        else:
+            velocity = first
+            v_reason = (f'derived: the first natural frequency {first:.3g} rad/s of the beam '
+                        'at rest; centrifugal stiffening keeps the model bounded beyond it, '
+                        'set max_velocity to spin faster')
+    if torque == 0.0:
+        if not math.isfinite(physics.step_torque):
+            torque, t_reason = RIGID_MAX_TORQUE, 'derived: a rigid arm, nothing to bend'
+        else:
+            torque = SAFE_FRACTION * physics.step_torque
+            t_reason = (f'derived: {SAFE_FRACTION:g} of the torque step '
+                        f'{physics.step_torque:.3g} N m that bends the tip to the '
+                        f'{VALIDITY_LIMIT:.0%} validity limit of the linear model')
+    return DerivedLimits(Limits(velocity, torque), given.max_velocity == 0.0,
+                         given.max_torque == 0.0, v_reason, t_reason,
+                         SAFE_FRACTION * physics.rate_jump)
 
 
 def trajectory_profile(msg, start: float, hub_angle: float, limits: Limits,
@@ -287,6 +370,7 @@ class Engine:
 
     def __init__(self, plant: Plant, limits: Limits, timeout: float = 0.0, origin_ns: int = 0):
         self.plant = plant
+        self.physics = PhysicalLimits.of(plant, VALIDITY_LIMIT)
         self.limits = limits
         self.timeout = timeout      # s of simulation time a streamed command holds; 0 = forever
         self.origin_ns = origin_ns
@@ -302,11 +386,20 @@ class Engine:
         self.reset_hint = 'a reset'   # how a user clears a fault, named in refusals
         self.sensors: Sensors | None = None
         self._fit_sensors(None)
-        self.physics = PhysicalLimits.of(plant, VALIDITY_LIMIT)
         self.linear_steps = 0       # steps taken through a transition matrix
         # off: every step plain, so a resimulation (single steps) repeats the run bit for bit
         self.several_at_once = True
         self._forget_hold()
+
+    @property
+    def limits(self) -> Limits:
+        """Limits in force: the given ones, a 0 replaced by the scene's bound."""
+        return self.derived.limits
+
+    @limits.setter
+    def limits(self, given: Limits) -> None:
+        self.given_limits = given
+        self.derived = derive_limits(given, self.physics)
 
     @property
     def time(self) -> float:
@@ -476,10 +569,18 @@ class Engine:
             raise CommandRefused(f'the model is stopped ({self.fault}); '
                                  f'call {self.reset_hint} first')
         now = self.time
+        derived = self.derived
         if kind == VELOCITY:
-            self.drive.command_velocity(check_velocity(value, self.limits), now)
+            if derived.velocity_derived:
+                self.physics.check_velocity(value)
+                rate = self._within(check_velocity, value, derived.velocity_reason)
+                self.physics.check_rate_jump(rate, self.plant.hub_rate)
+            else:
+                rate = check_velocity(value, self.limits)
+            self.drive.command_velocity(rate, now)
         elif kind == TORQUE:
-            self.drive.command_torque(check_torque(value, self.limits), now)
+            reason = derived.torque_reason if derived.torque_derived else None
+            self.drive.command_torque(self._within(check_torque, value, reason), now)
         elif kind == TRAJECTORY:
             start = max(now, (stamp_ns - self.origin_ns) * 1e-9) if stamp_ns else now
             if start - now > MAX_START_AHEAD:
@@ -488,10 +589,21 @@ class Engine:
                     f'than {MAX_START_AHEAD:g} s: stamp it on the simulator\'s clock '
                     '(use_sim_time with a free-running simulator) or 0 to start now')
             rate = self.plant.hub_rate if start <= now else 0.0   # a later start waits at rest
-            profile = trajectory_profile(value, start, self.plant.hub_angle, self.limits, rate)
+            reason = derived.velocity_reason if derived.velocity_derived else None
+            profile = self._within(trajectory_profile, value, reason, start,
+                                   self.plant.hub_angle, self.limits, rate)
             self.drive.command_trajectory(profile)
         else:
             raise ValueError(f'unknown command kind {kind!r}; one of {", ".join(COMMANDS)}')
+
+    def _within(self, check, value, reason, *args):
+        """Run a limit check; a refusal by a derived limit names its physical reason."""
+        try:
+            return check(value, *args) if args else check(value, self.limits)
+        except CommandRefused as err:
+            if reason is None or 'exceeds max_' not in str(err) and 'beyond max_' not in str(err):
+                raise
+            raise CommandRefused(f'{err} ({reason})') from None
 
     def replace_plant(self, new: Plant) -> None:
         """
@@ -519,6 +631,7 @@ class Engine:
         self._fit_sensors(self.sensors)
         self.physics = PhysicalLimits.of(new, VALIDITY_LIMIT)
         self._forget_hold()
+        self.limits = self.given_limits     # a derived limit follows the new scene
 
     def reset(self) -> None:
         """

@@ -8,9 +8,12 @@ from __future__ import annotations
 
 from flexbeam_sim.model.methods import METHODS
 from flexbeam_sim.model.plant import Plant
+from flexbeam_sim.model.plant import VALIDITY_LIMIT
 from flexbeam_sim.model.scene import load_scene
 from flexbeam_sim.planning import accuracy
+from flexbeam_sim.sim.engine import derive_limits
 from flexbeam_sim.sim.engine import Limits
+from flexbeam_sim.sim.engine import PhysicalLimits
 
 # Settings that change the compiled model: a change rebuilds the plant.
 MODEL_SETTINGS = ('accuracy_target', 'scene', 'grid_points', 'time_step', 'method')
@@ -36,9 +39,15 @@ def accuracy_choice(settings: dict, scene) -> accuracy.Choice | None:
     if settings['accuracy_target'] > 0.0:
         # a recording made before the horizon was a setting judged the thesis's span
         horizon = settings.get('accuracy_horizon', accuracy.DEFAULT_HORIZON)
-        return accuracy.choose(settings['accuracy_target'], scene, settings['max_velocity'],
-                               horizon=horizon)
+        rate = settings['max_velocity'] or derived_max_velocity(scene)
+        return accuracy.choose(settings['accuracy_target'], scene, rate, horizon=horizon)
     return None
+
+
+def derived_max_velocity(scene) -> float:
+    """Give the max_velocity a 0 derives for the scene, on the default grid."""
+    physics = PhysicalLimits.of(Plant(scene, 20, 1e-3), VALIDITY_LIMIT)
+    return derive_limits(Limits(0.0, 0.0), physics).limits.max_velocity
 
 
 def build_plant(settings: dict, scene_path: str = '') -> Plant:
@@ -57,4 +66,5 @@ def build_plant(settings: dict, scene_path: str = '') -> Plant:
 
 
 def limits(settings: dict) -> Limits:
+    """Give the limits as set: a 0 is derived from the scene by the engine."""
     return Limits(settings['max_velocity'], settings['max_torque'])
