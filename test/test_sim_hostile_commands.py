@@ -12,7 +12,7 @@ import pytest
 from trajectory_msgs.msg import JointTrajectory
 from trajectory_msgs.msg import JointTrajectoryPoint
 
-DEFAULT_LIMITS = Limits(max_velocity=10.0, max_torque=10.0)   # the node's defaults
+DEFAULT_LIMITS = Limits(max_velocity=10.0, max_torque=10.0)   # explicit: the old node defaults
 
 
 def engine(scene='scenes/thesis.yaml', limits=DEFAULT_LIMITS):
