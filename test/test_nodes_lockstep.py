@@ -73,7 +73,9 @@ def record_run(path, ns):
         sim = _start(['flexbeam_sim.nodes.sim_node', '--record', str(path), '--ros-args',
                       '-r', f'__ns:={ns}', '-p', 'lockstep:=true', '-p', 'real_time_factor:=0.0',
                       '-p', f'publish_rate:={RATE}', '-p', f'stop_time:={STOP}',
-                      '-p', 'scene:=scenes/thesis.yaml', '-p', 'diagnostics_period:=0.05'],
+                      '-p', 'scene:=scenes/thesis.yaml', '-p', 'diagnostics_period:=0.05',
+                      # explicit: the controller's torques go past the scene's derived step bound
+                      '-p', 'max_velocity:=10.0', '-p', 'max_torque:=10.0'],
                      domain)
         controller = _start(['flexbeam_sim.nodes.pd_controller', '--ros-args',
                              '-r', f'__ns:={ns}'], domain)

@@ -52,7 +52,7 @@ def recorded(tmp_path_factory):
     """A recorded run: velocity command, a refused one, a limit change, a
     trajectory, a reset, and a velocity command after it."""
     path = tmp_path_factory.mktemp('rec') / 'run.mcap'
-    sim = SimHarness(record=str(path), publish_rate=200.0)
+    sim = SimHarness(record=str(path), publish_rate=200.0, max_velocity=10.0, max_torque=10.0)
     try:
         sim.cmd_velocity.publish(Float64(data=0.1))
         sim.cmd_velocity.publish(Float64(data=math.nan))          # refused
@@ -126,7 +126,9 @@ def test_resimulation_reproduces_the_recorded_outputs(recorded, capsys):
 def test_resimulation_follows_a_fault_and_its_reset(tmp_path, capsys):
     """A run that leaves its validity, is reset and goes on resimulates exactly, all of it."""
     path = tmp_path / 'fault.mcap'
-    sim = SimHarness(record=str(path), publish_rate=200.0, stop_time=0.0)
+    # explicit limits: the derived ones would refuse the jolt that faults the model
+    sim = SimHarness(record=str(path), publish_rate=200.0, stop_time=0.0,
+                     max_velocity=10.0, max_torque=10.0)
     try:
         sim.cmd_velocity.publish(Float64(data=5.0))     # bends the beam beyond 10 % of L
         wait_for(lambda: sim.status('model').level == DiagnosticStatus.ERROR, what='model fault')

@@ -243,7 +243,8 @@ def test_run_time_parameter_refusals_say_why_and_rebuild_carries_state(make_sim)
 
 
 def test_leaving_validity_stops_the_model_until_reset(make_sim):
-    sim = make_sim(publish_rate=100.0, stop_time=0.0)
+    # explicit limits: the derived ones would refuse the jolt
+    sim = make_sim(publish_rate=100.0, stop_time=0.0, max_velocity=10.0, max_torque=10.0)
     sim.cmd_velocity.publish(Float64(data=5.0))     # a jolt that bends the beam beyond 10 % of L
     wait_for(lambda: sim.status('model').level == DiagnosticStatus.ERROR, what='model fault')
     assert 'reset' in sim.status('model').message
