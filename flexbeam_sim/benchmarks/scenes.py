@@ -1,4 +1,5 @@
-"""Cost of a model step for each shipped scene.
+"""
+Cost of a model step for each shipped scene.
 
     python -m flexbeam_sim.benchmarks.scenes [--grid-points N] [--steps S] [--figure PNG]
 
@@ -117,7 +118,8 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--grid-points', type=int, default=20)
     parser.add_argument('--steps', type=int, default=5000)
-    parser.add_argument('--figure', default=None, help="also draw the scenes' tip deflection to this PNG")
+    parser.add_argument('--figure', default=None,
+                        help="also draw the scenes' tip deflection to this PNG")
     args = parser.parse_args(argv)
     if args.figure:
         thesis_pulse_figure(args.figure, args.grid_points)
@@ -133,7 +135,8 @@ def main(argv=None) -> int:
     print('|---|---|---|---|---|')
     for name, (scene, cost) in costs.items():
         unknowns = Plant(scene, args.grid_points, 1e-3).model.unknowns
-        print(f"| {name} | {scene.describe().split(': ', 1)[1]} | {unknowns} | {cost * 1e6:.1f} | {cost / base:.2f} |")
+        effects = scene.describe().split(': ', 1)[1]
+        print(f'| {name} | {effects} | {unknowns} | {cost * 1e6:.1f} | {cost / base:.2f} |')
     return 0
 
 

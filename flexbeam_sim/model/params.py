@@ -1,4 +1,5 @@
-"""Beam and hub parameters in SI units, and their nondimensional form.
+"""
+Beam and hub parameters in SI units, and their nondimensional form.
 
 The thesis works in nondimensional variables (thesis eq. 3.2): lengths in units of
 the beam length L, time in units of L/c with c = sqrt(E/rho) the bar wave
@@ -65,7 +66,7 @@ class BeamParameters:
 
     @property
     def rigid_inertia(self) -> float:
-        """It = Ih + rho A int (r0+x)^2 dx, the inertia of the undeformed arm."""
+        """Return the inertia of the undeformed arm, It = Ih + rho A int (r0+x)^2 dx."""
         r0, L = self.hub_radius, self.length
         return self.hub_inertia + self.density * self.area * ((r0 + L) ** 3 - r0 ** 3) / 3.0
 
@@ -80,7 +81,8 @@ class BeamParameters:
 
 @dataclass(frozen=True)
 class NondimensionalBeam:
-    """The three numbers that define the simple-flexure problem (thesis eq. 3.2).
+    """
+    The three numbers that define the simple-flexure problem (thesis eq. 3.2).
 
     slenderness is the thesis's I* = I/(A L^2); the first natural frequency
     of the clamped beam is beta_1^2 sqrt(I*) in units of 1/time_scale.
@@ -133,7 +135,7 @@ def load_beam(path) -> BeamParameters:
 
 
 def read_yaml(path, what: str):
-    """A bounded YAML file (safe_yaml: regular, small, shallow), refusals as ParameterError."""
+    """Read a bounded YAML file (safe_yaml: regular, small, shallow); refuse as ParameterError."""
     try:
         return safe_yaml.load(path, what)
     except safe_yaml.FileRefused as err:

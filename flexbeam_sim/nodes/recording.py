@@ -1,4 +1,5 @@
-"""Recording a `sim` node to MCAP, in-process (nothing is lost to a busy DDS).
+"""
+Recording a `sim` node to MCAP, in-process (nothing is lost to a busy DDS).
 
 `NodeRecording(node, path)` opens the file (an unwritable path raises
 `RecordingError` here, before the run), registers every output topic and

@@ -586,7 +586,7 @@ class Engine:
             if start - now > MAX_START_AHEAD:
                 raise CommandRefused(
                     f'trajectory stamped {start - now:.4g} s ahead of the simulation clock, more '
-                    f'than {MAX_START_AHEAD:g} s: stamp it on the simulator\'s clock '
+                    f"than {MAX_START_AHEAD:g} s: stamp it on the simulator's clock "
                     '(use_sim_time with a free-running simulator) or 0 to start now')
             rate = self.plant.hub_rate if start <= now else 0.0   # a later start waits at rest
             reason = derived.velocity_reason if derived.velocity_derived else None
