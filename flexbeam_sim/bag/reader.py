@@ -1,4 +1,5 @@
-"""Read MCAP recordings (ours or rosbag2's), including ones cut off by a crash.
+"""
+Read MCAP recordings (ours or rosbag2's), including ones cut off by a crash.
 
 A file whose writer was killed has no summary and no footer, and usually ends
 inside a chunk. We read it front to back, record by record, and keep
@@ -113,7 +114,7 @@ _FOOTER = 0x02
 
 
 def _parse_record(blob):
-    """The records in one top-level record's bytes (a chunk's inner records, CRC checked)."""
+    """Return the records in one top-level record's bytes (a chunk's inner ones, CRC checked)."""
     if blob[0] == _CHUNK:
         chunk = Chunk.read(ReadDataStream(io.BytesIO(blob[9:])))
         return list(breakup_chunk(chunk, validate_crc=True))
@@ -130,7 +131,8 @@ def _parse_record(blob):
 
 
 def iter_records(stream, size, finished, damage):
-    """Yield the records of an MCAP file (magic already checked), skipping damage.
+    """
+    Yield the records of an MCAP file (magic already checked), skipping damage.
 
     Each top-level record is read by its own length and parsed alone, so a
     bad byte inside a chunk costs that chunk only (its CRC tells); the
@@ -176,7 +178,7 @@ def iter_records(stream, size, finished, damage):
 
 
 def _resync(stream, size, start):
-    """The offset of the next chunk whose CRC checks, or of the data end; None if none."""
+    """Return the offset of the next chunk whose CRC checks, or of the data end; None if none."""
     stream.seek(start)
     data = stream.read(size - start)
     data_end = data.find(bytes([_DATA_END]) + (4).to_bytes(8, 'little'))
@@ -211,7 +213,7 @@ class _ExactReader:
 
 
 def _has_footer(stream, size):
-    """True if the file ends the way a finished MCAP does (footer + magic)."""
+    """Tell whether the file ends the way a finished MCAP does (footer + magic)."""
     if size < 8 + _FOOTER_AND_MAGIC:
         return False
     stream.seek(size - _FOOTER_AND_MAGIC)
@@ -221,7 +223,8 @@ def _has_footer(stream, size):
 
 
 def message_class(type_name):
-    """Return the installed Python class for 'pkg/msg/Type' (or 'pkg/Type').
+    """
+    Return the installed Python class for 'pkg/msg/Type' (or 'pkg/Type').
 
     The name comes from the file, so nothing is imported unless it is a
     generated ROS message: an installed package whose msg/__init__.py
@@ -259,7 +262,7 @@ class Bag:
         self.contents = self._scan()
 
     def messages(self, topics=None):
-        """Iterator of BagMessage in log-time order; unknown topics raise BagError now."""
+        """Iterate BagMessage in log-time order; unknown topics raise BagError now."""
         wanted = self._select(topics)
         classes = {cid: self._class_for(cid) for cid in wanted}
         return self._decode(wanted, classes)
@@ -280,6 +283,7 @@ class Bag:
             stream.seek(0)
             finished = _has_footer(stream, size)
             contents = BagContents(self.path, size, 0, truncated=False)
+
             def damaged(at, why):
                 contents.damage.append((at, why))
             try:

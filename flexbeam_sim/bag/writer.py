@@ -1,4 +1,5 @@
-"""Write MCAP recordings laid out the way rosbag2 writes them.
+"""
+Write MCAP recordings laid out the way rosbag2 writes them.
 
 The file is what `ros2 bag record -s mcap` produces: profile ``ros2``, one
 ``ros2msg`` schema per type holding the full concatenated definition, ``cdr``
@@ -124,7 +125,7 @@ def _split_type(type_name):
 
 
 def full_message_definition(type_name):
-    """The .msg text of a type followed by all its dependencies, as rosbag2 stores it."""
+    """Return the .msg text of a type followed by all its dependencies, as rosbag2 stores it."""
     seen = set()
 
     def append(name, depth):
@@ -221,7 +222,7 @@ def _message_end(msg, offset):
 
 
 def _can_overshoot(msg_class, _seen=None):
-    """True if the type holds a sequence of multi-byte primitives (anywhere)."""
+    """Tell whether the type holds a sequence of multi-byte primitives (anywhere)."""
     seen = _seen if _seen is not None else set()
     for field_type in msg_class.SLOT_TYPES:
         while isinstance(field_type, AbstractNestedType):
@@ -246,7 +247,7 @@ def cdr_length(msg):
 
 
 def serialize_exact(msg, check_tail=True):
-    """serialize_message() cut to the message's true CDR length."""
+    """Return serialize_message() cut to the message's true CDR length."""
     data = serialize_message(msg)
     if not check_tail:
         return data
@@ -308,7 +309,8 @@ class _TopicStats:
 
 
 class McapRecorder:
-    """One MCAP file being written. Not a global: the owner creates and closes it.
+    """
+    One MCAP file being written. Not a global: the owner creates and closes it.
 
     ``metadata`` (str -> str) is written at once as a metadata record named
     'flexbeam_sim' (so it survives a hard kill) and repeated as ``custom_data``
@@ -428,7 +430,8 @@ class McapRecorder:
                 self._flush_locked()
 
     def write_metadata(self, name, data):
-        """Add a metadata record, e.g. ('parameters', {'time_step': '0.001'}).
+        """
+        Add a metadata record, e.g. ('parameters', {'time_step': '0.001'}).
 
         Written to the file at once (closing the current chunk), so it survives a kill.
         """
@@ -463,7 +466,8 @@ class McapRecorder:
                 self._file.close()
 
     def abandon(self):
-        """Stop after a write failed (a full disk): close the file as it is, no summary.
+        """
+        Stop after a write failed (a full disk): close the file as it is, no summary.
 
         What reached the disk stays a cut-off recording that the reader and
         `replay --recover` read up to its last complete record.
@@ -525,12 +529,12 @@ class TopicSummary:
 
 
 def rosbag2_record(bag_metadata):
-    """The 'rosbag2' metadata record as rosbag2's MCAP storage writes it."""
+    """Build the 'rosbag2' metadata record as rosbag2's MCAP storage writes it."""
     return {'serialized_metadata': _yaml(bag_metadata), 'ROS_DISTRO': _ros_distro()}
 
 
 def rosbag2_metadata(file_name, topics, first_time, last_time, custom_data):
-    """The 'rosbag2' metadata record's content (BagMetadata) for one MCAP file."""
+    """Build the 'rosbag2' metadata record's content (BagMetadata) for one MCAP file."""
     count = sum(t.count for t in topics)
     start = first_time or 0
     duration = (last_time - start) if count else 0

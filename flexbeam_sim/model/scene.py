@@ -1,4 +1,5 @@
-"""Scenes: what is in the world and which physical effects are on.
+"""
+Scenes: what is in the world and which physical effects are on.
 
 A scene file (YAML, config/scenes/) names the beam and hub (a `beam_file`
 relative to the scene, or inline `beam` and `hub` sections as in
@@ -81,8 +82,12 @@ class Scene:
         return cls(beam=beam, **effects)
 
     def effects(self, first_frequency: float | None = None) -> Effects:
-        """The nondimensional effects; damping needs the model's first natural
-        frequency (nondimensional) to turn the ratio into eta = 2 zeta / w1."""
+        """
+        Return the nondimensional effects.
+
+        Damping needs the model's first natural frequency (nondimensional) to
+        turn the ratio into eta = 2 zeta / w1.
+        """
         rho_a_l = self.beam.density * self.beam.area * self.beam.length
         eta = 0.0
         if self.damping_ratio > 0.0:
@@ -97,7 +102,7 @@ class Scene:
 
     @property
     def rigid_inertia(self) -> float:
-        """kg m^2 of the undeformed arm about the hub axis, payload included."""
+        """Return the inertia (kg m^2) of the undeformed arm about the hub, payload included."""
         arm = self.beam.hub_radius + self.beam.length
         return self.beam.rigid_inertia + self.payload_mass * arm ** 2 + self.payload_inertia
 
@@ -115,19 +120,24 @@ class Scene:
 
 
 def resolve_scene(value) -> Path:
-    """A scene path as given, else relative to the package's config/ ('' = the thesis beam)."""
+    """Return a scene path as given, else relative to the package's config/ ('' = thesis beam)."""
     path = Path(value or DEFAULT_SCENE).expanduser()
     if path.is_absolute() or path.exists():
         return path
     packaged = config_dir() / path
     if packaged.exists():
         return packaged
-    raise ParameterError(f"scene file '{value}' not found (looked in {Path.cwd()} and {config_dir()})")
+    raise ParameterError(
+        f"scene file '{value}' not found (looked in {Path.cwd()} and {config_dir()})")
 
 
 def load_scene(value) -> Scene:
-    """Read a scene file (a path, or a name in the package's config/, e.g.
-    'scenes/fast_spin.yaml'); every refusal names the field and the file."""
+    """
+    Read a scene file; every refusal names the field and the file.
+
+    The scene is a path, or a name in the package's config/, e.g.
+    'scenes/fast_spin.yaml'.
+    """
     path = resolve_scene(value)
     data = read_yaml(path, 'scene file')
     if not isinstance(data, dict):
@@ -157,9 +167,10 @@ def _beam(data, path: Path) -> BeamParameters:
     source = str(path)
     if 'beam_file' in data:
         if 'beam' in data or 'hub' in data:
-            raise ParameterError(f'{source}: give either beam_file or beam and hub sections, not both')
+            raise ParameterError(
+                f'{source}: give either beam_file or beam and hub sections, not both')
         if not isinstance(data['beam_file'], str):
-            raise ParameterError(f"{source}: beam_file must be a path, "
+            raise ParameterError(f'{source}: beam_file must be a path, '
                                  f"got {describe_value(data['beam_file'])}")
         beam_path = (path.parent / data['beam_file']).resolve()
         try:
@@ -195,11 +206,12 @@ def _payload(payload, source) -> dict:
         raise ParameterError(f'{source}: payload must be a mapping with mass and inertia')
     unknown = sorted((key_name(k) for k in payload if k not in ('mass', 'inertia')), key=str)
     if unknown:
-        raise ParameterError(f'{source}: unknown field payload.{unknown[0]} (known: inertia, mass)')
+        raise ParameterError(
+            f'{source}: unknown field payload.{unknown[0]} (known: inertia, mass)')
     if 'mass' not in payload:
         raise ParameterError(f'{source}: missing payload.mass')
-    return dict(payload_mass=_number(payload['mass'], 'payload.mass', source),
-                payload_inertia=_number(payload.get('inertia', 0.0), 'payload.inertia', source))
+    return {'payload_mass': _number(payload['mass'], 'payload.mass', source),
+            'payload_inertia': _number(payload.get('inertia', 0.0), 'payload.inertia', source)}
 
 
 def _effects(effects, source) -> dict:

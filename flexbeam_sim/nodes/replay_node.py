@@ -1,4 +1,5 @@
-"""`replay FILE`: republish an MCAP recording, or resimulate it.
+"""
+`replay FILE`: republish an MCAP recording, or resimulate it.
 
     ros2 run flexbeam_sim replay run.mcap [--rate 2] [--start 1.5] [--topics /tip/deflection ...]
                                           [--loop] [--clock] [--delay 0.5] [--commands]
@@ -73,7 +74,8 @@ def parse_args(argv):
     p.add_argument('--clock', action='store_true',
                    help='publish /clock from the recording (recorded /clock is left out)')
     p.add_argument('--delay', type=float, default=0.5,
-                   help='wall seconds to wait for discovery before the first message (default 0.5)')
+                   help='wall seconds to wait for discovery before the first message '
+                        '(default 0.5)')
     p.add_argument('--wait-subscribers', type=float, default=0.0, metavar='SECONDS',
                    help='first wait up to this long until every replayed topic has a subscriber')
     p.add_argument('--commands', action='store_true',
@@ -100,7 +102,11 @@ def parse_args(argv):
 
 
 def _topic_names(bag, wanted):
-    """Recorded names for the requested ones; 'tip/deflection' finds '/ns/tip/deflection' if unique."""
+    """
+    Return the recorded names for the requested ones.
+
+    'tip/deflection' finds '/ns/tip/deflection' if unique.
+    """
     if wanted is None:
         return None
     present = list(bag.contents.topics)
@@ -150,7 +156,7 @@ def resimulate(bag) -> Comparison:
 # -- replay over DDS -----------------------------------------------------------------------
 
 def command_topics(bag) -> set:
-    """Recorded names of the commands the sim node executes (from the topics record)."""
+    """Return the recorded names of the commands the sim node executes (from the topics record)."""
     record = dict(next((d for n, d in bag.contents.metadata if n == TOPICS_RECORD), {}))
     names = {record[k] for k in COMMAND_TOPICS if k in record}
     if not record:   # not recorded by the sim node: go by the relative names
@@ -215,7 +221,9 @@ def replay(bag, options, ros_args) -> int:
                 time.sleep(0.05)
             idle = [t for t, p in publishers.items() if p.get_subscription_count() == 0]
             if idle:
-                log.warning(f'no subscriber after {options.wait_subscribers:g} s on: {", ".join(idle)}')
+                idle_topics = ', '.join(idle)
+                waited = options.wait_subscribers
+                log.warning(f'no subscriber after {waited:g} s on: {idle_topics}')
         time.sleep(options.delay)
         loops = 0
         while running():
