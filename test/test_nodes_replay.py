@@ -1,4 +1,5 @@
-"""Recording the `sim` node to MCAP, replaying it over DDS, and resimulating it.
+"""
+Recording the `sim` node to MCAP, replaying it over DDS, and resimulating it.
 
 Real files, real rclpy/DDS, real subprocesses for the signal tests; no mocks.
 The recorded run is made once per module (in-process node, real_time_factor
@@ -49,8 +50,12 @@ def env():
 
 @pytest.fixture(scope='module')
 def recorded(tmp_path_factory):
-    """A recorded run: velocity command, a refused one, a limit change, a
-    trajectory, a reset, and a velocity command after it."""
+    """
+    Record a run.
+
+    The run holds a velocity command, a refused one, a limit change, a
+    trajectory, a reset, and a velocity command after it.
+    """
     path = tmp_path_factory.mktemp('rec') / 'run.mcap'
     sim = SimHarness(record=str(path), publish_rate=200.0, max_velocity=10.0, max_torque=10.0)
     try:
@@ -81,7 +86,8 @@ def test_recording_reads_back_with_rosbags_and_bag_reader(recorded):
     path, ns, live_tips = recorded
     with AnyReader([path]) as reader:
         types = {c.topic: c.msgtype for c in reader.connections}
-        rows = [(c.topic, t, reader.deserialize(raw, c.msgtype)) for c, t, raw in reader.messages()]
+        rows = [(c.topic, t, reader.deserialize(raw, c.msgtype))
+                for c, t, raw in reader.messages()]
     for rel, msg_type in OUTPUT_TYPES.items():
         assert types[f'{ns}/{rel}'] == msg_type, rel
     assert types['/clock'] == 'rosgraph_msgs/msg/Clock'
@@ -175,7 +181,8 @@ def test_replay_over_dds_is_received(recorded, ros):
         e['ROS_DOMAIN_ID'] = str(domain)
         result = subprocess.run(
             [sys.executable, '-m', 'flexbeam_sim.nodes.replay_node', str(path), '--rate', '2',
-             '--topics', 'tip/deflection', '--clock', '--wait-subscribers', '15', '--delay', '0.3'],
+             '--topics', 'tip/deflection', '--clock', '--wait-subscribers', '15',
+             '--delay', '0.3'],
             capture_output=True, text=True, timeout=30, env=e, cwd=REPO)
         assert result.returncode == 0, result.stderr
         wait_for(lambda: len(got) >= len(live_tips), timeout=5,

@@ -1,4 +1,5 @@
-"""The `trajectory` node end to end: it plans, the `sim` node executes, over DDS.
+"""
+The `trajectory` node end to end: it plans, the `sim` node executes, over DDS.
 
 The simulator runs as fast as it can on its own clock (real_time_factor 0),
 paused at HOLD until the trajectory has arrived, then released to run past
@@ -70,7 +71,7 @@ def rig(make_sim):
 def hub_frame_shape(marker):
     """(x, v) in metres from the clamp, in the frame turning with the hub, from a marker."""
     points = np.array([(p.x, p.y) for p in marker.points[1:]])     # [0] is the hub axis
-    angle = math.atan2(points[0, 1], points[0, 0])                # the clamp lies on the hub radius
+    angle = math.atan2(points[0, 1], points[0, 0])   # the clamp lies on the hub radius
     c, s = math.cos(angle), math.sin(angle)
     radial = c * points[:, 0] + s * points[:, 1]
     return radial - BEAM.hub_radius, -s * points[:, 0] + c * points[:, 1]
@@ -98,7 +99,7 @@ def free_vibration_amplitude(rig, start, mode, fit_modes=3):
 
 
 def quarter_period_off(plan, mode):
-    """te of a pulse through the same angle that misses the cancelling one by a quarter period."""
+    """Return te of a pulse through the same angle, a quarter period off the cancelling one."""
     kappa = math.sqrt((2 * math.pi * plan.mode_frequencies[mode - 1]) ** 2 - plan.rate ** 2)
     return plan.final_time + 0.5 * math.pi / kappa
 
@@ -108,7 +109,7 @@ RESULTS = {}
 
 @pytest.mark.slow
 def test_thesis_maneuver_leaves_first_mode_at_rest(rig):
-    thesis = dict(angle=math.pi / 2, mode=1, k=6)
+    thesis = {'angle': math.pi / 2, 'mode': 1, 'k': 6}
     on_grid = rig()
     # by default the node asks the simulator for its model and plans for it
     plan, text = run_maneuver(on_grid, **thesis)
@@ -122,11 +123,13 @@ def test_thesis_maneuver_leaves_first_mode_at_rest(rig):
     exact_left = free_vibration_amplitude(exact, HOLD + exact_plan.duration + 0.02, 1)
 
     missed = rig()
-    missed_plan, _ = run_maneuver(missed, angle=math.pi / 2, final_time=quarter_period_off(plan, 1))
+    missed_plan, _ = run_maneuver(missed, angle=math.pi / 2,
+                                  final_time=quarter_period_off(plan, 1))
     reference = free_vibration_amplitude(missed, HOLD + missed_plan.duration + 0.02, 1)
     RESULTS['mode 1'] = (cancelled / reference, exact_left / reference, reference)
     print(f'\nmode 1 left, relative to a pulse a quarter period off ({reference:.3e} m): '
-          f'planned on the grid {cancelled / reference:.2e}, on the exact beam {exact_left / reference:.2e}')
+          f'planned on the grid {cancelled / reference:.2e}, '
+          f'on the exact beam {exact_left / reference:.2e}')
     assert cancelled < 0.02 * reference
     assert cancelled < 1e-3 * reference          # in fact: measured about 1e-4
     # the Hermite grid's first mode is within 1e-6 of the exact one: its te works there too
@@ -142,7 +145,8 @@ def test_mode_two_cancelled(rig):
     assert 'designed to leave mode 2' in text
     cancelled = free_vibration_amplitude(cancelling, HOLD + plan.duration + 0.02, 2)
     missed = rig()
-    missed_plan, _ = run_maneuver(missed, angle=math.pi / 2, final_time=quarter_period_off(plan, 2), **GRID)
+    missed_plan, _ = run_maneuver(missed, angle=math.pi / 2,
+                                  final_time=quarter_period_off(plan, 2), **GRID)
     reference = free_vibration_amplitude(missed, HOLD + missed_plan.duration + 0.02, 2)
     RESULTS['mode 2'] = (cancelled / reference, reference)
     print(f'\nmode 2 left, relative to a pulse a quarter period off ({reference:.3e} m): '
@@ -153,10 +157,10 @@ def test_mode_two_cancelled(rig):
 def test_refused_plans_send_nothing(rig):
     r = rig()
     for params, reason in [
-            (dict(angle=-1.0), 'angle must be a positive'),
-            (dict(angle=math.pi / 2, final_time=0.5), 'beyond the 10%'),
-            (dict(angle=math.pi / 2, rate=8.0), 'at or above the first natural frequency'),
-            (dict(angle=math.pi / 2, mode=2, k=1), 'choose a larger k')]:
+            ({'angle': -1.0}, 'angle must be a positive'),
+            ({'angle': math.pi / 2, 'final_time': 0.5}, 'beyond the 10%'),
+            ({'angle': math.pi / 2, 'rate': 8.0}, 'at or above the first natural frequency'),
+            ({'angle': math.pi / 2, 'mode': 2, 'k': 1}, 'choose a larger k')]:
         node = TrajectoryNode(context=r.context, namespace=r.ns, parameter_overrides=[
             Parameter(n, value=v) for n, v in params.items()])
         try:
@@ -188,7 +192,7 @@ def test_entry_point_exit_status_and_reason():
          '-p', 'dry_run:=true', '-p', 'wait_timeout:=0.5', '-r', '__ns:=/nobody_here'],
         capture_output=True, text=True, timeout=60)
     assert alone.returncode == EXIT_FAILED
-    assert "did not answer" in alone.stderr and "simulator:=''" in alone.stderr
+    assert 'did not answer' in alone.stderr and "simulator:=''" in alone.stderr
     assert 'te =' not in alone.stdout
     bogus = subprocess.run(
         [sys.executable, '-m', 'flexbeam_sim.nodes.trajectory_node', '--bogus-flag'],
