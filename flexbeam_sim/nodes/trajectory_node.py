@@ -1,4 +1,5 @@
-"""The `trajectory` node: plans a hub maneuver, prints the plan, sends it, exits.
+"""
+The `trajectory` node: plans a hub maneuver, prints the plan, sends it, exits.
 
     ros2 run flexbeam_sim trajectory                     # the thesis maneuver
     ros2 run flexbeam_sim trajectory --ros-args -p grid_points:=20 -p shape:=zvd
@@ -57,15 +58,15 @@ from rclpy.duration import Duration as Span
 from rclpy.exceptions import InvalidServiceNameException
 from rclpy.exceptions import InvalidTopicNameException
 from rclpy.exceptions import ParameterException
-from rclpy.expand_topic_name import expand_topic_name
 from rclpy.executors import ExternalShutdownException
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.expand_topic_name import expand_topic_name
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.time import Time
-from sensor_msgs.msg import JointState
 from rclpy.validate_full_topic_name import validate_full_topic_name
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 from trajectory_msgs.msg import JointTrajectory
 from trajectory_msgs.msg import JointTrajectoryPoint
@@ -90,11 +91,14 @@ PARAMETERS = {
     'angle': (math.pi / 2, _read_only('Turn of the hub, rad (> 0).')),
     'final_time': (0.0, _read_only('Pulse length te, s; 0 = from rate, or from mode and k.')),
     'rate': (0.0, _read_only('Pulse rate, rad/s; 0 = angle / te.')),
-    'mode': (1, _read_only('Mode the maneuver leaves at rest (k-cancelling te, smoothed edges, shaper).',
-                          integer=(1, 1000))),
-    'k': (6, _read_only('Vibration periods of the mode during the pulse, for the cancelling te.',
-                       integer=(1, 100000))),
-    'shape': ('rectangular', _read_only('Pulse shape.', constraints='one of: ' + ', '.join(planner.SHAPES))),
+    'mode': (1, _read_only(
+        'Mode the maneuver leaves at rest (k-cancelling te, smoothed edges, shaper).',
+        integer=(1, 1000))),
+    'k': (6, _read_only(
+        'Vibration periods of the mode during the pulse, for the cancelling te.',
+        integer=(1, 100000))),
+    'shape': ('rectangular', _read_only(
+        'Pulse shape.', constraints='one of: ' + ', '.join(planner.SHAPES))),
     'robust': (False, _read_only(
         'Ignore shape and k: plan the shortest shape (and k) whose residual '
         'stays under `threshold` for frequency errors across `band`.')),
@@ -104,28 +108,36 @@ PARAMETERS = {
     'threshold': (0.05, _read_only(
         'Largest residual for robust, as a fraction of the unshaped '
         "pulse's residual.", floating=(0.001, 1.0))),
-    'ramp': (0.0, _read_only('Edge length of the smoothed pulse, s; 0 = 1.5 periods of the mode.')),
-    'sample_period': (1e-3, _read_only('Step length of the smoothed pulse across its edges, s.',
-                                      floating=(1e-5, 1.0))),
-    'transport': ('trajectory', _read_only('How to send.', constraints='one of: ' + ', '.join(TRANSPORTS))),
-    'stream_rate': (100.0, _read_only('Rate of hub/cmd_velocity messages when streaming, Hz.',
-                                     floating=(0.1, 10000.0))),
+    'ramp': (0.0, _read_only(
+        'Edge length of the smoothed pulse, s; 0 = 1.5 periods of the mode.')),
+    'sample_period': (1e-3, _read_only(
+        'Step length of the smoothed pulse across its edges, s.', floating=(1e-5, 1.0))),
+    'transport': ('trajectory', _read_only(
+        'How to send.', constraints='one of: ' + ', '.join(TRANSPORTS))),
+    'stream_rate': (100.0, _read_only(
+        'Rate of hub/cmd_velocity messages when streaming, Hz.', floating=(0.1, 10000.0))),
     'repeat': (1, _read_only('Number of copies of the maneuver.', integer=(1, 1000))),
     'back_and_forth': (False, _read_only('Reverse every other copy.')),
     'dwell': (0.0, _read_only('Rest between copies, s.')),
-    'start_delay': (0.0, _read_only('Start this long after sending, s on this node\'s clock; '
-                                   '0 = at the simulator\'s next step.',
-                                   floating=(0.0, MAX_START_DELAY))),
-    'grid_points': (0, _read_only('Plan for a grid of N cells (its frequencies); 0 = ask the '
-                                 'simulator for its model, else the exact beam.', integer=(0, 2000))),
-    'simulator': ('sim', _read_only('Name of the simulator node whose scene, grid, step and method '
-                                    'the plan is made for (asked over its parameter services) when '
-                                    "grid_points is 0; '' = plan for the exact beam.")),
-    'method': (DEFAULT_METHOD, _read_only("The simulator's beam model, with grid_points.",
-                               constraints='one of: ' + ', '.join(METHODS))),
-    'time_step': (0.0, _read_only("The simulator's time step, s, with grid_points; 0 = ignore the "
-                                 "time scheme's frequency shift.")),
-    'wait_timeout': (10.0, _read_only('Wall seconds to wait for the simulator to subscribe; 0 = forever.')),
+    'start_delay': (0.0, _read_only(
+        "Start this long after sending, s on this node's clock; "
+        "0 = at the simulator's next step.",
+        floating=(0.0, MAX_START_DELAY))),
+    'grid_points': (0, _read_only(
+        'Plan for a grid of N cells (its frequencies); 0 = ask the '
+        'simulator for its model, else the exact beam.', integer=(0, 2000))),
+    'simulator': ('sim', _read_only(
+        'Name of the simulator node whose scene, grid, step and method '
+        'the plan is made for (asked over its parameter services) when '
+        "grid_points is 0; '' = plan for the exact beam.")),
+    'method': (DEFAULT_METHOD, _read_only(
+        "The simulator's beam model, with grid_points.",
+        constraints='one of: ' + ', '.join(METHODS))),
+    'time_step': (0.0, _read_only(
+        "The simulator's time step, s, with grid_points; 0 = ignore the "
+        "time scheme's frequency shift.")),
+    'wait_timeout': (10.0, _read_only(
+        'Wall seconds to wait for the simulator to subscribe; 0 = forever.')),
     'dry_run': (False, _read_only('Print the plan a real run would send (asking the simulator '
                                   'as a real run does) and exit without sending.')),
     'wait_until_done': (False, _read_only(
@@ -183,9 +195,11 @@ class TrajectoryNode(Node):
 
     # -- running --------------------------------------------------------------------------
     def run(self, spin: bool = True, out=print) -> int:
-        """Print the plan, wait for the simulator, send. Returns the exit status.
+        """
+        Print the plan, wait for the simulator, send. Returns the exit status.
 
-        spin=False when an executor elsewhere already spins this node."""
+        spin=False when an executor elsewhere already spins this node.
+        """
         log = self.get_logger()
         if self.refusal is not None:
             log.error(f'refused: {self.refusal}')
@@ -209,9 +223,12 @@ class TrajectoryNode(Node):
                 self._spinner.shutdown()
 
     def _plan_for_simulator(self) -> int | None:
-        """Re-plan for the model the simulator runs (its scene, grid, step and
-        method), so that the mode is cancelled where it is simulated; None to
-        go on, else the exit status."""
+        """
+        Re-plan for the model the simulator runs; None to go on, else the exit status.
+
+        The model is the simulator's scene, grid, step and method, so that the
+        mode is cancelled where it is simulated.
+        """
         log = self.get_logger()
         names = ['scene', 'grid_points', 'time_step', 'method']
         client = AsyncParameterClient(self, self.settings['simulator'])
@@ -219,7 +236,7 @@ class TrajectoryNode(Node):
         simulator = self.settings['simulator']
         # without the simulator there is nothing to plan for: a plan for the exact
         # beam would not cancel the mode where it is simulated
-        hint = ("is it running, in this namespace and ROS domain? To plan for the exact beam "
+        hint = ('is it running, in this namespace and ROS domain? To plan for the exact beam '
                 "without a simulator, pass simulator:=''")
         if not self._wait(client.services_are_ready, wait):
             log.error(f"simulator '{simulator}' did not answer within {wait:g} s ({hint})")
@@ -390,22 +407,26 @@ class _Liveness:
 
 
 def value_of(parameter_value):
-    """The Python value of an rcl_interfaces ParameterValue."""
+    """Return the Python value of an rcl_interfaces ParameterValue."""
     return Parameter.from_parameter_msg(ParameterMsg(name='_', value=parameter_value)).value
 
 
 def make_plan(settings) -> planner.Plan:
-    """The plan the node's parameters ask for (raises PlanError with the reason)."""
+    """Make the plan the node's parameters ask for (raises PlanError with the reason)."""
     if settings['transport'] not in TRANSPORTS:
-        raise planner.PlanError(f"unknown transport {settings['transport']!r}; choose from {TRANSPORTS}")
+        raise planner.PlanError(
+            f"unknown transport {settings['transport']!r}; choose from {TRANSPORTS}")
     for name in ('start_delay', 'wait_timeout'):
         if not (math.isfinite(settings[name]) and settings[name] >= 0.0):
-            raise planner.PlanError(f'{name} must be 0 or a positive number of seconds, got {settings[name]}')
+            raise planner.PlanError(
+                f'{name} must be 0 or a positive number of seconds, got {settings[name]}')
     scene = load_scene(settings['scene'])
-    # the frequencies of the model the scene simulates (damping does not move them enough to matter)
+    # the frequencies of the model the scene simulates (damping does not move them
+    # enough to matter)
     effects = dataclasses.replace(scene, damping_ratio=0.0).effects()
+    time_step = settings['time_step'] if settings['grid_points'] else 0.0
     model = planner.PlanningModel(scene.beam, settings['grid_points'], settings['method'],
-                                  settings['time_step'] if settings['grid_points'] else 0.0, effects)
+                                  time_step, effects)
     if settings['robust']:
         plan = sensitivity.robust_plan(
             model, settings['angle'], settings['band'], settings['threshold'],
@@ -416,7 +437,8 @@ def make_plan(settings) -> planner.Plan:
             model, settings['angle'], final_time=settings['final_time'], rate=settings['rate'],
             mode=settings['mode'], k=settings['k'], shape=settings['shape'], ramp=settings['ramp'],
             sample_period=settings['sample_period'])
-    return planner.sequence(plan, settings['repeat'], settings['back_and_forth'], settings['dwell'])
+    return planner.sequence(plan, settings['repeat'], settings['back_and_forth'],
+                            settings['dwell'])
 
 
 def describe_plan(plan: planner.Plan, settings) -> str:
