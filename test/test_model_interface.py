@@ -58,10 +58,11 @@ def _push(model, state, j):
     model.step_torque(state, 1e-2 * model.rigid_inertia * math.sin(j / 30.0) / model.time_step)
 
 
+@pytest.mark.parametrize('method', ['fd-staggered', 'hermite'])
 @pytest.mark.parametrize('scene, drive', [('fast_spin', _spin_up), ('coupled', _spin_up),
                                           ('payload', _push), ('thesis', _spin_up)])
-def test_two_states_stepped_alternately_on_one_model_match_each_alone(scene, drive):
-    model = Plant(load_scene(SCENES / f'{scene}.yaml'), 20, 1e-3).model
+def test_two_states_stepped_alternately_on_one_model_match_each_alone(scene, drive, method):
+    model = Plant(load_scene(SCENES / f'{scene}.yaml'), 20, 1e-3, method).model
     alone_a = _run(model, model.initial_state(), 600, drive)
     alone_b = _run(model, model.initial_state(), 600, lambda m, s, j: drive(m, s, 2 * j))
     a, b = model.initial_state(), model.initial_state()
@@ -86,6 +87,27 @@ def test_the_compiled_model_is_frozen_and_the_factors_live_in_the_state():
         model.step_angle(state, 0.5 * (j + 1) * model.time_step)
     assert state.factors is not model.rest_factors and model.rest_factors.spin2 == 0.0
     assert model.initial_state().factors is model.rest_factors
+
+
+def test_the_compiled_hermite_model_is_not_written_and_its_stage_cache_lives_in_the_state():
+    model = Plant(load_scene(SCENES / 'fast_spin.yaml'), 20, 1e-3, 'hermite').model
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        model.time_step = 2e-3
+    before = {name: (value, dict(value) if isinstance(value, dict) else None)
+              for name, value in vars(model).items()}
+    state = model.initial_state()
+    for j in range(200):
+        _spin_up(model, state, j)
+    for j in range(50):
+        _push(model, state, j)
+    assert len(state.stages) > 1        # the rates of the spin-up and of the push
+    for name, value in vars(model).items():
+        assert value is before[name][0], name
+        if before[name][1] is not None:
+            assert value == before[name][1], name
+    assert model.initial_state().stages == {}
+    copy = state.copy()
+    assert copy.stages == state.stages and copy.stages is not state.stages
 
 
 def test_a_model_without_extension_has_no_coupling_component():

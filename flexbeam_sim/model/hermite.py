@@ -110,6 +110,8 @@ class HermiteState(ArmState):
     kept so that code reading a two-level state (the hub rate of the last
     step) reads this one alike.  The hub's rate and the beam's velocities
     are the state proper: the Gauss scheme is a one-step method.
+    `stages` caches the stage factors per (step length, rate) of this run
+    (the compiled model is never written).
     """
 
     v: np.ndarray = None
@@ -117,16 +119,18 @@ class HermiteState(ArmState):
     rate: float = 0.0
     v_rate: np.ndarray = None
     work: float = 0.0       # hub work over the last step
+    stages: dict = None     # (h, rate) -> ComplexBandedLU, oldest first
 
     def copy(self) -> 'HermiteState':
+        # the factors are never written: a copy shares them, not the cache itself
         return HermiteState(self.theta, self.theta_prev, self.step, self.torque,
                             v=self.v.copy(), v_prev=self.v_prev.copy(), rate=self.rate,
-                            v_rate=self.v_rate.copy(), work=self.work)
+                            v_rate=self.v_rate.copy(), work=self.work, stages=dict(self.stages))
 
 
 @dataclass(frozen=True)
 class HermiteModel:
-    """Compiled Hermite beam: matrices, hub coupling, cached stage factors."""
+    """Compiled Hermite beam: matrices and hub coupling, never written after compile."""
 
     beam: NondimensionalBeam
     grid: HermiteGrid
@@ -145,8 +149,7 @@ class HermiteModel:
     axial_index: np.ndarray = field(default=None, repr=False)        # u at nodes 1..N
     n_bending: int = 0
     _band: dict = field(default_factory=dict, repr=False)
-    _stages: dict = field(default_factory=dict, repr=False)
-    _mass_lu: list = field(default_factory=list, repr=False)
+    _mass_lu: object = field(default=None, repr=False)
 
     @classmethod
     def compile(cls, beam: NondimensionalBeam, elements: int,  # noqa: A003
@@ -170,26 +173,29 @@ class HermiteModel:
         if effects.damping > 0.0:
             damping = Banded.from_dense(effects.damping * dense['bending'])
         cross = Banded.from_dense(dense['cross']) if effects.extension else None
-        model = cls(beam, grid, float(time_step), effects,
-                    Banded.from_dense(dense['mass']), Banded.from_dense(dense['stiffness']),
-                    Banded.from_dense(dense['spin']), damping, parts['coupling'],
-                    parts['rigid'], cross, parts['load'] if effects.extension else None,
-                    parts['v'], parts['s'], parts['u'], len(dense['mass']))
-        model._band['width'] = width
-        for name in ('mass', 'stiffness', 'spin', 'cross'):
-            model._band[name] = band_layout(dense[name], width, width)
-        model._band['damping'] = band_layout(effects.damping * dense['bending'], width, width)
-        model._mass_lu.append(model.mass.factor())
-        return model
+        band = {name: band_layout(dense[name], width, width)
+                for name in ('mass', 'stiffness', 'spin', 'cross')}
+        band['width'] = width
+        band['damping'] = band_layout(effects.damping * dense['bending'], width, width)
+        mass = Banded.from_dense(dense['mass'])
+        return cls(beam, grid, float(time_step), effects,
+                   mass, Banded.from_dense(dense['stiffness']),
+                   Banded.from_dense(dense['spin']), damping, parts['coupling'],
+                   parts['rigid'], cross, parts['load'] if effects.extension else None,
+                   parts['v'], parts['s'], parts['u'], len(dense['mass']), band, mass.factor())
 
     # -- stage factors ------------------------------------------------------------------
-    def _stage(self, h: float, rate: float) -> ComplexBandedLU:
-        """Factors of M + a h (C + 2 rate A) + (a h)^2 (K - rate^2 G), cached per (h, rate)."""
+    def _stage(self, stages: dict | None, h: float, rate: float) -> ComplexBandedLU:
+        """
+        Give the factors of M + a h (C + 2 rate A) + (a h)^2 (K - rate^2 G).
+
+        Cached per (h, rate) in `stages`, a state's cache (None: not cached).
+        """
         key = (h, rate)
-        lu = self._stages.get(key)
+        lu = None if stages is None else stages.get(key)
         if lu is None:
-            if len(self._stages) >= _CACHE_SIZE:
-                self._stages.pop(next(iter(self._stages)))
+            if stages is not None and len(stages) >= _CACHE_SIZE:
+                stages.pop(next(iter(stages)))
             band = self._band
             damping_ab = None
             if self.damping is not None or self.cross is not None:
@@ -197,7 +203,8 @@ class HermiteModel:
             stiffness_ab = band['stiffness'] + rate * rate * band['spin']
             lu = ComplexBandedLU(stage_matrix(band['mass'], damping_ab, stiffness_ab, h),
                                  band['width'])
-            self._stages[key] = lu
+            if stages is not None:
+                stages[key] = lu
         return lu
 
     def _restoring(self, x, w, rate):
@@ -225,7 +232,7 @@ class HermiteModel:
     def initial_state(self, theta: float = 0.0) -> HermiteState:
         n = self.n_bending
         return HermiteState(theta, theta, v=np.zeros(n), v_prev=np.zeros(n), rate=0.0,
-                            v_rate=np.zeros(n))
+                            v_rate=np.zeros(n), stages={})
 
     def resumed_state(self, theta: float, rate: float, torque: float,
                       motion: BeamMotion | None = None) -> HermiteState:
@@ -287,14 +294,14 @@ class HermiteModel:
         """Jump the hub's rate to `rate`, keeping the beam's momentum M x' + thetadot (b + A x)."""
         change = rate - state.rate
         if change:
-            state.v_rate = state.v_rate - change * self._mass_lu[0].solve(
+            state.v_rate = state.v_rate - change * self._mass_lu.solve(
                 self._hub_column(state.v))
             state.rate = rate
 
     def _advance(self, state: HermiteState, h: float) -> None:
         """One Gauss step of length h at the state's (held) rate."""
         r = state.rate
-        lu = self._stage(h, r)
+        lu = self._stage(state.stages, h, r)
         x, w = state.v, state.v_rate
         rhs = h * self._restoring(x, w, r) - (STAGE_ROOT * h * h) * self._stiffness_at(w, r)
         dx, dw = step_update(h, w, lu.solve(rhs.astype(complex)))
@@ -399,7 +406,8 @@ class HermiteModel:
         x, w = state.v, state.v_rate
         x_mid, r_mid = x, r
         for _ in range(TORQUE_PASSES):
-            dx, dw, dtheta, drate = self._torque_pass(x, w, r, torque, x_mid, r_mid, viscous)
+            dx, dw, dtheta, drate = self._torque_pass(state.stages, x, w, r, torque, x_mid,
+                                                      r_mid, viscous)
             x_mid, r_mid = x + 0.5 * dx, r + 0.5 * drate
         return dx, dw, dtheta, drate
 
@@ -415,14 +423,14 @@ class HermiteModel:
         state.torque = torque
         state.work = torque * dtheta
 
-    def _torque_pass(self, x, w, r, torque, x_c, r_c, viscous=0.0):
+    def _torque_pass(self, stages, x, w, r, torque, x_c, r_c, viscous=0.0):
         """
         One bordered Gauss step from (x, x', r) with the coefficients frozen at (x_c, r_c).
 
         `viscous` is a damping torque per unit hub rate on the hub row.
         """
         h = self.time_step
-        lu = self._stage(h, r_c)
+        lu = self._stage(stages, h, r_c)
         column = self._hub_column(x_c)
         gyro = -self.spin.matvec(x_c)      # c + G x
         if self.centrifugal_load is not None:
@@ -520,7 +528,7 @@ class HermiteModel:
         so that a long held stretch costs one matrix product a step.
         """
         n, h = self.n_bending, self.time_step
-        lu = self._stage(h, rate)
+        lu = self._stage(None, h, rate)
         dense = {name: getattr(self, name).to_dense() for name in ('stiffness', 'spin')}
         stiff = dense['stiffness'] + rate * rate * dense['spin']
         damp = np.zeros((n, n))
