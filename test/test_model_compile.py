@@ -12,13 +12,14 @@ SCENES = ['scenes/thesis.yaml', 'scenes/rayleigh.yaml', 'scenes/coupled.yaml',
           'scenes/fast_spin.yaml', 'scenes/damped.yaml', 'scenes/payload.yaml']
 
 
+@pytest.mark.parametrize('method', ['fd-staggered', 'hermite'])
 @pytest.mark.parametrize('scene', SCENES)
-def test_compiling_2000_cells_never_forms_a_dense_matrix(scene):
+def test_compiling_2000_cells_never_forms_a_dense_matrix(scene, method):
     # one dense 2000 x 2000 array is 32 MB; the banded model needs well under 1 MB a matrix
     loaded = load_scene(scene)
     tracemalloc.start()
     try:
-        Plant(loaded, 2000, 1e-3, 'fd')
+        Plant(loaded, 2000, 1e-3, method)
         _, peak = tracemalloc.get_traced_memory()
     finally:
         tracemalloc.stop()
@@ -30,7 +31,7 @@ def test_compiling_2000_cells_never_forms_a_dense_matrix(scene):
 def test_sparse_modes_match_the_dense_eigensolver(scene, spin):
     loaded = load_scene(scene)
     effects = loaded.effects(1.0) if loaded.damping_ratio else loaded.effects()
-    model = methods.compile_model(loaded.beam.nondimensional(), 300, 1.0, 'fd', effects)
+    model = methods.compile_model(loaded.beam.nondimensional(), 300, 1.0, 'fd-staggered', effects)
     frequency, shapes = methods.fd_modes(model, 3, spin=spin)
     stiffness = model.stiffness.to_dense() + spin ** 2 * model.spin.to_dense()
     w2 = eigh(stiffness, model.mass.to_dense(), eigvals_only=True, subset_by_index=(0, 2))
