@@ -15,15 +15,17 @@ SCENES = ['scenes/thesis.yaml', 'scenes/rayleigh.yaml', 'scenes/coupled.yaml',
 @pytest.mark.parametrize('method', ['fd-staggered', 'hermite'])
 @pytest.mark.parametrize('scene', SCENES)
 def test_compiling_2000_cells_never_forms_a_dense_matrix(scene, method):
-    # one dense 2000 x 2000 array is 32 MB; the banded model needs well under 1 MB a matrix
+    # A dense matrix of the model's n unknowns is 8 n^2 bytes (32 MB for the FD
+    # grid, 128 MB for the Hermite one); the banded model needs a few kB per unknown.
     loaded = load_scene(scene)
     tracemalloc.start()
     try:
-        Plant(loaded, 2000, 1e-3, method)
+        plant = Plant(loaded, 2000, 1e-3, method)
         _, peak = tracemalloc.get_traced_memory()
     finally:
         tracemalloc.stop()
-    assert peak < 8e6, f'{scene}: compile peaked at {peak / 1e6:.1f} MB'
+    unknowns = plant.model.unknowns
+    assert peak < 6e3 * unknowns, f'{scene}: compile peaked at {peak / 1e6:.1f} MB'
 
 
 @pytest.mark.parametrize('scene', SCENES[:5])

@@ -655,7 +655,10 @@ def lowest_modes(stiffness: Banded, mass: Banded, count: int):
             offsets = sorted(matrix.diagonals)
             return diags([matrix.diagonals[k] for k in offsets], offsets, shape=(n, n)).tocsc()
         try:
-            w2, shapes = eigsh(sparse(stiffness), k=count, M=sparse(mass), sigma=0.0, which='LM')
+            # a fixed start vector: ARPACK's random one would make two runs differ
+            # at round-off, and resimulation must repeat a run bit for bit
+            w2, shapes = eigsh(sparse(stiffness), k=count, M=sparse(mass), sigma=0.0,
+                               which='LM', v0=np.ones(n))
         except (RuntimeError, ValueError):
             w2 = None
         if w2 is not None and np.all(w2 > 0.0):

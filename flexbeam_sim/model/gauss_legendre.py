@@ -18,26 +18,32 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy import sparse
 from scipy.linalg import lapack
 
 A = 1.0 / complex(3.0, math.sqrt(3.0))      # 1/root of 1 - s/2 + s^2/12
 ALPHA = complex(0.5, 0.5 * math.sqrt(3.0))  # residue weight: 2 Re(ALPHA) = 1
 
 
-def band_layout(dense: np.ndarray, lower: int, upper: int) -> np.ndarray:
-    """LAPACK gbtrf storage of a square matrix: A[i, j] at ab[l + u + i - j, j]."""
-    n = dense.shape[0]
-    ab = np.zeros((2 * lower + upper + 1, n), dtype=dense.dtype)
+def band_layout(matrix, lower: int, upper: int) -> np.ndarray:
+    """Lay out a square (dense or sparse) matrix for LAPACK gbtrf: A[i, j] at ab[l+u+i-j, j]."""
+    if sparse.issparse(matrix):
+        coo = sparse.coo_matrix(matrix)
+        ab = np.zeros((2 * lower + upper + 1, coo.shape[0]), dtype=coo.dtype)
+        np.add.at(ab, (lower + upper + coo.row - coo.col, coo.col), coo.data)
+        return ab
+    n = matrix.shape[0]
+    ab = np.zeros((2 * lower + upper + 1, n), dtype=matrix.dtype)
     for k in range(-lower, upper + 1):
-        d = np.diagonal(dense, k)
+        d = np.diagonal(matrix, k)
         j = np.arange(max(k, 0), max(k, 0) + len(d))
         ab[lower + upper - k, j] = d
     return ab
 
 
-def bandwidth(dense: np.ndarray) -> int:
-    """Largest |i - j| with a nonzero entry."""
-    rows, cols = np.nonzero(dense)
+def bandwidth(matrix) -> int:
+    """Largest |i - j| with a nonzero entry (dense or sparse matrix)."""
+    rows, cols = matrix.nonzero()
     return int(np.max(np.abs(rows - cols))) if rows.size else 0
 
 

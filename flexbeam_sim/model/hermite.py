@@ -46,6 +46,7 @@ from flexbeam_sim.model.banded import Banded
 from flexbeam_sim.model.base import ArmState
 from flexbeam_sim.model.base import BeamMotion
 from flexbeam_sim.model.fd import Effects
+from flexbeam_sim.model.fd import lowest_modes
 from flexbeam_sim.model.fd import SIMPLE_FLEXURE
 from flexbeam_sim.model.gauss_legendre import A as STAGE_ROOT
 from flexbeam_sim.model.gauss_legendre import band_layout
@@ -56,6 +57,7 @@ from flexbeam_sim.model.gauss_legendre import stage_matrix
 from flexbeam_sim.model.gauss_legendre import step_update
 from flexbeam_sim.model.params import NondimensionalBeam
 import numpy as np
+from scipy import sparse
 
 # Gauss points on [0, 1]: five are exact for every element integral here
 # (degree <= 8: tension quadratic times two slopes quadratic)
@@ -167,22 +169,23 @@ class HermiteModel:
         tip = np.zeros(n)
         tip[-1] = 1.0
         grid = HermiteGrid(n, position, np.zeros(0), tip)
-        dense = parts['dense']
-        width = max(bandwidth(m) for m in dense.values())
+        matrices = parts['matrices']
+        width = max(bandwidth(m) for m in matrices.values())
         damping = None
         if effects.damping > 0.0:
-            damping = Banded.from_dense(effects.damping * dense['bending'])
-        cross = Banded.from_dense(dense['cross']) if effects.extension else None
-        band = {name: band_layout(dense[name], width, width)
+            damping = Banded.from_sparse(effects.damping * matrices['bending'])
+        cross = Banded.from_sparse(matrices['cross']) if effects.extension else None
+        band = {name: band_layout(matrices[name], width, width)
                 for name in ('mass', 'stiffness', 'spin', 'cross')}
         band['width'] = width
-        band['damping'] = band_layout(effects.damping * dense['bending'], width, width)
-        mass = Banded.from_dense(dense['mass'])
+        band['damping'] = band_layout(effects.damping * matrices['bending'], width, width)
+        mass = Banded.from_sparse(matrices['mass'])
         return cls(beam, grid, float(time_step), effects,
-                   mass, Banded.from_dense(dense['stiffness']),
-                   Banded.from_dense(dense['spin']), damping, parts['coupling'],
+                   mass, Banded.from_sparse(matrices['stiffness']),
+                   Banded.from_sparse(matrices['spin']), damping, parts['coupling'],
                    parts['rigid'], cross, parts['load'] if effects.extension else None,
-                   parts['v'], parts['s'], parts['u'], len(dense['mass']), band, mass.factor())
+                   parts['v'], parts['s'], parts['u'], matrices['mass'].shape[0], band,
+                   mass.factor())
 
     # -- stage factors ------------------------------------------------------------------
     def _stage(self, stages: dict | None, h: float, rate: float) -> ComplexBandedLU:
@@ -491,10 +494,16 @@ class HermiteModel:
     # -- modes -------------------------------------------------------------------------
     def modes(self, count: int, spin: float = 0.0):
         """Natural frequencies and mass-normalised shapes at the constant rate `spin`."""
-        from scipy.linalg import eigh
         count = min(count, self.mass.n)
-        stiffness = self.stiffness.to_dense() + spin ** 2 * self.spin.to_dense()
-        w2, shapes = eigh(stiffness, self.mass.to_dense(), subset_by_index=(0, count - 1))
+        offsets = set(self.stiffness.diagonals) | set(self.spin.diagonals)
+        zero = np.zeros(0)
+        stiffness = Banded(self.mass.n, {
+            k: self.stiffness.diagonals.get(k, zero) + spin ** 2 * self.spin.diagonals.get(k, zero)
+            if k in self.stiffness.diagonals and k in self.spin.diagonals
+            else (self.stiffness.diagonals[k] if k in self.stiffness.diagonals
+                  else spin ** 2 * self.spin.diagonals[k])
+            for k in offsets})
+        w2, shapes = lowest_modes(stiffness, self.mass, count)
         return np.sqrt(np.maximum(w2, 0.0)), shapes
 
     def natural_frequencies(self, count: int, spin: float = 0.0) -> np.ndarray:
@@ -570,12 +579,12 @@ def _dof_map(elements: int, extension: bool):
 
 
 def _assemble(beam: NondimensionalBeam, elements: int, effects: Effects) -> dict:
-    """Element integrals by 5-point Gauss quadrature, scattered into dense matrices."""
+    """Element integrals by 5-point Gauss quadrature, gathered into sparse matrices."""
     r0, slender = beam.hub_radius, beam.slenderness
     h = 1.0 / elements
     v_idx, s_idx, u_idx, t_idx, n = _dof_map(elements, effects.extension)
     names = ('mass', 'bending', 'axial', 'spin_mass', 'tension', 'cross')
-    dense = {k: np.zeros((n, n)) for k in names}
+    dense = {k: _Triplets(n) for k in names}
     coupling, load = np.zeros(n), np.zeros(n)
     shape = _shapes(_GAUSS_X, h)
     n0, n1 = shape[0], shape[1]
@@ -609,38 +618,66 @@ def _assemble(beam: NondimensionalBeam, elements: int, effects: Effects) -> dict
     rigid = beam.rigid_inertia
     tip_v, tip_s = v_idx[-1], s_idx[-1]
     if effects.has_payload:
-        dense['mass'][tip_v, tip_v] += mu
-        dense['mass'][tip_s, tip_s] += jp
-        dense['spin_mass'][tip_v, tip_v] += mu
+        dense['mass'].add(tip_v, tip_v, mu)
+        dense['mass'].add(tip_s, tip_s, jp)
+        dense['spin_mass'].add(tip_v, tip_v, mu)
         coupling[tip_v] += mu * (r0 + 1.0)
         coupling[tip_s] += jp
         rigid += mu * (r0 + 1.0) ** 2 + jp
         if effects.extension:
             tip_u = u_idx[-1]
-            dense['mass'][tip_u, tip_u] += mu
-            dense['spin_mass'][tip_u, tip_u] += mu
-            dense['cross'][tip_v, tip_u] += mu
-            dense['cross'][tip_u, tip_v] -= mu
+            dense['mass'].add(tip_u, tip_u, mu)
+            dense['spin_mass'].add(tip_u, tip_u, mu)
+            dense['cross'].add(tip_v, tip_u, mu)
+            dense['cross'].add(tip_u, tip_v, -mu)
             load[tip_u] += mu * (r0 + 1.0)
     if effects.rotary_inertia:
         rigid += slender
-    spin = -dense['spin_mass']
+    matrices = {name: triplets.matrix() for name, triplets in dense.items()}
+    spin = -matrices['spin_mass']
     if effects.centrifugal_stiffening:
-        spin = spin + dense['tension']
-    dense['spin'] = spin
-    dense['stiffness'] = dense['bending'] + dense['axial']
+        spin = spin + matrices['tension']
+    matrices['spin'] = spin
+    matrices['stiffness'] = matrices['bending'] + matrices['axial']
     keep = lambda idx: idx[idx >= 0]    # noqa: E731
-    return {'dense': dense, 'coupling': coupling, 'load': load, 'rigid': rigid,
+    return {'matrices': matrices, 'coupling': coupling, 'load': load, 'rigid': rigid,
             'v': keep(v_idx), 's': keep(s_idx), 'u': keep(u_idx) if effects.extension else None}
 
 
-def _scatter(matrix, rows, cols, block):
-    for a, i in enumerate(rows):
-        if i < 0:
-            continue
-        for b, j in enumerate(cols):
-            if j >= 0:
-                matrix[i, j] += block[a, b]
+class _Triplets:
+    """
+    Entries of an n x n matrix as (row, column, value), summed when it is built.
+
+    At fine grids an n x n array costs more than the run (issue: a run-time
+    grid change must not stall the node), so no dense matrix is ever formed.
+    """
+
+    def __init__(self, n: int):
+        self.n = n
+        self.rows, self.cols, self.values = [], [], []
+
+    def add(self, row: int, col: int, value: float) -> None:
+        self.rows.append(np.atleast_1d(row))
+        self.cols.append(np.atleast_1d(col))
+        self.values.append(np.atleast_1d(float(value)))
+
+    def add_block(self, rows, cols, block) -> None:
+        keep_rows, keep_cols = rows >= 0, cols >= 0
+        r, c = np.meshgrid(rows[keep_rows], cols[keep_cols], indexing='ij')
+        self.rows.append(r.ravel())
+        self.cols.append(c.ravel())
+        self.values.append(np.asarray(block)[np.ix_(keep_rows, keep_cols)].ravel())
+
+    def matrix(self) -> sparse.csr_matrix:
+        if not self.rows:
+            return sparse.csr_matrix((self.n, self.n))
+        return sparse.csr_matrix(
+            (np.concatenate(self.values), (np.concatenate(self.rows), np.concatenate(self.cols))),
+            shape=(self.n, self.n))
+
+
+def _scatter(matrix: _Triplets, rows, cols, block):
+    matrix.add_block(rows, cols, block)
 
 
 def _scatter_vec(vector, rows, values):
