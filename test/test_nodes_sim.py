@@ -1,4 +1,5 @@
-"""The `sim` node over real rclpy and DDS: commands in, topics out.
+"""
+The `sim` node over real rclpy and DDS: commands in, topics out.
 
 The harness (ros_harness.py, fixture `make_sim`) gives each test its own
 context, domain and namespace, and runs the node paused at HOLD while a
@@ -34,7 +35,7 @@ DT = 1e-3
 
 
 def plant_at_hold(beam=BEAM, **kw):
-    """A plant that has rested through the steps the node takes before the command."""
+    """Build a plant that has rested through the steps the node takes before the command."""
     plant = Plant(beam, **kw)
     for _ in range(int(round(HOLD / plant.time_step))):
         plant.step_velocity(0.0)
@@ -66,7 +67,10 @@ def test_velocity_command_turns_hub_and_bends_beam(make_sim):
     assert max(sim.torques) > 10 * np.median(np.abs(sim.torques))
 
     # the marker draws the hub radius and the deformed beam, rotated by the hub angle
-    marker = wait_for(lambda: sim.marker if sim.marker and stamp_s(sim.marker) >= 1.0 - 1e-9 else None,
+    def marker_at_one_second():
+        return sim.marker if sim.marker and stamp_s(sim.marker) >= 1.0 - 1e-9 else None
+
+    marker = wait_for(marker_at_one_second,
                       what='marker at t = 1')
     assert marker.header.frame_id == 'world' and marker.type == Marker.LINE_STRIP
     x, v = plant.beam_shape()
@@ -75,7 +79,8 @@ def test_velocity_command_turns_hub_and_bends_beam(make_sim):
     tip = marker.points[-1]
     r = BEAM.hub_radius + BEAM.length
     assert math.hypot(tip.x, tip.y) == pytest.approx(math.hypot(r, v[-1]), rel=1e-9)
-    assert math.atan2(tip.y, tip.x) == pytest.approx(last.position[0] + math.atan2(v[-1], r), abs=1e-9)
+    expected_angle = last.position[0] + math.atan2(v[-1], r)
+    assert math.atan2(tip.y, tip.x) == pytest.approx(expected_angle, abs=1e-9)
 
     # running on its own clock: /clock is published, monotonic, and stamps follow it
     times = [c.clock.sec + c.clock.nanosec * 1e-9 for c in sim.clocks]
@@ -92,7 +97,8 @@ def test_trajectory_pulse_has_exact_edges_then_holds(make_sim):
     last = sim.run_until(1.0)
     assert last.position[0] == pytest.approx(rate * end, abs=1e-12)
     assert last.velocity[0] == pytest.approx(0.0, abs=1e-9)
-    sim.wait_value('drive', 'mode', lambda m: m == 'velocity', what='velocity hold after the trajectory')
+    sim.wait_value('drive', 'mode', lambda m: m == 'velocity',
+                   what='velocity hold after the trajectory')
 
     profile = VelocitySteps((HOLD, HOLD + end), (rate, 0.0))
     plant = plant_at_hold()
@@ -303,7 +309,8 @@ def test_params_file_is_read(ros):
     (['-p', 'scene:=/no/such/scene.yaml'], '/no/such/scene.yaml'),
     (['-p', 'method:=thesis', '-p', 'grid_points:=21'], 'even'),
     # a misspelt name is named (and ignored) before the start-up fails on the bad method
-    (['-p', 'gird_points:=30', '-p', 'method:=bogus'], 'ignoring unknown parameter(s): gird_points'),
+    (['-p', 'gird_points:=30', '-p', 'method:=bogus'],
+     'ignoring unknown parameter(s): gird_points'),
 ])
 def test_invalid_start_up_parameters_exit_non_zero(args, says):
     result = subprocess.run(

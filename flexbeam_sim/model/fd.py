@@ -230,7 +230,8 @@ class FDModel:
     rest_factors: _StepOperators | None = field(default=None, repr=False)
 
     @classmethod
-    def compile(cls, beam: NondimensionalBeam, grid_points: int, time_step: float, *,
+    def compile(cls, beam: NondimensionalBeam, grid_points: int,  # noqa: A003
+                time_step: float, *,
                 closure: str = 'published', reading: str = 'staggered',
                 beta: float = TRAPEZOIDAL_BETA, torque_rule: str = 'mass',
                 effects: Effects = SIMPLE_FLEXURE) -> 'FDModel':

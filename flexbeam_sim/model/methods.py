@@ -1,4 +1,5 @@
-"""One interface, several methods: compile a scene's model, simulate a hub profile.
+"""
+One interface, several methods: compile a scene's model, simulate a hub profile.
 
 The simulation methods (`METHODS`): each compiles a base.ArmModel that the
 plant and the nodes step; all keep every scene effect and both drives.
@@ -55,15 +56,18 @@ DEFAULT_METHOD = 'hermite'
 
 def compile_model(beam: NondimensionalBeam, grid_points: int, time_step: float,
                   method: str = DEFAULT_METHOD, effects: Effects = SIMPLE_FLEXURE):
-    """The beam's model by `method` (nondimensional time step), with the scene `effects`."""
+    """Compile the beam's model by `method` (nondimensional time step) with `effects`."""
     if method not in METHODS:
         raise ValueError(f'unknown method {method!r}; choose from {tuple(METHODS)}')
     return METHODS[method](beam, grid_points, time_step, effects=effects)
 
 
 def compile_scene(scene, grid_points: int, time_step: float, method: str = DEFAULT_METHOD):
-    """The model of a scene (scene.Scene), nondimensional time step: the
-    method's model built from the effects that are on, or the rigid arm."""
+    """
+    Compile the model of a scene (scene.Scene) at a nondimensional time step.
+
+    The method's model built from the effects that are on, or the rigid arm.
+    """
     beam = scene.beam.nondimensional()
     if not scene.flexure:
         if not (isinstance(time_step, (int, float)) and np.isfinite(time_step) and time_step > 0):
@@ -95,7 +99,8 @@ class Solution:
 def simulate(beam: NondimensionalBeam, profile, end_time: float, method: str = DEFAULT_METHOD, *,
              grid_points: int = 20, time_step: float, residual_modes: int = 4, progress=None,
              effects: Effects = SIMPLE_FLEXURE) -> Solution:
-    """Run `profile` from t = 0 to end_time by `method` with the scene `effects`.
+    """
+    Run `profile` from t = 0 to end_time by `method` with the scene `effects`.
 
     `progress(fraction)` is called now and then on long runs.
     """
@@ -133,8 +138,11 @@ def simulate(beam: NondimensionalBeam, profile, end_time: float, method: str = D
 def exact_solution(beam: NondimensionalBeam, profile, end_time: float,
                    time_step: float | None = None, n_modes: int = 8,
                    residual_modes: int = 4) -> Solution:
-    """The oracle: the exact modal solution of simple flexure with n_modes terms,
-    at steps of `time_step` (or 1000 points if none is given)."""
+    """
+    Solve by the oracle: the exact modal solution of simple flexure with n_modes terms.
+
+    At steps of `time_step` (or 1000 points if none is given).
+    """
     return _simulate_modal(beam, profile, end_time, time_step, n_modes, residual_modes)
 
 
@@ -157,20 +165,26 @@ def _simulate_modal(beam, profile, end_time, time_step, n_modes, residual_modes)
 
 
 def fd_modes(model: FDModel, count: int, spin: float = 0.0):
-    """Natural frequencies and mass-normalised shapes of the discrete beam,
-    hub held at the constant rate `spin` (nondimensional): K + spin^2 S."""
+    """
+    Give the natural frequencies and mass-normalised shapes of the discrete beam.
+
+    The hub is held at the constant rate `spin` (nondimensional): K + spin^2 S.
+    """
     return model.modes(count, spin)
 
 
 def fd_residual_amplitudes(model, state, count: int) -> np.ndarray:
-    """Free-vibration amplitude of each of the first discrete modes (base.ArmModel.mode_amplitudes)."""
+    """Give each first discrete mode's free-vibration amplitude (ArmModel.mode_amplitudes)."""
     return model.mode_amplitudes(state, count)
 
 
 def fd_cancelling_final_time(model_factory, angle: float, k: int, mode: int = 1) -> float:
-    """te that cancels `mode` in the FD model itself, from its own discrete
-    natural frequency (the continuous formula of thesis eq. 4.15 applied to
-    the discrete beam's frequency)."""
+    """
+    Give the te that cancels `mode` in the FD model itself.
+
+    From its own discrete natural frequency: the continuous formula of thesis
+    eq. 4.15 applied to the discrete beam's frequency.
+    """
     from flexbeam_sim.model.modal import cancelling_final_time
     frequency = model_factory(1.0).natural_frequencies(mode)
     return cancelling_final_time(float(frequency[mode - 1]), angle, k)

@@ -56,8 +56,10 @@ def joint_state(t: Time, angle: float, rate: float, torque: float) -> JointState
 
 def beam_marker(t: Time, frame_id: str, angle: float, hub_radius: float,
                 x: np.ndarray, v: np.ndarray) -> Marker:
-    """LINE_STRIP from the hub centre along the hub radius and the deformed beam
-    (at most MARKER_MAX_POINTS vertices along it, interpolated on fine grids).
+    """
+    Draw a LINE_STRIP from the hub centre along the hub radius and the deformed beam.
+
+    At most MARKER_MAX_POINTS vertices along it, interpolated on fine grids.
 
     (r0 + x, v) is the beam in the frame turning with the hub; rotating it by
     the hub angle puts it in the world frame.

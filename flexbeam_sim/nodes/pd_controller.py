@@ -36,8 +36,9 @@ PARAMETERS = {
     'kp': (0.044, _describe('Angle gain, N m / rad.', floating=(0.0, 1e3))),
     'kd': (0.031, _describe('Rate gain, N m s / rad.', floating=(0.0, 1e3))),
     'tip_gain': (0.5, _describe('Tip-deflection gain, N m / m.', floating=(-1e3, 1e3))),
-    'max_torque': (1.0, _describe('Largest torque sent, N m (keep it within the '
-                                  "simulator's max_torque).", floating=(0.0, 1e4))),
+    'max_torque': (0.015, _describe('Largest torque sent, N m; keep it within the '
+                                    "simulator's max_torque (its start-up log gives the one "
+                                    'it derived from the scene).', floating=(0.0, 1e4))),
 }
 
 

@@ -135,7 +135,7 @@ PARAMETERS = {
         floating=(0.01, 1e5))),
     'time_step': (1e-3, _describe('Model time step, s.', floating=(1e-6, 0.1))),
     'method': (DEFAULT_METHOD, _describe('Beam model (docs/numerics.md).',
-                               constraints='one of: ' + ', '.join(METHODS))),
+                                         constraints='one of: ' + ', '.join(METHODS))),
     'real_time_factor': (1.0, _describe(
         'Simulated seconds per wall second; 0 = as fast as possible (/clock is published '
         'at every factor).',
@@ -610,7 +610,8 @@ class SimNode(Node):
 
 
 def make_executor(context=None):
-    """rclpy's events executor where there is one, else the single-threaded one.
+    """
+    Make rclpy's events executor where there is one, else the single-threaded one.
 
     The single-threaded executor rebuilds its wait set for every batch and
     takes one message per subscription per batch, so the node took commands
