@@ -12,33 +12,21 @@ from __future__ import annotations
 
 import argparse
 import os
-import signal
-import subprocess
 import sys
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
+from flexbeam_sim.benchmarks import sim_process
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from std_msgs.msg import Float64
 
 
-def _domain() -> int:
-    if os.environ.get('ROS_DOMAIN_ID'):
-        return int(os.environ['ROS_DOMAIN_ID'])
-    return 150 + os.getpid() % 80
-
-
 def flood(rate: float, seconds: float, burst: int) -> dict:
-    domain = _domain()
+    domain = sim_process.domain()
     namespace = f'/flood{os.getpid()}_{int(rate)}'
-    env = {**os.environ, 'ROS_DOMAIN_ID': str(domain),
-           'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
-    sim = subprocess.Popen(
-        [sys.executable, '-m', 'flexbeam_sim.nodes.sim_node', '--ros-args', '-r',
-         f'__ns:={namespace}', '-p', 'diagnostics_period:=0.2'],
-        env=env, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    sim = sim_process.start_sim(domain, namespace, ['diagnostics_period:=0.2'])
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=domain)
     node = Node('flood', namespace=namespace, context=context)
@@ -80,11 +68,7 @@ def flood(rate: float, seconds: float, burst: int) -> dict:
             executor.spin_once(timeout_sec=0.05)
         accepted = int(seen['accepted commands']) - before
     finally:
-        os.killpg(sim.pid, signal.SIGINT)
-        try:
-            sim.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            os.killpg(sim.pid, signal.SIGKILL)
+        sim_process.stop_sim(sim)
         executor.shutdown()
         node.destroy_node()
         rclpy.shutdown(context=context)

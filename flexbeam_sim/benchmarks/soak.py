@@ -22,25 +22,18 @@ from __future__ import annotations
 
 import argparse
 import os
-import signal
 import subprocess
 import sys
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
+from flexbeam_sim.benchmarks import sim_process
 import numpy as np
 import rclpy
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
-
-
-def _domain() -> int:
-    """ROS_DOMAIN_ID if set, else one derived from the process id (tests use 1-232 by lock)."""
-    if os.environ.get('ROS_DOMAIN_ID'):
-        return int(os.environ['ROS_DOMAIN_ID'])
-    return 150 + os.getpid() % 80
 
 
 def _rss_mb(pid: int) -> float:
@@ -52,15 +45,12 @@ def _rss_mb(pid: int) -> float:
 
 
 def soak(rate: float, minutes: float, grid_points: int = 20) -> dict:
-    domain = _domain()
+    domain = sim_process.domain()
     namespace = f'/soak{os.getpid()}'
-    env = {**os.environ, 'ROS_DOMAIN_ID': str(domain),
-           'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
-    sim = subprocess.Popen(
-        [sys.executable, '-m', 'flexbeam_sim.nodes.sim_node', '--ros-args', '-r',
-         f'__ns:={namespace}', '-p', f'publish_rate:={rate}', '-p', 'real_time_factor:=1.0',
-         '-p', f'grid_points:={grid_points}'],
-        env=env, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    sim = sim_process.start_sim(
+        domain, namespace,
+        [f'publish_rate:={rate}', 'real_time_factor:=1.0', f'grid_points:={grid_points}'],
+        stderr=subprocess.PIPE)
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=domain)
     node = Node('soak_listener', namespace=namespace, context=context)
@@ -103,11 +93,7 @@ def soak(rate: float, minutes: float, grid_points: int = 20) -> dict:
                       f'node {memory[-1][1]:.1f} MB', flush=True)
                 next_report += 10.0
     finally:
-        os.killpg(sim.pid, signal.SIGINT)
-        try:
-            sim.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            os.killpg(sim.pid, signal.SIGKILL)
+        sim_process.stop_sim(sim)
         executor.shutdown()
         node.destroy_node()
         rclpy.shutdown(context=context)
