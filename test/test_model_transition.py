@@ -6,6 +6,8 @@ agree to round-off: TOLERANCE below, relative to the largest |value| of
 the compared state.  A wrong matrix (a missing term, a stale factor) is
 off by far more, as the last test shows.
 """
+import math
+
 from flexbeam_sim.model.methods import METHODS
 from flexbeam_sim.model.plant import Plant
 from flexbeam_sim.model.scene import load_scene
@@ -43,7 +45,10 @@ def several(plant: Plant, rate: float, k: int):
     theta_prev, theta = plant.state.theta_prev, plant.state.theta
     for _ in range(k):                      # the node's arithmetic for the hub angle
         theta_prev, theta = theta, theta + rate * plant.time_step
-    return held.advance(plant.state, k, (theta_prev, theta))
+    rows, offsets = held.transition.readout(held.tip_row, k)
+    tips = rows @ model.flat_state(plant.state) + offsets
+    assert held.advance(plant.state, k, (theta_prev, theta), math.inf)
+    return tips
 
 
 def assert_same(a, b, what):
@@ -88,6 +93,20 @@ def test_the_step_after_a_several_step_advance_is_the_plain_step():
     assert abs(reference.hub_torque) > 0.0
 
 
+def test_an_advance_past_the_limit_leaves_the_state_untouched():
+    plant = spun_up('thesis')
+    held = HeldRate(plant.model, plant.state, 2.0 * plant.beam.time_scale)
+    before = plant.model.flat_state(plant.state).copy()
+    step, theta = plant.state.step, plant.state.theta
+    rows, offsets = held.transition.readout(held.tip_row, 300)
+    peak = float(np.max(np.abs(rows @ before + offsets)))
+    assert peak > 0.0
+    assert not held.advance(plant.state, 300, (0.0, 1.0), 0.5 * peak)
+    assert np.array_equal(plant.model.flat_state(plant.state), before)
+    assert (plant.state.step, plant.state.theta) == (step, theta)
+    assert held.advance(plant.state, 300, (0.0, 1.0), 2.0 * peak)
+
+
 def test_powers_and_readout_agree_with_repeated_products():
     rng = np.random.default_rng(1)
     a = 0.3 * rng.standard_normal((6, 6))
@@ -113,6 +132,6 @@ def test_a_transition_built_at_another_rate_is_detectably_wrong():
     reference, fast = spun_up('thesis'), spun_up('thesis')
     one_by_one(reference, 2.0, 300)
     wrong = HeldRate(fast.model, fast.state, 2.2 * fast.beam.time_scale)
-    wrong.advance(fast.state, 300, (0.0, 0.0))
+    assert wrong.advance(fast.state, 300, (0.0, 0.0), math.inf)
     err = np.max(np.abs(fast.state.v - reference.state.v)) / np.max(np.abs(reference.state.v))
     assert err > 1e3 * TOLERANCE

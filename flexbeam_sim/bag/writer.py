@@ -182,42 +182,45 @@ def _basic_size(basic_type):
         raise RecordingError(f'CDR size of {basic_type.typename} not supported') from None
 
 
-def _align(offset, size):
-    return offset + (-offset % size)
+def _align(offset, size, gaps=None):
+    aligned = offset + (-offset % size)
+    if gaps is not None and aligned > offset:
+        gaps.append((offset, aligned))
+    return aligned
 
 
-def _field_end(field_type, value, offset):
+def _field_end(field_type, value, offset, gaps=None):
     if isinstance(field_type, BasicType):
         size = _basic_size(field_type)
-        return _align(offset, size) + size
+        return _align(offset, size, gaps) + size
     if isinstance(field_type, AbstractWString):
         raise RecordingError('wstring fields are not supported')
     if isinstance(field_type, AbstractString):
-        return _align(offset, 4) + 4 + len(value.encode('utf-8')) + 1
+        return _align(offset, 4, gaps) + 4 + len(value.encode('utf-8')) + 1
     if isinstance(field_type, NamespacedType):
-        return _message_end(value, offset)
+        return _message_end(value, offset, gaps)
     if isinstance(field_type, AbstractNestedType):
         if isinstance(field_type, AbstractSequence):
-            offset = _align(offset, 4) + 4
+            offset = _align(offset, 4, gaps) + 4
         element_type = field_type.value_type
         if isinstance(element_type, BasicType):
             count = len(value)
             if count == 0:  # no padding without an element: this is what rmw over-counts
                 return offset
             size = _basic_size(element_type)
-            return _align(offset, size) + count * size
+            return _align(offset, size, gaps) + count * size
         for element in value:
-            offset = _field_end(element_type, element, offset)
+            offset = _field_end(element_type, element, offset, gaps)
         return offset
     raise RecordingError(f'unknown field type {field_type!r}')
 
 
-def _message_end(msg, offset):
+def _message_end(msg, offset, gaps=None):
     slot_types = type(msg).SLOT_TYPES
     if not slot_types:  # empty .msg: generators add one uint8 placeholder
         return offset + 1
     for name, field_type in zip(msg.get_fields_and_field_types(), slot_types):
-        offset = _field_end(field_type, getattr(msg, name), offset)
+        offset = _field_end(field_type, getattr(msg, name), offset, gaps)
     return offset
 
 
@@ -247,16 +250,28 @@ def cdr_length(msg):
 
 
 def serialize_exact(msg, check_tail=True):
-    """Return serialize_message() cut to the message's true CDR length."""
+    """
+    Return serialize_message() cut to the message's true CDR length, padding zeroed.
+
+    Fast-CDR leaves the alignment padding as it found the buffer, so two
+    serializations of one message could differ there; zeroed, a recording
+    of a deterministic run is the same file every time.
+    """
     data = serialize_message(msg)
     if not check_tail:
         return data
-    length = cdr_length(msg)
+    gaps = []
+    length = 4 + _message_end(msg, 0, gaps)
     if length > len(data):
         raise RecordingError(
             f'{type(msg).__name__}: computed CDR length {length} exceeds the '
             f'{len(data)} bytes rclpy produced; refusing to write a damaged message')
-    return data[:length]
+    if not gaps:
+        return data[:length]
+    out = bytearray(data[:length])
+    for start, end in gaps:
+        out[4 + start:4 + end] = bytes(end - start)
+    return bytes(out)
 
 
 # --------------------------------------------------------------------------
@@ -396,7 +411,12 @@ class McapRecorder:
             return channel
 
     def write(self, topic, msg, log_time_ns, publish_time_ns=None):
-        """Append one message; topic is a name or the Channel from add_topic."""
+        """
+        Append one message; topic is a name or the Channel from add_topic.
+
+        msg is a message of the topic's type, or its CDR bytes exactly as
+        published (what the `sim` node's encoders make).
+        """
         name = topic.topic if isinstance(topic, Channel) else topic
         with self._lock:
             self._check_open()
@@ -404,10 +424,13 @@ class McapRecorder:
             if stats is None:
                 raise RecordingError(f'topic {name} was not added to {self.path}')
             msg_class = stats.channel.msg_class
-            if type(msg) is not msg_class:
+            if isinstance(msg, bytes):
+                data = msg
+            elif type(msg) is msg_class:
+                data = serialize_exact(msg, self._check_tail[msg_class])
+            else:
                 raise RecordingError(
                     f'topic {name} records {stats.channel.msg_type}, got {type(msg).__name__}')
-            data = serialize_exact(msg, self._check_tail[msg_class])
             log_time = int(log_time_ns)
             publish_time = log_time if publish_time_ns is None else int(publish_time_ns)
             if log_time < 0 or publish_time < 0:

@@ -47,7 +47,7 @@ def main(argv=None) -> None:
     fine = Plant(scene, 200, 1e-3, 'fd-staggered')
     fine.step_velocity(0.1)
     x, v = fine.beam_shape()
-    stamp = messages.stamp(0)
+    stamp = 0
     thinned = per_call(lambda: messages.beam_marker(stamp, 'world', 0.1, 0.05, x, v), n // 10)
     limit, messages.MARKER_MAX_POINTS = messages.MARKER_MAX_POINTS, len(x) + 1
     try:

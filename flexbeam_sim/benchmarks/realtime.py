@@ -161,7 +161,10 @@ class Run:
             self.listener.stdout.readline()
         self.node = SimNode(context=self.context, namespace=self.namespace,
                             parameter_overrides=_overrides(params))
-        self.executor = SingleThreadedExecutor(context=self.context)
+        # the executor `ros2 run flexbeam_sim sim` spins (older nodes: the single-threaded one)
+        make = getattr(sim_node, 'make_executor', None)
+        self.executor = (make(self.context) if make
+                         else SingleThreadedExecutor(context=self.context))
         self.executor.add_node(self.node)
         if listen:   # let discovery match the listener before timing
             watched = '/clock' if listen == 'clock' else 'tip/deflection'

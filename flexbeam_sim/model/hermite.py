@@ -321,19 +321,24 @@ class HermiteModel:
         start_momentum = self.momentum(state.v, state.v_rate, state.rate)
         theta, x = state.theta, state.v
         work, total = 0.0, 0.0
+        # the momentum is a pure function of (x, x', rate): where a piece does not
+        # change them (no jump), the value in hand is reused rather than recomputed
+        before = end = start_momentum
         for duration, rate in pieces:
-            before = self.momentum(state.v, state.v_rate, state.rate)
             old_rate = state.rate
-            self._jump(state, rate)
-            after = self.momentum(state.v, state.v_rate, rate)
+            after = before
+            if rate != old_rate:
+                self._jump(state, rate)
+                after = self.momentum(state.v, state.v_rate, rate)
             self._advance(state, duration)
             end = self.momentum(state.v, state.v_rate, rate)
             # an impulse works at the mean of the rates it joins; a held rate at itself
             work += 0.5 * (old_rate + rate) * (after - before) + rate * (end - after)
             total += duration
+            before = end
         state.theta_prev, state.v_prev = theta, x
         state.step += 1
-        state.torque = (self.momentum(state.v, state.v_rate, state.rate) - start_momentum) / total
+        state.torque = (end - start_momentum) / total
         state.work = work
         return state.torque
 

@@ -171,18 +171,22 @@ class HeldRate:
         """Tell whether one k-step product beats k single steps on this model (measured)."""
         return self.valid and k > 1 and self.product_cost(k) < k * self.step_cost
 
-    def advance(self, state, k: int, angles) -> np.ndarray:
+    def advance(self, state, k: int, angles, limit: float) -> bool:
         """
-        Advance `state` k steps; `angles` = (theta_prev, theta) after them.
+        Advance `state` k steps if the tip stays within `limit` at every one of them.
 
-        Returns the tip deflection (model units) after each of the k steps,
-        for the validity check; the state's torque is left as it was (an
-        output, computed by the one real step that ends a publish interval).
+        `angles` = (theta_prev, theta) after them.  Returns False, the state
+        untouched, if a step's tip deflection (model units) passes the limit
+        or is not finite, so that the caller can find that step one by one.
+        The state's torque is left as it was: an output, computed by the
+        one real step that ends a publish interval.
         """
         y = self.model.flat_state(state)
         rows, offsets = self.transition.readout(self.tip_row, k)
         tips = rows @ y + offsets
+        if not np.max(np.abs(tips)) <= limit:       # NaN fails too
+            return False
         self.model.set_flat_state(state, self.transition.advance(y, k))
         state.theta_prev, state.theta = angles
         state.step += k
-        return tips
+        return True

@@ -24,7 +24,8 @@ Topics (relative names; SI units):
   seconds (clock,
   drive and model status; a refused command raises a WARN there and a
   throttled warning in the log).  Each output is computed only at the
-  instants it is published.
+  instants it is published, and only while something subscribes to it
+  or a recording taps it; it goes out as CDR bytes (nodes/messages.py).
 - service ``~/reset`` (std_srvs/Trigger): hub back to angle 0 at rest, beam
   undeformed, velocity drive at 0; clears a validity fault.
 - service ``~/pause`` (std_srvs/SetBool): true pauses, false resumes;
@@ -93,6 +94,7 @@ from rcl_interfaces.msg import SetParametersResult
 import rclpy
 from rclpy.clock import Clock
 from rclpy.clock import ClockType
+from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.executors import SingleThreadedExecutor
@@ -187,7 +189,7 @@ class SimNode(Node):
         super().__init__('sim', automatically_declare_parameters_from_overrides=True, **kwargs)
         self._settings = self._declare_parameters()
         plant = self._startup_plant()
-        self.output_taps = []    # f(topic, msg, stamp_ns) for every publication
+        self.output_taps = []    # f(topic, cdr_bytes, stamp_ns) for every publication
         self.command_taps = []   # f(topic, msg, accepted, reason) for every command
         self._lock = threading.Lock()
         origin_ns = time.time_ns() if self._settings['real_time_factor'] > 0 else 0
@@ -203,16 +205,14 @@ class SimNode(Node):
         self._connected = False       # lockstep: a controller is there
         self._apply_settings()
 
-        self._outputs = {
-            'joint_states': self.create_publisher(JointState, 'joint_states', 10),
-            'tip/deflection': self.create_publisher(Float64, 'tip/deflection', 10),
-            'truth/joint_states': self.create_publisher(JointState, 'truth/joint_states', 10),
-            'truth/tip/deflection': self.create_publisher(Float64, 'truth/tip/deflection', 10),
-            'hub/torque': self.create_publisher(Float64, 'hub/torque', 10),
-            'beam/marker': self.create_publisher(Marker, 'beam/marker', 10),
-            '/clock': self.create_publisher(ClockMsg, '/clock', 10),
-            'diagnostics': self.create_publisher(DiagnosticArray, 'diagnostics', 10),
-        }
+        # Publishers count their subscribers (matched events): an output nobody
+        # listens to is neither encoded nor published, unless a recorder taps it.
+        self._listeners = {}
+        self._outputs = {topic: self._output(msg_type, topic) for msg_type, topic in (
+            (JointState, 'joint_states'), (Float64, 'tip/deflection'),
+            (JointState, 'truth/joint_states'), (Float64, 'truth/tip/deflection'),
+            (Float64, 'hub/torque'), (Marker, 'beam/marker'), (ClockMsg, '/clock'),
+            (DiagnosticArray, 'diagnostics'))}
         self.intake = IntakeWatch()
         for msg_type, topic, callback in (
                 (Float64, 'hub/cmd_velocity', self._on_cmd_velocity),
@@ -378,6 +378,7 @@ class SimNode(Node):
         engine, s = self._engine, self._settings
         if engine.fault is not None:
             return
+        self._hear_new_listeners()
         if s['lockstep'] and not self._connected and self._controller_present():
             self._connected = True
             self._publish_all()
@@ -402,7 +403,8 @@ class SimNode(Node):
     def _controller_present(self) -> bool:
         commands = self.count_publishers(self.resolve_topic_name('hub/cmd_velocity')) \
             + self.count_publishers(self.resolve_topic_name('hub/cmd_torque'))
-        return commands > 0 and all(self._outputs[t].get_subscription_count() > 0
+        # the matched counts, not a graph query: they are what _emit publishes by
+        return commands > 0 and all(self._listeners[t] > 0
                                     for t in ('joint_states', 'tip/deflection'))
 
     def _advance(self, count: int, deadline: float) -> None:
@@ -435,11 +437,38 @@ class SimNode(Node):
                 return
 
     # -- outputs --------------------------------------------------------------------
-    def _emit(self, topic: str, msg, stamp_ns: int) -> None:
-        """Every publication goes through here (a recorder taps it)."""
-        self._outputs[topic].publish(msg)
+    def _output(self, msg_type, topic: str):
+        self._listeners[topic] = 0
+
+        def matched(info, topic=topic):
+            self._listeners[topic] = info.current_count
+
+        return self.create_publisher(msg_type, topic, 10, event_callbacks=PublisherEventCallbacks(
+            matched=matched))
+
+    def _hear_new_listeners(self) -> None:
+        """
+        Look for subscribers on the outputs that have none, before a batch.
+
+        The matched event reaches the node through the executor, after the
+        match itself: a batch that starts in between would leave a new
+        subscriber without its first messages.  Outputs that have
+        subscribers are not asked (their losses come by the event).
+        """
+        for topic, count in self._listeners.items():
+            if count == 0:
+                self._listeners[topic] = self._outputs[topic].get_subscription_count()
+
+    def _wanted(self, topic: str) -> bool:
+        """Tell whether an output has a subscriber or a tap, i.e. is worth encoding."""
+        return self._listeners[topic] > 0 or bool(self.output_taps)
+
+    def _emit(self, topic: str, data: bytes, stamp_ns: int) -> None:
+        """Every publication goes through here (a recorder taps it); data is CDR bytes."""
+        if self._listeners[topic]:
+            self._outputs[topic].publish(data)
         for tap in self.output_taps:
-            tap(topic, msg, stamp_ns)
+            tap(topic, data, stamp_ns)
 
     def _publish_due(self) -> bool:
         """Publish what is due at the present instant; True if the state outputs were."""
@@ -454,33 +483,42 @@ class SimNode(Node):
 
     def _publish_all(self) -> None:
         """Publish every output now (at start-up and after a reset)."""
+        self._hear_new_listeners()
         self._publish(True, math.isfinite(self._marker_period), True)
 
     def _publish(self, state: bool, marker: bool, clock: bool) -> None:
-        engine = self._engine
+        engine, wanted = self._engine, self._wanted
         plant = engine.plant
         ns = engine.stamp_ns()
-        t = messages.stamp(ns)
         if clock:
-            self._emit('/clock', messages.clock(t), ns)
+            if wanted('/clock'):
+                self._emit('/clock', messages.clock(ns), ns)
             self._next_clock = next_publication(engine.time, self._clock_period)
         if state:
-            angle, torque = plant.hub_angle, plant.hub_torque
+            torque = plant.hub_torque
             sensed = plant
             if engine.sensors is not None:
                 sensed = engine.measurement()
-                self._emit('truth/joint_states',
-                           messages.joint_state(t, angle, plant.hub_rate, torque), ns)
-                self._emit('truth/tip/deflection', messages.float64(plant.tip_deflection), ns)
-            self._emit('joint_states', messages.joint_state(
-                t, sensed.hub_angle, sensed.hub_rate, torque), ns)
-            self._emit('tip/deflection', messages.float64(sensed.tip_deflection), ns)
-            self._emit('hub/torque', messages.float64(torque), ns)
+                if wanted('truth/joint_states'):
+                    self._emit('truth/joint_states', messages.joint_state(
+                        ns, plant.hub_angle, plant.hub_rate, torque), ns)
+                if wanted('truth/tip/deflection'):
+                    self._emit('truth/tip/deflection',
+                               messages.float64(plant.tip_deflection), ns)
+            if wanted('joint_states'):
+                self._emit('joint_states', messages.joint_state(
+                    ns, sensed.hub_angle, sensed.hub_rate, torque), ns)
+            if wanted('tip/deflection'):
+                self._emit('tip/deflection', messages.float64(sensed.tip_deflection), ns)
+            if wanted('hub/torque'):
+                self._emit('hub/torque', messages.float64(torque), ns)
             self._next_publish = next_publication(engine.time, self._publish_period)
         if marker:
-            x, v = plant.beam_shape()
-            self._emit('beam/marker', messages.beam_marker(
-                t, self._settings['frame_id'], plant.hub_angle, plant.beam.hub_radius, x, v), ns)
+            if wanted('beam/marker'):
+                x, v = plant.beam_shape()
+                self._emit('beam/marker', messages.beam_marker(
+                    ns, self._settings['frame_id'], plant.hub_angle, plant.beam.hub_radius,
+                    x, v), ns)
             self._next_marker = next_publication(engine.time, self._marker_period)
 
     def _publish_diagnostics(self) -> None:
@@ -496,7 +534,7 @@ class SimNode(Node):
         if self.recording is not None:
             statuses.append(self.recording.status())
         name, ns = self.get_name(), self._engine.stamp_ns()
-        self._emit('diagnostics', messages.diagnostics(messages.stamp(ns), [
+        self._emit('diagnostics', messages.diagnostics(ns, [
             messages.diagnostic_status(f'{name}: {st.part}', LEVELS[st.level], st.message,
                                        st.values)
             for st in statuses]), ns)

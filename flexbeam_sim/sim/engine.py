@@ -73,7 +73,6 @@ from flexbeam_sim.sim.sensors import Sensors
 from flexbeam_sim.sim.trajectory import AngleProfile
 from flexbeam_sim.sim.trajectory import build_profile
 from flexbeam_sim.sim.trajectory import TrajectoryError
-import numpy as np
 
 VELOCITY, TORQUE, TRAJECTORY, RESET = 'velocity', 'torque', 'trajectory', 'reset'
 COMMANDS = (VELOCITY, TORQUE, TRAJECTORY, RESET)
@@ -532,11 +531,8 @@ class Engine:
             first = state.step + span - 2
             theta_prev = float(drive.profile.angle(self.offset + first * dt + dt))
             theta = float(drive.profile.angle(self.offset + (first + 1) * dt + dt))
-        saved = state.copy()
-        tips = self._segment.advance(state, span, (theta_prev, theta))
-        if not np.max(np.abs(tips)) <= VALIDITY_LIMIT:    # in units of L; NaN fails too
+        if not self._segment.advance(state, span, (theta_prev, theta), VALIDITY_LIMIT):
             # find the very step that left validity, as single steps would
-            plant.state = saved
             for _ in range(span):
                 if not self.step():
                     return False
