@@ -8,8 +8,9 @@ One run measures, on the machine as it is:
 2. the node as fast as it can (real_time_factor 0) in the cases of issue 11,
    each without and with a subscriber in a second process (without one, a
    publisher skips the transport; with one, every message crosses DDS):
-   N = 20 with outputs at 100 Hz and a /clock subscriber, N = 200 with
-   outputs at 1 kHz and a subscriber to every topic;
+   N = 20 with outputs at 100 Hz and a /clock subscriber (then with a
+   subscriber to every topic, where the node can skip no output), N = 200
+   with outputs at 1 kHz and a subscriber to every topic;
 3. the example controller (`pd_controller`, its own process) closing the
    loop in lockstep at 1 kHz with N = 40, when the node has `lockstep`;
 4. a cProfile of case 2's first row, grouped by where the time goes;
@@ -162,7 +163,7 @@ class Run:
         self.node = SimNode(context=self.context, namespace=self.namespace,
                             parameter_overrides=_overrides(params))
         # the executor `ros2 run flexbeam_sim sim` spins (older nodes: the single-threaded one)
-        make = getattr(sim_node, 'make_executor', None)
+        make = getattr(sim_node, 'events_executor', getattr(sim_node, 'make_executor', None))
         self.executor = (make(self.context) if make
                          else SingleThreadedExecutor(context=self.context))
         self.executor.add_node(self.node)
@@ -309,11 +310,13 @@ def main(argv=None) -> int:
         print(f'\nnode, real_time_factor 0, {duration:g} s simulated per run '
               '(simulated s per wall s):')
         print(f"{'case':<52} {'no subscriber':>14} {'subscriber':>11}")
+        # the second row: a viewer on every topic, where no output can be skipped
         cases = ((20, 100.0, 'clock', 'N = 20, outputs 100 Hz, /clock subscriber'),
+                 (20, 100.0, 'all', 'N = 20, outputs 100 Hz, every topic'),
                  (200, 1000.0, 'all', 'N = 200, outputs 1 kHz, every topic'))
         for n, rate, listen, label in cases:
-            alone = node_rate(domain, n, dt, rate, duration, None, f'{n}a')
-            heard = node_rate(domain, n, dt, rate, duration, listen, f'{n}b')
+            alone = node_rate(domain, n, dt, rate, duration, None, f'{n}a{listen}')
+            heard = node_rate(domain, n, dt, rate, duration, listen, f'{n}b{listen}')
             print(f'{label:<52} {alone:>14.1f} {heard:>11.1f}', flush=True)
     if 'lockstep' not in args.skip:
         factor = lockstep_rate(domain, 40, dt, 1000.0, duration, 'lock')

@@ -77,6 +77,7 @@ from flexbeam_sim.nodes import messages
 from flexbeam_sim.nodes.intake import COMMAND_DEPTH
 from flexbeam_sim.nodes.intake import IntakeWatch
 from flexbeam_sim.nodes.parameters import describe as _describe
+from flexbeam_sim.nodes.spinning import events_executor
 from flexbeam_sim.sim import settings as sim_settings
 from flexbeam_sim.sim.engine import CommandRefused
 from flexbeam_sim.sim.engine import Engine
@@ -97,7 +98,6 @@ from rclpy.clock import ClockType
 from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
@@ -647,22 +647,6 @@ class SimNode(Node):
         return self._engine
 
 
-def make_executor(context=None):
-    """
-    Make rclpy's events executor where there is one, else the single-threaded one.
-
-    The single-threaded executor rebuilds its wait set for every batch and
-    takes one message per subscription per batch, so the node took commands
-    at well under 1 kHz; the events executor takes each as it arrives
-    (docs/robustness.md: command_flood).
-    """
-    try:
-        from rclpy.experimental import EventsExecutor
-    except ImportError:         # pragma: no cover - rclpy before Jazzy
-        return SingleThreadedExecutor(context=context)
-    return EventsExecutor(context=context)
-
-
 def main(args=None) -> int:
     """`sim [--record FILE] [--ros-args ...]`; --record is the `record` parameter."""
     args = list(sys.argv if args is None else args)
@@ -687,7 +671,7 @@ def main(args=None) -> int:
         rclpy.logging.get_logger('sim').fatal(f'cannot start: {err}')
         rclpy.try_shutdown()
         return 1
-    executor = make_executor()
+    executor = events_executor()
     executor.add_node(node)
     try:
         while not stop.is_set() and rclpy.ok():
