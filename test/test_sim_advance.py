@@ -127,3 +127,15 @@ def test_a_fault_inside_a_span_stops_at_the_same_step():
         steps[name] = e.steps
         assert e.fault is not None and 'validity limit' in e.fault
     assert steps['several'] == steps['single']
+
+
+@pytest.mark.parametrize('method, plain_steps', [('hermite', 0), ('fd-staggered', 1)])
+def test_which_models_end_an_interval_in_a_product(method, plain_steps):
+    """Hermite gives the torque of a product step (finish_held_step); fd takes a plain one."""
+    e = Engine(Plant(load_scene('scenes/thesis.yaml'), 20, 1e-3, method), LIMITS)
+    e.command(VELOCITY, 0.3)
+    for _ in range(20):                 # long enough held for the product to be built
+        assert e.advance(INTERVAL)
+    before = e.linear_steps
+    assert e.advance(INTERVAL)
+    assert e.linear_steps - before == INTERVAL - plain_steps

@@ -342,6 +342,22 @@ class HermiteModel:
         state.work = work
         return state.torque
 
+    def finish_held_step(self, state: HermiteState, previous: np.ndarray) -> None:
+        """
+        Give a step taken at the held rate by a transition product its outputs.
+
+        `previous` is the flat state the step started from; the state holds
+        its end.  The torque and the work are step_rates' for one piece with
+        no jump: the momentum change over the step.
+        """
+        n, r = self.n_bending, state.rate
+        x0 = previous[:n]
+        start = self.momentum(x0, previous[n:], r)
+        end = self.momentum(state.v, state.v_rate, r)
+        state.v_prev = x0.copy()
+        state.torque = (end - start) / self.time_step
+        state.work = r * (end - start)
+
     def step_angle(self, state: HermiteState, theta_next: float) -> float:
         """
         Advance with the hub angle prescribed at the next level (rate held over the step).

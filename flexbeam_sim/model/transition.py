@@ -16,7 +16,10 @@ the model's own discrete solution, up to round-off; it knows nothing of a
 particular scheme.  `HeldRate` adapts any model of the interface in
 model/base.py (its `flat_state` / `set_flat_state` and `step_angle`) to it.
 
-Not covered, stepped one by one: the torque drive (the hub rate is part of
+A model whose hub torque is not linear in the state (it is quadratic
+through the deflected inertia) but can be had from the two levels a step
+joins offers `finish_held_step`: then the step that ends an interval is a
+product too.  Not covered, stepped one by one: the torque drive (the hub rate is part of
 its state and the spin terms go with its square, so that step is not linear
 in the state), a step across a trajectory knot (the hub accelerates), and
 the first step at a new rate.
@@ -116,6 +119,11 @@ class Transition:
         return self._powers[key]
 
 
+def finishes(model) -> bool:
+    """Tell whether the model can give the outputs of a step taken by the product."""
+    return hasattr(model, 'finish_held_step')
+
+
 class HeldRate:
     """
     Several steps of a model whose hub turns at one rate (model units).
@@ -171,22 +179,30 @@ class HeldRate:
         """Tell whether one k-step product beats k single steps on this model (measured)."""
         return self.valid and k > 1 and self.product_cost(k) < k * self.step_cost
 
-    def advance(self, state, k: int, angles, limit: float) -> bool:
+    def advance(self, state, k: int, angles, limit: float, finish: bool = False) -> bool:
         """
         Advance `state` k steps if the tip stays within `limit` at every one of them.
 
         `angles` = (theta_prev, theta) after them.  Returns False, the state
         untouched, if a step's tip deflection (model units) passes the limit
         or is not finite, so that the caller can find that step one by one.
-        The state's torque is left as it was: an output, computed by the
-        one real step that ends a publish interval.
+        Without `finish` the state's torque is left as it was, for the one
+        real step that ends a publish interval to compute; with it (models
+        that offer `finish_held_step`) the last step is a product too and
+        the model gives its torque from the two levels it joins.
         """
         y = self.model.flat_state(state)
         rows, offsets = self.transition.readout(self.tip_row, k)
         tips = rows @ y + offsets
         if not np.max(np.abs(tips)) <= limit:       # NaN fails too
             return False
-        self.model.set_flat_state(state, self.transition.advance(y, k))
+        if finish:
+            previous = self.transition.advance(y, k - 1) if k > 1 else y
+            self.model.set_flat_state(state, self.transition.advance(previous, 1))
+        else:
+            self.model.set_flat_state(state, self.transition.advance(y, k))
         state.theta_prev, state.theta = angles
         state.step += k
+        if finish:
+            self.model.finish_held_step(state, previous)
         return True

@@ -55,7 +55,9 @@ Several steps at once (`Engine.advance`): while the hub holds one rate (a
 velocity command, or a trajectory between two knots) the model's step is
 linear and time-invariant, and `model.transition.HeldRate` takes many steps
 as one product; the last step of every call is a plain step, so the hub
-torque (which needs three levels) comes from the model itself.  The
+torque (which needs three levels) comes from the model itself, unless the
+model gives that torque from a product step (`finish_held_step`, the
+Hermite model).  The
 validity check still sees every step's tip deflection.  Torque drive, the
 first step at a new rate, a step across a knot or a command timeout are
 plain steps.
@@ -67,6 +69,7 @@ import math
 
 from flexbeam_sim.model.plant import Plant
 from flexbeam_sim.model.plant import VALIDITY_LIMIT
+from flexbeam_sim.model.transition import finishes
 from flexbeam_sim.model.transition import HeldRate
 from flexbeam_sim.sim.sensors import Measurement
 from flexbeam_sim.sim.sensors import Sensors
@@ -457,10 +460,14 @@ class Engine:
         model's validity, exactly as `step` one by one would.
         """
         while count > 0:
-            span = self._linear_span(count - 1)
-            if span and not self._advance_linear(span):
+            # the last step is a plain one unless the product can give its torque
+            finishing = finishes(self.plant.model)
+            span = self._linear_span(count if finishing else count - 1)
+            if span and not self._advance_linear(span, finishing and span == count):
                 return False
             count -= span
+            if count == 0:
+                break
             if not self.step():
                 return False
             count -= 1
@@ -518,7 +525,7 @@ class Engine:
             self._pays_off[span] = _pays_off(segment, span)
         return span if self._pays_off[span] else 0
 
-    def _advance_linear(self, span: int) -> bool:
+    def _advance_linear(self, span: int, finish: bool) -> bool:
         plant, drive = self.plant, self.drive
         dt = plant.time_step
         state = plant.state
@@ -531,7 +538,7 @@ class Engine:
             first = state.step + span - 2
             theta_prev = float(drive.profile.angle(self.offset + first * dt + dt))
             theta = float(drive.profile.angle(self.offset + (first + 1) * dt + dt))
-        if not self._segment.advance(state, span, (theta_prev, theta), VALIDITY_LIMIT):
+        if not self._segment.advance(state, span, (theta_prev, theta), VALIDITY_LIMIT, finish):
             # find the very step that left validity, as single steps would
             for _ in range(span):
                 if not self.step():
