@@ -56,6 +56,7 @@ from flexbeam_sim.model.gauss_legendre import phase_error_per_period
 from flexbeam_sim.model.gauss_legendre import stage_matrix
 from flexbeam_sim.model.gauss_legendre import step_update
 from flexbeam_sim.model.params import NondimensionalBeam
+from flexbeam_sim.model.transition import Transition
 import numpy as np
 from scipy import sparse
 
@@ -210,8 +211,13 @@ class HermiteModel:
                 stages[key] = lu
         return lu
 
-    def _restoring(self, x, w, rate):
-        """Give the beam rows' force at a held rate r: -(K - r^2 G) x - (C + 2 r A) w + r^2 c."""
+    def _restoring(self, x, w, rate, pull=1.0):
+        """
+        Give the beam rows' force at a held rate r: -(K - r^2 G) x - (C + 2 r A) w + r^2 c.
+
+        x and w may be matrices of states (one a column); `pull` then weighs
+        the centrifugal load r^2 c per column (0: the linear part alone).
+        """
         stiff = self.stiffness.matvec(x)
         if rate:
             stiff = stiff + (rate * rate) * self.spin.matvec(x)
@@ -220,7 +226,7 @@ class HermiteModel:
             force -= self.damping.matvec(w)
         if self.cross is not None:
             force -= (2.0 * rate) * self.cross.matvec(w)
-            force += (rate * rate) * self.centrifugal_load
+            force += (rate * rate) * np.multiply.outer(self.centrifugal_load, pull)
         return force
 
     def _stiffness_at(self, x, rate):
@@ -305,12 +311,20 @@ class HermiteModel:
         """One Gauss step of length h at the state's (held) rate."""
         r = state.rate
         lu = self._stage(state.stages, h, r)
-        x, w = state.v, state.v_rate
-        rhs = h * self._restoring(x, w, r) - (STAGE_ROOT * h * h) * self._stiffness_at(w, r)
-        dx, dw = step_update(h, w, lu.solve(rhs.astype(complex)))
-        state.v = x + dx
-        state.v_rate = w + dw
+        state.v, state.v_rate = self._held_step(lu, state.v, state.v_rate, r, h)
         state.theta += r * h
+
+    def _held_step(self, lu, x, w, rate: float, h: float, pull=1.0):
+        """
+        Give (x, x') after one Gauss step of length h at the held rate from (x, x').
+
+        `lu` holds the stage factors of (h, rate); x and w may be matrices of
+        states, one a column, with `pull` as in `_restoring`.
+        """
+        rhs = h * self._restoring(x, w, rate, pull) \
+            - (STAGE_ROOT * h * h) * self._stiffness_at(w, rate)
+        dx, dw = step_update(h, w, lu.solve(rhs.astype(complex)))
+        return x + dx, w + dw
 
     def step_rates(self, state: HermiteState, pieces) -> float:
         """
@@ -550,32 +564,23 @@ class HermiteModel:
         qd = shapes.T @ self.mass.matvec(state.v_rate)
         return np.hypot(q, qd / frequency)
 
-    def transition(self, rate: float):
+    def transition(self, rate: float) -> Transition:
         """
-        Give Phi, psi of one held-rate step: z' = Phi z + psi with z = (x, x').
+        Give one held-rate step on `flat_state` as a transition.Transition: y -> A y + g.
 
-        The same step as `step_angle` at a constant rate, as a dense matrix,
-        so that a long held stretch costs one matrix product a step.
+        The step's own arithmetic (`_held_step`) applied to every unit state
+        at once, one banded solve with 2 n right-hand sides, so a long held
+        stretch costs one matrix product a step.  `Transition.probe` builds
+        the same map by one model step per unit state, about ten times the
+        cost at N = 20-40 (measured).
         """
         n, h = self.n_bending, self.time_step
         lu = self._stage(None, h, rate)
-        dense = {name: getattr(self, name).to_dense() for name in ('stiffness', 'spin')}
-        stiff = dense['stiffness'] + rate * rate * dense['spin']
-        damp = np.zeros((n, n))
-        if self.damping is not None:
-            damp += self.damping.to_dense()
-        if self.cross is not None:
-            damp += 2.0 * rate * self.cross.to_dense()
-        # columns: unit x (first n), unit x' (next n), then the constant load
-        x = np.hstack([np.eye(n), np.zeros((n, n)), np.zeros((n, 1))])
-        w = np.hstack([np.zeros((n, n)), np.eye(n), np.zeros((n, 1))])
-        load = np.zeros((n, 2 * n + 1))
-        if self.centrifugal_load is not None:
-            load[:, -1] = rate * rate * self.centrifugal_load
-        rhs = h * (-stiff @ x - damp @ w + load) - (STAGE_ROOT * h * h) * (stiff @ w)
-        dx, dw = step_update(h, w, lu.solve(rhs.astype(complex)))
-        step = np.vstack([x + dx, w + dw])
-        return step[:, :-1], step[:, -1]
+        eye, zero = np.eye(n), np.zeros((n, n))
+        x, w = self._held_step(lu, np.hstack([eye, zero]), np.hstack([zero, eye]), rate, h,
+                               pull=np.zeros(2 * n))
+        x0, w0 = self._held_step(lu, np.zeros(n), np.zeros(n), rate, h)
+        return Transition(np.vstack([x, w]), np.concatenate([x0, w0]))
 
 
 def _dof_map(elements: int, extension: bool):
@@ -791,26 +796,7 @@ def _held_lengths(plan) -> np.ndarray:
 def _advance_held(model, state, count, tip, root, torque, theta) -> None:
     """`count` steps at the state's rate by the transition matrix, outputs filled in."""
     n, h, r = model.n_bending, model.time_step, state.rate
-    phi, psi = model.transition(r)
-    # powers Phi^1..Phi^B and their loads: B steps are one product with the block's start
-    block = min(count, TRANSITION_BLOCK)
-    powers = np.empty((block, 2 * n, 2 * n))
-    loads = np.empty((block, 2 * n))
-    powers[0], loads[0] = phi, psi
-    for k in range(1, block):
-        powers[k] = phi @ powers[k - 1]
-        loads[k] = phi @ loads[k - 1] + psi
-    # block starts one after the other, then every step of every block in one product
-    blocks = -(-count // block)
-    starts = np.empty((blocks, 2 * n))
-    starts[0] = np.concatenate([state.v, state.v_rate])
-    for i in range(1, blocks):
-        starts[i] = powers[-1] @ starts[i - 1] + loads[-1]
-    ahead = (powers.reshape(block * 2 * n, 2 * n) @ starts.T).reshape(block, 2 * n, blocks)
-    ahead = ahead.transpose(2, 0, 1) + loads[None, :, :]
-    path = np.empty((count + 1, 2 * n))
-    path[0] = starts[0]
-    path[1:] = ahead.reshape(blocks * block, 2 * n)[:count]
+    path = _held_path(model.transition(r), model.flat_state(state), count)
     x, w = path[:, :n], path[:, n:]
     tip[:] = x[1:, model.deflection_index[-1]]
     v1, s1 = x[1:, model.deflection_index[0]], x[1:, model.slope_index[0]]
@@ -830,3 +816,28 @@ def _advance_held(model, state, count, tip, root, torque, theta) -> None:
     state.step += count
     state.torque = float(torque[-1])
     state.work = r * (momentum[-1] - momentum[-2])
+
+
+def _held_path(transition: Transition, y: np.ndarray, count: int) -> np.ndarray:
+    """
+    Give the flat states after 0..count steps of `transition` from y, one a row.
+
+    The path is cut into blocks of TRANSITION_BLOCK steps: each block's
+    first state comes from the one before by the block's power
+    (`Transition.advance`), the other states of all blocks at once by one
+    step, a matrix product across the blocks.
+    """
+    size = len(y)
+    block = min(count + 1, TRANSITION_BLOCK)
+    blocks = -(-(count + 1) // block)
+    starts = np.empty((blocks, size))
+    starts[0] = y
+    for b in range(1, blocks):
+        starts[b] = transition.advance(starts[b - 1], block)
+    path = np.empty((block, size, blocks))     # path[i, :, b]: after b * block + i steps
+    path[0] = starts.T
+    step, summed = transition.power(1)
+    load = summed[:, :1]        # no inputs: the one column is the constant load
+    for i in range(1, block):
+        path[i] = step @ path[i - 1] + load
+    return path.transpose(2, 0, 1).reshape(blocks * block, size)[:count + 1]
