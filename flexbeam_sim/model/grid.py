@@ -32,19 +32,18 @@ READINGS = ('nodal', 'staggered')
 
 
 @dataclass(frozen=True)
-class Grid:
-    """Discrete beam on x in [0, 1] (nondimensional)."""
+class Nodes:
+    """
+    Where a discrete beam's unknowns sit on x in [0, 1] (nondimensional).
 
-    closure: str
-    reading: str
+    What every beam model's grid has, and what the plant and the engine draw
+    the beam with; the finite-difference `Grid` adds its closure and stencil.
+    """
+
     cells: int                 # N, dx = 1/N
     position: np.ndarray       # x of each unknown
-    mass_weight: np.ndarray    # cell fraction of each unknown (mass = dx * weight)
     fixed_position: np.ndarray  # x of the clamp-side nodes held at zero
-    fixed_weight: np.ndarray   # their mass fractions (they still turn with the hub)
-    stencil: Banded            # symmetric difference stencil; stiffness = I*/dx^3 * stencil
     tip: np.ndarray            # tip deflection = tip @ v
-    root_curvature: np.ndarray  # v''(0) ~ root_curvature @ v
 
     @property
     def dx(self) -> float:
@@ -53,6 +52,18 @@ class Grid:
     @property
     def size(self) -> int:
         return len(self.position)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Grid(Nodes):
+    """Finite-difference beam: the nodes, how the ends close, and the stencil."""
+
+    closure: str
+    reading: str
+    mass_weight: np.ndarray    # cell fraction of each unknown (mass = dx * weight)
+    fixed_weight: np.ndarray   # mass fractions of the fixed nodes (they still turn with the hub)
+    stencil: Banded            # symmetric difference stencil; stiffness = I*/dx^3 * stencil
+    root_curvature: np.ndarray  # v''(0) ~ root_curvature @ v
 
 
 def make_grid(cells: int, closure: str = 'ghost', reading: str = 'nodal') -> Grid:
@@ -99,8 +110,9 @@ def _ghost(cells: int) -> Grid:
     tip[-1] = 1.0
     root = np.zeros(n)
     root[0] = 2.0 / dx ** 2                 # (v_1 - 2 v_0 + v_-1)/dx^2
-    return Grid('ghost', 'nodal', cells, dx * np.arange(1, n + 1), weight,
-                np.array([0.0]), np.array([0.5]), Banded.from_sparse(s), tip, root)
+    return Grid(cells, dx * np.arange(1, n + 1), np.array([0.0]), tip, closure='ghost',
+                reading='nodal', mass_weight=weight, fixed_weight=np.array([0.5]),
+                stencil=Banded.from_sparse(s), root_curvature=root)
 
 
 def _published(cells: int, reading: str) -> Grid:
@@ -122,5 +134,6 @@ def _published(cells: int, reading: str) -> Grid:
         tip[-2:] = (-0.5, 1.5)              # linear to x = 1, consistent with v''(N) = 0
         # curvature at nodes 1 and 2 (x = dx/2, 3dx/2), extrapolated to the clamp
         root[:2] = (2.5 / dx ** 2, -0.5 / dx ** 2)
-    return Grid('published', reading, cells, position, np.ones(n),
-                fixed_position, np.array([1.0]), Banded.from_sparse(s), tip, root)
+    return Grid(cells, position, fixed_position, tip, closure='published', reading=reading,
+                mass_weight=np.ones(n), fixed_weight=np.array([1.0]),
+                stencil=Banded.from_sparse(s), root_curvature=root)

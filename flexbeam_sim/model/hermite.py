@@ -55,6 +55,7 @@ from flexbeam_sim.model.gauss_legendre import ComplexBandedLU
 from flexbeam_sim.model.gauss_legendre import phase_error_per_period
 from flexbeam_sim.model.gauss_legendre import stage_matrix
 from flexbeam_sim.model.gauss_legendre import step_update
+from flexbeam_sim.model.grid import Nodes
 from flexbeam_sim.model.params import NondimensionalBeam
 from flexbeam_sim.model.transition import Transition
 import numpy as np
@@ -87,21 +88,12 @@ def _shapes(xi: np.ndarray, h: float):
 
 
 @dataclass(frozen=True)
-class HermiteGrid:
-    """Where the nodes are; the interface the plant and engine draw the beam with."""
+class HermiteGrid(Nodes):
+    """
+    The Hermite model's nodes: position holds nodes 1..N and the tip is node N.
 
-    cells: int
-    position: np.ndarray        # x of nodes 1..N (node 0 is the clamp)
-    fixed_position: np.ndarray  # none: the clamp node has no deflection unknown
-    tip: np.ndarray             # tip deflection = tip @ deflection (node N)
-
-    @property
-    def dx(self) -> float:
-        return 1.0 / self.cells
-
-    @property
-    def size(self) -> int:
-        return len(self.position)
+    No fixed nodes: the clamp (node 0) has no deflection unknown.
+    """
 
 
 @dataclass
