@@ -32,7 +32,7 @@ PERIOD = 2 * math.pi / W1
 
 
 def _frequencies(effects, count, n, beam=BEAM, spin=0.0):
-    return HermiteModel.compile(beam, n, 1.0, effects=effects).modes(count, spin)[0]
+    return HermiteModel.build(beam, n, 1.0, effects=effects).modes(count, spin)[0]
 
 
 def _orders(errors_coarse, errors_fine):
@@ -109,7 +109,7 @@ def test_extension_axial_frequencies_converge_faster_than_fourth_order():
     exact = (np.arange(1, 4) - 0.5) * math.pi
     found = []
     for n in (4, 8):
-        model = HermiteModel.compile(BEAM, n, 1.0, effects=effects)
+        model = HermiteModel.build(BEAM, n, 1.0, effects=effects)
         w, shapes = model.modes(model.mass.n)
         # a mode is axial when its kinetic energy sits on the axial unknowns
         mass_shapes = model.mass.to_dense() @ shapes
@@ -125,7 +125,7 @@ def test_extension_axial_frequencies_converge_faster_than_fourth_order():
 
 
 def _damped_rates(eta, n):
-    model = HermiteModel.compile(BEAM, n, 1.0, effects=Effects(damping=eta))
+    model = HermiteModel.build(BEAM, n, 1.0, effects=Effects(damping=eta))
     m, k, c = (getattr(model, a).to_dense() for a in ('mass', 'stiffness', 'damping'))
     size = len(m)
     # first-order form: eigenvalues -sigma +- i w_d
@@ -148,12 +148,12 @@ def test_damping_decay_rates_converge_at_fourth_order():
 @pytest.mark.parametrize('mode', [1, 2, 3, 4])
 def test_phase_error_per_period_is_fourth_order_and_small_at_the_default_step(mode):
     """A free mode at rest hub, stepped: its period against the exact one."""
-    model_fine = HermiteModel.compile(BEAM, 20, 1.0)
+    model_fine = HermiteModel.build(BEAM, 20, 1.0)
     w = model_fine.modes(4)[0][mode - 1]
     errors = []
     for per_period in (20, 40):
         h = 2 * math.pi / w / per_period
-        model = HermiteModel.compile(BEAM, 20, h)
+        model = HermiteModel.build(BEAM, 20, h)
         _, shapes = model.modes(4)
         state = model.initial_state()
         state.v = shapes[:, mode - 1].copy()
@@ -187,7 +187,7 @@ CONSERVATIVE = {
 
 @pytest.mark.parametrize('name', CONSERVATIVE)
 def test_hub_work_equals_energy_change_to_rounding(name):
-    model = HermiteModel.compile(BEAM, 12, PERIOD / 50, effects=CONSERVATIVE[name])
+    model = HermiteModel.build(BEAM, 12, PERIOD / 50, effects=CONSERVATIVE[name])
     profile = SmoothedPulse(math.pi / 2, 2 * PERIOD, 0.5 * PERIOD)
     state = model.initial_state()
     energies, work = [model.energy(state)], 0.0
@@ -202,7 +202,7 @@ def test_hub_work_equals_energy_change_to_rounding(name):
 
 
 def test_work_in_a_step_is_its_mean_torque_times_the_angle_when_the_rate_is_held():
-    model = HermiteModel.compile(BEAM, 12, PERIOD / 50, effects=Effects(extension=True))
+    model = HermiteModel.build(BEAM, 12, PERIOD / 50, effects=Effects(extension=True))
     state = model.initial_state()
     model.step_angle(state, 0.01)
     for _ in range(20):
@@ -213,7 +213,7 @@ def test_work_in_a_step_is_its_mean_torque_times_the_angle_when_the_rate_is_held
 
 
 def test_damping_only_takes_energy_out():
-    model = HermiteModel.compile(BEAM, 12, PERIOD / 50, effects=Effects(damping=0.04 / W1))
+    model = HermiteModel.build(BEAM, 12, PERIOD / 50, effects=Effects(damping=0.04 / W1))
     state = model.initial_state()
     _, shapes = model.modes(2)
     state.v = 1e-3 * (shapes[:, 0] + shapes[:, 1])
@@ -232,8 +232,8 @@ def _drive_mismatch(per_period):
     """Feed the velocity drive's mean torques to a free hub; give the angle and tip gaps."""
     profile = SmoothedPulse(math.pi / 2, 2 * PERIOD, 0.25 * PERIOD)
     dt = PERIOD / per_period
-    driven_model = HermiteModel.compile(BEAM, 12, dt)
-    free_model = HermiteModel.compile(BEAM, 12, dt)
+    driven_model = HermiteModel.build(BEAM, 12, dt)
+    free_model = HermiteModel.build(BEAM, 12, dt)
     driven, free = driven_model.initial_state(), free_model.initial_state()
     thetas, thetas_free, tips, tips_free = [], [], [], []
     for j in range(1, int(2.5 * per_period)):
@@ -263,7 +263,7 @@ def test_torque_drive_reproduces_the_velocity_drive_motion():
 def test_light_hub_in_torque_mode_keeps_its_energy_at_large_steps(per_period):
     light = dataclasses.replace(BEAM, hub_inertia=BEAM.hub_inertia / 1000)
     dt = PERIOD / per_period
-    model = HermiteModel.compile(light, 20, dt)
+    model = HermiteModel.build(light, 20, dt)
     state = model.initial_state()
     push = max(per_period, 4)
     torque = 0.1 * W1 * light.rigid_inertia / (push * dt)
@@ -283,7 +283,7 @@ def test_light_hub_in_torque_mode_keeps_its_energy_at_large_steps(per_period):
 
 def test_velocity_drive_is_stable_far_beyond_the_highest_frequency():
     """Two steps per first-mode period: the top mode of 40 elements gets w h ~ 1e4."""
-    model = HermiteModel.compile(BEAM, 40, PERIOD / 2)
+    model = HermiteModel.build(BEAM, 40, PERIOD / 2)
     state = model.initial_state()
     model.step_angle(state, 0.05)
     rate = state.rate
@@ -302,7 +302,7 @@ def _pulse_error(te, n, h, pulse_end=None):
     modes = ModalBeam.build(BEAM, 30)
     rate = (math.pi / 2) / te
     steps = int(round(1.3 * te / h))
-    model = HermiteModel.compile(BEAM, n, h)
+    model = HermiteModel.build(BEAM, n, h)
     tip, *_ = run(model, rectangular_pulse(rate * te / (pulse_end or te), pulse_end or te),
                   steps)
     ref = exact_pulse(modes, rate, te, np.arange(steps + 1) * h).tip_deflection
@@ -326,7 +326,7 @@ def test_thesis_pulse_converges_in_the_step_and_the_grid():
 
 def test_held_stretches_by_transition_match_single_steps():
     effects = Effects(centrifugal_stiffening=True, extension=True, damping=0.01 / W1)
-    model = HermiteModel.compile(BEAM, 8, PERIOD / 100, effects=effects)
+    model = HermiteModel.build(BEAM, 8, PERIOD / 100, effects=effects)
     profile = SmoothedPulse(math.pi / 2, 3 * PERIOD, 0.2 * PERIOD)
     steps = 400
     tip, root, torque, theta, state = run(model, profile, steps)

@@ -101,7 +101,7 @@ def smooth_stiffened_maneuver(beam, configurations):
 
 def measured_phase_error(nd, mode, h, periods=4):
     """Step a free mode of the 20-element Hermite model; its phase after `periods`."""
-    model = HermiteModel.compile(nd, 20, h)
+    model = HermiteModel.build(nd, 20, h)
     w, shapes = model.modes(mode)
     w, shape = float(w[mode - 1]), shapes[:, mode - 1]
     state = model.initial_state()
@@ -153,7 +153,7 @@ def in_plane_frequencies(beam):
     effects = Effects(centrifugal_stiffening=True)
     for mu, reference in references.items():
         if reference is None:
-            reference = HermiteModel.compile(nd, 64, 1.0, effects=effects).natural_frequencies(
+            reference = HermiteModel.build(nd, 64, 1.0, effects=effects).natural_frequencies(
                 1, mu * scale)[0] / scale
         for method, n in (('hermite', 10), ('hermite', 20), ('hermite', 40),
                           ('fd-staggered', 20), ('fd-staggered', 40)):

@@ -1,7 +1,8 @@
 """
 The model interface: a compiled model that is never written, and per-run state.
 
-The split is MuJoCo's mjModel / mjData.  A method's `compile` builds
+The split is MuJoCo's mjModel / mjData.  Compiling a method's model
+(`methods.compile_model`, which calls the model class's `build`) makes
 everything that stays fixed while the time step does (matrices, factors at
 rest, the coupling components of the effects that are on); the model is
 frozen from then on.  Everything that changes while it runs lives in the

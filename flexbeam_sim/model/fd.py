@@ -230,11 +230,10 @@ class FDModel:
     rest_factors: _StepOperators | None = field(default=None, repr=False)
 
     @classmethod
-    def compile(cls, beam: NondimensionalBeam, grid_points: int,  # noqa: A003
-                time_step: float, *,
-                closure: str = 'published', reading: str = 'staggered',
-                beta: float = TRAPEZOIDAL_BETA, torque_rule: str = 'mass',
-                effects: Effects = SIMPLE_FLEXURE) -> 'FDModel':
+    def build(cls, beam: NondimensionalBeam, grid_points: int, time_step: float, *,
+              closure: str = 'published', reading: str = 'staggered',
+              beta: float = TRAPEZOIDAL_BETA, torque_rule: str = 'mass',
+              effects: Effects = SIMPLE_FLEXURE) -> 'FDModel':
         if not (isinstance(time_step, (int, float)) and np.isfinite(time_step) and time_step > 0):
             raise ValueError(f'time_step must be positive and finite, got {time_step!r}')
         if not 0.25 <= beta <= 0.5:

@@ -147,9 +147,8 @@ class HermiteModel:
     _mass_lu: object = field(default=None, repr=False)
 
     @classmethod
-    def compile(cls, beam: NondimensionalBeam, elements: int,  # noqa: A003
-                time_step: float, *,
-                effects: Effects = SIMPLE_FLEXURE) -> 'HermiteModel':
+    def build(cls, beam: NondimensionalBeam, elements: int, time_step: float, *,
+              effects: Effects = SIMPLE_FLEXURE) -> 'HermiteModel':
         if not (isinstance(time_step, (int, float)) and np.isfinite(time_step) and time_step > 0):
             raise ValueError(f'time_step must be positive and finite, got {time_step!r}')
         if not isinstance(elements, (int, np.integer)) or isinstance(elements, bool) \

@@ -42,14 +42,14 @@ from flexbeam_sim.model.params import NondimensionalBeam
 from flexbeam_sim.model.rigid import RigidModel
 import numpy as np
 
-# name -> compile(beam, grid_points, time_step, effects=...) -> base.ArmModel
+# name -> build(beam, grid_points, time_step, effects=...) -> base.ArmModel (compiled)
 METHODS = {
-    'thesis': partial(FDModel.compile, closure='published', reading='nodal', beta=THESIS_BETA,
+    'thesis': partial(FDModel.build, closure='published', reading='nodal', beta=THESIS_BETA,
                       torque_rule='simpson'),
-    'fd-staggered': partial(FDModel.compile, closure='published', reading='staggered',
+    'fd-staggered': partial(FDModel.build, closure='published', reading='staggered',
                             beta=TRAPEZOIDAL_BETA),
-    'fd-ghost': partial(FDModel.compile, closure='ghost', beta=TRAPEZOIDAL_BETA),
-    'hermite': hermite.HermiteModel.compile,
+    'fd-ghost': partial(FDModel.build, closure='ghost', beta=TRAPEZOIDAL_BETA),
+    'hermite': hermite.HermiteModel.build,
 }
 DEFAULT_METHOD = 'hermite'
 
