@@ -801,12 +801,10 @@ def _advance_held(model, state, count, tip, root, torque, theta) -> None:
     torque[:] = np.diff(momentum) / h
     theta[:] = state.theta + r * h * np.arange(1, count + 1)
     state.theta_prev = theta[-2] if count > 1 else state.theta
-    state.v_prev = x[-2].copy()
     state.theta = float(theta[-1])
-    state.v, state.v_rate = x[-1].copy(), w[-1].copy()
+    model.set_flat_state(state, path[-1])
     state.step += count
-    state.torque = float(torque[-1])
-    state.work = r * (momentum[-1] - momentum[-2])
+    model.finish_held_step(state, path[-2])
 
 
 def _held_path(transition: Transition, y: np.ndarray, count: int) -> np.ndarray:
