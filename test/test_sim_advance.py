@@ -11,6 +11,7 @@ from flexbeam_sim.model.plant import Plant
 from flexbeam_sim.model.scene import load_scene
 from flexbeam_sim.sim.engine import Engine
 from flexbeam_sim.sim.engine import Limits
+from flexbeam_sim.sim.engine import MAX_PRODUCT_SIZE
 from flexbeam_sim.sim.engine import TORQUE
 from flexbeam_sim.sim.engine import TRAJECTORY
 from flexbeam_sim.sim.engine import VELOCITY
@@ -139,3 +140,13 @@ def test_which_models_end_an_interval_in_a_product(method, plain_steps):
     before = e.linear_steps
     assert e.advance(INTERVAL)
     assert e.linear_steps - before == INTERVAL - plain_steps
+
+
+def test_a_grid_too_fine_for_a_dense_product_steps_one_by_one():
+    """A product of that size would stall the node at every new rate while it is built."""
+    e = Engine(Plant(load_scene('scenes/thesis.yaml'), 200, 1e-3), LIMITS)
+    assert 2 * e.plant.model.unknowns > MAX_PRODUCT_SIZE
+    e.command(VELOCITY, 0.3)
+    for _ in range(120):
+        assert e.advance(INTERVAL)
+    assert e.linear_steps == 0

@@ -119,6 +119,9 @@ class Transition:
         return self._powers[key]
 
 
+_TIMED_STEPS = 5
+
+
 def finishes(model) -> bool:
     """Tell whether the model can give the outputs of a step taken by the product."""
     return hasattr(model, 'finish_held_step')
@@ -129,7 +132,9 @@ class HeldRate:
     Several steps of a model whose hub turns at one rate (model units).
 
     The beam's flat state goes through a `Transition` probed from the
-    model's own `step_angle`; the hub angle is advanced by the caller's own
+    model's own `step_angle`, or the model's own `transition(rate)` where
+    it offers one (the same map, built without a step per unknown); the
+    hub angle is advanced by the caller's own
     arithmetic (`angles`), so it is bit for bit what single steps give.
     Valid only once the state's last step already ran at this rate.
     """
@@ -150,9 +155,18 @@ class HeldRate:
             model.step_angle(scratch, theta2)
             return model.flat_state(scratch)
 
-        start = time.perf_counter()
-        self.transition = Transition.probe(step, self.size)
-        self.step_cost = (time.perf_counter() - start) / (self.size + 1)
+        if hasattr(model, 'transition'):
+            # the model builds its own map, far cheaper than probing; time a plain step
+            self.transition = model.transition(self.rate)
+            trial = state.copy()
+            start = time.perf_counter()
+            for _ in range(_TIMED_STEPS):
+                model.step_angle(trial, trial.theta + (trial.theta - trial.theta_prev))
+            self.step_cost = (time.perf_counter() - start) / _TIMED_STEPS
+        else:
+            start = time.perf_counter()
+            self.transition = Transition.probe(step, self.size)
+            self.step_cost = (time.perf_counter() - start) / (self.size + 1)
         # One real step of the state itself must agree: a model that would
         # change its step here (a refactor pending, a state-dependent term the
         # probe cannot see) is not linear here, and is stepped one by one.

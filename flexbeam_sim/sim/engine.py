@@ -192,6 +192,8 @@ class PhysicalLimits:
                 f'past {VALIDITY_LIMIT:.0%} of the beam length)')
 
 
+# Largest flat state (both levels of the beam's unknowns) advanced by a dense product.
+MAX_PRODUCT_SIZE = 320
 # Derived limits stay this fraction inside the physical bounds: the bounds
 # are one-mode estimates, and the measured faults lie within a few per cent.
 SAFE_FRACTION = 0.8
@@ -514,8 +516,11 @@ class Engine:
             return 0
         segment = self._segment
         if segment is None or segment.rate_si != self._hold_rate:
-            # building costs about one step per unknown: only for a rate held that long
-            if self._hold_steps < max(2 * plant.model.unknowns, 1):
+            # building costs about one step per unknown: only for a rate held that long;
+            # and its dense powers grow as the cube of the size: a fine grid would stall
+            # the node at every new rate (docs/realtime.md), so it steps one by one
+            if self._hold_steps < max(2 * plant.model.unknowns, 1) \
+                    or 2 * plant.model.unknowns > MAX_PRODUCT_SIZE:
                 return 0
             segment = HeldRate(plant.model, plant.state,
                                self._hold_rate * plant.beam.time_scale)
