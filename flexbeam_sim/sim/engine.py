@@ -613,9 +613,13 @@ class Engine:
                 raise
             raise CommandRefused(f'{err} ({reason})') from None
 
-    def replace_plant(self, new: Plant) -> None:
+    def replace_plant(self, new: Plant, physics: PhysicalLimits | None = None) -> None:
         """
         Continue on `new` (other grid, step, method or beam) from the present state.
+
+        `physics`: `PhysicalLimits.of(new, VALIDITY_LIMIT)` if already
+        computed (it solves for the first mode: tens of ms at N = 2000; a
+        model rebuilt beside the running one brings it, sim/rebuild.py).
 
         The hub angle and rate carry over exactly.  With the same beam the
         deflection and its rate are interpolated onto the new grid, so the
@@ -637,7 +641,7 @@ class Engine:
             new.motor.resume(old.motor)
         self.plant = new
         self._fit_sensors(self.sensors)
-        self.physics = PhysicalLimits.of(new, VALIDITY_LIMIT)
+        self.physics = physics if physics is not None else PhysicalLimits.of(new, VALIDITY_LIMIT)
         self._forget_hold()
         self.limits = self.given_limits     # a derived limit follows the new scene
 

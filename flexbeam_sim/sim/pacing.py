@@ -7,10 +7,13 @@ real-time statistics that the node's diagnostics report.
 
 With a real-time factor k > 0 the simulation time requested at wall time w
 is ``anchor_sim + k (w - anchor_wall)``.  The anchor moves (`reanchor`) when
-the pace changes (a new factor, a pause, a rebuilt model, a reset) so that
-no backlog accrues while the simulation is not meant to run.  A batch that
-ends more than MAX_LAG wall seconds behind drops its backlog instead of
-bursting to catch up, and counts the simulation time it dropped.  With k = 0
+the pace changes (a new factor, a pause, a hold, a reset) so that no
+backlog accrues while the simulation is not meant to run; it does not move
+for other changes, nor when a rebuilt model is swapped in (sim/rebuild.py),
+so a step loop that stalled shows as lag, overruns or a dropped backlog, and
+as `stall`, the longest wall time between two batches over a window.  A
+batch that ends more than MAX_LAG wall seconds behind drops its backlog
+instead of bursting to catch up, and counts the simulation time it dropped.  With k = 0
 every call is due as many steps as the batch budget allows.
 """
 from __future__ import annotations
@@ -51,20 +54,28 @@ class Pacer:
         self.slips = 0          # backlogs dropped
         self.dropped = 0.0      # simulation seconds dropped in all
         self.achieved = 0.0     # simulation seconds per wall second over the last window
+        self.stall = 0.0        # wall s, the longest wait between two batches over the last window
+        self._stall = 0.0       # the same over the window still open
+        self._last_due = clock()
         self._anchor = (clock(), 0.0)
         self._window = (clock(), 0.0)
         self._target = 0.0
 
     def reanchor(self, sim_time: float) -> None:
         """Pace from here: the requested factor applies to wall time from now on."""
-        self._anchor = (self._clock(), sim_time)
+        now = self._clock()
+        self._anchor = (now, sim_time)
+        self._last_due = now      # a hold is not a stall
         self.lag = 0.0
 
     def due(self, sim_time: float, time_step: float, factor: float, stop_time: float) -> int:
         """Model steps to take now: up to the requested pace, never past stop_time (0 = none)."""
         due = sys.maxsize
+        now = self._clock()
+        self._stall = max(self._stall, now - self._last_due)
+        self._last_due = now
         if factor > 0:
-            self._target = self._anchor[1] + factor * (self._clock() - self._anchor[0])
+            self._target = self._anchor[1] + factor * (now - self._anchor[0])
             due = int((self._target - sim_time) / time_step + 1e-6)
         if stop_time > 0:
             until_stop = int((stop_time - sim_time) / time_step + 1e-6)
@@ -96,4 +107,5 @@ class Pacer:
         if span > 0:
             self.achieved = (sim_time - self._window[1]) / span
         self._window = (wall, sim_time)
+        self.stall, self._stall = self._stall, 0.0
         return self.achieved

@@ -28,10 +28,16 @@ def check(settings: dict) -> str | None:
     return None
 
 
-def model_changed(old: dict, new: dict) -> bool:
+def model_keys(*settings: dict) -> tuple:
+    """Give the settings the compiled model depends on, for any of `settings`."""
     # the accuracy target judges the scene up to the largest accepted rate, over its horizon
-    judged = ('max_velocity', 'accuracy_horizon') if new['accuracy_target'] > 0.0 else ()
-    return any(old.get(k) != new.get(k) for k in MODEL_SETTINGS + judged)
+    judged = any(s.get('accuracy_target', 0.0) > 0.0 for s in settings)
+    return MODEL_SETTINGS + (('max_velocity', 'accuracy_horizon') if judged else ())
+
+
+def model_changed(old: dict, new: dict) -> bool:
+    """Tell whether going from `old` to `new` rebuilds the model."""
+    return any(old.get(k) != new.get(k) for k in model_keys(old, new))
 
 
 def accuracy_choice(settings: dict, scene) -> accuracy.Choice | None:

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from flexbeam_sim.sim.engine import Engine
 from flexbeam_sim.sim.pacing import Pacer
 from flexbeam_sim.sim.pacing import SLOWEST_PERIOD
+from flexbeam_sim.sim.rebuild import SLOW_BUILD
 
 OK, WARN, ERROR = 0, 1, 2     # the levels of diagnostic_msgs/DiagnosticStatus
 
@@ -36,6 +37,9 @@ class Settings:
     scene: str
     reset_name: str    # how a user clears a fault
     holding: str = ''  # why the node is not advancing (paused, lockstep), if it is not
+    rebuilding: str = ''        # the model being built beside the running one (sim/rebuild.py)
+    rebuilding_for: float = 0.0     # wall s since it was asked for
+    rebuild_failed: str = ''    # why the last model change failed, until the next one
 
 
 class StatusReport:
@@ -80,6 +84,7 @@ class StatusReport:
             'steps taken several at once': engine.linear_steps,
             'steps behind': steps_behind,
             'overruns': pacer.overruns,
+            'longest stall over the window (s)': f'{pacer.stall:.3f}',
             'backlog drops': pacer.slips,
             'dropped simulation time (s)': f'{pacer.dropped:.6f}',
             'time step (s)': plant.time_step,
@@ -114,10 +119,18 @@ class StatusReport:
         plant = engine.plant
         if engine.fault is not None:
             level, text = ERROR, f'stopped: {engine.fault}; call {s.reset_name} to restart'
+        elif s.rebuild_failed:
+            level = ERROR
+            text = f'valid; the model change failed, the running model goes on: {s.rebuild_failed}'
+        elif s.rebuilding:
+            level = WARN if s.rebuilding_for > SLOW_BUILD else OK
+            text = f'valid; rebuilding: {s.rebuilding}, since {s.rebuilding_for:.1f} s'
         else:
             level, text = OK, 'valid'
         return Status('model', level, text, {
             'validity': engine.fault or 'valid',
+            'rebuilding': s.rebuilding or 'no',
+            'last model change failure': s.rebuild_failed,
             'hub angle (rad)': f'{plant.hub_angle:.9g}',
             'hub rate (rad/s)': f'{plant.hub_rate:.9g}',
             'hub torque (N m)': f'{plant.hub_torque:.9g}',
