@@ -12,10 +12,13 @@ every command topic under its resolved name, and taps the node:
   the step that starts at that time);
 - every refused command is written on ``<ns>/rejected_commands``
   (std_msgs/String holding JSON: topic, reason, value where it has one);
-- the parameters in effect are written as a metadata record ``parameters``
-  at start and again on every change (with the simulation time, in ns of the
-  recording's clock, and the number of accepted commands before the change,
-  so that resimulation can replay the change exactly).
+- the settings in effect are written as a metadata record ``parameters``
+  at start, on every parameter change and when a model rebuilt beside the
+  running one takes over (the node calls `write_parameters`; with the
+  simulation time, in ns of the recording's clock, and the number of
+  accepted commands before, so that resimulation can replay the change
+  exactly).  A model change takes effect at the swap, not when it was set
+  (flexbeam_sim/sim/rebuild.py): its record is the one at the swap.
 
 Values in the ``parameters`` record are JSON texts (MCAP metadata is
 str -> str), so types survive: ``json.loads(record['time_step'])``.
@@ -90,9 +93,6 @@ class NodeRecording:
             raise
         node.output_taps.append(self._on_output)
         node.command_taps.append(self._on_command)
-        # rclpy may run this before the node's own post-set callback: merge the change in
-        node.add_post_set_parameters_callback(
-            lambda params: self.write_parameters({p.name: p.value for p in params}))
         self._timer = node.create_timer(flush_period, self._flush, clock=node._steady)
 
     # -- taps -----------------------------------------------------------------------
@@ -139,12 +139,12 @@ class NodeRecording:
             return Status('recording', OK, f'closed: {self.path}', values)
         return Status('recording', OK, f'recording to {self.path}', values)
 
-    def write_parameters(self, changed=None):
+    def write_parameters(self):
+        """Write the node's settings in effect now, at the present simulation time."""
         if self._closed:
             return
         node = self._node
-        settings = {**node._settings,
-                    **{k: v for k, v in (changed or {}).items() if k in node._settings}}
+        settings = dict(node._settings)
         record = {name: json.dumps(value) for name, value in settings.items()}
         record['_time_ns'] = str(node.engine.stamp_ns())
         record['_origin_ns'] = str(node.engine.origin_ns)

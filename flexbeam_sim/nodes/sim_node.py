@@ -52,6 +52,17 @@ carries the simulation clock, the stamp of every output: a node with
 Gazebo.  After a validity fault the node stops
 advancing and publishing the state, reports ERROR and waits for ``~/reset``.
 
+Model changes at run time (``scene``, ``grid_points``, ``time_step``,
+``method``, ``accuracy_target``): the parameter callback only checks them,
+cheaply (the scene, and a probe of the plant on a few cells), so that what is
+wrong is refused with the reason; the new model is built in a worker thread
+beside the running one, which goes on stepping, publishing and taking
+commands, and is swapped in between steps (in lockstep between two control
+periods, the node waiting for the build).  The rules (the newest change
+wins; a failed build keeps the running model, reports ERROR and sets the
+parameters back; what a recording holds) are written in
+flexbeam_sim/sim/rebuild.py.
+
 Recording: every publication goes through ``_emit`` and every accepted or
 refused command (resets included) through ``_note_command``; a recorder plugs
 in by appending to ``output_taps`` / ``command_taps``.  The ``record``
@@ -78,6 +89,7 @@ from flexbeam_sim.nodes.intake import COMMAND_DEPTH
 from flexbeam_sim.nodes.intake import IntakeWatch
 from flexbeam_sim.nodes.parameters import describe as _describe
 from flexbeam_sim.nodes.spinning import events_executor
+from flexbeam_sim.sim import rebuild
 from flexbeam_sim.sim import settings as sim_settings
 from flexbeam_sim.sim.engine import CommandRefused
 from flexbeam_sim.sim.engine import Engine
@@ -112,6 +124,9 @@ from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import Marker
 
 STARTUP_ONLY = ('record',)
+# Settings whose change moves the pacer's anchor (the pace itself changes); other
+# changes, and a rebuilt model, leave it, so a stall shows in the pacing figures.
+PACE_SETTINGS = ('real_time_factor', 'stop_time', 'lockstep')
 # Declared by rclpy itself; any other parameter not in PARAMETERS is a typo.
 ROS_PARAMETERS = ('use_sim_time', 'start_type_description_service')
 LEVELS = {0: messages.OK, 1: messages.WARN, 2: messages.ERROR}
@@ -198,7 +213,10 @@ class SimNode(Node):
         self._engine.reset_hint = self._reset_name()
         self._pacer = Pacer()
         self._report = StatusReport()
-        self._pending_plant = None
+        self._rebuilder = rebuild.Rebuilder()   # builds a changed model beside this one
+        self._rebuild_failure = ''    # why the last model change failed (ERROR until the next)
+        self._set_back = None         # model parameters to set back after a failed build
+        self._swap_held = False       # lockstep: the next period waits for the rebuild
         self._paused = False
         self._step_budget = 0         # steps granted by ~/step while paused
         self._awaiting = False        # lockstep: published, waiting for a command
@@ -298,7 +316,7 @@ class SimNode(Node):
 
     # -- parameters at run time -------------------------------------------------------
     def _check_parameters(self, parameters) -> SetParametersResult:
-        """Refuse a change with a reason; build a new plant here, so applying cannot fail."""
+        """Refuse a change with a reason: only cheap checks here (sim/rebuild.py)."""
         changed = {p.name: p.value for p in parameters if p.name in PARAMETERS}
         for name in STARTUP_ONLY:
             if name in changed and changed[name] != self._settings[name]:
@@ -310,37 +328,107 @@ class SimNode(Node):
             return SetParametersResult(
                 successful=False,
                 reason='scene changes at run time are locked (allow_scene_change is false)')
-        candidate = {**self._settings, **changed}
+        target = self._target_settings()
+        candidate = {**target, **changed}
         problem = sim_settings.check(candidate)
+        if problem is None and sim_settings.model_changed(target, candidate) \
+                and sim_settings.model_changed(self._settings, candidate):
+            problem = rebuild.check(candidate)     # the scene and a probe of the plant
         if problem is not None:
             return SetParametersResult(successful=False, reason=problem)
-        self._pending_plant = None
-        if sim_settings.model_changed(self._settings, candidate):
-            try:
-                self._pending_plant = sim_settings.build_plant(candidate)
-            except ValueError as err:
-                return SetParametersResult(successful=False, reason=str(err))
         return SetParametersResult(successful=True)
 
     def _apply_parameters(self, parameters) -> None:
         changed = {p.name: p.value for p in parameters if p.name in PARAMETERS}
         with self._lock:
-            # Runs between timer callbacks, hence between model steps.
-            self._settings.update(changed)
-            if self._pending_plant is not None:
-                self._engine.replace_plant(self._pending_plant)
-                self._pending_plant = None
-                p = self._engine.plant
-                self.get_logger().info(
-                    f'rebuilt the model: N = {p.grid_points}, dt = {p.time_step:g} s, '
-                    f'method {p.method}, scene {self._settings["scene"]}')
-                self.get_logger().info(f'command limits: {self._engine.derived.describe()}')
-                self._warn_about_scene()
-            self._apply_settings()
+            # Runs between timer callbacks, hence between model steps.  A model
+            # change is built beside the running model and swapped in later
+            # (`_take_rebuild`); the other settings take effect now.
+            target = self._target_settings()
+            candidate = {**target, **changed}
+            if not sim_settings.model_changed(self._settings, candidate):
+                if self._rebuilder.wanted is not None:
+                    self._rebuilder.cancel()
+                    self._swap_held = False
+                    self.get_logger().info('model change withdrawn: back to the running model')
+            elif sim_settings.model_changed(target, candidate) or self._rebuilder.wanted is None:
+                self._request_rebuild(candidate)
+            deferred = sim_settings.model_keys(self._settings, candidate)
+            self._settings.update({k: v for k, v in changed.items() if k not in deferred})
+            self._apply_settings(reanchor=bool(set(PACE_SETTINGS) & set(changed)))
+            if self.recording is not None:
+                self.recording.write_parameters()     # the settings in effect from now
         if {'real_time_factor', 'publish_rate', 'diagnostics_period', 'lockstep'} & set(changed):
             self._restart_timers()
 
-    def _apply_settings(self):
+    # -- the model rebuilt beside the running one (rules: sim/rebuild.py) --------------
+    def _target_settings(self) -> dict:
+        """Give the settings in effect, with the model of the wanted build (if any)."""
+        wanted = self._rebuilder.wanted
+        if wanted is None:
+            return dict(self._settings)
+        keys = sim_settings.model_keys(self._settings, wanted.settings)
+        return {**self._settings, **{k: wanted.settings[k] for k in keys}}
+
+    def _request_rebuild(self, settings: dict) -> None:
+        self._rebuilder.request(settings, self._engine.time)
+        self._rebuild_failure = ''
+        if self._settings['lockstep'] and (self._awaiting or not self._connected):
+            self._swap_held = True         # between periods: the next one waits for it
+        self.get_logger().info(
+            f'rebuilding the model beside the running one: {rebuild.describe(settings)} '
+            f'(asked at t = {self._engine.time:.6f} s)')
+
+    def _take_rebuild(self) -> None:
+        """Swap a finished build in, between steps; the caller holds the lock."""
+        if self._rebuilder.wanted is None:
+            return
+        lockstep = self._settings['lockstep'] and self._connected
+        if lockstep and not (self._awaiting or self._swap_held):
+            return          # within a control period: it swaps at the period's end
+        built = self._rebuilder.take()
+        if built is None:
+            self._swap_held = lockstep    # lockstep: the next period waits for the build
+            return
+        self._swap_held = False
+        wanted = built.request.settings
+        keys = sim_settings.model_keys(self._settings, wanted)
+        if built.plant is None:
+            self._rebuild_failure = f'{rebuild.describe(wanted)}: {built.error}'
+            self._set_back = {k: self._settings[k] for k in keys
+                              if wanted[k] != self._settings[k]}
+            self.get_logger().error(
+                f'the model change failed after {built.seconds:.3f} s in the worker: '
+                f'{self._rebuild_failure}. The running model goes on '
+                f'(N = {self._engine.plant.grid_points}, method {self._engine.plant.method}); '
+                f"its parameters are set back: {', '.join(sorted(self._set_back))}")
+            self._emit_diagnostics()      # at once: the next report may be a second away
+            return
+        swap_started = time.perf_counter()
+        self._engine.replace_plant(built.plant, built.physics)
+        self._settings.update({k: wanted[k] for k in keys})
+        self._apply_settings(reanchor=False)   # a stall must show in the pacing figures
+        swap = time.perf_counter() - swap_started
+        p = self._engine.plant
+        self.get_logger().info(
+            f'rebuilt the model: N = {p.grid_points}, dt = {p.time_step:g} s, '
+            f'method {p.method}, scene {self._settings["scene"]}; built in '
+            f'{built.seconds:.3f} s beside the running model (asked at t = '
+            f'{built.request.sim_time:.6f} s), took effect at t = {self._engine.time:.6f} s '
+            f'(the swap took {swap * 1e3:.1f} ms)')
+        self.get_logger().info(f'command limits: {self._engine.derived.describe()}')
+        self._warn_about_scene()
+        if self.recording is not None:
+            self.recording.write_parameters()     # resimulation swaps at this instant
+
+    def _set_back_parameters(self) -> None:
+        """After a failed build: the model parameters back to the running model's."""
+        values, self._set_back = self._set_back, None
+        if not values or self._rebuilder.wanted is not None:
+            return          # a newer change is on its way: it says what is wanted
+        self.set_parameters([Parameter(name, value=value) for name, value in values.items()])
+
+    def _apply_settings(self, reanchor: bool = True):
         s, engine = self._settings, self._engine
         engine.limits = sim_settings.limits(s)
         engine.timeout = s['command_timeout']
@@ -349,8 +437,9 @@ class SimNode(Node):
         self._clock_period = 1.0 / s['clock_rate']
         self._schedule(engine.time)
         if not s['lockstep']:
-            self._awaiting = False
-        self._pacer.reanchor(engine.time)
+            self._awaiting = self._swap_held = False
+        if reanchor:
+            self._pacer.reanchor(engine.time)
 
     def _schedule(self, t: float) -> None:
         """Set the next instant of each output after simulation time t."""
@@ -372,9 +461,12 @@ class SimNode(Node):
     def _tick(self):
         with self._lock:
             self._run()
+        if self._set_back is not None:
+            self._set_back_parameters()     # outside the lock: the callbacks take it
 
     def _run(self):
         """Advance as far as is due now; the caller holds the lock."""
+        self._take_rebuild()        # between steps: a finished build takes over here
         engine, s = self._engine, self._settings
         if engine.fault is not None:
             return
@@ -399,6 +491,7 @@ class SimNode(Node):
                 self.get_logger().warning(
                     f'cannot keep up with real-time factor {rtf:g}: dropped {dropped:.3f} s '
                     f'of simulation time (see diagnostics)', throttle_duration_sec=5.0)
+        self._take_rebuild()        # lockstep: a period that just ended swaps here
 
     def _controller_present(self) -> bool:
         commands = self.count_publishers(self.resolve_topic_name('hub/cmd_velocity')) \
@@ -527,9 +620,12 @@ class SimNode(Node):
 
     def _emit_diagnostics(self) -> None:
         s = self._settings
+        wanted = self._rebuilder.wanted
         statuses = self._report.statuses(self._engine, self._pacer, StatusSettings(
             s['real_time_factor'], s['stop_time'], s['publish_rate'], s['scene'],
-            self._reset_name(), self._holding_text()))
+            self._reset_name(), self._holding_text(),
+            rebuild.describe(wanted.settings) if wanted is not None else '',
+            self._rebuilder.seconds_wanted(), self._rebuild_failure))
         statuses.append(self.intake.status())
         if self.recording is not None:
             statuses.append(self.recording.status())
@@ -574,6 +670,8 @@ class SimNode(Node):
         if self._settings['lockstep']:
             if not self._connected:
                 return 'lockstep: waiting for a controller'
+            if self._swap_held:
+                return 'lockstep: waiting for the model rebuild'
             if self._awaiting:
                 return 'lockstep: waiting for the next command'
         return ''
@@ -629,6 +727,9 @@ class SimNode(Node):
             tap(topic, msg, accepted, reason)
 
     def destroy_node(self):
+        rebuilder = getattr(self, '_rebuilder', None)
+        if rebuilder is not None:
+            rebuilder.cancel()      # a build still running is discarded when it ends
         recording = getattr(self, 'recording', None)
         if recording is not None and not recording.closed:
             with self._lock:
