@@ -20,6 +20,7 @@ from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray
 from flexbeam_sim.nodes.sim_node import SimNode
 from rcl_interfaces.srv import SetParameters
+from rcl_interfaces.srv import SetParametersAtomically
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -139,6 +140,8 @@ class SimHarness:
         self.cmd_torque = probe.create_publisher(Float64, 'hub/cmd_torque', 10)
         self.trajectory = probe.create_publisher(JointTrajectory, 'hub/trajectory', 10)
         self.set_client = probe.create_client(SetParameters, 'sim/set_parameters')
+        self.set_atomically_client = probe.create_client(SetParametersAtomically,
+                                                         'sim/set_parameters_atomically')
         self.reset_client = probe.create_client(Trigger, 'sim/reset')
         self.node = SimNode(context=self.context, namespace=self.ns, parameter_overrides=[
             Parameter(name, value=value) for name, value in params.items()])
@@ -146,6 +149,7 @@ class SimHarness:
         for pub in (self.cmd_velocity, self.cmd_torque, self.trajectory):
             wait_for(lambda: pub.get_subscription_count() > 0, what='command subscription')
         assert self.set_client.wait_for_service(timeout_sec=10.0)
+        assert self.set_atomically_client.wait_for_service(timeout_sec=10.0)
         assert self.reset_client.wait_for_service(timeout_sec=10.0)
         wait_for(lambda: self.diagnostics is not None, what='diagnostics')
 
@@ -185,9 +189,16 @@ class SimHarness:
         return future.result()
 
     def set_params(self, **params):
+        """Set the parameters one by one, as `ros2 param set` does; a result for each."""
         request = SetParameters.Request(parameters=[
             Parameter(n, value=v).to_parameter_msg() for n, v in params.items()])
         return self.call(self.set_client, request).results
+
+    def set_params_atomically(self, **params):
+        """Set the parameters in one change (all or none); its one result."""
+        request = SetParametersAtomically.Request(parameters=[
+            Parameter(n, value=v).to_parameter_msg() for n, v in params.items()])
+        return self.call(self.set_atomically_client, request).result
 
     def reset(self):
         return self.call(self.reset_client, Trigger.Request())

@@ -1,0 +1,203 @@
+"""
+A model change at run time over real rclpy and DDS: built beside the running model.
+
+The rules are in flexbeam_sim/sim/rebuild.py: the parameter callback only
+checks; the running model steps, publishes and takes commands while a worker
+builds the new one; the swap happens between steps (in lockstep between
+periods); a failed build keeps the model and sets the parameters back; a
+recording holds the swap's instant, and resimulates exactly.
+"""
+import threading
+import time
+
+from diagnostic_msgs.msg import DiagnosticStatus
+from flexbeam_sim.bag.reader import open_bag
+from flexbeam_sim.nodes import replay_node
+import pytest
+from ros_harness import SimHarness
+from ros_harness import stamp_s
+from ros_harness import wait_for
+from std_msgs.msg import Float64
+
+GAP_BOUND = 0.5     # wall s between two tip/deflection messages while the model is rebuilt
+
+
+class Arrivals:
+    """Poll a list the probe appends to; note when it grew (wall s, monotonic)."""
+
+    def __init__(self, items):
+        self.items, self.times, self._stop = items, [], threading.Event()
+        self._thread = threading.Thread(target=self._poll, daemon=True)
+        self._thread.start()
+
+    def _poll(self):
+        count = len(self.items)
+        while not self._stop.is_set():
+            if len(self.items) != count:
+                count = len(self.items)
+                self.times.append(time.monotonic())
+            time.sleep(0.001)
+
+    def stop(self):
+        self._stop.set()
+        self._thread.join()
+
+    def largest_gap(self, start, end):
+        inside = [t for t in self.times if start <= t <= end]
+        edges = [start, *inside, end]
+        return max(b - a for a, b in zip(edges, edges[1:]))
+
+
+def test_a_grid_of_2000_is_built_while_the_running_model_steps_publishes_and_takes_commands(
+        make_sim):
+    sim = make_sim(real_time_factor=1.0, stop_time=0.0, publish_rate=100.0,
+                   diagnostics_period=0.1)
+    node = sim.node
+    wait_for(lambda: len(sim.tips) > 20, what='tip/deflection at real time')
+    arrivals = Arrivals(sim.tips)
+    try:
+        asked = time.monotonic()
+        (result,) = sim.set_params(grid_points=2000)
+        answered = time.monotonic() - asked
+        assert result.successful, result.reason
+        # the callback did not build it: the running model is still the old one
+        assert node.engine.plant.grid_points == 20 and node._rebuilder.wanted is not None
+        assert node.get_parameter('grid_points').value == 2000
+        sim.cmd_velocity.publish(Float64(data=0.3))
+        wait_for(lambda: node.engine.accepted == 1, what='the command taken during the build')
+        assert node.engine.plant.grid_points == 20, 'the command waited for the build'
+        assert node.engine.drive.rate == 0.3
+        wait_for(lambda: 'rebuilding: N = 2000, method hermite' in sim.status('model').message,
+                 what='diagnostics saying it rebuilds')
+        assert sim.status('model').level == DiagnosticStatus.OK
+        assert sim.value('clock', 'grid points') == '20'     # what runs, meanwhile
+        wait_for(lambda: node.engine.plant.grid_points == 2000, timeout=120,
+                 what='the new model taking over')
+        swapped = time.monotonic()
+        took_over_at = node.engine.offset      # the new plant's step 0: the swap
+        count = len(sim.tips)
+        wait_for(lambda: len(sim.tips) > count + 5, what='tip/deflection from the new model')
+    finally:
+        arrivals.stop()
+    gap = arrivals.largest_gap(asked, swapped)
+    print(f'\nset answered in {answered * 1e3:.1f} ms; built in {swapped - asked:.2f} s; '
+          f'largest tip/deflection gap meanwhile {gap * 1e3:.0f} ms; took over at '
+          f't = {took_over_at:.3f} s')
+    assert gap < GAP_BOUND, f'tip/deflection stopped for {gap:.3f} s during the build'
+    assert answered < 0.2 * (swapped - asked)
+    wait_for(lambda: sim.value('clock', 'grid points') == '2000', what='diagnostics: N = 2000')
+    wait_for(lambda: 'rebuilding' not in sim.status('model').message, what='the rebuild done')
+    assert node.engine.drive.rate == 0.3 and node.engine.plant.hub_rate == pytest.approx(0.3)
+    # the pace is reported as it is: the N = 2000 model may not keep up with 1x here
+    start_sim, start_wall = node.simulation_time, time.monotonic()
+    time.sleep(1.5)
+    achieved = (node.simulation_time - start_sim) / (time.monotonic() - start_wall)
+    if achieved < 0.9:
+        wait_for(lambda: sim.status('clock').level == DiagnosticStatus.WARN
+                 and 'behind real time' in sim.status('clock').message,
+                 what=f'the clock status to say it is behind ({achieved:.2f}x)')
+
+
+def test_a_wrong_model_change_is_still_refused_at_once_with_the_reason(make_sim):
+    sim = make_sim(publish_rate=100.0)
+    node = sim.node
+
+    def refused(says, **change):
+        asked = time.monotonic()
+        result = sim.set_params_atomically(**change)
+        answered = time.monotonic() - asked
+        assert not result.successful, change
+        assert says in result.reason, (change, result.reason)
+        assert answered < 2.0, f'{change} took {answered:.2f} s to refuse'
+
+    refused('even N', method='thesis', grid_points=1999)
+    refused('simple flexure only', scene='scenes/coupled.yaml', method='thesis')
+    refused('staggered grid', scene='scenes/coupled.yaml', method='fd-ghost')
+    refused('sensors.rate', scene='scenes/noisy_sensors.yaml', time_step=0.05)
+    refused('not a regular file', scene='/dev/zero')
+    refused('bogus', method='bogus', grid_points=2000)
+    assert node._rebuilder.wanted is None
+    assert node.get_parameter('method').value == 'hermite'
+    assert node.get_parameter('grid_points').value == 20
+    # while a valid change is built, the next is judged against the model it will bring
+    assert sim.set_params_atomically(scene='scenes/coupled.yaml', grid_points=400).successful
+    refused('simple flexure only', method='thesis')
+    (result,) = sim.set_params(method='fd-ghost')
+    assert not result.successful and 'staggered grid' in result.reason
+    wait_for(lambda: node.engine.plant.grid_points == 400, timeout=60, what='the valid change')
+    assert node.engine.plant.scene.name == 'coupled' and node.engine.plant.method == 'hermite'
+
+
+def test_a_failed_build_keeps_the_model_reports_error_and_sets_the_parameters_back(make_sim):
+    # No candidate meets 1e-9: the pick (seconds of eigenproblems) fails in the worker.
+    sim = make_sim(publish_rate=100.0, diagnostics_period=0.1)
+    (result,) = sim.set_params(accuracy_target=1e-9)
+    assert result.successful, result.reason
+    wait_for(lambda: sim.status('model').level == DiagnosticStatus.ERROR, timeout=120,
+             what='the failed build reported')
+    message = sim.status('model').message
+    assert 'the model change failed, the running model goes on' in message
+    assert 'no candidate reaches 1e-09' in message
+    wait_for(lambda: sim.node.get_parameter('accuracy_target').value == 0.0,
+             what='accuracy_target set back')
+    assert sim.node.engine.plant.grid_points == 20 and sim.node.engine.fault is None
+    assert sim.value('model', 'validity') == 'valid'
+    last = sim.run_until(0.1)       # it runs on
+    assert stamp_s(last) == pytest.approx(0.1)
+    # the next model change clears the error
+    (result,) = sim.set_params(grid_points=30)
+    assert result.successful
+    wait_for(lambda: sim.status('model').level == DiagnosticStatus.OK
+             and sim.value('clock', 'grid points') == '30', what='the next change built')
+
+
+def test_lockstep_waits_for_the_build_and_swaps_between_periods(make_sim):
+    sim = make_sim(lockstep=True, stop_time=0.0, publish_rate=100.0, diagnostics_period=0.05)
+    node = sim.node
+    wait_for(lambda: sim.value('clock', 'model steps') == '0' and node._awaiting,
+             what='lockstep waiting for the first command')
+    for k in range(1, 4):
+        sim.cmd_velocity.publish(Float64(data=0.1))
+        wait_for(lambda: node.simulation_time >= 0.01 * k - 1e-9 and node._awaiting,
+                 what=f'period {k}')
+    boundary = node.simulation_time
+    (result,) = sim.set_params(grid_points=2000)
+    assert result.successful
+    sim.cmd_velocity.publish(Float64(data=0.1))     # the next period must wait for the build
+    wait_for(lambda: sim.status('clock').message == 'lockstep: waiting for the model rebuild',
+             what='the period held for the build')
+    assert node.simulation_time == boundary and node.engine.plant.grid_points == 20
+    wait_for(lambda: node.engine.plant.grid_points == 2000, timeout=120, what='the swap')
+    wait_for(lambda: node._awaiting and node.simulation_time > boundary, what='the held period')
+    assert node.engine.offset == boundary     # swapped at the boundary the change came at
+    assert node.simulation_time == pytest.approx(boundary + 0.01)
+    assert node.engine.accepted == 4
+
+
+def test_a_recording_with_a_run_time_grid_change_resimulates_exactly(tmp_path):
+    path = tmp_path / 'rebuild.mcap'
+    sim = SimHarness(record=str(path), publish_rate=100.0, marker_rate=0.0)
+    try:
+        sim.cmd_velocity.publish(Float64(data=0.3))
+        sim.wait_commands(accepted=1)
+        # run free while the new model is built: it takes over wherever its build ends
+        assert sim.set_params_atomically(stop_time=8.0, grid_points=60).successful
+        wait_for(lambda: sim.node.engine.plant.grid_points == 60, timeout=60, what='the swap')
+        took_over_at = sim.node.engine.offset
+        sim.cmd_velocity.publish(Float64(data=0.1))
+        sim.wait_commands(accepted=2)
+        wait_for(lambda: sim.joint_states and stamp_s(sim.joint_states[-1]) >= 8.0 - 1e-9,
+                 timeout=120, what='the run to 8 s')
+    finally:
+        sim.close()
+    assert 0.01 < took_over_at < 8.0, took_over_at
+    bag = open_bag(path)
+    records = [d for name, d in bag.contents.metadata if name == 'parameters']
+    grids = [(int(d['_time_ns']), d['grid_points']) for d in records]
+    # at start, at the change (the running model's grid), at the swap (the new one)
+    assert grids == [(0, '20'), (10_000_000, '20'), (round(took_over_at * 1e9), '60')]
+    result = replay_node.resimulate(bag)
+    assert not result.problems, result.report()
+    assert result.parameter_changes == 2 and result.commands == 2
+    assert result.outputs > 3 * 700
+    assert result.largest == 0.0, result.report()
