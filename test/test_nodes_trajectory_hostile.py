@@ -1,4 +1,7 @@
 """The trajectory node on allowed but hostile inputs: a clear refusal or a non-zero exit."""
+import os
+from pathlib import Path
+import signal
 import subprocess
 import sys
 import threading
@@ -12,8 +15,14 @@ from flexbeam_sim.nodes.trajectory_node import PARAMETERS
 from flexbeam_sim.nodes.trajectory_node import TrajectoryNode
 from flexbeam_sim.planning.planner import PlanError
 import pytest
+from rclpy.node import Node
 from rclpy.parameter import Parameter
+from ros_harness import Spinner
+from ros_harness import unique_namespace
+from ros_harness import wait_for
+from std_msgs.msg import Float64
 
+REPO = Path(__file__).resolve().parents[1]
 DEFAULTS = {name: default for name, (default, _) in PARAMETERS.items()}
 
 
@@ -86,8 +95,80 @@ def test_with_sim_time_and_no_clock_the_stream_fails_instead_of_hanging(rig):
         Parameter('use_sim_time', value=True), Parameter('wait_timeout', value=1.0)])
     try:
         worker, out = run_in_thread(node, 30.0)
-        worker.join(15.0)
+        worker.join(60.0)      # it prints the plan first: 10-20 s on a loaded 2-core machine
         assert not worker.is_alive(), 'the stream hangs on a stopped /clock'
         assert out['status'] == EXIT_FAILED
     finally:
         node.destroy_node()
+
+
+def _start(args, domain, **popen):
+    env = {**os.environ, 'ROS_DOMAIN_ID': str(domain),
+           'PYTHONPATH': os.pathsep.join([str(REPO), os.environ.get('PYTHONPATH', '')])}
+    return subprocess.Popen([sys.executable, '-m', *args], env=env, cwd=REPO,
+                            start_new_session=True, **popen)
+
+
+def _kill(process):
+    if process.poll() is None:
+        os.killpg(process.pid, signal.SIGKILL)
+    process.wait()
+
+
+UNACKNOWLEDGED = 'acknowledged none of the commands'
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('sim_time, wait_timeout, causes', [
+    (False, 30.0, (UNACKNOWLEDGED,)),
+    # the stream's timer stops with /clock: wait_timeout later /clock is the cause,
+    # unless commands sent just before the kill went unacknowledged first
+    (True, 3.0, ('/clock has not moved', UNACKNOWLEDGED)),
+])
+def test_a_simulator_killed_mid_stream_ends_the_stream_with_exit_1(ros, tmp_path, sim_time,
+                                                                   wait_timeout, causes):
+    # Both nodes as processes of their own on a domain of their own; the test
+    # listens to the stream, kills the simulator (SIGKILL: no goodbye on the
+    # graph, DDS lists its subscription for 20 s more) once commands flow, and
+    # times the trajectory node's exit.
+    context, domain = ros
+    ns = unique_namespace('dead')
+    commands = []
+    probe = Node('probe', context=context, namespace=ns)
+    probe.create_subscription(Float64, 'hub/cmd_velocity', lambda m: commands.append(m.data),
+                              1000)
+    spinner = Spinner(context, probe)
+    sim = _start(['flexbeam_sim.nodes.sim_node', '--ros-args', '-r', f'__ns:={ns}',
+                  '-p', 'real_time_factor:=1.0'], domain,
+                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    streamer = None
+    log = tmp_path / 'trajectory.log'
+    try:
+        wait_for(lambda: probe.count_publishers(f'{ns}/joint_states') > 0, timeout=60,
+                 what='the simulator')
+        with open(log, 'w') as out:
+            streamer = _start(['flexbeam_sim.nodes.trajectory_node', '--ros-args', '-r',
+                               f'__ns:={ns}', '-p', 'transport:=stream', '-p', 'final_time:=8.0',
+                               '-p', f'wait_timeout:={wait_timeout}',
+                               '-p', f'use_sim_time:={str(sim_time).lower()}'],
+                              domain, stdout=out, stderr=subprocess.STDOUT, text=True)
+        wait_for(lambda: sum(1 for c in commands if c != 0.0) > 20 or streamer.poll() is not None,
+                 timeout=120, what='the maneuver streaming')
+        assert streamer.poll() is None, f'it ended before the kill:\n{log.read_text()}'
+        _kill(sim)
+        killed = time.monotonic()
+        status = streamer.wait(timeout=30)
+        took = time.monotonic() - killed
+    finally:
+        if streamer is not None:
+            _kill(streamer)
+        _kill(sim)
+        spinner.stop()
+        probe.destroy_node()
+    text = log.read_text()
+    assert status == EXIT_FAILED, text
+    assert 'streaming stopped' in text and any(c in text for c in causes), text
+    assert 'the maneuver is incomplete' in text
+    assert took < 10.0, f'the stream ran on for {took:.1f} s after the simulator died'
+    said = next(line for line in text.splitlines() if 'streaming stopped' in line)
+    print(f'\nexit {status} {took:.2f} s after SIGKILL: {said}')

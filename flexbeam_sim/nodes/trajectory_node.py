@@ -75,9 +75,14 @@ EXIT_OK, EXIT_FAILED, EXIT_REFUSED = 0, 1, 2
 TRANSPORTS = ('trajectory', 'stream')
 MAX_START_DELAY = 86400.0   # s; a stamp must stay far inside builtin_interfaces/Time's int32 s
 # While streaming, the simulator is taken for dead when nobody has subscribed
-# for this long (wall s), or, with use_sim_time, when /clock stood still for
-# wait_timeout wall seconds.
+# for LOST_SUBSCRIBER_GRACE (wall s: a simulator that shut down), when it has
+# acknowledged none of the commands for UNACKNOWLEDGED_GRACE (a killed or
+# frozen process: DDS forgets its subscription only when its lease runs out,
+# 20 s later; a live one acknowledges within a fraction of a second, its
+# middleware threads do, however busy the node), or, with use_sim_time, when
+# /clock stood still for wait_timeout wall seconds.
 LOST_SUBSCRIBER_GRACE = 1.0
+UNACKNOWLEDGED_GRACE = 2.0
 
 
 def _read_only(text, **ranges):
@@ -362,9 +367,20 @@ class TrajectoryNode(Node):
         return EXIT_OK
 
     def _now_when_clock_runs(self) -> Time | None:
-        """Return now on this node's clock; with use_sim_time after the first /clock, else None."""
+        """
+        Return now on this node's clock; None if /clock does not run (use_sim_time).
+
+        With use_sim_time, now is the time of a /clock taken from here on,
+        within wait_timeout: the node takes /clock only while it spins, so the
+        last one it took may be as old as the planning (a stream started from
+        that had run its course at the first tick and sent only its final 0).
+        """
         clock = self.get_clock()
-        if not self._wait(lambda: clock.now().nanoseconds != 0, self.settings['wait_timeout']):
+        if not clock.ros_time_is_active:
+            return clock.now()
+        taken = clock.now().nanoseconds
+        if not self._wait(lambda: clock.now().nanoseconds not in (0, taken),
+                          self.settings['wait_timeout']):
             return None
         return clock.now()
 
@@ -388,6 +404,7 @@ class _Liveness:
         self._clock_timeout = clock_timeout if clock.ros_time_is_active else 0.0
         now = time.monotonic()
         self._heard, self._ticked, self._last_stamp = now, now, clock.now().nanoseconds
+        self._acknowledged = now
 
     def problem(self) -> str | None:
         now = time.monotonic()
@@ -396,6 +413,12 @@ class _Liveness:
         elif now - self._heard > LOST_SUBSCRIBER_GRACE:
             return (f'nobody subscribes to {self._publisher.topic_name} any more '
                     f'(for {now - self._heard:.1f} s): the simulator is gone')
+        if self._publisher.wait_for_all_acked(Span(seconds=0)):    # does not wait
+            self._acknowledged = now
+        elif now - self._acknowledged > UNACKNOWLEDGED_GRACE:
+            return (f'the simulator has acknowledged none of the commands on '
+                    f'{self._publisher.topic_name} for {now - self._acknowledged:.1f} s: its '
+                    'process is gone (killed?) or frozen')
         if self._clock_timeout > 0.0:
             stamp = self._clock.now().nanoseconds
             if stamp != self._last_stamp:
