@@ -14,7 +14,10 @@ messages are read field by field).  How it works:
   recorded ``reset`` clears a validity fault there as it did in the node.
 - A parameter record applies once the simulation has reached its time and
   as many commands as were accepted before it have been fed (commands and
-  changes at one instant keep their order).
+  changes at one instant keep their order).  It holds the settings in
+  effect from then on: a model change rebuilt beside the running model
+  (sim/rebuild.py) is recorded at the instant the node swapped it in, so
+  the plant is replaced here at that step.
 - Every recorded output (tip deflection, hub torque, joint state, as
   measured, and their truth/ topics when the scene has sensors) is
   compared with the engine's at its time; every recorded diagnostics message
