@@ -220,6 +220,8 @@ def test_the_model_status_says_rebuilding_and_failed():
 
 
 class Wall:
+    """A wall clock that moves only when told."""
+
     def __init__(self):
         self.now = 100.0
 

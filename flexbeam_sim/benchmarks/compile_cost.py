@@ -153,7 +153,7 @@ def main(argv=None) -> int:
         print(f'N = {a.rebuild}, method {a.method}, in this process (best of 3): synchronous '
               f'check {check * 1e3:.1f} ms, build in the worker {build:.3f} s', flush=True)
         live = rebuild_live(a.rebuild, a.method)
-        print(f"the node at real_time_factor 1: set_parameters answered in "
+        print('the node at real_time_factor 1: set_parameters answered in '
               f"{live['answered'] * 1e3:.1f} ms; the new model in its diagnostics after "
               f"{live['took_over']:.2f} s; meanwhile {live['messages']} tip/deflection "
               f"messages, the largest gap {live['gap'] * 1e3:.0f} ms (in the {BASELINE:g} s "
