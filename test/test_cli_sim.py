@@ -60,6 +60,11 @@ def test_param_set_accepted_and_refused(sim):
                     sim.domain)
     assert 'Setting parameter failed' in refused.stdout, refused.stdout
     assert 'read at start-up' in refused.stdout
+    # a model change is checked at once (sim/rebuild.py): the scene is refused by ros2 param set
+    refused = graph(['ros2', 'param', 'set', '--no-daemon', node, 'scene', '/dev/zero'],
+                    sim.domain)
+    assert 'Setting parameter failed' in refused.stdout, refused.stdout
+    assert 'not a regular file' in refused.stdout
     listed = retry(lambda: run(['ros2', 'param', 'list', '--no-daemon', node], sim.domain),
                    lambda r: 'real_time_factor' in r.stdout, what='param list')
     assert 'frame_id' in listed.stdout
