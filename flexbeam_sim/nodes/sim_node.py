@@ -388,7 +388,8 @@ class SimNode(Node):
             return          # within a control period: it swaps at the period's end
         built = self._rebuilder.take()
         if built is None:
-            self._swap_held = lockstep    # lockstep: the next period waits for the build
+            if lockstep:
+                self._swap_held = True    # the next period waits for the build
             return
         self._swap_held = False
         wanted = built.request.settings
