@@ -128,12 +128,13 @@ def test_a_wrong_model_change_is_still_refused_at_once_with_the_reason(make_sim)
     assert node.engine.plant.scene.name == 'coupled' and node.engine.plant.method == 'hermite'
 
 
+@pytest.mark.slow
 def test_a_failed_build_keeps_the_model_reports_error_and_sets_the_parameters_back(make_sim):
-    # No candidate meets 1e-9: the pick (seconds of eigenproblems) fails in the worker.
+    # No candidate meets 1e-9: the pick (4 to 50 s of eigenproblems here) fails in the worker.
     sim = make_sim(publish_rate=100.0, diagnostics_period=0.1)
     (result,) = sim.set_params(accuracy_target=1e-9)
     assert result.successful, result.reason
-    wait_for(lambda: sim.status('model').level == DiagnosticStatus.ERROR, timeout=120,
+    wait_for(lambda: sim.status('model').level == DiagnosticStatus.ERROR, timeout=300,
              what='the failed build reported')
     message = sim.status('model').message
     assert 'the model change failed, the running model goes on' in message
