@@ -95,7 +95,9 @@ def test_with_sim_time_and_no_clock_the_stream_fails_instead_of_hanging(rig):
         Parameter('use_sim_time', value=True), Parameter('wait_timeout', value=1.0)])
     try:
         worker, out = run_in_thread(node, 30.0)
-        worker.join(60.0)      # it prints the plan first: 10-20 s on a loaded 2-core machine
+        # it prints the plan first (describe_plan: 10-60 s on the loaded 2-core machine); a
+        # hang is forever, and the stopped /clock is given wait_timeout = 1 s
+        worker.join(300.0)
         assert not worker.is_alive(), 'the stream hangs on a stopped /clock'
         assert out['status'] == EXIT_FAILED
     finally:
