@@ -141,20 +141,9 @@ class HeldRate:
 
     def __init__(self, model, state, rate: float):
         self.model, self.rate = model, float(rate)
-        dt = model.time_step
-        scratch = state.copy()
         base = model.flat_state(state)
         self.size = len(base)
         self.tip_row = model.tip_row()
-        # the hub angle matters only through its differences: probe at rest angle
-        theta0, theta1, theta2 = 0.0, self.rate * dt, 2.0 * self.rate * dt
-
-        def step(y, _inputs):
-            scratch.theta_prev, scratch.theta = theta0, theta1
-            model.set_flat_state(scratch, y)
-            model.step_angle(scratch, theta2)
-            return model.flat_state(scratch)
-
         if hasattr(model, 'transition'):
             # the model builds its own map, far cheaper than probing; time a plain step
             self.transition = model.transition(self.rate)
@@ -165,7 +154,7 @@ class HeldRate:
             self.step_cost = (time.perf_counter() - start) / _TIMED_STEPS
         else:
             start = time.perf_counter()
-            self.transition = Transition.probe(step, self.size)
+            self.transition = _probed(model, state, self.rate, self.size)
             self.step_cost = (time.perf_counter() - start) / (self.size + 1)
         # One real step of the state itself must agree: a model that would
         # change its step here (a refactor pending, a state-dependent term the
@@ -220,3 +209,19 @@ class HeldRate:
         if finish:
             self.model.finish_held_step(state, previous)
         return True
+
+
+def _probed(model, state, rate: float, size: int) -> Transition:
+    """Probe the map of one step at the held `rate` from the model's own `step_angle`."""
+    scratch = state.copy()
+    dt = model.time_step
+    # the hub angle matters only through its differences: probe at rest angle
+    theta0, theta1, theta2 = 0.0, rate * dt, 2.0 * rate * dt
+
+    def step(y, _inputs):
+        scratch.theta_prev, scratch.theta = theta0, theta1
+        model.set_flat_state(scratch, y)
+        model.step_angle(scratch, theta2)
+        return model.flat_state(scratch)
+
+    return Transition.probe(step, size)
