@@ -31,6 +31,7 @@ import math
 from flexbeam_sim.model.hub import FrictionLaw
 from flexbeam_sim.model.hub import HubFriction
 from flexbeam_sim.model.params import ParameterError
+from flexbeam_sim.model.params import reject_unknown
 
 FIELDS = ('torque_limit', 'bandwidth', 'velocity_loop')
 LOOP_FIELDS = ('bandwidth', 'damping')
@@ -63,7 +64,7 @@ def actuator_from_mapping(section, source: str) -> Actuator:
     """Read the scene's `actuator` section; refusals name the field and the file."""
     if not isinstance(section, dict):
         raise ParameterError(f"{source}: actuator must be a mapping of {', '.join(FIELDS)}")
-    _known(section, FIELDS, 'actuator', source)
+    reject_unknown(section, FIELDS, 'actuator', source)
     values = {}
     for name in ('torque_limit', 'bandwidth'):
         if name in section:
@@ -73,7 +74,7 @@ def actuator_from_mapping(section, source: str) -> Actuator:
         if not isinstance(loop, dict) or 'bandwidth' not in loop:
             raise ParameterError(f'{source}: actuator.velocity_loop must be a mapping with '
                                  'bandwidth (Hz) and optionally damping')
-        _known(loop, LOOP_FIELDS, 'actuator.velocity_loop', source)
+        reject_unknown(loop, LOOP_FIELDS, 'actuator.velocity_loop', source)
         bandwidth = _positive(loop['bandwidth'], 'actuator.velocity_loop.bandwidth', source)
         damping = _positive(loop.get('damping', 1.0), 'actuator.velocity_loop.damping', source)
         if bandwidth >= values.get('bandwidth', math.inf):
@@ -82,13 +83,6 @@ def actuator_from_mapping(section, source: str) -> Actuator:
                 f"actuator.bandwidth {values['bandwidth']:g} Hz (the torque loop it commands)")
         values['velocity_loop'] = VelocityLoop(bandwidth, damping)
     return Actuator(**values)
-
-
-def _known(section, fields, prefix, source):
-    unknown = sorted(set(section) - set(fields))
-    if unknown:
-        raise ParameterError(f'{source}: unknown field {prefix}.{unknown[0]} '
-                             f"(known: {', '.join(fields)})")
 
 
 def _positive(value, field, source) -> float:

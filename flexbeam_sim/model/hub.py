@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import math
 
 from flexbeam_sim.model.params import ParameterError
+from flexbeam_sim.model.params import reject_unknown
 
 FIELDS = ('viscous', 'coulomb', 'breakaway')
 
@@ -44,10 +45,7 @@ def friction_from_mapping(section, source: str) -> HubFriction:
     """Read the scene's `hub_friction` section; refusals name the field and the file."""
     if not isinstance(section, dict):
         raise ParameterError(f"{source}: hub_friction must be a mapping of {', '.join(FIELDS)}")
-    unknown = sorted(set(section) - set(FIELDS))
-    if unknown:
-        raise ParameterError(f'{source}: unknown field hub_friction.{unknown[0]} '
-                             f"(known: {', '.join(FIELDS)})")
+    reject_unknown(section, FIELDS, 'hub_friction', source)
     values = {name: _non_negative(section.get(name, 0.0), f'hub_friction.{name}', source)
               for name in ('viscous', 'coulomb')}
     breakaway = _non_negative(section.get('breakaway', values['coulomb']),

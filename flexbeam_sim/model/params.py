@@ -107,8 +107,8 @@ def beam_from_mapping(data, source: str = '<mapping>') -> BeamParameters:
     known_beam = {'density', 'youngs_modulus', 'length', 'area', 'second_moment',
                   'thickness', 'height'}
     known_hub = {'inertia', 'radius'}
-    _reject_unknown(beam, known_beam, 'beam', source)
-    _reject_unknown(hub, known_hub, 'hub', source)
+    reject_unknown(beam, sorted(known_beam), 'beam', source)
+    reject_unknown(hub, sorted(known_hub), 'hub', source)
     values = {}
     for key in ('density', 'youngs_modulus', 'length', 'area', 'second_moment'):
         values[key] = _required(beam, key, 'beam', source)
@@ -197,12 +197,17 @@ def _required(section, key, section_name, source):
     return value
 
 
-def _reject_unknown(section, known, section_name, source):
+def reject_unknown(section, known, prefix: str, source: str) -> None:
+    """
+    Refuse a mapping's first key outside `known`, naming it and the known ones.
+
+    `prefix` is the section ('' at a file's top level); `known` is listed
+    in the order given.  Keys need not be strings (YAML allows others).
+    """
     unknown = sorted((safe_yaml.key_name(k) for k in section if k not in known), key=str)
     if unknown:
-        raise ParameterError(
-            f'{source}: unknown field {section_name}.{unknown[0]} '
-            f"(known: {', '.join(sorted(known))})")
+        name = f'{prefix}.{unknown[0]}' if prefix else f"'{unknown[0]}'"
+        raise ParameterError(f"{source}: unknown field {name} (known: {', '.join(known)})")
 
 
 _YAML_NAMES = {'hub_inertia': 'hub.inertia', 'hub_radius': 'hub.radius'}

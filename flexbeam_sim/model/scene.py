@@ -42,8 +42,8 @@ from flexbeam_sim.model.params import BeamParameters
 from flexbeam_sim.model.params import ParameterError
 from flexbeam_sim.model.params import plausibility
 from flexbeam_sim.model.params import read_yaml
+from flexbeam_sim.model.params import reject_unknown
 from flexbeam_sim.model.safe_yaml import describe_value
-from flexbeam_sim.model.safe_yaml import key_name
 from flexbeam_sim.paths import config_dir
 from flexbeam_sim.sim.sensors import seed_from
 from flexbeam_sim.sim.sensors import sensors_from_mapping
@@ -144,9 +144,7 @@ def load_scene(value) -> Scene:
         raise ParameterError(f'{path}: a scene is a mapping (see config/scenes/thesis.yaml), '
                              f'this file holds {describe_value(data)}')
     source = str(path)
-    unknown = sorted((key_name(k) for k in data if k not in _TOP), key=str)
-    if unknown:
-        raise ParameterError(f"{source}: unknown field '{unknown[0]}' (known: {', '.join(_TOP)})")
+    reject_unknown(data, _TOP, '', source)
     beam = _beam(data, path)
     scene = Scene(beam=beam, name=_text(data, 'name', path.stem, source), source=source,
                   warnings=tuple(plausibility(beam)))
@@ -204,10 +202,7 @@ def _payload(payload, source) -> dict:
         return {}
     if not isinstance(payload, dict):
         raise ParameterError(f'{source}: payload must be a mapping with mass and inertia')
-    unknown = sorted((key_name(k) for k in payload if k not in ('mass', 'inertia')), key=str)
-    if unknown:
-        raise ParameterError(
-            f'{source}: unknown field payload.{unknown[0]} (known: inertia, mass)')
+    reject_unknown(payload, ('inertia', 'mass'), 'payload', source)
     if 'mass' not in payload:
         raise ParameterError(f'{source}: missing payload.mass')
     return {'payload_mass': _number(payload['mass'], 'payload.mass', source),
@@ -217,11 +212,9 @@ def _payload(payload, source) -> dict:
 def _effects(effects, source) -> dict:
     if not isinstance(effects, dict):
         raise ParameterError(f"{source}: effects must be a mapping of {', '.join(EFFECTS)}")
+    reject_unknown(effects, EFFECTS, 'effects', source)
     values = {}
     for key, value in effects.items():
-        if key not in EFFECTS:
-            raise ParameterError(f'{source}: unknown effect effects.{key_name(key)} '
-                                 f"(known: {', '.join(EFFECTS)})")
         if key == 'damping_ratio':
             values[key] = _number(value, 'effects.damping_ratio', source, below=1.0)
         elif not isinstance(value, bool):

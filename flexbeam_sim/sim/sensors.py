@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import math
 
 from flexbeam_sim.model.params import ParameterError
+from flexbeam_sim.model.params import reject_unknown
 import numpy as np
 
 FIELDS = ('rate', 'delay_steps', 'hub_angle', 'hub_rate', 'tip_deflection')
@@ -69,7 +70,7 @@ def sensors_from_mapping(section, source: str) -> SensorSpec:
     """Read the scene's `sensors` section; refusals name the field and the file."""
     if not isinstance(section, dict):
         raise ParameterError(f"{source}: sensors must be a mapping of {', '.join(FIELDS)}")
-    _known(section, FIELDS, 'sensors', source)
+    reject_unknown(section, FIELDS, 'sensors', source)
     values = {}
     if 'rate' in section:
         rate = section['rate']
@@ -92,7 +93,7 @@ def sensors_from_mapping(section, source: str) -> SensorSpec:
         if not isinstance(encoder, dict):
             raise ParameterError(f'{source}: sensors.hub_angle must be a mapping with '
                                  'counts_per_revolution')
-        _known(encoder, ('counts_per_revolution',), 'sensors.hub_angle', source)
+        reject_unknown(encoder, ('counts_per_revolution',), 'sensors.hub_angle', source)
         counts = encoder.get('counts_per_revolution', 0)
         if isinstance(counts, bool) or not isinstance(counts, int) or counts < 0:
             raise ParameterError(f'{source}: sensors.hub_angle.counts_per_revolution must be a '
@@ -104,17 +105,10 @@ def sensors_from_mapping(section, source: str) -> SensorSpec:
     return SensorSpec(**values)
 
 
-def _known(section, fields, prefix, source):
-    unknown = sorted(set(section) - set(fields))
-    if unknown:
-        raise ParameterError(f'{source}: unknown field {prefix}.{unknown[0]} '
-                             f"(known: {', '.join(fields)})")
-
-
 def _noise(section, prefix, source) -> Noise:
     if not isinstance(section, dict):
         raise ParameterError(f'{source}: {prefix} must be a mapping with noise and bias')
-    _known(section, ('noise', 'bias'), prefix, source)
+    reject_unknown(section, ('noise', 'bias'), prefix, source)
     values = {}
     for name, minimum in (('noise', 0.0), ('bias', -math.inf)):
         value = section.get(name, 0.0)
