@@ -201,6 +201,21 @@ def test_hub_work_equals_energy_change_to_rounding(name):
     assert abs(energies[-1] - energies[0]) > 1e-3 * scale
 
 
+@pytest.mark.parametrize('name', CONSERVATIVE)
+def test_the_momentum_form_is_the_momentum(name):
+    """momentum_form (what a product step's torque is built from) against momentum itself."""
+    model = HermiteModel.build(BEAM, 12, PERIOD / 50, effects=CONSERVATIVE[name])
+    rng = np.random.default_rng(3)
+    n = model.n_bending
+    for rate in (0.0, 0.7, -2.5):
+        q, line = model.momentum_form(rate)
+        for _ in range(3):
+            y = 1e-2 * rng.standard_normal(2 * n)
+            expected = model.momentum(y[:n], y[n:], rate)
+            got = float(y @ q @ y + line @ y) + model.rigid_inertia * rate
+            assert got == pytest.approx(expected, rel=1e-12, abs=1e-15)
+
+
 def test_work_in_a_step_is_its_mean_torque_times_the_angle_when_the_rate_is_held():
     model = HermiteModel.build(BEAM, 12, PERIOD / 50, effects=Effects(extension=True))
     state = model.initial_state()

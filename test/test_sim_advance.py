@@ -12,6 +12,7 @@ from flexbeam_sim.model.scene import load_scene
 from flexbeam_sim.sim.engine import Engine
 from flexbeam_sim.sim.engine import Limits
 from flexbeam_sim.sim.engine import MAX_PRODUCT_SIZE
+from flexbeam_sim.sim.engine import MAX_SPAN
 from flexbeam_sim.sim.engine import TORQUE
 from flexbeam_sim.sim.engine import TRAJECTORY
 from flexbeam_sim.sim.engine import VELOCITY
@@ -62,12 +63,12 @@ def run(e, script, total, chunk):
     return np.array(tips), np.array(angles), np.array(torques), done
 
 
-def compare(script, total, scene='thesis', timeout=0.0):
+def compare(script, total, scene='thesis', timeout=0.0, interval=INTERVAL):
     single, several = engine(scene, timeout), engine(scene, timeout)
     ref = run(single, script, total, 1)
-    got = run(several, script, total, INTERVAL)
+    got = run(several, script, total, interval)
     # the chunked run sampled at its call ends: pick the same steps from the single run
-    ends = np.cumsum(_chunks(script, total, INTERVAL)) - 1
+    ends = np.cumsum(_chunks(script, total, interval)) - 1
     assert several.plant.state.step == single.plant.state.step
     assert several.steps == single.steps
     for name, a, b in zip(('tip', 'angle', 'torque'), got[:3], ref[:3]):
@@ -94,6 +95,13 @@ def _chunks(script, total, chunk):
 @pytest.mark.parametrize('scene', ['thesis', 'fast_spin', 'coupled', 'damped'])
 def test_held_velocities(scene):
     compare({0: (VELOCITY, 0.3), 700: (VELOCITY, -0.2), 1500: (VELOCITY, 0.0)}, 2400, scene)
+
+
+def test_a_call_longer_than_one_product_takes_several():
+    """A call of more than MAX_SPAN held steps is cut into products; the result is the same."""
+    calls = 2 * MAX_SPAN + 500
+    e = compare({0: (VELOCITY, 0.3), 60: (VELOCITY, 0.3)}, 60 + 2 * calls, interval=calls)
+    assert e.linear_steps > 2 * MAX_SPAN
 
 
 def test_a_command_timeout_falls_on_a_plain_step():

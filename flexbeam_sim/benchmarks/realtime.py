@@ -8,7 +8,9 @@ One run measures, on the machine as it is:
 2. the node as fast as it can (real_time_factor 0) in the cases of issue 11,
    each without and with a subscriber in a second process (without one, a
    publisher skips the transport; with one, every message crosses DDS):
-   N = 20 with outputs at 100 Hz and a /clock subscriber (then with a
+   N = 20 with outputs at 100 Hz and a /clock subscriber (reliable, depth
+   1000, as the other rows' subscribers; then a use_sim_time node, whose
+   /clock subscription is rclpy's own, best effort and depth 1; then a
    subscriber to every topic, where the node can skip no output), N = 200
    with outputs at 1 kHz and a subscriber to every topic;
 3. the example controller (`pd_controller`, its own process) closing the
@@ -54,14 +56,18 @@ from std_msgs.msg import Float64
 from visualization_msgs.msg import Marker
 namespace, which = sys.argv[1], sys.argv[2]
 rclpy.init()
-node = Node('realtime_benchmark_listener', namespace=namespace)
+# 'sim_time': a node that follows the simulator's clock; its /clock
+# subscription is rclpy's own (best effort, depth 1), as any use_sim_time node's
+from rclpy.parameter import Parameter
+node = Node('realtime_benchmark_listener', namespace=namespace, parameter_overrides=[
+    Parameter('use_sim_time', value=which == 'sim_time')])
 arrivals = []
 def on_tip(msg):
     arrivals.append(time.perf_counter())
 topics = {'all': ((JointState, 'joint_states'), (Float64, 'tip/deflection'),
                   (Float64, 'hub/torque'), (Marker, 'beam/marker'), (Clock, '/clock'),
                   (DiagnosticArray, 'diagnostics')),
-          'clock': ((Clock, '/clock'),),
+          'clock': ((Clock, '/clock'),), 'sim_time': (),
           'tip': ((Float64, 'tip/deflection'),)}[which]
 for msg_type, topic in topics:
     callback = on_tip if topic == 'tip/deflection' else (lambda m: None)
@@ -168,7 +174,7 @@ class Run:
                          else SingleThreadedExecutor(context=self.context))
         self.executor.add_node(self.node)
         if listen:   # let discovery match the listener before timing
-            watched = '/clock' if listen == 'clock' else 'tip/deflection'
+            watched = '/clock' if listen in ('clock', 'sim_time') else 'tip/deflection'
             deadline = time.monotonic() + 10.0
             while self.node._outputs[watched].get_subscription_count() == 0 \
                     and time.monotonic() < deadline:
@@ -312,10 +318,14 @@ def main(argv=None) -> int:
         print(f"{'case':<52} {'no subscriber':>14} {'subscriber':>11}")
         # the second row: a viewer on every topic, where no output can be skipped
         cases = ((20, 100.0, 'clock', 'N = 20, outputs 100 Hz, /clock subscriber'),
+                 (20, 100.0, 'sim_time', 'N = 20, outputs 100 Hz, a use_sim_time node'),
                  (20, 100.0, 'all', 'N = 20, outputs 100 Hz, every topic'),
                  (200, 1000.0, 'all', 'N = 200, outputs 1 kHz, every topic'))
+        alone_at = {}
         for n, rate, listen, label in cases:
-            alone = node_rate(domain, n, dt, rate, duration, None, f'{n}a{listen}')
+            if (n, rate) not in alone_at:
+                alone_at[n, rate] = node_rate(domain, n, dt, rate, duration, None, f'{n}a{listen}')
+            alone = alone_at[n, rate]
             heard = node_rate(domain, n, dt, rate, duration, listen, f'{n}b{listen}')
             print(f'{label:<52} {alone:>14.1f} {heard:>11.1f}', flush=True)
     if 'lockstep' not in args.skip:

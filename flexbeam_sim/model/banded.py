@@ -13,6 +13,16 @@ except ImportError:     # pragma: no cover - another scipy layout: use the publi
     _csr_matvec = None
 
 
+def csr_product(csr, x: np.ndarray) -> np.ndarray:
+    """Multiply a float CSR matrix (sorted indices) by x, with the kernel where it applies."""
+    if _csr_matvec is None or x.dtype != np.float64 or x.ndim != 1 or not x.flags.c_contiguous:
+        return csr @ x
+    rows, cols = csr.shape
+    y = np.zeros(rows)
+    _csr_matvec(rows, cols, csr.indptr, csr.indices, csr.data, x, y)
+    return y
+
+
 class Banded:
     """A square matrix stored by its diagonals (offset -> values)."""
 
@@ -98,12 +108,7 @@ class Banded:
 
     def matvec(self, x: np.ndarray) -> np.ndarray:
         # one compiled sparse product costs less than a Python loop over the diagonals
-        csr = self.sparse()
-        if _csr_matvec is None or x.dtype != np.float64 or x.ndim != 1 or not x.flags.c_contiguous:
-            return csr @ x
-        y = np.zeros(self.n)
-        _csr_matvec(self.n, self.n, csr.indptr, csr.indices, csr.data, x, y)
-        return y
+        return csr_product(self.sparse(), x)
 
     def factor(self) -> 'BandedLU':
         return BandedLU(self)

@@ -77,10 +77,18 @@ def step_update(h: float, x_rate, omega):
     (dx, dx') from the complex stage solution omega, given x' at the start.
 
     xi = h x'0 + a h omega is the position part of the complex stage
-    unknown; the real update is 2 Re(alpha xi), 2 Re(alpha omega).
+    unknown; the real update is 2 Re(alpha xi), 2 Re(alpha omega), which
+    is h x'0 + Re(2 alpha a h omega) since 2 Re(alpha) = 1.  For arrays
+    both real parts come from one product of omega's (real, imaginary)
+    pairs with a 2 x 2 matrix.
     """
-    xi = h * x_rate + (A * h) * omega
-    return 2.0 * (ALPHA * xi).real, 2.0 * (ALPHA * omega).real
+    position, rate = 2.0 * ALPHA * A * h, 2.0 * ALPHA
+    omega = np.asarray(omega)
+    if omega.ndim == 0:
+        return h * x_rate + (position * omega).real, (rate * omega).real
+    pairs = np.ascontiguousarray(omega).view(float).reshape(*omega.shape, 2)
+    parts = pairs @ np.array([[position.real, rate.real], [-position.imag, -rate.imag]])
+    return h * x_rate + parts[..., 0], parts[..., 1]
 
 
 def phase_error_per_period(frequency: float, h: float) -> float:

@@ -43,6 +43,7 @@ from dataclasses import field
 import math
 
 from flexbeam_sim.model.banded import Banded
+from flexbeam_sim.model.banded import csr_product
 from flexbeam_sim.model.base import ArmState
 from flexbeam_sim.model.base import BeamMotion
 from flexbeam_sim.model.fd import Effects
@@ -301,21 +302,56 @@ class HermiteModel:
     def _advance(self, state: HermiteState, h: float) -> None:
         """One Gauss step of length h at the state's (held) rate."""
         r = state.rate
-        lu = self._stage(state.stages, h, r)
-        state.v, state.v_rate = self._held_step(lu, state.v, state.v_rate, r, h)
+        state.v, state.v_rate = self._held_step(state.stages, state.v, state.v_rate, r, h)
         state.theta += r * h
 
-    def _held_step(self, lu, x, w, rate: float, h: float, pull=1.0):
+    def _held_step(self, stages, x, w, rate: float, h: float, pull=1.0):
         """
         Give (x, x') after one Gauss step of length h at the held rate from (x, x').
 
-        `lu` holds the stage factors of (h, rate); x and w may be matrices of
-        states, one a column, with `pull` as in `_restoring`.
+        `stages` is a state's cache (None: not cached); x and w may be
+        matrices of states, one a column, with `pull` as in `_restoring`.
         """
-        rhs = h * self._restoring(x, w, rate, pull) \
-            - (STAGE_ROOT * h * h) * self._stiffness_at(w, rate)
-        dx, dw = step_update(h, w, lu.solve(rhs.astype(complex)))
+        lu, held = self._held_operator(stages, h, rate)
+        flat = np.concatenate((x, w))
+        if flat.ndim == 1:
+            rhs = csr_product(held, flat).view(complex)
+        else:
+            out = (held @ flat).reshape(self.n_bending, 2, -1)
+            rhs = out[:, 0] + 1j * out[:, 1]
+        if self.cross is not None:
+            rhs = rhs + np.multiply.outer((h * rate * rate) * self.centrifugal_load, pull)
+        dx, dw = step_update(h, w, lu.solve(rhs))
         return x + dx, w + dw
+
+    def _held_operator(self, stages, h: float, rate: float):
+        """
+        (stage factors, R) of a held step: its right-hand side is R (x, x') + the load.
+
+        The right-hand side h f(x, x') - a h^2 (K - r^2 G) x' (f as in
+        `_restoring` without the load) is linear in (x, x') with complex
+        coefficients; R holds its real and imaginary rows interleaved, so
+        one real sparse product gives the complex vector in place.
+        """
+        key = ('held', h, rate)
+        held = None if stages is None else stages.get(key)
+        if held is None:
+            n = self.n_bending
+            stiff = self.stiffness.sparse() + (rate * rate) * self.spin.sparse()
+            drag = sparse.csr_matrix((n, n))
+            if self.damping is not None:
+                drag = drag + self.damping.sparse()
+            if self.cross is not None:
+                drag = drag + (2.0 * rate) * self.cross.sparse()
+            real = sparse.hstack([-h * stiff, -h * drag - (STAGE_ROOT.real * h * h) * stiff])
+            imag = sparse.hstack([sparse.csr_matrix((n, n)), -(STAGE_ROOT.imag * h * h) * stiff])
+            order = np.column_stack([np.arange(n), np.arange(n) + n]).ravel()
+            operator = sparse.csr_matrix(sparse.vstack([real, imag]).tocsr()[order])
+            operator.sort_indices()
+            held = (self._stage(stages, h, rate), operator)
+            if stages is not None:
+                stages[key] = held
+        return held
 
     def step_rates(self, state: HermiteState, pieces) -> float:
         """
@@ -347,21 +383,37 @@ class HermiteModel:
         state.work = work
         return state.torque
 
-    def finish_held_step(self, state: HermiteState, previous: np.ndarray) -> None:
+    def momentum_form(self, rate: float) -> tuple[np.ndarray, np.ndarray]:
+        """
+        (Q, l) with the hub momentum at a held `rate` = y.Q y + l.y + J0 rate.
+
+        y is `flat_state` (x, x'); the momentum is J(x) rate + (b + A x).x'
+        with J(x) = J0 - x.S x + 2 c.x (`momentum`), quadratic in y.
+        """
+        n = self.n_bending
+        q = np.zeros((2 * n, 2 * n))
+        q[:n, :n] = -rate * self.spin.to_dense()
+        linear = np.concatenate([np.zeros(n), self.coupling])
+        if self.cross is not None:
+            a = self.cross.to_dense()
+            q[n:, :n] = 0.5 * a
+            q[:n, n:] = 0.5 * a.T
+        if self.centrifugal_load is not None:
+            linear[:n] = 2.0 * rate * self.centrifugal_load
+        return q, linear
+
+    def finish_held_step(self, state: HermiteState, previous: np.ndarray,
+                         change: float) -> None:
         """
         Give a step taken at the held rate by a transition product its outputs.
 
-        `previous` is the flat state the step started from; the state holds
-        its end.  The torque and the work are step_rates' for one piece with
-        no jump: the momentum change over the step.
+        `previous` is the flat state the step started from, `change` the hub
+        momentum's change over the step; the state holds its end.  The
+        torque and the work are step_rates' for one piece with no jump.
         """
-        n, r = self.n_bending, state.rate
-        x0 = previous[:n]
-        start = self.momentum(x0, previous[n:], r)
-        end = self.momentum(state.v, state.v_rate, r)
-        state.v_prev = x0.copy()
-        state.torque = (end - start) / self.time_step
-        state.work = r * (end - start)
+        state.v_prev = previous[:self.n_bending].copy()
+        state.torque = change / self.time_step
+        state.work = state.rate * change
 
     def step_angle(self, state: HermiteState, theta_next: float) -> float:
         """
@@ -566,11 +618,10 @@ class HermiteModel:
         cost at N = 20-40 (measured).
         """
         n, h = self.n_bending, self.time_step
-        lu = self._stage(None, h, rate)
         eye, zero = np.eye(n), np.zeros((n, n))
-        x, w = self._held_step(lu, np.hstack([eye, zero]), np.hstack([zero, eye]), rate, h,
+        x, w = self._held_step(None, np.hstack([eye, zero]), np.hstack([zero, eye]), rate, h,
                                pull=np.zeros(2 * n))
-        x0, w0 = self._held_step(lu, np.zeros(n), np.zeros(n), rate, h)
+        x0, w0 = self._held_step(None, np.zeros(n), np.zeros(n), rate, h)
         return Transition(np.vstack([x, w]), np.concatenate([x0, w0]))
 
 
@@ -804,7 +855,7 @@ def _advance_held(model, state, count, tip, root, torque, theta) -> None:
     state.theta = float(theta[-1])
     model.set_flat_state(state, path[-1])
     state.step += count
-    model.finish_held_step(state, path[-2])
+    model.finish_held_step(state, path[-2], momentum[-1] - momentum[-2])
 
 
 def _held_path(transition: Transition, y: np.ndarray, count: int) -> np.ndarray:

@@ -17,12 +17,18 @@ particular scheme.  `HeldRate` adapts any model of the interface in
 model/base.py (its `flat_state` / `set_flat_state` and `step_angle`) to it.
 
 A model whose hub torque is not linear in the state (it is quadratic
-through the deflected inertia) but can be had from the two levels a step
-joins offers `finish_held_step`: then the step that ends an interval is a
-product too.  Not covered, stepped one by one: the torque drive (the hub rate is part of
+through the deflected inertia) but comes from the change of a hub momentum
+quadratic in the state offers `momentum_form` and `finish_held_step`: then
+the step that ends an interval is a product too, its momentum change a
+quadratic form in the interval's starting state.  Each k-step advance is
+one matrix-vector product (`_Plan`): the end state, the tip after every
+step (for the validity check) and, with a finish, that form, stacked.
+
+Not covered, stepped one by one: the torque drive (the hub rate is part of
 its state and the spin terms go with its square, so that step is not linear
 in the state), a step across a trajectory knot (the hub accelerates), and
 the first step at a new rate.
+
 Whether the product beats stepping depends on the size of y and on k; a
 dense product grows as size^2 and a banded solve as size, so `HeldRate`
 measures both on the model at hand and takes the cheaper.
@@ -124,7 +130,7 @@ _TIMED_STEPS = 5
 
 def finishes(model) -> bool:
     """Tell whether the model can give the outputs of a step taken by the product."""
-    return hasattr(model, 'finish_held_step')
+    return hasattr(model, 'momentum_form') and hasattr(model, 'finish_held_step')
 
 
 class HeldRate:
@@ -144,6 +150,7 @@ class HeldRate:
         base = model.flat_state(state)
         self.size = len(base)
         self.tip_row = model.tip_row()
+        self._plans = {}
         if hasattr(model, 'transition'):
             # the model builds its own map, far cheaper than probing; time a plain step
             self.transition = model.transition(self.rate)
@@ -166,21 +173,31 @@ class HeldRate:
         scale = max(float(np.max(np.abs(expected), initial=0.0)), 1e-300)
         self.valid = bool(np.max(np.abs(got - expected), initial=0.0) <= 1e-9 * scale)
 
-    def product_cost(self, k: int) -> float:
+    def _plan(self, k: int, finish: bool) -> '_Plan':
+        """Give the k-step plan, built once per (k, finish) for this rate."""
+        key = (k, finish)
+        plan = self._plans.get(key)
+        if plan is None:
+            if len(self._plans) >= _PLANS:
+                self._plans.pop(next(iter(self._plans)))
+            plan = self._plans[key] = _Plan(self, k, finish)
+        return plan
+
+    def product_cost(self, k: int, finish: bool = False) -> float:
         """Measured wall seconds of one k-step advance with its validity readout."""
+        plan = self._plan(k, finish)
         y = np.zeros(self.size)
-        rows, offsets = self.transition.readout(self.tip_row, k)
-        self.transition.power(k)
         repeats = 20
         start = time.perf_counter()
         for _ in range(repeats):
-            self.transition.advance(y, k)
-            rows @ y + offsets
+            z = plan.matrix @ y
+            z += plan.offset
+            z[plan.bounds].max()
         return (time.perf_counter() - start) / repeats
 
-    def pays_off(self, k: int) -> bool:
+    def pays_off(self, k: int, finish: bool = False) -> bool:
         """Tell whether one k-step product beats k single steps on this model (measured)."""
-        return self.valid and k > 1 and self.product_cost(k) < k * self.step_cost
+        return self.valid and k > 1 and self.product_cost(k, finish) < k * self.step_cost
 
     def advance(self, state, k: int, angles, limit: float, finish: bool = False) -> bool:
         """
@@ -192,23 +209,64 @@ class HeldRate:
         Without `finish` the state's torque is left as it was, for the one
         real step that ends a publish interval to compute; with it (models
         that offer `finish_held_step`) the last step is a product too and
-        the model gives its torque from the two levels it joins.
+        the model gives its torque from the change of the hub momentum.
         """
+        plan = self._plan(k, finish)
         y = self.model.flat_state(state)
-        rows, offsets = self.transition.readout(self.tip_row, k)
-        tips = rows @ y + offsets
-        if not np.max(np.abs(tips)) <= limit:       # NaN fails too
+        z = plan.matrix @ y
+        z += plan.offset
+        if not z[plan.bounds].max() <= limit:       # NaN fails too
             return False
-        if finish:
-            previous = self.transition.advance(y, k - 1) if k > 1 else y
-            self.model.set_flat_state(state, self.transition.advance(previous, 1))
-        else:
-            self.model.set_flat_state(state, self.transition.advance(y, k))
+        self.model.set_flat_state(state, z[:self.size])
         state.theta_prev, state.theta = angles
         state.step += k
         if finish:
-            self.model.finish_held_step(state, previous)
+            change = float(y @ z[plan.form]) + plan.constant
+            self.model.finish_held_step(state, z[plan.previous], change)
         return True
+
+
+_PLANS = 16     # k-step plans kept per held rate: spans repeat between output instants
+
+
+class _Plan:
+    """
+    Everything k held steps give, as rows of one matrix on the starting flat state.
+
+    z = matrix @ y + offset holds, one block after another: the state after
+    k steps; the tip after each step and its negative (so that one maximum
+    checks |tip| <= limit at all of them); with `finish`, the state after
+    k - 1 steps and the momentum change's form.  The hub momentum is
+    quadratic in the state, p(y) = y.Q y + l.y + p0 (`momentum_form`), so
+    its change over the last step, p(y_k) - p(y_{k-1}), is a quadratic form
+    in the starting state, y.(Q' y + l') + c, whose rows Q' and offset l'
+    ride in the same product.
+    """
+
+    def __init__(self, held: HeldRate, k: int, finish: bool):
+        transition, size = held.transition, held.size
+        one = (1.0,)
+        phi, summed = transition.power(k)
+        end = summed @ np.asarray(one)
+        rows, offsets = transition.readout(held.tip_row, k)
+        blocks, shifts = [phi, rows, -rows], [end, offsets, -offsets]
+        self.bounds = slice(size, size + 2 * k)
+        if finish:
+            phi_prev, summed_prev = transition.power(k - 1) if k > 1 else \
+                (np.eye(size), np.zeros_like(transition.inputs))
+            start = summed_prev @ np.asarray(one)
+            q, line = held.model.momentum_form(held.rate)
+            q = 0.5 * (q + q.T)
+            form = phi.T @ q @ phi - phi_prev.T @ q @ phi_prev
+            linear = (2.0 * q @ end + line) @ phi - (2.0 * q @ start + line) @ phi_prev
+            self.constant = float(end @ q @ end + line @ end - start @ q @ start - line @ start)
+            base = size + 2 * k
+            self.previous = slice(base, base + size)
+            self.form = slice(base + size, base + 2 * size)
+            blocks += [phi_prev, form]
+            shifts += [start, linear]
+        self.matrix = np.ascontiguousarray(np.vstack(blocks))
+        self.offset = np.concatenate(shifts)
 
 
 def _probed(model, state, rate: float, size: int) -> Transition:

@@ -195,6 +195,11 @@ PARAMETERS = {
 }
 
 
+# the outputs published at publish_rate (the state of the arm)
+STATE_TOPICS = ('joint_states', 'tip/deflection', 'hub/torque', 'truth/joint_states',
+                'truth/tip/deflection')
+
+
 class SimNode(Node):
     """See the module docstring."""
 
@@ -514,8 +519,11 @@ class SimNode(Node):
         dt = engine.plant.time_step
         tolerance = 1e-6 * dt
         clock = time.perf_counter
+        landing = self._landing()
         while count > 0:
-            upcoming = min(self._next_publish, self._next_marker, self._next_clock)
+            upcoming = min(self._next_publish if landing[0] else math.inf,
+                           self._next_marker if landing[1] else math.inf,
+                           self._next_clock if landing[2] else math.inf)
             steps = min(count, max(1, math.ceil((upcoming - engine.time - tolerance) / dt)))
             if not engine.advance(steps):
                 self._step_budget = 0
@@ -529,6 +537,21 @@ class SimNode(Node):
                 return
             if clock() > deadline:
                 return
+
+    def _landing(self) -> tuple[bool, bool, bool]:
+        """
+        Which output instants (state, marker, clock) a batch must stop at.
+
+        Those of an output someone takes; the others are only rescheduled
+        where the batch lands, so they do not cut a held stretch into more
+        products.  With nothing taken, every instant, so that the wall
+        deadline is still looked at as often.
+        """
+        wanted = self._wanted
+        landing = (self._settings['lockstep']
+                   or any(wanted(t) for t in STATE_TOPICS),
+                   wanted('beam/marker'), wanted('/clock'))
+        return landing if any(landing) else (True, True, True)
 
     # -- outputs --------------------------------------------------------------------
     def _output(self, msg_type, topic: str):

@@ -54,11 +54,11 @@ Drive rules:
 Several steps at once (`Engine.advance`): while the hub holds one rate (a
 velocity command, or a trajectory between two knots) the model's step is
 linear and time-invariant, and `model.transition.HeldRate` takes many steps
-as one product; the last step of every call is a plain step, so the hub
-torque (which needs three levels) comes from the model itself, unless the
-model gives that torque from a product step (`finish_held_step`, the
-Hermite model).  The
-validity check still sees every step's tip deflection.  Torque drive, the
+as one product (at most MAX_SPAN steps each); the last step of every call
+is a plain step, so the hub torque (which needs three levels) comes from
+the model itself, unless the model gives that torque from a product step
+(`momentum_form`, the Hermite model).  The validity check still sees every
+step's tip deflection.  Torque drive, the
 first step at a new rate, a step across a knot or a command timeout are
 plain steps.
 """
@@ -194,6 +194,8 @@ class PhysicalLimits:
 
 # Largest flat state (both levels of the beam's unknowns) advanced by a dense product.
 MAX_PRODUCT_SIZE = 320
+# steps in one product at most: its plan holds a row per step (the tip at each)
+MAX_SPAN = 1000
 # Derived limits stay this fraction inside the physical bounds: the bounds
 # are one-mode estimates, and the measured faults lie within a few per cent.
 SAFE_FRACTION = 0.8
@@ -461,15 +463,15 @@ class Engine:
         Returns False (and `fault` set) at the step where the state left the
         model's validity, exactly as `step` one by one would.
         """
+        # the last step is a plain one unless the product can give its torque
+        finishing = finishes(self.plant.model)
         while count > 0:
-            # the last step is a plain one unless the product can give its torque
-            finishing = finishes(self.plant.model)
-            span = self._linear_span(count if finishing else count - 1)
-            if span and not self._advance_linear(span, finishing and span == count):
-                return False
-            count -= span
-            if count == 0:
-                break
+            span = self._linear_span(min(count if finishing else count - 1, MAX_SPAN))
+            if span:
+                if not self._advance_linear(span, finishing and span == count):
+                    return False
+                count -= span
+                continue
             if not self.step():
                 return False
             count -= 1
@@ -526,8 +528,8 @@ class Engine:
                                self._hold_rate * plant.beam.time_scale)
             segment.rate_si = self._hold_rate
             self._segment, self._pays_off = segment, {}
-        if span not in self._pays_off:
-            self._pays_off[span] = _pays_off(segment, span)
+        if span not in self._pays_off:      # timed as it would end a call, the dearer way
+            self._pays_off[span] = _pays_off(segment, span, finishes(plant.model))
         return span if self._pays_off[span] else 0
 
     def _advance_linear(self, span: int, finish: bool) -> bool:
@@ -671,6 +673,6 @@ def _held_rate(was_velocity, drive, profile, t, t_next, dt):
     return None
 
 
-def _pays_off(segment: HeldRate, span: int) -> bool:
+def _pays_off(segment: HeldRate, span: int, finish: bool) -> bool:
     # a clear margin, so that two runs of one setup decide alike
-    return segment.valid and segment.product_cost(span) < 0.5 * span * segment.step_cost
+    return segment.valid and segment.product_cost(span, finish) < 0.5 * span * segment.step_cost
