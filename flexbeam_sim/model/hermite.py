@@ -38,6 +38,7 @@ Everything is nondimensional (thesis eq. 3.2).
 """
 from __future__ import annotations
 
+import bisect
 from dataclasses import dataclass
 from dataclasses import field
 import math
@@ -66,7 +67,8 @@ from scipy import sparse
 # (degree <= 8: tension quadratic times two slopes quadratic)
 _GAUSS_X, _GAUSS_W = np.polynomial.legendre.leggauss(5)
 _GAUSS_X, _GAUSS_W = 0.5 * (_GAUSS_X + 1.0), 0.5 * _GAUSS_W
-# cached stage factors (one per step length and rate): a held rate reuses its own
+# cached stage factors and held-step operators (per step length and rate): a held
+# rate reuses its own
 _CACHE_SIZE = 8
 # fixed-point passes of a torque-driven step (coefficients at the step's middle)
 TORQUE_PASSES = 2
@@ -190,8 +192,6 @@ class HermiteModel:
         key = (h, rate)
         lu = None if stages is None else stages.get(key)
         if lu is None:
-            if stages is not None and len(stages) >= _CACHE_SIZE:
-                stages.pop(next(iter(stages)))
             band = self._band
             damping_ab = None
             if self.damping is not None or self.cross is not None:
@@ -200,7 +200,7 @@ class HermiteModel:
             lu = ComplexBandedLU(stage_matrix(band['mass'], damping_ab, stiffness_ab, h),
                                  band['width'])
             if stages is not None:
-                stages[key] = lu
+                _cache(stages, key, lu)
         return lu
 
     def _restoring(self, x, w, rate, pull=1.0):
@@ -312,30 +312,37 @@ class HermiteModel:
         `stages` is a state's cache (None: not cached); x and w may be
         matrices of states, one a column, with `pull` as in `_restoring`.
         """
-        lu, held = self._held_operator(stages, h, rate)
-        flat = np.concatenate((x, w))
-        if flat.ndim == 1:
-            rhs = csr_product(held, flat).view(complex)
+        lu = self._stage(stages, h, rate)
+        operator = self._held_operator(stages, h, rate) if x.ndim == 1 else None
+        if operator is None:
+            rhs = h * self._restoring(x, w, rate, pull) \
+                - (STAGE_ROOT * h * h) * self._stiffness_at(w, rate)
         else:
-            out = (held @ flat).reshape(self.n_bending, 2, -1)
-            rhs = out[:, 0] + 1j * out[:, 1]
-        if self.cross is not None:
-            rhs = rhs + np.multiply.outer((h * rate * rate) * self.centrifugal_load, pull)
+            rhs = csr_product(operator, np.concatenate((x, w))).view(complex)
+            if self.cross is not None:
+                rhs = rhs + (h * rate * rate * pull) * self.centrifugal_load
         dx, dw = step_update(h, w, lu.solve(rhs))
         return x + dx, w + dw
 
     def _held_operator(self, stages, h: float, rate: float):
         """
-        (stage factors, R) of a held step: its right-hand side is R (x, x') + the load.
+        Give R with a held step's right-hand side = R (x, x') + the load; None at first.
 
         The right-hand side h f(x, x') - a h^2 (K - r^2 G) x' (f as in
         `_restoring` without the load) is linear in (x, x') with complex
         coefficients; R holds its real and imaginary rows interleaved, so
-        one real sparse product gives the complex vector in place.
+        one real sparse product gives the complex vector in place.  It is
+        built on a rate's second step, so that a rate that changes every
+        step (a smooth profile, the torque drive) does not build one per step.
         """
+        if stages is None:
+            return None
         key = ('held', h, rate)
-        held = None if stages is None else stages.get(key)
-        if held is None:
+        operator = stages.get(key, False)
+        if operator is False:               # first sight: remember, build next time
+            _cache(stages, key, None)
+            return None
+        if operator is None:
             n = self.n_bending
             stiff = self.stiffness.sparse() + (rate * rate) * self.spin.sparse()
             drag = sparse.csr_matrix((n, n))
@@ -348,10 +355,8 @@ class HermiteModel:
             order = np.column_stack([np.arange(n), np.arange(n) + n]).ravel()
             operator = sparse.csr_matrix(sparse.vstack([real, imag]).tocsr()[order])
             operator.sort_indices()
-            held = (self._stage(stages, h, rate), operator)
-            if stages is not None:
-                stages[key] = held
-        return held
+            stages[key] = operator
+        return operator
 
     def step_rates(self, state: HermiteState, pieces) -> float:
         """
@@ -625,6 +630,13 @@ class HermiteModel:
         return Transition(np.vstack([x, w]), np.concatenate([x0, w0]))
 
 
+def _cache(stages: dict, key, value) -> None:
+    """Keep `value` in a state's cache, the oldest entry out when it is full."""
+    while len(stages) >= _CACHE_SIZE:
+        stages.pop(next(iter(stages)))
+    stages[key] = value
+
+
 def _dof_map(elements: int, extension: bool):
     """
     Give the unknowns' numbers, node by node, so that every matrix is banded.
@@ -765,7 +777,9 @@ def pieces_of_step(profile, start: float, end: float, jumps) -> list:
 
     Each piece holds the rate that turns the hub by the profile's angle over it.
     """
-    cuts = [start] + [t for t in jumps if start < t < end] + [end]
+    # jumps is sorted: the ones inside the step are one slice of it
+    cuts = [start] + jumps[bisect.bisect_right(jumps, start):bisect.bisect_left(jumps, end)] \
+        + [end]
     angles = profile.angle(np.asarray(cuts))
     return [(b - a, (angles[k + 1] - angles[k]) / (b - a))
             for k, (a, b) in enumerate(zip(cuts[:-1], cuts[1:]))]

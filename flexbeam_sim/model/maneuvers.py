@@ -12,6 +12,7 @@ between them in proportion to where it falls.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 import math
 
 import numpy as np
@@ -40,8 +41,9 @@ class VelocitySteps:
 
     def velocity(self, t):
         t = np.asarray(t, dtype=float)
-        i = np.searchsorted(self.times, t, side='right') - 1
-        rates = np.concatenate([[0.0], self.rates])
+        knots, rates, _ = self._knots
+        i = np.searchsorted(knots, t, side='right') - 1
+        rates = np.concatenate([[0.0], rates])
         return rates[i + 1] if t.ndim else float(rates[i + 1])
 
     def acceleration(self, t):
@@ -59,11 +61,16 @@ class VelocitySteps:
         previous = (0.0,) + tuple(self.rates[:-1])
         return [(t, r - p) for t, r, p in zip(self.times, self.rates, previous) if r != p]
 
-    def angle(self, t):
-        t = np.asarray(t, dtype=float)
+    @cached_property
+    def _knots(self):
+        """(knots, rates, angle at each knot) as arrays, built once: a staircase has thousands."""
         knots = np.asarray(self.times, dtype=float)
         rates = np.asarray(self.rates, dtype=float)
-        angle_at_knots = np.concatenate([[0.0], np.cumsum(rates[:-1] * np.diff(knots))])
+        return knots, rates, np.concatenate([[0.0], np.cumsum(rates[:-1] * np.diff(knots))])
+
+    def angle(self, t):
+        t = np.asarray(t, dtype=float)
+        knots, rates, angle_at_knots = self._knots
         i = np.clip(np.searchsorted(knots, t, side='right') - 1, 0, None)
         result = np.where(t < knots[0], 0.0, angle_at_knots[i] + rates[i] * (t - knots[i]))
         return result if t.ndim else float(result)

@@ -202,12 +202,16 @@ def integrate(modes: ModalBeam, profile, t, rtol: float = 1e-10) -> ModalRespons
     q = np.zeros((n, len(t)))
     q_dot = np.zeros_like(q)
     y = np.zeros(2 * n)
+    jump_at = {}            # a staircase has thousands: looked up, not scanned
+    for tj, dv in jumps:
+        jump_at[tj] = jump_at.get(tj, []) + [dv]
     for seg, (lo, hi) in enumerate(zip(edges[:-1], edges[1:])):
-        for tj, dv in jumps:
-            if tj == lo:
-                y[n:] -= a * dv
+        for dv in jump_at.get(lo, ()):
+            y[n:] -= a * dv
         last = seg == len(edges) - 2
-        inside = (t >= lo) & ((t <= hi) if last else (t < hi))
+        # t is sorted: the samples of [lo, hi) ([lo, hi] for the last) are one slice
+        inside = slice(np.searchsorted(t, lo, 'left'),
+                       np.searchsorted(t, hi, 'right' if last else 'left'))
         if profile.steady(0.5 * (lo + hi)):
             rate = float(profile.velocity(0.5 * (lo + hi)))
             q[:, inside], q_dot[:, inside] = _harmonic(modes, rate, y, t[inside] - lo)
@@ -247,12 +251,12 @@ def _integrate_smooth(modes, profile, lo, hi, y, t, inside, q, q_dot, rtol):
         return np.concatenate([state[n:], -(w2 - rate * rate) * state[:n]
                                - a * profile.acceleration(time)])
 
-    ends_at_hi = inside.any() and t[inside][-1] == hi
+    ends_at_hi = len(t[inside]) > 0 and t[inside][-1] == hi
     t_eval = t[inside] if ends_at_hi else np.concatenate([t[inside], [hi]])
     sol = solve_ivp(rhs, (lo, hi), y, method='DOP853', t_eval=t_eval, rtol=rtol, atol=1e-16,
                     max_step=0.25 * 2.0 * math.pi / modes.frequency[-1])
     if not sol.success:
         raise RuntimeError(f'modal integration failed: {sol.message}')
-    m = int(inside.sum())
+    m = len(t[inside])
     q[:, inside], q_dot[:, inside] = sol.y[:n, :m], sol.y[n:, :m]
     return sol.y[:, -1].copy()

@@ -44,6 +44,7 @@ BAND_LEVEL = 0.05          # the band is where the residual stays under this fra
 LARGEST_ERROR = 0.5        # the band is searched within +-50 %
 ROBUST_K_MAX = 12          # the largest k the robust search tries
 BAND_SAMPLES = 201         # frequency errors checked across a robust band
+REFINE, REFINE_ROUNDS = 31, 3   # a band edge is narrowed to 1/32^3 of the search step
 
 
 @dataclass(frozen=True)
@@ -106,19 +107,34 @@ def band_width(plan: planner.Plan, level: float = BAND_LEVEL, mode: int = 1) -> 
     if residual_fraction(plan, [0.0], mode)[0] >= level:
         return 0.0, 0.0
     step = 5e-4
-    edges = []
-    for sign in (-1.0, 1.0):
-        grid = sign * np.arange(1, int(LARGEST_ERROR / step) + 1) * step
-        above = np.nonzero(residual_fraction(plan, grid, mode) >= level)[0]
-        if not len(above):
-            edges.append(sign * LARGEST_ERROR)
+    ladder = np.arange(1, int(LARGEST_ERROR / step) + 1) * step
+    above = residual_fraction(plan, np.concatenate([-ladder, ladder]), mode) >= level
+    brackets = []           # (inside, outside) of each side's first crossing; None: none
+    for sign, crossed in ((-1.0, above[:len(ladder)]), (1.0, above[len(ladder):])):
+        first = np.nonzero(crossed)[0]
+        if not len(first):
+            brackets.append(None)
             continue
-        lo, hi = (grid[above[0] - 1] if above[0] else 0.0), grid[above[0]]
-        for _ in range(14):       # bisect the crossing to well below the grid step
-            mid = 0.5 * (lo + hi)
-            lo, hi = (mid, hi) if residual_fraction(plan, [mid], mode)[0] < level else (lo, mid)
-        edges.append(lo)
-    return edges[0], edges[1]
+        inside = sign * ladder[first[0] - 1] if first[0] else 0.0
+        brackets.append((inside, sign * ladder[first[0]]))
+    # narrow both crossings together, REFINE points a round, to well below the ladder's step
+    for _ in range(REFINE_ROUNDS):
+        open_ = [b for b in brackets if b is not None]
+        if not open_:
+            break
+        fractions = np.linspace(0.0, 1.0, REFINE + 2)[1:-1]
+        points = np.concatenate([a + fractions * (b - a) for a, b in open_])
+        over = (residual_fraction(plan, points, mode) >= level).reshape(len(open_), REFINE)
+        narrowed = []
+        for (a, b), row in zip(open_, over):
+            inner = [a] + list(a + fractions * (b - a))
+            hit = np.nonzero(row)[0]
+            j = hit[0] if len(hit) else REFINE
+            narrowed.append((inner[j], a + fractions[j] * (b - a) if j < REFINE else b))
+        it = iter(narrowed)
+        brackets = [None if b is None else next(it) for b in brackets]
+    return tuple(sign * LARGEST_ERROR if b is None else b[0]
+                 for sign, b in zip((-1.0, 1.0), brackets))
 
 
 def worst_fraction(plan: planner.Plan, band: float, mode: int = 1) -> float:
