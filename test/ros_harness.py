@@ -19,10 +19,10 @@ import time
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray
 from flexbeam_sim.nodes.sim_node import SimNode
+from flexbeam_sim.nodes.spinning import events_executor
 from rcl_interfaces.srv import SetParameters
 from rcl_interfaces.srv import SetParametersAtomically
 import rclpy
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from ros_domains import release_domain
@@ -101,18 +101,25 @@ class Spinner:
     """Nodes of one context spun by an executor in a thread of their own."""
 
     def __init__(self, context, *nodes):
-        self.executor = SingleThreadedExecutor(context=context)
+        self.executor = events_executor(context)
         for node in nodes:
             self.executor.add_node(node)
-        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self._stop = threading.Event()
+        self.thread = threading.Thread(target=self._spin, daemon=True)
         self.thread.start()
+
+    def _spin(self):
+        # as `sim` spins it: spin_once with a timeout, until stopped
+        while not self._stop.is_set() and self.executor.context.ok():
+            self.executor.spin_once(timeout_sec=0.1)
 
     def add(self, node):
         self.executor.add_node(node)
 
     def stop(self):
-        self.executor.shutdown()
+        self._stop.set()
         self.thread.join(timeout=5.0)
+        self.executor.shutdown()
 
 
 class SimHarness:

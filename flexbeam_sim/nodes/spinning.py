@@ -1,4 +1,7 @@
 """Which rclpy executor the nodes spin."""
+import contextlib
+import sys
+
 from rclpy.executors import SingleThreadedExecutor
 
 
@@ -15,4 +18,11 @@ def events_executor(context=None):
         from rclpy.experimental import EventsExecutor
     except ImportError:         # pragma: no cover - rclpy before Jazzy
         return SingleThreadedExecutor(context=context)
+    try:
+        sys.stderr.fileno()
+    except (AttributeError, OSError, ValueError):
+        # it enables faulthandler on sys.stderr, which must then be a real file
+        # (not so under pytest's capture, or a program that replaced it)
+        with contextlib.redirect_stderr(sys.__stderr__):
+            return EventsExecutor(context=context)
     return EventsExecutor(context=context)
