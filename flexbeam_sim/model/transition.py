@@ -192,7 +192,8 @@ class HeldRate:
         for _ in range(repeats):
             z = plan.matrix @ y
             z += plan.offset
-            z[plan.bounds].max()
+            tips = z[plan.tips]
+            tips.max() <= 0.0 and tips.min() >= 0.0
         return (time.perf_counter() - start) / repeats
 
     def pays_off(self, k: int, finish: bool = False) -> bool:
@@ -215,7 +216,8 @@ class HeldRate:
         y = self.model.flat_state(state)
         z = plan.matrix @ y
         z += plan.offset
-        if not z[plan.bounds].max() <= limit:       # NaN fails too
+        tips = z[plan.tips]
+        if not (tips.max() <= limit and tips.min() >= -limit):     # NaN fails too
             return False
         self.model.set_flat_state(state, z[:self.size])
         state.theta_prev, state.theta = angles
@@ -234,9 +236,8 @@ class _Plan:
     Everything k held steps give, as rows of one matrix on the starting flat state.
 
     z = matrix @ y + offset holds, one block after another: the state after
-    k steps; the tip after each step and its negative (so that one maximum
-    checks |tip| <= limit at all of them); with `finish`, the state after
-    k - 1 steps and the momentum change's form.  The hub momentum is
+    k steps; the tip after each step (the validity check); with `finish`,
+    the state after k - 1 steps and the momentum change's form.  The hub momentum is
     quadratic in the state, p(y) = y.Q y + l.y + p0 (`momentum_form`), so
     its change over the last step, p(y_k) - p(y_{k-1}), is a quadratic form
     in the starting state, y.(Q' y + l') + c, whose rows Q' and offset l'
@@ -249,8 +250,8 @@ class _Plan:
         phi, summed = transition.power(k)
         end = summed @ np.asarray(one)
         rows, offsets = transition.readout(held.tip_row, k)
-        blocks, shifts = [phi, rows, -rows], [end, offsets, -offsets]
-        self.bounds = slice(size, size + 2 * k)
+        blocks, shifts = [phi, rows], [end, offsets]
+        self.tips = slice(size, size + k)
         if finish:
             phi_prev, summed_prev = transition.power(k - 1) if k > 1 else \
                 (np.eye(size), np.zeros_like(transition.inputs))
@@ -260,7 +261,7 @@ class _Plan:
             form = phi.T @ q @ phi - phi_prev.T @ q @ phi_prev
             linear = (2.0 * q @ end + line) @ phi - (2.0 * q @ start + line) @ phi_prev
             self.constant = float(end @ q @ end + line @ end - start @ q @ start - line @ start)
-            base = size + 2 * k
+            base = size + k
             self.previous = slice(base, base + size)
             self.form = slice(base + size, base + 2 * size)
             blocks += [phi_prev, form]
