@@ -20,6 +20,7 @@ from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray
 from flexbeam_sim.nodes.sim_node import SimNode
 from flexbeam_sim.nodes.spinning import events_executor
+from flexbeam_sim.nodes.spinning import spin_until
 from rcl_interfaces.srv import SetParameters
 from rcl_interfaces.srv import SetParametersAtomically
 import rclpy
@@ -105,13 +106,9 @@ class Spinner:
         for node in nodes:
             self.executor.add_node(node)
         self._stop = threading.Event()
-        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread = threading.Thread(target=spin_until, args=(self.executor, self._stop),
+                                       daemon=True)
         self.thread.start()
-
-    def _spin(self):
-        # as `sim` spins it: spin_once with a timeout, until stopped
-        while not self._stop.is_set() and self.executor.context.ok():
-            self.executor.spin_once(timeout_sec=0.1)
 
     def add(self, node):
         self.executor.add_node(node)

@@ -18,18 +18,9 @@ from flexbeam_sim.sim.status import Settings
 from flexbeam_sim.sim.status import StatusReport
 from flexbeam_sim.sim.status import WARN
 import pytest
+from wall_clock import Wall
 
 DT = 1e-3
-
-
-class Wall:
-    """A wall clock that moves only when told."""
-
-    def __init__(self):
-        self.now = 100.0
-
-    def __call__(self):
-        return self.now
 
 
 def test_steps_due_follow_the_factor_and_stop_at_stop_time():

@@ -26,6 +26,7 @@ from flexbeam_sim.sim.status import Settings
 from flexbeam_sim.sim.status import StatusReport
 from flexbeam_sim.sim.status import WARN
 import pytest
+from wall_clock import Wall
 
 SETTINGS = {'scene': DEFAULT_SCENE, 'grid_points': 20, 'time_step': 1e-3, 'method': 'hermite',
             'accuracy_target': 0.0, 'accuracy_horizon': 6.0, 'max_velocity': 0.0,
@@ -217,16 +218,6 @@ def test_the_model_status_says_rebuilding_and_failed():
     failed = report(engine, pacer, rebuild_failed=f'{text}: MemoryError')['model']
     assert failed.level == ERROR and 'the running model goes on' in failed.message
     assert failed.values['validity'] == 'valid'    # what a resimulation compares
-
-
-class Wall:
-    """A wall clock that moves only when told."""
-
-    def __init__(self):
-        self.now = 100.0
-
-    def __call__(self):
-        return self.now
 
 
 def test_a_stall_across_a_swap_shows_in_the_pacing_figures():

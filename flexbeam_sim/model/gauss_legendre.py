@@ -15,6 +15,7 @@ solve of the size of x with the matrix M + a h D + (a h)^2 K.
 """
 from __future__ import annotations
 
+from functools import lru_cache
 import math
 
 import numpy as np
@@ -82,13 +83,21 @@ def step_update(h: float, x_rate, omega):
     both real parts come from one product of omega's (real, imaginary)
     pairs with a 2 x 2 matrix.
     """
-    position, rate = 2.0 * ALPHA * A * h, 2.0 * ALPHA
     omega = np.asarray(omega)
     if omega.ndim == 0:
-        return h * x_rate + (position * omega).real, (rate * omega).real
+        return h * x_rate + (2.0 * ALPHA * A * h * omega).real, (2.0 * ALPHA * omega).real
     pairs = np.ascontiguousarray(omega).view(float).reshape(*omega.shape, 2)
-    parts = pairs @ np.array([[position.real, rate.real], [-position.imag, -rate.imag]])
+    parts = pairs @ _update_weights(h)
     return h * x_rate + parts[..., 0], parts[..., 1]
+
+
+@lru_cache(maxsize=16)
+def _update_weights(h: float) -> np.ndarray:
+    """Give W with (Re, Im) of omega @ W = (Re(2 alpha a h omega), Re(2 alpha omega)), per h."""
+    position, rate = 2.0 * ALPHA * A * h, 2.0 * ALPHA
+    weights = np.array([[position.real, rate.real], [-position.imag, -rate.imag]])
+    weights.flags.writeable = False
+    return weights
 
 
 def phase_error_per_period(frequency: float, h: float) -> float:

@@ -619,8 +619,7 @@ class HermiteModel:
         The step's own arithmetic (`_held_step`) applied to every unit state
         at once, one banded solve with 2 n right-hand sides, so a long held
         stretch costs one matrix product a step.  `Transition.probe` builds
-        the same map by one model step per unit state, about ten times the
-        cost at N = 20-40 (measured).
+        the same map by one model step per unit state, several times dearer.
         """
         n, h = self.n_bending, self.time_step
         eye, zero = np.eye(n), np.zeros((n, n))
@@ -853,16 +852,12 @@ def _advance_held(model, state, count, tip, root, torque, theta) -> None:
     """`count` steps at the state's rate by the transition matrix, outputs filled in."""
     n, h, r = model.n_bending, model.time_step, state.rate
     path = _held_path(model.transition(r), model.flat_state(state), count)
-    x, w = path[:, :n], path[:, n:]
+    x = path[:, :n]
     tip[:] = x[1:, model.deflection_index[-1]]
     v1, s1 = x[1:, model.deflection_index[0]], x[1:, model.slope_index[0]]
     root[:] = model.beam.slenderness * (6.0 * v1 / model.grid.dx ** 2 - 2.0 * s1 / model.grid.dx)
-    inertia = model.rigid_inertia - np.einsum('ki,ki->k', x, x @ model.spin.to_dense())
-    column = np.broadcast_to(model.coupling, x.shape)
-    if model.cross is not None:
-        inertia += 2.0 * x @ model.centrifugal_load
-        column = column + x @ model.cross.to_dense().T
-    momentum = inertia * r + np.einsum('ki,ki->k', column, w)
+    q, linear = model.momentum_form(r)
+    momentum = np.einsum('ki,ki->k', path, path @ q) + path @ linear + model.rigid_inertia * r
     torque[:] = np.diff(momentum) / h
     theta[:] = state.theta + r * h * np.arange(1, count + 1)
     state.theta_prev = theta[-2] if count > 1 else state.theta

@@ -126,6 +126,7 @@ class Transition:
 
 
 _TIMED_STEPS = 5
+PAYS_OFF_MARGIN = 0.5   # a product is taken when it costs under this share of the steps
 
 
 def finishes(model) -> bool:
@@ -190,15 +191,14 @@ class HeldRate:
         repeats = 20
         start = time.perf_counter()
         for _ in range(repeats):
-            z = plan.matrix @ y
-            z += plan.offset
-            tips = z[plan.tips]
-            tips.max() <= 0.0 and tips.min() >= 0.0
+            plan.apply(y, 1.0)
         return (time.perf_counter() - start) / repeats
 
     def pays_off(self, k: int, finish: bool = False) -> bool:
         """Tell whether one k-step product beats k single steps on this model (measured)."""
-        return self.valid and k > 1 and self.product_cost(k, finish) < k * self.step_cost
+        # a clear margin, so that two runs of one setup decide alike
+        return self.valid and k > 1 \
+            and self.product_cost(k, finish) < PAYS_OFF_MARGIN * k * self.step_cost
 
     def advance(self, state, k: int, angles, limit: float, finish: bool = False) -> bool:
         """
@@ -214,10 +214,8 @@ class HeldRate:
         """
         plan = self._plan(k, finish)
         y = self.model.flat_state(state)
-        z = plan.matrix @ y
-        z += plan.offset
-        tips = z[plan.tips]
-        if not (tips.max() <= limit and tips.min() >= -limit):     # NaN fails too
+        z = plan.apply(y, limit)
+        if z is None:
             return False
         self.model.set_flat_state(state, z[:self.size])
         state.theta_prev, state.theta = angles
@@ -268,6 +266,13 @@ class _Plan:
             shifts += [start, linear]
         self.matrix = np.ascontiguousarray(np.vstack(blocks))
         self.offset = np.concatenate(shifts)
+
+    def apply(self, y: np.ndarray, limit: float) -> np.ndarray | None:
+        """Give z for the starting state y; None if a step's |tip| passes `limit` (or NaN)."""
+        z = self.matrix @ y
+        z += self.offset
+        tips = z[self.tips]
+        return z if tips.max() <= limit and tips.min() >= -limit else None
 
 
 def _probed(model, state, rate: float, size: int) -> Transition:

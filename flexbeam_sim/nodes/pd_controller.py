@@ -22,16 +22,14 @@ peak deflection of that manoeuvre (docs/realtime.md).
 from __future__ import annotations
 
 from dataclasses import dataclass
-import signal
 import sys
-import threading
 
 from flexbeam_sim.nodes.parameters import describe as _describe
 from flexbeam_sim.nodes.spinning import events_executor
+from flexbeam_sim.nodes.spinning import init_stoppable
+from flexbeam_sim.nodes.spinning import spin_until
 import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
@@ -98,20 +96,13 @@ class PDController(Node):
 
 def main(args=None) -> int:
     """Run `pd_controller [--ros-args ...]` until Ctrl-C or SIGTERM."""
-    # as in `sim`: the events executor answers each state as it arrives, and
-    # our handlers only ask the loop to stop between callbacks
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = threading.Event()
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda *_: stop.set())
+    # as `sim` does: the events executor answers each state as it arrives
+    stop = init_stoppable(args)
     node = PDController()
     executor = events_executor()
     executor.add_node(node)
     try:
-        while not stop.is_set() and rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        spin_until(executor, stop)
     finally:
         executor.shutdown()
         node.destroy_node()

@@ -74,7 +74,6 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-import signal
 import sys
 import threading
 import time
@@ -89,6 +88,8 @@ from flexbeam_sim.nodes.intake import COMMAND_DEPTH
 from flexbeam_sim.nodes.intake import IntakeWatch
 from flexbeam_sim.nodes.parameters import describe as _describe
 from flexbeam_sim.nodes.spinning import events_executor
+from flexbeam_sim.nodes.spinning import init_stoppable
+from flexbeam_sim.nodes.spinning import spin_until
 from flexbeam_sim.sim import rebuild
 from flexbeam_sim.sim import settings as sim_settings
 from flexbeam_sim.sim.engine import CommandRefused
@@ -109,10 +110,8 @@ from rclpy.clock import Clock
 from rclpy.clock import ClockType
 from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Empty
@@ -782,13 +781,7 @@ def main(args=None) -> int:
     if record == '':            # --record= : argparse takes the empty name
         print('sim: error: --record needs a file name', file=sys.stderr, flush=True)
         return 2
-    # rclpy's own SIGINT/SIGTERM handlers shut the context down under a running
-    # callback (RCLError 'context is invalid' mid-publish); ours only ask the
-    # loop below to stop between callbacks, so the recording closes cleanly.
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = threading.Event()
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda *_: stop.set())
+    stop = init_stoppable(args)     # SIGINT/SIGTERM: stop between callbacks
     overrides = [Parameter('record', value=record)] if record else []
     try:
         node = SimNode(parameter_overrides=overrides)
@@ -799,10 +792,7 @@ def main(args=None) -> int:
     executor = events_executor()
     executor.add_node(node)
     try:
-        while not stop.is_set() and rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        spin_until(executor, stop)
     finally:
         executor.shutdown()
         node.destroy_node()     # closes the recording: summary written

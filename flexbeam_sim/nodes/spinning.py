@@ -1,8 +1,15 @@
-"""Which rclpy executor the nodes spin."""
+"""Which rclpy executor the nodes spin, and how an executable stops it."""
 import contextlib
+import signal
 import sys
+import threading
 
+import rclpy
+from rclpy.executors import ExternalShutdownException
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
+
+STOP_CHECK = 0.1    # s, the longest a spin waits before it looks at the stop request again
 
 
 def events_executor(context=None):
@@ -26,3 +33,28 @@ def events_executor(context=None):
         with contextlib.redirect_stderr(sys.__stderr__):
             return EventsExecutor(context=context)
     return EventsExecutor(context=context)
+
+
+def init_stoppable(args=None) -> threading.Event:
+    """
+    Initialise rclpy without its signal handlers; SIGINT and SIGTERM set the event returned.
+
+    rclpy's own handlers shut the context down under a running callback
+    (RCLError 'context is invalid' mid-publish); these only ask `spin_until`
+    to stop between callbacks, so that a node can close what it holds (the
+    simulator's recording) cleanly.
+    """
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
+    return stop
+
+
+def spin_until(executor, stop: threading.Event) -> None:
+    """Spin `executor` until `stop` is set or its context shuts down."""
+    try:
+        while not stop.is_set() and executor.context.ok():
+            executor.spin_once(timeout_sec=STOP_CHECK)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass

@@ -529,7 +529,7 @@ class Engine:
             segment.rate_si = self._hold_rate
             self._segment, self._pays_off = segment, {}
         if span not in self._pays_off:      # timed as it would end a call, the dearer way
-            self._pays_off[span] = _pays_off(segment, span, finishes(plant.model))
+            self._pays_off[span] = segment.pays_off(span, finishes(plant.model))
         return span if self._pays_off[span] else 0
 
     def _advance_linear(self, span: int, finish: bool) -> bool:
@@ -671,8 +671,3 @@ def _held_rate(was_velocity, drive, profile, t, t_next, dt):
         if t_next <= end + 1e-6 * dt and rate is not None:
             return rate
     return None
-
-
-def _pays_off(segment: HeldRate, span: int, finish: bool) -> bool:
-    # a clear margin, so that two runs of one setup decide alike
-    return segment.valid and segment.product_cost(span, finish) < 0.5 * span * segment.step_cost
