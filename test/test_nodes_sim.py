@@ -17,6 +17,7 @@ from flexbeam_sim.model.maneuvers import VelocitySteps
 from flexbeam_sim.model.params import load_beam
 from flexbeam_sim.model.plant import Plant
 from flexbeam_sim.nodes.sim_node import SimNode
+from flexbeam_sim.sim.schedule import UNWATCHED_STEPS
 import numpy as np
 import pytest
 from ros_harness import HOLD
@@ -86,6 +87,30 @@ def test_velocity_command_turns_hub_and_bends_beam(make_sim):
     times = [c.clock.sec + c.clock.nanosec * 1e-9 for c in sim.clocks]
     assert times and all(b >= a for a, b in zip(times, times[1:]))
     assert times[-1] == pytest.approx(1.0)
+
+
+def test_with_only_clock_taken_each_instant_is_published_once_at_its_step(make_sim):
+    # /clock reads no state, so it cuts no batch: the node takes long products
+    # and publishes the instants they passed after them (sim/schedule.py)
+    sim = make_sim(publish_rate=100.0, clock_rate=300.0)
+    for sub in list(sim.probe.subscriptions):
+        if sub.topic_name not in ('/clock', sim.ns + '/diagnostics'):
+            sim.probe.destroy_subscription(sub)
+    wait_for(lambda: not any(sim.node._listeners[t] for t in ('joint_states', 'tip/deflection',
+                                                              'hub/torque', 'beam/marker')),
+             what='the state subscribers gone')
+    engine, calls = sim.node.engine, []
+    advance = engine.advance
+    engine.advance = lambda steps: calls.append(steps) or advance(steps)    # counted
+    (result,) = sim.set_params(stop_time=1.0)
+    assert result.successful, result.reason
+    wait_for(lambda: sim.clocks and sim.clocks[-1].clock.sec == 1, what='/clock at t = 1')
+    stamps = [c.clock.sec * 10 ** 9 + c.clock.nanosec for c in sim.clocks]
+    late = [ns for ns in stamps if ns > 2 * HOLD * 1e9]
+    # instant k / 300 s goes out at the first 1 ms step at or after it, once
+    expected = [math.ceil(10 * k / 3 - 1e-9) * 10 ** 6 for k in range(7, 301)]
+    assert late == expected
+    assert sum(calls) == 990 and len(calls) <= 990 // UNWATCHED_STEPS + 2
 
 
 def test_trajectory_pulse_has_exact_edges_then_holds(make_sim):

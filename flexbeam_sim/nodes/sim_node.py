@@ -99,9 +99,9 @@ from flexbeam_sim.sim.engine import TORQUE
 from flexbeam_sim.sim.engine import TRAJECTORY
 from flexbeam_sim.sim.engine import VELOCITY
 from flexbeam_sim.sim.pacing import BATCH_BUDGET
-from flexbeam_sim.sim.pacing import next_publication
 from flexbeam_sim.sim.pacing import Pacer
 from flexbeam_sim.sim.pacing import timer_period
+from flexbeam_sim.sim.schedule import OutputSchedule
 from flexbeam_sim.sim.status import Settings as StatusSettings
 from flexbeam_sim.sim.status import StatusReport
 from rcl_interfaces.msg import SetParametersResult
@@ -437,28 +437,22 @@ class SimNode(Node):
         s, engine = self._settings, self._engine
         engine.limits = sim_settings.limits(s)
         engine.timeout = s['command_timeout']
-        self._publish_period = 1.0 / s['publish_rate']
-        self._marker_period = 1.0 / s['marker_rate'] if s['marker_rate'] > 0 else math.inf
-        self._clock_period = 1.0 / s['clock_rate']
-        self._schedule(engine.time)
+        self._outputs_due = OutputSchedule(
+            1.0 / s['publish_rate'], 1.0 / s['marker_rate'] if s['marker_rate'] > 0 else math.inf,
+            1.0 / s['clock_rate'])
+        self._outputs_due.restart(engine.time)
         if not s['lockstep']:
             self._awaiting = self._swap_held = False
         if reanchor:
             self._pacer.reanchor(engine.time)
-
-    def _schedule(self, t: float) -> None:
-        """Set the next instant of each output after simulation time t."""
-        self._next_publish = next_publication(t, self._publish_period)
-        self._next_marker = next_publication(t, self._marker_period) \
-            if math.isfinite(self._marker_period) else math.inf
-        self._next_clock = next_publication(t, self._clock_period)
 
     # -- clock ----------------------------------------------------------------------
     def _restart_timers(self):
         for timer in (self._step_timer, self._diag_timer):
             if timer is not None:
                 self.destroy_timer(timer)
-        period = timer_period(self._settings['real_time_factor'], self._publish_period)
+        period = timer_period(self._settings['real_time_factor'],
+                              self._outputs_due.publish_period)
         self._step_timer = self.create_timer(period, self._tick, clock=self._steady)
         self._diag_timer = self.create_timer(self._settings['diagnostics_period'],
                                              self._publish_diagnostics, clock=self._steady)
@@ -507,50 +501,46 @@ class SimNode(Node):
 
     def _advance(self, count: int, deadline: float) -> None:
         """
-        Take up to `count` steps, one output instant to the next.
+        Take up to `count` steps, one stop to the next (sim/schedule.py).
 
-        Each call to the engine ends at an output instant (or at `count`), so
-        it can take the steps between as one product; the wall deadline is
-        looked at only there, so a run at real_time_factor 0 cuts the same
-        calls every time.
+        Each call to the engine ends at a stop (or at `count`), so it can
+        take the steps between as one product; the wall deadline is looked
+        at only there, so a run at real_time_factor 0 cuts the same calls
+        every time.
         """
         engine = self._engine
         dt = engine.plant.time_step
-        tolerance = 1e-6 * dt
         clock = time.perf_counter
-        landing = self._landing()
+        state, marker = self._landing()
         while count > 0:
-            upcoming = min(self._next_publish if landing[0] else math.inf,
-                           self._next_marker if landing[1] else math.inf,
-                           self._next_clock if landing[2] else math.inf)
-            steps = min(count, max(1, math.ceil((upcoming - engine.time - tolerance) / dt)))
+            steps = min(count, self._outputs_due.steps_to_stop(engine.time, dt, state, marker))
+            start = engine.plant.state.step
             if not engine.advance(steps):
+                # the steps before the one that left validity were valid
+                self._publish_clock(start, engine.plant.state.step - 1)
                 self._step_budget = 0
                 self._on_fault()
                 return
             count -= steps
             if self._paused:
                 self._step_budget -= steps
-            if self._publish_due() and self._settings['lockstep']:
+            if self._publish_due(start) and self._settings['lockstep']:
                 self._awaiting = True
                 return
             if clock() > deadline:
                 return
 
-    def _landing(self) -> tuple[bool, bool, bool]:
+    def _landing(self) -> tuple[bool, bool]:
         """
-        Which output instants (state, marker, clock) a batch must stop at.
+        Which output instants (state, marker) a batch must stop at.
 
         Those of an output someone takes; the others are only rescheduled
         where the batch lands, so they do not cut a held stretch into more
-        products.  With nothing taken, every instant, so that the wall
-        deadline is still looked at as often.
+        products.
         """
         wanted = self._wanted
-        landing = (self._settings['lockstep']
-                   or any(wanted(t) for t in STATE_TOPICS),
-                   wanted('beam/marker'), wanted('/clock'))
-        return landing if any(landing) else (True, True, True)
+        return (self._settings['lockstep'] or any(wanted(t) for t in STATE_TOPICS),
+                wanted('beam/marker'))
 
     # -- outputs --------------------------------------------------------------------
     def _output(self, msg_type, topic: str):
@@ -586,21 +576,35 @@ class SimNode(Node):
         for tap in self.output_taps:
             tap(topic, data, stamp_ns)
 
-    def _publish_due(self) -> bool:
-        """Publish what is due at the present instant; True if the state outputs were."""
-        t = self._engine.time
-        tolerance = 1e-6 * self._engine.plant.time_step
-        state = t >= self._next_publish - tolerance
-        marker = t >= self._next_marker - tolerance
-        clock = t >= self._next_clock - tolerance
-        if state or marker or clock:
-            self._publish(state, marker, clock)
+    def _publish_due(self, start: int) -> bool:
+        """
+        Publish what is due after a call that started at step `start`.
+
+        First /clock at each of its instants the call passed, then the
+        outputs of the step it stopped at; True if the state outputs were due.
+        """
+        engine = self._engine
+        self._publish_clock(start, engine.plant.state.step)
+        state, marker = self._outputs_due.due(engine.time, engine.plant.time_step)
+        if state or marker:
+            self._publish(state, marker, False)
         return state
+
+    def _publish_clock(self, start: int, end: int) -> None:
+        """Publish /clock at each of its instants in steps (start, end]."""
+        engine, due = self._engine, self._outputs_due
+        if not self._wanted('/clock'):
+            if end >= start:
+                due.clock_sent(engine.time_at(end))
+            return
+        for step in due.clock_steps(start, end, engine.plant.time_step, engine.time_at):
+            ns = engine.stamp_ns(step)
+            self._emit('/clock', messages.clock(ns), ns)
 
     def _publish_all(self) -> None:
         """Publish every output now (at start-up and after a reset)."""
         self._hear_new_listeners()
-        self._publish(True, math.isfinite(self._marker_period), True)
+        self._publish(True, math.isfinite(self._outputs_due.marker_period), True)
 
     def _publish(self, state: bool, marker: bool, clock: bool) -> None:
         engine, wanted = self._engine, self._wanted
@@ -609,7 +613,7 @@ class SimNode(Node):
         if clock:
             if wanted('/clock'):
                 self._emit('/clock', messages.clock(ns), ns)
-            self._next_clock = next_publication(engine.time, self._clock_period)
+            self._outputs_due.clock_sent(engine.time)
         if state:
             torque = plant.hub_torque
             sensed = plant
@@ -628,14 +632,14 @@ class SimNode(Node):
                 self._emit('tip/deflection', messages.float64(sensed.tip_deflection), ns)
             if wanted('hub/torque'):
                 self._emit('hub/torque', messages.float64(torque), ns)
-            self._next_publish = next_publication(engine.time, self._publish_period)
+            self._outputs_due.state_sent(engine.time)
         if marker:
             if wanted('beam/marker'):
                 x, v = plant.beam_shape()
                 self._emit('beam/marker', messages.beam_marker(
                     ns, self._settings['frame_id'], plant.hub_angle, plant.beam.hub_radius,
                     x, v), ns)
-            self._next_marker = next_publication(engine.time, self._marker_period)
+            self._outputs_due.marker_sent(engine.time)
 
     def _publish_diagnostics(self) -> None:
         with self._lock:

@@ -411,9 +411,14 @@ class Engine:
     def time(self) -> float:
         return self.offset + self.plant.state.step * self.plant.time_step
 
-    def stamp_ns(self) -> int:
-        """Stamp of the present simulation time, ns."""
-        return self.origin_ns + int(round(self.time * 1e9))
+    def time_at(self, step: int) -> float:
+        """Give the simulation time of a step of the present plant (its state's `step` count)."""
+        return self.offset + step * self.plant.time_step
+
+    def stamp_ns(self, step: int | None = None) -> int:
+        """Stamp of the present simulation time (or of a step's), ns."""
+        t = self.time if step is None else self.time_at(step)
+        return self.origin_ns + int(round(t * 1e9))
 
     def step(self) -> bool:
         """One model step; False (and `fault` set) when the state left the model's validity."""
