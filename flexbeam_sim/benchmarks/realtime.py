@@ -15,6 +15,9 @@ One run measures, on the machine as it is:
    with outputs at 1 kHz and a subscriber to every topic;
 3. the example controller (`pd_controller`, its own process) closing the
    loop in lockstep at 1 kHz with N = 40, when the node has `lockstep`;
+   beside each subscriber run, the CPU time per wall second of the node's
+   stepping thread and of the listener process: on a machine of two cores
+   a stepping thread well under 1 waits for a core, not for the node;
 4. a cProfile of case 2's first row, grouped by where the time goes;
 5. at real_time_factor 1, the inter-arrival times of tip/deflection at
    100 Hz and 1 kHz as a subscriber in another process sees them.
@@ -28,6 +31,7 @@ from __future__ import annotations
 
 import argparse
 import cProfile
+from dataclasses import dataclass
 import importlib.util
 import os
 from pathlib import Path
@@ -73,6 +77,7 @@ for msg_type, topic in topics:
     callback = on_tip if topic == 'tip/deflection' else (lambda m: None)
     node.create_subscription(msg_type, topic, callback, 1000)
 print('ready', flush=True)
+ready_cpu = time.process_time()
 try:
     while rclpy.ok():
         rclpy.spin_once(node, timeout_sec=0.1)
@@ -80,6 +85,7 @@ except BaseException:
     pass
 gaps = [b - a for a, b in zip(arrivals, arrivals[1:])]
 print(' '.join(f'{g:.7f}' for g in gaps), flush=True)
+print(time.process_time() - ready_cpu, flush=True)     # CPU s since ready, all threads
 """
 
 GROUPS = (   # (label, substrings of 'file:function' that belong to it), first match wins
@@ -192,30 +198,41 @@ class Run:
         self.node.destroy_node()
         rclpy.shutdown(context=self.context)
         gaps = []
+        self.listener_cpu = 0.0
         if self.listener is not None:
             self.listener.terminate()
             out, _ = self.listener.communicate(timeout=30)
-            gaps = [float(g) for g in out.split()]
+            lines = out.splitlines() + ['', '0']
+            gaps = [float(g) for g in lines[0].split()]
+            self.listener_cpu = float(lines[1])
         return gaps
 
 
+@dataclass
+class NodeRate:
+    factor: float           # simulated s per wall s
+    stepping_cpu: float     # CPU s of the node's stepping thread per wall s
+    listener_cpu: float     # CPU s of the listener process per wall s of the run
+
+
 def node_rate(domain, grid_points, time_step, publish_rate, duration, listen, tag,
-              profile=None) -> float:
+              profile=None) -> NodeRate:
     run = Run(domain, {'real_time_factor': 0.0, 'stop_time': duration,
                        'grid_points': grid_points, 'time_step': time_step,
                        'publish_rate': publish_rate}, listen, tag)
     try:
         run.node.engine.command('velocity', 0.3)    # keep the beam moving
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.thread_time()
         if profile is not None:
             profile.enable()
         run.spin_until(duration, time_step)
         if profile is not None:
             profile.disable()
         wall = time.perf_counter() - start
-        return run.node.simulation_time / wall
+        cpu = time.thread_time() - cpu
     finally:
         run.close()
+    return NodeRate(run.node.simulation_time / wall, cpu / wall, run.listener_cpu / wall)
 
 
 def lockstep_rate(domain, grid_points, time_step, rate, duration, tag) -> float | None:
@@ -315,7 +332,8 @@ def main(argv=None) -> int:
     if 'node' not in args.skip:
         print(f'\nnode, real_time_factor 0, {duration:g} s simulated per run '
               '(simulated s per wall s):')
-        print(f"{'case':<52} {'no subscriber':>14} {'subscriber':>11}")
+        print(f"{'case':<52} {'no subscriber':>14} {'subscriber':>11}   "
+              'CPU per wall s with the subscriber: stepping thread, listener')
         # the second row: a viewer on every topic, where no output can be skipped
         cases = ((20, 100.0, 'clock', 'N = 20, outputs 100 Hz, /clock subscriber'),
                  (20, 100.0, 'sim_time', 'N = 20, outputs 100 Hz, a use_sim_time node'),
@@ -327,7 +345,8 @@ def main(argv=None) -> int:
                 alone_at[n, rate] = node_rate(domain, n, dt, rate, duration, None, f'{n}a{listen}')
             alone = alone_at[n, rate]
             heard = node_rate(domain, n, dt, rate, duration, listen, f'{n}b{listen}')
-            print(f'{label:<52} {alone:>14.1f} {heard:>11.1f}', flush=True)
+            print(f'{label:<52} {alone.factor:>14.1f} {heard.factor:>11.1f}   '
+                  f'{heard.stepping_cpu:.2f}, {heard.listener_cpu:.2f}', flush=True)
     if 'lockstep' not in args.skip:
         factor = lockstep_rate(domain, 40, dt, 1000.0, duration, 'lock')
         print('\npd_controller in lockstep, N = 40, 1 kHz: '

@@ -39,9 +39,12 @@ deterministically at any speed.  It starts once a controller is there (a
 publisher on ``hub/cmd_velocity`` or ``hub/cmd_torque`` and a subscriber on
 ``joint_states`` and ``tip/deflection``): then it publishes the first state.
 
-Several steps at once: between two output instants the engine takes the
+Several steps at once: between two stops of a batch the engine takes the
 steps as one product where the model is linear (flexbeam_sim/sim/engine.py,
 Engine.advance); the result is the same discrete solution up to round-off.
+A batch stops at the instants of the outputs that read the state and are
+taken; /clock instants never cut it, the node publishes those a call passed
+after it, each stamped at its own step (flexbeam_sim/sim/schedule.py).
 
 Clock: with ``real_time_factor`` k > 0 a timer advances the model to k times
 the elapsed wall time (see flexbeam_sim/sim/pacing.py); stamps then start at
