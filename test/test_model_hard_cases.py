@@ -34,11 +34,43 @@ def _excited_state(model, seed=1):
     return state
 
 
-def _free_run(model, state, steps):
-    energies = np.empty(steps)
+def _held_hub_energies(model, levels):
+    """
+    Give model.energy of every state of a held-hub run, all in one go.
+
+    levels[j] and levels[j + 1] are the two beam levels of state j.  With the
+    hub held its rate is zero, so model.energy reduces to the beam's kinetic
+    and strain energy; the run cross-checks this against model.energy itself.
+    """
+    mass, stiffness = model.mass.sparse(), model.stiffness.sparse()
+    before, after = levels[:-1], levels[1:]
+    rate = (after - before) / model.time_step
+    mid = 0.5 * (after + before)
+    change = after - before
+
+    def form(matrix, x):
+        return np.einsum('ij,ij->i', x, (matrix @ x.T).T)
+    return 0.5 * form(mass, rate) + 0.5 * form(stiffness, mid) \
+        + 0.5 * (model.beta - 0.25) * form(stiffness, change)
+
+
+def _free_run(model, state, steps, check_every=1000):
+    """Step with the hub held still; the energy after each step."""
+    theta = state.theta
+    assert state.theta_prev == theta
+    levels = np.empty((steps + 1, state.v.size))
+    levels[0] = state.v
+    checked = []
     for j in range(steps):
-        model.step_angle(state, state.theta)       # hub held still
-        energies[j] = model.energy(state)
+        model.step_angle(state, theta)
+        levels[j + 1] = state.v
+        if j % check_every == 0 or j == steps - 1:
+            checked.append((j, model.energy(state)))
+    assert state.theta == state.theta_prev == theta
+    energies = _held_hub_energies(model, levels)
+    rows, expected = zip(*checked)
+    # the evaluation in bulk is the model's own energy, to round-off
+    assert np.abs(energies[list(rows)] - expected).max() <= 1e-12 * np.abs(expected).max()
     return energies
 
 
