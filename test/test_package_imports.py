@@ -6,6 +6,7 @@ included), so a module that only a rarely used code path imports cannot
 slip past as a hand-kept list would let it.
 """
 import ast
+import functools
 import importlib.metadata
 from pathlib import Path
 import subprocess
@@ -52,9 +53,16 @@ def source_files(folder=PACKAGE):
     return sorted(folder.rglob('*.py'))
 
 
+@functools.cache
+def _distributions_of_modules():
+    # it reads every installed distribution's metadata: once per process, not
+    # once per import statement (the installed set does not change in a run)
+    return importlib.metadata.packages_distributions()
+
+
 def ros_package_of(module):
     """Return the ROS package a module comes from, or None for a plain Python library."""
-    for dist in importlib.metadata.packages_distributions().get(module, []):
+    for dist in _distributions_of_modules().get(module, []):
         if dist.startswith('ros-'):
             return module
     return None
