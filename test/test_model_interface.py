@@ -45,10 +45,22 @@ def _run(model, state, steps, drive):
     return np.array(tips)
 
 
+_FIRST_FREQUENCY = {}
+
+
+def _first_frequency(model):
+    # a compiled model never changes, so neither does its frequency; an
+    # eigensolve at every step cost more than the steps themselves
+    known = _FIRST_FREQUENCY.get(id(model))
+    if known is None or known[0] is not model:
+        known = _FIRST_FREQUENCY[id(model)] = (model, model.natural_frequencies(1)[0])
+    return known[1]
+
+
 def _spin_up(model, state, j):
     # a spin-up to half the first frequency in 200 steps, then a hold: the
     # stiffened model refactors along the way
-    rate = 0.5 * model.natural_frequencies(1)[0]
+    rate = 0.5 * _first_frequency(model)
     t, ramp = (j + 1) * model.time_step, 200 * model.time_step
     angle = rate * (t * t / (2 * ramp) if t < ramp else t - ramp / 2)
     model.step_angle(state, angle)
