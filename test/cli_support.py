@@ -128,6 +128,32 @@ def run(command, domain, *, timeout=60, cwd=None):
                           stderr=subprocess.STDOUT, text=True, timeout=timeout)
 
 
+def run_together(commands, domain, *, timeout=60, cwd=None):
+    """
+    Run commands at once, as run() runs one; their CompletedProcesses, in order.
+
+    Each `ros2` process spends most of its time starting up and waiting for
+    discovery, so independent ones overlap those waits instead of queueing.
+    """
+    ws = workspace()
+    processes = [subprocess.Popen(['bash', '-c', _shell(command, ws)], cwd=cwd or ws,
+                                  env=base_env(domain), stdout=subprocess.PIPE,
+                                  stderr=subprocess.STDOUT, text=True)
+                 for command in commands]
+    end = time.monotonic() + timeout
+    results = []
+    try:
+        for command, process in zip(commands, processes):
+            out, _ = process.communicate(timeout=max(end - time.monotonic(), 0.0))
+            results.append(subprocess.CompletedProcess(command, process.returncode, out))
+    finally:
+        for process in processes:
+            if process.poll() is None:
+                process.kill()
+                process.communicate()
+    return results
+
+
 class Background:
     """A long-running command in its own process group, its output in a file."""
 
@@ -201,6 +227,34 @@ def graph(command, domain, timeout=30):
     return retry(lambda: run(command, domain),
                  lambda r: not any(miss in r.stdout for miss in GRAPH_MISSES),
                  timeout=timeout, what=' '.join(str(c) for c in command[:3]))
+
+
+def graph_together(queries, domain, timeout=30):
+    """
+    Run graph queries at once, again those that missed; their results, in order.
+
+    queries: commands, or (command, accept) pairs where a plain command is
+    accepted once it no longer misses the node (as graph() accepts it).
+    """
+    queries = [q if isinstance(q, tuple) else (q, _found) for q in queries]
+    results = [None] * len(queries)
+    end = time.monotonic() + timeout
+    while True:
+        pending = [i for i, (_, accept) in enumerate(queries)
+                   if results[i] is None or not accept(results[i])]
+        if not pending:
+            return results
+        if results[pending[0]] is not None:
+            if time.monotonic() > end:
+                pytest.fail(f'graph queries did not succeed within {timeout} s; last:\n'
+                            + '\n'.join(results[i].stdout for i in pending))
+            time.sleep(0.5)
+        for i, result in zip(pending, run_together([queries[i][0] for i in pending], domain)):
+            results[i] = result
+
+
+def _found(result):
+    return not any(miss in result.stdout for miss in GRAPH_MISSES)
 
 
 def check_recording(path):

@@ -13,13 +13,19 @@ import signal
 from cli_support import Background
 from cli_support import check_recording
 from cli_support import graph
+from cli_support import graph_together
 from cli_support import require_ros2
 from cli_support import retry
 from cli_support import run
+from cli_support import run_together
 from flexbeam_sim.bag.reader import open_bag
 import pytest
 
 NS = '/cli_sim'
+# ros2 param waits this long for the node to be discovered (default 1 s): on a
+# loaded machine discovery often takes longer, and a miss costs a whole new
+# ros2 process in graph()
+WAIT_FOR_NODE = ('--timeout', '20')
 
 
 @pytest.fixture(scope='module')
@@ -51,22 +57,24 @@ def test_topics_echo(sim):
 
 def test_param_set_accepted_and_refused(sim):
     node = f'{NS}/sim'
-    accepted = graph(['ros2', 'param', 'set', '--no-daemon', node, 'max_velocity', '5.0'],
-                     sim.domain)
+
+    def param(verb, *args):
+        return ['ros2', 'param', verb, '--no-daemon', node, *args, *WAIT_FOR_NODE]
+    # the refused sets change nothing, so they run alongside the accepted one
+    accepted, refused_record, refused_scene = graph_together(
+        [param('set', 'max_velocity', '5.0'), param('set', 'record', 'other.mcap'),
+         param('set', 'scene', '/dev/zero')], sim.domain)
     assert 'Set parameter successful' in accepted.stdout, accepted.stdout
-    got = graph(['ros2', 'param', 'get', '--no-daemon', node, 'max_velocity'], sim.domain)
-    assert 'Double value is: 5.0' in got.stdout, got.stdout
-    refused = graph(['ros2', 'param', 'set', '--no-daemon', node, 'record', 'other.mcap'],
-                    sim.domain)
-    assert 'Setting parameter failed' in refused.stdout, refused.stdout
-    assert 'read at start-up' in refused.stdout
+    assert 'Setting parameter failed' in refused_record.stdout, refused_record.stdout
+    assert 'read at start-up' in refused_record.stdout
     # a model change is checked at once (sim/rebuild.py): the scene is refused by ros2 param set
-    refused = graph(['ros2', 'param', 'set', '--no-daemon', node, 'scene', '/dev/zero'],
-                    sim.domain)
-    assert 'Setting parameter failed' in refused.stdout, refused.stdout
-    assert 'not a regular file' in refused.stdout
-    listed = retry(lambda: run(['ros2', 'param', 'list', '--no-daemon', node], sim.domain),
-                   lambda r: 'real_time_factor' in r.stdout, what='param list')
+    assert 'Setting parameter failed' in refused_scene.stdout, refused_scene.stdout
+    assert 'not a regular file' in refused_scene.stdout
+    listing = ['ros2', 'param', 'list', '--no-daemon', node]
+    got, listed = graph_together(
+        [param('get', 'max_velocity'), (listing, lambda r: 'real_time_factor' in r.stdout)],
+        sim.domain)
+    assert 'Double value is: 5.0' in got.stdout, got.stdout
     assert 'frame_id' in listed.stdout
 
 
@@ -79,8 +87,8 @@ def test_service_call_resets(sim):
 
 def test_dry_run_prints_the_plan_a_real_run_sends(sim):
     args = ['ros2', 'run', 'flexbeam_sim', 'trajectory', '--ros-args', '-r', f'__ns:={NS}']
-    dry = run([*args, '-p', 'dry_run:=true'], sim.domain, timeout=90)
-    real = run(args, sim.domain, timeout=90)
+    # the dry run sends nothing, so it cannot change what the real run plans or sends
+    dry, real = run_together([[*args, '-p', 'dry_run:=true'], args], sim.domain, timeout=90)
     assert dry.returncode == 0 and real.returncode == 0, dry.stdout + real.stdout
     te = re.compile(r'te = ([0-9.]+) s')
     assert te.search(dry.stdout).group(1) == te.search(real.stdout).group(1)
@@ -89,8 +97,10 @@ def test_dry_run_prints_the_plan_a_real_run_sends(sim):
 
 
 def test_unknown_flags_are_refused_with_status_2(sim):
-    for exe, extra in (('sim', []), ('trajectory', []), ('replay', [str(sim.record)])):
-        result = run(['ros2', 'run', 'flexbeam_sim', exe, *extra, '--bogus-flag'], sim.domain)
+    executables = (('sim', []), ('trajectory', []), ('replay', [str(sim.record)]))
+    results = run_together([['ros2', 'run', 'flexbeam_sim', exe, *extra, '--bogus-flag']
+                            for exe, extra in executables], sim.domain)
+    for (exe, _), result in zip(executables, results):
         assert result.returncode == 2, (exe, result.stdout)
         assert 'unrecognized arguments: --bogus-flag' in result.stdout, result.stdout
 
