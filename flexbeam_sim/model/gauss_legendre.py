@@ -27,14 +27,19 @@ ALPHA = complex(0.5, 0.5 * math.sqrt(3.0))  # residue weight: 2 Re(ALPHA) = 1
 
 
 def band_layout(matrix, lower: int, upper: int) -> np.ndarray:
-    """Lay out a square (dense or sparse) matrix for LAPACK gbtrf: A[i, j] at ab[l+u+i-j, j]."""
+    """
+    Lay out a square (dense or sparse) matrix for LAPACK gbtrf: A[i, j] at ab[l+u+i-j, j].
+
+    In Fortran order, as LAPACK takes it, so that the layout and what is
+    computed from it reach LAPACK without a transposing copy.
+    """
     if sparse.issparse(matrix):
         coo = sparse.coo_matrix(matrix)
-        ab = np.zeros((2 * lower + upper + 1, coo.shape[0]), dtype=coo.dtype)
+        ab = np.zeros((2 * lower + upper + 1, coo.shape[0]), dtype=coo.dtype, order='F')
         np.add.at(ab, (lower + upper + coo.row - coo.col, coo.col), coo.data)
         return ab
     n = matrix.shape[0]
-    ab = np.zeros((2 * lower + upper + 1, n), dtype=matrix.dtype)
+    ab = np.zeros((2 * lower + upper + 1, n), dtype=matrix.dtype, order='F')
     for k in range(-lower, upper + 1):
         d = np.diagonal(matrix, k)
         j = np.arange(max(k, 0), max(k, 0) + len(d))
@@ -49,10 +54,15 @@ def bandwidth(matrix) -> int:
 
 
 class ComplexBandedLU:
-    """LU factors of a complex banded matrix given in band layout (zgbtrf)."""
+    """
+    LU factors of a complex banded matrix given in band layout (zgbtrf).
 
-    def __init__(self, ab: np.ndarray, width: int):
-        lu, piv, info = lapack.zgbtrf(ab, width, width)
+    With `overwrite` the factors take the place of `ab` (a Fortran-ordered
+    complex array the caller gives up), which saves LAPACK's copy of it.
+    """
+
+    def __init__(self, ab: np.ndarray, width: int, overwrite: bool = False):
+        lu, piv, info = lapack.zgbtrf(ab, width, width, overwrite_ab=overwrite)
         if info != 0:
             raise np.linalg.LinAlgError(f'stage matrix is singular (LAPACK zgbtrf info={info})')
         self.width, self._lu, self._piv = width, lu, piv
@@ -65,12 +75,12 @@ class ComplexBandedLU:
 
 
 def stage_matrix(mass_ab, damping_ab, stiffness_ab, h: float) -> np.ndarray:
-    """Band layout of M + a h D + (a h)^2 K (damping_ab may be None)."""
+    """Band layout of M + a h D + (a h)^2 K (damping_ab may be None), a new complex array."""
     ah = A * h
     ab = mass_ab + (ah * ah) * stiffness_ab
     if damping_ab is not None:
-        ab = ab + ah * damping_ab
-    return ab.astype(complex)
+        ab += ah * damping_ab
+    return ab
 
 
 def step_update(h: float, x_rate, omega):
@@ -79,12 +89,13 @@ def step_update(h: float, x_rate, omega):
 
     xi = h x'0 + a h omega is the position part of the complex stage
     unknown; the real update is 2 Re(alpha xi), 2 Re(alpha omega), which
-    is h x'0 + Re(2 alpha a h omega) since 2 Re(alpha) = 1.  For arrays
-    both real parts come from one product of omega's (real, imaginary)
-    pairs with a 2 x 2 matrix.
+    is h x'0 + Re(2 alpha a h omega) since 2 Re(alpha) = 1.  For a matrix
+    of states both real parts come from one product of omega's (real,
+    imaginary) pairs with a 2 x 2 matrix; for one state (a vector or a
+    number) two complex products cost less than that product's set-up.
     """
     omega = np.asarray(omega)
-    if omega.ndim == 0:
+    if omega.ndim <= 1:
         return h * x_rate + (2.0 * ALPHA * A * h * omega).real, (2.0 * ALPHA * omega).real
     pairs = np.ascontiguousarray(omega).view(float).reshape(*omega.shape, 2)
     parts = pairs @ _update_weights(h)
