@@ -174,6 +174,8 @@ class HermiteModel:
                 for name in ('mass', 'stiffness', 'spin', 'cross')}
         band['width'] = width
         band['damping'] = band_layout(effects.damping * matrices['bending'], width, width)
+        band['stage'] = (float(time_step), _stage_parts(band, float(time_step),
+                                                        effects.damping > 0.0, effects.extension))
         mass = Banded.from_sparse(matrices['mass'])
         return cls(beam, grid, float(time_step), effects,
                    mass, Banded.from_sparse(matrices['stiffness']),
@@ -192,13 +194,16 @@ class HermiteModel:
         key = (h, rate)
         lu = None if stages is None else stages.get(key)
         if lu is None:
-            band = self._band
-            damping_ab = None
-            if self.damping is not None or self.cross is not None:
-                damping_ab = band['damping'] + 2.0 * rate * band['cross']
-            stiffness_ab = band['stiffness'] + rate * rate * band['spin']
-            lu = ComplexBandedLU(stage_matrix(band['mass'], damping_ab, stiffness_ab, h),
-                                 band['width'])
+            compiled_h, parts = self._band['stage']
+            if h != compiled_h:
+                parts = _stage_parts(self._band, h, self.damping is not None,
+                                     self.cross is not None)
+            base, linear, square = parts
+            ab = (rate * rate) * square
+            ab += base
+            if linear is not None:
+                ab += rate * linear
+            lu = ComplexBandedLU(ab, self._band['width'], overwrite=True)
             if stages is not None:
                 _cache(stages, key, lu)
         return lu
@@ -627,6 +632,20 @@ class HermiteModel:
                                pull=np.zeros(2 * n))
         x0, w0 = self._held_step(None, np.zeros(n), np.zeros(n), rate, h)
         return Transition(np.vstack([x, w]), np.concatenate([x0, w0]))
+
+
+def _stage_parts(band: dict, h: float, damped: bool, extension: bool):
+    """
+    Give (B, L, Q) with the stage matrix at the hub rate r = B + r L + r^2 Q, in band layout.
+
+    M + a h (C + 2 r A) + (a h)^2 (K + r^2 S) as a polynomial in r: the
+    torque drive factors it at a new rate every pass, and these parts make
+    that two array operations.  L is None without extension (A = 0).
+    """
+    ah = STAGE_ROOT * h
+    base = stage_matrix(band['mass'], band['damping'] if damped else None, band['stiffness'], h)
+    linear = (2.0 * ah) * band['cross'] if extension else None
+    return base, linear, (ah * ah) * band['spin']
 
 
 def _cache(stages: dict, key, value) -> None:
