@@ -42,6 +42,7 @@ import bisect
 from dataclasses import dataclass
 from dataclasses import field
 import math
+from typing import NamedTuple
 
 from flexbeam_sim.model.banded import Banded
 from flexbeam_sim.model.banded import csr_product
@@ -208,27 +209,34 @@ class HermiteModel:
                 _cache(stages, key, lu)
         return lu
 
-    def _restoring(self, x, w, rate, pull=1.0):
-        """
-        Give the beam rows' force at a held rate r: -(K - r^2 G) x - (C + 2 r A) w + r^2 c.
+    def _products(self, x, w, spin: bool = True) -> '_Products':
+        """Give the beam matrices' products with (x, x') that a stage right-hand side takes."""
+        return _Products(
+            self.stiffness.matvec(x), self.spin.matvec(x) if spin else None,
+            self.stiffness.matvec(w), self.spin.matvec(w) if spin else None,
+            self.damping.matvec(w) if self.damping is not None else None,
+            self.cross.matvec(w) if self.cross is not None else None)
 
-        x and w may be matrices of states (one a column); `pull` then weighs
-        the centrifugal load r^2 c per column (0: the linear part alone).
+    def _stage_rhs(self, products: '_Products', h: float, rate: float, pull=1.0):
         """
-        stiff = self.stiffness.matvec(x)
+        Give the stage system's right-hand side h f(x, x') - a h^2 (K - r^2 G) x' at a held rate r.
+
+        f(x, x') = -(K - r^2 G) x - (C + 2 r A) x' + r^2 c is the beam rows'
+        force, from `products` (`_products` of x and x').  x and x' may be
+        matrices of states (one a column); `pull` then weighs the
+        centrifugal load r^2 c per column (0: the linear part alone).
+        """
+        stiff_x, stiff_w = products.stiff_x, products.stiff_w
         if rate:
-            stiff = stiff + (rate * rate) * self.spin.matvec(x)
-        force = -stiff
-        if self.damping is not None:
-            force -= self.damping.matvec(w)
-        if self.cross is not None:
-            force -= (2.0 * rate) * self.cross.matvec(w)
+            stiff_x = stiff_x + (rate * rate) * products.spin_x
+            stiff_w = stiff_w + (rate * rate) * products.spin_w
+        force = -stiff_x
+        if products.drag_w is not None:
+            force -= products.drag_w
+        if products.cross_w is not None:
+            force -= (2.0 * rate) * products.cross_w
             force += (rate * rate) * np.multiply.outer(self.centrifugal_load, pull)
-        return force
-
-    def _stiffness_at(self, x, rate):
-        out = self.stiffness.matvec(x)
-        return out + (rate * rate) * self.spin.matvec(x) if rate else out
+        return h * force - (STAGE_ROOT * h * h) * stiff_w
 
     # -- state ----------------------------------------------------------------------------
     @property
@@ -278,9 +286,11 @@ class HermiteModel:
         """Give b + A x, the beam rows' coefficient of theta''."""
         return self.coupling + self.cross.matvec(x) if self.cross is not None else self.coupling
 
-    def _inertia(self, x) -> float:
-        """J(x) = J0 + 2 c.x + x.G x."""
-        inertia = self.rigid_inertia - float(x @ self.spin.matvec(x))
+    def _inertia(self, x, spin_x=None) -> float:
+        """J(x) = J0 + 2 c.x + x.G x; `spin_x` is S x = -G x where the caller has it."""
+        if spin_x is None:
+            spin_x = self.spin.matvec(x)
+        inertia = self.rigid_inertia - float(x @ spin_x)
         if self.centrifugal_load is not None:
             inertia += 2.0 * float(self.centrifugal_load @ x)
         return inertia
@@ -315,13 +325,12 @@ class HermiteModel:
         Give (x, x') after one Gauss step of length h at the held rate from (x, x').
 
         `stages` is a state's cache (None: not cached); x and w may be
-        matrices of states, one a column, with `pull` as in `_restoring`.
+        matrices of states, one a column, with `pull` as in `_stage_rhs`.
         """
         lu = self._stage(stages, h, rate)
         operator = self._held_operator(stages, h, rate) if x.ndim == 1 else None
         if operator is None:
-            rhs = h * self._restoring(x, w, rate, pull) \
-                - (STAGE_ROOT * h * h) * self._stiffness_at(w, rate)
+            rhs = self._stage_rhs(self._products(x, w, spin=bool(rate)), h, rate, pull)
         else:
             rhs = csr_product(operator, np.concatenate((x, w))).view(complex)
             if self.cross is not None:
@@ -334,7 +343,7 @@ class HermiteModel:
         Give R with a held step's right-hand side = R (x, x') + the load; None at first.
 
         The right-hand side h f(x, x') - a h^2 (K - r^2 G) x' (f as in
-        `_restoring` without the load) is linear in (x, x') with complex
+        `_stage_rhs` without the load) is linear in (x, x') with complex
         coefficients; R holds its real and imaginary rows interleaved, so
         one real sparse product gives the complex vector in place.  It is
         built on a rate's second step, so that a rate that changes every
@@ -495,10 +504,12 @@ class HermiteModel:
         """Give (dx, dx', dtheta, dthetadot) of a torque-driven step, the state unchanged."""
         r = state.rate
         x, w = state.v, state.v_rate
+        # every pass steps from the same (x, x'): their products are taken once
+        products = self._products(x, w)
         x_mid, r_mid = x, r
         for _ in range(TORQUE_PASSES):
-            dx, dw, dtheta, drate = self._torque_pass(state.stages, x, w, r, torque, x_mid,
-                                                      r_mid, viscous)
+            dx, dw, dtheta, drate = self._torque_pass(state.stages, x, w, products, r, torque,
+                                                      x_mid, r_mid, viscous)
             x_mid, r_mid = x + 0.5 * dx, r + 0.5 * drate
         return dx, dw, dtheta, drate
 
@@ -514,28 +525,32 @@ class HermiteModel:
         state.torque = torque
         state.work = torque * dtheta
 
-    def _torque_pass(self, stages, x, w, r, torque, x_c, r_c, viscous=0.0):
+    def _torque_pass(self, stages, x, w, products, r, torque, x_c, r_c, viscous=0.0):
         """
         One bordered Gauss step from (x, x', r) with the coefficients frozen at (x_c, r_c).
 
-        `viscous` is a damping torque per unit hub rate on the hub row.
+        `products` is `_products(x, x')`; `viscous` is a damping torque per
+        unit hub rate on the hub row.
         """
         h = self.time_step
         lu = self._stage(stages, h, r_c)
         column = self._hub_column(x_c)
-        gyro = -self.spin.matvec(x_c)      # c + G x
+        spin_c = products.spin_x if x_c is x else self.spin.matvec(x_c)
+        gyro = -spin_c      # c + G x
         if self.centrifugal_load is not None:
             gyro = gyro + self.centrifugal_load
-        force = self._restoring(x, w, r_c)
         ah = STAGE_ROOT * h
-        rhs_beam = h * force - (ah * h) * self._stiffness_at(w, r_c)
         hub_force = torque - 2.0 * r_c * float(gyro @ w)
-        pivot = self._inertia(x_c)
+        pivot = self._inertia(x_c, spin_c)
         if viscous:
             hub_force -= viscous * r
             pivot = pivot + ah * viscous
         rhs_hub = h * hub_force
-        solved = lu.solve(np.column_stack([rhs_beam, column]).astype(complex))
+        # both right-hand sides in LAPACK's (Fortran) order: no copy on the way in
+        rhs = np.empty((len(x), 2), dtype=complex, order='F')
+        rhs[:, 0] = self._stage_rhs(products, h, r_c)
+        rhs[:, 1] = column
+        solved = lu.solve(rhs)
         y_rhs, y_col = solved[:, 0], solved[:, 1]
         row = column + (2.0 * ah * r_c) * gyro
         omega_hub = (rhs_hub - row @ y_rhs) / (pivot - row @ y_col)
@@ -632,6 +647,17 @@ class HermiteModel:
                                pull=np.zeros(2 * n))
         x0, w0 = self._held_step(None, np.zeros(n), np.zeros(n), rate, h)
         return Transition(np.vstack([x, w]), np.concatenate([x0, w0]))
+
+
+class _Products(NamedTuple):
+    """K x, S x, K x', S x', C x', A x' of one state (None: absent, or not taken)."""
+
+    stiff_x: np.ndarray
+    spin_x: np.ndarray | None
+    stiff_w: np.ndarray
+    spin_w: np.ndarray | None
+    drag_w: np.ndarray | None
+    cross_w: np.ndarray | None
 
 
 def _stage_parts(band: dict, h: float, damped: bool, extension: bool):
