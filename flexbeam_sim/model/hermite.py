@@ -110,7 +110,8 @@ class HermiteState(ArmState):
     step) reads this one alike.  The hub's rate and the beam's velocities
     are the state proper: the Gauss scheme is a one-step method.
     `stages` caches the stage factors per (step length, rate) of this run
-    (the compiled model is never written).
+    (the compiled model is never written).  `momentum_at` is (v, v_rate,
+    rate, hub momentum) at the end of the last step, the next step's start.
     """
 
     v: np.ndarray = None
@@ -119,6 +120,7 @@ class HermiteState(ArmState):
     v_rate: np.ndarray = None
     work: float = 0.0       # hub work over the last step
     stages: dict = None     # (h, rate) -> ComplexBandedLU, oldest first
+    momentum_at: tuple = None
 
     def copy(self) -> 'HermiteState':
         # the factors are never written: a copy shares them, not the cache itself
@@ -378,7 +380,7 @@ class HermiteModel:
 
         The durations add up to the step.  Returns the mean hub torque.
         """
-        start_momentum = self.momentum(state.v, state.v_rate, state.rate)
+        start_momentum = self._start_momentum(state)
         theta, x = state.theta, state.v
         work, total = 0.0, 0.0
         # the momentum is a pure function of (x, x', rate): where a piece does not
@@ -400,7 +402,21 @@ class HermiteModel:
         state.step += 1
         state.torque = (end - start_momentum) / total
         state.work = work
+        state.momentum_at = (state.v, state.v_rate, state.rate, end)
         return state.torque
+
+    def _start_momentum(self, state: HermiteState) -> float:
+        """
+        Give the hub momentum of the state, the last step's end value where it still holds.
+
+        The model never writes into a state's arrays, it replaces them, so
+        the very arrays the value was taken of (and the rate) identify it.
+        """
+        known = state.momentum_at
+        if known is not None and known[0] is state.v and known[1] is state.v_rate \
+                and known[2] == state.rate:
+            return known[3]
+        return self.momentum(state.v, state.v_rate, state.rate)
 
     def momentum_form(self, rate: float) -> tuple[np.ndarray, np.ndarray]:
         """
