@@ -4,7 +4,8 @@ The Hermite element model and its Gauss-Legendre steps, against independent orac
 Observed orders of convergence of the frequencies for each effect
 (test/oracles.py), the time scheme's phase error, the exact power balance,
 the torque drive against the velocity drive, stability at large steps,
-velocity jumps between steps, and the held-rate transition advance.
+velocity jumps between steps, the held-rate transition advance, and the
+banded steps at a fine grid against the stage systems solved dense.
 """
 import dataclasses
 import math
@@ -12,14 +13,18 @@ from pathlib import Path
 
 from flexbeam_sim.model import methods
 from flexbeam_sim.model.fd import Effects
+from flexbeam_sim.model.gauss_legendre import A as STAGE_ROOT
+from flexbeam_sim.model.gauss_legendre import ALPHA
 from flexbeam_sim.model.gauss_legendre import phase_error_per_period
 from flexbeam_sim.model.hermite import HermiteModel
 from flexbeam_sim.model.hermite import run
+from flexbeam_sim.model.hermite import TORQUE_PASSES
 from flexbeam_sim.model.maneuvers import rectangular_pulse
 from flexbeam_sim.model.maneuvers import SmoothedPulse
 from flexbeam_sim.model.modal import cancelling_final_time
 from flexbeam_sim.model.modal import ModalBeam
 from flexbeam_sim.model.modal import pulse_response as exact_pulse
+from flexbeam_sim.model.plant import Plant
 from flexbeam_sim.model.scene import load_scene
 import numpy as np
 import oracles
@@ -368,3 +373,139 @@ def test_simulate_runs_hermite_and_its_smooth_maneuver_error_is_fourth_order_in_
         errors.append(np.abs(sol.tip_deflection - reference.tip_deflection).max()
                       / np.abs(reference.tip_deflection).max())
     assert math.log2(errors[0] / errors[1]) > 3.5, errors
+
+
+class _DenseStages:
+    """
+    A Hermite model's Gauss stage systems written out with dense matrices: the reference.
+
+    With S the spin matrix (G = -S), at the hub rate r the stage matrix is
+    M + a h (C + 2 r A) + (a h)^2 (K + r^2 S), the right-hand side
+    h f(x, x') - a h^2 (K + r^2 S) x', f = -(K + r^2 S) x - (C + 2 r A) x' + r^2 c;
+    the torque drive borders it with the hub row (module docstring of
+    model/hermite.py), its coefficients at the pass's centre.
+    """
+
+    def __init__(self, model):
+        n = model.n_bending
+        zero = np.zeros((n, n))
+        self.mass, self.stiffness, self.spin = (
+            b.to_dense() for b in (model.mass, model.stiffness, model.spin))
+        self.drag = model.damping.to_dense() if model.damping is not None else zero
+        self.cross = model.cross.to_dense() if model.cross is not None else zero
+        load = model.centrifugal_load
+        self.load = load if load is not None else np.zeros(n)
+        self.coupling, self.rigid = model.coupling, model.rigid_inertia
+
+    def _system(self, x, w, r, h):
+        ah = STAGE_ROOT * h
+        stiffness = self.stiffness + r * r * self.spin
+        drag = self.drag + 2.0 * r * self.cross
+        rhs = h * (-stiffness @ x - drag @ w + r * r * self.load) - ah * h * (stiffness @ w)
+        return self.mass + ah * drag + ah * ah * stiffness, rhs
+
+    @staticmethod
+    def _update(h, x, w, omega):
+        return x + h * w + (2.0 * ALPHA * STAGE_ROOT * h * omega).real, \
+            w + (2.0 * ALPHA * omega).real
+
+    def jump(self, x, w, r, rate):
+        """Give x' after the hub rate jumps from r to `rate`, the beam's momentum kept."""
+        return w - (rate - r) * np.linalg.solve(self.mass, self.coupling + self.cross @ x)
+
+    def held(self, x, w, r, h):
+        stage, rhs = self._system(x, w, r, h)
+        return self._update(h, x, w, np.linalg.solve(stage, rhs))
+
+    def torque(self, x, w, theta, r, torque, h):
+        n = len(x)
+        x_c, r_c = x, r
+        for _ in range(TORQUE_PASSES):
+            stage, rhs = self._system(x, w, r_c, h)
+            column = self.coupling + self.cross @ x_c
+            gyro = self.load - self.spin @ x_c
+            bordered = np.zeros((n + 1, n + 1), dtype=complex)
+            bordered[:n, :n], bordered[:n, n] = stage, column
+            bordered[n, :n] = column + 2.0 * STAGE_ROOT * h * r_c * gyro
+            bordered[n, n] = self.rigid - x_c @ self.spin @ x_c + 2.0 * self.load @ x_c
+            omega = np.linalg.solve(bordered,
+                                    np.append(rhs, h * (torque - 2.0 * r_c * gyro @ w)))
+            x_end, w_end = self._update(h, x, w, omega[:n])
+            theta_end, r_end = self._update(h, theta, r, omega[n])
+            x_c, r_c = 0.5 * (x + x_end), 0.5 * (r + r_end)
+        return x_end, w_end, theta_end, r_end
+
+
+def _fine_grid_cases():
+    """(model, held rate, torque), nondimensional, at N = 200."""
+    plant = Plant(THESIS, 200, 1e-3)
+    scale = plant.beam
+    every = Effects(rotary_inertia=True, centrifugal_stiffening=True, extension=True,
+                    damping=1e-3, payload_mass=0.5, payload_inertia=1e-3)
+    return [(plant.model, 0.3 * scale.time_scale, 0.005 / scale.torque_scale),
+            (HermiteModel.build(BEAM, 200, 1e-2, effects=every), 0.5, 0.3)]
+
+
+@pytest.mark.parametrize('case', [0, 1], ids=['thesis', 'every-effect'])
+def test_fine_grid_steps_are_the_dense_stage_solves(case):
+    """
+    Check held-rate and torque steps at N = 200 against the stage systems solved dense.
+
+    The thesis scene at its 1 ms step (0.3 rad/s, 0.005 N m) and a model
+    with every effect at a fast spin.  The thesis stage matrix is
+    ill-conditioned at this grid (condition number near 1e8), so two
+    correct solves may differ by up to about 1e-8 of a solution: the
+    tolerances are that rounding (docs/realtime.md gives the differences
+    found).  The held steps cover a rate's first step (the jump and the
+    step by products) and the two after it (the held operator built,
+    then reused).
+    """
+    model, rate, torque = _fine_grid_cases()[case]
+    dense = _DenseStages(model)
+    h = model.time_step
+    state = model.initial_state()
+    for j in range(40):                     # a ramp, so that the beam is moving
+        model.step_angle(state, state.theta + rate * h * min(1.0, j / 20))
+
+    def close(a, b, tol):
+        return np.abs(a - b).max() <= tol * np.abs(b).max()
+
+    new_rate = 1.5 * rate
+    for j in range(3):
+        x, w, r = state.v, state.v_rate, state.rate
+        expected = dense.held(x, dense.jump(x, w, r, new_rate), new_rate, h)
+        model.step_angle(state, state.theta + new_rate * h)
+        assert close(state.v, expected[0], 1e-8) and close(state.v_rate, expected[1], 1e-8), j
+    for j in range(3):
+        x, w, theta, r = state.v, state.v_rate, state.theta, state.rate
+        expected = dense.torque(x, w, theta, r, torque, h)
+        model.step_torque(state, torque)
+        assert close(state.v, expected[0], 1e-8) and close(state.v_rate, expected[1], 1e-8), j
+        assert state.theta == pytest.approx(expected[2], rel=1e-9), j
+        assert state.rate == pytest.approx(expected[3], rel=2e-8), j
+
+
+def test_a_held_step_reuses_the_start_momentum_only_of_the_state_it_computed():
+    """The torque is the momentum change over the step, also after the state is set anew."""
+    model = HermiteModel.build(BEAM, 8, PERIOD / 50)
+    h = model.time_step
+    state = model.initial_state()
+    for _ in range(5):
+        model.step_angle(state, state.theta + 0.1 * h)
+
+    def torque_of_next_step(state):
+        start = model.momentum(state.v, state.v_rate, state.rate)
+        torque = model.step_angle(state, state.theta + 0.1 * h)
+        return torque, (model.momentum(state.v, state.v_rate, state.rate) - start) / h
+
+    torque, expected = torque_of_next_step(state)
+    assert torque == expected
+    model.set_flat_state(state, 2.0 * model.flat_state(state))
+    torque, expected = torque_of_next_step(state)
+    assert torque == expected
+    state.rate *= 1.0 + 1e-6    # the same arrays at another rate: a jump back to 0.1
+    torque, expected = torque_of_next_step(state)
+    assert torque == expected
+    copy = state.copy()
+    torque, expected = torque_of_next_step(copy)
+    assert torque == expected
