@@ -729,32 +729,39 @@ def _assemble(beam: NondimensionalBeam, elements: int, effects: Effects) -> dict
     shape = _shapes(_GAUSS_X, h)
     n0, n1 = shape[0], shape[1]
     mu, jp = effects.payload_mass, effects.payload_inertia
-    for e in range(elements):
-        x = r0 + (e + _GAUSS_X) * h            # distance from the hub axis
-        xb = (e + _GAUSS_X) * h                 # distance from the clamp
-        w = _GAUSS_W * h
-        tension = r0 * (1.0 - xb) + 0.5 * (1.0 - xb ** 2) + mu * (r0 + 1.0)
-        bend_dofs = np.array([v_idx[e], s_idx[e], v_idx[e + 1], s_idx[e + 1]])
-        mass = (n0 * w) @ n0.T
-        slope_gram = (n1 * w) @ n1.T
-        _scatter(dense['mass'], bend_dofs, bend_dofs, mass)
-        _scatter(dense['spin_mass'], bend_dofs, bend_dofs, mass)
-        _scatter(dense['bending'], bend_dofs, bend_dofs, slender * (shape[2] * w) @ shape[2].T)
-        _scatter(dense['tension'], bend_dofs, bend_dofs, (n1 * (w * tension)) @ n1.T)
-        _scatter_vec(coupling, bend_dofs, (n0 * w) @ x)
-        if effects.rotary_inertia:
-            # 1/2 I* int (v' + thetadot)^2 + (thetadot v')^2
-            _scatter(dense['mass'], bend_dofs, bend_dofs, slender * slope_gram)
-            _scatter(dense['spin_mass'], bend_dofs, bend_dofs, slender * slope_gram)
-            _scatter_vec(coupling, bend_dofs, slender * (n1 @ w))
-        if effects.extension:
-            axial_dofs = np.array([u_idx[e], t_idx[e], u_idx[e + 1], t_idx[e + 1]])
-            _scatter(dense['mass'], axial_dofs, axial_dofs, mass)
-            _scatter(dense['spin_mass'], axial_dofs, axial_dofs, mass)
-            _scatter(dense['axial'], axial_dofs, axial_dofs, slope_gram)   # EA = 1
-            _scatter(dense['cross'], bend_dofs, axial_dofs, mass)         # int v' ... u on v rows
-            _scatter(dense['cross'], axial_dofs, bend_dofs, -mass)
-            _scatter_vec(load, axial_dofs, (n0 * w) @ x)
+    # every element at once (a loop over them dominated a fine grid's compile);
+    # each matrix's entries are summed in the element-by-element order
+    elems = np.arange(elements)
+    x = r0 + (elems[:, None] + _GAUSS_X) * h       # distance from the hub axis, per element
+    xb = (elems[:, None] + _GAUSS_X) * h            # distance from the clamp
+    w = _GAUSS_W * h
+    tension = r0 * (1.0 - xb) + 0.5 * (1.0 - xb ** 2) + mu * (r0 + 1.0)
+    bend = np.stack([v_idx[:-1], s_idx[:-1], v_idx[1:], s_idx[1:]], axis=1)
+    mass = (n0 * w) @ n0.T
+    slope_gram = (n1 * w) @ n1.T
+    parts = {k: [] for k in names}
+    parts['mass'].append((bend, bend, mass))
+    parts['spin_mass'].append((bend, bend, mass))
+    parts['bending'].append((bend, bend, slender * (shape[2] * w) @ shape[2].T))
+    parts['tension'].append((bend, bend, (n1[None] * (w * tension)[:, None, :]) @ n1.T))
+    coupling_parts = [(bend, ((n0 * w) @ x.T).T)]
+    if effects.rotary_inertia:
+        # 1/2 I* int (v' + thetadot)^2 + (thetadot v')^2
+        parts['mass'].append((bend, bend, slender * slope_gram))
+        parts['spin_mass'].append((bend, bend, slender * slope_gram))
+        coupling_parts.append((bend, np.broadcast_to(slender * (n1 @ w), (elements, 4))))
+    if effects.extension:
+        axial = np.stack([u_idx[:-1], t_idx[:-1], u_idx[1:], t_idx[1:]], axis=1)
+        parts['mass'].append((axial, axial, mass))
+        parts['spin_mass'].append((axial, axial, mass))
+        parts['axial'].append((axial, axial, slope_gram))      # EA = 1
+        parts['cross'].append((bend, axial, mass))             # int v' ... u on v rows
+        parts['cross'].append((axial, bend, -mass))
+        _scatter_elements(load, [(axial, ((n0 * w) @ x.T).T)])
+    for name, given in parts.items():
+        if given:
+            dense[name].add_elements(given)
+    _scatter_elements(coupling, coupling_parts)
     rigid = beam.rigid_inertia
     tip_v, tip_s = v_idx[-1], s_idx[-1]
     if effects.has_payload:
@@ -801,12 +808,23 @@ class _Triplets:
         self.cols.append(np.atleast_1d(col))
         self.values.append(np.atleast_1d(float(value)))
 
-    def add_block(self, rows, cols, block) -> None:
-        keep_rows, keep_cols = rows >= 0, cols >= 0
-        r, c = np.meshgrid(rows[keep_rows], cols[keep_cols], indexing='ij')
-        self.rows.append(r.ravel())
-        self.cols.append(c.ravel())
-        self.values.append(np.asarray(block)[np.ix_(keep_rows, keep_cols)].ravel())
+    def add_elements(self, parts) -> None:
+        """
+        Add a block per element: parts, in the order they add up, are (rows, cols, blocks).
+
+        rows and cols (elements x 4) number each element's unknowns (-1 where
+        fixed); blocks are (elements x 4 x 4), or one 4 x 4 for all.  The
+        entries go element by element, each in the order of `parts`.
+        """
+        count = parts[0][0].shape[0]
+        full = (count, 4, 4)
+        rows = np.stack([np.broadcast_to(r[:, :, None], full) for r, _, _ in parts], axis=1)
+        cols = np.stack([np.broadcast_to(c[:, None, :], full) for _, c, _ in parts], axis=1)
+        values = np.stack([np.broadcast_to(b, full) for _, _, b in parts], axis=1)
+        keep = (rows >= 0) & (cols >= 0)
+        self.rows.append(rows[keep])
+        self.cols.append(cols[keep])
+        self.values.append(values[keep])
 
     def matrix(self) -> sparse.csr_matrix:
         if not self.rows:
@@ -816,14 +834,12 @@ class _Triplets:
             shape=(self.n, self.n))
 
 
-def _scatter(matrix: _Triplets, rows, cols, block):
-    matrix.add_block(rows, cols, block)
-
-
-def _scatter_vec(vector, rows, values):
-    for a, i in enumerate(rows):
-        if i >= 0:
-            vector[i] += values[a]
+def _scatter_elements(vector, parts) -> None:
+    """Add to `vector` per element: parts (rows, values), each elements x 4, in this order."""
+    rows = np.stack([r for r, _ in parts], axis=1).ravel()
+    values = np.stack([v for _, v in parts], axis=1).ravel()
+    keep = rows >= 0
+    np.add.at(vector, rows[keep], values[keep])     # in order, repeats summed one by one
 
 
 # Held-rate stretches at least this long are advanced by their transition matrix
