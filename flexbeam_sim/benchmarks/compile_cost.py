@@ -1,10 +1,10 @@
 """
 Compile cost of the model against grid size: python -m flexbeam_sim.benchmarks.compile_cost.
 
-For each shipped scene and N, compiles the plant (what a run-time change of
-grid_points does) and prints the wall time (best of three) and the peak of
-Python's traced memory.  O(N) assembly shows as time and memory growing
-in proportion to N.
+For each shipped scene and N, compiles the plant (``--method``, default
+hermite; what a run-time change of grid_points does) and prints the wall
+time (best of three) and the peak of Python's traced memory.  O(N)
+assembly shows as time and memory growing in proportion to N.
 
 With ``--rebuild N`` (``--method``, default hermite) it measures instead a
 run-time change to N cells as the `sim` node makes it (sim/rebuild.py):
@@ -35,15 +35,15 @@ BASELINE = 5.0     # s of tip/deflection watched before the change, with --rebui
 SCENES = ('thesis', 'rayleigh', 'coupled', 'fast_spin', 'damped', 'payload')
 
 
-def measure(scene, grid_points: int) -> tuple[float, float]:
+def measure(scene, grid_points: int, method: str) -> tuple[float, float]:
     best = float('inf')
     for _ in range(3):
         start = time.perf_counter()
-        Plant(scene, grid_points, 1e-3, 'fd')
+        Plant(scene, grid_points, 1e-3, method)
         best = min(best, time.perf_counter() - start)
     tracemalloc.start()
     try:
-        Plant(scene, grid_points, 1e-3, 'fd')
+        Plant(scene, grid_points, 1e-3, method)
         peak = tracemalloc.get_traced_memory()[1]
     finally:
         tracemalloc.stop()
@@ -146,7 +146,7 @@ def main(argv=None) -> int:
     p.add_argument('--grid-points', type=int, nargs='+', default=[250, 500, 1000, 2000])
     p.add_argument('--rebuild', type=int, metavar='N',
                    help='measure a run-time change to N cells as the sim node makes it')
-    p.add_argument('--method', default='hermite', help='the method, with --rebuild')
+    p.add_argument('--method', default='hermite', help='the method compiled (default hermite)')
     a = p.parse_args(argv)
     if a.rebuild:
         check, build = rebuild_in_process(a.rebuild, a.method)
@@ -164,7 +164,7 @@ def main(argv=None) -> int:
     print('|---' * (len(a.grid_points) + 1) + '|')
     for name in SCENES:
         scene = load_scene(f'scenes/{name}.yaml')
-        cells = [measure(scene, n) for n in a.grid_points]
+        cells = [measure(scene, n, a.method) for n in a.grid_points]
         print(f'| {name} | ' + ' | '.join(f'{t:.4f}, {mb:.2f}' for t, mb in cells) + ' |',
               flush=True)
     return 0
