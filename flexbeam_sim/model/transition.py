@@ -234,7 +234,7 @@ class _Plan:
     Everything k held steps give, as rows of one matrix on the starting flat state.
 
     z = matrix @ y + offset holds, one block after another: the state after
-    k steps; the tip after each step and its negative (the validity check); with `finish`,
+    k steps; the tip after each step (the validity check); with `finish`,
     the state after k - 1 steps and the momentum change's form.  The hub momentum is
     quadratic in the state, p(y) = y.Q y + l.y + p0 (`momentum_form`), so
     its change over the last step, p(y_k) - p(y_{k-1}), is a quadratic form
@@ -248,9 +248,8 @@ class _Plan:
         phi, summed = transition.power(k)
         end = summed @ np.asarray(one)
         rows, offsets = transition.readout(held.tip_row, k)
-        # each tip and its negative: one maximum checks both bounds (and NaN)
-        blocks, shifts = [phi, rows, -rows], [end, offsets, -offsets]
-        self.tips = slice(size, size + 2 * k)
+        blocks, shifts = [phi, rows], [end, offsets]
+        self.tips = slice(size, size + k)
         if finish:
             phi_prev, summed_prev = transition.power(k - 1) if k > 1 else \
                 (np.eye(size), np.zeros_like(transition.inputs))
@@ -260,7 +259,7 @@ class _Plan:
             form = phi.T @ q @ phi - phi_prev.T @ q @ phi_prev
             linear = (2.0 * q @ end + line) @ phi - (2.0 * q @ start + line) @ phi_prev
             self.constant = float(end @ q @ end + line @ end - start @ q @ start - line @ start)
-            base = size + 2 * k
+            base = size + k
             self.previous = slice(base, base + size)
             self.form = slice(base + size, base + 2 * size)
             blocks += [phi_prev, form]
@@ -272,7 +271,9 @@ class _Plan:
         """Give z for the starting state y; None if a step's |tip| passes `limit` (or NaN)."""
         z = self.matrix @ y
         z += self.offset
-        return z if z[self.tips].max() <= limit else None
+        tips = z[self.tips]
+        # two reductions: negated tip rows would cost more in a long span's product
+        return z if tips.max() <= limit and tips.min() >= -limit else None
 
 
 def _probed(model, state, rate: float, size: int) -> Transition:
