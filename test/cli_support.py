@@ -229,34 +229,6 @@ def graph(command, domain, timeout=30):
                  timeout=timeout, what=' '.join(str(c) for c in command[:3]))
 
 
-def graph_together(queries, domain, timeout=30):
-    """
-    Run graph queries at once, again those that missed; their results, in order.
-
-    queries: commands, or (command, accept) pairs where a plain command is
-    accepted once it no longer misses the node (as graph() accepts it).
-    """
-    queries = [q if isinstance(q, tuple) else (q, _found) for q in queries]
-    results = [None] * len(queries)
-    end = time.monotonic() + timeout
-    while True:
-        pending = [i for i, (_, accept) in enumerate(queries)
-                   if results[i] is None or not accept(results[i])]
-        if not pending:
-            return results
-        if results[pending[0]] is not None:
-            if time.monotonic() > end:
-                pytest.fail(f'graph queries did not succeed within {timeout} s; last:\n'
-                            + '\n'.join(results[i].stdout for i in pending))
-            time.sleep(0.5)
-        for i, result in zip(pending, run_together([queries[i][0] for i in pending], domain)):
-            results[i] = result
-
-
-def _found(result):
-    return not any(miss in result.stdout for miss in GRAPH_MISSES)
-
-
 def check_recording(path):
     """Read a recording with rosbags and with mcap_check.js; the rosbags message count."""
     from rosbags.highlevel import AnyReader

@@ -13,7 +13,6 @@ import signal
 from cli_support import Background
 from cli_support import check_recording
 from cli_support import graph
-from cli_support import graph_together
 from cli_support import require_ros2
 from cli_support import retry
 from cli_support import run
@@ -22,10 +21,6 @@ from flexbeam_sim.bag.reader import open_bag
 import pytest
 
 NS = '/cli_sim'
-# ros2 param waits this long for the node to be discovered (default 1 s): on a
-# loaded machine discovery often takes longer, and a miss costs a whole new
-# ros2 process in graph()
-WAIT_FOR_NODE = ('--timeout', '20')
 
 
 @pytest.fixture(scope='module')
@@ -57,24 +52,22 @@ def test_topics_echo(sim):
 
 def test_param_set_accepted_and_refused(sim):
     node = f'{NS}/sim'
-
-    def param(verb, *args):
-        return ['ros2', 'param', verb, '--no-daemon', node, *args, *WAIT_FOR_NODE]
-    # the refused sets change nothing, so they run alongside the accepted one
-    accepted, refused_record, refused_scene = graph_together(
-        [param('set', 'max_velocity', '5.0'), param('set', 'record', 'other.mcap'),
-         param('set', 'scene', '/dev/zero')], sim.domain)
+    accepted = graph(['ros2', 'param', 'set', '--no-daemon', node, 'max_velocity', '5.0'],
+                     sim.domain)
     assert 'Set parameter successful' in accepted.stdout, accepted.stdout
-    assert 'Setting parameter failed' in refused_record.stdout, refused_record.stdout
-    assert 'read at start-up' in refused_record.stdout
-    # a model change is checked at once (sim/rebuild.py): the scene is refused by ros2 param set
-    assert 'Setting parameter failed' in refused_scene.stdout, refused_scene.stdout
-    assert 'not a regular file' in refused_scene.stdout
-    listing = ['ros2', 'param', 'list', '--no-daemon', node]
-    got, listed = graph_together(
-        [param('get', 'max_velocity'), (listing, lambda r: 'real_time_factor' in r.stdout)],
-        sim.domain)
+    got = graph(['ros2', 'param', 'get', '--no-daemon', node, 'max_velocity'], sim.domain)
     assert 'Double value is: 5.0' in got.stdout, got.stdout
+    refused = graph(['ros2', 'param', 'set', '--no-daemon', node, 'record', 'other.mcap'],
+                    sim.domain)
+    assert 'Setting parameter failed' in refused.stdout, refused.stdout
+    assert 'read at start-up' in refused.stdout
+    # a model change is checked at once (sim/rebuild.py): the scene is refused by ros2 param set
+    refused = graph(['ros2', 'param', 'set', '--no-daemon', node, 'scene', '/dev/zero'],
+                    sim.domain)
+    assert 'Setting parameter failed' in refused.stdout, refused.stdout
+    assert 'not a regular file' in refused.stdout
+    listed = retry(lambda: run(['ros2', 'param', 'list', '--no-daemon', node], sim.domain),
+                   lambda r: 'real_time_factor' in r.stdout, what='param list')
     assert 'frame_id' in listed.stdout
 
 

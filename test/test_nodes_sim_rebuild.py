@@ -53,12 +53,24 @@ def test_a_grid_of_2000_is_built_while_the_running_model_steps_publishes_and_tak
     sim = make_sim(real_time_factor=1.0, stop_time=0.0, publish_rate=100.0,
                    diagnostics_period=0.1)
     node = sim.node
+    # The real build, held at its end until the test has looked at the running
+    # model meanwhile: a fast build would otherwise leave nothing to look at.
+    release, built_in = threading.Event(), []
+    real_build = node._rebuilder._build
+
+    def held_build(settings):
+        started = time.monotonic()
+        built = real_build(settings)
+        built_in.append(time.monotonic() - started)
+        assert release.wait(60.0), 'the test never let the build finish'
+        return built
+    node._rebuilder._build = held_build
     wait_for(lambda: len(sim.tips) > 20, what='tip/deflection at real time')
     arrivals = Arrivals(sim.tips)
     try:
         asked = time.monotonic()
         (result,) = sim.set_params(grid_points=2000)
-        answered = time.monotonic() - asked
+        answered = time.monotonic() - asked     # the build is held: it cannot have waited
         assert result.successful, result.reason
         # the callback did not build it: the running model is still the old one
         assert node.engine.plant.grid_points == 20 and node._rebuilder.wanted is not None
@@ -71,6 +83,10 @@ def test_a_grid_of_2000_is_built_while_the_running_model_steps_publishes_and_tak
                  what='diagnostics saying it rebuilds')
         assert sim.status('model').level == DiagnosticStatus.OK
         assert sim.value('clock', 'grid points') == '20'     # what runs, meanwhile
+        count = len(sim.tips)
+        wait_for(lambda: len(sim.tips) > count + 5, what='tip/deflection during the build')
+        assert node.engine.plant.grid_points == 20
+        release.set()
         wait_for(lambda: node.engine.plant.grid_points == 2000, timeout=120,
                  what='the new model taking over')
         swapped = time.monotonic()
@@ -80,14 +96,14 @@ def test_a_grid_of_2000_is_built_while_the_running_model_steps_publishes_and_tak
     finally:
         arrivals.stop()
     gap = arrivals.largest_gap(asked, swapped)
-    print(f'\nset answered in {answered * 1e3:.1f} ms; built in {swapped - asked:.2f} s; '
-          f'largest tip/deflection gap meanwhile {gap * 1e3:.0f} ms; took over at '
-          f't = {took_over_at:.3f} s')
+    print(f'\nset answered in {answered * 1e3:.1f} ms; built in {built_in[0]:.3f} s, swapped '
+          f'{swapped - asked:.2f} s after the set; largest tip/deflection gap meanwhile '
+          f'{gap * 1e3:.0f} ms; took over at t = {took_over_at:.3f} s')
     assert gap < GAP_BOUND, f'tip/deflection stopped for {gap:.3f} s during the build'
-    assert answered < 0.2 * (swapped - asked)
     wait_for(lambda: sim.value('clock', 'grid points') == '2000', what='diagnostics: N = 2000')
     wait_for(lambda: 'rebuilding' not in sim.status('model').message, what='the rebuild done')
-    assert node.engine.drive.rate == 0.3 and node.engine.plant.hub_rate == pytest.approx(0.3)
+    with node._lock:    # between steps: a step in progress has moved the angle, not yet its past
+        assert node.engine.drive.rate == 0.3 and node.engine.plant.hub_rate == pytest.approx(0.3)
     # the pace is reported as it is: the N = 2000 model may not keep up with 1x here
     start_sim, start_wall = node.simulation_time, time.monotonic()
     time.sleep(1.5)
