@@ -160,3 +160,19 @@ def test_a_grid_too_fine_for_a_dense_product_steps_one_by_one():
     for _ in range(120):
         assert e.advance(INTERVAL)
     assert e.linear_steps == 0
+
+
+def test_takes_products_says_when_held_stretches_may_go_as_products():
+    # what the node's batches stop by (sim/schedule.py): it must agree with what advance does
+    for e, drive, expected in ((engine(), (VELOCITY, 0.3), True),
+                               (engine(), (TORQUE, 0.005), False),
+                               (Engine(Plant(load_scene('scenes/thesis.yaml'), 200, 1e-3), LIMITS),
+                                (VELOCITY, 0.3), False)):
+        e.command(*drive)
+        assert e.takes_products is expected
+        for _ in range(120):
+            assert e.advance(INTERVAL)
+        assert (e.linear_steps > 0) is expected
+    e = engine()
+    e.several_at_once = False        # as a recording node sets it
+    assert not e.takes_products

@@ -539,11 +539,16 @@ class SimNode(Node):
 
         Those of an output someone takes; the others are only rescheduled
         where the batch lands, so they do not cut a held stretch into more
-        products.
+        products.  With neither taken and no products to take (the engine
+        steps one by one), the state instants, so that the wall deadline
+        is looked at as often as when the state is taken.
         """
         wanted = self._wanted
-        return (self._settings['lockstep'] or any(wanted(t) for t in STATE_TOPICS),
-                wanted('beam/marker'))
+        landing = (self._settings['lockstep'] or any(wanted(t) for t in STATE_TOPICS),
+                   wanted('beam/marker'))
+        if not any(landing) and not self._engine.takes_products:
+            return True, False
+        return landing
 
     # -- outputs --------------------------------------------------------------------
     def _output(self, msg_type, topic: str):

@@ -495,14 +495,26 @@ class Engine:
         else:
             self._hold_rate, self._hold_steps = rate, (0 if rate is None else 1)
 
+    @property
+    def takes_products(self) -> bool:
+        """
+        Tell whether held stretches may go as products here at all.
+
+        Not with sensors (they observe every step), a motor (its own
+        dynamics are not held), the torque drive (not linear in the state),
+        several_at_once off (a recording), or a model whose dense powers
+        would stall the node at every new rate (docs/realtime.md).
+        """
+        plant = self.plant
+        return self.several_at_once and self.sensors is None and plant.motor is None \
+            and self.drive.mode is not TORQUE and 2 * plant.model.unknowns <= MAX_PRODUCT_SIZE
+
     def _linear_span(self, limit: int) -> int:
         """Count the steps (at most `limit`) that may go as one product from here; 0 if none."""
         if limit < 2 or self._hold_steps == 0 or self.fault is not None \
-                or not self.several_at_once:
+                or not self.takes_products:
             return 0
         drive, plant = self.drive, self.plant
-        if self.sensors is not None or plant.motor is not None:
-            return 0      # sensors observe every step; a motor's own dynamics are not held
         dt, now = plant.time_step, self.time
         if drive.mode is VELOCITY:
             if drive.rate != self._hold_rate:
@@ -523,11 +535,8 @@ class Engine:
             return 0
         segment = self._segment
         if segment is None or segment.rate_si != self._hold_rate:
-            # building costs about one step per unknown: only for a rate held that long;
-            # and its dense powers grow as the cube of the size: a fine grid would stall
-            # the node at every new rate (docs/realtime.md), so it steps one by one
-            if self._hold_steps < max(2 * plant.model.unknowns, 1) \
-                    or 2 * plant.model.unknowns > MAX_PRODUCT_SIZE:
+            # building costs about one step per unknown: only for a rate held that long
+            if self._hold_steps < max(2 * plant.model.unknowns, 1):
                 return 0
             segment = HeldRate(plant.model, plant.state,
                                self._hold_rate * plant.beam.time_scale)

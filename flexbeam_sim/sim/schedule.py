@@ -16,10 +16,11 @@ between them go as one product (Engine.advance).  /clock reads only the
 time, so its instants never cut a batch: after each call the node
 publishes those the call passed (`clock_steps`), in order and each with
 the stamp of its own step, before the outputs of the step it stopped at.
-With no state output taken, a batch stops every UNWATCHED_STEPS steps,
-so that the wall deadline is still looked at often; those stops sit on
-a fixed grid of steps, so a run at real_time_factor 0 cuts the same
-calls every time.
+With no state output taken, a batch that takes products stops every
+UNWATCHED_STEPS steps, so that the wall deadline is still looked at
+often (a batch stepped one by one stops at the state instants: the node
+decides, by `Engine.takes_products`); those stops sit on a fixed grid of
+steps, so a run at real_time_factor 0 cuts the same calls every time.
 """
 from __future__ import annotations
 
@@ -28,9 +29,8 @@ import math
 from flexbeam_sim.sim.pacing import next_publication
 
 # Long enough that a held stretch goes in few products and /clock leaves in
-# bursts, short enough that a model stepped one by one (too large for a
-# product, a recording, the torque drive) still looks at the deadline well
-# within a batch budget (docs/realtime.md).
+# bursts; a product of this many steps costs about what a few single steps
+# do, so the deadline is still looked at well within a batch budget.
 UNWATCHED_STEPS = 100
 # Of a time step: an instant this close to a step falls on it.
 TOLERANCE = 1e-6
