@@ -122,10 +122,7 @@ def workspace():
 
 def run(command, domain, *, timeout=60, cwd=None):
     """Run a command in the workspace's environment; a CompletedProcess (text, merged output)."""
-    ws = workspace()
-    return subprocess.run(['bash', '-c', _shell(command, ws)], cwd=cwd or ws,
-                          env=base_env(domain), stdout=subprocess.PIPE,
-                          stderr=subprocess.STDOUT, text=True, timeout=timeout)
+    return run_together([command], domain, timeout=timeout, cwd=cwd)[0]
 
 
 def run_together(commands, domain, *, timeout=60, cwd=None):

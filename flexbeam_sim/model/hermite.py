@@ -177,8 +177,7 @@ class HermiteModel:
                 for name in ('mass', 'stiffness', 'spin', 'cross')}
         band['width'] = width
         band['damping'] = band_layout(effects.damping * matrices['bending'], width, width)
-        band['stage'] = (float(time_step), _stage_parts(band, float(time_step),
-                                                        effects.damping > 0.0, effects.extension))
+        band['stage'] = (float(time_step), _stage_parts(band, float(time_step), effects))
         mass = Banded.from_sparse(matrices['mass'])
         return cls(beam, grid, float(time_step), effects,
                    mass, Banded.from_sparse(matrices['stiffness']),
@@ -199,8 +198,7 @@ class HermiteModel:
         if lu is None:
             compiled_h, parts = self._band['stage']
             if h != compiled_h:
-                parts = _stage_parts(self._band, h, self.damping is not None,
-                                     self.cross is not None)
+                parts = _stage_parts(self._band, h, self.effects)
             base, linear, square = parts
             ab = (rate * rate) * square
             ab += base
@@ -676,7 +674,7 @@ class _Products(NamedTuple):
     cross_w: np.ndarray | None
 
 
-def _stage_parts(band: dict, h: float, damped: bool, extension: bool):
+def _stage_parts(band: dict, h: float, effects: Effects):
     """
     Give (B, L, Q) with the stage matrix at the hub rate r = B + r L + r^2 Q, in band layout.
 
@@ -685,8 +683,9 @@ def _stage_parts(band: dict, h: float, damped: bool, extension: bool):
     that two array operations.  L is None without extension (A = 0).
     """
     ah = STAGE_ROOT * h
-    base = stage_matrix(band['mass'], band['damping'] if damped else None, band['stiffness'], h)
-    linear = (2.0 * ah) * band['cross'] if extension else None
+    damping = band['damping'] if effects.damping > 0.0 else None
+    base = stage_matrix(band['mass'], damping, band['stiffness'], h)
+    linear = (2.0 * ah) * band['cross'] if effects.extension else None
     return base, linear, (ah * ah) * band['spin']
 
 

@@ -600,14 +600,13 @@ class SimNode(Node):
 
     def _publish_clock(self, start: int, end: int) -> None:
         """Publish /clock at each of its instants in steps (start, end]."""
-        engine, due = self._engine, self._outputs_due
-        if not self._wanted('/clock'):
-            if end >= start:
-                due.clock_sent(engine.time_at(end))
-            return
-        for step in due.clock_steps(start, end, engine.plant.time_step, engine.time_at):
-            ns = engine.stamp_ns(step)
-            self._emit('/clock', messages.clock(ns), ns)
+        engine = self._engine
+        steps = self._outputs_due.clock_steps(start, end, engine.plant.time_step,
+                                              engine.time_at)
+        if self._wanted('/clock'):
+            for step in steps:
+                ns = engine.stamp_ns(step)
+                self._emit('/clock', messages.clock(ns), ns)
 
     def _publish_all(self) -> None:
         """Publish every output now (at start-up and after a reset)."""

@@ -507,7 +507,8 @@ class Engine:
         """
         plant = self.plant
         return self.several_at_once and self.sensors is None and plant.motor is None \
-            and self.drive.mode is not TORQUE and 2 * plant.model.unknowns <= MAX_PRODUCT_SIZE
+            and self.drive.mode in (VELOCITY, TRAJECTORY) \
+            and 2 * plant.model.unknowns <= MAX_PRODUCT_SIZE
 
     def _linear_span(self, limit: int) -> int:
         """Count the steps (at most `limit`) that may go as one product from here; 0 if none."""
@@ -523,14 +524,12 @@ class Engine:
             if self.timeout > 0.0 and drive.commanded_at is not None and not drive.timed_out:
                 # the step that times the command out must be a plain one
                 span = min(span, int((drive.commanded_at + self.timeout - now) / dt) - 1)
-        elif drive.mode is TRAJECTORY:
+        else:       # a trajectory: takes_products leaves no other drive
             rate, segment_end = drive.profile.segment(now)
             if rate != self._hold_rate:
                 return 0
             # up to one step before the knot: the step onto it is taken plainly
             span = min(limit, int((segment_end - now) / dt) - 1)
-        else:
-            return 0
         if span < 2:
             return 0
         segment = self._segment
