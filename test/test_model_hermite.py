@@ -17,7 +17,6 @@ from flexbeam_sim.model.gauss_legendre import A as STAGE_ROOT
 from flexbeam_sim.model.gauss_legendre import ALPHA
 from flexbeam_sim.model.gauss_legendre import phase_error_per_period
 from flexbeam_sim.model.hermite import HermiteModel
-from flexbeam_sim.model.hermite import run
 from flexbeam_sim.model.hermite import TORQUE_PASSES
 from flexbeam_sim.model.maneuvers import rectangular_pulse
 from flexbeam_sim.model.maneuvers import SmoothedPulse
@@ -26,6 +25,7 @@ from flexbeam_sim.model.modal import ModalBeam
 from flexbeam_sim.model.modal import pulse_response as exact_pulse
 from flexbeam_sim.model.plant import Plant
 from flexbeam_sim.model.scene import load_scene
+from flexbeam_sim.model.transition import drive_profile
 import numpy as np
 import oracles
 import pytest
@@ -323,8 +323,8 @@ def _pulse_error(te, n, h, pulse_end=None):
     rate = (math.pi / 2) / te
     steps = int(round(1.3 * te / h))
     model = HermiteModel.build(BEAM, n, h)
-    tip, *_ = run(model, rectangular_pulse(rate * te / (pulse_end or te), pulse_end or te),
-                  steps)
+    tip = drive_profile(model, rectangular_pulse(rate * te / (pulse_end or te), pulse_end or te),
+                        steps).tip
     ref = exact_pulse(modes, rate, te, np.arange(steps + 1) * h).tip_deflection
     return np.abs(tip - ref).max() / np.abs(ref).max()
 
@@ -349,17 +349,21 @@ def test_held_stretches_by_transition_match_single_steps():
     model = HermiteModel.build(BEAM, 8, PERIOD / 100, effects=effects)
     profile = SmoothedPulse(math.pi / 2, 3 * PERIOD, 0.2 * PERIOD)
     steps = 400
-    tip, root, torque, theta, state = run(model, profile, steps)
+    run = drive_profile(model, profile, steps)
+    assert run.linear_steps > steps // 2, 'the held stretches were hardly taken by products'
     single = model.initial_state()
     tips = [0.0]
-    torques = []
+    means = []
     for j in range(1, steps + 1):
-        torques.append(model.step_angle(single, profile.angle(j * model.time_step)))
+        means.append(model.step_angle(single, profile.angle(j * model.time_step)))
         tips.append(model.tip_deflection(single))
+    # the torque at a level: the mean of the steps on either side (drive_profile)
+    torques = np.concatenate([means[:1], 0.5 * (np.array(means[:-1]) + means[1:])])
     scale = np.abs(tips).max()
-    assert np.abs(tip - tips).max() < 1e-9 * scale
-    assert np.abs(torque[:-1] - torques).max() < 1e-8 * np.abs(torques).max()
-    assert state.theta == pytest.approx(single.theta, rel=1e-12)
+    assert np.abs(run.tip - tips).max() < 1e-9 * scale
+    assert np.abs(run.torque[:-1] - torques).max() < 1e-8 * np.abs(torques).max()
+    assert np.isnan(run.torque[-1])
+    assert run.state.theta == pytest.approx(single.theta, rel=1e-12)
 
 
 def test_simulate_runs_hermite_and_its_smooth_maneuver_error_is_fourth_order_in_the_grid():

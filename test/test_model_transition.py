@@ -8,11 +8,18 @@ off by far more, as the last test shows.
 """
 import math
 
+from flexbeam_sim.model import methods
+from flexbeam_sim.model.maneuvers import rectangular_pulse
 from flexbeam_sim.model.methods import METHODS
 from flexbeam_sim.model.plant import Plant
 from flexbeam_sim.model.scene import load_scene
 from flexbeam_sim.model.transition import HeldRate
+from flexbeam_sim.model.transition import MAX_PRODUCT_SIZE
+from flexbeam_sim.model.transition import product_size
+from flexbeam_sim.model.transition import takes_products
 from flexbeam_sim.model.transition import Transition
+from flexbeam_sim.sim.engine import Engine
+from flexbeam_sim.sim.engine import Limits
 import numpy as np
 import pytest
 
@@ -135,3 +142,18 @@ def test_a_transition_built_at_another_rate_is_detectably_wrong():
     assert wrong.advance(fast.state, 300, (0.0, 0.0), math.inf)
     err = np.max(np.abs(fast.state.v - reference.state.v)) / np.max(np.abs(reference.state.v))
     assert err > 1e3 * TOLERANCE
+
+
+@pytest.mark.parametrize('grid_points, products', [(20, True), (200, False)])
+def test_simulate_and_the_engine_follow_one_size_rule(grid_points, products):
+    """Issue 22.1: simulate at N = 200 built 400 x 400 products the engine refuses."""
+    plant = Plant(load_scene('scenes/thesis.yaml'), grid_points, DT, 'hermite')
+    assert takes_products(plant.model) is products
+    assert (product_size(plant.model) <= MAX_PRODUCT_SIZE) is products
+    assert Engine(plant, Limits(10.0, 10.0)).takes_products is products
+    beam = plant.beam.nondimensional()
+    h = 0.002
+    solution = methods.simulate(beam, rectangular_pulse(0.5, 200 * h), 400 * h, 'hermite',
+                                grid_points=grid_points, time_step=h)
+    assert (solution.linear_steps > 200) is products
+    assert np.all(np.isfinite(solution.tip_deflection)) and np.any(solution.tip_deflection)

@@ -9,9 +9,9 @@ count exactly, and the transition-matrix path must really have been taken
 from builtin_interfaces.msg import Duration
 from flexbeam_sim.model.plant import Plant
 from flexbeam_sim.model.scene import load_scene
+from flexbeam_sim.model.transition import MAX_PRODUCT_SIZE
 from flexbeam_sim.sim.engine import Engine
 from flexbeam_sim.sim.engine import Limits
-from flexbeam_sim.sim.engine import MAX_PRODUCT_SIZE
 from flexbeam_sim.sim.engine import MAX_SPAN
 from flexbeam_sim.sim.engine import TORQUE
 from flexbeam_sim.sim.engine import TRAJECTORY
@@ -176,3 +176,42 @@ def test_takes_products_says_when_held_stretches_may_go_as_products():
     e = engine()
     e.several_at_once = False        # as a recording node sets it
     assert not e.takes_products
+
+
+def test_a_rigid_arm_advances_as_single_steps_do():
+    """Issue 28.1: the rigid scene has no beam unknowns; its held rate took an empty product."""
+    single, several = engine('rigid'), engine('rigid')
+    for e in (single, several):
+        e.command(VELOCITY, 0.3)
+    for _ in range(20):
+        single.step()
+    several.advance(20)
+    for _ in range(50):         # held long enough for any product to be considered
+        for _ in range(INTERVAL):
+            assert single.step()
+        assert several.advance(INTERVAL)
+        assert several.plant.hub_angle == single.plant.hub_angle
+        assert several.plant.hub_torque == single.plant.hub_torque
+    assert several.steps == single.steps
+    assert several.linear_steps == 0     # nothing to take as a product
+
+
+CLOCKS = ('perf_counter', 'perf_counter_ns', 'monotonic', 'monotonic_ns', 'time', 'time_ns',
+          'process_time', 'process_time_ns', 'thread_time', 'thread_time_ns')
+
+
+@pytest.mark.parametrize('method', ['hermite', 'fd-staggered'])
+def test_the_choice_of_arithmetic_reads_no_clock(monkeypatch, method):
+    """Issue 22.1: a product is chosen by counting operations, so any machine takes the same."""
+    import time
+
+    def clock():
+        raise AssertionError('a clock chose the arithmetic')
+
+    e = Engine(Plant(load_scene('scenes/thesis.yaml'), 20, 1e-3, method), LIMITS)
+    for name in CLOCKS:
+        monkeypatch.setattr(time, name, clock)
+    e.command(VELOCITY, 0.3)
+    for _ in range(40):
+        assert e.advance(INTERVAL)
+    assert e.linear_steps > 0

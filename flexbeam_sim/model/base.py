@@ -12,6 +12,12 @@ torque, and any cache a method keeps (the FD model's factors at the spin
 it last refactored at).  So one compiled model can step any number of
 states at once: the planner's, a resimulation's and the node's.
 
+Optional hooks (`transition`, `momentum_form`, `finish_held_step`,
+`step_rates`) are declared here as None; a model that offers one defines
+it in their place, and every model subclasses `ArmModel` so that it
+inherits the None of those it does not offer.  model/transition.py asks
+them, never `hasattr` or a model's class.
+
 Units are nondimensional (params.NondimensionalBeam): lengths in L, time in
 L/c, torque in A E L.  `plant.Plant` converts to SI for the nodes.
 """
@@ -19,6 +25,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from dataclasses import replace
+from typing import Callable
+from typing import ClassVar
 from typing import Protocol
 from typing import runtime_checkable
 
@@ -143,3 +151,27 @@ class ArmModel(Protocol):
         The hub held at the constant rate `spin`; 0 if the mode does not
         oscillate.  This is what a plan for this model must cancel.
         """
+
+    # -- optional hooks (None where a model does not offer one) ----------------
+    transition: ClassVar[Callable | None] = None
+    """(rate) -> transition.Transition of one held-rate step; None: probed from `step_angle`."""
+
+    momentum_form: ClassVar[Callable | None] = None
+    """
+    (rate) -> (Q, l): the hub momentum at a held rate is y.Q y + l.y + a constant.
+
+    y is `flat_state`.  With it (and `finish_held_step`) the step that ends
+    a held stretch may be a product too; None: that step is a plain one.
+    """
+
+    finish_held_step: ClassVar[Callable | None] = None
+    """(state, previous, change): outputs of a product step from its start and momentum change."""
+
+    step_rates: ClassVar[Callable | None] = None
+    """
+    (state, pieces) -> mean hub torque: one step made of (duration, rate) pieces held in turn.
+
+    A model that offers it takes a velocity jump inside a step by splitting
+    the step there, and its step torques are means over a step; None: a
+    step goes to the angle at its end and returns the torque at its start.
+    """

@@ -41,6 +41,7 @@ from dataclasses import replace
 import math
 
 from flexbeam_sim.model.banded import Banded
+from flexbeam_sim.model.base import ArmModel
 from flexbeam_sim.model.base import ArmState
 from flexbeam_sim.model.base import BeamMotion
 from flexbeam_sim.model.grid import Grid
@@ -204,7 +205,7 @@ TORQUE_RULES = {'mass': _consistent_quadrature, 'simpson': _simpson_quadrature}
 
 
 @dataclass(frozen=True)
-class FDModel:
+class FDModel(ArmModel):
     """A compiled finite-difference model (base.ArmModel), never written after compile."""
 
     beam: NondimensionalBeam

@@ -38,7 +38,6 @@ Everything is nondimensional (thesis eq. 3.2).
 """
 from __future__ import annotations
 
-import bisect
 from dataclasses import dataclass
 from dataclasses import field
 import math
@@ -46,6 +45,7 @@ from typing import NamedTuple
 
 from flexbeam_sim.model.banded import Banded
 from flexbeam_sim.model.banded import csr_product
+from flexbeam_sim.model.base import ArmModel
 from flexbeam_sim.model.base import ArmState
 from flexbeam_sim.model.base import BeamMotion
 from flexbeam_sim.model.fd import Effects
@@ -130,7 +130,7 @@ class HermiteState(ArmState):
 
 
 @dataclass(frozen=True)
-class HermiteModel:
+class HermiteModel(ArmModel):
     """Compiled Hermite beam: matrices and hub coupling, never written after compile."""
 
     beam: NondimensionalBeam
@@ -839,130 +839,3 @@ def _scatter_elements(vector, parts) -> None:
     values = np.stack([v for _, v in parts], axis=1).ravel()
     keep = rows >= 0
     np.add.at(vector, rows[keep], values[keep])     # in order, repeats summed one by one
-
-
-# Held-rate stretches at least this long are advanced by their transition matrix
-TRANSITION_MIN_STEPS = 64
-TRANSITION_BLOCK = 16
-
-
-def pieces_of_step(profile, start: float, end: float, jumps) -> list:
-    """
-    Split the step [start, end] at the profile's velocity jumps inside it.
-
-    Each piece holds the rate that turns the hub by the profile's angle over it.
-    """
-    # jumps is sorted: the ones inside the step are one slice of it
-    cuts = [start] + jumps[bisect.bisect_right(jumps, start):bisect.bisect_left(jumps, end)] \
-        + [end]
-    angles = profile.angle(np.asarray(cuts))
-    return [(b - a, (angles[k + 1] - angles[k]) / (b - a))
-            for k, (a, b) in enumerate(zip(cuts[:-1], cuts[1:]))]
-
-
-def run(model: HermiteModel, profile, steps: int, progress=None):
-    """
-    Drive `model` through `profile` for `steps` steps from rest.
-
-    Returns the states' outputs per level: tip deflection, root moment,
-    the mean torque of each step, the angles, and the final state.  Jumps
-    inside a step split it; long held-rate stretches go by the transition
-    matrix (the same scheme, one dense product a step).
-    """
-    h = model.time_step
-    jumps = sorted(t for t, dv in profile.jumps() if dv != 0.0)
-    state = model.initial_state()
-    tip = np.empty(steps + 1)
-    root = np.empty(steps + 1)
-    torque = np.full(steps + 1, np.nan)
-    theta = np.empty(steps + 1)
-    tip[0], root[0], theta[0] = model.tip_deflection(state), model.root_moment(state), 0.0
-    ends = np.arange(steps + 1) * h
-    rates = np.diff(profile.angle(ends)) / h
-    plan = [((h, float(r)),) for r in rates]
-    for t in jumps:
-        j = int(math.floor(t / h))
-        if 0 <= j < steps and j * h < t < (j + 1) * h:
-            plan[j] = pieces_of_step(profile, j * h, (j + 1) * h, jumps)
-    every = max(1, steps // 20)
-    lengths = _held_lengths(plan)
-    j = 0
-    while j < steps:
-        held = int(lengths[j])
-        if held >= TRANSITION_MIN_STEPS:
-            torque[j] = model.step_rates(state, plan[j])     # the jump into the stretch
-            tip[j + 1], root[j + 1] = model.tip_deflection(state), model.root_moment(state)
-            theta[j + 1] = state.theta
-            count = held - 1
-            _advance_held(model, state, count, tip[j + 2:j + 2 + count], root[j + 2:j + 2 + count],
-                          torque[j + 1:j + 1 + count], theta[j + 2:j + 2 + count])
-            j += held
-        else:
-            torque[j] = model.step_rates(state, plan[j])
-            tip[j + 1], root[j + 1] = model.tip_deflection(state), model.root_moment(state)
-            theta[j + 1] = state.theta
-            j += 1
-        if progress is not None and j % every == 0:
-            progress(j / steps)
-    return tip, root, torque, theta, state
-
-
-def _held_lengths(plan) -> np.ndarray:
-    """
-    For each step, how many steps from it on hold one and the same rate.
-
-    Rates sampled from a profile's angles differ in the last digits along a
-    held stretch; differences below 1e-9 of the largest rate are rounding.
-    """
-    steps = len(plan)
-    rates = np.array([p[0][1] if len(p) == 1 else np.nan for p in plan])
-    tol = 1e-9 * max(float(np.nanmax(np.abs(rates))) if steps else 0.0, 1e-300)
-    length = np.ones(steps, dtype=int)
-    for j in range(steps - 2, -1, -1):
-        if abs(rates[j + 1] - rates[j]) <= tol:       # nan compares False: split steps
-            length[j] = length[j + 1] + 1
-    return length
-
-
-def _advance_held(model, state, count, tip, root, torque, theta) -> None:
-    """`count` steps at the state's rate by the transition matrix, outputs filled in."""
-    n, h, r = model.n_bending, model.time_step, state.rate
-    path = _held_path(model.transition(r), model.flat_state(state), count)
-    x = path[:, :n]
-    tip[:] = x[1:, model.deflection_index[-1]]
-    v1, s1 = x[1:, model.deflection_index[0]], x[1:, model.slope_index[0]]
-    root[:] = model.beam.slenderness * (6.0 * v1 / model.grid.dx ** 2 - 2.0 * s1 / model.grid.dx)
-    q, linear = model.momentum_form(r)
-    momentum = np.einsum('ki,ki->k', path, path @ q) + path @ linear + model.rigid_inertia * r
-    torque[:] = np.diff(momentum) / h
-    theta[:] = state.theta + r * h * np.arange(1, count + 1)
-    state.theta_prev = theta[-2] if count > 1 else state.theta
-    state.theta = float(theta[-1])
-    model.set_flat_state(state, path[-1])
-    state.step += count
-    model.finish_held_step(state, path[-2], momentum[-1] - momentum[-2])
-
-
-def _held_path(transition: Transition, y: np.ndarray, count: int) -> np.ndarray:
-    """
-    Give the flat states after 0..count steps of `transition` from y, one a row.
-
-    The path is cut into blocks of TRANSITION_BLOCK steps: each block's
-    first state comes from the one before by the block's power
-    (`Transition.advance`), the other states of all blocks at once by one
-    step, a matrix product across the blocks.
-    """
-    size = len(y)
-    block = min(count + 1, TRANSITION_BLOCK)
-    blocks = -(-(count + 1) // block)
-    starts = np.empty((blocks, size))
-    starts[0] = y
-    for b in range(1, blocks):
-        starts[b] = transition.advance(starts[b - 1], block)
-    path = np.empty((block, size, blocks))     # path[i, :, b]: after b * block + i steps
-    path[0] = starts.T
-    step, summed = transition.power(1)
-    load = summed[:, :1]        # no inputs: the one column is the constant load
-    for i in range(1, block):
-        path[i] = step @ path[i - 1] + load
-    return path.transpose(2, 0, 1).reshape(blocks * block, size)[:count + 1]

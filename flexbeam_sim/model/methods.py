@@ -40,6 +40,7 @@ from flexbeam_sim.model.modal import integrate
 from flexbeam_sim.model.modal import ModalBeam
 from flexbeam_sim.model.params import NondimensionalBeam
 from flexbeam_sim.model.rigid import RigidModel
+from flexbeam_sim.model.transition import drive_profile
 import numpy as np
 
 # name -> build(beam, grid_points, time_step, effects=...) -> base.ArmModel (compiled)
@@ -94,6 +95,7 @@ class Solution:
     root_moment: np.ndarray
     residual: np.ndarray | None = None   # modal amplitudes at the end (first modes)
     model: object = None
+    linear_steps: int = 0      # steps taken by products (model/transition.py's rule)
 
 
 def simulate(beam: NondimensionalBeam, profile, end_time: float, method: str = DEFAULT_METHOD, *,
@@ -106,33 +108,10 @@ def simulate(beam: NondimensionalBeam, profile, end_time: float, method: str = D
     """
     model = compile_model(beam, grid_points, time_step, method, effects)
     steps = int(round(end_time / time_step))
-    if isinstance(model, hermite.HermiteModel):
-        # jumps inside a step split it; held stretches go by the transition matrix
-        tip, root, mean_torque, theta, state = hermite.run(model, profile, steps, progress)
-        # the torque at a level from the means of the steps on either side of it
-        torque = np.full(steps + 1, np.nan)
-        torque[0] = mean_torque[0]
-        torque[1:steps] = 0.5 * (mean_torque[:steps - 1] + mean_torque[1:steps])
-        return Solution(method, np.arange(steps + 1) * time_step, tip, torque, theta, root,
-                        model.mode_amplitudes(state, residual_modes), model)
-    angles = profile.angle(np.arange(1, steps + 1) * time_step)
-    state = model.initial_state()
-    tip = np.empty(steps + 1)
-    torque = np.empty(steps + 1)
-    root = np.empty(steps + 1)
-    tip[0], root[0] = model.tip_deflection(state), model.root_moment(state)
-    every = max(1, steps // 20)
-    for j in range(steps):
-        torque[j] = model.step_angle(state, angles[j])
-        tip[j + 1] = model.tip_deflection(state)
-        root[j + 1] = model.root_moment(state)
-        if progress is not None and j % every == 0:
-            progress(j / steps)
-    torque[steps] = np.nan     # needs a level beyond the run
-    t = np.arange(steps + 1) * time_step
-    theta = np.concatenate([[0.0], angles])
-    residual = fd_residual_amplitudes(model, state, residual_modes)
-    return Solution(method, t, tip, torque, theta, root, residual, model)
+    run = drive_profile(model, profile, steps, progress)
+    return Solution(method, np.arange(steps + 1) * time_step, run.tip, run.torque, run.theta,
+                    run.root, model.mode_amplitudes(run.state, residual_modes), model,
+                    run.linear_steps)
 
 
 def exact_solution(beam: NondimensionalBeam, profile, end_time: float,

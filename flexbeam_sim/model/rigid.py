@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from flexbeam_sim.model.base import ArmModel
 from flexbeam_sim.model.base import ArmState
 from flexbeam_sim.model.base import BeamMotion
 import numpy as np
@@ -17,7 +18,7 @@ _STRAIGHT = BeamMotion(np.array([0.0, 1.0]), np.zeros(2), np.zeros(2))
 
 
 @dataclass(frozen=True)
-class RigidModel:
+class RigidModel(ArmModel):
     """The arm as one rigid body (see the module docstring)."""
 
     rigid_inertia: float      # nondimensional, units of rho A L^3

@@ -29,13 +29,21 @@ its state and the spin terms go with its square, so that step is not linear
 in the state), a step across a trajectory knot (the hub accelerates), and
 the first step at a new rate.
 
-Whether the product beats stepping depends on the size of y and on k; a
-dense product grows as size^2 and a banded solve as size, so `HeldRate`
-measures both on the model at hand and takes the cheaper.
+Which way a stretch goes is a fixed rule on the model's size, never a
+timing, so a run takes the same arithmetic on any machine: no product for
+a flat state with no unknowns (a rigid arm) or above MAX_PRODUCT_SIZE
+(its dense powers cost size^3 a squaring at every new rate), and one only
+where it counts fewer operations than the plain steps (`pays_off`): a
+product is rows x size multiply-adds and PRODUCT_CALL for the call, a
+plain step is counted as STEP_WORTH of them (an interpreted step's cost,
+measured once: docs/realtime.md).  The engine's held stretches (`HeldRate.advance`) and
+a whole profile's run (`drive_profile`, what `methods.simulate` runs) follow
+the one rule.
 """
 from __future__ import annotations
 
-import time
+import bisect
+import math
 
 import numpy as np
 
@@ -125,13 +133,55 @@ class Transition:
         return self._powers[key]
 
 
-_TIMED_STEPS = 5
-PAYS_OFF_MARGIN = 0.5   # a product is taken when it costs under this share of the steps
+# Largest flat state (both levels of the beam's unknowns) advanced by a dense product.
+MAX_PRODUCT_SIZE = 320
+# a plain step, and the fixed cost of one numpy product, counted in the
+# multiply-adds of a dense product (benchmarks/product_rule.py)
+STEP_WORTH = 150000
+PRODUCT_CALL = 10000
+PAYS_OFF_MARGIN = 0.5   # a product is taken when it counts under this share of the steps
+# held stretches of a profile run at least this long go by products (the map is built per rate)
+PATH_MIN_STEPS = 64
+PATH_BLOCK = 16
+
+
+def product_size(model) -> int:
+    """Give the length of the model's flat state: what a product multiplies."""
+    return 2 * model.unknowns
+
+
+def takes_products(model) -> bool:
+    """Tell whether the model's held stretches may go as products at all (module docstring)."""
+    return 0 < product_size(model) <= MAX_PRODUCT_SIZE
+
+
+def pays_off(multiply_adds: int, products: int, steps: int) -> bool:
+    """Tell whether `products` products of `multiply_adds` in all beat `steps` plain steps."""
+    return multiply_adds + products * PRODUCT_CALL < PAYS_OFF_MARGIN * steps * STEP_WORTH
+
+
+def plan_pays_off(size: int, k: int, finish: bool) -> bool:
+    """Tell whether a k-step `_Plan` (one product) on a flat state of `size` beats k steps."""
+    rows = size + k + (2 * size if finish else 0)
+    return 0 < size <= MAX_PRODUCT_SIZE and k > 1 and pays_off(rows * size, 1, k)
+
+
+def path_pays_off(size: int, stretch: int) -> bool:
+    """
+    Tell whether a profile run's held stretch of `stretch` steps goes by products.
+
+    Its first step is a plain one (the jump onto the rate); every later one
+    costs a product of the state and one of the momentum form
+    (`HeldRate.follow`), and a call for its outputs.
+    """
+    count = stretch - 1
+    return 0 < size <= MAX_PRODUCT_SIZE and stretch >= PATH_MIN_STEPS \
+        and pays_off(2 * count * size * size, count, count)
 
 
 def finishes(model) -> bool:
     """Tell whether the model can give the outputs of a step taken by the product."""
-    return hasattr(model, 'momentum_form') and hasattr(model, 'finish_held_step')
+    return model.momentum_form is not None
 
 
 class HeldRate:
@@ -152,18 +202,9 @@ class HeldRate:
         self.size = len(base)
         self.tip_row = model.tip_row()
         self._plans = {}
-        if hasattr(model, 'transition'):
-            # the model builds its own map, far cheaper than probing; time a plain step
-            self.transition = model.transition(self.rate)
-            trial = state.copy()
-            start = time.perf_counter()
-            for _ in range(_TIMED_STEPS):
-                model.step_angle(trial, trial.theta + (trial.theta - trial.theta_prev))
-            self.step_cost = (time.perf_counter() - start) / _TIMED_STEPS
-        else:
-            start = time.perf_counter()
-            self.transition = _probed(model, state, self.rate, self.size)
-            self.step_cost = (time.perf_counter() - start) / (self.size + 1)
+        # the model's own map is far cheaper than probing it a step per unknown
+        self.transition = model.transition(self.rate) if model.transition is not None \
+            else _probed(model, state, self.rate, self.size)
         # One real step of the state itself must agree: a model that would
         # change its step here (a refactor pending, a state-dependent term the
         # probe cannot see) is not linear here, and is stepped one by one.
@@ -184,21 +225,9 @@ class HeldRate:
             plan = self._plans[key] = _Plan(self, k, finish)
         return plan
 
-    def product_cost(self, k: int, finish: bool = False) -> float:
-        """Measured wall seconds of one k-step advance with its validity readout."""
-        plan = self._plan(k, finish)
-        y = np.zeros(self.size)
-        repeats = 20
-        start = time.perf_counter()
-        for _ in range(repeats):
-            plan.apply(y, 1.0)
-        return (time.perf_counter() - start) / repeats
-
     def pays_off(self, k: int, finish: bool = False) -> bool:
-        """Tell whether one k-step product beats k single steps on this model (measured)."""
-        # a clear margin, so that two runs of one setup decide alike
-        return self.valid and k > 1 \
-            and self.product_cost(k, finish) < PAYS_OFF_MARGIN * k * self.step_cost
+        """Tell whether one k-step product beats k single steps on this model (counted)."""
+        return self.valid and plan_pays_off(self.size, k, finish)
 
     def advance(self, state, k: int, angles, limit: float, finish: bool = False) -> bool:
         """
@@ -224,6 +253,57 @@ class HeldRate:
             change = float(y @ z[plan.form]) + plan.constant
             self.model.finish_held_step(state, z[plan.previous], change)
         return True
+
+    def path(self, state, count: int) -> np.ndarray:
+        """
+        Give the flat states after 0..count steps from `state`, one a row.
+
+        Cut into blocks of PATH_BLOCK steps: each block's first state comes
+        from the one before by the block's power, the other states of all
+        blocks at once by one step, a matrix product across the blocks.
+        """
+        y, transition = self.model.flat_state(state), self.transition
+        block = min(count + 1, PATH_BLOCK)
+        blocks = -(-(count + 1) // block)
+        starts = np.empty((blocks, self.size))
+        starts[0] = y
+        for b in range(1, blocks):
+            starts[b] = transition.advance(starts[b - 1], block)
+        path = np.empty((block, self.size, blocks))     # path[i, :, b]: after b * block + i steps
+        path[0] = starts.T
+        step, summed = transition.power(1)
+        load = summed[:, :1]        # no inputs: the one column is the constant load
+        for i in range(1, block):
+            path[i] = step @ path[i - 1] + load
+        return path.transpose(2, 0, 1).reshape(blocks * block, self.size)[:count + 1]
+
+    def follow(self, state, count: int, tip, root, torque, theta) -> None:
+        """
+        Advance `state` `count` steps by `path`, the outputs of every step filled in.
+
+        tip, root and theta get the levels after each step, torque each
+        step's mean (from the hub momentum's change, `momentum_form`), so
+        the model must finish its steps (`finishes`).  The state ends as
+        the model's own steps leave it (`finish_held_step`).
+        """
+        model, h, r = self.model, self.model.time_step, self.rate
+        path = self.path(state, count)
+        scratch = state.copy()
+        for i, y in enumerate(path[1:]):
+            # the model's own output arithmetic, so a level reads as a plain step's
+            model.set_flat_state(scratch, y)
+            root[i] = model.root_moment(scratch)
+        tip[:] = path[1:] @ self.tip_row
+        q, linear = model.momentum_form(r)
+        # the form's constant drops out of every difference taken here
+        momentum = np.einsum('ki,ki->k', path, path @ q) + path @ linear
+        torque[:] = np.diff(momentum) / h
+        theta[:] = state.theta + r * h * np.arange(1, count + 1)
+        state.theta_prev = theta[-2] if count > 1 else state.theta
+        state.theta = float(theta[-1])
+        model.set_flat_state(state, path[-1])
+        state.step += count
+        model.finish_held_step(state, path[-2], momentum[-1] - momentum[-2])
 
 
 _PLANS = 16     # k-step plans kept per held rate: spans repeat between output instants
@@ -290,3 +370,115 @@ def _probed(model, state, rate: float, size: int) -> Transition:
         return model.flat_state(scratch)
 
     return Transition.probe(step, size)
+
+
+class ProfileRun:
+    """What `drive_profile` gives: the outputs at every level, and the final state."""
+
+    def __init__(self, tip, root, torque, theta, state, linear_steps):
+        self.tip, self.root, self.torque, self.theta = tip, root, torque, theta
+        self.state, self.linear_steps = state, linear_steps
+
+
+def drive_profile(model, profile, steps: int, progress=None) -> ProfileRun:
+    """
+    Drive `model` from rest through the hub angle `profile` (model units) for `steps` steps.
+
+    Gives the tip deflection, root moment, hub torque and angle at every
+    level.  A model with `step_rates` splits a step at the profile's
+    velocity jumps inside it, and its held stretches go by products where
+    `path_pays_off` (the module's rule); its torque at a level is the mean
+    of the steps on either side.  Any other model steps to the profile's
+    angle at every step end and gives the torque at each step's start.
+    The torque at the last level needs a level beyond the run: NaN.
+    """
+    if model.step_rates is None:
+        return _angle_steps(model, profile, steps, progress)
+    h = model.time_step
+    jumps = sorted(t for t, dv in profile.jumps() if dv != 0.0)
+    state = model.initial_state()
+    tip, root, theta = np.empty(steps + 1), np.empty(steps + 1), np.empty(steps + 1)
+    mean = np.full(steps + 1, np.nan)
+    tip[0], root[0], theta[0] = model.tip_deflection(state), model.root_moment(state), 0.0
+    rates = np.diff(profile.angle(np.arange(steps + 1) * h)) / h
+    plan = [((h, float(r)),) for r in rates]
+    for t in jumps:
+        j = int(math.floor(t / h))
+        if 0 <= j < steps and j * h < t < (j + 1) * h:
+            plan[j] = pieces_of_step(profile, j * h, (j + 1) * h, jumps)
+    every = max(1, steps // 20)
+    lengths = _held_lengths(plan)
+    products = finishes(model)
+    size, linear = len(model.flat_state(state)), 0
+    plain_until = 0         # a stretch whose map failed its check goes step by step
+    j = 0
+    while j < steps:
+        mean[j] = model.step_rates(state, plan[j])
+        tip[j + 1], root[j + 1] = model.tip_deflection(state), model.root_moment(state)
+        theta[j + 1] = state.theta
+        stretch = int(lengths[j])           # this step and the later ones at its rate
+        if products and j >= plain_until and path_pays_off(size, stretch):
+            held, count = HeldRate(model, state, model.rate(state)), stretch - 1
+            if held.valid:
+                held.follow(state, count, tip[j + 2:j + 2 + count], root[j + 2:j + 2 + count],
+                            mean[j + 1:j + 1 + count], theta[j + 2:j + 2 + count])
+                linear += count
+                j += count
+            else:
+                plain_until = j + stretch
+        j += 1
+        if progress is not None and j % every == 0:
+            progress(j / steps)
+    # the torque at a level from the means of the steps on either side of it
+    torque = np.full(steps + 1, np.nan)
+    torque[0] = mean[0]
+    torque[1:steps] = 0.5 * (mean[:steps - 1] + mean[1:steps])
+    return ProfileRun(tip, root, torque, theta, state, linear)
+
+
+def _angle_steps(model, profile, steps, progress) -> ProfileRun:
+    """`drive_profile` for a model that steps to a prescribed angle (no `step_rates`)."""
+    angles = profile.angle(np.arange(1, steps + 1) * model.time_step)
+    state = model.initial_state()
+    tip, torque, root = np.empty(steps + 1), np.empty(steps + 1), np.empty(steps + 1)
+    tip[0], root[0] = model.tip_deflection(state), model.root_moment(state)
+    every = max(1, steps // 20)
+    for j in range(steps):
+        torque[j] = model.step_angle(state, angles[j])
+        tip[j + 1] = model.tip_deflection(state)
+        root[j + 1] = model.root_moment(state)
+        if progress is not None and j % every == 0:
+            progress(j / steps)
+    torque[steps] = np.nan
+    return ProfileRun(tip, root, torque, np.concatenate([[0.0], angles]), state, 0)
+
+
+def pieces_of_step(profile, start: float, end: float, jumps) -> list:
+    """
+    Split the step [start, end] at the profile's velocity jumps inside it.
+
+    Each piece holds the rate that turns the hub by the profile's angle over it.
+    """
+    # jumps is sorted: the ones inside the step are one slice of it
+    cuts = [start] + jumps[bisect.bisect_right(jumps, start):bisect.bisect_left(jumps, end)] \
+        + [end]
+    angles = profile.angle(np.asarray(cuts))
+    return [(b - a, (angles[k + 1] - angles[k]) / (b - a))
+            for k, (a, b) in enumerate(zip(cuts[:-1], cuts[1:]))]
+
+
+def _held_lengths(plan) -> np.ndarray:
+    """
+    For each step, how many steps from it on hold one and the same rate.
+
+    Rates sampled from a profile's angles differ in the last digits along a
+    held stretch; differences below 1e-9 of the largest rate are rounding.
+    """
+    steps = len(plan)
+    rates = np.array([p[0][1] if len(p) == 1 else np.nan for p in plan])
+    tol = 1e-9 * max(float(np.nanmax(np.abs(rates))) if steps else 0.0, 1e-300)
+    length = np.ones(steps, dtype=int)
+    for j in range(steps - 2, -1, -1):
+        if abs(rates[j + 1] - rates[j]) <= tol:       # nan compares False: split steps
+            length[j] = length[j + 1] + 1
+    return length

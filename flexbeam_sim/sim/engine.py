@@ -71,6 +71,7 @@ from flexbeam_sim.model.plant import Plant
 from flexbeam_sim.model.plant import VALIDITY_LIMIT
 from flexbeam_sim.model.transition import finishes
 from flexbeam_sim.model.transition import HeldRate
+from flexbeam_sim.model.transition import takes_products
 from flexbeam_sim.sim.sensors import Measurement
 from flexbeam_sim.sim.sensors import Sensors
 from flexbeam_sim.sim.trajectory import AngleProfile
@@ -192,8 +193,6 @@ class PhysicalLimits:
                 f'past {VALIDITY_LIMIT:.0%} of the beam length)')
 
 
-# Largest flat state (both levels of the beam's unknowns) advanced by a dense product.
-MAX_PRODUCT_SIZE = 320
 # steps in one product at most: its plan holds a row per step (the tip at each)
 MAX_SPAN = 1000
 # Derived limits stay this fraction inside the physical bounds: the bounds
@@ -487,7 +486,6 @@ class Engine:
         self._hold_rate = None      # rate (rad/s) of the consecutive steps just taken
         self._hold_steps = 0
         self._segment = None        # HeldRate for that rate, once it has held long enough
-        self._pays_off = {}         # span -> measured verdict, for this segment
 
     def _note_hold(self, rate) -> None:
         if rate is not None and rate == self._hold_rate:
@@ -502,13 +500,13 @@ class Engine:
 
         Not with sensors (they observe every step), a motor (its own
         dynamics are not held), the torque drive (not linear in the state),
-        several_at_once off (a recording), or a model whose dense powers
-        would stall the node at every new rate (docs/realtime.md).
+        several_at_once off (a recording), or a model the size rule of
+        model/transition.py leaves out (a rigid arm; a grid whose dense
+        powers would stall the node at every new rate).
         """
         plant = self.plant
         return self.several_at_once and self.sensors is None and plant.motor is None \
-            and self.drive.mode in (VELOCITY, TRAJECTORY) \
-            and 2 * plant.model.unknowns <= MAX_PRODUCT_SIZE
+            and self.drive.mode in (VELOCITY, TRAJECTORY) and takes_products(plant.model)
 
     def _linear_span(self, limit: int) -> int:
         """Count the steps (at most `limit`) that may go as one product from here; 0 if none."""
@@ -540,10 +538,9 @@ class Engine:
             segment = HeldRate(plant.model, plant.state,
                                self._hold_rate * plant.beam.time_scale)
             segment.rate_si = self._hold_rate
-            self._segment, self._pays_off = segment, {}
-        if span not in self._pays_off:      # timed as it would end a call, the dearer way
-            self._pays_off[span] = segment.pays_off(span, finishes(plant.model))
-        return span if self._pays_off[span] else 0
+            self._segment = segment
+        # counted as it would end a call, the dearer way
+        return span if segment.pays_off(span, finishes(plant.model)) else 0
 
     def _advance_linear(self, span: int, finish: bool) -> bool:
         plant, drive = self.plant, self.drive
