@@ -19,6 +19,11 @@ REPO = Path(__file__).resolve().parents[1]
 PACKAGE = REPO / 'flexbeam_sim'
 # The layers below the nodes: no ROS client library, no message packages.
 ROS_FREE_LAYERS = ('model', 'sim', 'planning')
+# The layers, lowest first (docs/architecture.md): a module imports only from
+# its own layer and lower ones.  paths.py (where config/ is) is below them all.
+LAYERS = ('paths', 'model', 'planning', 'sim', 'bag', 'nodes', 'tools', 'benchmarks')
+# top-level modules that are entry points of a layer
+ENTRY_POINTS = {'sensitivity': 'tools'}
 # rosdep keys of the Python libraries that are not ROS packages.
 ROSDEP_KEYS = {
     'numpy': 'python3-numpy',
@@ -142,3 +147,51 @@ def test_importing_the_core_layers_loads_no_ros():
                             cwd=REPO, timeout=120)
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip() == '[]'
+
+
+def package_imports(path):
+    """Return the flexbeam_sim modules one file imports, relative imports resolved."""
+    tree = ast.parse(path.read_text(), filename=str(path))
+    here = ['flexbeam_sim', *path.relative_to(PACKAGE).with_suffix('').parts]
+    found = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            found.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ''
+            if node.level:
+                base = '.'.join(here[:-node.level] + ([base] if base else []))
+            # `from flexbeam_sim import model` imports a layer by its name
+            found.update(f'{base}.{alias.name}' for alias in node.names)
+            found.add(base)
+    return {name for name in found if name.split('.')[0] == 'flexbeam_sim'}
+
+
+def layer_of(module):
+    """Return the layer of a flexbeam_sim module name (None for the package itself)."""
+    parts = module.split('.')
+    if len(parts) < 2:
+        return None
+    return ENTRY_POINTS.get(parts[1], parts[1])
+
+
+def test_every_module_is_in_a_layer():
+    unplaced = [str(path.relative_to(REPO)) for path in source_files()
+                if path.name != '__init__.py' or path.parent != PACKAGE
+                if layer_of('.'.join(['flexbeam_sim', *path.relative_to(PACKAGE).parts]))
+                not in LAYERS]
+    assert not unplaced, f'modules in no layer of LAYERS: {unplaced}'
+
+
+def test_no_layer_imports_a_later_one():
+    """Nothing imports upward: model < planning < sim < bag < nodes < tools (< benchmarks)."""
+    offenders = []
+    for path in source_files():
+        own = layer_of('.'.join(['flexbeam_sim', *path.relative_to(PACKAGE).parts]))
+        if own is None:
+            continue
+        for module in sorted(package_imports(path)):
+            layer = layer_of(module)
+            if layer in LAYERS and LAYERS.index(layer) > LAYERS.index(own):
+                offenders.append(f'{path.relative_to(REPO)} ({own}) imports {module} ({layer})')
+    assert not offenders, '\n'.join(offenders)

@@ -5,9 +5,9 @@ import math
 from flexbeam_sim.model.params import ParameterError
 from flexbeam_sim.model.plant import Plant
 from flexbeam_sim.model.scene import load_scene
-from flexbeam_sim.sim.sensors import Noise
+from flexbeam_sim.model.sensors import Noise
+from flexbeam_sim.model.sensors import SensorSpec
 from flexbeam_sim.sim.sensors import Sensors
-from flexbeam_sim.sim.sensors import SensorSpec
 import numpy as np
 from oracles import encoder_reading
 from oracles import sample_variance_bounds

@@ -14,7 +14,7 @@ from flexbeam_sim.model.methods import compile_scene
 from flexbeam_sim.model.methods import DEFAULT_METHOD
 from flexbeam_sim.model.params import BeamParameters
 from flexbeam_sim.model.scene import Scene
-from flexbeam_sim.sim.sensors import check_rate
+from flexbeam_sim.model.sensors import check_rate
 import numpy as np
 
 VALIDITY_LIMIT = 0.10   # |tip deflection| / L beyond which the linear model is not trusted

@@ -22,7 +22,7 @@ flexure, velocity drive.
 
 What a real arm adds to the beam has its own sections, each off when
 absent: `hub_friction` (hub.py), `actuator` (actuator.py), `sensors` and
-the noise's `seed` (sim/sensors.py); docs/arm_effects.md lists the fields.
+the noise's `seed` (sensors.py); docs/arm_effects.md lists the fields.
 """
 from __future__ import annotations
 
@@ -44,10 +44,10 @@ from flexbeam_sim.model.params import plausibility
 from flexbeam_sim.model.params import read_yaml
 from flexbeam_sim.model.params import reject_unknown
 from flexbeam_sim.model.safe_yaml import describe_value
+from flexbeam_sim.model.sensors import seed_from
+from flexbeam_sim.model.sensors import sensors_from_mapping
+from flexbeam_sim.model.sensors import SensorSpec
 from flexbeam_sim.paths import config_dir
-from flexbeam_sim.sim.sensors import seed_from
-from flexbeam_sim.sim.sensors import sensors_from_mapping
-from flexbeam_sim.sim.sensors import SensorSpec
 
 DEFAULT_SCENE = 'beam_thesis.yaml'
 
