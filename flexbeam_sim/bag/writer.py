@@ -25,7 +25,6 @@ import time
 from mcap.writer import CompressionType
 from mcap.writer import LIBRARY_IDENTIFIER
 from mcap.writer import Writer
-from rclpy.qos import QoSProfile
 from rclpy.serialization import serialize_message
 from rosidl_parser.definition import AbstractNestedType
 from rosidl_parser.definition import AbstractSequence
@@ -296,6 +295,7 @@ def _duration(duration):
 
 
 def qos_profile_dict(qos):
+    """Give an offered profile (an rclpy QoSProfile, read field by field) as rosbag2 writes it."""
     return {
         'history': _policy('history', qos.history),
         'depth': int(qos.depth),
@@ -307,6 +307,14 @@ def qos_profile_dict(qos):
         'liveliness_lease_duration': _duration(qos.liveliness_lease_duration),
         'avoid_ros_namespace_conventions': bool(qos.avoid_ros_namespace_conventions),
     }
+
+
+# what rclpy's QoSProfile(depth=10), a publisher's default, offers
+DEFAULT_QOS = {
+    'history': 'keep_last', 'depth': 10, 'reliability': 'reliable', 'durability': 'volatile',
+    'deadline': _INFINITE_DURATION, 'lifespan': _INFINITE_DURATION, 'liveliness': 'automatic',
+    'liveliness_lease_duration': _INFINITE_DURATION, 'avoid_ros_namespace_conventions': False,
+}
 
 
 def _yaml(data):
@@ -399,7 +407,8 @@ class McapRecorder:
                                         encoding='ros2msg', data=definition.encode('utf-8'))
                 self._schema_ids[type_name] = schema_id
                 self._check_tail[msg_type] = _can_overshoot(msg_type)
-            qos_dict = qos_profile_dict(qos if qos is not None else QoSProfile(depth=10))
+            qos_dict = qos_profile_dict(qos) if qos is not None else \
+                {k: dict(v) if isinstance(v, dict) else v for k, v in DEFAULT_QOS.items()}
             type_hash = type_description_hash(type_name)
             channel_id = self._guard(
                 self._writer.register_channel, topic=topic, message_encoding='cdr',
