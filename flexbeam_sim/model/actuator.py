@@ -31,6 +31,7 @@ import math
 from flexbeam_sim.model.hub import FrictionLaw
 from flexbeam_sim.model.hub import HubFriction
 from flexbeam_sim.model.params import ParameterError
+from flexbeam_sim.model.params import read_section
 from flexbeam_sim.model.params import reject_unknown
 
 FIELDS = ('torque_limit', 'bandwidth', 'velocity_loop')
@@ -62,9 +63,7 @@ class Actuator:
 
 def actuator_from_mapping(section, source: str) -> Actuator:
     """Read the scene's `actuator` section; refusals name the field and the file."""
-    if not isinstance(section, dict):
-        raise ParameterError(f"{source}: actuator must be a mapping of {', '.join(FIELDS)}")
-    reject_unknown(section, FIELDS, 'actuator', source)
+    read_section(section, FIELDS, 'actuator', source)
     values = {}
     for name in ('torque_limit', 'bandwidth'):
         if name in section:

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import math
 
 from flexbeam_sim.model.params import ParameterError
-from flexbeam_sim.model.params import reject_unknown
+from flexbeam_sim.model.params import read_section
 
 FIELDS = ('viscous', 'coulomb', 'breakaway')
 
@@ -43,9 +43,7 @@ class HubFriction:
 
 def friction_from_mapping(section, source: str) -> HubFriction:
     """Read the scene's `hub_friction` section; refusals name the field and the file."""
-    if not isinstance(section, dict):
-        raise ParameterError(f"{source}: hub_friction must be a mapping of {', '.join(FIELDS)}")
-    reject_unknown(section, FIELDS, 'hub_friction', source)
+    read_section(section, FIELDS, 'hub_friction', source)
     values = {name: _non_negative(section.get(name, 0.0), f'hub_friction.{name}', source)
               for name in ('viscous', 'coulomb')}
     breakaway = _non_negative(section.get('breakaway', values['coulomb']),

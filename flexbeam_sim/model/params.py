@@ -107,8 +107,8 @@ def beam_from_mapping(data, source: str = '<mapping>') -> BeamParameters:
     known_beam = {'density', 'youngs_modulus', 'length', 'area', 'second_moment',
                   'thickness', 'height'}
     known_hub = {'inertia', 'radius'}
-    reject_unknown(beam, sorted(known_beam), 'beam', source)
-    reject_unknown(hub, sorted(known_hub), 'hub', source)
+    read_section(beam, sorted(known_beam), 'beam', source)
+    read_section(hub, sorted(known_hub), 'hub', source)
     values = {}
     for key in ('density', 'youngs_modulus', 'length', 'area', 'second_moment'):
         values[key] = _required(beam, key, 'beam', source)
@@ -195,6 +195,20 @@ def _required(section, key, section_name, source):
             raise ParameterError(f'{source}: {section_name}.{key} must be a number, '
                                  f'got {describe_value(value)}') from None
     return value
+
+
+def read_section(section, known, prefix: str, source: str, shape: str | None = None) -> dict:
+    """
+    Give a file's mapping section, or refuse it: not a mapping, or a field outside `known`.
+
+    The one check every section of a scene makes.  `shape` says what the
+    section must be (default: a mapping of the known fields).
+    """
+    if not isinstance(section, dict):
+        shape = shape or 'a mapping of ' + ', '.join(known)
+        raise ParameterError(f'{source}: {prefix} must be {shape}')
+    reject_unknown(section, known, prefix, source)
+    return section
 
 
 def reject_unknown(section, known, prefix: str, source: str) -> None:

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import math
 
 from flexbeam_sim.model.params import ParameterError
-from flexbeam_sim.model.params import reject_unknown
+from flexbeam_sim.model.params import read_section
 
 FIELDS = ('rate', 'delay_steps', 'hub_angle', 'hub_rate', 'tip_deflection')
 NOISY = ('hub_rate', 'tip_deflection')
@@ -59,9 +59,7 @@ class SensorSpec:
 
 def sensors_from_mapping(section, source: str) -> SensorSpec:
     """Read the scene's `sensors` section; refusals name the field and the file."""
-    if not isinstance(section, dict):
-        raise ParameterError(f"{source}: sensors must be a mapping of {', '.join(FIELDS)}")
-    reject_unknown(section, FIELDS, 'sensors', source)
+    read_section(section, FIELDS, 'sensors', source)
     values = {}
     if 'rate' in section:
         rate = section['rate']
@@ -81,10 +79,8 @@ def sensors_from_mapping(section, source: str) -> SensorSpec:
         values['delay_steps'] = delay
     if 'hub_angle' in section:
         encoder = section['hub_angle']
-        if not isinstance(encoder, dict):
-            raise ParameterError(f'{source}: sensors.hub_angle must be a mapping with '
-                                 'counts_per_revolution')
-        reject_unknown(encoder, ('counts_per_revolution',), 'sensors.hub_angle', source)
+        read_section(encoder, ('counts_per_revolution',), 'sensors.hub_angle', source,
+                     'a mapping with counts_per_revolution')
         counts = encoder.get('counts_per_revolution', 0)
         if isinstance(counts, bool) or not isinstance(counts, int) or counts < 0:
             raise ParameterError(f'{source}: sensors.hub_angle.counts_per_revolution must be a '
@@ -97,9 +93,7 @@ def sensors_from_mapping(section, source: str) -> SensorSpec:
 
 
 def _noise(section, prefix, source) -> Noise:
-    if not isinstance(section, dict):
-        raise ParameterError(f'{source}: {prefix} must be a mapping with noise and bias')
-    reject_unknown(section, ('noise', 'bias'), prefix, source)
+    read_section(section, ('noise', 'bias'), prefix, source, 'a mapping with noise and bias')
     values = {}
     for name, minimum in (('noise', 0.0), ('bias', -math.inf)):
         value = section.get(name, 0.0)
