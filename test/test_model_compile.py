@@ -32,7 +32,7 @@ def test_compiling_2000_cells_never_forms_a_dense_matrix(scene, method):
 @pytest.mark.parametrize('spin', [0.0, 3e-3])
 def test_sparse_modes_match_the_dense_eigensolver(scene, spin):
     loaded = load_scene(scene)
-    effects = loaded.effects(1.0) if loaded.damping_ratio else loaded.effects()
+    effects = loaded.compiled_effects(1.0 if loaded.effects.damping_ratio else None)
     model = methods.compile_model(loaded.beam.nondimensional(), 300, 1.0, 'fd-staggered', effects)
     frequency, shapes = methods.fd_modes(model, 3, spin=spin)
     stiffness = model.stiffness.to_dense() + spin ** 2 * model.spin.to_dense()

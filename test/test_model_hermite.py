@@ -2,7 +2,8 @@
 The Hermite element model and its Gauss-Legendre steps, against independent oracles.
 
 Observed orders of convergence of the frequencies for each effect
-(test/oracles.py), the time scheme's phase error, the exact power balance,
+(test/oracles.py), the time scheme's phase error (the exact power balance is in
+test_model_effects.py, over every method),
 the torque drive against the velocity drive, stability at large steps,
 velocity jumps between steps, the held-rate transition advance, and the
 banded steps at a fine grid against the stage systems solved dense.
@@ -12,7 +13,7 @@ import math
 from pathlib import Path
 
 from flexbeam_sim.model import methods
-from flexbeam_sim.model.fd import Effects
+from flexbeam_sim.model.effects import Effects
 from flexbeam_sim.model.gauss_legendre import A as STAGE_ROOT
 from flexbeam_sim.model.gauss_legendre import ALPHA
 from flexbeam_sim.model.gauss_legendre import phase_error_per_period
@@ -175,50 +176,6 @@ def test_phase_error_per_period_is_fourth_order_and_small_at_the_default_step(mo
     # at the default 1 ms the time error of modes 1-4 is far below the space error
     dt = 1e-3 / THESIS.beam.time_scale
     assert abs(phase_error_per_period(w, dt)) < 2e-5
-
-
-CONSERVATIVE = {
-    'thesis': Effects(),
-    'rayleigh': Effects(rotary_inertia=True),
-    'payload': Effects(payload_mass=1.5, payload_inertia=0.05),
-    'stiffening': Effects(centrifugal_stiffening=True),
-    'extension': Effects(extension=True),
-    'extension+payload+stiffening': Effects(extension=True, payload_mass=0.5,
-                                            centrifugal_stiffening=True),
-    'stiffening+payload+rotary': Effects(centrifugal_stiffening=True, payload_mass=1.0,
-                                         rotary_inertia=True),
-}
-
-
-@pytest.mark.parametrize('name', CONSERVATIVE)
-def test_hub_work_equals_energy_change_to_rounding(name):
-    model = HermiteModel.build(BEAM, 12, PERIOD / 50, effects=CONSERVATIVE[name])
-    profile = SmoothedPulse(math.pi / 2, 2 * PERIOD, 0.5 * PERIOD)
-    state = model.initial_state()
-    energies, work = [model.energy(state)], 0.0
-    for j in range(1, 150):
-        model.step_angle(state, profile.angle(j * model.time_step))
-        work += state.work
-        energies.append(model.energy(state))
-    scale = max(map(abs, energies))
-    assert abs(work - (energies[-1] - energies[0])) < 1e-9 * scale
-    # the work is the torque's: the mean torque times the angle turned, impulses apart
-    assert abs(energies[-1] - energies[0]) > 1e-3 * scale
-
-
-@pytest.mark.parametrize('name', CONSERVATIVE)
-def test_the_momentum_form_is_the_momentum(name):
-    """momentum_form (what a product step's torque is built from) against momentum itself."""
-    model = HermiteModel.build(BEAM, 12, PERIOD / 50, effects=CONSERVATIVE[name])
-    rng = np.random.default_rng(3)
-    n = model.n_bending
-    for rate in (0.0, 0.7, -2.5):
-        q, line = model.momentum_form(rate)
-        for _ in range(3):
-            y = 1e-2 * rng.standard_normal(2 * n)
-            expected = model.momentum(y[:n], y[n:], rate)
-            got = float(y @ q @ y + line @ y) + model.rigid_inertia * rate
-            assert got == pytest.approx(expected, rel=1e-12, abs=1e-15)
 
 
 def test_work_in_a_step_is_its_mean_torque_times_the_angle_when_the_rate_is_held():

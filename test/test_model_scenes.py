@@ -1,16 +1,16 @@
 """
-Scenes: each effect against an independent oracle, the power balance, the refusals.
+Scenes: each effect against an independent oracle, and the refusals.
 
 Each effect is checked against an oracle that does not come from the code
-under test (test/oracles.py), every conservative combination against the
-power balance, and the refusals.
+under test (test/oracles.py); every conservative combination against the
+power balance in test_model_effects.py, over every method.
 """
 import dataclasses
 import math
 from pathlib import Path
 
 from flexbeam_sim.model import methods
-from flexbeam_sim.model.fd import Effects
+from flexbeam_sim.model.effects import Effects
 from flexbeam_sim.model.maneuvers import SmoothedPulse
 from flexbeam_sim.model.params import ParameterError
 from flexbeam_sim.model.plant import Plant
@@ -36,10 +36,10 @@ def test_every_shipped_scene_loads_and_says_what_it_simulates():
         # describe() starts with the name: what matters is that each scene
         # switches on exactly the effect it is named for
         on = {e for e in ('rotary_inertia', 'extension', 'centrifugal_stiffening')
-              if getattr(scene, e)}
-        on |= {'rigid'} if not scene.flexure else set()
-        on |= {'damping'} if scene.damping_ratio else set()
-        on |= {'payload'} if scene.payload_mass else set()
+              if getattr(scene.effects, e)}
+        on |= {'rigid'} if not scene.effects.flexure else set()
+        on |= {'damping'} if scene.effects.damping_ratio else set()
+        on |= {'payload'} if scene.effects.payload_mass else set()
         assert on == EXPECTED_EFFECTS[name], (name, on)
         assert scene.drive == ('torque' if name == 'payload' else 'velocity')
 
@@ -102,7 +102,7 @@ def test_rayleigh_frequencies_match_the_rayleigh_cantilever():
     assert np.abs(rayleigh / exact - 1).max() < 3e-3
 
 
-PAYLOAD = load_scene(SCENES / 'payload.yaml').effects()
+PAYLOAD = load_scene(SCENES / 'payload.yaml').compiled_effects()
 
 
 @pytest.mark.parametrize('mu,j,tolerance', [
@@ -202,43 +202,8 @@ def test_damping_decays_free_vibration_at_the_rate_set():
     t = np.arange(len(amplitude)) * 50 * model.time_step
     decay = -np.polyfit(t, np.log(amplitude), 1)[0]
     sigma, _ = oracles.kelvin_voigt_decay(model.effects.damping, w1)
-    assert decay == pytest.approx(scene.damping_ratio * w1, rel=1e-2)
+    assert decay == pytest.approx(scene.effects.damping_ratio * w1, rel=1e-2)
     assert decay == pytest.approx(sigma, rel=1e-2)
-
-
-CONSERVATIVE = {
-    'thesis': Effects(),
-    'rayleigh': Effects(rotary_inertia=True),
-    'payload': Effects(payload_mass=1.5, payload_inertia=0.05),
-    'stiffening': Effects(centrifugal_stiffening=True),
-    'extension': Effects(extension=True),
-    'stiffening+payload+rotary': Effects(centrifugal_stiffening=True, payload_mass=1.0,
-                                         rotary_inertia=True),
-}
-
-
-@pytest.mark.parametrize('name', CONSERVATIVE)
-def test_hub_work_equals_energy_change(name):
-    effects = CONSERVATIVE[name]
-    w1 = oracles.cantilever_beta(1)[0] ** 2 * math.sqrt(BEAM.slenderness)
-    period = 2 * math.pi / w1
-    profile = SmoothedPulse(math.pi / 2, 2 * period, 0.5 * period)
-    mismatch = []
-    for steps_per_period in (200, 400):
-        dt = period / steps_per_period
-        model = methods.compile_model(BEAM, 20, dt, 'fd-staggered', effects)
-        state = model.initial_state()
-        work, theta_prev = 0.0, 0.0
-        energies = [model.energy(state)]
-        for j in range(1, int(2.5 * steps_per_period) + 1):
-            theta_before = state.theta
-            torque = model.step_angle(state, profile.angle(j * dt))
-            work += torque * 0.5 * (state.theta - theta_prev)
-            theta_prev = theta_before
-            energies.append(model.energy(state))
-        mismatch.append(abs(work - (energies[-1] - energies[0])) / max(map(abs, energies)))
-    assert mismatch[1] < 2e-3
-    assert mismatch[1] < 0.6 * mismatch[0]
 
 
 def _write(tmp_path, text):
@@ -289,11 +254,11 @@ def test_planner_cancels_the_mode_of_the_stiffened_model():
     A simple-flexure te used on a stiffened beam leaves a first-mode
     residual thousands of times larger than the te planned for that model.
     """
-    from flexbeam_sim.model.fd import SIMPLE_FLEXURE
+    from flexbeam_sim.model.effects import SIMPLE_FLEXURE
     from flexbeam_sim.model.maneuvers import rectangular_pulse
     from flexbeam_sim.planning import planner
     scene = load_scene(SCENES / 'fast_spin.yaml')
-    stiff = scene.effects()
+    stiff = scene.compiled_effects()
     ts = scene.beam.time_scale
     residual = {}
     for label, effects in (('stiffened', stiff), ('simple', SIMPLE_FLEXURE)):

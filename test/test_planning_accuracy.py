@@ -65,7 +65,7 @@ def test_the_pick_holds_the_first_frequency_with_a_tip_payload():
     scene = load_scene('scenes/payload.yaml')
     choice = accuracy.choose(0.01, scene, 1.0)
     nd = scene.beam.nondimensional()
-    effects = scene.effects()
+    effects = scene.compiled_effects()
     exact = oracles.tip_mass_cantilever_frequencies(nd.slenderness, effects.payload_mass,
                                                     effects.payload_inertia, 2)
     own = _pick_model(choice, scene).step_frequencies(2, 0.0)

@@ -1,5 +1,4 @@
 """The maneuver planner against the exact modal solution (no ROS)."""
-import dataclasses
 import math
 
 from flexbeam_sim.model import methods
@@ -180,7 +179,7 @@ def test_stiffened_scene_torque_is_what_the_simulator_measures_and_says_where_fr
     # whose steps at the rate jumps hold the jumps' impulses; between the jumps it
     # must be what the simulator measures there (an independent run of the plant).
     scene = load_scene('scenes/fast_spin.yaml')
-    effects = dataclasses.replace(scene, damping_ratio=0.0).effects()
+    effects = scene.undamped().compiled_effects()
     plan = planner.plan_maneuver(PlanningModel(scene.beam, effects=effects), ANGLE)
     # the peak right after a jump holds the ringing of every mode a grid resolves, so it is
     # compared on the reference's own scheme (the finite differences)

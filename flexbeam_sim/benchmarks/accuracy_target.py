@@ -83,7 +83,7 @@ def _jump(scene, rate, horizon, method, grid_points, time_step):
     scale = scene.beam.time_scale
     profile = VelocitySteps((0.0,), (rate * scale,))
     run = methods.simulate(nd, profile, horizon / scale, method, grid_points=grid_points,
-                           time_step=time_step / scale, effects=scene.effects())
+                           time_step=time_step / scale, effects=scene.compiled_effects())
     return run.t * scale, run.tip_deflection
 
 
@@ -166,7 +166,7 @@ def main(argv=None) -> int:
             took = time.perf_counter() - start
             if mu is not None:
                 tip, frequency = jump_errors(choice, scene), spin_errors(choice, mu)
-            elif scene.payload_mass:
+            elif scene.effects.payload_mass:
                 tip, frequency = jump_errors(choice, scene), payload_errors(choice, scene)
             else:
                 tip, frequency = thesis_errors(choice, scene)

@@ -31,7 +31,7 @@ import time
 
 from flexbeam_sim.benchmarks import peers
 from flexbeam_sim.model import methods
-from flexbeam_sim.model.fd import Effects
+from flexbeam_sim.model.effects import Effects
 from flexbeam_sim.model.fd import scheme_frequency
 from flexbeam_sim.model.fd import TRAPEZOIDAL_BETA
 from flexbeam_sim.model.gauss_legendre import phase_error_per_period

@@ -43,7 +43,7 @@ import platform
 import sys
 import time
 
-from flexbeam_sim.model.fd import Effects
+from flexbeam_sim.model.effects import Effects
 from flexbeam_sim.model.maneuvers import SmoothedPulse
 from flexbeam_sim.model.methods import simulate
 from flexbeam_sim.model.modal import ModalBeam

@@ -13,7 +13,6 @@ conditions (the script uses only compare_shapes and plan_maneuver).
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import math
 from pathlib import Path
 import time
@@ -28,7 +27,7 @@ def main(argv=None) -> int:
     parser.add_argument('--repeats', type=int, default=3)
     args = parser.parse_args(argv)
     scene = load_scene('scenes/thesis.yaml')
-    effects = dataclasses.replace(scene, damping_ratio=0.0).effects()
+    effects = scene.undamped().compiled_effects()
     model = planner.PlanningModel(scene.beam, 20, 'hermite', 1e-3, effects)
     plan = planner.plan_maneuver(model, math.pi / 2, mode=1, k=6)
     print(f'flexbeam_sim from {Path(planner.__file__).resolve().parents[1]}; '

@@ -44,6 +44,8 @@ from flexbeam_sim.model.banded import Banded
 from flexbeam_sim.model.base import ArmModel
 from flexbeam_sim.model.base import ArmState
 from flexbeam_sim.model.base import BeamMotion
+from flexbeam_sim.model.effects import Effects
+from flexbeam_sim.model.effects import SIMPLE_FLEXURE
 from flexbeam_sim.model.grid import Grid
 from flexbeam_sim.model.grid import make_grid
 from flexbeam_sim.model.params import NondimensionalBeam
@@ -82,25 +84,6 @@ def scheme_frequency(stiffness_frequency: float, time_step: float, beta: float,
     c = ((2.0 - (1.0 - 2.0 * beta) * w2 * h2 + explicit_spin ** 2 * h2)
          / (2.0 + 2.0 * beta * w2 * h2))
     return math.acos(c) / time_step if -1.0 < c < 1.0 else 0.0
-
-
-@dataclass(frozen=True)
-class Effects:
-    """What a scene adds to simple flexure, nondimensional (see scene.py)."""
-
-    rotary_inertia: bool = False          # Rayleigh beam
-    centrifugal_stiffening: bool = False
-    extension: bool = False               # axial unknowns, coupled to bending
-    damping: float = 0.0                  # Kelvin-Voigt coefficient eta: C = eta K_bending
-    payload_mass: float = 0.0             # m / (rho A L)
-    payload_inertia: float = 0.0          # J / (rho A L^3)
-
-    @property
-    def has_payload(self) -> bool:
-        return self.payload_mass > 0.0 or self.payload_inertia > 0.0
-
-
-SIMPLE_FLEXURE = Effects()
 
 
 @dataclass(kw_only=True)

@@ -48,9 +48,9 @@ from flexbeam_sim.model.banded import csr_product
 from flexbeam_sim.model.base import ArmModel
 from flexbeam_sim.model.base import ArmState
 from flexbeam_sim.model.base import BeamMotion
-from flexbeam_sim.model.fd import Effects
+from flexbeam_sim.model.effects import Effects
+from flexbeam_sim.model.effects import SIMPLE_FLEXURE
 from flexbeam_sim.model.fd import lowest_modes
-from flexbeam_sim.model.fd import SIMPLE_FLEXURE
 from flexbeam_sim.model.gauss_legendre import A as STAGE_ROOT
 from flexbeam_sim.model.gauss_legendre import band_layout
 from flexbeam_sim.model.gauss_legendre import bandwidth

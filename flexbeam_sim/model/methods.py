@@ -26,14 +26,13 @@ All work in nondimensional units (thesis eq. 3.2) and return a `Solution`.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from dataclasses import replace
 from functools import partial
 import math
 
 from flexbeam_sim.model import hermite
-from flexbeam_sim.model.fd import Effects
+from flexbeam_sim.model.effects import Effects
+from flexbeam_sim.model.effects import SIMPLE_FLEXURE
 from flexbeam_sim.model.fd import FDModel
-from flexbeam_sim.model.fd import SIMPLE_FLEXURE
 from flexbeam_sim.model.fd import THESIS_BETA
 from flexbeam_sim.model.fd import TRAPEZOIDAL_BETA
 from flexbeam_sim.model.modal import integrate
@@ -70,19 +69,18 @@ def compile_scene(scene, grid_points: int, time_step: float, method: str = DEFAU
     The method's model built from the effects that are on, or the rigid arm.
     """
     beam = scene.beam.nondimensional()
-    if not scene.flexure:
+    if not scene.effects.flexure:
         if not (isinstance(time_step, (int, float)) and np.isfinite(time_step) and time_step > 0):
             raise ValueError(f'time_step must be positive and finite, got {time_step!r}')
-        effects = scene.effects()
+        effects = scene.compiled_effects()
         rigid = beam.rigid_inertia + effects.payload_mass * (beam.hub_radius + 1.0) ** 2 \
             + effects.payload_inertia
         return RigidModel(rigid, float(time_step))
     first = None
-    if scene.damping_ratio > 0.0:
-        undamped = replace(scene, damping_ratio=0.0)
+    if scene.effects.damping_ratio > 0.0:
         first = float(compile_model(beam, grid_points, time_step, method,
-                                    undamped.effects()).natural_frequencies(1)[0])
-    return compile_model(beam, grid_points, time_step, method, scene.effects(first))
+                                    scene.undamped().compiled_effects()).natural_frequencies(1)[0])
+    return compile_model(beam, grid_points, time_step, method, scene.compiled_effects(first))
 
 
 @dataclass

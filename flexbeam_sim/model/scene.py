@@ -16,8 +16,10 @@ config/beam_thesis.yaml), an optional tip `payload`, how the hub is
       centrifugal_stiffening: false
       damping_ratio: 0.0            # Kelvin-Voigt, as the first mode's damping ratio
 
-The model is compiled from the effects that are on and only from those
-(fd.Effects, rigid.RigidModel).  A plain beam file is a scene too: simple
+The scene holds its effects and payload as one `effects.SceneEffects`
+(effects.py reads them and states the fields); the model is compiled
+from the effects that are on and only from those (`effects.Effects`,
+rigid.RigidModel).  A plain beam file is a scene too: simple
 flexure, velocity drive.
 
 What a real arm adds to the beam has its own sections, each off when
@@ -29,12 +31,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 from dataclasses import field
 from dataclasses import replace
-import math
 from pathlib import Path
 
 from flexbeam_sim.model.actuator import Actuator
 from flexbeam_sim.model.actuator import actuator_from_mapping
-from flexbeam_sim.model.fd import Effects
+from flexbeam_sim.model.effects import Effects
+from flexbeam_sim.model.effects import effects_from_mapping
+from flexbeam_sim.model.effects import SceneEffects
 from flexbeam_sim.model.hub import friction_from_mapping
 from flexbeam_sim.model.hub import HubFriction
 from flexbeam_sim.model.params import beam_from_mapping
@@ -52,7 +55,6 @@ from flexbeam_sim.paths import config_dir
 DEFAULT_SCENE = 'beam_thesis.yaml'
 
 DRIVES = ('velocity', 'torque')
-EFFECTS = ('flexure', 'rotary_inertia', 'extension', 'centrifugal_stiffening', 'damping_ratio')
 _TOP = ('name', 'description', 'beam_file', 'beam', 'hub', 'payload', 'drive', 'effects',
         'hub_friction', 'actuator', 'sensors', 'seed')
 
@@ -62,13 +64,7 @@ class Scene:
     beam: BeamParameters
     name: str = 'thesis'
     drive: str = 'velocity'
-    flexure: bool = True
-    rotary_inertia: bool = False
-    extension: bool = False
-    centrifugal_stiffening: bool = False
-    damping_ratio: float = 0.0
-    payload_mass: float = 0.0       # kg
-    payload_inertia: float = 0.0    # kg m^2
+    effects: SceneEffects = SceneEffects()      # and the payload
     hub_friction: HubFriction | None = None
     actuator: Actuator | None = None
     sensors: SensorSpec | None = None
@@ -79,44 +75,29 @@ class Scene:
 
     @classmethod
     def from_beam(cls, beam: BeamParameters, **effects) -> 'Scene':
-        return cls(beam=beam, **effects)
+        """Give a scene of `beam` with the effects named (SceneEffects' fields), the rest off."""
+        return cls(beam=beam, effects=SceneEffects(**effects))
 
-    def effects(self, first_frequency: float | None = None) -> Effects:
-        """
-        Return the nondimensional effects.
+    def compiled_effects(self, first_frequency: float | None = None) -> Effects:
+        """Return the nondimensional effects (SceneEffects.compiled)."""
+        return self.effects.compiled(self.beam, first_frequency)
 
-        Damping needs the model's first natural frequency (nondimensional) to
-        turn the ratio into eta = 2 zeta / w1.
-        """
-        rho_a_l = self.beam.density * self.beam.area * self.beam.length
-        eta = 0.0
-        if self.damping_ratio > 0.0:
-            if first_frequency is None:
-                raise ValueError("damping needs the model's first natural frequency")
-            eta = 2.0 * self.damping_ratio / first_frequency
-        return Effects(rotary_inertia=self.rotary_inertia,
-                       centrifugal_stiffening=self.centrifugal_stiffening,
-                       extension=self.extension, damping=eta,
-                       payload_mass=self.payload_mass / rho_a_l,
-                       payload_inertia=self.payload_inertia / (rho_a_l * self.beam.length ** 2))
+    def undamped(self) -> 'Scene':
+        """Give the scene with damping off: what the planner and the first mode see."""
+        return replace(self, effects=self.effects.undamped())
 
     @property
     def rigid_inertia(self) -> float:
         """Return the inertia (kg m^2) of the undeformed arm about the hub, payload included."""
         arm = self.beam.hub_radius + self.beam.length
-        return self.beam.rigid_inertia + self.payload_mass * arm ** 2 + self.payload_inertia
+        return self.beam.rigid_inertia + self.effects.payload_mass * arm ** 2 \
+            + self.effects.payload_inertia
 
     def describe(self) -> str:
-        on = [name for name in ('rotary_inertia', 'extension', 'centrifugal_stiffening')
-              if getattr(self, name)]
-        if self.damping_ratio:
-            on.append(f'damping {self.damping_ratio:g}')
-        if self.payload_mass or self.payload_inertia:
-            on.append(f'payload {self.payload_mass:g} kg')
-        body = 'rigid arm' if not self.flexure else 'flexure' + ''.join(f' + {e}' for e in on)
         real = [part.describe() for part in (self.hub_friction, self.actuator, self.sensors)
                 if part is not None]
-        return f'{self.name}: {body}, {self.drive}-driven hub' + ''.join(f'; {r}' for r in real)
+        return f'{self.name}: {self.effects.describe()}, {self.drive}-driven hub' \
+            + ''.join(f'; {r}' for r in real)
 
 
 def resolve_scene(value) -> Path:
@@ -154,8 +135,8 @@ def load_scene(value) -> Scene:
         raise ParameterError(f"{source}: drive must be one of {', '.join(DRIVES)}, "
                              f'got {describe_value(drive)}')
     scene = replace(scene, drive=drive)
-    scene = replace(scene, **_payload(data.get('payload'), source))
-    scene = replace(scene, **_effects(data.get('effects', {}), source))
+    scene = replace(scene, effects=effects_from_mapping(data.get('effects', {}),
+                                                        data.get('payload'), source))
     scene = replace(scene, **_arm(data, source))
     _check_combination(scene)
     return scene
@@ -187,44 +168,6 @@ def _text(data, key, default, source) -> str:
     return value
 
 
-def _number(value, field, source, *, minimum=0.0, below=None):
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ParameterError(f'{source}: {field} must be a number, got {describe_value(value)}')
-    if not math.isfinite(value) or value < minimum or (below is not None and value >= below):
-        bound = f'in [{minimum:g}, {below:g})' if below is not None else f'>= {minimum:g}'
-        raise ParameterError(f'{source}: {field} must be finite and {bound}, '
-                             f'got {describe_value(value)}')
-    return float(value)
-
-
-def _payload(payload, source) -> dict:
-    if payload is None:
-        return {}
-    if not isinstance(payload, dict):
-        raise ParameterError(f'{source}: payload must be a mapping with mass and inertia')
-    reject_unknown(payload, ('inertia', 'mass'), 'payload', source)
-    if 'mass' not in payload:
-        raise ParameterError(f'{source}: missing payload.mass')
-    return {'payload_mass': _number(payload['mass'], 'payload.mass', source),
-            'payload_inertia': _number(payload.get('inertia', 0.0), 'payload.inertia', source)}
-
-
-def _effects(effects, source) -> dict:
-    if not isinstance(effects, dict):
-        raise ParameterError(f"{source}: effects must be a mapping of {', '.join(EFFECTS)}")
-    reject_unknown(effects, EFFECTS, 'effects', source)
-    values = {}
-    for key, value in effects.items():
-        if key == 'damping_ratio':
-            values[key] = _number(value, 'effects.damping_ratio', source, below=1.0)
-        elif not isinstance(value, bool):
-            raise ParameterError(f'{source}: effects.{key} must be true or false, '
-                                 f'got {describe_value(value)}')
-        else:
-            values[key] = value
-    return values
-
-
 def _arm(data, source) -> dict:
     """Read the sections of what a real arm adds: friction, actuator, sensors."""
     values = {}
@@ -240,17 +183,8 @@ def _arm(data, source) -> dict:
 
 
 def _check_combination(scene: Scene) -> None:
-    source = scene.source
-    if not scene.flexure:
-        needs_beam = [e for e in ('rotary_inertia', 'extension', 'centrifugal_stiffening')
-                      if getattr(scene, e)] + (['damping_ratio'] if scene.damping_ratio else [])
-        if needs_beam:
-            raise ParameterError(f'{source}: effects.{needs_beam[0]} needs a flexible beam, '
-                                 'but effects.flexure is false')
-    if scene.drive == 'torque' and scene.beam.hub_inertia == 0.0 and not scene.flexure:
+    if scene.drive == 'torque' and scene.beam.hub_inertia == 0.0 and not scene.effects.flexure:
         # with no flexure the arm is one body; it still has the beam's inertia,
         # but a massless hub driving a rigid arm is almost certainly a typo
-        raise ParameterError(f'{source}: drive is torque but hub.inertia is 0 on a rigid arm')
-    if scene.extension and scene.rotary_inertia:
-        raise ParameterError(f'{source}: effects.extension with effects.rotary_inertia is not '
-                             'modelled (the coupled model is Bernoulli-Euler)')
+        raise ParameterError(f'{scene.source}: drive is torque but hub.inertia is 0 on a '
+                             'rigid arm')

@@ -34,7 +34,6 @@ subscribes to the chosen topic, so nothing is sent into the void.
 """
 from __future__ import annotations
 
-import dataclasses
 import math
 import sys
 import time
@@ -446,7 +445,7 @@ def make_plan(settings) -> planner.Plan:
     scene = load_scene(settings['scene'])
     # the frequencies of the model the scene simulates (damping does not move them
     # enough to matter)
-    effects = dataclasses.replace(scene, damping_ratio=0.0).effects()
+    effects = scene.undamped().compiled_effects()
     time_step = settings['time_step'] if settings['grid_points'] else 0.0
     model = planner.PlanningModel(scene.beam, settings['grid_points'], settings['method'],
                                   time_step, effects)

@@ -104,7 +104,7 @@ class Choice:
 def spin_range(scene: Scene, max_rate: float) -> np.ndarray:
     """Give the hub rates (nondimensional) at which the scene's frequencies are judged."""
     top = max_rate * scene.beam.time_scale
-    if not scene.centrifugal_stiffening:
+    if not scene.effects.centrifugal_stiffening:
         first = _reference(scene, 0.0)[0][0]
         top = min(top, CRITICAL_FRACTION * first)
     return np.linspace(0.0, top, SPIN_SAMPLES)
@@ -130,7 +130,7 @@ def choose(target: float, scene: Scene, max_rate: float,
     unknown = [m for m in names if m not in methods.METHODS]
     if unknown:
         raise AccuracyError(f'unknown method {unknown[0]!r}; choose from {tuple(methods.METHODS)}')
-    if not scene.flexure:
+    if not scene.effects.flexure:
         # a rigid arm has no frequencies to get wrong: the coarsest is exact
         return Choice(names[0], GRIDS[0], TIME_STEPS[0], 0.0, 0, 0.0,
                       _wall(costs, names[0], GRIDS[0], TIME_STEPS[0]), scene.name,

@@ -32,7 +32,7 @@ from functools import lru_cache
 import math
 
 from flexbeam_sim.model import methods
-from flexbeam_sim.model.fd import SIMPLE_FLEXURE
+from flexbeam_sim.model.effects import SIMPLE_FLEXURE
 from flexbeam_sim.model.maneuvers import VelocitySteps
 from flexbeam_sim.model.modal import ModalBeam
 from flexbeam_sim.planning import planner

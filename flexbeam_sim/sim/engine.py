@@ -156,15 +156,15 @@ class PhysicalLimits:
     @classmethod
     def of(cls, plant: Plant, validity: float) -> 'PhysicalLimits':
         scene, beam = plant.scene, plant.beam
-        if not scene.flexure:
+        if not scene.effects.flexure:
             return cls()
         first = float(plant.model.modes(1)[0][0]) / beam.time_scale
-        critical = math.inf if scene.centrifugal_stiffening else first
+        critical = math.inf if scene.effects.centrifugal_stiffening else first
         stiffness = beam.youngs_modulus * beam.second_moment
         r0, length, rho_a = beam.hub_radius, beam.length, beam.density * beam.area
         tip_per_acceleration = (
             rho_a / (6.0 * stiffness) * (0.75 * r0 * length ** 4 + 0.55 * length ** 5)
-            + scene.payload_mass * (r0 + length) * length ** 3 / (3.0 * stiffness))
+            + scene.effects.payload_mass * (r0 + length) * length ** 3 / (3.0 * stiffness))
         torque = validity * length / (2.0 * tip_per_acceleration) * scene.rigid_inertia
         jump = validity * length / (tip_per_acceleration * first)
         return cls(critical, torque, first, jump)

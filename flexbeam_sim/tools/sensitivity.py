@@ -39,7 +39,7 @@ import sys
 import time
 
 from flexbeam_sim.model import methods
-from flexbeam_sim.model.fd import Effects
+from flexbeam_sim.model.effects import Effects
 from flexbeam_sim.model.maneuvers import VelocitySteps
 from flexbeam_sim.model.params import BeamParameters
 from flexbeam_sim.model.params import load_beam
@@ -67,7 +67,7 @@ def planning_models():
     """(name, planning model) of the thesis case and of the payload scene."""
     thesis = planner.PlanningModel(load_beam(default_beam_file()))
     scene = load_scene('scenes/payload.yaml')
-    effects = dataclasses.replace(scene, damping_ratio=0.0).effects()
+    effects = scene.undamped().compiled_effects()
     return [('thesis', thesis), ('payload', planner.PlanningModel(scene.beam, effects=effects))]
 
 
