@@ -116,13 +116,19 @@ def test_a_trajectory_of_straight_pieces():
     compare({0: (TRAJECTORY, msg)}, 2400)
 
 
-def test_torque_drive_steps_one_by_one():
-    single, several = engine('thesis'), engine('thesis')
+def pair(scene, kind, value, steps):
+    """Two engines given one command: one stepped `steps` times one by one, one advanced."""
+    single, several = engine(scene), engine(scene)
     for e in (single, several):
-        e.command(TORQUE, 0.02)
-    for _ in range(50):
+        e.command(kind, value)
+    for _ in range(steps):
         single.step()
-    several.advance(50)
+    several.advance(steps)
+    return single, several
+
+
+def test_torque_drive_steps_one_by_one():
+    single, several = pair('thesis', TORQUE, 0.02, 50)
     assert several.linear_steps == 0
     assert several.plant.state.v.tolist() == single.plant.state.v.tolist()
 
@@ -180,12 +186,7 @@ def test_takes_products_says_when_held_stretches_may_go_as_products():
 
 def test_a_rigid_arm_advances_as_single_steps_do():
     """Issue 28.1: the rigid scene has no beam unknowns; its held rate took an empty product."""
-    single, several = engine('rigid'), engine('rigid')
-    for e in (single, several):
-        e.command(VELOCITY, 0.3)
-    for _ in range(20):
-        single.step()
-    several.advance(20)
+    single, several = pair('rigid', VELOCITY, 0.3, 20)
     for _ in range(50):         # held long enough for any product to be considered
         for _ in range(INTERVAL):
             assert single.step()

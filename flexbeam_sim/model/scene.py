@@ -4,17 +4,11 @@ Scenes: what is in the world and which physical effects are on.
 A scene file (YAML, config/scenes/) names the beam and hub (a `beam_file`
 relative to the scene, or inline `beam` and `hub` sections as in
 config/beam_thesis.yaml), an optional tip `payload`, how the hub is
-`drive`n, and the `effects`:
+`drive`n (`velocity` or `torque`), and the `effects`:
 
     beam_file: ../beam_thesis.yaml
-    payload: {mass: 0.05, inertia: 2.0e-6}     # kg, kg m^2 about its centre
-    drive: velocity                            # or torque
-    effects:
-      flexure: true                 # false: a rigid arm, no beam unknowns at all
-      rotary_inertia: false         # Rayleigh beam
-      extension: false              # axial deflection, coupled to bending
-      centrifugal_stiffening: false
-      damping_ratio: 0.0            # Kelvin-Voigt, as the first mode's damping ratio
+    drive: velocity
+    effects: {rotary_inertia: true}     # the fields: effects.py
 
 The scene holds its effects and payload as one `effects.SceneEffects`
 (effects.py reads them and states the fields); the model is compiled
