@@ -1,8 +1,8 @@
 """
 Per-call costs that code comments argue from: python -m flexbeam_sim.benchmarks.overheads.
 
-Prints, measured in one run on this machine: one model step of the default
-plant (N = 20, fd), one evaluation of a trajectory's angle profile (pure
+Prints, measured in one run on this machine: one model step (N = 20 and
+200, fd and the default method hermite), one evaluation of a trajectory's angle profile (pure
 Python) against numpy.interp on the same knots, and building the beam
 marker message for a fine grid with and without thinning its vertices.
 docs/architecture.md quotes the figures.
@@ -38,7 +38,10 @@ def main(argv=None) -> None:
     knots_t, knots_a = np.array(times), np.array([0.03 * i for i in range(11)])
     python = per_call(lambda: profile.angle(0.537), n)
     interp = per_call(lambda: float(np.interp(0.537, knots_t, knots_a)), n)
+    hermite = Plant(scene, 20, 1e-3, 'hermite')
+    hermite_step = per_call(lambda: hermite.step_velocity(0.1), n)
     print(f'model step, N = 20, fd:                  {step:8.2f} us')
+    print(f'model step, N = 20, hermite:             {hermite_step:8.2f} us')
     print(f'trajectory angle, pure Python:          {python:8.2f} us '
           f'({python / step:.1%} of a step)')
     print(f'the same with numpy.interp:             {interp:8.2f} us '
@@ -55,7 +58,10 @@ def main(argv=None) -> None:
     finally:
         messages.MARKER_MAX_POINTS = limit
     fine_step = per_call(lambda: fine.step_velocity(0.1), n // 10)
+    fine_hermite = Plant(scene, 200, 1e-3, 'hermite')
+    fine_hermite_step = per_call(lambda: fine_hermite.step_velocity(0.1), n // 10)
     print(f'model step, N = 200, fd:                 {fine_step:8.2f} us')
+    print(f'model step, N = 200, hermite:            {fine_hermite_step:8.2f} us')
     print(f'beam marker, {len(x)} vertices:             {full:8.2f} us')
     print(f'beam marker, thinned to {limit} vertices:    {thinned:8.2f} us')
 
