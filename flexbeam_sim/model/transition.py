@@ -36,9 +36,9 @@ a flat state with no unknowns (a rigid arm) or above MAX_PRODUCT_SIZE
 where it counts fewer operations than the plain steps (`pays_off`): a
 product is rows x size multiply-adds and PRODUCT_CALL for the call, a
 plain step is counted as STEP_WORTH of them (an interpreted step's cost,
-measured once: docs/realtime.md).  The engine's held stretches (`HeldRate.advance`) and
-a whole profile's run (`drive_profile`, what `methods.simulate` runs) follow
-the one rule.
+measured once: docs/realtime.md).  The engine's held stretches
+(`HeldRate.advance`) and a whole profile's run (`drive_profile`, what
+`methods.simulate` runs) follow the one rule.
 """
 from __future__ import annotations
 
@@ -181,7 +181,7 @@ def path_pays_off(size: int, stretch: int) -> bool:
 
 def finishes(model) -> bool:
     """Tell whether the model can give the outputs of a step taken by the product."""
-    return model.momentum_form is not None
+    return model.momentum_form is not None and model.finish_held_step is not None
 
 
 class HeldRate:

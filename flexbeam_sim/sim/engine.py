@@ -54,11 +54,12 @@ Drive rules:
 Several steps at once (`Engine.advance`): while the hub holds one rate (a
 velocity command, or a trajectory between two knots) the model's step is
 linear and time-invariant, and `model.transition.HeldRate` takes many steps
-as one product (at most MAX_SPAN steps each); the last step of every call
-is a plain step, so the hub torque (which needs three levels) comes from
-the model itself, unless the model gives that torque from a product step
-(`momentum_form`, the Hermite model).  The validity check still sees every
-step's tip deflection.  Torque drive, the
+as one product (at most MAX_SPAN steps each) where the operation count of
+model/transition.py says it pays (never for a rigid arm or a fine grid);
+the last step of every call is a plain step, so the hub torque (which
+needs three levels) comes from the model itself, unless the model gives
+that torque from a product step (`momentum_form`, the Hermite model).  The
+validity check still sees every step's tip deflection.  Torque drive, the
 first step at a new rate, a step across a knot or a command timeout are
 plain steps.
 """
