@@ -15,6 +15,8 @@ from flexbeam_sim.model.plant import Plant
 from flexbeam_sim.model.scene import load_scene
 from flexbeam_sim.model.transition import HeldRate
 from flexbeam_sim.model.transition import MAX_PRODUCT_SIZE
+from flexbeam_sim.model.transition import path_pays_off
+from flexbeam_sim.model.transition import plan_pays_off
 from flexbeam_sim.model.transition import product_size
 from flexbeam_sim.model.transition import takes_products
 from flexbeam_sim.model.transition import Transition
@@ -157,3 +159,19 @@ def test_simulate_and_the_engine_follow_one_size_rule(grid_points, products):
                                 grid_points=grid_points, time_step=h)
     assert (solution.linear_steps > 200) is products
     assert np.all(np.isfinite(solution.tip_deflection)) and np.any(solution.tip_deflection)
+
+
+def test_the_product_rule_counts_operations_on_the_size_and_the_span_alone():
+    """Issue 22.1: which arithmetic runs is a function of (size, span), the same on any machine."""
+    assert plan_pays_off(80, 10, True)          # Hermite N = 20, a 100 Hz interval
+    assert plan_pays_off(38, 2, False)          # fd N = 20, the shortest span
+    # (320 + 2 + 640) x 320 multiply-adds and a call: more than half of two steps
+    assert not plan_pays_off(MAX_PRODUCT_SIZE, 2, True)
+    assert plan_pays_off(MAX_PRODUCT_SIZE, 10, True)
+    assert not plan_pays_off(MAX_PRODUCT_SIZE + 2, 1000, False)    # too big to build
+    assert not plan_pays_off(0, 1000, False)    # a rigid arm: nothing to multiply
+    assert not plan_pays_off(80, 1, True)       # one step is a plain step
+    assert path_pays_off(80, 64) and not path_pays_off(80, 63)
+    assert path_pays_off(160, 1000)             # Hermite N = 40: two products a step pay
+    assert not path_pays_off(MAX_PRODUCT_SIZE, 1000)    # N = 80: they cost about a step
+    assert not path_pays_off(800, 10 ** 6)      # Hermite N = 200
