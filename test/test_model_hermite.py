@@ -309,15 +309,17 @@ def test_held_stretches_by_transition_match_single_steps():
     run = drive_profile(model, profile, steps)
     assert run.linear_steps > steps // 2, 'the held stretches were hardly taken by products'
     single = model.initial_state()
-    tips = [0.0]
+    tips, roots = [0.0], [0.0]
     means = []
     for j in range(1, steps + 1):
         means.append(model.step_angle(single, profile.angle(j * model.time_step)))
         tips.append(model.tip_deflection(single))
+        roots.append(model.root_moment(single))
     # the torque at a level: the mean of the steps on either side (drive_profile)
     torques = np.concatenate([means[:1], 0.5 * (np.array(means[:-1]) + means[1:])])
     scale = np.abs(tips).max()
     assert np.abs(run.tip - tips).max() < 1e-9 * scale
+    assert np.abs(run.root - roots).max() < 1e-9 * np.abs(roots).max()
     assert np.abs(run.torque[:-1] - torques).max() < 1e-8 * np.abs(torques).max()
     assert np.isnan(run.torque[-1])
     assert run.state.theta == pytest.approx(single.theta, rel=1e-12)

@@ -277,6 +277,15 @@ class HeldRate:
             path[i] = step @ path[i - 1] + load
         return path.transpose(2, 0, 1).reshape(blocks * block, self.size)[:count + 1]
 
+    def _root_readout(self, state) -> tuple[np.ndarray, float]:
+        """(row, offset): the root moment of a flat state y is row @ y + offset (it is linear)."""
+        model, scratch = self.model, state.copy()
+        values = np.empty(self.size + 1)
+        for i, unit in enumerate(np.vstack([np.zeros(self.size), np.eye(self.size)])):
+            model.set_flat_state(scratch, unit)
+            values[i] = model.root_moment(scratch)
+        return values[1:] - values[0], float(values[0])
+
     def follow(self, state, count: int, tip, root, torque, theta) -> None:
         """
         Advance `state` `count` steps by `path`, the outputs of every step filled in.
@@ -288,11 +297,8 @@ class HeldRate:
         """
         model, h, r = self.model, self.model.time_step, self.rate
         path = self.path(state, count)
-        scratch = state.copy()
-        for i, y in enumerate(path[1:]):
-            # the model's own output arithmetic, so a level reads as a plain step's
-            model.set_flat_state(scratch, y)
-            root[i] = model.root_moment(scratch)
+        row, offset = self._root_readout(state)
+        root[:] = path[1:] @ row + offset
         tip[:] = path[1:] @ self.tip_row
         q, linear = model.momentum_form(r)
         # the form's constant drops out of every difference taken here
