@@ -17,10 +17,29 @@ import pytest
 SCENES = Path(__file__).resolve().parent.parent / 'config' / 'scenes'
 
 
+# what a model must define itself: the models subclass ArmModel (to inherit the None
+# of the optional hooks), so isinstance alone would pass a model that left one out
+REQUIRED = sorted(name for name, value in vars(ArmModel).items()
+                  if not name.startswith('_') and (callable(value) or isinstance(value, property)))
+
+
+def assert_implements(model):
+    assert isinstance(model, ArmModel)
+    inherited = [name for name in REQUIRED if getattr(type(model), name) is vars(ArmModel)[name]]
+    assert not inherited, f'{type(model).__name__} leaves {inherited} to the Protocol'
+    assert isinstance(model.time_step, float)
+
+
+def test_the_interface_lists_what_a_model_must_define():
+    assert {'step_angle', 'step_torque', 'flat_state', 'tip_row', 'unknowns'} <= set(REQUIRED)
+    hooks = ('transition', 'momentum_form', 'finish_held_step', 'step_rates')
+    assert not set(hooks) & set(REQUIRED) and all(vars(ArmModel)[h] is None for h in hooks)
+
+
 @pytest.mark.parametrize('scene', ['rigid', 'thesis', 'fast_spin', 'coupled', 'payload'])
 def test_every_scene_model_implements_the_interface(scene):
     plant = Plant(load_scene(SCENES / f'{scene}.yaml'), 20, 1e-3)
-    assert isinstance(plant.model, ArmModel)
+    assert_implements(plant.model)
     state = plant.model.initial_state(0.5)
     assert state.theta == state.theta_prev == 0.5 and state.step == 0
     motion = plant.model.beam_motion(state)
@@ -33,7 +52,7 @@ def test_every_scene_model_implements_the_interface(scene):
 def test_every_method_implements_the_interface(method):
     beam = load_scene(SCENES / 'thesis.yaml').beam.nondimensional()
     model = methods.compile_model(beam, 20, 0.05, method)
-    assert isinstance(model, ArmModel)
+    assert_implements(model)
     assert model.step_frequency(1) == pytest.approx(model.natural_frequencies(1)[0], rel=1e-3)
 
 
