@@ -30,6 +30,9 @@ first_order_step(t, bandwidth)                   torque lag's step response
 pi_velocity_step(t, bandwidth, damping)          PI velocity loop on a rigid inertia
 sample_variance_bounds(sigma, n, p)              chi-square interval of a sample variance
 encoder_reading(angle, counts)                   an incremental encoder's angle
+cantilever_modes(hub_radius, s, n)               frequencies and hub couplings of the modes
+stick_slip_hub(t_end, rate0, torque, Fc, Fs, J, c, w, b)
+                                                 event-driven stick-slip of a hub (and beam)
 
 The self-checks are in test_oracles.py.
 """
@@ -46,6 +49,7 @@ __all__ = [
     'kelvin_voigt_decay', 'rigid_torque', 'rigid_inertia',
     'viscous_spin_down', 'coulomb_spin_down', 'breakaway_rate', 'saturated_torque',
     'first_order_step', 'pi_velocity_step', 'sample_variance_bounds', 'encoder_reading',
+    'cantilever_modes', 'stick_slip_hub',
 ]
 
 
@@ -548,3 +552,86 @@ def encoder_reading(angle, counts):
     """
     resolution = 2.0 * math.pi / counts
     return np.floor(np.asarray(angle, dtype=float) / resolution) * resolution
+
+
+def cantilever_modes(hub_radius, slenderness, n):
+    """
+    Return the first n clamped-free modes: frequencies w_n and couplings b_n.
+
+    phi_n = cosh bx - cos bx - k (sinh bx - sin bx), k = (cosh b + cos b) / (sinh b + sin b),
+    has int_0^1 phi_n^2 dx = 1 and w_n = b_n^2 sqrt(s).  b_n = int_0^1 (r0 + x) phi_n dx,
+    the mode's coupling to the hub's acceleration, is r0 2 k / b + 2 / b^2
+    (phi = (d/dx)^4 phi / b^4 integrated by parts, with the free end's bending
+    moment and shear 0; test_oracles.py checks it by quadrature).
+    """
+    betas = cantilever_beta(n)
+    k = (np.cosh(betas) + np.cos(betas)) / (np.sinh(betas) + np.sin(betas))
+    return betas ** 2 * math.sqrt(slenderness), hub_radius * 2.0 * k / betas + 2.0 / betas ** 2
+
+
+def stick_slip_hub(t_end, rate0, torque, coulomb, breakaway, inertia, viscous=0.0,
+                   frequencies=(), couplings=()):
+    """
+    Integrate a hub under friction, event by event; return (theta, rate, events) at t_end.
+
+    The hub (inertia J, angle 0 and rate `rate0` at t = 0) under a constant
+    applied `torque` u, with a beam of linear modes q_n (at rest at t = 0)
+    clamped to it:  J theta'' + sum b_n q_n'' = u + f,  q_n'' + w_n^2 q_n +
+    b_n theta'' = 0 (the thesis's simple flexure, slow spin; J = It, no modes:
+    the rigid hub).  While it slides, f = -c theta' - F_c sgn(theta').  It
+    sticks at a zero of its rate if the friction that holds it there,
+    f = -u - sum b_n w_n^2 q_n, is within the breakaway torque F_s, and
+    breaks away when that friction reaches F_s.  Each phase is a solve_ivp
+    run ended by its event; `events` lists (time, 'stick' | 'slip').
+    """
+    from scipy.integrate import solve_ivp
+    w2 = np.asarray(frequencies, dtype=float) ** 2
+    b = np.asarray(couplings, dtype=float)
+    n = len(w2)
+    mass = np.zeros((n + 1, n + 1))
+    mass[0, 0] = inertia
+    mass[0, 1:] = mass[1:, 0] = b
+    mass[1:, 1:] = np.eye(n)
+    y = np.zeros(2 * n + 2)         # theta, q, theta', q'
+    y[n + 1] = rate0
+    t, events = 0.0, []
+    tol = {'rtol': 1e-12, 'atol': 1e-15, 'method': 'DOP853'}
+
+    def hold(q):
+        return -torque - float(b @ (w2 * q))
+
+    sign = math.copysign(1.0, rate0) if rate0 else 0.0
+    if sign == 0.0:
+        sign = 0.0 if abs(hold(y[1:n + 1])) <= breakaway else -math.copysign(1.0, hold(y[1:n + 1]))
+    while t < t_end and len(events) < 10_000:
+        if sign:
+            def slide(_, s, sign=sign):
+                force = np.concatenate([[torque - sign * coulomb - viscous * s[n + 1]],
+                                        -w2 * s[1:n + 1]])
+                return np.concatenate([s[n + 1:], np.linalg.solve(mass, force)])
+
+            def stops(_, s, sign=sign):
+                return s[n + 1] * sign
+            stops.terminal, stops.direction = True, -1
+            run = solve_ivp(slide, (t, t_end), y, events=stops, **tol)
+            t, y = run.t[-1], run.y[:, -1].copy()
+            if run.status == 1:
+                y[n + 1] = 0.0
+                f = hold(y[1:n + 1])
+                events.append((t, 'stick'))
+                sign = 0.0 if abs(f) <= breakaway else -math.copysign(1.0, f)
+                if sign:
+                    events.append((t, 'slip'))
+        else:
+            def stuck(_, s):
+                return np.concatenate([np.zeros(1), s[n + 2:], np.zeros(1), -w2 * s[1:n + 1]])
+
+            def slips(_, s):
+                return breakaway - abs(hold(s[1:n + 1]))
+            slips.terminal, slips.direction = True, -1
+            run = solve_ivp(stuck, (t, t_end), y, events=slips, **tol)
+            t, y = run.t[-1], run.y[:, -1].copy()
+            if run.status == 1:
+                events.append((t, 'slip'))
+                sign = -math.copysign(1.0, hold(y[1:n + 1]))
+    return y[0], y[n + 1], events

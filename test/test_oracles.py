@@ -11,6 +11,7 @@ import numpy as np
 import oracles
 from oracles import breakaway_rate
 from oracles import cantilever_beta
+from oracles import cantilever_modes
 from oracles import coulomb_spin_down
 from oracles import encoder_reading
 from oracles import first_order_step
@@ -26,6 +27,7 @@ from oracles import ROTATING_CANTILEVER_TABLE
 from oracles import sample_variance_bounds
 from oracles import saturated_torque
 from oracles import static_axial_stretch
+from oracles import stick_slip_hub
 from oracles import tip_mass_cantilever_frequencies
 from oracles import tip_mass_frequency_equation
 from oracles import viscous_spin_down
@@ -404,6 +406,69 @@ def test_breakaway_rate_is_zero_until_the_breakaway_torque_then_integrates_the_o
                     atol=1e-13, dense_output=True)
     t = np.linspace(tb, 3 * tb, 7)
     assert np.allclose(breakaway_rate(t, ramp, fc, fs, j), sol.sol(t)[0], atol=1e-10)
+
+
+def test_cantilever_modes_couplings_by_quadrature_and_completeness():
+    r0, s = 0.125, 1e-3
+    w, b = cantilever_modes(r0, s, 40)
+    beta = cantilever_beta(3)
+    for n in range(3):
+        k = (math.cosh(beta[n]) + math.cos(beta[n])) / (math.sinh(beta[n]) + math.sin(beta[n]))
+
+        def shape(x, bn=beta[n], k=k):
+            return (math.cosh(bn * x) - math.cos(bn * x)
+                    - k * (math.sinh(bn * x) - math.sin(bn * x)))
+        assert quad(lambda x: shape(x) ** 2, 0, 1, epsabs=1e-12)[0] == pytest.approx(1.0, rel=1e-9)
+        assert quad(lambda x: (r0 + x) * shape(x), 0, 1, epsabs=1e-12)[0] == pytest.approx(
+            b[n], rel=1e-9)
+        assert w[n] == pytest.approx(beta[n] ** 2 * math.sqrt(s), rel=1e-14)
+    # the modes are complete: sum b_n^2 tends to int (r0 + x)^2 dx (a tail of 4 r0^2 / (pi^2 n))
+    assert np.sum(b ** 2) == pytest.approx(((r0 + 1) ** 3 - r0 ** 3) / 3, rel=5e-4)
+
+
+@pytest.mark.parametrize('torque', [0.003, -0.0081, 0.0089])
+def test_stick_slip_hub_slides_to_rest_and_sticks_below_breakaway(torque):
+    j, fc, fs, rate0 = 0.02, 0.006, 0.009, 0.4 * math.copysign(1.0, -torque)
+    stop = j * abs(rate0) / (abs(torque) + fc)         # decelerated by |u| + Fc
+    theta, rate, events = stick_slip_hub(3 * stop, rate0, torque, fc, fs, j)
+    assert [kind for _, kind in events] == ['stick']
+    assert events[0][0] == pytest.approx(stop, rel=1e-9)
+    assert rate == 0.0 and theta == pytest.approx(0.5 * rate0 * stop, rel=1e-9)
+
+
+def test_stick_slip_hub_turns_back_above_breakaway():
+    j, fc, fs, u, rate0 = 0.02, 0.006, 0.009, 0.0105, -0.4
+    stop = j * abs(rate0) / (u + fc)
+    theta, rate, events = stick_slip_hub(3 * stop, rate0, u, fc, fs, j)
+    assert [kind for _, kind in events] == ['stick', 'slip']
+    assert rate == pytest.approx((u - fc) / j * 2 * stop, rel=1e-9)
+    assert theta == pytest.approx(0.5 * rate0 * stop + 0.5 * (u - fc) / j * (2 * stop) ** 2,
+                                  rel=1e-9)
+
+
+def test_stick_slip_hub_with_a_beam_and_no_friction_is_the_modal_superposition():
+    # M y'' + K y = (u, 0, ...): solved by the generalized eigenvectors instead
+    w, b = cantilever_modes(0.125, 1e-3, 4)
+    j, u, rate0, t_end = 2.0, 0.01, 0.05, 300.0
+    theta, rate, events = stick_slip_hub(t_end, rate0, u, 0.0, 0.0, j, 0.0, w, b)
+    assert events == []
+    mass = np.eye(5)
+    mass[0, 0], mass[0, 1:], mass[1:, 0] = j, b, b
+    lam, phi = eigh(np.diag(np.concatenate([[0.0], w ** 2])), mass)
+    force = phi[0] * u                       # modal forces, Phi^T (u, 0, ...)
+    speed0 = phi.T @ mass @ np.concatenate([[rate0], np.zeros(4)])
+    eta, eta_rate = np.empty(5), np.empty(5)
+    for k in range(5):
+        if abs(lam[k]) < 1e-12:              # the rigid-body mode
+            eta[k] = speed0[k] * t_end + 0.5 * force[k] * t_end ** 2
+            eta_rate[k] = speed0[k] + force[k] * t_end
+        else:
+            om = math.sqrt(lam[k])
+            eta[k] = speed0[k] / om * math.sin(om * t_end) \
+                + force[k] / lam[k] * (1 - math.cos(om * t_end))
+            eta_rate[k] = speed0[k] * math.cos(om * t_end) + force[k] / om * math.sin(om * t_end)
+    assert theta == pytest.approx((phi @ eta)[0], rel=1e-9)
+    assert rate == pytest.approx((phi @ eta_rate)[0], rel=1e-9)
 
 
 def test_saturated_torque_clips_and_passes_small_commands():

@@ -482,7 +482,7 @@ class HermiteModel:
         The law is set-valued (Moreau): a hub that is at rest, or would
         stop within the step, is held at rest over the step (`step_rates`
         at rate 0) if the torque that takes stays within the grip
-        (breakaway at rest, Coulomb while moving); otherwise it slides with
+        (`hub.grip`: the breakaway torque); otherwise it slides with
         the Coulomb torque against its motion and the viscous torque as
         damping on the hub row of the stage system, so it is solved with the
         hub's own step.  `hub.torque` is the friction over the step.
@@ -491,11 +491,9 @@ class HermiteModel:
         if state.rate != 0.0:
             coulomb = -math.copysign(hub.coulomb, state.rate)
             slide = self._torque_step(state, torque + coulomb, hub.viscous)
-            if (state.rate + slide[3]) * state.rate > 0.0:    # still turning the same way
+            if hub.grip(state.rate, state.rate + slide[3]) is None:
                 return self._slide(state, torque, coulomb, slide, hub)
-            grip = hub.coulomb
-        else:
-            grip = hub.breakaway
+        grip = hub.grip(state.rate, 0.0)
         held = state.copy()
         hold = self.step_rates(held, ((self.time_step, 0.0),)) - torque
         if abs(hold) <= grip:

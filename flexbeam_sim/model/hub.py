@@ -14,8 +14,11 @@ affine function of the torque on it, w = a + k f (k the hub's compliance in
 that step, from the model's bordered hub row), and f = -c w_mid - F sgn(w).
 A hub at rest stays at rest, exactly, while the friction needed to hold it
 stays within the breakaway torque; so there is no chatter about zero rate
-and no event detection.  The viscous part takes the rate at the step's
-middle, (w + w_behind) / 2 (trapezoidal: second order, A-stable).
+and no event detection.  A hub whose slide would turn it back within the
+step has come to rest inside it, and is held as a hub at rest (`grip`): it
+sticks below breakaway wherever in the step its rate crossed zero.  The
+viscous part takes the rate at the step's middle, (w + w_behind) / 2
+(trapezoidal: second order, A-stable).
 """
 from __future__ import annotations
 
@@ -75,7 +78,9 @@ class FrictionLaw:
     def __init__(self, viscous: float, coulomb: float, breakaway: float, time_step: float):
         self.viscous = viscous
         self.coulomb = coulomb
-        self.breakaway = breakaway
+        # a hub that grips less at rest than it rubs while sliding would chatter about
+        # zero rate; a HubFriction made in code with no breakaway means the Coulomb torque
+        self.breakaway = max(breakaway, coulomb)
         self.time_step = time_step
         self.torque = 0.0       # friction torque on the hub in the last step
 
@@ -99,8 +104,11 @@ class FrictionLaw:
         half_c = 0.5 * self.viscous
         # rate ahead with the viscous torque of the rate behind, before Coulomb
         free = (theta_free - state.theta) / dt - k * half_c * rate_behind
-        grip = self.breakaway if rate_behind == 0.0 else self.coulomb
-        if abs(free) <= k * grip:
+        # sliding on against its motion: the rate ahead is free - k Fc sgn(rate_behind)
+        coulomb = -math.copysign(self.coulomb, rate_behind)
+        if self.grip(rate_behind, free + k * coulomb) is None:
+            rate = (free + k * coulomb) / (1.0 + k * half_c)
+        elif abs(free) <= k * self.breakaway:
             rate = 0.0
             coulomb = -free / k                  # what holds the hub, within its grip
         else:
@@ -108,6 +116,22 @@ class FrictionLaw:
             rate = (free + k * coulomb) / (1.0 + k * half_c)
         self.torque = coulomb - half_c * (rate + rate_behind)
         return state.theta + rate * dt, self.torque
+
+    def grip(self, rate: float, rate_sliding: float) -> float | None:
+        """
+        Return the most the friction may hold the hub with in this step, or None.
+
+        rate: the hub's rate before the step; rate_sliding: its rate after a
+        step sliding on against that motion.  None: it slides on (it still
+        turns the same way).  A hub at rest, or one that comes to rest
+        within the step (sliding on would turn it back), is held by up to
+        the breakaway torque: it stops at the zero crossing inside the step
+        and then starts as a hub at rest does, whatever the crossing's phase
+        (a velocity-level complementarity, solved for the step's end).
+        """
+        if rate != 0.0 and rate_sliding * rate > 0.0:
+            return None
+        return self.breakaway
 
     def held(self, rate: float, torque: float) -> float:
         """
