@@ -27,6 +27,7 @@ coulomb_spin_down(rate0, coulomb, inertia, t)    free hub under Coulomb friction
 breakaway_rate(t, ramp, coulomb, breakaway, inertia)  hub at rest under a torque ramp
 saturated_torque(command, limit)                 the clipped torque
 first_order_step(t, bandwidth)                   torque lag's step response
+first_order_lag_delay(t, bandwidth)              how long that response trails the step
 pi_velocity_step(t, bandwidth, damping)          PI velocity loop on a rigid inertia
 sample_variance_bounds(sigma, n, p)              chi-square interval of a sample variance
 encoder_reading(angle, counts)                   an incremental encoder's angle
@@ -49,7 +50,7 @@ __all__ = [
     'kelvin_voigt_decay', 'rigid_torque', 'rigid_inertia',
     'viscous_spin_down', 'coulomb_spin_down', 'breakaway_rate', 'saturated_torque',
     'first_order_step', 'pi_velocity_step', 'sample_variance_bounds', 'encoder_reading',
-    'cantilever_modes', 'stick_slip_hub',
+    'cantilever_modes', 'stick_slip_hub', 'first_order_lag_delay',
 ]
 
 
@@ -507,6 +508,18 @@ def saturated_torque(command, limit):
 def first_order_step(t, bandwidth):
     """Return the unit step response of tau' = (u - tau) / T, T = 1 / (2 pi bandwidth)."""
     return 1.0 - np.exp(-2.0 * math.pi * float(bandwidth) * np.asarray(t, dtype=float))
+
+
+def first_order_lag_delay(t, bandwidth):
+    """
+    Return by how long a first-order lag's unit step response trails the step at time t.
+
+    int_0^t (1 - response) = T (1 - exp(-t / T)), T = 1 / (2 pi bandwidth): a
+    torque through the lag has given, by t, the impulse the command gave by
+    t minus this; so a rigid hub's rate trails by it, tending to T.
+    """
+    tau = 1.0 / (2.0 * math.pi * float(bandwidth))
+    return tau * (1.0 - np.exp(-np.asarray(t, dtype=float) / tau))
 
 
 def pi_velocity_step(t, bandwidth, damping):

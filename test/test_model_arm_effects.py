@@ -18,6 +18,7 @@ from flexbeam_sim.paths import config_dir
 import numpy as np
 from oracles import breakaway_rate
 from oracles import coulomb_spin_down
+from oracles import first_order_lag_delay
 from oracles import first_order_step
 from oracles import pi_velocity_step
 from oracles import saturated_torque
@@ -205,9 +206,34 @@ def test_torque_limit_clips_the_command():
 def test_torque_bandwidth_step_response_is_the_first_order_lag(bandwidth):
     plant = Plant(replace(THESIS, drive='torque', actuator=Actuator(bandwidth=bandwidth)), 20, DT)
     torque = _run(plant, lambda p, k: p.step_torque(0.01), 200, 'hub_torque')
-    t = np.arange(1, 201) * DT
-    # exact for a command held over each step (zero-order hold)
-    assert np.allclose(torque, 0.01 * first_order_step(t, bandwidth), rtol=1e-12, atol=0)
+    t = np.arange(0, 201) * DT
+    # a step applies the lag's mean over it: exact for a command held over each step
+    mean = 1.0 - np.diff(first_order_lag_delay(t, bandwidth)) / DT
+    assert np.allclose(torque, 0.01 * mean, rtol=1e-12, atol=0)
+    # the end of each step is the step response
+    assert plant.motor.torque == pytest.approx(0.01 * first_order_step(t[-1], bandwidth),
+                                               rel=1e-12)
+
+
+LAB_MOTOR = load_scene('scenes/lab_motor.yaml')
+
+
+@pytest.mark.parametrize('dt', [1e-4, 5e-4, 1e-3, 2e-3])
+def test_the_torque_lag_delays_the_motion_by_its_time_constant(dt):
+    # lab_motor's current loop on the rigid arm: the rate under a torque step trails
+    # the instant motor's by the lag's delay, at every step and whatever the step
+    bandwidth, u = LAB_MOTOR.actuator.bandwidth, 0.01
+    steps = int(40 / (2 * math.pi * bandwidth * dt)) + 1      # 40 time constants
+    lagged = Plant(replace(RIGID, drive='torque', actuator=Actuator(bandwidth=bandwidth)), 20, dt)
+    instant = Plant(replace(RIGID, drive='torque'), 20, dt)
+    delay = np.empty(steps)
+    for k in range(steps):
+        lagged.step_torque(u)
+        instant.step_torque(u)
+        delay[k] = (instant.hub_rate - lagged.hub_rate) * RIGID.rigid_inertia / u
+    t = np.arange(1, steps + 1) * dt
+    assert np.allclose(delay, first_order_lag_delay(t, bandwidth), rtol=1e-9, atol=1e-15)
+    assert delay[-1] == pytest.approx(1.0 / (2 * math.pi * bandwidth), rel=1e-9)   # 0.398 ms
 
 
 def test_pi_velocity_loop_step_response_on_the_rigid_arm():

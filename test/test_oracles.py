@@ -14,6 +14,7 @@ from oracles import cantilever_beta
 from oracles import cantilever_modes
 from oracles import coulomb_spin_down
 from oracles import encoder_reading
+from oracles import first_order_lag_delay
 from oracles import first_order_step
 from oracles import kelvin_voigt_decay
 from oracles import pi_velocity_step
@@ -474,6 +475,15 @@ def test_stick_slip_hub_with_a_beam_and_no_friction_is_the_modal_superposition()
 def test_saturated_torque_clips_and_passes_small_commands():
     assert np.array_equal(saturated_torque([-3.0, -0.5, 0.0, 0.7, 9.0], 1.0),
                           [-1.0, -0.5, 0.0, 0.7, 1.0])
+
+
+def test_first_order_lag_delay_integrates_what_the_step_response_lacks():
+    f = 400.0
+    tau = 1.0 / (2 * math.pi * f)
+    for t in (0.1 * tau, tau, 3 * tau, 40 * tau):
+        lacking = quad(lambda s: 1.0 - first_order_step(s, f), 0.0, t, epsabs=1e-16)[0]
+        assert first_order_lag_delay(t, f) == pytest.approx(lacking, rel=1e-10)
+    assert first_order_lag_delay(40 * tau, f) == pytest.approx(tau, rel=1e-15)
 
 
 def test_first_order_step_solves_the_ode():

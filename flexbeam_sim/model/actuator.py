@@ -12,7 +12,10 @@ The scene section (SI units, torques at the hub, after the gearbox):
 
 A torque command is clipped to the limit, then lagged (the lag of a clipped
 command never exceeds the limit): tau' = (clip(u) - tau) / T, T = 1 / (2 pi f),
-discretised exactly for a command held over the step.  The velocity loop is
+discretised exactly for a command held over the step.  A step applies the
+lag's mean over it (its exact integral over the step), not its value at the
+end: the end value would act half a step early, and the arm would trail the
+command by T - h/2 and less, where a true lag delays it by T.  The velocity loop is
 tuned on the rigid arm's inertia J, as one tunes a drive on the load it
 sees: Kp = 2 zeta w J, Ki = w^2 J, w = 2 pi f, so the rigid arm's closed
 loop is J s^2 + Kp s + Ki; its integrator stops at the torque limit
@@ -97,6 +100,16 @@ def lag_factor(bandwidth: float, time_step: float) -> float:
     return 1.0 - math.exp(-2.0 * math.pi * bandwidth * time_step)
 
 
+def lag_mean_share(bandwidth: float, time_step: float) -> float:
+    """
+    Share of the gap to the command that the lag's mean over a held step still has.
+
+    (1 - exp(-h/T)) T / h: the mean is clip(u) - share * (clip(u) - tau_start).
+    """
+    x = 2.0 * math.pi * bandwidth * time_step
+    return -math.expm1(-x) / x
+
+
 class ArmDrive:
     """
     The plant's commands through the actuator and friction, onto the model.
@@ -112,8 +125,9 @@ class ArmDrive:
         self.actuator = actuator
         self.torque_scale = beam.torque_scale
         self.limit = actuator.torque_limit
-        self.alpha = lag_factor(actuator.bandwidth, plant.time_step) \
-            if math.isfinite(actuator.bandwidth) else 1.0
+        lagged = math.isfinite(actuator.bandwidth)
+        self.alpha = lag_factor(actuator.bandwidth, plant.time_step) if lagged else 1.0
+        self.mean_share = lag_mean_share(actuator.bandwidth, plant.time_step) if lagged else 0.0
         self.law = None
         if friction is not None:
             self.law = FrictionLaw.of(friction, beam.torque_scale, beam.time_scale,
@@ -134,7 +148,7 @@ class ArmDrive:
                 self.step_angle = self._plain_angle
 
     def reset(self) -> None:
-        self.torque = 0.0          # motor torque, N m (the lag's output)
+        self.torque = 0.0          # motor torque, N m (the lag's output at the step's end)
         self.integral = 0.0        # velocity loop's integral term, N m
         self.reference = None      # angle the velocity loop is tracking, while in step_angle
 
@@ -150,9 +164,11 @@ class ArmDrive:
 
     # -- torque ----------------------------------------------------------------------
     def motor(self, command: float) -> float:
+        """Return the torque the motor applies over the step: the lag's mean over it."""
         clipped = max(-self.limit, min(self.limit, command))
-        self.torque += self.alpha * (clipped - self.torque)
-        return self.torque
+        gap = clipped - self.torque
+        self.torque += self.alpha * gap
+        return clipped - self.mean_share * gap
 
     def step_torque(self, command: float) -> None:
         self.reference = None
