@@ -19,6 +19,7 @@ from flexbeam_sim.model.scene import load_scene  # noqa: E402
 import numpy as np  # noqa: E402
 from oracles import breakaway_rate  # noqa: E402
 from oracles import coulomb_spin_down  # noqa: E402
+from oracles import first_order_lag_delay  # noqa: E402
 from oracles import first_order_step  # noqa: E402
 from oracles import pi_velocity_step  # noqa: E402
 from oracles import viscous_spin_down  # noqa: E402
@@ -66,8 +67,20 @@ def main():
     thesis = load_scene('scenes/thesis.yaml')
     plant = Plant(replace(thesis, drive='torque', actuator=Actuator(bandwidth=20.0)), 20, DT)
     torque = _series(plant, lambda p, k: p.step_torque(0.01), 200, 'hub_torque')
-    lag = 0.01 * first_order_step(np.arange(1, 201) * DT, 20.0)
-    print(f'torque bandwidth 20 Hz: largest relative error {np.max(np.abs(torque / lag - 1)):.2g}')
+    lag = 0.01 * (1.0 - np.diff(first_order_lag_delay(np.arange(0, 201) * DT, 20.0)) / DT)
+    print('torque bandwidth 20 Hz: largest relative error of the step means',
+          f'{np.max(np.abs(torque / lag - 1)):.2g}')
+    bandwidth = load_scene('scenes/lab_motor.yaml').actuator.bandwidth
+    for h in (1e-4, 5e-4, 1e-3, 2e-3):
+        plants = [Plant(replace(RIGID, drive='torque', actuator=actuator), 20, h)
+                  for actuator in (Actuator(bandwidth=bandwidth), None)]
+        for _ in range(int(0.02 / h)):
+            for plant in plants:
+                plant.step_torque(0.01)
+        delay = (plants[1].hub_rate - plants[0].hub_rate) * J / 0.01
+        print(f'lab_motor torque lag {bandwidth:g} Hz, dt {h:g} s: the rate trails by',
+              f'{delay * 1e3:.4g} ms (oracle {first_order_lag_delay(0.02, bandwidth) * 1e3:.4g} ms)')
+    _arrivals()
     for h in (1e-3, 1e-4):
         scene = replace(RIGID, actuator=Actuator(velocity_loop=VelocityLoop(2.0, 0.7)))
         n = int(1.5 / h)
@@ -76,6 +89,31 @@ def main():
         every = max(1, n // 150)
         error = np.max(np.abs(rate[::every] - 0.2 * pi_velocity_step(t[::every], 2.0, 0.7)))
         print(f'PI loop 2 Hz, damping 0.7, dt {h:g} s: largest error / step {error / 0.2:.2g}')
+
+
+def _arrivals(phases=40):
+    """Arrivals at rest under a torque between Coulomb and breakaway that never stick."""
+    thesis = load_scene('scenes/thesis.yaml')
+    heavy = replace(thesis, beam=replace(thesis.beam, hub_inertia=0.5))
+    friction = HubFriction(coulomb=0.006, breakaway=0.009)
+    for name, scene in (('rigid', RIGID), ('flexible, hub 0.5 kg m^2', heavy)):
+        for method in ('fd-staggered', 'fd-ghost', 'thesis', 'hermite'):
+            counts = []
+            for u in (0.0081, 0.0089):
+                decel = (u + 0.006) / scene.rigid_inertia
+                missed = 0
+                for phase in (np.arange(phases) + 0.5) / phases:
+                    plant = Plant(replace(scene, drive='torque', hub_friction=friction), 20, DT,
+                                  method)
+                    rate0 = -(30 + phase) * decel * DT
+                    plant.state = plant.model.resumed_state(0.0, rate0 * plant.beam.time_scale,
+                                                            0.0)
+                    for _ in range(80):
+                        plant.step_torque(u)
+                    missed += plant.hub_rate != 0.0
+                counts.append(f'{missed}/{phases} at {u:g} N m')
+            print(f'arrivals never stuck (coulomb 0.006, breakaway 0.009 N m), {name},',
+                  f"{method}: {', '.join(counts)}")
 
 
 if __name__ == '__main__':
