@@ -153,3 +153,46 @@ def test_a_plant_whose_step_is_slower_than_its_sensors_is_refused():
     scene = load_scene('scenes/noisy_sensors.yaml')
     with pytest.raises(ParameterError, match=r'noisy_sensors\.yaml: sensors\.rate 50 Hz'):
         Plant(scene, 20, 0.05)
+
+
+def test_a_delayed_sensor_reads_its_initial_value_until_its_delay_has_passed():
+    # docs/arm_effects.md: at start-up and after a reset, the reading of the state at that
+    # instant (bias, quantization and noise included) until the first later sample arrives
+    k = 7
+    spec = SensorSpec(delay_steps=k, hub_rate=Noise(0.0, 0.01), counts_per_revolution=512)
+    scene = replace(THESIS, sensors=spec)
+    engine = _engine(scene)
+    initial = engine.measurement()
+    assert initial.hub_rate == 0.01 and initial.hub_angle == 0.0
+    truth, read = [], []
+    for _ in range(3 * k):
+        truth.append((engine.plant.hub_angle, engine.plant.hub_rate))
+        engine.step()
+        read.append(engine.measurement())
+    assert all(m == initial for m in read[:k - 1])
+    assert read[k - 1] == initial and read[k].hub_rate == pytest.approx(truth[1][1] + 0.01)
+    engine.command('reset')
+    engine.command('velocity', -0.2)
+    at_reset = engine.measurement()
+    assert at_reset == initial            # the reset state, read at once
+    for n in range(3 * k):
+        engine.step()
+        if n < k - 1:
+            assert engine.measurement() == at_reset
+
+
+def test_a_model_swap_keeps_what_a_delayed_sensor_has_in_flight():
+    # the sensor does not see the model change: its delay line runs on through the swap
+    k = 7
+    scene = replace(THESIS, sensors=SensorSpec(delay_steps=k))
+
+    def run(swap):
+        engine = _engine(scene)
+        series = []
+        for n in range(60):
+            if swap and n == 30:
+                engine.replace_plant(Plant(scene, 20, DT))
+            engine.step()
+            series.append(engine.measurement().hub_angle)
+        return np.array(series)
+    assert np.array_equal(run(True), run(False))

@@ -458,7 +458,10 @@ class Engine:
             return
         self.sensors = Sensors(scene.sensors, self.plant.time_step, scene.seed, scene.source,
                                stream=previous)
-        self.sensors.restart(self.plant, self.steps, self.time)
+        if previous is not None and previous.spec == scene.sensors:
+            self.sensors.resume(previous)       # a model change is not the sensors' business
+        else:
+            self.sensors.restart(self.plant, self.steps, self.time)
         self.step = self._sensed_step
 
     def advance(self, count: int) -> bool:

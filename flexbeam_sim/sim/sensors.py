@@ -16,7 +16,10 @@ simulation time, at the first model step at or after each), draws the noise
 for that sample from one seeded stream (a sample's noise is fixed by the
 seed and the sample's index, so runs and resimulations agree bit for bit),
 and delivers the sample `delay_steps` model steps later; between samples the
-last delivered value is held.  The encoder reports whole counts,
+last delivered value is held.  Before its delay has passed (at start-up and
+after a reset) a delayed sensor reads its initial value: the sample of the
+state at that instant.  A rebuilt model (same sensors) changes nothing the
+sensors have in flight.  The encoder reports whole counts,
 floor(angle / resolution) * resolution.  The hub torque is not measured: it
 is the model's, also on the measured topics.
 """
@@ -172,6 +175,11 @@ class Sensors:
         self._history.clear()
         self._next = time
         self.observe(plant, step, time)
+
+    def resume(self, old: 'Sensors') -> None:
+        """Go on with what `old` has in flight and when it samples next (a rebuilt model)."""
+        self._history = old._history
+        self._next = old._next
 
     def observe(self, plant, step: int, time: float) -> None:
         """After model step `step` (a count that never goes back), at simulation time `time`."""
