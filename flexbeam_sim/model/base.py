@@ -44,17 +44,46 @@ class BeamMotion:
     A beam's deflection and its rate at points from the clamp to the tip.
 
     What one model hands another when the node swaps models mid-run: the
-    new model samples it wherever its unknowns are.
+    new model samples it wherever its unknowns are, on a smooth curve
+    through the points (`at`).  A broken line would do for a picture but
+    not for a swap: its kinks are curvature a finer grid reads as strain
+    energy the beam never had (docs/robustness.md, issue 28 item 4).
     """
 
-    position: np.ndarray     # units of L, increasing, 0 (clamp) to 1 (tip)
+    position: np.ndarray     # units of L, nondecreasing, 0 (clamp) to 1 (tip)
     deflection: np.ndarray
     rate: np.ndarray         # d deflection / dt
+    lag: float = 0.0         # how much older `rate` is than `deflection` (model time)
+    slope: np.ndarray | None = None        # d deflection / dx where the model has it
+    slope_rate: np.ndarray | None = None
 
     def at(self, x) -> tuple[np.ndarray, np.ndarray]:
-        """Deflection and rate at the points x, linearly interpolated."""
-        return (np.interp(x, self.position, self.deflection),
-                np.interp(x, self.position, self.rate))
+        """Deflection and rate at the points x, both at the rate's instant (see `lag`)."""
+        deflection, rate = self._curves()
+        return deflection(x) - self.lag * rate(x), rate(x)
+
+    def slopes_at(self, x) -> tuple[np.ndarray, np.ndarray]:
+        """Slope and its rate at the points x, at the rate's instant."""
+        deflection, rate = self._curves()
+        return (deflection.derivative()(x) - self.lag * rate.derivative()(x),
+                rate.derivative()(x))
+
+    def _curves(self):
+        """
+        The curves through the points: cubic Hermite with the model's slopes, else a spline.
+
+        The spline is clamped at the root (no slope) and free at the tip (no
+        curvature), as the beam is, so its curvature is continuous.
+        """
+        from scipy.interpolate import CubicHermiteSpline
+        from scipy.interpolate import CubicSpline
+        x, first = np.unique(self.position, return_index=True)
+        if self.slope is not None:
+            return (CubicHermiteSpline(x, self.deflection[first], self.slope[first]),
+                    CubicHermiteSpline(x, self.rate[first], self.slope_rate[first]))
+        ends = ((1, 0.0), (2, 0.0))
+        return (CubicSpline(x, self.deflection[first], bc_type=ends),
+                CubicSpline(x, self.rate[first], bc_type=ends))
 
 
 @runtime_checkable

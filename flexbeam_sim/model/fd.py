@@ -367,9 +367,20 @@ class FDModel:
         n, nb = self.mass.n, self.n_bending
         v, v_prev = np.zeros(n), np.zeros(n)
         if motion is not None:
+            # the two levels about the motion's instant: the half level the energy is
+            # measured at keeps the motion's shape and rate, whatever the time step
             deflection, deflection_rate = motion.at(self.grid.position)
-            v[:nb] = deflection
-            v_prev[:nb] = deflection - deflection_rate * self.time_step
+            v[:nb] = v_prev[:nb] = deflection
+            beam_rate = np.zeros(n)
+            beam_rate[:nb] = deflection_rate
+            share = (self.beta - 0.25) * self.time_step ** 2
+            if share:
+                # this scheme's energy counts the rate in the mass M + share K: a mode the
+                # step cannot resolve would carry its energy multiplied by (w dt)^2 / 4
+                beam_rate = (self.mass + self.stiffness.scaled(share)).factor().solve(
+                    self.mass.matvec(beam_rate))
+            v += 0.5 * self.time_step * beam_rate
+            v_prev -= 0.5 * self.time_step * beam_rate
         return FDState(theta, theta - rate * self.time_step, 0, torque, v=v, v_prev=v_prev,
                        factors=self.rest_factors)
 
@@ -569,7 +580,8 @@ class FDModel:
 
         def along(values):
             return np.concatenate([[0.0], fixed, values, [g.tip @ values]])[order]
-        return BeamMotion(x[order], along(bend), along(bend_rate))
+        # the rate is the step behind's, half a step older than the deflection
+        return BeamMotion(x[order], along(bend), along(bend_rate), lag=0.5 * self.time_step)
 
     def is_finite(self, state: FDState) -> bool:
         return bool(np.all(np.isfinite(state.v)) and np.isfinite(state.theta))

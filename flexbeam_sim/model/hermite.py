@@ -253,16 +253,17 @@ class HermiteModel:
         """
         Give a state at hub angle theta turning at rate.
 
-        The deflection and its rate follow `motion` at the nodes, the slopes
-        its interpolant's (central differences); the axial unknowns start at rest.
+        The deflection, its slope and their rates follow `motion` at the
+        nodes (its curve's); the axial unknowns start at rest.
         """
         state = self.initial_state(theta)
         state.theta_prev, state.rate, state.torque = theta - rate * self.time_step, rate, torque
         if motion is not None:
-            x = np.concatenate([[0.0], self.grid.position])
-            for target, values in zip((state.v, state.v_rate), motion.at(x)):
-                target[self.deflection_index] = values[1:]
-                target[self.slope_index] = np.gradient(values, x)[1:]
+            x = self.grid.position
+            for target, values, slopes in zip((state.v, state.v_rate), motion.at(x),
+                                              motion.slopes_at(x)):
+                target[self.deflection_index] = values
+                target[self.slope_index] = slopes
             state.v_prev = state.v.copy()
         return state
 
@@ -579,8 +580,13 @@ class HermiteModel:
     def beam_motion(self, state: HermiteState) -> BeamMotion:
         """Deflection and rate at the clamp and the nodes (the tip is node N)."""
         x = np.concatenate([[0.0], self.grid.position])
-        return BeamMotion(x, np.concatenate([[0.0], state.v[self.deflection_index]]),
-                          np.concatenate([[0.0], state.v_rate[self.deflection_index]]))
+
+        def along(values, index):
+            return np.concatenate([[0.0], values[index]])
+        return BeamMotion(x, along(state.v, self.deflection_index),
+                          along(state.v_rate, self.deflection_index),
+                          slope=along(state.v, self.slope_index),
+                          slope_rate=along(state.v_rate, self.slope_index))
 
     def is_finite(self, state: HermiteState) -> bool:
         return bool(np.all(np.isfinite(state.v)) and np.all(np.isfinite(state.v_rate))

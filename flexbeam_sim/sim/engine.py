@@ -640,9 +640,10 @@ class Engine:
         model rebuilt beside the running one brings it, sim/rebuild.py).
 
         The hub angle and rate carry over exactly.  With the same beam the
-        deflection and its rate are interpolated onto the new grid, so the
-        beam keeps (to interpolation accuracy) its shape and motion; the
-        energy changes by the interpolation error only.  With another beam
+        deflection and its rate are taken onto the new grid along a smooth
+        curve through the old one's (base.BeamMotion), so the beam keeps its
+        shape and motion and its energy changes by the two discretizations'
+        difference only (docs/robustness.md, issue 28 item 4).  With another beam
         (new scene) the old shape has no meaning there and the beam starts
         undeformed and at rest in the turning frame, which is a jolt if the
         hub is turning.
