@@ -112,3 +112,47 @@ def test_the_node_settings_default_to_derived():
     from flexbeam_sim.nodes.sim_node import PARAMETERS
     assert PARAMETERS['max_velocity'][0] == 0.0 and PARAMETERS['max_torque'][0] == 0.0
     assert sim_settings.limits({'max_velocity': 0.0, 'max_torque': 0.0}) == DERIVED
+
+
+def _number(pattern, text) -> float:
+    import re
+    found = re.search(pattern, text)
+    assert found, (pattern, text)
+    return float(found.group(1))
+
+
+@pytest.mark.parametrize('scene', ['scenes/thesis.yaml', 'scenes/payload.yaml',
+                                   'scenes/fast_spin.yaml'])
+def test_the_logged_limits_are_accepted_as_written(scene):
+    # issue 28 item 10: "max_torque 0.01892" copied from the log was refused
+    e = engine(scene)
+    text = e.derived.describe()
+    torque = _number(r'max_torque ([0-9.e+-]+) N m', text)
+    velocity = _number(r'max_velocity ([0-9.e+-]+) rad/s', text)
+    jump = _number(r'jump the rate by at most ([0-9.e+-]+) rad/s', text)
+    assert torque <= e.limits.max_torque and velocity <= e.limits.max_velocity
+    assert jump <= e.derived.rate_jump
+    for sign in (1.0, -1.0):
+        e.command('torque', sign * torque)
+    e.command('velocity', jump)                          # from rest: the largest jump
+    e = engine(scene)
+    e.plant.state = e.plant.model.resumed_state(0.0, (velocity - 0.5 * jump)
+                                                * e.plant.beam.time_scale, 0.0)
+    e.command('velocity', velocity)
+    # and the limit a refusal names is accepted too
+    e = engine(scene)
+    named = _number(r'exceeds max_torque ([0-9.e+-]+) N m', refusal(e, 'torque', 1.0))
+    e.command('torque', named)
+    named = _number(r'more than ([0-9.e+-]+) rad/s', refusal(e, 'velocity', 0.99 * velocity))
+    e.command('velocity', named)
+
+
+def test_a_shown_limit_is_never_above_the_limit_and_one_last_digit_below_at_most():
+    from flexbeam_sim.sim.shown import shown_limit
+    import numpy as np
+    rng = np.random.default_rng(3)
+    for value in np.concatenate([10.0 ** rng.uniform(-8, 5, 2000), [0.4574, 1000.0, 1e4]]):
+        for digits in (3, 4, 6):
+            shown = float(shown_limit(float(value), digits))
+            assert shown <= value
+            assert value - shown <= 10.0 ** (math.floor(math.log10(value)) - digits + 1) * 1.0001

@@ -73,6 +73,7 @@ from flexbeam_sim.model.transition import finishes
 from flexbeam_sim.model.transition import HeldRate
 from flexbeam_sim.sim.sensors import Measurement
 from flexbeam_sim.sim.sensors import Sensors
+from flexbeam_sim.sim.shown import shown_limit
 from flexbeam_sim.sim.trajectory import AngleProfile
 from flexbeam_sim.sim.trajectory import build_profile
 from flexbeam_sim.sim.trajectory import TrajectoryError
@@ -96,8 +97,8 @@ def _check(value: float, limit: float, what: str, unit: str, limit_name: str) ->
     if not math.isfinite(value):
         raise CommandRefused(f'{what} command {value} is not finite')
     if abs(value) > limit:
-        raise CommandRefused(
-            f'{what} command {value:g} {unit} exceeds {limit_name} {limit:g} {unit}')
+        raise CommandRefused(f'{what} command {value:g} {unit} exceeds {limit_name} '
+                             f'{shown_limit(limit, 6)} {unit}')
     return float(value)
 
 
@@ -172,7 +173,8 @@ class PhysicalLimits:
         if abs(rate - previous) > SAFE_FRACTION * self.rate_jump:
             raise CommandRefused(
                 f'velocity {rate:g} rad/s jumps the commanded rate by {abs(rate - previous):.3g} '
-                f'rad/s in one step, more than {SAFE_FRACTION * self.rate_jump:.3g} rad/s: the '
+                f'rad/s in one step, more than {shown_limit(SAFE_FRACTION * self.rate_jump, 3)} '
+                'rad/s: the '
                 f'impulse would bend the tip past {VALIDITY_LIMIT:.0%} of the beam length, '
                 'beyond the validity of the linear model (step up in smaller jumps or send a '
                 'trajectory)')
@@ -188,7 +190,8 @@ class PhysicalLimits:
         if math.isfinite(torque) and abs(torque) > self.step_torque:
             raise CommandRefused(
                 f'torque {torque:g} N m would bend the tip beyond the validity of the linear '
-                f'model at once (a step of more than {self.step_torque:.3g} N m takes the tip '
+                f'model at once (a step of more than {shown_limit(self.step_torque, 3)} N m '
+                'takes the tip '
                 f'past {VALIDITY_LIMIT:.0%} of the beam length)')
 
 
@@ -216,10 +219,12 @@ class DerivedLimits:
     rate_jump: float = math.inf    # rad/s, enforced with a derived max_velocity
 
     def describe(self) -> str:
-        jump = (f'; a velocity command may jump the rate by at most {self.rate_jump:.3g} rad/s'
+        jump = (f'; a velocity command may jump the rate by at most '
+                f'{shown_limit(self.rate_jump, 3)} rad/s'
                 if self.velocity_derived and math.isfinite(self.rate_jump) else '')
-        return (f'max_velocity {self.limits.max_velocity:.4g} rad/s ({self.velocity_reason}'
-                f'{jump}); max_torque {self.limits.max_torque:.4g} N m ({self.torque_reason})')
+        return (f'max_velocity {shown_limit(self.limits.max_velocity)} rad/s '
+                f'({self.velocity_reason}{jump}); max_torque '
+                f'{shown_limit(self.limits.max_torque)} N m ({self.torque_reason})')
 
 
 def derive_limits(given: Limits, physics: PhysicalLimits) -> DerivedLimits:

@@ -27,6 +27,8 @@ from bisect import bisect_right
 from dataclasses import dataclass
 import math
 
+from flexbeam_sim.sim.shown import shown_limit
+
 # A first trajectory point at time 0 must start where the hub is; closer than
 # this counts as "there" (rounding in whoever computed the positions).
 START_TOLERANCE = 1e-6
@@ -232,4 +234,4 @@ def _check_rate(c, h, t0, max_velocity):
         if abs(rate) > max_velocity:
             raise TrajectoryError(
                 f'trajectory moves at {rate:g} rad/s at {t0 + s:g} s, beyond max_velocity '
-                f'{max_velocity:g} rad/s')
+                f'{shown_limit(max_velocity, 6)} rad/s')
