@@ -128,9 +128,17 @@ def _beam_scene(tmp_path, **changes):
     ('youngs_modulus', '1.0e300', 'no solid is stiffer than diamond'),
     ('density', '1.0e9', 'denser than osmium'),
     ('length', '7620.0', 'lengths are in metres'),
+    # issue 28 item 10: each side of a range names its own problem
+    ('youngs_modulus', '1.0e-300', 'no solid is softer than'),
+    ('density', '1.0e-300', 'no solid is lighter than'),
+    ('length', '1.0e-300', 'lengths are in metres'),
+    ('area', '1.0e-300', 'areas are in m^2'),
 ])
 def test_impossible_values_are_refused_with_the_physical_reason(tmp_path, key, value, reason):
-    assert reason in refusal(_beam_scene(tmp_path, **{key: value}))
+    text = refusal(_beam_scene(tmp_path, **{key: value}))
+    assert reason in text
+    assert ('stiffer' in text) == (value == '1.0e300' and key == 'youngs_modulus')
+    assert ('denser' in text) == (value == '1.0e9')
 
 
 def test_implausible_values_load_with_a_warning(tmp_path):

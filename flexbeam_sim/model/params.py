@@ -121,9 +121,10 @@ def beam_from_mapping(data, source: str = '<mapping>') -> BeamParameters:
         beam = BeamParameters(**values)
     except ParameterError as err:
         raise ParameterError(f'{source}: {_yaml_name(str(err))}') from None
-    for key, (low, high, unit, why) in LIMITS.items():
+    for key, (low, high, unit, too_low, too_high) in LIMITS.items():
         value = getattr(beam, key)
         if not low <= value <= high:
+            why = too_low if value < low else too_high
             raise ParameterError(f'{source}: beam.{key} {value:g} {unit} is not physical: {why} '
                                  f'(accepted: {low:g} to {high:g} {unit})')
     return beam
@@ -143,12 +144,14 @@ def read_yaml(path, what: str):
 
 
 # Values outside these ranges are not a material or a beam on a hub; a typo
-# of units is the usual cause.  (low, high, unit, reason)
+# of units is the usual cause.  (low, high, unit, reason below, reason above)
 LIMITS = {
-    'density': (1.0, 3.0e4, 'kg/m^3', 'no solid is lighter than 1 or denser than osmium'),
-    'youngs_modulus': (1.0e3, 1.3e12, 'Pa', 'no solid is stiffer than diamond'),
-    'length': (1.0e-4, 1.0e3, 'm', 'lengths are in metres'),
-    'area': (1.0e-12, 10.0, 'm^2', 'areas are in m^2'),
+    'density': (1.0, 3.0e4, 'kg/m^3', 'no solid is lighter than 1 (an aerogel)',
+                'no solid is denser than osmium'),
+    'youngs_modulus': (1.0e3, 1.3e12, 'Pa', 'no solid is softer than 1 kPa (a soft gel)',
+                       'no solid is stiffer than diamond'),
+    'length': (1.0e-4, 1.0e3, 'm', 'lengths are in metres', 'lengths are in metres'),
+    'area': (1.0e-12, 10.0, 'm^2', 'areas are in m^2', 'areas are in m^2'),
 }
 
 
