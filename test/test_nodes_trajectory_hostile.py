@@ -174,3 +174,38 @@ def test_a_simulator_killed_mid_stream_ends_the_stream_with_exit_1(ros, tmp_path
     assert took < 10.0, f'the stream ran on for {took:.1f} s after the simulator died'
     said = next(line for line in text.splitlines() if 'streaming stopped' in line)
     print(f'\nexit {status} {took:.2f} s after SIGKILL: {said}')
+
+
+@pytest.mark.parametrize('angle', ['1e-300', '5e-324'])
+def test_a_vanishing_angle_is_a_clear_refusal(angle):
+    # issue 28 item 10: angle:=1e-300 gave a ZeroDivisionError traceback (the rate squared
+    # underflowed when the plan was made for the simulator's model)
+    run = subprocess.run(
+        [sys.executable, '-m', 'flexbeam_sim.nodes.trajectory_node', '--ros-args',
+         '-p', f'angle:={angle}'], capture_output=True, text=True, timeout=60)
+    assert run.returncode == EXIT_REFUSED, run.stderr
+    assert 'angle' in run.stderr and 'Traceback' not in run.stderr
+
+
+def test_a_vanishing_angle_is_refused_for_the_simulators_model_too():
+    # where the traceback came from: the plan for the model the simulator runs
+    for changes in ({}, {'grid_points': 20, 'time_step': 1e-3, 'method': 'hermite'},
+                    {'grid_points': 20, 'time_step': 1e-3, 'method': 'fd-staggered'}):
+        with pytest.raises(PlanError, match='angle must be at least'):
+            make_plan({**DEFAULTS, **changes, 'angle': 1e-300})
+
+
+def test_the_softening_of_a_slow_pulse_is_the_quadratic_laws():
+    # a rate whose square underflows (or rounds away the frequency's change) still gives the
+    # small-rate coefficient, as a rate just slow enough for the quadratic law does
+    from flexbeam_sim.model.scene import load_scene
+    from flexbeam_sim.planning import planner
+    from flexbeam_sim.planning.sensitivity import _softening
+    import dataclasses
+    scene = load_scene('scenes/thesis.yaml')
+    model = planner.PlanningModel(scene.beam, 20, 'hermite', 1e-3,
+                                  dataclasses.replace(scene, damping_ratio=0.0).effects())
+    w = planner.frequency_at_spin(model, 1, 0.0)
+    slow = _softening(model, 1, 1e-2 * w)
+    for rate in (1e-4 * w, 1e-12 * w, 1e-300):
+        assert _softening(model, 1, rate) == pytest.approx(slow, rel=1e-3)

@@ -93,7 +93,7 @@ def _read_only(text, **ranges):
 PARAMETERS = {
     'scene': (DEFAULT_SCENE, _read_only(
         'Scene YAML the simulator runs (a path, or a file name in the package config/).')),
-    'angle': (math.pi / 2, _read_only('Turn of the hub, rad (> 0).')),
+    'angle': (math.pi / 2, _read_only('Turn of the hub, rad (at least 1e-9).')),
     'final_time': (0.0, _read_only('Pulse length te, s; 0 = from rate, or from mode and k.')),
     'rate': (0.0, _read_only('Pulse rate, rad/s; 0 = angle / te.')),
     'mode': (1, _read_only(

@@ -45,6 +45,9 @@ PREDICTION_MODES = 8     # modes of the series that predicts deflection and torq
 # series (about 400 bytes each), and the steps of a finite-difference
 # prediction (the scene's reference model, or the simulator's grid).
 MAX_PROFILE_POINTS = 100_000
+# the smallest turn a plan makes (rad): far below any encoder, far above where a rate
+# squared underflows
+MIN_ANGLE = 1e-9
 MAX_PREDICTION_SAMPLES = 600_000
 MAX_SIMULATED_STEPS = 500_000
 
@@ -437,6 +440,10 @@ def sequence(plan: Plan, repeat: int = 1, back_and_forth: bool = False,
 def _check_angle(angle):
     if not (isinstance(angle, (int, float)) and math.isfinite(angle) and angle > 0.0):
         raise PlanError(f'angle must be a positive finite number of radians, got {angle}')
+    if angle < MIN_ANGLE:
+        raise PlanError(f'angle must be at least {MIN_ANGLE:g} rad, got {angle:g}: a smaller '
+                        "turn is below any encoder's resolution, and its rates would vanish "
+                        'in the arithmetic')
 
 
 def _check_time(value, name):

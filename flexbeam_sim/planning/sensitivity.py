@@ -44,6 +44,7 @@ BAND_LEVEL = 0.05          # the band is where the residual stays under this fra
 LARGEST_ERROR = 0.5        # the band is searched within +-50 %
 ROBUST_K_MAX = 12          # the largest k the robust search tries
 BAND_SAMPLES = 201         # frequency errors checked across a robust band
+SOFTENING_RATE = 1e-2     # slowest rate, per unit of the frequency, the softening is measured at
 REFINE, REFINE_ROUNDS = 31, 3   # a band edge is narrowed to 1/32^3 of the search step
 
 
@@ -178,6 +179,9 @@ def _softening(model, mode, rate) -> float:
     if rate == 0.0:
         return 1.0
     w0 = planner.frequency_at_spin(model, mode, 0.0)
+    # the law is quadratic at small rates: measured at a slower one, the frequency's change
+    # is lost in the eigensolver's round-off (and the rate's square may underflow)
+    rate = max(abs(rate), SOFTENING_RATE * w0)
     kappa = planner.frequency_at_spin(model, mode, rate)
     return (w0 * w0 - kappa * kappa) / (rate * rate)
 
