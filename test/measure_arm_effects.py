@@ -20,7 +20,6 @@ import numpy as np  # noqa: E402
 from oracles import breakaway_rate  # noqa: E402
 from oracles import coulomb_spin_down  # noqa: E402
 from oracles import first_order_lag_delay  # noqa: E402
-from oracles import first_order_step  # noqa: E402
 from oracles import pi_velocity_step  # noqa: E402
 from oracles import viscous_spin_down  # noqa: E402
 
@@ -78,8 +77,9 @@ def main():
             for plant in plants:
                 plant.step_torque(0.01)
         delay = (plants[1].hub_rate - plants[0].hub_rate) * J / 0.01
+        oracle = first_order_lag_delay(0.02, bandwidth)
         print(f'lab_motor torque lag {bandwidth:g} Hz, dt {h:g} s: the rate trails by',
-              f'{delay * 1e3:.4g} ms (oracle {first_order_lag_delay(0.02, bandwidth) * 1e3:.4g} ms)')
+              f'{delay * 1e3:.4g} ms (oracle {oracle * 1e3:.4g} ms)')
     _arrivals()
     for h in (1e-3, 1e-4):
         scene = replace(RIGID, actuator=Actuator(velocity_loop=VelocityLoop(2.0, 0.7)))

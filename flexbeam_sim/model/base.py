@@ -70,7 +70,7 @@ class BeamMotion:
 
     def _curves(self):
         """
-        The curves through the points: cubic Hermite with the model's slopes, else a spline.
+        Give the curves through the points: cubic Hermite with the slopes, else a spline.
 
         The spline is clamped at the root (no slope) and free at the tip (no
         curvature), as the beam is, so its curvature is continuous.
