@@ -49,18 +49,19 @@ def _sweep(scene, torque, dt, steps_sliding=30):
     return -math.copysign(1.0, torque) * (steps_sliding + phases) * decel * dt
 
 
-def _oracle(scene, rate0, torque, t_end):
+def _oracle(scene, rate0, torque, t_end, viscous=0.0):
     time_scale, torque_scale, inertia, (w, b) = _nondimensional(scene)
     theta, rate, events = stick_slip_hub(t_end / time_scale, rate0 * time_scale,
                                          torque / torque_scale, COULOMB / torque_scale,
                                          BREAKAWAY / torque_scale, inertia,
+                                         viscous / (torque_scale * time_scale),
                                          frequencies=w, couplings=b)
     return theta, rate / time_scale, [(t * time_scale, kind) for t, kind in events]
 
 
-def _run(scene, method, rate0, torque, dt, steps):
+def _run(scene, method, rate0, torque, dt, steps, viscous=0.0):
     s = replace(scene, drive='torque',
-                hub_friction=HubFriction(coulomb=COULOMB, breakaway=BREAKAWAY))
+                hub_friction=HubFriction(viscous=viscous, coulomb=COULOMB, breakaway=BREAKAWAY))
     plant = Plant(s, 20, dt, method)
     plant.state = plant.model.resumed_state(0.0, rate0 * plant.beam.time_scale, 0.0)
     rates = np.empty(steps)
@@ -83,14 +84,15 @@ def _angle_tolerance(rate0, rates, dt):
 
 
 @pytest.mark.parametrize('dt', [1e-3, 1e-4])
-@pytest.mark.parametrize('torque', [0.0081, -0.0081, 0.0089])
-def test_a_rigid_hub_sticks_at_every_arrival_phase_below_breakaway(torque, dt):
+@pytest.mark.parametrize('torque, viscous', [(0.0081, 0.0), (-0.0081, 0.0), (0.0089, 0.0),
+                                             (0.0081, 0.004)])     # lab_motor's viscous part
+def test_a_rigid_hub_sticks_at_every_arrival_phase_below_breakaway(torque, viscous, dt):
     # a rigid scene is the rigid arm whatever the method
     steps = 50
     for rate0 in _sweep(RIGID, torque, dt):
-        theta, rate, events = _oracle(RIGID, rate0, torque, steps * dt)
+        theta, rate, events = _oracle(RIGID, rate0, torque, steps * dt, viscous)
         assert rate == 0.0 and [e for _, e in events] == ['stick']
-        angle, rates = _run(RIGID, 'hermite', rate0, torque, dt, steps)
+        angle, rates = _run(RIGID, 'hermite', rate0, torque, dt, steps, viscous)
         stop = int(events[0][0] / dt)
         assert np.all(rates[stop + 1:] == 0.0), (rate0, rates)
         assert angle == pytest.approx(theta, abs=_angle_tolerance(rate0, rates, dt))
