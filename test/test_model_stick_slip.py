@@ -37,7 +37,7 @@ def _nondimensional(scene):
     hub_radius = b.hub_radius / b.length
     inertia = rigid_inertia(b.hub_inertia / mass_scale, hub_radius)
     modes = cantilever_modes(hub_radius, b.second_moment / (b.area * b.length ** 2), 6) \
-        if scene.flexure else ((), ())
+        if scene.effects.flexure else ((), ())
     return time_scale, torque_scale, inertia, modes
 
 
