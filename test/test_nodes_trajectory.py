@@ -22,6 +22,7 @@ from flexbeam_sim.nodes.trajectory_node import EXIT_FAILED
 from flexbeam_sim.nodes.trajectory_node import EXIT_OK
 from flexbeam_sim.nodes.trajectory_node import EXIT_REFUSED
 from flexbeam_sim.nodes.trajectory_node import TrajectoryNode
+from flexbeam_sim.planning import planner
 from flexbeam_sim.tools.thesis import default_beam_file
 import numpy as np
 import pytest
@@ -29,6 +30,7 @@ from rclpy.parameter import Parameter
 from ros_harness import HOLD
 from ros_harness import stamp_s
 from ros_harness import wait_for
+from work_count import calls_of
 
 BEAM = load_beam(default_beam_file())
 SETTLE = 3.0         # s of free vibration observed after the maneuver
@@ -171,6 +173,24 @@ def test_refused_plans_send_nothing(rig):
     time.sleep(0.2)      # a wrongly sent trajectory would have arrived
     r.wait_commands(accepted=0, refused=0)
     assert r.node.engine.drive.mode == 'velocity' and r.node.engine.drive.rate == 0.0
+
+
+def test_the_plan_goes_out_without_comparing_every_shape_unless_asked(ros):
+    # the comparison plans every shape again: seconds before anything is sent
+    context, _ = ros
+    for asked, plans in ((False, 0), (True, len(planner.SHAPES))):
+        printed = []
+        node = TrajectoryNode(context=context, namespace='/compare', parameter_overrides=[
+            Parameter('simulator', value=''), Parameter('dry_run', value=True),
+            Parameter('compare_shapes', value=asked)])
+        try:
+            made, status = calls_of(planner.plan_maneuver, lambda: node.run(out=printed.append))
+        finally:
+            node.destroy_node()
+        assert status == EXIT_OK
+        assert made == plans, (asked, made)
+        assert printed[0].startswith(node.plan.describe())
+        assert ('robustness to a frequency error' in printed[0]) == asked
 
 
 def test_entry_point_exit_status_and_reason():

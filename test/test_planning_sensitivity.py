@@ -135,7 +135,7 @@ def node_settings(**changes):
 
 
 def test_the_printed_plan_shows_every_shape_at_the_frequency_errors():
-    settings = node_settings()
+    settings = node_settings(compare_shapes=True)
     plan = make_plan(settings)
     text = describe_plan(plan, settings)
     for expected in ('-10%', '-5%', '+5%', '+10%', 'band < 5%', 'duration'):

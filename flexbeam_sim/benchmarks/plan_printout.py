@@ -1,11 +1,12 @@
 """
 What the trajectory node's plan printout costs: python -m flexbeam_sim.benchmarks.plan_printout.
 
-Before it sends anything the `trajectory` node prints its plan and a table
-of how every pulse shape of the same length copes with frequency errors
-(planning/sensitivity.py: compare_shapes).  This times that table for the
-thesis maneuver (pi/2 rad, mode 1, k = 6) planned on the simulator's
-default grid, shape by shape, best of `--repeats`.
+Before it sends anything the `trajectory` node prints its plan and, with
+compare_shapes, a table of how every pulse shape of the same length copes
+with frequency errors (planning/sensitivity.py: compare_shapes).  This
+times the plan for the thesis maneuver (pi/2 rad, mode 1, k = 6) on the
+simulator's default grid and its default printout (Plan.describe), then
+the table, shape by shape, best of `--repeats`.
 
 Run it with PYTHONPATH at another checkout to time that one in the same
 conditions (the script uses only compare_shapes and plan_maneuver).
@@ -30,9 +31,16 @@ def main(argv=None) -> int:
     scene = load_scene('scenes/thesis.yaml')
     effects = dataclasses.replace(scene, damping_ratio=0.0).effects()
     model = planner.PlanningModel(scene.beam, 20, 'hermite', 1e-3, effects)
+    start = time.perf_counter()
     plan = planner.plan_maneuver(model, math.pi / 2, mode=1, k=6)
+    planned = time.perf_counter() - start
+    start = time.perf_counter()
+    plan.describe()
+    described = time.perf_counter() - start
     print(f'flexbeam_sim from {Path(planner.__file__).resolve().parents[1]}; '
           f'te = {plan.final_time:.4f} s on {model.describe()}')
+    print(f'  the plan (first call, compiles the grid) {planned:7.3f} s, '
+          f'its default printout {described:7.4f} s')
     for shape in planner.SHAPES:
         best = math.inf
         for _ in range(args.repeats):

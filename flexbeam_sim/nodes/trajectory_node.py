@@ -11,8 +11,9 @@ for that model, so the mode is cancelled where it is simulated; if the
 simulator does not answer, or with simulator '', it plans for the exact beam
 of its own `scene` (resolved as the simulator resolves it).  Before
 sending, the node prints te, the rate, the expected hub torque and the
-vibration each of the first modes is predicted to keep; a plan the model
-cannot honour is refused with the reason and exit status 2.
+vibration each of the first modes is predicted to keep (with
+compare_shapes, also how every shape copes with frequency errors); a plan
+the model cannot honour is refused with the reason and exit status 2.
 
 Transports (relative names):
 
@@ -145,6 +146,9 @@ PARAMETERS = {
         'Wall seconds to wait for the simulator to subscribe; 0 = forever.')),
     'dry_run': (False, _read_only('Print the plan a real run would send (asking the simulator '
                                   'as a real run does) and exit without sending.')),
+    'compare_shapes': (False, _read_only(
+        'Print under the plan how every shape of the same pulse length copes with frequency '
+        'errors (each shape planned again before anything is sent; docs/sensitivity.md).')),
     'wait_until_done': (False, _read_only(
         'After sending, wait until the maneuver has run on the simulation clock (the stamps '
         'of joint_states), then exit; the launch file ends the run this way.')),
@@ -465,7 +469,9 @@ def make_plan(settings) -> planner.Plan:
 
 
 def describe_plan(plan: planner.Plan, settings) -> str:
-    """Describe the plan, then how every shape of the same pulse length copes with errors."""
+    """Describe the plan; with compare_shapes, how every shape of its pulse length copes."""
+    if not settings['compare_shapes']:
+        return plan.describe()
     rows = sensitivity.compare_shapes(
         plan.model, settings['angle'], final_time=plan.final_time, mode=settings['mode'],
         ramp=settings['ramp'], sample_period=settings['sample_period'])
