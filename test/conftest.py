@@ -1,4 +1,13 @@
-"""Test-wide environment (set before any test imports rclpy or matplotlib) and the ROS fixtures."""
+"""
+Test-wide environment (before any test imports rclpy or matplotlib), the tiers, the ROS fixtures.
+
+The tiers (markers in pytest.ini): every test gets the kind of its file,
+by the file's name (KINDS), so a new file has a tier without an edit here;
+`fast` is `unit` without `slow`.  A test in a unit file that takes a ROS
+fixture, or carries the `ros` marker itself (it starts a node's process),
+is `ros` instead.
+"""
+import fnmatch
 import os
 from pathlib import Path
 import sys
@@ -20,6 +29,125 @@ os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ['RMW_IMPLEMENTATION'] = 'rmw_fastrtps_cpp'
 # No display on CI.
 os.environ['MPLBACKEND'] = 'Agg'
+
+# (file name pattern, kind), the first match wins.
+KINDS = (
+    ('test_flake8.py', 'lint'), ('test_pep257.py', 'lint'), ('test_harness.py', 'lint'),
+    ('test_cli_*.py', 'cli'),
+    ('test_nodes_*.py', 'ros'),
+    ('test_package*.py', 'package'),
+    ('test_tools_*.py', 'tools'),
+    # the ROS-free core (its layers: docs/architecture.md) and the oracles it is checked by
+    ('test_model_*.py', 'unit'), ('test_planning_*.py', 'unit'), ('test_sim_*.py', 'unit'),
+    ('test_bag_*.py', 'unit'), ('test_oracles.py', 'unit'),
+)
+ROS_FIXTURES = {'make_sim', 'ros', 'domain', 'module_domain'}
+# Unit tests that take more than about a second alone on the 2-core machine
+# (`file::test`, all its cases, or `file::test[case]`): slow, so not fast.
+# A test may also carry @pytest.mark.slow itself.
+SLOW = (
+    'test_model_compile.py::test_sparse_modes_match_the_dense_eigensolver',
+    'test_model_fd.py::test_smooth_maneuver_converges_at_second_order',
+    'test_model_fd.py::test_thesis_pulse_tip_deflection_converges',
+    'test_model_fd.py::test_fd_leaves_no_first_mode_residual_with_its_own_final_time',
+    'test_model_hermite.py::test_fine_grid_steps_are_the_dense_stage_solves',
+    'test_model_hermite.py::'
+    'test_simulate_runs_hermite_and_its_smooth_maneuver_error_is_fourth_order_in_the_grid',
+    'test_model_interface.py::'
+    'test_two_states_stepped_alternately_on_one_model_match_each_alone[payload-_push-hermite]',
+    'test_model_arm_effects.py::'
+    'test_friction_slows_the_torque_driven_flexible_arm_as_it_does_the_rigid_one',
+    'test_model_modal.py::test_mode_shapes_stay_orthonormal_and_finite_for_60_modes',
+    'test_model_scenes.py::'
+    'test_extension_static_stretch_under_steady_spin_matches_the_closed_form',
+    'test_model_scenes.py::'
+    'test_a_held_spin_runs_with_the_matrix_of_that_spin_whatever_the_alignment',
+    'test_model_scenes.py::test_stiffening_refactors_against_the_net_stiffness_of_the_lowest_mode',
+    'test_model_scenes.py::test_planner_cancels_the_mode_of_the_stiffened_model',
+    'test_oracles.py::test_sample_variance_bounds_hold_the_variance_as_often_as_they_say',
+    'test_planning_accuracy.py::test_the_pick_holds_the_in_plane_frequency_at_high_spin',
+    'test_planning_accuracy.py::test_the_pick_holds_the_first_frequencies_on_the_thesis',
+    'test_planning_accuracy.py::test_the_pick_holds_the_tip_deflection_on_the_thesis_pulse',
+    'test_planning_accuracy.py::'
+    'test_an_unreachable_or_invalid_target_is_refused_with_what_can_be_had[1e-09-most accurate]',
+    'test_planning_planner.py::'
+    'test_stiffened_scene_torque_is_what_the_simulator_measures_and_says_where_from',
+    'test_planning_planner.py::test_grid_plan_uses_the_grid_frequency',
+    'test_planning_sensitivity.py::'
+    'test_residual_under_frequency_error_matches_the_modal_simulation',
+    'test_planning_sensitivity.py::'
+    'test_the_printed_plan_shows_every_shape_at_the_frequency_errors',
+    'test_planning_sensitivity.py::test_robust_with_a_fixed_final_time_only_chooses_the_shape',
+    'test_sim_advance.py::test_held_velocities[coupled]',
+    'test_sim_hostile_commands.py::test_a_long_trajectory_with_a_nan_is_refused_in_a_few_words',
+)
+
+
+def kind_of(file_name: str) -> str | None:
+    """Give the kind of the tests in a file (KINDS), None for a name no pattern matches."""
+    return next((kind for pattern, kind in KINDS if fnmatch.fnmatch(file_name, pattern)), None)
+
+
+def kind_of_test(file_name: str, fixtures, marks) -> str:
+    """Give one test's kind: its file's, or ros for a ROS test in a unit file (docstring)."""
+    kind = kind_of(file_name)
+    if kind == 'unit' and ('ros' in marks or ROS_FIXTURES & set(fixtures)):
+        return 'ros'
+    return kind
+
+
+def _slow_entries(item):
+    name = f'{item.path.name}::{getattr(item, "originalname", item.name)}'
+    return {name, f'{item.path.name}::{item.name}'} & set(SLOW)
+
+
+@pytest.hookimpl(tryfirst=True)     # before -m deselects by the markers
+def pytest_collection_modifyitems(config, items):
+    unnamed, matched = set(), set()
+    for item in items:
+        name = item.path.name
+        if kind_of(name) is None:
+            unnamed.add(name)
+            continue
+        entries = _slow_entries(item)
+        matched |= entries
+        if entries:
+            item.add_marker('slow')
+        marks = {mark.name for mark in item.iter_markers()}
+        kind = kind_of_test(name, item.fixturenames, marks)
+        item.add_marker(kind)
+        if kind == 'unit' and 'slow' not in marks:
+            item.add_marker('fast')
+    # a renamed test would leave the table silently: say so when its file was collected whole
+    whole = {Path(arg).name for arg in config.args if '::' not in arg and arg.endswith('.py')}
+    if any(Path(arg).is_dir() for arg in config.args if '::' not in arg):
+        whole |= {item.path.name for item in items}
+    stale = [e for e in SLOW if e.split('::')[0] in whole and e not in matched]
+    if stale and not config.getoption('keyword'):
+        raise pytest.UsageError(f'conftest.py SLOW names tests that do not exist: {stale}')
+    if unnamed:
+        raise pytest.UsageError(
+            f"no tier for {', '.join(sorted(unnamed))}: name a test file after what it tests "
+            '(conftest.py KINDS: test_model_*, test_planning_*, test_sim_*, test_bag_*, '
+            'test_nodes_*, test_cli_*, test_tools_*, test_package*)')
+
+
+def pytest_ignore_collect(collection_path, config):
+    """Leave out, without importing them, the files whose kind -m rules out (cheaper -m fast)."""
+    kind = kind_of(collection_path.name)
+    expression = config.getoption('markexpr', '')
+    if not expression or kind in (None, 'unit') or collection_path.suffix != '.py':
+        return None         # a unit file may hold ros tests (kind_of_test): collect it
+    try:
+        from _pytest.mark.expression import Expression
+        compiled = Expression.compile(expression)
+    except Exception:       # noqa: BLE001 - pytest reports a bad expression itself
+        return None
+    # whatever else a test is marked, it is of this kind and never fast
+    for slow in (False, True):
+        if compiled.evaluate(lambda name, **_: name == kind or (name == 'slow' and slow)):
+            return None
+    return True
 
 
 @pytest.fixture

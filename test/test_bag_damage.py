@@ -93,6 +93,7 @@ def test_recover_writes_the_intact_chunks_for_an_independent_reader(damaged, tmp
         assert sum(1 for _ in reader.messages()) == expected
 
 
+@pytest.mark.ros      # the replay node's process
 def test_a_schema_naming_a_python_module_is_never_imported(tmp_path):
     path = tmp_path / 'zen.mcap'
     with open(path, 'wb') as f:
@@ -123,6 +124,7 @@ def test_replay_refuses_non_finite_options(argv, message, capsys):
     assert message in capsys.readouterr().err
 
 
+@pytest.mark.ros      # the sim node's process
 @pytest.mark.parametrize('flag', [['--record'], ['--record='], ['--record', '--ros-args']])
 def test_sim_record_without_a_file_is_refused(flag):
     run = subprocess.run([sys.executable, '-m', 'flexbeam_sim.nodes.sim_node', *flag],

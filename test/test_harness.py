@@ -41,3 +41,76 @@ def test_contexts_and_domains_only_through_the_harness():
             if isinstance(node, ast.Name) and node.id in ('take_domain', 'release_domain'):
                 offenders.append(f'{path.name}:{node.lineno} uses {node.id}')
     assert not offenders, offenders
+
+
+def test_every_test_file_has_a_tier():
+    from conftest import kind_of
+    assert not [p.name for p in TESTS.glob('test_*.py') if kind_of(p.name) is None]
+
+
+TIER_FILES = {
+    'test_model_tiers.py': """
+import pytest
+
+
+def test_plain():
+    pass
+
+
+@pytest.mark.slow
+def test_marked_slow():
+    pass
+
+
+def test_takes_a_node(make_sim):
+    pass
+
+
+@pytest.mark.ros
+def test_starts_a_node_process():
+    pass
+""",
+    # imported only when its tests can be selected: it leaves a file behind when it is
+    'test_nodes_tiers.py': """
+from pathlib import Path
+
+Path(__file__).with_suffix('.imported').touch()
+
+
+def test_node():
+    pass
+""",
+}
+
+
+def _collect(folder, *args):
+    import subprocess
+    import sys
+    run = subprocess.run([sys.executable, '-m', 'pytest', '--collect-only', '-q',
+                          '-p', 'no:cacheprovider', *args, str(folder)],
+                         cwd=folder, capture_output=True, text=True, timeout=120)
+    return run.returncode, sorted(line.split('/')[-1] for line in run.stdout.splitlines()
+                                  if '::' in line), run.stdout + run.stderr
+
+
+def test_the_tiers_follow_the_file_names_and_fast_imports_no_ros_file(tmp_path):
+    import shutil
+    for name in ('conftest.py', 'ros_domains.py'):
+        shutil.copy(TESTS / name, tmp_path / name)
+    shutil.copy(TESTS.parent / 'pytest.ini', tmp_path / 'pytest.ini')
+    for name, text in TIER_FILES.items():
+        (tmp_path / name).write_text(text)
+    imported = tmp_path / 'test_nodes_tiers.imported'
+    rc, fast, out = _collect(tmp_path, '-m', 'fast')
+    assert rc == 0 and fast == ['test_model_tiers.py::test_plain'], out
+    assert not imported.exists(), 'collecting -m fast imported a node test file'
+    rc, ros, out = _collect(tmp_path, '-m', 'ros')
+    assert rc == 0 and ros == ['test_model_tiers.py::test_starts_a_node_process',
+                               'test_model_tiers.py::test_takes_a_node',
+                               'test_nodes_tiers.py::test_node'], out
+    assert imported.exists()
+    rc, slow, out = _collect(tmp_path, '-m', 'unit and slow')
+    assert rc == 0 and slow == ['test_model_tiers.py::test_marked_slow'], out
+    (tmp_path / 'test_misc.py').write_text('def test_x():\n    pass\n')
+    rc, _, out = _collect(tmp_path)
+    assert rc != 0 and 'no tier for test_misc.py' in out, out
