@@ -207,6 +207,20 @@ class SimHarness:
     def reset(self):
         return self.call(self.reset_client, Trigger.Request())
 
+    def commands_so_far(self):
+        """
+        Give the (accepted, refused) commands once every command sent before has arrived.
+
+        A trajectory for no joint of ours, published now, is refused and counted and changes
+        nothing: the later message that shows the earlier ones would have been taken by now.
+        """
+        refused = int(self.value('drive', 'refused commands'))
+        self.trajectory.publish(trajectory([0.0], velocities=[0.0], joint='not_a_joint'))
+        self.wait_value('drive', 'refused commands', lambda v: int(v) > refused,
+                        what='the marker command refused')
+        return (int(self.value('drive', 'accepted commands')),
+                int(self.value('drive', 'refused commands')) - 1)
+
     def run_until(self, t):
         """Resume to simulation time t (a multiple of the publish period) and wait for it."""
         (result,) = self.set_params(stop_time=t)

@@ -148,13 +148,14 @@ def test_pause_step_and_resume(make_sim):
     assert pause.wait_for_service(timeout_sec=10)
     assert sim.call(pause, SetBool.Request(data=True)).success
     held = node.simulation_time
-    time.sleep(0.3)
-    assert node.simulation_time == held
     wait_for(lambda: step.get_subscription_count() > 0, 10, 'the step topic')
-    step.publish(UInt32(data=25))
     dt = node.engine.plant.time_step
-    wait_for(lambda: node.simulation_time >= held + 25 * dt - 1e-9, 10, 'the 25 steps')
-    time.sleep(0.3)
-    assert node.simulation_time == pytest.approx(held + 25 * dt)
+    # each step request is the later event that proves the node stood still before it:
+    # had it moved while paused, or run past a request, the next one would land further on
+    for request, total in ((25, 25), (5, 30)):
+        step.publish(UInt32(data=request))
+        wait_for(lambda: node.simulation_time >= held + total * dt - 1e-9, 10,
+                 f'{total} steps in all')
+        assert node.simulation_time == pytest.approx(held + total * dt)
     assert sim.call(pause, SetBool.Request(data=False)).success
     wait_for(lambda: node.simulation_time > held + 1.0, 30, 'the node to run on')

@@ -12,7 +12,6 @@ own frequencies.
 import math
 import subprocess
 import sys
-import time
 
 from flexbeam_sim.model import methods
 from flexbeam_sim.model.modal import cantilever_roots
@@ -170,8 +169,7 @@ def test_refused_plans_send_nothing(rig):
             assert node.run(out=lambda text: pytest.fail('printed a plan')) == EXIT_REFUSED
         finally:
             node.destroy_node()
-    time.sleep(0.2)      # a wrongly sent trajectory would have arrived
-    r.wait_commands(accepted=0, refused=0)
+    assert r.commands_so_far() == (0, 0)
     assert r.node.engine.drive.mode == 'velocity' and r.node.engine.drive.rate == 0.0
 
 
