@@ -10,9 +10,11 @@ import tracemalloc
 
 from flexbeam_sim.nodes.trajectory_node import EXIT_FAILED
 from flexbeam_sim.nodes.trajectory_node import EXIT_REFUSED
+from flexbeam_sim.nodes.trajectory_node import LOST_SUBSCRIBER_GRACE
 from flexbeam_sim.nodes.trajectory_node import make_plan
 from flexbeam_sim.nodes.trajectory_node import PARAMETERS
 from flexbeam_sim.nodes.trajectory_node import TrajectoryNode
+from flexbeam_sim.nodes.trajectory_node import UNACKNOWLEDGED_GRACE
 from flexbeam_sim.planning.planner import PlanError
 import pytest
 from rclpy.node import Node
@@ -23,6 +25,7 @@ from ros_harness import wait_for
 from std_msgs.msg import Float64
 
 REPO = Path(__file__).resolve().parents[1]
+HANG_GUARD = 60.0    # wall s after which a run that should end is taken to hang
 DEFAULTS = {name: default for name, (default, _) in PARAMETERS.items()}
 
 
@@ -69,7 +72,7 @@ def test_an_invalid_simulator_name_is_a_clear_refusal(name):
     assert 'not a valid node name' in run.stderr and 'Traceback' not in run.stderr
 
 
-def run_in_thread(node, timeout):
+def run_in_thread(node):
     out = {}
     worker = threading.Thread(target=lambda: out.setdefault('status', node.run(out=print)),
                               daemon=True)
@@ -84,7 +87,7 @@ def test_a_mistyped_simulator_name_sends_nothing_and_fails(rig):
         assert node.run(out=lambda text: None) == EXIT_FAILED
     finally:
         node.destroy_node()
-    time.sleep(0.2)
+    assert rig.commands_so_far() == (0, 0)
     assert rig.node.engine.drive.mode == 'velocity' and rig.node.engine.drive.rate == 0.0
 
 
@@ -94,10 +97,10 @@ def test_with_sim_time_and_no_clock_the_stream_fails_instead_of_hanging(rig):
         Parameter('transport', value='stream'), Parameter('simulator', value=''),
         Parameter('use_sim_time', value=True), Parameter('wait_timeout', value=1.0)])
     try:
-        worker, out = run_in_thread(node, 30.0)
-        # it prints the plan first (describe_plan: 10-60 s on the loaded 2-core machine); a
-        # hang is forever, and the stopped /clock is given wait_timeout = 1 s
-        worker.join(300.0)
+        worker, out = run_in_thread(node)
+        # a guard against hanging forever, not a speed bound: the stopped /clock is given
+        # wait_timeout = 1 s, and the plan is printed without planning anything again
+        worker.join(HANG_GUARD)
         assert not worker.is_alive(), 'the stream hangs on a stopped /clock'
         assert out['status'] == EXIT_FAILED
     finally:
@@ -158,9 +161,10 @@ def test_a_simulator_killed_mid_stream_ends_the_stream_with_exit_1(ros, tmp_path
                  timeout=120, what='the maneuver streaming')
         assert streamer.poll() is None, f'it ended before the kill:\n{log.read_text()}'
         _kill(sim)
-        killed = time.monotonic()
-        status = streamer.wait(timeout=30)
+        killed, before = time.monotonic(), len(commands)
+        status = streamer.wait(timeout=HANG_GUARD)
         took = time.monotonic() - killed
+        after = len(commands) - before
     finally:
         if streamer is not None:
             _kill(streamer)
@@ -171,6 +175,11 @@ def test_a_simulator_killed_mid_stream_ends_the_stream_with_exit_1(ros, tmp_path
     assert status == EXIT_FAILED, text
     assert 'streaming stopped' in text and any(c in text for c in causes), text
     assert 'the maneuver is incomplete' in text
-    assert took < 10.0, f'the stream ran on for {took:.1f} s after the simulator died'
+    # counted in the stream's own periods, not timed: it stopped within the graces after the
+    # kill (its timer stops with /clock), long before the maneuver's end
+    rate = DEFAULTS['stream_rate']
+    bound = (UNACKNOWLEDGED_GRACE + LOST_SUBSCRIBER_GRACE) * rate
+    assert 8.0 * rate - before > 2 * bound
+    assert after <= bound, f'the stream sent {after} commands after the simulator died'
     said = next(line for line in text.splitlines() if 'streaming stopped' in line)
-    print(f'\nexit {status} {took:.2f} s after SIGKILL: {said}')
+    print(f'\nexit {status} {took:.2f} s and {after} commands after SIGKILL: {said}')
