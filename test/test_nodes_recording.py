@@ -45,6 +45,7 @@ from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 from trajectory_msgs.msg import JointTrajectoryPoint
 from visualization_msgs.msg import Marker
+from wall_clock import Wall
 import yaml
 
 # The checkout this test belongs to: the writer subprocess imports flexbeam_sim from it.
@@ -369,14 +370,17 @@ def test_truncated_file_is_read_up_to_last_complete_chunk(tmp_path):
 def test_idle_chunk_is_flushed_by_age(tmp_path):
     """A slow publisher still reaches the file within flush_interval, readable while open."""
     path = tmp_path / 'live.mcap'
-    with McapRecorder(path, flush_interval=0.05) as rec:
+    wall = Wall()       # moves only when told: the chunk's age is exact
+    with McapRecorder(path, flush_interval=0.25, clock=wall) as rec:
         rec.add_topic('/tip/deflection', Float64)
         rec.write('/tip/deflection', Float64(data=1.0), 1)
-        assert open_bag(path).contents.message_count == 0  # still in the open chunk
-        time.sleep(0.1)
+        wall.now += 0.125
         rec.write('/tip/deflection', Float64(data=2.0), 2)
+        assert open_bag(path).contents.message_count == 0  # younger: still in the open chunk
+        wall.now += 0.125
+        rec.write('/tip/deflection', Float64(data=3.0), 3)
         contents = open_bag(path).contents
-        assert contents.truncated and contents.message_count == 2
+        assert contents.truncated and contents.message_count == 3
     assert not open_bag(path).contents.truncated
 
 

@@ -338,8 +338,9 @@ class McapRecorder:
     """
 
     def __init__(self, path, *, chunk_size=256 * 1024, flush_interval=1.0,
-                 metadata=None, overwrite=False):
+                 metadata=None, overwrite=False, clock=time.monotonic):
         self.path = os.fspath(path)
+        self._clock = clock     # wall s, for a chunk's age; tests pass one they move
         if not self.path:
             raise RecordingError('recording path is empty')
         self._chunk_size = int(chunk_size)
@@ -444,7 +445,7 @@ class McapRecorder:
                 self._first_time, log_time)
             self._last_time = log_time if self._last_time is None else max(
                 self._last_time, log_time)
-            now = time.monotonic()
+            now = self._clock()
             if self._chunk_started is None:
                 self._chunk_started = now
             self._chunk_bytes += len(data) + 31  # + message record header
