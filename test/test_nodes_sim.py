@@ -304,17 +304,17 @@ def test_leaving_validity_stops_the_model_until_reset(make_sim):
 def test_real_time_pacing_does_not_run_ahead(make_sim):
     # Only bounds that hold on any machine: the model may fall behind the
     # wall clock on a loaded machine, but it must never run ahead of it.
-    started = time.time()
+    started = time.monotonic()      # elapsed wall time: never stepped by NTP
     sim = make_sim(real_time_factor=1.0, stop_time=0.0, publish_rate=50.0, diagnostics_period=0.1)
     first = float(sim.value('clock', 'simulation time (s)'))
     sim_time = wait_for(lambda: max(0.0, float(sim.value('clock', 'simulation time (s)')) - first),
                         what='simulation time advancing')
-    assert first + sim_time <= time.time() - started + 0.05
+    assert first + sim_time <= time.monotonic() - started + 0.05
     assert float(sim.value('clock', 'requested real-time factor')) == 1.0
     assert float(sim.value('clock', 'achieved real-time factor')) >= 0.0
     # on the wall clock: stamps are wall time, and /clock carries the same stamps
     wait_for(lambda: sim.joint_states and sim.clocks, what='joint_states and /clock')
-    assert abs(stamp_s(sim.joint_states[-1]) - time.time()) < 5.0
+    assert abs(stamp_s(sim.joint_states[-1]) - time.time()) < 5.0     # epoch stamps
     clock_times = {c.clock.sec + c.clock.nanosec * 1e-9 for c in list(sim.clocks)}
     assert stamp_s(sim.joint_states[0]) in clock_times
 
