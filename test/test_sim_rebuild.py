@@ -68,18 +68,17 @@ def test_the_check_refuses_what_the_full_build_refuses(changes, says):
 ])
 def test_the_check_passes_what_the_full_build_builds_and_is_cheap(changes):
     values = settings(**changes)
-    rebuild.check(values)       # warm: the first import of a method's code is not the check
-    started = time.perf_counter()
-    assert rebuild.check(values) is None
-    checked = time.perf_counter() - started
-    started = time.perf_counter()
-    plant, physics = rebuild.build(values)
-    built = time.perf_counter() - started
-    assert plant.grid_points == values['grid_points'] and physics.first_frequency > 0
-    # tens of ms on a loaded 2-core machine; the full build of the large ones takes seconds
-    assert checked < 0.5, f'the check took {checked:.3f} s'
-    if values['grid_points'] >= 1500 and values['method'] == 'hermite':
-        assert checked < 0.2 * built, (checked, built)
+    compiled = []       # the cells of every plant the check compiles: its work, counted
+
+    def plant(scene, grid_points, *args):
+        compiled.append(grid_points)
+        return Plant(scene, grid_points, *args)
+    assert rebuild.check(values, plant=plant) is None
+    built, physics = rebuild.build(values)
+    assert built.grid_points == values['grid_points'] and physics.first_frequency > 0
+    # one probe of N's parity, however large N: the full build is left to the worker
+    assert compiled == [rebuild.probe_cells(values['grid_points'])]
+    assert compiled[0] <= rebuild.PROBE_CELLS and compiled[0] % 2 == values['grid_points'] % 2
 
 
 def test_probe_cells_keep_the_parity_of_n():

@@ -81,18 +81,19 @@ def probe_cells(grid_points: int) -> int:
     return PROBE_CELLS - grid_points % 2
 
 
-def check(settings: dict) -> str | None:
+def check(settings: dict, plant=Plant) -> str | None:
     """
     Say what is wrong with the model the settings describe (None if nothing), cheaply.
 
     The scene is loaded and a probe of the plant compiled (module
-    docstring); the full build is left to the worker.
+    docstring) by `plant` (Plant; tests count what it compiles); the full
+    build is left to the worker.
     """
     try:
         scene = load_scene(settings['scene'])
         if settings['accuracy_target'] > 0.0:
             return None      # the pick is the costly part: the worker makes it
-        Plant(scene, probe_cells(settings['grid_points']), settings['time_step'],
+        plant(scene, probe_cells(settings['grid_points']), settings['time_step'],
               settings['method'])
     except ValueError as err:     # ParameterError included
         return str(err)
