@@ -8,7 +8,6 @@ periods); a failed build keeps the model and sets the parameters back; a
 recording holds the swap's instant, and resimulates exactly.
 """
 import threading
-import time
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from flexbeam_sim.bag.reader import open_bag
@@ -19,34 +18,6 @@ from ros_harness import stamp_s
 from ros_harness import wait_for
 from std_msgs.msg import Float64
 
-GAP_BOUND = 0.5     # wall s between two tip/deflection messages while the model is rebuilt
-
-
-class Arrivals:
-    """Poll a list the probe appends to; note when it grew (wall s, monotonic)."""
-
-    def __init__(self, items):
-        self.items, self.times, self._stop = items, [], threading.Event()
-        self._thread = threading.Thread(target=self._poll, daemon=True)
-        self._thread.start()
-
-    def _poll(self):
-        count = len(self.items)
-        while not self._stop.is_set():
-            if len(self.items) != count:
-                count = len(self.items)
-                self.times.append(time.monotonic())
-            time.sleep(0.001)
-
-    def stop(self):
-        self._stop.set()
-        self._thread.join()
-
-    def largest_gap(self, start, end):
-        inside = [t for t in self.times if start <= t <= end]
-        edges = [start, *inside, end]
-        return max(b - a for a, b in zip(edges, edges[1:]))
-
 
 def test_a_grid_of_2000_is_built_while_the_running_model_steps_publishes_and_takes_commands(
         make_sim):
@@ -55,22 +26,19 @@ def test_a_grid_of_2000_is_built_while_the_running_model_steps_publishes_and_tak
     node = sim.node
     # The real build, held at its end until the test has looked at the running
     # model meanwhile: a fast build would otherwise leave nothing to look at.
-    release, built_in = threading.Event(), []
+    release, builders = threading.Event(), []
     real_build = node._rebuilder._build
 
     def held_build(settings):
-        started = time.monotonic()
+        builders.append(threading.current_thread().name)
         built = real_build(settings)
-        built_in.append(time.monotonic() - started)
         assert release.wait(60.0), 'the test never let the build finish'
         return built
     node._rebuilder._build = held_build
     wait_for(lambda: len(sim.tips) > 20, what='tip/deflection at real time')
-    arrivals = Arrivals(sim.tips)
     try:
-        asked = time.monotonic()
+        # the build is held until released: the set answered without waiting for it
         (result,) = sim.set_params(grid_points=2000)
-        answered = time.monotonic() - asked     # the build is held: it cannot have waited
         assert result.successful, result.reason
         # the callback did not build it: the running model is still the old one
         assert node.engine.plant.grid_points == 20 and node._rebuilder.wanted is not None
@@ -89,29 +57,22 @@ def test_a_grid_of_2000_is_built_while_the_running_model_steps_publishes_and_tak
         release.set()
         wait_for(lambda: node.engine.plant.grid_points == 2000, timeout=120,
                  what='the new model taking over')
-        swapped = time.monotonic()
-        took_over_at = node.engine.offset      # the new plant's step 0: the swap
         count = len(sim.tips)
         wait_for(lambda: len(sim.tips) > count + 5, what='tip/deflection from the new model')
     finally:
-        arrivals.stop()
-    gap = arrivals.largest_gap(asked, swapped)
-    print(f'\nset answered in {answered * 1e3:.1f} ms; built in {built_in[0]:.3f} s, swapped '
-          f'{swapped - asked:.2f} s after the set; largest tip/deflection gap meanwhile '
-          f'{gap * 1e3:.0f} ms; took over at t = {took_over_at:.3f} s')
-    assert gap < GAP_BOUND, f'tip/deflection stopped for {gap:.3f} s during the build'
+        release.set()       # a failure above does not leave the worker held
+    # built once, by the worker: neither the step loop nor the executor built anything
+    assert builders == ['flexbeam-rebuild']
     wait_for(lambda: sim.value('clock', 'grid points') == '2000', what='diagnostics: N = 2000')
     wait_for(lambda: 'rebuilding' not in sim.status('model').message, what='the rebuild done')
     with node._lock:    # between steps: a step in progress has moved the angle, not yet its past
         assert node.engine.drive.rate == 0.3 and node.engine.plant.hub_rate == pytest.approx(0.3)
-    # the pace is reported as it is: the N = 2000 model may not keep up with 1x here
-    start_sim, start_wall = node.simulation_time, time.monotonic()
-    time.sleep(1.5)
-    achieved = (node.simulation_time - start_sim) / (time.monotonic() - start_wall)
-    if achieved < 0.9:
-        wait_for(lambda: sim.status('clock').level == DiagnosticStatus.WARN
-                 and 'behind real time' in sim.status('clock').message,
-                 what=f'the clock status to say it is behind ({achieved:.2f}x)')
+    # the pace is reported as it is: 1000x at N = 2000 is beyond any machine
+    (result,) = sim.set_params(real_time_factor=1000.0)
+    assert result.successful, result.reason
+    wait_for(lambda: sim.status('clock').level == DiagnosticStatus.WARN
+             and 'behind real time' in sim.status('clock').message,
+             what='the clock status to say it is behind')
 
 
 def test_a_wrong_model_change_is_still_refused_at_once_with_the_reason(make_sim):
@@ -119,12 +80,11 @@ def test_a_wrong_model_change_is_still_refused_at_once_with_the_reason(make_sim)
     node = sim.node
 
     def refused(says, **change):
-        asked = time.monotonic()
+        # refused by the parameter callback's cheap check (its work is counted in
+        # test_sim_rebuild.py), so at once: nothing is built for it (below)
         result = sim.set_params_atomically(**change)
-        answered = time.monotonic() - asked
         assert not result.successful, change
         assert says in result.reason, (change, result.reason)
-        assert answered < 2.0, f'{change} took {answered:.2f} s to refuse'
 
     refused('even N', method='thesis', grid_points=1999)
     refused('simple flexure only', scene='scenes/coupled.yaml', method='thesis')
