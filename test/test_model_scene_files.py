@@ -2,7 +2,7 @@
 import os
 from pathlib import Path
 import threading
-import time
+import tracemalloc
 
 from flexbeam_sim.model import safe_yaml
 from flexbeam_sim.model.params import ParameterError
@@ -14,23 +14,43 @@ BEAM = Path(__file__).resolve().parent.parent / 'config' / 'beam_thesis.yaml'
 SECRET = 'sk-live-4f9a8b7c6d5e'
 
 
-def refusal(path, within=2.0) -> str:
-    """Return the refusal text; fail if loading takes longer than `within` s or succeeds."""
+HANG_GUARD = 60.0       # wall s after which a load is taken to hang: a guard, not a speed bound
+# What a refusal may cost, counted: bytes read (the scene and a beam file it names, each
+# bounded by MAX_BYTES) and memory allocated (a billion laughs expanded would take gigabytes).
+READ_BOUND = 4 * safe_yaml.MAX_BYTES
+MEMORY_BOUND = 50e6
+
+
+def _bytes_read() -> int:
+    """Bytes this thread has read so far (read syscalls of any file, Linux)."""
+    with open('/proc/thread-self/io') as io:
+        return int(next(line for line in io if line.startswith('rchar:')).split()[1])
+
+
+def refusal(path) -> str:
+    """Return the refusal text; fail if loading succeeds, hangs, or reads or allocates much."""
     out = {}
 
     def run():
+        before = _bytes_read()
         try:
             load_scene(str(path))
             out['text'] = None
         except ParameterError as err:
             out['text'] = str(err)
+        out['read'] = _bytes_read() - before
     worker = threading.Thread(target=run, daemon=True)
-    start = time.monotonic()
-    worker.start()
-    worker.join(within)
-    assert not worker.is_alive(), f'loading {path} still runs after {within} s'
+    tracemalloc.start()
+    try:
+        worker.start()
+        worker.join(HANG_GUARD)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert not worker.is_alive(), f'loading {path} hangs'
     assert out['text'] is not None, f'{path} was accepted'
-    assert time.monotonic() - start < within
+    assert out['read'] <= READ_BOUND, f"refusing {path} read {out['read']} bytes"
+    assert peak < MEMORY_BOUND, f'refusing {path} allocated {peak / 1e6:.0f} MB'
     return out['text']
 
 

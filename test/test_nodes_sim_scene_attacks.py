@@ -13,6 +13,7 @@ from ros_harness import ros_context
 from sensor_msgs.msg import JointState
 
 SECRET = 'sk-live-0123456789abcdef'
+HANG_GUARD = 60.0    # wall s after which the node is taken to hang: a guard, not a speed bound
 
 
 class Peer:
@@ -35,12 +36,17 @@ class Peer:
         self.thread.start()
         assert self.client.wait_for_services(timeout_sec=20.0)
 
-    def set_scene(self, value, within=5.0):
-        """Return (successful, reason) of a remote set; fail if it takes longer than `within`."""
-        start = time.monotonic()
+    def set_scene(self, value):
+        """
+        Return (successful, reason) of a remote set; fail if it hangs.
+
+        What a refusal may read and allocate is counted in test_model_scene_files.py;
+        here the node answers, and runs on (still_publishing).
+        """
+        end = time.monotonic() + HANG_GUARD
         future = self.client.set_parameters([Parameter('scene', value=str(value))])
         while not future.done():
-            assert time.monotonic() - start < within, f'setting scene {value} stalls the node'
+            assert time.monotonic() < end, f'setting scene {value} stalls the node'
             time.sleep(0.01)
         result = future.result().results[0]
         return result.successful, result.reason
