@@ -25,3 +25,8 @@ def config_dir() -> Path:
     except ImportError:
         pass
     return Path(__file__).resolve().parent.parent / 'config'
+
+
+def default_beam_file() -> Path:
+    """Return the thesis's beam file, config/beam_thesis.yaml."""
+    return config_dir() / 'beam_thesis.yaml'

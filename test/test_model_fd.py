@@ -9,7 +9,7 @@ from flexbeam_sim.model.maneuvers import SmoothedPulse
 from flexbeam_sim.model.modal import cancelling_final_time
 from flexbeam_sim.model.modal import ModalBeam
 from flexbeam_sim.model.params import load_beam
-from flexbeam_sim.tools.thesis import default_beam_file
+from flexbeam_sim.paths import default_beam_file
 import numpy as np
 import pytest
 

@@ -10,7 +10,7 @@ from flexbeam_sim.model.modal import mode_shape
 from flexbeam_sim.model.modal import pulse_residual_amplitude
 from flexbeam_sim.model.modal import pulse_response
 from flexbeam_sim.model.params import load_beam
-from flexbeam_sim.tools.thesis import default_beam_file
+from flexbeam_sim.paths import default_beam_file
 import numpy as np
 import pytest
 from scipy.integrate import quad

@@ -4,7 +4,7 @@ import math
 from flexbeam_sim.model.methods import compile_model
 from flexbeam_sim.model.params import load_beam
 from flexbeam_sim.model.params import ParameterError
-from flexbeam_sim.tools.thesis import default_beam_file
+from flexbeam_sim.paths import default_beam_file
 import pytest
 
 THESIS_YAML = default_beam_file()

@@ -21,8 +21,8 @@ from flexbeam_sim.nodes.trajectory_node import EXIT_FAILED
 from flexbeam_sim.nodes.trajectory_node import EXIT_OK
 from flexbeam_sim.nodes.trajectory_node import EXIT_REFUSED
 from flexbeam_sim.nodes.trajectory_node import TrajectoryNode
+from flexbeam_sim.paths import default_beam_file
 from flexbeam_sim.planning import planner
-from flexbeam_sim.tools.thesis import default_beam_file
 import numpy as np
 import pytest
 from rclpy.parameter import Parameter

@@ -10,10 +10,10 @@ from flexbeam_sim.model.modal import pulse_residual_amplitude
 from flexbeam_sim.model.params import load_beam
 from flexbeam_sim.model.plant import Plant
 from flexbeam_sim.model.scene import load_scene
+from flexbeam_sim.paths import default_beam_file
 from flexbeam_sim.planning import planner
 from flexbeam_sim.planning.planner import PlanError
 from flexbeam_sim.planning.planner import PlanningModel
-from flexbeam_sim.tools.thesis import default_beam_file
 import numpy as np
 import pytest
 

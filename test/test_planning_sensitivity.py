@@ -9,13 +9,13 @@ from flexbeam_sim.model.params import load_beam
 from flexbeam_sim.nodes.trajectory_node import describe_plan
 from flexbeam_sim.nodes.trajectory_node import make_plan
 from flexbeam_sim.nodes.trajectory_node import PARAMETERS
+from flexbeam_sim.paths import default_beam_file
 from flexbeam_sim.planning import planner
 from flexbeam_sim.planning import sensitivity
 from flexbeam_sim.planning.planner import PlanError
 from flexbeam_sim.planning.planner import PlanningModel
 from flexbeam_sim.planning.shapers import extra_insensitive
 from flexbeam_sim.planning.shapers import SHAPERS
-from flexbeam_sim.tools.thesis import default_beam_file
 import numpy as np
 import pytest
 

@@ -44,7 +44,7 @@ from flexbeam_sim.model.modal import pulse_response as exact_pulse
 from flexbeam_sim.model.params import load_beam
 from flexbeam_sim.model.plant import Plant
 from flexbeam_sim.model.scene import Scene
-from flexbeam_sim.tools.thesis import default_beam_file
+from flexbeam_sim.paths import default_beam_file
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[2]

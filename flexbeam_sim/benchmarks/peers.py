@@ -48,7 +48,7 @@ from flexbeam_sim.model.maneuvers import SmoothedPulse
 from flexbeam_sim.model.methods import simulate
 from flexbeam_sim.model.modal import ModalBeam
 from flexbeam_sim.model.params import load_beam
-from flexbeam_sim.tools.thesis import default_beam_file
+from flexbeam_sim.paths import default_beam_file
 import numpy as np
 from scipy.integrate import solve_ivp
 

@@ -28,6 +28,7 @@ from flexbeam_sim.bag.reader import read_messages
 from flexbeam_sim.model import methods
 from flexbeam_sim.model.maneuvers import rectangular_pulse
 from flexbeam_sim.model.params import load_beam
+from flexbeam_sim.paths import default_beam_file
 from flexbeam_sim.tools import thesis
 import numpy as np
 
@@ -106,7 +107,7 @@ def plot(bag: Path, out_dir: Path, log=print) -> Path:
     dt_pub = np.median(np.diff(t_joint))
     te = stop - start + dt_pub
     peak_rate = float(np.max(np.abs(rate)))
-    beam = load_beam(thesis.default_beam_file())
+    beam = load_beam(default_beam_file())
     nd = beam.nondimensional()
     scale = beam.time_scale
     t0 = start - dt_pub            # the rate is published after the first step

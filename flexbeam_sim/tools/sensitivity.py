@@ -44,10 +44,10 @@ from flexbeam_sim.model.maneuvers import VelocitySteps
 from flexbeam_sim.model.params import BeamParameters
 from flexbeam_sim.model.params import load_beam
 from flexbeam_sim.model.scene import load_scene
+from flexbeam_sim.paths import default_beam_file
 from flexbeam_sim.planning import planner
 from flexbeam_sim.planning import sensitivity
 from flexbeam_sim.tools import executor as executors
-from flexbeam_sim.tools.thesis import default_beam_file
 import numpy as np
 
 ANGLE = math.pi / 2

@@ -24,7 +24,7 @@ from flexbeam_sim.model.modal import cancelling_final_time
 from flexbeam_sim.model.modal import ModalBeam
 from flexbeam_sim.model.modal import pulse_residual_amplitude
 from flexbeam_sim.model.params import load_beam
-from flexbeam_sim.paths import config_dir
+from flexbeam_sim.paths import default_beam_file
 import numpy as np
 
 THESIS = {'final_time': 33457.35, 'slenderness': 1.0288e-7, 'hub_inertia': 0.091146,
@@ -57,10 +57,6 @@ class ThesisCase:
     @property
     def end_time(self) -> float:
         return THESIS['total_steps'] * self.time_step
-
-
-def default_beam_file() -> Path:
-    return config_dir() / 'beam_thesis.yaml'
 
 
 def run(out_dir: Path, log=print) -> dict:
