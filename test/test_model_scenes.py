@@ -328,7 +328,7 @@ def test_a_held_spin_runs_with_the_matrix_of_that_spin_whatever_the_alignment(of
     # issue 10: spin up smoothly to mu = 50 on a hub of radius 0, hold, read
     # the in-plane frequency off the tip; the trajectory's knots fall
     # differently against the steps for each offset
-    from flexbeam_sim.benchmarks.spin_hold import spin_up_and_hold
+    from flexbeam_sim.sim.spin_hold import spin_up_and_hold
     result = spin_up_and_hold(50.0, 20, 2e-3, spin_up=8.0, hold=5.0, offset=offset)
     assert result.factored_spin2 == pytest.approx(result.held_spin2, rel=1e-9)
     assert result.frequency == pytest.approx(result.model_frequency, rel=1e-5)
@@ -341,8 +341,8 @@ def test_stiffening_refactors_against_the_net_stiffness_of_the_lowest_mode():
     # at mu = 50 the net in-plane stiffness is a small part of the spin's
     # terms: the matrix follows the spin closely enough that the explicit
     # remainder stays a small part of it
-    from flexbeam_sim.benchmarks.spin_hold import stiffened_scene
-    from flexbeam_sim.benchmarks.spin_hold import spin_unit
+    from flexbeam_sim.sim.spin_hold import stiffened_scene
+    from flexbeam_sim.sim.spin_hold import spin_unit
     scene = stiffened_scene()
     plant = Plant(scene, 20, 1e-3, 'fd-staggered')   # the FD's refactoring rule
     model = plant.model

@@ -8,15 +8,15 @@ exact cantilever modes (test/oracles.py).
 """
 import math
 
-from flexbeam_sim.benchmarks.spin_hold import spin_unit
-from flexbeam_sim.benchmarks.spin_hold import spin_up_and_hold
-from flexbeam_sim.benchmarks.spin_hold import stiffened_scene
 from flexbeam_sim.model import methods
 from flexbeam_sim.model.maneuvers import rectangular_pulse
 from flexbeam_sim.model.modal import cancelling_final_time
 from flexbeam_sim.model.modal import ModalBeam
 from flexbeam_sim.model.scene import load_scene
 from flexbeam_sim.planning import accuracy
+from flexbeam_sim.sim.spin_hold import spin_unit
+from flexbeam_sim.sim.spin_hold import spin_up_and_hold
+from flexbeam_sim.sim.spin_hold import stiffened_scene
 import oracles
 import pytest
 
