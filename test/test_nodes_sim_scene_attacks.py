@@ -1,5 +1,9 @@
 """A peer sets `scene` to hostile files at run time: each refused at once, the node runs on."""
 import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
 import threading
 import time
 
@@ -142,8 +146,51 @@ def test_a_best_effort_publisher_is_reported_in_diagnostics(peer):
         time.sleep(0.05)
 
 
-def test_commands_at_1khz_with_bursts_all_arrive():
-    # the node as `ros2 run` starts it (its own process and executor), flooded from here
-    from flexbeam_sim.benchmarks.command_flood import flood
-    result = flood(1000.0, 2.0, 200)      # on the process's domain (conftest)
-    assert result['sent'] == 2400 and result['lost'] == 0, result
+def test_commands_at_1khz_with_bursts_all_arrive(ros):
+    # the node as `ros2 run` starts it (its own process and executor), flooded from here:
+    # 1000 commands a second, each second ending with 200 back to back
+    from diagnostic_msgs.msg import DiagnosticArray
+    from ros_harness import Spinner
+    from ros_harness import unique_namespace
+    from ros_harness import wait_for
+    from std_msgs.msg import Float64
+    context, domain = ros
+    ns = unique_namespace('flood')
+    env = {**os.environ, 'ROS_DOMAIN_ID': str(domain), 'PYTHONPATH': os.pathsep.join(
+        [str(Path(__file__).resolve().parents[1]), os.environ.get('PYTHONPATH', '')])}
+    sim = subprocess.Popen([sys.executable, '-m', 'flexbeam_sim.nodes.sim_node', '--ros-args',
+                            '-r', f'__ns:={ns}', '-p', 'diagnostics_period:=0.2'],
+                           env=env, start_new_session=True, stdout=subprocess.DEVNULL,
+                           stderr=subprocess.DEVNULL)
+    flood = Node('flood', context=context, namespace=ns)
+    seen = {}
+    flood.create_subscription(DiagnosticArray, 'diagnostics', lambda m: seen.update(
+        {kv.key: kv.value for status in m.status for kv in status.values}), 100)
+    publisher = flood.create_publisher(Float64, 'hub/cmd_velocity', 1000)
+    spinner = Spinner(context, flood)
+    try:
+        wait_for(lambda: 'accepted commands' in seen and publisher.get_subscription_count(),
+                 timeout=HANG_GUARD, what='the simulator')
+        before, sent = int(seen['accepted commands']), 0
+        start = time.monotonic()
+        for second in range(2):
+            for i in range(1000):
+                publisher.publish(Float64(data=0.001 * (i % 100)))
+                time.sleep(max(0.0, start + second + (i + 1) / 1000 - time.monotonic()))
+            for _ in range(200):
+                publisher.publish(Float64(data=0.0))
+            sent += 1200
+        # every one taken: the count reaches what was sent (a lost one never arrives)
+        wait_for(lambda: int(seen['accepted commands']) - before >= sent, timeout=HANG_GUARD,
+                 what=f'{sent} commands accepted')
+        assert int(seen['accepted commands']) - before == sent == 2400
+        assert sum(int(v) for k, v in seen.items() if k.startswith('lost on')) == 0
+    finally:
+        os.killpg(sim.pid, signal.SIGINT)
+        try:
+            sim.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            os.killpg(sim.pid, signal.SIGKILL)
+            sim.wait()
+        spinner.stop()
+        flood.destroy_node()
