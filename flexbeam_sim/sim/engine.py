@@ -3,64 +3,11 @@ The simulation behind the `sim` node, without ROS: the drive rules and command a
 
 Kept free of rclpy so that the node and replay's resimulation run the very
 same rules.  Times here are simulation seconds; stamps are nanoseconds of the
-node's clock (`Engine.origin_ns` + simulation time).  This docstring is the
-one place the drive rules are written; the node and the docs point here.
-
-Commands (`Engine.command(kind, value, stamp_ns)`):
-
-- ``velocity`` (rad/s), ``torque`` (N m): refused if not finite or beyond
-  ``max_velocity`` / ``max_torque``.  A limit of 0 is derived from the scene
-  (`derive_limits`); with a derived ``max_velocity`` a velocity command that
-  jumps the commanded rate by more than the scene's jump bound is refused too.
-- ``trajectory`` (a trajectory_msgs/JointTrajectory, read field by field):
-  refused if it has no joint ``hub``, no points, negative or non-increasing
-  times, non-finite values, fewer values than joints, a velocity beyond
-  ``max_velocity``, an interpolated motion faster than that anywhere,
-  accelerations without velocities, or a first point at time 0 away from
-  the hub.  It starts at ``stamp_ns`` (the header stamp)
-  on the simulation clock; a zero or past stamp starts it at once, and the
-  hub holds its angle until a future one.
-- ``reset``: hub at angle 0 and at rest, beam undeformed, velocity drive at
-  0, validity fault cleared; the clock runs on.
-- While the model is stopped by a validity fault every command but
-  ``reset`` is refused.
-- A refused command raises `CommandRefused` and changes nothing: not the
-  state, not the mode.
-
-Drive rules:
-
-- The most recent *accepted* command selects the mode.
-- velocity: the commanded rate is held (zero-order hold) until the next
-  command.  A jump in rate acts as a one-step impulse on the hub.
-- torque: the hub turns freely under the commanded torque, hub and beam
-  integrated together.
-- trajectory: the hub follows the timed profile on the simulation clock
-  (prescribed angle at every step end, so pulse edges fall where the profile
-  puts them), interpolated as joint_trajectory_controller does: positions
-  linearly, with velocities by cubic splines, with accelerations too by
-  quintic splines; velocity-only points hold each velocity until the next
-  point (sim/trajectory.py states the rule).  A trajectory that starts at
-  once starts from the hub's rate; one that waits for a later stamp starts
-  from rest.  After its last point the drive switches to velocity mode and
-  holds the last point's velocity (0 if the point gives only a position).
-- command timeout (if > 0): a velocity or torque command older than the
-  timeout (simulation time) falls back to rate 0 or torque 0 in the same
-  mode.  The hold that follows a trajectory does not time out: it is the
-  planned end state, not a stale stream.
-- validity: when the tip deflection passes the plant's validity limit or the
-  state stops being finite, `Engine.step` returns False, `fault` says why
-  and the engine does not step again until a ``reset``.
-
-Several steps at once (`Engine.advance`): while the hub holds one rate (a
-velocity command, or a trajectory between two knots) the model's step is
-linear and time-invariant, and `model.transition.HeldRate` takes many steps
-as one product (at most MAX_SPAN steps each); the last step of every call
-is a plain step, so the hub torque (which needs three levels) comes from
-the model itself, unless the model gives that torque from a product step
-(`momentum_form`, the Hermite model).  The validity check still sees every
-step's tip deflection.  Torque drive, the
-first step at a new rate, a step across a knot or a command timeout are
-plain steps.
+node's clock (`Engine.origin_ns` + simulation time).  The rules (which
+commands are refused, which command drives the hub and how, the command
+timeout, validity faults, several steps at once) are written once, in
+docs/drive_rules.md; this module is what they describe, and a change of one
+is a change of the other.
 """
 from __future__ import annotations
 
