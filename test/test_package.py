@@ -53,6 +53,18 @@ def test_the_declared_license_ships_with_the_package():
     assert 'Apache License' in text and 'Version 2.0' in text
 
 
+def test_the_changelog_is_one_catkin_prepare_release_can_take():
+    from catkin_pkg.changelog import get_changelog_from_path
+    changelog = get_changelog_from_path(str(REPO / 'CHANGELOG.rst'), PKG)
+    assert changelog is not None and changelog.package_name == PKG
+    versions = [version for version, _, _ in changelog.foreach_version()]
+    # the newest released section is package.xml's version; what is not released yet
+    # sits above it under Forthcoming, as catkin_generate_changelog writes it
+    assert versions[0] == parse_package(str(REPO)).version
+    lines = (REPO / 'CHANGELOG.rst').read_text().splitlines()
+    assert lines[4:6] == ['Forthcoming', '-' * len('Forthcoming')], lines[:6]
+
+
 def test_setup_cfg_puts_scripts_where_ros2_run_looks():
     cfg = configparser.ConfigParser(interpolation=None)
     cfg.read(REPO / 'setup.cfg')
