@@ -65,6 +65,15 @@ def test_the_changelog_is_one_catkin_prepare_release_can_take():
     assert lines[4:6] == ['Forthcoming', '-' * len('Forthcoming')], lines[:6]
 
 
+def test_ci_runs_the_readmes_test_command():
+    readme = (REPO / 'README.md').read_text()
+    command = 'bash .ci/test'
+    assert f'\n{command}   # the test suite' in readme
+    lines = [line for line in (REPO / '.ci' / 'run').read_text().splitlines()
+             if line.strip() and not line.lstrip().startswith('#')]
+    assert lines[-1] == f'{command} "$@"', lines[-1]
+
+
 def test_setup_cfg_puts_scripts_where_ros2_run_looks():
     cfg = configparser.ConfigParser(interpolation=None)
     cfg.read(REPO / 'setup.cfg')
