@@ -24,6 +24,18 @@ def wait_for(predicate, timeout, what):
     raise AssertionError(f'timed out waiting for {what}')
 
 
+def descriptor_of(path):
+    """Give the descriptor this process has `path` open through (Linux /proc), not the writer's."""
+    target = os.path.realpath(path)
+    for fd in os.listdir('/proc/self/fd'):
+        try:
+            if os.readlink(f'/proc/self/fd/{fd}') == target:
+                return int(fd)
+        except OSError:      # the listing's own descriptor, closed by now
+            continue
+    raise AssertionError(f'{path} is not open in this process')
+
+
 def test_enospc_stops_the_recording_and_the_simulation_goes_on(tmp_path, ros):
     path = tmp_path / 'run.mcap'
     context, _ = ros
@@ -43,7 +55,7 @@ def test_enospc_stops_the_recording_and_the_simulation_goes_on(tmp_path, ros):
         wait_for(lambda: len(states) > 50, 30.0, 'the first outputs')
         sim.recording.recorder.flush()
         full = os.open('/dev/full', os.O_WRONLY)
-        os.dup2(full, sim.recording.recorder._file.fileno())   # every write now: ENOSPC
+        os.dup2(full, descriptor_of(path))   # every write now: ENOSPC
         os.close(full)
 
         def recording_error():
