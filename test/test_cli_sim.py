@@ -2,10 +2,11 @@
 The `sim` node as a ROS 2 user drives it: ros2 run, topic echo, param set, service call.
 
 One simulator per module (`ros2 run flexbeam_sim sim`, recording), in its
-own namespace and ROS domain; every check is a real `ros2` process.  The
-recording it leaves on Ctrl-C, and the one a SIGKILL leaves once
-`replay --recover` has made it whole, are read by rosbags and by the
-toolbox's mcap_check.js (Foxglove's decoder).
+own namespace and ROS domain; every check is a real `ros2` process, and
+none depends on another's order.  The recording a simulator of its own
+leaves on Ctrl-C, and the one a SIGKILL leaves once `replay --recover` has
+made it whole, are read by rosbags and by the toolbox's mcap_check.js
+(Foxglove's decoder).
 """
 import re
 import signal
@@ -98,23 +99,31 @@ def test_unknown_flags_are_refused_with_status_2(sim):
         assert 'unrecognized arguments: --bogus-flag' in result.stdout, result.stdout
 
 
-def test_zz_ctrl_c_leaves_a_complete_recording(sim):
-    # named to run last in the module: it stops the module's simulator
-    assert sim.stop() == 0, sim.output
-    assert not open_bag(sim.record).contents.truncated
-    assert check_recording(sim.record) > 100
+def recording_sim(path, namespace, domain, folder, publish_rate):
+    """Start `ros2 run flexbeam_sim sim --record path`; return it once it has recorded 100."""
+    node = Background(['ros2', 'run', 'flexbeam_sim', 'sim', '--record', path,
+                       '--ros-args', '-r', f'__ns:={namespace}',
+                       '-p', f'publish_rate:={publish_rate}'], domain, folder / 'sim.log')
+    node.wait_for_output('simulating', timeout=60)
+    # messages, not bytes: on a loaded machine the schemas alone make many bytes
+    retry(lambda: open_bag(path).contents.message_count if path.exists() else 0,
+          lambda count: count > 100, timeout=30, what='recorded chunks')
+    return node
+
+
+def test_ctrl_c_leaves_a_complete_recording(tmp_path, domain):
+    require_ros2()
+    record = tmp_path / 'stopped.mcap'
+    node = recording_sim(record, '/cli_stop', domain, tmp_path, 50.0)
+    assert node.stop() == 0, node.output
+    assert not open_bag(record).contents.truncated
+    assert check_recording(record) > 100
 
 
 def test_a_sigkilled_recording_is_recovered_for_every_reader(tmp_path, domain):
     require_ros2()
     killed = tmp_path / 'killed.mcap'
-    node = Background(['ros2', 'run', 'flexbeam_sim', 'sim', '--record', killed,
-                       '--ros-args', '-r', '__ns:=/cli_kill', '-p', 'publish_rate:=200.0'],
-                      domain, tmp_path / 'sim.log')
-    node.wait_for_output('simulating', timeout=60)
-    # messages, not bytes: on a loaded machine the schemas alone make many bytes
-    retry(lambda: open_bag(killed).contents.message_count if killed.exists() else 0,
-          lambda count: count > 100, timeout=30, what='recorded chunks')
+    node = recording_sim(killed, '/cli_kill', domain, tmp_path, 200.0)
     node.signal(signal.SIGKILL)
     node.wait(timeout=10)
     with pytest.raises(Exception, match='magic'):     # the indexed reader refuses it
