@@ -7,7 +7,6 @@ when the simulator cannot start (its record file exists) the launch ends at
 once with a non-zero status and says why.
 """
 import re
-import time
 
 from cli_support import check_recording
 from cli_support import REPO
@@ -42,17 +41,18 @@ def test_launch_runs_the_maneuver_to_its_end_and_stops(domain, tmp_path):
 def test_launch_fails_when_the_simulator_fails(domain, tmp_path):
     record = tmp_path / 'exists.mcap'
     record.write_bytes(b'a recording of someone else')
-    started = time.monotonic()
     result = run(['ros2', 'launch', 'flexbeam_sim', 'thesis.launch.py', f'record:={record}',
                   'rviz:=true'], domain, timeout=120)
-    elapsed = time.monotonic() - started
     assert result.returncode != 0, result.stdout
     assert 'the file exists' in result.stdout
     assert 'the simulator exited with status 1' in result.stdout
     assert 'pass overwrite' not in result.stdout
     assert record.read_bytes() == b'a recording of someone else'
-    # it stops at once, not after the trajectory node's waits (10 s each)
-    assert elapsed < 60 and 'did not answer' not in result.stdout
+    # it stops at once, on the simulator's exit: the trajectory node, if it had started,
+    # neither waited out a timeout (it says so when it does) nor ended the launch itself
+    assert not any(wait in result.stdout for wait in ('did not answer', 'nobody subscribes',
+                                                      'did not send its parameters'))
+    assert 'the trajectory node exited with status' not in result.stdout
     # rviz:=true starts RViz 2 where it is installed, and says so where it is not
     assert 'RViz 2 is not installed' in result.stdout or '[rviz-' in result.stdout
 
