@@ -42,44 +42,68 @@ KINDS = (
     ('test_bag_*.py', 'unit'), ('test_oracles.py', 'unit'),
 )
 ROS_FIXTURES = {'make_sim', 'ros', 'domain', 'module_domain'}
-# Unit tests that take more than about a second alone on the 2-core machine
+# Unit tests that take more than about half a second alone on the shared 2-core machine
 # (`file::test`, all its cases, or `file::test[case]`): slow, so not fast.
 # A test may also carry @pytest.mark.slow itself.
 SLOW = (
-    'test_model_compile.py::test_sparse_modes_match_the_dense_eigensolver',
-    'test_model_fd.py::test_smooth_maneuver_converges_at_second_order',
-    'test_model_fd.py::test_thesis_pulse_tip_deflection_converges',
-    'test_model_fd.py::test_fd_leaves_no_first_mode_residual_with_its_own_final_time',
-    'test_model_hermite.py::test_fine_grid_steps_are_the_dense_stage_solves',
-    'test_model_hermite.py::'
-    'test_simulate_runs_hermite_and_its_smooth_maneuver_error_is_fourth_order_in_the_grid',
-    'test_model_interface.py::'
-    'test_two_states_stepped_alternately_on_one_model_match_each_alone[payload-_push-hermite]',
+    'test_bag_recover.py::test_a_cut_recording_becomes_a_complete_indexed_copy',
+    'test_model_arm_effects.py::'
+    'test_coulomb_friction_takes_a_hermite_arms_momentum_at_the_sliding_torque',
     'test_model_arm_effects.py::'
     'test_friction_slows_the_torque_driven_flexible_arm_as_it_does_the_rigid_one',
+    'test_model_arm_effects.py::test_pi_velocity_loop_step_response_on_the_rigid_arm',
+    'test_model_compile.py::test_sparse_modes_match_the_dense_eigensolver',
+    'test_model_fd.py::test_fd_leaves_no_first_mode_residual_with_its_own_final_time',
+    'test_model_fd.py::test_rigid_limit_torque_is_rigid_inertia_times_acceleration',
+    'test_model_fd.py::test_smooth_maneuver_converges_at_second_order',
+    'test_model_fd.py::test_thesis_pulse_tip_deflection_converges',
+    'test_model_hard_cases.py::test_stiff_and_very_soft_beams_match_the_exact_solution',
+    'test_model_hermite.py::test_fine_grid_steps_are_the_dense_stage_solves',
+    'test_model_hermite.py::test_light_hub_in_torque_mode_keeps_its_energy_at_large_steps[20]',
+    'test_model_hermite.py::'
+    'test_simulate_runs_hermite_and_its_smooth_maneuver_error_is_fourth_order_in_the_grid',
+    'test_model_hermite.py::test_torque_drive_reproduces_the_velocity_drive_motion',
+    'test_model_interface.py::'
+    'test_two_states_stepped_alternately_on_one_model_match_each_alone[coupled-_spin_up-hermite]',
+    'test_model_interface.py::'
+    'test_two_states_stepped_alternately_on_one_model_match_each_alone[payload-_push-hermite]',
     'test_model_modal.py::test_mode_shapes_stay_orthonormal_and_finite_for_60_modes',
     'test_model_scenes.py::'
-    'test_extension_static_stretch_under_steady_spin_matches_the_closed_form',
-    'test_model_scenes.py::'
     'test_a_held_spin_runs_with_the_matrix_of_that_spin_whatever_the_alignment',
-    'test_model_scenes.py::test_stiffening_refactors_against_the_net_stiffness_of_the_lowest_mode',
+    'test_model_scenes.py::'
+    'test_extension_static_stretch_under_steady_spin_matches_the_closed_form',
+    'test_model_scenes.py::test_hub_work_equals_energy_change[extension]',
     'test_model_scenes.py::test_planner_cancels_the_mode_of_the_stiffened_model',
+    'test_model_scenes.py::test_rigid_scene_torque_is_rigid_inertia_times_acceleration',
+    'test_model_scenes.py::test_stiffening_refactors_against_the_net_stiffness_of_the_lowest_mode',
+    'test_oracles.py::test_rayleigh_matches_finite_elements_for_thick_beams',
+    'test_oracles.py::test_rotating_matches_finite_elements_with_geometric_stiffness',
+    'test_oracles.py::test_rotating_series_reproduces_the_published_table_to_4_digits',
     'test_oracles.py::test_sample_variance_bounds_hold_the_variance_as_often_as_they_say',
-    'test_planning_accuracy.py::test_the_pick_holds_the_in_plane_frequency_at_high_spin',
-    'test_planning_accuracy.py::test_the_pick_holds_the_first_frequencies_on_the_thesis',
-    'test_planning_accuracy.py::test_the_pick_holds_the_tip_deflection_on_the_thesis_pulse',
     'test_planning_accuracy.py::'
     'test_an_unreachable_or_invalid_target_is_refused_with_what_can_be_had[1e-09-most accurate]',
+    'test_planning_accuracy.py::test_every_registered_method_is_a_candidate',
+    'test_planning_accuracy.py::test_the_pick_follows_the_scene_not_the_thesis',
+    'test_planning_accuracy.py::test_the_pick_holds_the_first_frequencies_on_the_thesis',
+    'test_planning_accuracy.py::test_the_pick_holds_the_in_plane_frequency_at_high_spin',
+    'test_planning_accuracy.py::test_the_pick_holds_the_tip_deflection_on_the_thesis_pulse',
+    'test_planning_accuracy.py::'
+    'test_the_tip_error_estimate_tracks_the_true_error_on_the_thesis_pulse',
+    'test_planning_planner.py::test_grid_plan_uses_the_grid_frequency',
     'test_planning_planner.py::'
     'test_stiffened_scene_torque_is_what_the_simulator_measures_and_says_where_from',
-    'test_planning_planner.py::test_grid_plan_uses_the_grid_frequency',
     'test_planning_sensitivity.py::'
     'test_residual_under_frequency_error_matches_the_modal_simulation',
     'test_planning_sensitivity.py::'
-    'test_the_printed_plan_shows_every_shape_at_the_frequency_errors',
+    'test_robust_picks_the_shortest_plan_that_keeps_the_residual_under_the_threshold',
     'test_planning_sensitivity.py::test_robust_with_a_fixed_final_time_only_chooses_the_shape',
+    'test_planning_sensitivity.py::'
+    'test_the_printed_plan_shows_every_shape_at_the_frequency_errors',
     'test_sim_advance.py::test_held_velocities[coupled]',
+    'test_sim_derived_limits.py::test_no_allowed_step_from_rest_faults_the_model',
     'test_sim_hostile_commands.py::test_a_long_trajectory_with_a_nan_is_refused_in_a_few_words',
+    'test_sim_sensors.py::test_noise_has_the_seeded_variance_and_bias',
+    'test_sim_trajectory.py::test_a_smooth_cubic_trajectory_leaves_no_impulse_in_the_hub_torque',
 )
 
 
