@@ -43,6 +43,24 @@ def test_contexts_and_domains_only_through_the_harness():
     assert not offenders, offenders
 
 
+def test_only_the_tools_tests_import_tools_and_none_imports_benchmarks():
+    # what a test needs lives in the package's layers or in the test helpers
+    offenders = []
+    for path, tree in _modules():
+        for node in ast.walk(tree):
+            names = []
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.module:
+                names = [node.module]
+            for name in names:
+                tools = name.startswith('flexbeam_sim.tools') and \
+                    not path.name.startswith('test_tools_')
+                if tools or name.startswith('flexbeam_sim.benchmarks'):
+                    offenders.append(f'{path.name}:{node.lineno} imports {name}')
+    assert not offenders, offenders
+
+
 def test_every_test_file_has_a_tier():
     from conftest import kind_of
     assert not [p.name for p in TESTS.glob('test_*.py') if kind_of(p.name) is None]
