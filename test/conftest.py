@@ -148,7 +148,8 @@ def pytest_collection_modifyitems(config, items):
         whole |= {item.path.name for item in items}
     stale = [e for e in SLOW if e.split('::')[0] in whole and e not in matched]
     if stale and not config.getoption('keyword'):
-        raise pytest.UsageError(f'conftest.py SLOW names tests that do not exist: {stale}')
+        raise pytest.UsageError(f'conftest.py SLOW names tests that do not exist (renamed? '
+                                f'update the entries): {stale}')
     if unnamed:
         raise pytest.UsageError(
             f"no tier for {', '.join(sorted(unnamed))}: name a test file after what it tests "
