@@ -2,12 +2,13 @@
 Test-wide environment (before any test imports rclpy or matplotlib), the tiers, the ROS fixtures.
 
 The tiers (markers in pytest.ini): every test gets the kind of its file,
-by the file's name (KINDS), so a new file has a tier without an edit here;
-`fast` is `unit` without `slow`.  A test in a unit file that takes a ROS
-fixture, or carries the `ros` marker itself (it starts a node's process),
-is `ros` instead.
+by the file's name (KINDS) or, for a name no pattern matches, by what the
+file imports, so a new file has a tier without an edit here; `fast` is
+`unit` without `slow`.  A test in a unit file that takes a ROS fixture, or
+carries the `ros` marker itself (it starts a node's process), is `ros`.
 """
 import fnmatch
+import functools
 import os
 from pathlib import Path
 import sys
@@ -107,14 +108,24 @@ SLOW = (
 )
 
 
-def kind_of(file_name: str) -> str | None:
-    """Give the kind of the tests in a file (KINDS), None for a name no pattern matches."""
-    return next((kind for pattern, kind in KINDS if fnmatch.fnmatch(file_name, pattern)), None)
+# A file named after no layer gets its kind from what it imports.
+CLI_WORDS, ROS_WORDS = ('cli_support',), ('rclpy', 'ros_harness', 'flexbeam_sim.nodes')
 
 
-def kind_of_test(file_name: str, fixtures, marks) -> str:
+@functools.lru_cache(maxsize=None)
+def kind_of(path: Path) -> str:
+    """Give the kind of the tests in a file: by its name (KINDS), else by what it imports."""
+    kind = next((kind for pattern, kind in KINDS if fnmatch.fnmatch(path.name, pattern)), None)
+    if kind is not None:
+        return kind
+    text = path.read_text(errors='replace')
+    return ('cli' if any(word in text for word in CLI_WORDS) else
+            'ros' if any(word in text for word in ROS_WORDS) else 'unit')
+
+
+def kind_of_test(path: Path, fixtures, marks) -> str:
     """Give one test's kind: its file's, or ros for a ROS test in a unit file (docstring)."""
-    kind = kind_of(file_name)
+    kind = kind_of(path)
     if kind == 'unit' and ('ros' in marks or ROS_FIXTURES & set(fixtures)):
         return 'ros'
     return kind
@@ -127,18 +138,14 @@ def _slow_entries(item):
 
 @pytest.hookimpl(tryfirst=True)     # before -m deselects by the markers
 def pytest_collection_modifyitems(config, items):
-    unnamed, matched = set(), set()
+    matched = set()
     for item in items:
-        name = item.path.name
-        if kind_of(name) is None:
-            unnamed.add(name)
-            continue
         entries = _slow_entries(item)
         matched |= entries
         if entries:
             item.add_marker('slow')
         marks = {mark.name for mark in item.iter_markers()}
-        kind = kind_of_test(name, item.fixturenames, marks)
+        kind = kind_of_test(item.path, item.fixturenames, marks)
         item.add_marker(kind)
         if kind == 'unit' and 'slow' not in marks:
             item.add_marker('fast')
@@ -150,18 +157,16 @@ def pytest_collection_modifyitems(config, items):
     if stale and not config.getoption('keyword'):
         raise pytest.UsageError(f'conftest.py SLOW names tests that do not exist (renamed? '
                                 f'update the entries): {stale}')
-    if unnamed:
-        raise pytest.UsageError(
-            f"no tier for {', '.join(sorted(unnamed))}: name a test file after what it tests "
-            '(conftest.py KINDS: test_model_*, test_planning_*, test_sim_*, test_bag_*, '
-            'test_nodes_*, test_cli_*, test_tools_*, test_package*)')
 
 
 def pytest_ignore_collect(collection_path, config):
     """Leave out, without importing them, the files whose kind -m rules out (cheaper -m fast)."""
-    kind = kind_of(collection_path.name)
     expression = config.getoption('markexpr', '')
-    if not expression or kind in (None, 'unit') or collection_path.suffix != '.py':
+    if not expression or not fnmatch.fnmatch(collection_path.name, 'test_*.py') \
+            or not collection_path.is_file():
+        return None
+    kind = kind_of(collection_path)
+    if kind == 'unit':
         return None         # a unit file may hold ros tests (kind_of_test): collect it
     try:
         from _pytest.mark.expression import Expression

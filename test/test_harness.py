@@ -61,11 +61,6 @@ def test_only_the_tools_tests_import_tools_and_none_imports_benchmarks():
     assert not offenders, offenders
 
 
-def test_every_test_file_has_a_tier():
-    from conftest import kind_of
-    assert not [p.name for p in TESTS.glob('test_*.py') if kind_of(p.name) is None]
-
-
 TIER_FILES = {
     'test_model_tiers.py': """
 import pytest
@@ -98,6 +93,20 @@ Path(__file__).with_suffix('.imported').touch()
 def test_node():
     pass
 """,
+    # named after no layer: a kind by what it imports
+    'test_control_tiers.py': """
+def test_plain_too():
+    pass
+""",
+    'test_graph_tiers.py': """
+from pathlib import Path
+
+Path(__file__).with_suffix('.imported').touch()    # as a file that imports ros_harness
+
+
+def test_graph():
+    pass
+""",
 }
 
 
@@ -111,24 +120,23 @@ def _collect(folder, *args):
                                   if '::' in line), run.stdout + run.stderr
 
 
-def test_the_tiers_follow_the_file_names_and_fast_imports_no_ros_file(tmp_path):
+def test_the_tiers_follow_the_files_and_fast_imports_no_ros_file(tmp_path):
     import shutil
     for name in ('conftest.py', 'ros_domains.py'):
         shutil.copy(TESTS / name, tmp_path / name)
     shutil.copy(TESTS.parent / 'pytest.ini', tmp_path / 'pytest.ini')
     for name, text in TIER_FILES.items():
         (tmp_path / name).write_text(text)
-    imported = tmp_path / 'test_nodes_tiers.imported'
+    imported = [tmp_path / f'test_{name}_tiers.imported' for name in ('nodes', 'graph')]
     rc, fast, out = _collect(tmp_path, '-m', 'fast')
-    assert rc == 0 and fast == ['test_model_tiers.py::test_plain'], out
-    assert not imported.exists(), 'collecting -m fast imported a node test file'
+    assert rc == 0 and fast == ['test_control_tiers.py::test_plain_too',
+                                'test_model_tiers.py::test_plain'], out
+    assert not any(p.exists() for p in imported), 'collecting -m fast imported a ROS test file'
     rc, ros, out = _collect(tmp_path, '-m', 'ros')
-    assert rc == 0 and ros == ['test_model_tiers.py::test_starts_a_node_process',
+    assert rc == 0 and ros == ['test_graph_tiers.py::test_graph',
+                               'test_model_tiers.py::test_starts_a_node_process',
                                'test_model_tiers.py::test_takes_a_node',
                                'test_nodes_tiers.py::test_node'], out
-    assert imported.exists()
+    assert all(p.exists() for p in imported)
     rc, slow, out = _collect(tmp_path, '-m', 'unit and slow')
     assert rc == 0 and slow == ['test_model_tiers.py::test_marked_slow'], out
-    (tmp_path / 'test_misc.py').write_text('def test_x():\n    pass\n')
-    rc, _, out = _collect(tmp_path)
-    assert rc != 0 and 'no tier for test_misc.py' in out, out
