@@ -73,7 +73,6 @@ SLOW = (
     'test_a_held_spin_runs_with_the_matrix_of_that_spin_whatever_the_alignment',
     'test_model_scenes.py::'
     'test_extension_static_stretch_under_steady_spin_matches_the_closed_form',
-    'test_model_scenes.py::test_hub_work_equals_energy_change[extension]',
     'test_model_scenes.py::test_planner_cancels_the_mode_of_the_stiffened_model',
     'test_model_scenes.py::test_rigid_scene_torque_is_rigid_inertia_times_acceleration',
     'test_model_scenes.py::test_stiffening_refactors_against_the_net_stiffness_of_the_lowest_mode',
