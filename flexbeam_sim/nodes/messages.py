@@ -22,9 +22,11 @@ from diagnostic_msgs.msg import DiagnosticArray
 from diagnostic_msgs.msg import DiagnosticStatus
 from diagnostic_msgs.msg import KeyValue
 from flexbeam_sim.bag.writer import serialize_exact
+from flexbeam_sim.sim import description
 from flexbeam_sim.sim.engine import HUB_JOINT
 from geometry_msgs.msg import Point
 import numpy as np
+from sensor_msgs.msg import JointState
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker
 
@@ -34,9 +36,7 @@ OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.E
 # invisible next to a 0.76 m arm.
 MARKER_WIDTH = 0.01
 MARKER_COLOR = ColorRGBA(r=0.55, g=0.6, b=0.7, a=1.0)
-# A drawing needs no more vertices than this to look smooth (the marker's
-# cost grows with them; docs/architecture.md).
-MARKER_MAX_POINTS = 41
+MARKER_MAX_POINTS = description.DRAWN_POINTS
 
 _HEADER = b'\x00\x01\x00\x00'     # CDR, little endian
 _FLOAT64 = struct.Struct('<4sd')
@@ -69,11 +69,48 @@ def clock(ns: int) -> bytes:
     return _CLOCK.pack(_HEADER, *_split(ns))
 
 
-def joint_state(ns: int, angle: float, rate: float, torque: float) -> bytes:
-    """Encode a sensor_msgs/JointState of the hub joint (effort = hub torque)."""
+def joint_state(ns: int, angle: float, rate: float, torque: float,
+                beam: tuple[np.ndarray, np.ndarray] | None = None) -> bytes:
+    """
+    Encode a sensor_msgs/JointState: the hub joint (effort = hub torque), then the beam's.
+
+    `beam` is (positions, velocities) of the beam joints in
+    description.joint_names order (description.beam_joints); their effort
+    is NaN: nothing drives them, and no joint torque is modelled there.
+    """
     sec, nanosec = _split(ns)
-    return _JOINT_STATE.pack(_HEADER, sec, nanosec, 1, 1, len(_NAME), _NAME,
-                             1, angle, 1, rate, 1, torque)
+    if beam is None or len(beam[0]) == 0:
+        return _JOINT_STATE.pack(_HEADER, sec, nanosec, 1, 1, len(_NAME), _NAME,
+                                 1, angle, 1, rate, 1, torque)
+    positions, velocities = beam
+    template, offsets = _joint_state_template(len(positions) // 2)
+    data = bytearray(template)
+    _STAMP.pack_into(data, 4, sec, nanosec)
+    for offset, first, rest in zip(offsets, (angle, rate, torque), (positions, velocities, None)):
+        values = np.frombuffer(data, dtype='<f8', count=len(positions) + 1, offset=offset)
+        values[0] = first
+        if rest is not None:
+            values[1:] = rest
+    return bytes(data)
+
+
+@functools.lru_cache(maxsize=8)
+def _joint_state_template(segments: int) -> tuple[bytes, tuple[int, int, int]]:
+    """
+    Give a JointState of the hub and `segments` beam pieces in CDR, and its arrays' offsets.
+
+    The offsets of position, velocity and effort are found by sentinels, as
+    the marker's points are; the beam efforts stay NaN.
+    """
+    names = description.joint_names(segments)
+    sentinels = (0.7853981633974483e-300, 0.6853981633974483e-300, 0.5853981633974483e-300)
+    rest = [0.0] * (len(names) - 1)
+    msg = JointState(name=list(names), position=[sentinels[0]] + rest,
+                     velocity=[sentinels[1]] + rest,
+                     effort=[sentinels[2]] + [math.nan] * len(rest))
+    data = serialize_exact(msg)
+    offsets = tuple(data.index(struct.pack('<d', s)) for s in sentinels)
+    return data, offsets
 
 
 @functools.lru_cache(maxsize=8)
@@ -107,12 +144,11 @@ def beam_marker(ns: int, frame_id: str, angle: float, hub_radius: float,
     Encode a visualization_msgs/Marker LINE_STRIP: the hub centre, then the deformed beam.
 
     At most MARKER_MAX_POINTS vertices along the beam, interpolated on fine
-    grids.  (r0 + x, v) is the beam in the frame turning with the hub;
-    rotating it by the hub angle puts it in the world frame.
+    grids (sim/description.drawn: the centre line the beam joints follow).
+    (r0 + x, v) is the beam in the frame turning with the hub; rotating it
+    by the hub angle puts it in the world frame.
     """
-    if len(x) > MARKER_MAX_POINTS:
-        drawn = np.linspace(x[0], x[-1], MARKER_MAX_POINTS)
-        x, v = drawn, np.interp(drawn, x, v)
+    x, v = description.drawn(x, v, points=MARKER_MAX_POINTS)   # as the beam joints see it
     template, offset = _marker_template(frame_id, len(x) + 1)
     data = bytearray(template)
     _STAMP.pack_into(data, 4, *_split(ns))
