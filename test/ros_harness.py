@@ -138,7 +138,7 @@ class SimHarness:
                                   lambda m: self.torques.append(m.data), 100000)
         probe.create_subscription(Clock, '/clock', self.clocks.append, 100000)
         probe.create_subscription(Marker, 'beam/marker', self.markers.append, 100000)
-        probe.create_subscription(DiagnosticArray, 'diagnostics',
+        probe.create_subscription(DiagnosticArray, '/diagnostics',
                                   lambda m: setattr(self, 'diagnostics', m), 10)
         self.cmd_velocity = probe.create_publisher(Float64, 'hub/cmd_velocity', 10)
         self.cmd_torque = probe.create_publisher(Float64, 'hub/cmd_torque', 10)

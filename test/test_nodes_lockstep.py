@@ -67,7 +67,7 @@ def record_run(path, ns):
     with ros_context() as (context, domain):
         probe = Node('probe', context=context, namespace=ns)
         accepted = [0]
-        probe.create_subscription(DiagnosticArray, 'diagnostics',
+        probe.create_subscription(DiagnosticArray, '/diagnostics',
                                   lambda m: accepted.__setitem__(0, _accepted(m)), 100)
         spinner = Spinner(context, probe)
         sim = _start(['flexbeam_sim.nodes.sim_node', '--record', str(path), '--ros-args',
@@ -124,7 +124,7 @@ def test_two_lockstep_runs_record_identical_messages(tmp_path):
     record_run(second, ns)
     rows_a, typed = messages(first)
     rows_b, _ = messages(second)
-    diag = f'{ns}/diagnostics'
+    diag = '/diagnostics'
     kept_a = [r for r in rows_a if r[0] != diag]
     kept_b = [r for r in rows_b if r[0] != diag]
     assert kept_a == kept_b

@@ -33,7 +33,7 @@ def test_enospc_stops_the_recording_and_the_simulation_goes_on(tmp_path, ros):
     probe = Node('probe', context=context, namespace=ns)
     states, diagnostics = [], []
     probe.create_subscription(JointState, 'joint_states', states.append, 1000)
-    probe.create_subscription(DiagnosticArray, 'diagnostics', diagnostics.append, 1000)
+    probe.create_subscription(DiagnosticArray, '/diagnostics', diagnostics.append, 1000)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(sim)
     executor.add_node(probe)

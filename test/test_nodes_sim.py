@@ -17,6 +17,8 @@ from flexbeam_sim.model.maneuvers import VelocitySteps
 from flexbeam_sim.model.params import load_beam
 from flexbeam_sim.model.plant import Plant
 from flexbeam_sim.nodes.sim_node import SimNode
+from flexbeam_sim.sim.description import DEFAULT_SEGMENTS
+from flexbeam_sim.sim.description import joint_names
 from flexbeam_sim.sim.schedule import UNWATCHED_STEPS
 import numpy as np
 import pytest
@@ -54,7 +56,8 @@ def test_velocity_command_turns_hub_and_bends_beam(make_sim):
     plant = plant_at_hold()
     for _ in range(990):
         plant.step_velocity(0.3)
-    assert last.name == ['hub']
+    # the hub first, then the beam's joints (their values: test_nodes_description.py)
+    assert tuple(last.name) == joint_names(DEFAULT_SEGMENTS)
     assert last.position[0] == pytest.approx(0.3 * (1.0 - HOLD), abs=1e-12)
     assert last.velocity[0] == pytest.approx(0.3, abs=1e-9)
     assert last.effort[0] == pytest.approx(plant.hub_torque, rel=1e-9, abs=1e-15)
@@ -94,7 +97,7 @@ def test_with_only_clock_taken_each_instant_is_published_once_at_its_step(make_s
     # and publishes the instants they passed after them (sim/schedule.py)
     sim = make_sim(publish_rate=100.0, clock_rate=300.0)
     for sub in list(sim.probe.subscriptions):
-        if sub.topic_name not in ('/clock', sim.ns + '/diagnostics'):
+        if sub.topic_name not in ('/clock', '/diagnostics'):
             sim.probe.destroy_subscription(sub)
     wait_for(lambda: not any(sim.node._listeners[t] for t in ('joint_states', 'tip/deflection',
                                                               'hub/torque', 'beam/marker')),

@@ -122,7 +122,7 @@ def test_a_best_effort_publisher_is_reported_in_diagnostics(peer):
     from std_msgs.msg import Float64
     p = peer(diagnostics_period=0.1)
     seen = []
-    p.peer.create_subscription(DiagnosticArray, 'diagnostics', seen.append, 100)
+    p.peer.create_subscription(DiagnosticArray, '/diagnostics', seen.append, 100)
     p.peer.create_publisher(Float64, 'hub/cmd_velocity',
                             QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
 

@@ -36,7 +36,7 @@ def flood(rate: float, seconds: float, burst: int) -> dict:
         for status in msg.status:
             for kv in status.values:
                 seen[kv.key] = kv.value
-    node.create_subscription(DiagnosticArray, 'diagnostics', on_diagnostics, 100)
+    node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 100)
     publisher = node.create_publisher(Float64, 'hub/cmd_velocity', 1000)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)

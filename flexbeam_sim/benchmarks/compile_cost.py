@@ -97,7 +97,7 @@ def rebuild_live(grid_points: int, method: str) -> dict:
                 seen['grid points'] = values['grid points']
                 seen['stall'] = max(seen['stall'],
                                     float(values['longest stall over the window (s)']))
-    node.create_subscription(DiagnosticArray, 'diagnostics', on_diagnostics, 100)
+    node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 100)
     client = AsyncParameterClient(node, f'{namespace}/sim')
     executor = EventsExecutor(context=context)
     executor.add_node(node)

@@ -70,7 +70,7 @@ def on_tip(msg):
     arrivals.append(time.perf_counter())
 topics = {'all': ((JointState, 'joint_states'), (Float64, 'tip/deflection'),
                   (Float64, 'hub/torque'), (Marker, 'beam/marker'), (Clock, '/clock'),
-                  (DiagnosticArray, 'diagnostics')),
+                  (DiagnosticArray, '/diagnostics')),
           'clock': ((Clock, '/clock'),), 'sim_time': (),
           'tip': ((Float64, 'tip/deflection'),)}[which]
 for msg_type, topic in topics:

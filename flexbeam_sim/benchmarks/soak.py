@@ -68,7 +68,7 @@ def soak(rate: float, minutes: float, grid_points: int = 20) -> dict:
             for kv in status.values:
                 if kv.key == 'dropped simulation time (s)':
                     dropped['s'] = float(kv.value)
-    node.create_subscription(DiagnosticArray, 'diagnostics', on_diagnostics, 100)
+    node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 100)
     # the listener must keep up at 1 kHz itself: the single-threaded executor does not
     executor = EventsExecutor(context=context)
     executor.add_node(node)

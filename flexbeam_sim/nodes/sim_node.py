@@ -87,12 +87,14 @@ from flexbeam_sim.model.methods import METHODS
 from flexbeam_sim.model.scene import DEFAULT_SCENE
 from flexbeam_sim.nodes import arguments
 from flexbeam_sim.nodes import messages
+from flexbeam_sim.nodes.graph import DuplicateWatch
 from flexbeam_sim.nodes.intake import COMMAND_DEPTH
 from flexbeam_sim.nodes.intake import IntakeWatch
 from flexbeam_sim.nodes.parameters import describe as _describe
 from flexbeam_sim.nodes.spinning import events_executor
 from flexbeam_sim.nodes.spinning import init_stoppable
 from flexbeam_sim.nodes.spinning import spin_until
+from flexbeam_sim.sim import description
 from flexbeam_sim.sim import rebuild
 from flexbeam_sim.sim import settings as sim_settings
 from flexbeam_sim.sim.engine import CommandRefused
@@ -115,10 +117,13 @@ from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy
+from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Empty
 from std_msgs.msg import Float64
+from std_msgs.msg import String
 from std_msgs.msg import UInt32
 from std_srvs.srv import SetBool
 from std_srvs.srv import Trigger
@@ -132,6 +137,9 @@ PACE_SETTINGS = ('real_time_factor', 'stop_time', 'lockstep')
 # Declared by rclpy itself; any other parameter not in PARAMETERS is a typo.
 ROS_PARAMETERS = ('use_sim_time', 'start_type_description_service')
 LEVELS = {0: messages.OK, 1: messages.WARN, 2: messages.ERROR}
+# Outputs whose name is absolute whatever the namespace: the diagnostic aggregator
+# and rqt_robot_monitor read /diagnostics only (the key stays the recorded one).
+ABSOLUTE = {'diagnostics': '/diagnostics'}
 
 
 class StartupError(RuntimeError):
@@ -191,6 +199,14 @@ PARAMETERS = {
         floating=(0.0, 1e9))),
     'diagnostics_period': (1.0, _describe('Wall seconds between diagnostics.',
                                           floating=(0.01, 60.0))),
+    'beam_segments': (description.DEFAULT_SEGMENTS, _describe(
+        'Rigid pieces K of the beam in robot_description and joint_states (a bend and a '
+        'stretch joint each, computed from the deformed beam; sim/description.py); 0 = the '
+        'hub joint only. Read-only: fixed at start-up.', integer=(0, description.MAX_SEGMENTS),
+        read_only=True)),
+    'publish_clock': (True, _describe(
+        'Publish /clock; false leaves it to another simulator on the graph (one clock for '
+        'several arms). Read-only: fixed at start-up.', read_only=True)),
     'allow_scene_change': (True, _describe(
         'Whether `scene` may be set at run time (any peer on the graph can set parameters); '
         'false locks it. Read-only: fixed at start-up.', read_only=True)),
@@ -237,7 +253,14 @@ class SimNode(Node):
             (JointState, 'joint_states'), (Float64, 'tip/deflection'),
             (JointState, 'truth/joint_states'), (Float64, 'truth/tip/deflection'),
             (Float64, 'hub/torque'), (Marker, 'beam/marker'), (ClockMsg, '/clock'),
-            (DiagnosticArray, 'diagnostics'))}
+            (DiagnosticArray, 'diagnostics'))
+            if topic != '/clock' or self._settings['publish_clock']}
+        # latched as robot_state_publisher's: a viewer started later still gets it
+        self._description_pub = self.create_publisher(String, 'robot_description', QoSProfile(
+            depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        self._description = None
+        self._publish_description()
+        self._duplicates = DuplicateWatch(self.get_fully_qualified_name())
         self.intake = IntakeWatch()
         for msg_type, topic, callback in (
                 (Float64, 'hub/cmd_velocity', self._on_cmd_velocity),
@@ -426,6 +449,7 @@ class SimNode(Node):
             f'(the swap took {swap * 1e3:.1f} ms)')
         self.get_logger().info(f'command limits: {self._engine.derived.describe()}')
         self._warn_about_scene()
+        self._publish_description()
         if self.recording is not None:
             self.recording.write_parameters()     # resimulation swaps at this instant
 
@@ -557,8 +581,8 @@ class SimNode(Node):
         def matched(info, topic=topic):
             self._listeners[topic] = info.current_count
 
-        return self.create_publisher(msg_type, topic, 10, event_callbacks=PublisherEventCallbacks(
-            matched=matched))
+        return self.create_publisher(msg_type, ABSOLUTE.get(topic, topic), 10,
+                                     event_callbacks=PublisherEventCallbacks(matched=matched))
 
     def _hear_new_listeners(self) -> None:
         """
@@ -575,6 +599,8 @@ class SimNode(Node):
 
     def _wanted(self, topic: str) -> bool:
         """Tell whether an output has a subscriber or a tap, i.e. is worth encoding."""
+        if topic not in self._listeners:
+            return False        # not published at all (/clock with publish_clock false)
         return self._listeners[topic] > 0 or bool(self.output_taps)
 
     def _emit(self, topic: str, data: bytes, stamp_ns: int) -> None:
@@ -624,17 +650,21 @@ class SimNode(Node):
         if state:
             torque = plant.hub_torque
             sensed = plant
+            # the beam joints follow the true beam: no sensor measures its shape
+            beam = None
+            if wanted('joint_states') or wanted('truth/joint_states'):
+                beam = description.arm_joints(plant, self._settings['beam_segments'])
             if engine.sensors is not None:
                 sensed = engine.measurement()
                 if wanted('truth/joint_states'):
                     self._emit('truth/joint_states', messages.joint_state(
-                        ns, plant.hub_angle, plant.hub_rate, torque), ns)
+                        ns, plant.hub_angle, plant.hub_rate, torque, beam), ns)
                 if wanted('truth/tip/deflection'):
                     self._emit('truth/tip/deflection',
                                messages.float64(plant.tip_deflection), ns)
             if wanted('joint_states'):
                 self._emit('joint_states', messages.joint_state(
-                    ns, sensed.hub_angle, sensed.hub_rate, torque), ns)
+                    ns, sensed.hub_angle, sensed.hub_rate, torque, beam), ns)
             if wanted('tip/deflection'):
                 self._emit('tip/deflection', messages.float64(sensed.tip_deflection), ns)
             if wanted('hub/torque'):
@@ -649,6 +679,7 @@ class SimNode(Node):
             self._outputs_due.marker_sent(engine.time)
 
     def _publish_diagnostics(self) -> None:
+        self._look_for_duplicates()     # a graph query: outside the lock
         with self._lock:
             self._emit_diagnostics()
 
@@ -663,11 +694,28 @@ class SimNode(Node):
         statuses.append(self.intake.status())
         if self.recording is not None:
             statuses.append(self.recording.status())
-        name, ns = self.get_name(), self._engine.stamp_ns()
+        # the full name, as diagnostic_updater with use_fqn: two arms are both 'sim'
+        name, ns = self.get_fully_qualified_name(), self._engine.stamp_ns()
+        statuses.append(self._duplicates.status())
         self._emit('diagnostics', messages.diagnostics(ns, [
             messages.diagnostic_status(f'{name}: {st.part}', LEVELS[st.level], st.message,
                                        st.values)
             for st in statuses]), ns)
+
+    def _publish_description(self) -> None:
+        """Publish robot_description for the running scene, if it changed (latched)."""
+        urdf = description.robot_description(self._engine.plant.scene,
+                                             self._settings['beam_segments'])
+        if urdf != self._description:
+            self._description = urdf
+            self._description_pub.publish(String(data=urdf))
+
+    def _look_for_duplicates(self) -> None:
+        line = self._duplicates.look(self.get_node_names_and_namespaces())
+        if line is not None and self._duplicates.others:
+            self.get_logger().error(line)
+        elif line is not None:
+            self.get_logger().info(line)
 
     # -- faults and reset -------------------------------------------------------------
     def _reset_name(self) -> str:
