@@ -19,16 +19,22 @@ CONFIG = Path(__file__).resolve().parents[1] / 'config'
 FIELDS = {'/tip/deflection': Float64, '/hub/torque': Float64, '/joint_states': JointState}
 
 
-def test_rviz_config_shows_the_beam_marker_in_the_hub_frame():
+def test_rviz_config_shows_the_robot_model_tf_and_the_beam_marker_in_world():
     config = yaml.safe_load((CONFIG / 'rviz' / 'flexbeam.rviz').read_text())
     manager = config['Visualization Manager']
-    assert manager['Global Options']['Fixed Frame'] == PARAMETERS['frame_id'][0]
+    assert manager['Global Options']['Fixed Frame'] == PARAMETERS['frame_id'][0] == 'world'
     displays = {d['Class']: d for d in manager['Displays']}
-    assert set(displays) == {'rviz_default_plugins/Grid', 'rviz_default_plugins/Axes',
-                             'rviz_default_plugins/Marker'}
+    assert set(displays) == {'rviz_default_plugins/Grid', 'rviz_default_plugins/RobotModel',
+                             'rviz_default_plugins/TF', 'rviz_default_plugins/Marker'}
     marker = displays['rviz_default_plugins/Marker']
     assert marker['Topic']['Value'] == '/beam/marker' and marker['Enabled'] is True
-    assert displays['rviz_default_plugins/Axes']['Reference Frame'] == '<Fixed Frame>'
+    model = displays['rviz_default_plugins/RobotModel']
+    assert model['Description Source'] == 'Topic' and model['Enabled'] is True
+    # latched as the simulator and robot_state_publisher publish it
+    assert model['Description Topic']['Value'] == '/robot_description'
+    assert model['Description Topic']['Durability Policy'] == 'Transient Local'
+    tf = displays['rviz_default_plugins/TF']
+    assert tf['Enabled'] is True and set(tf['Frames']) >= {'world', 'hub_link', 'tip_link'}
     assert manager['Views']['Current']['Class'] == 'rviz_default_plugins/TopDownOrtho'
 
 
