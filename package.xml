@@ -28,20 +28,24 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <!-- the URDF is made with xacro; the launch starts robot_state_publisher -->
+  <exec_depend>xacro</exec_depend>
+  <exec_depend>robot_state_publisher</exec_depend>
 
-  <!-- The mcap library writes and reads the recordings; it comes from PyPI
-       (pip install mcap) where rosdep has no key for it. -->
-  <exec_depend>python3-mcap</exec_depend>
+  <!-- Every key here is one rosdep resolves for Jazzy on Ubuntu (test/rosdistro_keys.txt,
+       checked by test/test_package.py). The mcap library, which writes and reads the
+       recordings, has no key: pip install mcap (README). -->
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>
-  <!-- An MCAP reader independent of ours; from PyPI (pip install rosbags). -->
-  <test_depend>python3-rosbags</test_depend>
+  <!-- An MCAP reader independent of ours (rosdep installs it with pip). -->
+  <test_depend>python3-rosbags-pip</test_depend>
+  <!-- The tests' forward kinematics through the URDF (rosdep installs it with pip). -->
+  <test_depend>python3-yourdfpy-pip</test_depend>
   <!-- Dask runs the sweeps on a cluster (the scheduler option); optional at run time, imported
-       only then; the executor's test runs it on a LocalCluster. -->
-  <test_depend>python3-dask</test_depend>
-  <test_depend>python3-distributed</test_depend>
+       only then; the executor's test runs it on a LocalCluster. No rosdep key:
+       pip install dask distributed (README). -->
 
   <export>
     <build_type>ament_python</build_type>

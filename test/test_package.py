@@ -48,6 +48,33 @@ def test_package_xml_is_valid_ament_python():
     assert 'python3-pytest' in {d.name for d in package.test_depends}
 
 
+def rosdistro_names():
+    """Give the names rosdep resolves, by section, from the list checked in from rosdistro."""
+    sections, current = {}, None
+    for line in (REPO / 'test' / 'rosdistro_keys.txt').read_text().splitlines():
+        if line.startswith('#') or not line:
+            continue
+        if line.startswith('['):
+            current = sections.setdefault(line.strip('[]'), set())
+        else:
+            current.add(line)
+    return sections
+
+
+def test_every_package_xml_key_is_one_rosdep_resolves_for_jazzy():
+    # what `rosdep install --from-paths src` looks up: a Jazzy package or a rosdep key
+    package = parse_package(str(REPO))
+    names = rosdistro_names()
+    assert len(names['jazzy']) > 2000 and len(names['rosdep']) > 2000
+    known = names['jazzy'] | names['rosdep']
+    keys = {d.name for group in (package.build_depends, package.exec_depends,
+                                 package.test_depends, package.buildtool_depends)
+            for d in group}
+    assert keys - known == set()
+    for absent in ('python3-mcap', 'python3-rosbags', 'python3-dask', 'python3-distributed'):
+        assert absent not in known      # the keys issue 23 found missing: still missing
+
+
 def test_the_declared_license_ships_with_the_package():
     text = (REPO / 'LICENSE').read_text()
     assert 'Apache License' in text and 'Version 2.0' in text
