@@ -37,8 +37,8 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'sim = flexbeam_sim.nodes.sim_node:main',
-            'trajectory = flexbeam_sim.nodes.trajectory_node:main',
+            'sim = flexbeam_sim.nodes.entry:sim',
+            'trajectory = flexbeam_sim.nodes.entry:trajectory',
             'replay = flexbeam_sim.nodes.replay_node:main',
             'pd_controller = flexbeam_sim.nodes.pd_controller:main',
             'thesis = flexbeam_sim.tools.thesis:main',

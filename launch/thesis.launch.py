@@ -2,12 +2,20 @@
 The thesis maneuver in a ROS 2 workspace: the simulator, recording, and the trajectory node.
 
     ros2 launch flexbeam_sim thesis.launch.py [scene:=scenes/fast_spin.yaml] [record:=run.mcap]
-                                              [linger:=1.0] [rviz:=true]
+        [linger:=1.0] [rviz:=true] [namespace:=arm1] [use_sim_time:=true]
+        [shape:=smoothed] [mode:=2] [angle:=1.0] [robust:=true] [beam_segments:=10]
 
 The trajectory node asks the simulator for its model, plans the pulse that
-leaves the first mode at rest in it, sends it and waits until the maneuver
-has run on the simulation clock.  The launch then lets the beam ring for
-`linger` seconds and shuts down by itself with exit status 0.
+leaves the `mode` at rest in it (`shape`, `robust`: the trajectory node's
+parameters; empty = its default), turns the hub by `angle`, sends it and
+waits until the maneuver has run on the simulation clock.  The launch then
+lets the beam ring for `linger` seconds and shuts down by itself with exit
+status 0; Ctrl-C stops it early, also with status 0.
+
+Every node starts in `namespace` with `use_sim_time`.  robot_state_publisher
+gets the URDF the simulator publishes (the same scene and beam_segments,
+sim/description.py) and turns joint_states into TF; where it is not
+installed the launch says so in one line and goes on.
 
 It fails (exit status 1, with the reason) as soon as the simulator exits
 on its own, for example because the record file exists, or when the
@@ -17,6 +25,7 @@ installed, and says so when it is not.
 """
 import os
 import shutil
+import signal
 
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument
@@ -35,11 +44,18 @@ class ProcessFailed(RuntimeError):
     """A node the launch depends on exited with a failure; launch returns 1."""
 
 
+# How a node ends when Ctrl-C reaches it before the launch has shut down (a
+# terminal signals every process at once): nodes/entry.py's status, or the signal.
+INTERRUPTED = (130, -signal.SIGINT, -signal.SIGTERM)
+
+
 def _on_simulator_exit(event, context):
     # A simulator that stops by itself leaves nothing to run: end the launch,
     # and fail it (an exception is the one way launch turns into exit status 1).
     if context.is_shutdown:
         return None
+    if event.returncode in INTERRUPTED:
+        return [EmitEvent(event=ShutdownEvent(reason='the simulator was interrupted'))]
     if event.returncode != 0:
         raise ProcessFailed(f'the simulator exited with status {event.returncode} '
                             '(its log above says why); stopping the launch')
@@ -49,6 +65,8 @@ def _on_simulator_exit(event, context):
 def _on_trajectory_exit(event, context):
     if context.is_shutdown:
         return None
+    if event.returncode in INTERRUPTED:
+        return [EmitEvent(event=ShutdownEvent(reason='the trajectory node was interrupted'))]
     if event.returncode != 0:
         raise ProcessFailed(f'the trajectory node exited with status {event.returncode} '
                             '(its log above says why); stopping the launch')
@@ -57,8 +75,71 @@ def _on_trajectory_exit(event, context):
         EmitEvent(event=ShutdownEvent(reason='the maneuver is done'))])]
 
 
-def _rviz(context):
-    if LaunchConfiguration('rviz').perform(context).lower() not in ('true', '1', 'yes'):
+TRUE = ('true', '1', 'yes')
+# the trajectory node's parameters a launch argument sets, and how its text becomes the value
+MANEUVER = {'shape': str, 'mode': int, 'angle': float,
+            'robust': lambda text: text.lower() in TRUE}
+
+
+def _arg(context, name):
+    return LaunchConfiguration(name).perform(context)
+
+
+def _nodes(context):
+    """The simulator, the trajectory node and robot_state_publisher, with typed parameters."""
+    namespace = _arg(context, 'namespace')
+    sim_time = _arg(context, 'use_sim_time').lower() in TRUE
+    scene = _arg(context, 'scene')
+    segments = int(_arg(context, 'beam_segments'))
+    sim = Node(package='flexbeam_sim', executable='sim', name='sim', output='screen',
+               namespace=namespace,
+               parameters=[{'scene': scene, 'record': _arg(context, 'record'),
+                            'beam_segments': segments, 'use_sim_time': sim_time}])
+    maneuver = _maneuver(context)
+    trajectory = Node(package='flexbeam_sim', executable='trajectory', name='trajectory',
+                      output='screen', namespace=namespace,
+                      parameters=[{'scene': scene, 'wait_until_done': True,
+                                   'use_sim_time': sim_time, **maneuver}])
+    actions = [
+        RegisterEventHandler(OnProcessExit(target_action=sim, on_exit=_on_simulator_exit)),
+        RegisterEventHandler(OnProcessExit(target_action=trajectory,
+                                           on_exit=_on_trajectory_exit)),
+        sim,
+        # give the simulator a moment to come up; the trajectory node also waits for it
+        TimerAction(period=1.0, actions=[trajectory]),
+        *_state_publisher(scene, segments, namespace, sim_time),
+        *_rviz(context, namespace, sim_time)]
+    return actions
+
+
+def _maneuver(context):
+    values = {}
+    for name, kind in MANEUVER.items():
+        text = _arg(context, name)
+        if text == '':
+            continue
+        try:
+            values[name] = kind(text)
+        except ValueError:
+            raise ProcessFailed(f'{name}:={text} is not a {kind.__name__}') from None
+    return values
+
+
+def _state_publisher(scene, segments, namespace, sim_time):
+    if not _has_package('robot_state_publisher'):
+        return [LogInfo(msg='robot_state_publisher is not installed here (on Ubuntu: sudo apt '
+                            'install ros-jazzy-robot-state-publisher): no TF; the simulator '
+                            'still publishes robot_description and joint_states')]
+    from flexbeam_sim.model.scene import load_scene
+    from flexbeam_sim.sim.description import robot_description
+    return [Node(package='robot_state_publisher', executable='robot_state_publisher',
+                 name='robot_state_publisher', output='screen', namespace=namespace,
+                 parameters=[{'robot_description': robot_description(load_scene(scene), segments),
+                              'use_sim_time': sim_time}])]
+
+
+def _rviz(context, namespace, sim_time):
+    if _arg(context, 'rviz').lower() not in TRUE:
         return []
     if shutil.which('rviz2') is None and not _has_package('rviz2'):
         return [LogInfo(msg='rviz:=true, but RViz 2 is not installed here (on Ubuntu: '
@@ -67,7 +148,8 @@ def _rviz(context):
     config = os.path.join(get_package_share_directory('flexbeam_sim'),
                           'config', 'rviz', 'flexbeam.rviz')
     return [Node(package='rviz2', executable='rviz2', name='rviz', output='screen',
-                 arguments=['-d', config])]
+                 namespace=namespace, arguments=['-d', config],
+                 parameters=[{'use_sim_time': sim_time}])]
 
 
 def _has_package(name):
@@ -81,14 +163,6 @@ def _has_package(name):
 
 
 def generate_launch_description():
-    scene = LaunchConfiguration('scene')
-    record = LaunchConfiguration('record')
-    sim = Node(package='flexbeam_sim', executable='sim', name='sim', output='screen',
-               parameters=[{'scene': scene, 'record': record}])
-    trajectory = Node(package='flexbeam_sim', executable='trajectory', name='trajectory',
-                      output='screen',
-                      parameters=[{'scene': scene, 'wait_until_done': True,
-                                   'use_sim_time': True}])
     return LaunchDescription([
         DeclareLaunchArgument('scene', default_value='beam_thesis.yaml',
                               description='scene file (a path, or a name in the package config/)'),
@@ -98,11 +172,19 @@ def generate_launch_description():
                               description='wall seconds to keep simulating after the maneuver'),
         DeclareLaunchArgument('rviz', default_value='false',
                               description='start RViz 2 with config/rviz/flexbeam.rviz'),
-        RegisterEventHandler(OnProcessExit(target_action=sim, on_exit=_on_simulator_exit)),
-        RegisterEventHandler(OnProcessExit(target_action=trajectory,
-                                           on_exit=_on_trajectory_exit)),
-        sim,
-        # give the simulator a moment to come up; the trajectory node also waits for it
-        TimerAction(period=1.0, actions=[trajectory]),
-        OpaqueFunction(function=_rviz),
+        DeclareLaunchArgument('namespace', default_value='',
+                              description='namespace of every node the launch starts'),
+        DeclareLaunchArgument('use_sim_time', default_value='true',
+                              description='use_sim_time of every node the launch starts'),
+        DeclareLaunchArgument('beam_segments', default_value='10',
+                              description='rigid pieces of the beam in the URDF and joint_states'),
+        DeclareLaunchArgument('shape', default_value='',
+                              description="pulse shape (the trajectory node's; '' = its default)"),
+        DeclareLaunchArgument('mode', default_value='',
+                              description="mode left at rest ('' = the trajectory node's default)"),
+        DeclareLaunchArgument('angle', default_value='',
+                              description="hub turn, rad ('' = the trajectory node's default)"),
+        DeclareLaunchArgument('robust', default_value='',
+                              description="plan the robust shape ('' = the trajectory node's)"),
+        OpaqueFunction(function=_nodes),
     ])

@@ -9,6 +9,7 @@ once with a non-zero status and says why.
 import re
 import time
 
+from cli_support import Background
 from cli_support import check_recording
 from cli_support import REPO
 from cli_support import require_ros2
@@ -62,3 +63,41 @@ def test_the_viewer_configs_are_installed():
     share = workspace() / 'install' / 'flexbeam_sim' / 'share' / 'flexbeam_sim' / 'config'
     for name in ('rviz/flexbeam.rviz', 'foxglove/flexbeam_layout.json'):
         assert (share / name).read_bytes() == (REPO / 'config' / name).read_bytes()
+
+
+@pytest.mark.parametrize('moment', ['planning', 'maneuver'])
+def test_ctrl_c_stops_the_launch_with_status_0_and_no_traceback(domain, tmp_path, moment):
+    # before the plan is sent, and while the trajectory node waits for the maneuver's end
+    launch = Background(['ros2', 'launch', 'flexbeam_sim', 'thesis.launch.py', 'linger:=30'],
+                        domain, tmp_path / 'launch.log')
+    launch.wait_for_output('simulating beam_thesis.yaml' if moment == 'planning'
+                           else 'sent 2 trajectory points', timeout=120)
+    status = launch.stop(timeout=60)
+    out = (tmp_path / 'launch.log').read_text()
+    assert 'user interrupted with ctrl-c' in out, out
+    assert status == 0, out
+    assert 'Traceback' not in out and 'Exception' not in out, out
+    assert 'the maneuver ran to its end' not in out      # it did stop early
+
+
+def test_launch_arguments_reach_the_nodes(domain, tmp_path):
+    result = run(['ros2', 'launch', 'flexbeam_sim', 'thesis.launch.py', 'namespace:=arm7',
+                  'shape:=smoothed', 'mode:=2', 'angle:=0.2', 'use_sim_time:=true',
+                  'beam_segments:=4', 'linger:=0.2'], domain, timeout=150)
+    assert result.returncode == 0, result.stdout
+    out = result.stdout
+    assert re.search(r'rate pulse with half-cosine edges through [0-9.]+ deg \(0\.2 rad\)',
+                     out), out
+    assert 'designed to leave mode 2' in out
+    assert '[arm7.sim]' in out and '[arm7.trajectory]' in out
+    # robot_state_publisher where installed; here it says in one line that it is not
+    assert ('robot_state_publisher is not installed here' in out
+            or '[robot_state_publisher-' in out)
+
+
+def test_a_bad_maneuver_argument_fails_the_launch_with_the_reason(domain):
+    result = run(['ros2', 'launch', 'flexbeam_sim', 'thesis.launch.py', 'mode:=two'], domain,
+                 timeout=60)
+    assert result.returncode != 0
+    assert 'mode:=two is not a int' in result.stdout or 'mode:=two' in result.stdout, \
+        result.stdout

@@ -16,8 +16,8 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 PKG = 'flexbeam_sim'
 EXECUTABLES = {
-    'sim': 'flexbeam_sim.nodes.sim_node:main',
-    'trajectory': 'flexbeam_sim.nodes.trajectory_node:main',
+    'sim': 'flexbeam_sim.nodes.entry:sim',
+    'trajectory': 'flexbeam_sim.nodes.entry:trajectory',
     'replay': 'flexbeam_sim.nodes.replay_node:main',
     'pd_controller': 'flexbeam_sim.nodes.pd_controller:main',
     'thesis': 'flexbeam_sim.tools.thesis:main',

@@ -46,6 +46,7 @@ from flexbeam_sim.model.params import ParameterError
 from flexbeam_sim.model.scene import DEFAULT_SCENE
 from flexbeam_sim.model.scene import load_scene
 from flexbeam_sim.nodes import arguments
+from flexbeam_sim.nodes.entry import INTERRUPTED
 from flexbeam_sim.nodes.parameters import describe
 from flexbeam_sim.planning import planner
 from flexbeam_sim.planning import sensitivity
@@ -482,7 +483,7 @@ def main(args=None) -> int:
         node = TrajectoryNode()
         status = node.run()
     except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        status = INTERRUPTED        # Ctrl-C: not a failure of the maneuver (nodes/entry.py)
     finally:
         if node is not None:
             node.destroy_node()
