@@ -1,0 +1,60 @@
+"""
+Several simulators on one graph, as a ROS user starts them: `ros2 run` in namespaces.
+
+The recipe of docs/ros_usage.md ("Two arms on one graph"): each arm in a
+namespace of its own, one of them publishing /clock, both reporting on the
+absolute /diagnostics under their full names.  And the mistake it guards
+against: two nodes named /sim on one domain, which both report.
+"""
+from cli_support import Background
+from cli_support import require_ros2
+from cli_support import retry
+from cli_support import run
+import pytest
+
+
+@pytest.fixture(autouse=True)
+def _ros2():
+    require_ros2()
+
+
+def test_two_arms_in_two_namespaces_share_one_clock(domain, tmp_path):
+    arms = [Background(['ros2', 'run', 'flexbeam_sim', 'sim', '--ros-args', '-r',
+                        f'__ns:=/arm{i}', '-p', f'publish_clock:={str(i == 1).lower()}'],
+                       domain, tmp_path / f'arm{i}.log') for i in (1, 2)]
+    try:
+        for arm in arms:
+            arm.wait_for_output('simulating', timeout=60)
+        info = retry(lambda: run(['ros2', 'topic', 'info', '/clock'], domain),
+                     lambda r: 'Publisher count: 1' in r.stdout, what='one /clock publisher')
+        assert info.returncode == 0
+        # both on the one /diagnostics the aggregator reads, told apart by their names
+        echo = retry(lambda: run(['timeout', '-s', 'INT', '8', 'ros2', 'topic', 'echo',
+                                  '/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray'],
+                                 domain, timeout=30),
+                     lambda r: "name: '/arm1/sim: clock'" in r.stdout
+                     and "name: '/arm2/sim: clock'" in r.stdout, what='both on /diagnostics')
+        assert "name: '/arm2/sim: graph'" in echo.stdout
+        for i in (1, 2):
+            state = run(['ros2', 'topic', 'echo', '--once', f'/arm{i}/joint_states'], domain)
+            assert '- hub' in state.stdout and '- beam_bend_1' in state.stdout, state.stdout
+    finally:
+        for arm in arms:
+            arm.stop()
+
+
+def test_two_simulators_of_one_name_both_say_so(domain, tmp_path):
+    first = Background(['ros2', 'run', 'flexbeam_sim', 'sim'], domain, tmp_path / 'first.log')
+    first.wait_for_output('simulating', timeout=60)
+    second = Background(['ros2', 'run', 'flexbeam_sim', 'sim'], domain, tmp_path / 'second.log')
+    try:
+        warning = '1 other node(s) named /sim on this domain'
+        second.wait_for_output(warning, timeout=60)
+        first.wait_for_output(warning, timeout=60)
+        assert '[ERROR]' in first.output.split(warning)[0].splitlines()[-1]
+        diagnostics = run(['ros2', 'topic', 'echo', '--once', '/diagnostics'], domain)
+        assert 'message: 1 other node(s) named /sim on this domain' in diagnostics.stdout
+    finally:
+        assert second.stop() == 0
+    first.wait_for_output('the other node named /sim is gone', timeout=60)
+    first.stop()
