@@ -117,18 +117,20 @@ def beam_joints(segments: int, length: float, x, v, rate) -> tuple[np.ndarray, n
     if segments == 0:
         return np.zeros(0), np.zeros(0)
     x, v, rate = drawn(x, v, rate)
-    ends = np.linspace(0.0, length, segments + 1)
-    dv = np.diff(np.interp(ends, x, v))
-    drate = np.diff(np.interp(ends, x, rate))
     h = length / segments
+    ends = np.arange(segments + 1) * h
+    at_ends = np.stack([np.interp(ends, x, v), np.interp(ends, x, rate)])
+    dv, drate = at_ends[:, 1:] - at_ends[:, :-1]
     chord = np.hypot(h, dv)
     phi = np.arctan2(dv, h)
-    phi_rate = h * drate / chord ** 2
+    phi_rate = h * drate / (chord * chord)
     positions = np.empty(2 * segments)
     velocities = np.empty(2 * segments)
-    positions[0::2] = np.diff(phi, prepend=0.0)
+    positions[0::2] = phi
+    positions[2::2] -= phi[:-1]
     positions[1::2] = chord - h
-    velocities[0::2] = np.diff(phi_rate, prepend=0.0)
+    velocities[0::2] = phi_rate
+    velocities[2::2] -= phi_rate[:-1]
     velocities[1::2] = dv * drate / chord
     return positions, velocities
 
