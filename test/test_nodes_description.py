@@ -154,3 +154,14 @@ def test_a_second_node_of_the_same_full_name_is_reported_by_both(make_sim, capfd
     log = capfd.readouterr().err
     assert f'1 other node(s) named {sim.ns}/sim on this domain: parameter sets' in log
     assert f'the other node named {sim.ns}/sim is gone' in log
+
+
+def test_a_scene_change_publishes_the_new_robot_description(make_sim):
+    sim = make_sim(scene='scenes/thesis.yaml', beam_segments=3)
+    assert '<link name="payload_link"' not in latched_description(sim.context, sim.ns)
+    (result,) = sim.set_params(scene='scenes/payload.yaml')
+    assert result.successful, result.reason
+    sim.run_until(0.1)      # the rebuilt model swaps in between steps
+    expected = description.robot_description(load_scene('scenes/payload.yaml'), 3)
+    wait_for(lambda: latched_description(sim.context, sim.ns) == expected,
+             what='the payload scene in robot_description')

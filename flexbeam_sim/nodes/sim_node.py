@@ -259,7 +259,8 @@ class SimNode(Node):
         self._description_pub = self.create_publisher(String, 'robot_description', QoSProfile(
             depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
         self._description = None
-        self._publish_description()
+        self._description_lock = threading.Lock()
+        self._publish_description(wait=True)
         self._duplicates = DuplicateWatch(self.get_fully_qualified_name())
         self.intake = IntakeWatch()
         for msg_type, topic, callback in (
@@ -702,13 +703,31 @@ class SimNode(Node):
                                        st.values)
             for st in statuses]), ns)
 
-    def _publish_description(self) -> None:
-        """Publish robot_description for the running scene, if it changed (latched)."""
-        urdf = description.robot_description(self._engine.plant.scene,
-                                             self._settings['beam_segments'])
-        if urdf != self._description:
-            self._description = urdf
-            self._description_pub.publish(String(data=urdf))
+    def _publish_description(self, wait: bool = False) -> None:
+        """
+        Publish robot_description for the running scene, if it changed (latched).
+
+        xacro takes about a tenth of a second (docs/ros_usage.md): after a
+        model swap it runs in a thread of its own, so the steps go on.
+        """
+        wanted = self._description_for = (self._engine.plant.scene,
+                                          self._settings['beam_segments'])
+
+        def make():
+            urdf = description.robot_description(*wanted)
+            with self._description_lock:
+                if wanted is not self._description_for or urdf == self._description:
+                    return      # a newer scene is on its way, or nothing changed
+                self._description = urdf
+                try:
+                    self._description_pub.publish(String(data=urdf))
+                except RuntimeError:    # the node was destroyed meanwhile
+                    pass
+
+        if wait:
+            make()
+        else:
+            threading.Thread(target=make, daemon=True).start()
 
     def _look_for_duplicates(self) -> None:
         line = self._duplicates.look(self.get_node_names_and_namespaces())
