@@ -20,10 +20,12 @@ Topics (relative names; SI units):
   with a scene's ``sensors`` (flexbeam_sim/sim/sensors.py) the angle, rate
   and tip deflection on those topics are the measured ones, and the true
   state is published beside them on ``truth/joint_states`` and
-  ``truth/tip/deflection``; ``diagnostics`` every ``diagnostics_period`` wall
-  seconds (clock,
-  drive and model status; a refused command raises a WARN there and a
-  throttled warning in the log).  Each output is computed only at the
+  ``truth/tip/deflection``; ``/diagnostics`` every ``diagnostics_period`` wall
+  seconds (clock, drive, model and graph status, named by the node's full
+  name; a refused command raises a WARN there and a throttled warning in
+  the log); ``robot_description`` (latched) and, on ``joint_states``, the
+  beam's ``beam_segments`` bend and stretch joints after the hub
+  (flexbeam_sim/sim/description.py).  Each output is computed only at the
   instants it is published, and only while something subscribes to it
   or a recording taps it; it goes out as CDR bytes (nodes/messages.py).
 - service ``~/reset`` (std_srvs/Trigger): hub back to angle 0 at rest, beam
@@ -50,9 +52,10 @@ Clock: with ``real_time_factor`` k > 0 a timer advances the model to k times
 the elapsed wall time (see flexbeam_sim/sim/pacing.py); stamps then start at
 the wall-clock time of start-up, so with k = 1 they follow the wall clock.
 With k = 0 it steps as fast as it can from t = 0.  In every mode ``/clock``
-carries the simulation clock, the stamp of every output: a node with
-``use_sim_time:=true`` follows the simulation whatever the factor, as with
-Gazebo.  After a validity fault the node stops
+carries the simulation clock, the stamp of every output (unless
+``publish_clock`` is false); a node with ``use_sim_time:=true`` sees time
+go forward with it, but only at the /clock messages it takes: at factor 0
+its timers miss periods (docs/ros_usage.md says what holds).  After a validity fault the node stops
 advancing and publishing the state, reports ERROR and waits for ``~/reset``.
 
 Model changes at run time (``scene``, ``grid_points``, ``time_step``,
@@ -183,11 +186,13 @@ PARAMETERS = {
     'record': ('', _describe('MCAP file to record to; empty = off. Read at start-up.')),
     'max_velocity': (0.0, _describe(
         'Largest accepted hub rate command, rad/s; 0 = derived from the scene (below the first '
-        'natural frequency, rate jumps bounded; logged at start-up).',
+        'natural frequency, rate jumps bounded; logged at start-up). The value in force is '
+        'in diagnostics (drive: max velocity).',
         floating=(0.0, 1000.0))),
     'max_torque': (0.0, _describe(
         'Largest accepted hub torque command, N m; 0 = derived from the scene (the torque step '
-        'that keeps the tip inside the validity limit; logged at start-up).',
+        'that keeps the tip inside the validity limit; logged at start-up). The value in force '
+        'is in diagnostics (drive: max torque).',
         floating=(0.0, 1e4))),
     'command_timeout': (0.0, _describe(
         'Simulation seconds a velocity/torque command is held; then rate 0 / torque 0. '
