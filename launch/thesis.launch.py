@@ -86,7 +86,7 @@ def _arg(context, name):
 
 
 def _nodes(context):
-    """The simulator, the trajectory node and robot_state_publisher, with typed parameters."""
+    """Start the simulator, the trajectory node and robot_state_publisher, typed parameters."""
     namespace = _arg(context, 'namespace')
     sim_time = _arg(context, 'use_sim_time').lower() in TRUE
     scene = _arg(context, 'scene')
@@ -177,11 +177,11 @@ def generate_launch_description():
         DeclareLaunchArgument('use_sim_time', default_value='true',
                               description='use_sim_time of every node the launch starts'),
         DeclareLaunchArgument('beam_segments', default_value='10',
-                              description='rigid pieces of the beam in the URDF and joint_states'),
+                              description='beam pieces in the URDF and joint_states'),
         DeclareLaunchArgument('shape', default_value='',
                               description="pulse shape (the trajectory node's; '' = its default)"),
         DeclareLaunchArgument('mode', default_value='',
-                              description="mode left at rest ('' = the trajectory node's default)"),
+                              description="mode left at rest ('' = the trajectory node's)"),
         DeclareLaunchArgument('angle', default_value='',
                               description="hub turn, rad ('' = the trajectory node's default)"),
         DeclareLaunchArgument('robust', default_value='',

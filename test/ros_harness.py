@@ -89,6 +89,17 @@ def ros_context():
 
 
 @contextmanager
+def another_context(domain):
+    """Yield another rclpy context on `domain`: another process, as far as DDS can tell."""
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=domain)
+    try:
+        yield context
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
+@contextmanager
 def ros_domain():
     """Yield a domain id of its own (for ros2 command-line processes); give it back after."""
     domain = take_domain()

@@ -16,11 +16,11 @@ from flexbeam_sim.nodes.sim_node import SimNode
 from flexbeam_sim.sim import description
 import numpy as np
 import pytest
-import rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy
 from rclpy.qos import QoSProfile
+from ros_harness import another_context
 from ros_harness import Spinner
 from ros_harness import stamp_s
 from ros_harness import wait_for
@@ -132,22 +132,19 @@ def test_publish_clock_false_leaves_clock_to_another_simulator(make_sim):
 def test_a_second_node_of_the_same_full_name_is_reported_by_both(make_sim, capfd):
     sim = make_sim()
     wait_for(lambda: sim.status('graph').level == DiagnosticStatus.OK, what='graph OK')
-    # a context of its own on the same domain: another process, as far as DDS can tell
-    other = rclpy.Context()
-    rclpy.init(context=other, domain_id=sim.domain)
-    twin = SimNode(context=other, namespace=sim.ns, parameter_overrides=[
-        Parameter('real_time_factor', value=0.0), Parameter('stop_time', value=0.01),
-        Parameter('diagnostics_period', value=0.05)])
-    spinner = Spinner(other, twin)
-    try:
-        status = wait_for(lambda: (s := sim.status('graph')).level == DiagnosticStatus.ERROR
-                          and s, what='ERROR')
-        assert status.message == f'1 other node(s) named {sim.ns}/sim on this domain'
-        wait_for(lambda: twin._duplicates.others == 1, what='the newcomer sees the first too')
-    finally:
-        spinner.stop()
-        twin.destroy_node()
-        rclpy.try_shutdown(context=other)
+    with another_context(sim.domain) as other:
+        twin = SimNode(context=other, namespace=sim.ns, parameter_overrides=[
+            Parameter('real_time_factor', value=0.0), Parameter('stop_time', value=0.01),
+            Parameter('diagnostics_period', value=0.05)])
+        spinner = Spinner(other, twin)
+        try:
+            status = wait_for(lambda: (s := sim.status('graph')).level == DiagnosticStatus.ERROR
+                              and s, what='ERROR')
+            assert status.message == f'1 other node(s) named {sim.ns}/sim on this domain'
+            wait_for(lambda: twin._duplicates.others == 1, what='the newcomer sees the first')
+        finally:
+            spinner.stop()
+            twin.destroy_node()
     status = wait_for(lambda: (s := sim.status('graph')).level == DiagnosticStatus.OK and s,
                       what='OK again')
     assert status.message == f'the only node named {sim.ns}/sim'

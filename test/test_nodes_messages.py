@@ -4,6 +4,7 @@ import math
 from builtin_interfaces.msg import Time
 from flexbeam_sim.bag.writer import serialize_exact
 from flexbeam_sim.nodes import messages
+from flexbeam_sim.sim import description
 from geometry_msgs.msg import Point
 import numpy as np
 import pytest
@@ -62,6 +63,24 @@ def test_joint_state_is_rclpys_bytes(ns):
     back = deserialize_message(data, JointState)
     assert (back.name, back.position[0], back.velocity[0], back.effort[0]) == \
         (['hub'], angle, rate, torque)
+
+
+@pytest.mark.parametrize('segments', [1, 4, 10, 13, 40])
+def test_joint_state_with_the_beam_joints_is_rclpys_bytes(segments):
+    ns = STAMPS[3]
+    angle, rate, torque = RNG.normal(size=3)
+    positions, velocities = RNG.normal(size=(2, 2 * segments))
+    msg = JointState()
+    msg.header.stamp = _time(ns)
+    msg.name = list(description.joint_names(segments))
+    msg.position = [angle, *positions]
+    msg.velocity = [rate, *velocities]
+    msg.effort = [torque] + [math.nan] * (2 * segments)
+    data = messages.joint_state(ns, angle, rate, torque, (positions, velocities))
+    assert data == serialize_exact(msg)     # NaN == NaN bytewise, not as floats
+    back = deserialize_message(data, JointState)
+    assert back.name == msg.name and list(back.position) == list(msg.position)
+    assert list(back.velocity) == list(msg.velocity) and back.effort[0] == torque
 
 
 def _expected_marker(ns, frame_id, angle, hub_radius, x, v):

@@ -25,8 +25,11 @@ ROSDEP_KEYS = {
     'scipy': 'python3-scipy',
     'yaml': 'python3-yaml',
     'matplotlib': 'python3-matplotlib',
-    'mcap': 'python3-mcap',
+    'xacro': 'xacro',       # a ROS package on a ROS install, from PyPI in the venv
 }
+# Run-time dependencies rosdep has no key for (ros/rosdistro, test_package.py):
+# a plain pip install, which the README names.
+PIP_ONLY = {'mcap': 'pip install mcap'}
 # Imported only by optional tools, inside the function that needs them, with
 # an install hint when missing; not run-time dependencies of the nodes.
 OPTIONAL = {
@@ -81,7 +84,7 @@ def test_every_import_is_stdlib_the_package_or_declared():
         for module in imported_modules(path):
             if module in sys.stdlib_module_names or module == 'flexbeam_sim':
                 continue
-            if module in OPTIONAL:
+            if module in OPTIONAL or module in PIP_ONLY:
                 continue
             key = ROSDEP_KEYS.get(module) or ros_package_of(module)
             if key is None:
@@ -90,6 +93,12 @@ def test_every_import_is_stdlib_the_package_or_declared():
             elif key not in declared:
                 missing.append(f'{path.relative_to(REPO)}: {module} ({key}) not in package.xml')
     assert not missing, '\n'.join(missing)
+
+
+def test_the_pip_only_dependencies_are_named_in_the_readme():
+    readme = (REPO / 'README.md').read_text()
+    for module, command in PIP_ONLY.items():
+        assert f'`{command}`' in readme, module
 
 
 def test_the_launch_files_dependencies_are_declared():
