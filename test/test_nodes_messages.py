@@ -75,9 +75,9 @@ def test_joint_state_with_the_beam_joints_is_rclpys_bytes(segments):
     msg.name = list(description.joint_names(segments))
     msg.position = [angle, *positions]
     msg.velocity = [rate, *velocities]
-    msg.effort = [torque] + [math.nan] * (2 * segments)
+    msg.effort = [torque] + [0.0] * (2 * segments)      # passive joints: no actuator
     data = messages.joint_state(ns, angle, rate, torque, (positions, velocities))
-    assert data == serialize_exact(msg)     # NaN == NaN bytewise, not as floats
+    assert data == serialize_exact(msg)
     back = deserialize_message(data, JointState)
     assert back.name == msg.name and list(back.position) == list(msg.position)
     assert list(back.velocity) == list(msg.velocity) and back.effort[0] == torque

@@ -35,7 +35,6 @@ OUTPUT_TYPES = {
     'tip/deflection': 'std_msgs/msg/Float64',
     'hub/torque': 'std_msgs/msg/Float64',
     'beam/marker': 'visualization_msgs/msg/Marker',
-    'diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
     'hub/cmd_velocity': 'std_msgs/msg/Float64',
     'hub/trajectory': 'trajectory_msgs/msg/JointTrajectory',
     'rejected_commands': 'std_msgs/msg/String',
@@ -91,6 +90,7 @@ def test_recording_reads_back_with_rosbags_and_bag_reader(recorded):
     for rel, msg_type in OUTPUT_TYPES.items():
         assert types[f'{ns}/{rel}'] == msg_type, rel
     assert types['/clock'] == 'rosgraph_msgs/msg/Clock'
+    assert types['/diagnostics'] == 'diagnostic_msgs/msg/DiagnosticArray'    # absolute
     stamps = [t for _, t, _ in rows]
     assert stamps == sorted(stamps)
     tips = [m.data for topic, _, m in rows if topic == f'{ns}/tip/deflection']

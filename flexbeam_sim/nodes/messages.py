@@ -76,7 +76,8 @@ def joint_state(ns: int, angle: float, rate: float, torque: float,
 
     `beam` is (positions, velocities) of the beam joints in
     description.joint_names order (description.beam_joints); their effort
-    is NaN: nothing drives them, and no joint torque is modelled there.
+    is 0: they are passive, no actuator drives them (as the URDF's effort
+    limit 0 says).
     """
     sec, nanosec = _split(ns)
     if beam is None or len(beam[0]) == 0:
@@ -100,14 +101,14 @@ def _joint_state_template(segments: int) -> tuple[bytes, tuple[int, int, int]]:
     Give a JointState of the hub and `segments` beam pieces in CDR, and its arrays' offsets.
 
     The offsets of position, velocity and effort are found by sentinels, as
-    the marker's points are; the beam efforts stay NaN.
+    the marker's points are; the beam efforts stay 0.
     """
     names = description.joint_names(segments)
     sentinels = (0.7853981633974483e-300, 0.6853981633974483e-300, 0.5853981633974483e-300)
     rest = [0.0] * (len(names) - 1)
     msg = JointState(name=list(names), position=[sentinels[0]] + rest,
                      velocity=[sentinels[1]] + rest,
-                     effort=[sentinels[2]] + [math.nan] * len(rest))
+                     effort=[sentinels[2]] + rest)
     data = serialize_exact(msg)
     offsets = tuple(data.index(struct.pack('<d', s)) for s in sentinels)
     return data, offsets
