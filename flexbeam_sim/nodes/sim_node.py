@@ -55,8 +55,9 @@ With k = 0 it steps as fast as it can from t = 0.  In every mode ``/clock``
 carries the simulation clock, the stamp of every output (unless
 ``publish_clock`` is false); a node with ``use_sim_time:=true`` sees time
 go forward with it, but only at the /clock messages it takes: at factor 0
-its timers miss periods (docs/ros_usage.md says what holds).  After a validity fault the node stops
-advancing and publishing the state, reports ERROR and waits for ``~/reset``.
+its timers miss periods (docs/ros_usage.md says what holds).  After a
+validity fault the node stops advancing and publishing the state, reports
+ERROR and waits for ``~/reset``.
 
 Model changes at run time (``scene``, ``grid_points``, ``time_step``,
 ``method``, ``accuracy_target``): the parameter callback only checks them,
