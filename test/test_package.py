@@ -171,6 +171,16 @@ def test_share_holds_the_launch_file_and_the_cost_model(install_prefix):
     assert (share / 'config' / 'accuracy_cost.csv').is_file()
 
 
+def test_share_holds_the_xacro_the_installed_package_finds(install_prefix):
+    xacro = install_prefix / 'share' / PKG / 'urdf' / 'flexbeam.urdf.xacro'
+    assert xacro.read_bytes() == (REPO / 'urdf' / 'flexbeam.urdf.xacro').read_bytes()
+    env, _ = _installed_env(install_prefix)
+    found = subprocess.run(
+        [sys.executable, '-c', 'from flexbeam_sim.sim.description import xacro_file; '
+         'print(xacro_file())'], env=env, capture_output=True, text=True, timeout=60)
+    assert found.stdout.strip() == str(xacro), found.stderr
+
+
 def _installed_env(install_prefix):
     """
     Return the environment that sourcing install/setup.bash gives the executables.
