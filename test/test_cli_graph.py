@@ -6,7 +6,10 @@ namespace of its own, one of them publishing /clock, both reporting on the
 absolute /diagnostics under their full names.  And the mistake it guards
 against: two nodes named /sim on one domain, which both report.
 """
+import re
+
 from cli_support import Background
+from cli_support import graph
 from cli_support import require_ros2
 from cli_support import retry
 from cli_support import run
@@ -35,6 +38,11 @@ def test_two_arms_in_two_namespaces_share_one_clock(domain, tmp_path):
                      lambda r: "name: '/arm1/sim: clock'" in r.stdout
                      and "name: '/arm2/sim: clock'" in r.stdout, what='both on /diagnostics')
         assert "name: '/arm2/sim: graph'" in echo.stdout
+        # ros2 param get answers what was set (0: derived); diagnostics the value in force
+        got = graph(['ros2', 'param', 'get', '/arm1/sim', 'max_velocity'], domain)
+        assert 'Double value is: 0.0' in got.stdout, got.stdout
+        limit = re.search(r"key: max velocity \(rad/s\)\n\s+value: '([0-9.]+)'", echo.stdout)
+        assert limit and 6.0 < float(limit.group(1)) < 6.1, echo.stdout[:2000]
         for i in (1, 2):
             state = run(['ros2', 'topic', 'echo', '--once', f'/arm{i}/joint_states'], domain)
             assert '- hub' in state.stdout and '- beam_bend_1' in state.stdout, state.stdout
