@@ -89,6 +89,17 @@ def ros_context():
 
 
 @contextmanager
+def another_context(domain):
+    """Yield another rclpy context on `domain`: another process, as far as DDS can tell."""
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=domain)
+    try:
+        yield context
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
+@contextmanager
 def ros_domain():
     """Yield a domain id of its own (for ros2 command-line processes); give it back after."""
     domain = take_domain()
@@ -138,7 +149,7 @@ class SimHarness:
                                   lambda m: self.torques.append(m.data), 100000)
         probe.create_subscription(Clock, '/clock', self.clocks.append, 100000)
         probe.create_subscription(Marker, 'beam/marker', self.markers.append, 100000)
-        probe.create_subscription(DiagnosticArray, 'diagnostics',
+        probe.create_subscription(DiagnosticArray, '/diagnostics',
                                   lambda m: setattr(self, 'diagnostics', m), 10)
         self.cmd_velocity = probe.create_publisher(Float64, 'hub/cmd_velocity', 10)
         self.cmd_torque = probe.create_publisher(Float64, 'hub/cmd_torque', 10)

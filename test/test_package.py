@@ -16,8 +16,8 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 PKG = 'flexbeam_sim'
 EXECUTABLES = {
-    'sim': 'flexbeam_sim.nodes.sim_node:main',
-    'trajectory': 'flexbeam_sim.nodes.trajectory_node:main',
+    'sim': 'flexbeam_sim.nodes.entry:sim',
+    'trajectory': 'flexbeam_sim.nodes.entry:trajectory',
     'replay': 'flexbeam_sim.nodes.replay_node:main',
     'pd_controller': 'flexbeam_sim.nodes.pd_controller:main',
     'thesis': 'flexbeam_sim.tools.thesis:main',
@@ -46,6 +46,33 @@ def test_package_xml_is_valid_ament_python():
     assert package.get_build_type() == 'ament_python'
     assert list(package.licenses) == ['Apache-2.0']
     assert 'python3-pytest' in {d.name for d in package.test_depends}
+
+
+def rosdistro_names():
+    """Give the names rosdep resolves, by section, from the list checked in from rosdistro."""
+    sections, current = {}, None
+    for line in (REPO / 'test' / 'rosdistro_keys.txt').read_text().splitlines():
+        if line.startswith('#') or not line:
+            continue
+        if line.startswith('['):
+            current = sections.setdefault(line.strip('[]'), set())
+        else:
+            current.add(line)
+    return sections
+
+
+def test_every_package_xml_key_is_one_rosdep_resolves_for_jazzy():
+    # what `rosdep install --from-paths src` looks up: a Jazzy package or a rosdep key
+    package = parse_package(str(REPO))
+    names = rosdistro_names()
+    assert len(names['jazzy']) > 2000 and len(names['rosdep']) > 2000
+    known = names['jazzy'] | names['rosdep']
+    keys = {d.name for group in (package.build_depends, package.exec_depends,
+                                 package.test_depends, package.buildtool_depends)
+            for d in group}
+    assert keys - known == set()
+    for absent in ('python3-mcap', 'python3-rosbags', 'python3-dask', 'python3-distributed'):
+        assert absent not in known      # the keys issue 23 found missing: still missing
 
 
 def test_the_declared_license_ships_with_the_package():
@@ -163,6 +190,16 @@ def test_share_holds_the_launch_file_and_the_cost_model(install_prefix):
     for exe in ('sim', 'trajectory'):
         assert f"executable='{exe}'" in source and (install_prefix / 'lib' / PKG / exe).is_file()
     assert (share / 'config' / 'accuracy_cost.csv').is_file()
+
+
+def test_share_holds_the_xacro_the_installed_package_finds(install_prefix):
+    xacro = install_prefix / 'share' / PKG / 'urdf' / 'flexbeam.urdf.xacro'
+    assert xacro.read_bytes() == (REPO / 'urdf' / 'flexbeam.urdf.xacro').read_bytes()
+    env, _ = _installed_env(install_prefix)
+    found = subprocess.run(
+        [sys.executable, '-c', 'from flexbeam_sim.sim.description import xacro_file; '
+         'print(xacro_file())'], env=env, capture_output=True, text=True, timeout=60)
+    assert found.stdout.strip() == str(xacro), found.stderr
 
 
 def _installed_env(install_prefix):
