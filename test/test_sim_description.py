@@ -78,8 +78,8 @@ def test_the_masses_and_inertias_are_the_scenes():
     assert about_hub == pytest.approx(exact, rel=1e-3)      # the section's own izz is tiny
     assert robot.link_map['hub_link'].inertial.inertia[2, 2] == pytest.approx(beam.hub_inertia)
     payload = robot.link_map['payload_link'].inertial
-    assert payload.mass == pytest.approx(scene.payload_mass)
-    assert payload.inertia[2, 2] == pytest.approx(scene.payload_inertia)
+    assert payload.mass == pytest.approx(scene.effects.payload_mass)
+    assert payload.inertia[2, 2] == pytest.approx(scene.effects.payload_inertia)
     box = robot.link_map['beam_1'].visuals[0].geometry.box.size
     assert list(box) == pytest.approx([h, beam.thickness, beam.height])
     assert robot.link_map['hub_link'].visuals[0].geometry.cylinder.radius == beam.hub_radius
