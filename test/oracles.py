@@ -18,6 +18,8 @@ rotating_cantilever_flapwise(spin_ratio_list)    published table, Omega = 0..12
 ROTATING_CANTILEVER_TABLE                        that table as a dict
 rotating_cantilever_frequencies(s, spin, hub_radius, n, in_plane)
                                                  Frobenius series solution
+rotating_rayleigh_in_plane_frequencies(s, spin, hub_radius, n, form)
+                                                 spinning Rayleigh beam, in plane
 static_axial_stretch(spin, hub_radius, x)        steady axial deflection
 kelvin_voigt_decay(eta, w)                       decay rate and damped frequency
 rigid_torque(hub_inertia, hub_radius, accel, mass_ratio=0, inertia_ratio=0)
@@ -42,7 +44,8 @@ __all__ = [
     'cantilever_beta', 'rayleigh_cantilever_frequencies',
     'tip_mass_cantilever_frequencies', 'tip_mass_frequency_equation',
     'rotating_cantilever_flapwise', 'ROTATING_CANTILEVER_TABLE',
-    'rotating_cantilever_frequencies', 'static_axial_stretch',
+    'rotating_cantilever_frequencies', 'rotating_rayleigh_in_plane_frequencies',
+    'static_axial_stretch',
     'kelvin_voigt_decay', 'rigid_torque', 'rigid_inertia',
     'viscous_spin_down', 'coulomb_spin_down', 'breakaway_rate', 'saturated_torque',
     'first_order_step', 'pi_velocity_step', 'sample_variance_bounds', 'encoder_reading',
@@ -380,6 +383,71 @@ def rotating_cantilever_frequencies(s, spin, hub_radius, n, in_plane=False):
         w2 = lam ** 2 - float(spin) ** 2
         return np.where(w2 >= 0, np.sqrt(np.abs(w2)), np.nan)
     return lam
+
+
+# ---------------------------------------------------------------------------
+# 3b. Rotating Rayleigh beam in the plane of rotation (rotary inertia, stiffening)
+# ---------------------------------------------------------------------------
+# A section turning in the plane by theta + v' has the kinetic energy
+# 1/2 s (thetadot + v_t')^2 (the consistent form); the thesis's kinematics add
+# 1/2 s (thetadot v')^2 (form 'thesis').  At the steady rate W, with v = X e^{iwt}
+# and the tension P = W^2 (r0 (1 - x) + (1 - x^2)/2):
+#   field:  s X'''' - (P X')' - W^2 X + c s W^2 X'' = w^2 (X - s X'')
+#   x = 0:  X = X' = 0;   x = 1:  X'' = 0,  s X''' + c s W^2 X' = -s w^2 X'
+# c = 0 consistent, 1 thesis (P(1) = 0).  Solved by Chebyshev collocation as
+# a generalised eigenproblem, the boundary conditions in the rows next to
+# each end, in the variables of s = 1 (the rows then stay O(1)).
+
+def _chebyshev_matrix(n):
+    """Chebyshev points t_k = cos(pi k / n) and the differentiation matrix (Trefethen)."""
+    t = np.cos(np.pi * np.arange(n + 1) / n)
+    c = np.hstack([2.0, np.ones(n - 1), 2.0]) * (-1.0) ** np.arange(n + 1)
+    dt = t[:, None] - t[None, :]
+    d = np.outer(c, 1.0 / c) / (dt + np.eye(n + 1))
+    return d - np.diag(d.sum(axis=1)), t
+
+
+def rotating_rayleigh_in_plane_frequencies(s, spin, hub_radius, n, form='consistent',
+                                           points=24):
+    """
+    Return the first n in-plane frequencies (units c/L) of a spinning Rayleigh cantilever.
+
+    s = I/(A L^2) is both the bending stiffness and the section's rotary
+    inertia (nondimensional), spin the steady hub rate (units c/L), with
+    centrifugal stiffening; form 'consistent' or 'thesis' (see above).
+    `points` + 1 Chebyshev points: the differentiation matrices lose digits
+    as points^8, so more is not better (24 agrees with the Frobenius and the
+    closed-form Rayleigh solutions to about 1e-9).
+    """
+    from scipy.linalg import eig
+    if form not in ('consistent', 'thesis'):
+        raise ValueError(f'form must be consistent or thesis, got {form!r}')
+    s, r0 = float(s), float(hub_radius)
+    om2 = float(spin) ** 2 / s                    # spin^2 in units EI/(m L^4)
+    d, t = _chebyshev_matrix(points)
+    x = 0.5 * (1.0 - t)                           # x = 0 at index 0, x = 1 at the last
+    d1 = -2.0 * d
+    d2 = d1 @ d1
+    d3 = d2 @ d1
+    d4 = d3 @ d1
+    tension = om2 * (r0 * (1.0 - x) + 0.5 * (1.0 - x ** 2))
+    tension_slope = -om2 * (r0 + x)
+    eye = np.eye(points + 1)
+    thesis = s * om2 if form == 'thesis' else 0.0
+    a = d4 - (tension[:, None] * d2 + tension_slope[:, None] * d1) - om2 * eye + thesis * d2
+    b = eye - s * d2
+    last = points
+    a[0], b[0] = eye[0], 0.0
+    a[1], b[1] = d1[0], 0.0
+    a[last - 1], b[last - 1] = d2[last], 0.0
+    a[last], b[last] = d3[last] + thesis * d1[last], -s * d1[last]
+    lam = eig(a, b, right=False)
+    lam = lam[np.isfinite(lam)]
+    lam = np.sort(lam[np.abs(lam.imag) <= 1e-8 * np.abs(lam)].real)
+    lam = lam[lam > 0.0]
+    if len(lam) < n:
+        raise RuntimeError(f'found only {len(lam)} of {n} frequencies')
+    return np.sqrt(lam[:n] * s)
 
 
 # ---------------------------------------------------------------------------

@@ -459,3 +459,32 @@ def test_encoder_reading_counts_whole_steps():
     res = 2 * math.pi / 1000
     angles = np.array([0.0, 0.4 * res, 0.999 * res, 1.0 * res, 7.5 * res, -0.2 * res])
     assert np.allclose(encoder_reading(angles, 1000) / res, [0, 0, 0, 1, 7, -1])
+
+
+@pytest.mark.parametrize('form', ['consistent', 'thesis'])
+def test_rotating_rayleigh_at_rest_is_the_rayleigh_beam(form):
+    s = 4e-3
+    got = oracles.rotating_rayleigh_in_plane_frequencies(s, 0.0, 0.125, 3, form)
+    assert np.allclose(got, rayleigh_cantilever_frequencies(s, 3), rtol=1e-7)
+
+
+@pytest.mark.parametrize('ratio', [5.0, 12.0])
+def test_rotating_rayleigh_of_a_slender_beam_is_the_frobenius_solution(ratio):
+    # s -> 0: the rotary inertia vanishes, the in-plane stiffened
+    # Bernoulli-Euler beam (a power series, written independently) is left
+    s = 1e-10
+    spin = ratio * math.sqrt(s)
+    got = oracles.rotating_rayleigh_in_plane_frequencies(s, spin, 0.125, 3)
+    expected = oracles.rotating_cantilever_frequencies(s, spin, 0.125, 3, in_plane=True)
+    assert np.allclose(got, expected, rtol=1e-7)
+
+
+def test_rotating_rayleigh_forms_differ_by_the_spin_slope_term():
+    # the thesis form is the consistent one with w^2 -> w^2 + spin^2 in the
+    # rotary-inertia terms: lower, and by more as the spin grows
+    s = 4e-3
+    gaps = [oracles.rotating_rayleigh_in_plane_frequencies(s, k * math.sqrt(s), 0.125, 1,
+                                                           'thesis')[0]
+            / oracles.rotating_rayleigh_in_plane_frequencies(s, k * math.sqrt(s), 0.125, 1)[0]
+            - 1.0 for k in (1.0, 4.0, 8.0)]
+    assert gaps[0] < 0.0 and gaps[2] < gaps[1] < gaps[0], gaps

@@ -7,11 +7,14 @@ them) are `SceneEffects`, which the scene holds; a model is compiled from
 `SceneEffects.compiled` gives.  SWITCHES is the one list of the on/off
 effects of a flexible beam: the section is read, described, checked and
 compiled from it, so a new switch is a row here and its terms in the
-assemblies (fd.py, hermite.py).
+assemblies (fd.py, hermite.py).  OPTIONS, alike, is the one table of the
+named choices of how an effect is modelled: each field's values, the
+default first.
 
     effects:
       flexure: true                 # false: a rigid arm, no beam unknowns at all
       rotary_inertia: false         # Rayleigh beam
+      rotary_inertia_form: consistent   # or thesis: adds 1/2 rho I (thetadot v')^2
       extension: false              # axial deflection, coupled to bending
       centrifugal_stiffening: false
       damping_ratio: 0.0            # Kelvin-Voigt, as the first mode's damping ratio
@@ -30,7 +33,12 @@ from flexbeam_sim.model.safe_yaml import describe_value
 
 # the on/off effects, each a bool of both classes below; they need a flexible beam
 SWITCHES = ('rotary_inertia', 'extension', 'centrifugal_stiffening')
-FIELDS = ('flexure', *SWITCHES, 'damping_ratio')        # the `effects` section
+# the named forms of an effect: field -> its values, the default first
+# (rotary inertia: docs/numerics.md, "One rotary inertia")
+OPTIONS = {'rotary_inertia_form': ('consistent', 'thesis')}
+# which switch each option refines: an option off its default needs it on
+OPTION_OF = {'rotary_inertia_form': 'rotary_inertia'}
+FIELDS = ('flexure', *SWITCHES, *OPTIONS, 'damping_ratio')        # the `effects` section
 PAYLOAD_FIELDS = ('inertia', 'mass')
 
 
@@ -39,6 +47,7 @@ class Effects:
     """What a model is compiled from: the effects beyond simple flexure, nondimensional."""
 
     rotary_inertia: bool = False          # Rayleigh beam
+    rotary_inertia_form: str = OPTIONS['rotary_inertia_form'][0]
     centrifugal_stiffening: bool = False
     extension: bool = False               # axial unknowns, coupled to bending
     damping: float = 0.0                  # Kelvin-Voigt coefficient eta: C = eta K_bending
@@ -59,6 +68,7 @@ class SceneEffects:
 
     flexure: bool = True
     rotary_inertia: bool = False
+    rotary_inertia_form: str = OPTIONS['rotary_inertia_form'][0]
     extension: bool = False
     centrifugal_stiffening: bool = False
     damping_ratio: float = 0.0
@@ -78,7 +88,8 @@ class SceneEffects:
             if first_frequency is None:
                 raise ValueError("damping needs the model's first natural frequency")
             eta = 2.0 * self.damping_ratio / first_frequency
-        return Effects(**{name: getattr(self, name) for name in SWITCHES}, damping=eta,
+        return Effects(**{name: getattr(self, name) for name in (*SWITCHES, *OPTIONS)},
+                       damping=eta,
                        payload_mass=self.payload_mass / rho_a_l,
                        payload_inertia=self.payload_inertia / (rho_a_l * beam.length ** 2))
 
@@ -94,6 +105,8 @@ class SceneEffects:
         if not self.flexure:
             return 'rigid arm'
         on = [name for name in SWITCHES if getattr(self, name)]
+        on += [f'{name} {getattr(self, name)}' for name, values in OPTIONS.items()
+               if getattr(self, name) != values[0]]
         if self.damping_ratio:
             on.append(f'damping {self.damping_ratio:g}')
         if self.has_payload:
@@ -108,6 +121,10 @@ class SceneEffects:
             if needs_beam:
                 raise ParameterError(f'{source}: effects.{needs_beam[0]} needs a flexible '
                                      'beam, but effects.flexure is false')
+        for name, switch in OPTION_OF.items():
+            if getattr(self, name) != OPTIONS[name][0] and not getattr(self, switch):
+                raise ParameterError(f'{source}: effects.{name}: {getattr(self, name)} needs '
+                                     f'effects.{switch}: true')
         if self.extension and self.rotary_inertia:
             raise ParameterError(f'{source}: effects.extension with effects.rotary_inertia is '
                                  'not modelled (the coupled model is Bernoulli-Euler)')
@@ -120,6 +137,11 @@ def effects_from_mapping(effects, payload, source: str) -> SceneEffects:
     for key, value in section.items():
         if key == 'damping_ratio':
             values[key] = _number(value, 'effects.damping_ratio', source, below=1.0)
+        elif key in OPTIONS:
+            if not isinstance(value, str) or value not in OPTIONS[key]:
+                raise ParameterError(f'{source}: effects.{key} must be one of '
+                                     f'{", ".join(OPTIONS[key])}, got {describe_value(value)}')
+            values[key] = value
         elif not isinstance(value, bool):
             raise ParameterError(f'{source}: effects.{key} must be true or false, '
                                  f'got {describe_value(value)}')

@@ -667,10 +667,12 @@ def _assemble(beam: NondimensionalBeam, grid: Grid, effects: Effects) -> dict:
                                      + np.sum(fixed * (r0 + grid.fixed_position) ** 2))
     slope, face_length, face_position = _slopes(grid)
     if effects.rotary_inertia:
-        # 1/2 I* int (v' + thetadot)^2 + (thetadot v')^2: mass, coupling, spin
+        # 1/2 I* int (v' + thetadot)^2: mass, coupling; the thesis's form adds
+        # (thetadot v')^2 to the spin
         gram = _gram(slope, slender * face_length)
         mass = mass + gram
-        spin_mass = spin_mass + gram
+        if effects.rotary_inertia_form == 'thesis':
+            spin_mass = spin_mass + gram
         coupling = coupling + slender * (slope.T @ face_length)
         rigid += slender * float(np.sum(face_length))
     if effects.has_payload:

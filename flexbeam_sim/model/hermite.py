@@ -745,9 +745,10 @@ def _assemble(beam: NondimensionalBeam, elements: int, effects: Effects) -> dict
     parts['tension'].append((bend, bend, (n1[None] * (w * tension)[:, None, :]) @ n1.T))
     coupling_parts = [(bend, ((n0 * w) @ x.T).T)]
     if effects.rotary_inertia:
-        # 1/2 I* int (v' + thetadot)^2 + (thetadot v')^2
+        # 1/2 I* int (v' + thetadot)^2, the thesis's form + (thetadot v')^2
         parts['mass'].append((bend, bend, slender * slope_gram))
-        parts['spin_mass'].append((bend, bend, slender * slope_gram))
+        if effects.rotary_inertia_form == 'thesis':
+            parts['spin_mass'].append((bend, bend, slender * slope_gram))
         coupling_parts.append((bend, np.broadcast_to(slender * (n1 @ w), (elements, 4))))
     if effects.extension:
         axial = np.stack([u_idx[:-1], t_idx[:-1], u_idx[1:], t_idx[1:]], axis=1)
