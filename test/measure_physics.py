@@ -45,5 +45,26 @@ def rotary_inertia() -> None:
             print('| ' + ' | '.join(row) + ' |')
 
 
+def free_modes() -> None:
+    print('## first three frequencies (nondimensional), thesis beam; payload scene with its tip body')
+    print('| case | clamped hub | free hub, oracle | hermite N=20 free | fd N=300 free |')
+    print('|---|---|---|---|---|')
+    payload = load_scene(ROOT / 'config' / 'scenes' / 'payload.yaml').compiled_effects()
+    for name, effects in (('thesis beam', Effects()), ('payload scene', payload)):
+        free = oracles.free_hub_frequencies(THESIS.slenderness, THESIS.hub_inertia,
+                                            THESIS.hub_radius, 3, effects.payload_mass,
+                                            effects.payload_inertia)
+        hermite = HermiteModel.build(THESIS, 20, 1.0, effects=effects)
+        fd = FDModel.build(THESIS, 300, 1.0, effects=effects)
+        clamped = hermite.natural_frequencies(3)
+        cells = [', '.join(f'{w:.6g}' for w in clamped), ', '.join(f'{w:.6g}' for w in free)]
+        for model in (hermite, fd):
+            got = model.natural_frequencies(3, hub='free')
+            cells.append(', '.join(f'{e:+.1e}' for e in got / free - 1))
+        print(f'| {name} | ' + ' | '.join(cells) + ' |')
+        print(f'first clamped frequency {clamped[0] / free[0] - 1:+.1%} from the free one')
+
+
 if __name__ == '__main__':
     rotary_inertia()
+    free_modes()

@@ -20,6 +20,8 @@ rotating_cantilever_frequencies(s, spin, hub_radius, n, in_plane)
                                                  Frobenius series solution
 rotating_rayleigh_in_plane_frequencies(s, spin, hub_radius, n, form)
                                                  spinning Rayleigh beam, in plane
+free_hub_frequencies(s, hub_inertia, hub_radius, n, mu=0, j=0)
+                                                 beam (and tip body) on a free hub
 static_axial_stretch(spin, hub_radius, x)        steady axial deflection
 kelvin_voigt_decay(eta, w)                       decay rate and damped frequency
 rigid_torque(hub_inertia, hub_radius, accel, mass_ratio=0, inertia_ratio=0)
@@ -45,7 +47,7 @@ __all__ = [
     'tip_mass_cantilever_frequencies', 'tip_mass_frequency_equation',
     'rotating_cantilever_flapwise', 'ROTATING_CANTILEVER_TABLE',
     'rotating_cantilever_frequencies', 'rotating_rayleigh_in_plane_frequencies',
-    'static_axial_stretch',
+    'free_hub_frequencies', 'static_axial_stretch',
     'kelvin_voigt_decay', 'rigid_torque', 'rigid_inertia',
     'viscous_spin_down', 'coulomb_spin_down', 'breakaway_rate', 'saturated_torque',
     'first_order_step', 'pi_velocity_step', 'sample_variance_bounds', 'encoder_reading',
@@ -448,6 +450,52 @@ def rotating_rayleigh_in_plane_frequencies(s, spin, hub_radius, n, form='consist
     if len(lam) < n:
         raise RuntimeError(f'found only {len(lam)} of {n} frequencies')
     return np.sqrt(lam[:n] * s)
+
+
+# ---------------------------------------------------------------------------
+# 3c. Bernoulli-Euler beam on a free hub (the torque-driven arm's own modes)
+# ---------------------------------------------------------------------------
+# The hub (inertia j, radius r0, units rho A L^3 and L) turns by theta and
+# nothing holds it; w = v + (r0 + x) theta is the absolute transverse
+# deflection of the beam, at rest on average (no spin), with a tip body of
+# mass mu and inertia jp (units rho A L, rho A L^3).  T = 1/2 j theta_t^2
+# + 1/2 int w_t^2 + 1/2 mu w_t(1)^2 + 1/2 jp w_t'(1)^2, V = 1/2 s int w''^2,
+# w(0) = r0 theta, w'(0) = theta.  Hamilton's principle: s w'''' + w_tt = 0,
+# the hub's row j theta_tt = s (w''(0) - r0 w'''(0)), and at the tip (section 2)
+# s w''(1) = -jp w_tt'(1), s w'''(1) = mu w_tt(1).  With w = X e^{iwt}, w^2 = s b^4:
+#   X(0) - r0 X'(0) = 0,              X''(0) - r0 X'''(0) + j b^4 X'(0) = 0,
+#   X''(1) - jp b^4 X'(1) = 0,        X'''(1) + mu b^4 X(1) = 0,
+# X = C1 cosh bx + C2 sinh bx + C3 cos bx + C4 sin bx; j -> infinity is the
+# clamped beam, j = r0 = 0 the pinned-free beam (tan b = tanh b).
+
+def _free_hub_det(b, j, r0, mu, jp):
+    b = np.asarray(b, dtype=float)
+    e = 1.0 / np.cosh(b)            # the cosh, sinh columns divided by cosh(b) (no overflow)
+    one = np.ones_like(b)
+    c, sn, t = np.cos(b), np.sin(b), np.tanh(b)
+    jb3, pb3, mb = j * b ** 3, jp * b ** 3, mu * b
+    # columns cosh, sinh, cos, sin; the rows divided by 1, b^2, b^2, b^3
+    rows = np.array([
+        [e, -r0 * b * e, one, -r0 * b * one],
+        [e, (jb3 - r0 * b) * e, -one, jb3 + r0 * b],
+        [one - pb3 * t, t - pb3, -c + pb3 * sn, -sn - pb3 * c],
+        [t + mb, one + mb * t, sn + mb * c, -c + mb * sn],
+    ])
+    rows = np.moveaxis(rows, (0, 1), (-2, -1))
+    return np.linalg.det(rows) / ((1.0 + np.abs(jb3)) * (1.0 + pb3) * (1.0 + mb))
+
+
+def free_hub_frequencies(s, hub_inertia, hub_radius, n, mass_ratio=0.0, inertia_ratio=0.0):
+    """
+    Return the first n elastic frequencies (units c/L) of a beam on a free hub at rest.
+
+    s = I/(A L^2); hub_inertia in units rho A L^3, hub_radius in L, the tip
+    body's mass_ratio and inertia_ratio in rho A L and rho A L^3 (see
+    above).  The rigid rotation (w = 0) is not counted.
+    """
+    args = (float(hub_inertia), float(hub_radius), float(mass_ratio), float(inertia_ratio))
+    bs = _scan_roots(lambda b: _free_hub_det(b, *args), 0.3, 0.01, n, 20.0 + 4.0 * n)
+    return bs ** 2 * math.sqrt(float(s))
 
 
 # ---------------------------------------------------------------------------

@@ -488,3 +488,19 @@ def test_rotating_rayleigh_forms_differ_by_the_spin_slope_term():
             / oracles.rotating_rayleigh_in_plane_frequencies(s, k * math.sqrt(s), 0.125, 1)[0]
             - 1.0 for k in (1.0, 4.0, 8.0)]
     assert gaps[0] < 0.0 and gaps[2] < gaps[1] < gaps[0], gaps
+
+
+def test_free_hub_with_no_hub_is_the_pinned_free_beam():
+    # j = r0 = 0: the beam pinned at its root, tan b = tanh b
+    s = 1e-4
+    roots = [brentq(lambda b: math.tan(b) - math.tanh(b), (k + 1.0) * math.pi + 0.1,
+                    (k + 1.0) * math.pi + 0.5 * math.pi - 1e-9) for k in range(3)]
+    got = oracles.free_hub_frequencies(s, 0.0, 0.0, 3)
+    assert np.allclose(got, np.array(roots) ** 2 * math.sqrt(s), rtol=1e-10)
+
+
+@pytest.mark.parametrize('mu, j', [(0.0, 0.0), (1.5, 0.1)])
+def test_free_hub_of_great_inertia_is_the_clamped_beam(mu, j):
+    s = 1e-4
+    got = oracles.free_hub_frequencies(s, 1e8, 0.125, 3, mu, j)
+    assert np.allclose(got, tip_mass_cantilever_frequencies(s, mu, j, 3), rtol=1e-7)

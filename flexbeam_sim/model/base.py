@@ -125,12 +125,16 @@ class ArmModel(Protocol):
         """Give the row that reads the tip deflection off `flat_state`."""
 
     # -- what the planner and the accuracy target ask -----------------------------
-    def natural_frequencies(self, count: int, spin: float = 0.0) -> np.ndarray:
+    def natural_frequencies(self, count: int, spin: float = 0.0, hub: str = 'clamped'
+                            ) -> np.ndarray:
         """
         Give the first `count` frequencies of the discrete beam, hub held at rate `spin`.
 
         The spatial discretisation's, without the time scheme's shift; 0 for a
         mode the spin has made unstable; empty for a model with no beam.
+        hub='free': the hub turns freely about `spin` (the torque drive's
+        modes, the rigid rotation left out); methods.scene_frequencies
+        gives both, labelled, and which one a scene's drive rings.
         """
 
     def mode_amplitudes(self, state: ArmState, count: int) -> np.ndarray:

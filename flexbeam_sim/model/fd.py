@@ -573,18 +573,24 @@ class FDModel(ArmModel):
         return row
 
     # -- frequencies -------------------------------------------------------------
-    def natural_frequencies(self, count: int, spin: float = 0.0) -> np.ndarray:
-        return self.modes(count, spin)[0]
+    def natural_frequencies(self, count: int, spin: float = 0.0, hub: str = 'clamped'
+                            ) -> np.ndarray:
+        return self.modes(count, spin, hub)[0]
 
-    def modes(self, count: int, spin: float = 0.0):
+    def modes(self, count: int, spin: float = 0.0, hub: str = 'clamped'):
         """
         Return natural frequencies and mass-normalised shapes of the discrete beam.
 
-        The hub is held at the constant rate `spin`: K + spin^2 S.
+        The hub is held at the constant rate `spin`: K + spin^2 S; with
+        hub='free' it turns freely about that rate (`lowest_free_hub_modes`).
         """
         count = min(count, self.mass.n)
         stiffness = self.stiffness + self.spin.scaled(spin ** 2) if spin else self.stiffness
-        w2, shapes = lowest_modes(stiffness, self.mass, count)
+        if check_hub(hub) == 'free':
+            w2, shapes = lowest_free_hub_modes(stiffness, self.mass, self.coupling,
+                                               self.rigid_inertia, count)
+        else:
+            w2, shapes = lowest_modes(stiffness, self.mass, count)
         return np.sqrt(np.maximum(w2, 0.0)), shapes     # 0 for a mode the spin has made unstable
 
     def mode_amplitudes(self, state: FDState, count: int) -> np.ndarray:
@@ -651,6 +657,51 @@ def lowest_modes(stiffness: Banded, mass: Banded, count: int):
             norms = np.sqrt(np.einsum('ij,ij->j', shapes, sparse(mass) @ shapes))
             return w2[order], shapes / norms
     return eigh(stiffness.to_dense(), mass.to_dense(), subset_by_index=(0, count - 1))
+
+
+HUBS = ('clamped', 'free')      # the hub of a model's modes: held at its rate, or turning freely
+
+
+def check_hub(hub: str) -> str:
+    if hub not in HUBS:
+        raise ValueError(f"hub must be one of {', '.join(HUBS)}, got {hub!r}")
+    return hub
+
+
+def lowest_free_hub_modes(stiffness: Banded, mass: Banded, coupling: np.ndarray,
+                          inertia: float, count: int):
+    """
+    Give the lowest `count` elastic eigenpairs with the hub free, shapes mass-normalised.
+
+    The hub row J theta'' + b.x'' = 0 (linearised about a steady rate, the
+    beam undeformed) eliminates theta'': K x = w2 (M - b b^T / J) x, the
+    mass less what the free hub gives way by (positive definite: it is the
+    Schur complement of the whole arm's mass).  The rigid rotation is not
+    among them.  Sparse shift-invert about 0 with the rank-one mass as an
+    operator for a few modes of a large grid, else dense.
+    """
+    from scipy.linalg import eigh
+    n = mass.n
+
+    def free_mass(x):
+        return mass.matvec(x) - np.multiply.outer(coupling, coupling @ x) / inertia
+    if n > 60 and count <= n // 4:
+        from scipy.sparse.linalg import eigsh
+        from scipy.sparse.linalg import LinearOperator
+        lu = stiffness.factor()
+        try:
+            w2, shapes = eigsh(stiffness.sparse(), k=count,
+                               M=LinearOperator((n, n), matvec=free_mass, dtype=float),
+                               sigma=0.0, which='LM', v0=np.ones(n),
+                               OPinv=LinearOperator((n, n), matvec=lu.solve, dtype=float))
+        except (RuntimeError, ValueError, np.linalg.LinAlgError):
+            w2 = None
+        if w2 is not None and np.all(w2 > 0.0):
+            order = np.argsort(w2)
+            shapes = shapes[:, order]
+            norms = np.sqrt(np.einsum('ij,ij->j', shapes, free_mass(shapes)))
+            return w2[order], shapes / norms
+    return eigh(stiffness.to_dense(), free_mass(np.eye(n)), subset_by_index=(0, count - 1))
 
 
 def _assemble(beam: NondimensionalBeam, grid: Grid, effects: Effects) -> dict:

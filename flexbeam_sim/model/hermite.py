@@ -50,6 +50,8 @@ from flexbeam_sim.model.base import ArmState
 from flexbeam_sim.model.base import BeamMotion
 from flexbeam_sim.model.effects import Effects
 from flexbeam_sim.model.effects import SIMPLE_FLEXURE
+from flexbeam_sim.model.fd import check_hub
+from flexbeam_sim.model.fd import lowest_free_hub_modes
 from flexbeam_sim.model.fd import lowest_modes
 from flexbeam_sim.model.gauss_legendre import A as STAGE_ROOT
 from flexbeam_sim.model.gauss_legendre import band_layout
@@ -609,8 +611,13 @@ class HermiteModel(ArmModel):
         return state.step * self.time_step
 
     # -- modes -------------------------------------------------------------------------
-    def modes(self, count: int, spin: float = 0.0):
-        """Natural frequencies and mass-normalised shapes at the constant rate `spin`."""
+    def modes(self, count: int, spin: float = 0.0, hub: str = 'clamped'):
+        """
+        Natural frequencies and mass-normalised shapes at the constant rate `spin`.
+
+        hub='free': the hub turns freely (fd.lowest_free_hub_modes), as a
+        torque-driven arm's does.
+        """
         count = min(count, self.mass.n)
         offsets = set(self.stiffness.diagonals) | set(self.spin.diagonals)
         zero = np.zeros(0)
@@ -620,11 +627,16 @@ class HermiteModel(ArmModel):
             else (self.stiffness.diagonals[k] if k in self.stiffness.diagonals
                   else spin ** 2 * self.spin.diagonals[k])
             for k in offsets})
-        w2, shapes = lowest_modes(stiffness, self.mass, count)
+        if check_hub(hub) == 'free':
+            w2, shapes = lowest_free_hub_modes(stiffness, self.mass, self.coupling,
+                                               self.rigid_inertia, count)
+        else:
+            w2, shapes = lowest_modes(stiffness, self.mass, count)
         return np.sqrt(np.maximum(w2, 0.0)), shapes
 
-    def natural_frequencies(self, count: int, spin: float = 0.0) -> np.ndarray:
-        return self.modes(count, spin)[0]
+    def natural_frequencies(self, count: int, spin: float = 0.0, hub: str = 'clamped'
+                            ) -> np.ndarray:
+        return self.modes(count, spin, hub)[0]
 
     def step_frequencies(self, count: int, spin: float = 0.0) -> np.ndarray:
         """Give the first modes' frequencies at the held rate as the Gauss scheme rings them."""

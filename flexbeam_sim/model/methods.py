@@ -83,6 +83,31 @@ def compile_scene(scene, grid_points: int, time_step: float, method: str = DEFAU
     return compile_model(beam, grid_points, time_step, method, scene.compiled_effects(first))
 
 
+@dataclass(frozen=True)
+class SceneFrequencies:
+    """
+    A scene's model's natural frequencies (nondimensional), both hubs, labelled.
+
+    `clamped`: the hub held (a prescribed hub rate, the thesis's case);
+    `free`: the hub turning freely (a torque drive: only the beam's root
+    moment and shear act on it).  `driven` is the one the scene's drive rings.
+    """
+
+    drive: str
+    clamped: np.ndarray
+    free: np.ndarray
+
+    @property
+    def driven(self) -> np.ndarray:
+        return self.free if self.drive == 'torque' else self.clamped
+
+
+def scene_frequencies(scene, model, count: int, spin: float = 0.0) -> SceneFrequencies:
+    """Give the first `count` frequencies of a compiled scene's model with either hub."""
+    return SceneFrequencies(scene.drive, model.natural_frequencies(count, spin),
+                            model.natural_frequencies(count, spin, hub='free'))
+
+
 @dataclass
 class Solution:
     method: str

@@ -100,7 +100,8 @@ class RigidModel(ArmModel):
     def tip_row(self) -> np.ndarray:
         return np.zeros(0)
 
-    def natural_frequencies(self, count: int, spin: float = 0.0) -> np.ndarray:
+    def natural_frequencies(self, count: int, spin: float = 0.0, hub: str = 'clamped'
+                            ) -> np.ndarray:
         return np.zeros(0)
 
     def mode_amplitudes(self, state, count: int) -> np.ndarray:
