@@ -126,7 +126,7 @@ def test_a_wrong_model_change_is_still_refused_at_once_with_the_reason(make_sim)
         assert says in result.reason, (change, result.reason)
         assert answered < 2.0, f'{change} took {answered:.2f} s to refuse'
 
-    refused('even N', method='thesis', grid_points=1999)
+    refused('even N', method='thesis', grid_points=999)
     refused('simple flexure only', scene='scenes/coupled.yaml', method='thesis')
     refused('staggered grid', scene='scenes/coupled.yaml', method='fd-ghost')
     refused('sensors.rate', scene='scenes/noisy_sensors.yaml', time_step=0.05)

@@ -46,7 +46,7 @@ def full_build_problem(values):
 
 
 @pytest.mark.parametrize('changes, says', [
-    ({'method': 'thesis', 'grid_points': 1999}, 'even N'),
+    ({'method': 'thesis', 'grid_points': 999}, 'even N'),
     ({'method': 'thesis', 'grid_points': 7}, 'even N'),
     ({'method': 'thesis', 'scene': 'scenes/coupled.yaml'}, 'simple flexure only'),
     ({'method': 'fd-ghost', 'scene': 'scenes/coupled.yaml'}, 'staggered grid'),
@@ -62,7 +62,7 @@ def test_the_check_refuses_what_the_full_build_refuses(changes, says):
 
 
 @pytest.mark.parametrize('changes', [
-    {'grid_points': 2000}, {'grid_points': 1999}, {'method': 'thesis', 'grid_points': 2000},
+    {'grid_points': 2000}, {'grid_points': 1999}, {'method': 'thesis', 'grid_points': 1000},
     {'method': 'fd-staggered', 'scene': 'scenes/coupled.yaml', 'grid_points': 1000},
     {'scene': 'scenes/damped.yaml', 'grid_points': 200}, {'scene': 'scenes/rigid.yaml'},
 ])

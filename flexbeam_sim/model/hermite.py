@@ -75,6 +75,15 @@ _GAUSS_X, _GAUSS_W = 0.5 * (_GAUSS_X + 1.0), 0.5 * _GAUSS_W
 _CACHE_SIZE = 8
 # fixed-point passes of a torque-driven step (coefficients at the step's middle)
 TORQUE_PASSES = 2
+# From this many elements on, a held step keeps the beam's state and the bending
+# stiffness in extended precision: in double the stiffness's rounding, which
+# grows as N^4 against the forces of the low modes, overtakes the grid's own
+# error and the pulse error grows with N (docs/numerics.md, "Fine grids").
+EXTENDED_FROM = 100
+EXTENDED = np.longdouble
+# the platform's long double carries more digits than double (x86-64: 64-bit
+# mantissa); where it does not, the grid range is capped instead (sim/settings.py)
+HAS_EXTENDED = bool(np.finfo(EXTENDED).eps < 0.5 * np.finfo(float).eps)
 
 
 def _shapes(xi: np.ndarray, h: float):
@@ -123,12 +132,27 @@ class HermiteState(ArmState):
     work: float = 0.0       # hub work over the last step
     stages: dict = None     # (h, rate) -> ComplexBandedLU, oldest first
     momentum_at: tuple = None
+    # (v, v_rate, their parts below double's rounding): kept by an extended-precision
+    # held step, valid while v and v_rate are still the arrays named (any other
+    # writer replaces them, and the low parts lapse)
+    low: tuple = None
 
     def copy(self) -> 'HermiteState':
         # the factors are never written: a copy shares them, not the cache itself
-        return HermiteState(self.theta, self.theta_prev, self.step, self.torque,
-                            v=self.v.copy(), v_prev=self.v_prev.copy(), rate=self.rate,
-                            v_rate=self.v_rate.copy(), work=self.work, stages=dict(self.stages))
+        copied = HermiteState(self.theta, self.theta_prev, self.step, self.torque,
+                              v=self.v.copy(), v_prev=self.v_prev.copy(), rate=self.rate,
+                              v_rate=self.v_rate.copy(), work=self.work,
+                              stages=dict(self.stages))
+        low = self.low_parts()
+        if low is not None:
+            copied.low = (copied.v, copied.v_rate, low[0].copy(), low[1].copy())
+        return copied
+
+    def low_parts(self):
+        """Give (x_low, x'_low) where they belong to the present v and v_rate, else None."""
+        if self.low is not None and self.low[0] is self.v and self.low[1] is self.v_rate:
+            return self.low[2], self.low[3]
+        return None
 
 
 @dataclass(frozen=True)
@@ -153,6 +177,9 @@ class HermiteModel(ArmModel):
     n_bending: int = 0
     _band: dict = field(default_factory=dict, repr=False)
     _mass_lu: object = field(default=None, repr=False)
+    # (the bending stiffness in closed form, extended precision, as offset -> diagonal;
+    # the axial stiffness in double, or None); None: held steps in double (EXTENDED_FROM)
+    _extended: tuple | None = field(default=None, repr=False)
 
     @classmethod
     def build(cls, beam: NondimensionalBeam, elements: int, time_step: float, *,
@@ -181,12 +208,22 @@ class HermiteModel(ArmModel):
         band['damping'] = band_layout(effects.damping * matrices['bending'], width, width)
         band['stage'] = (float(time_step), _stage_parts(band, float(time_step), effects))
         mass = Banded.from_sparse(matrices['mass'])
+        extended = None
+        if n >= EXTENDED_FROM and HAS_EXTENDED:
+            extended = (_extended_bending(parts['bend'], n, beam.slenderness,
+                                          matrices['mass'].shape[0]),
+                        Banded.from_sparse(matrices['axial']) if effects.extension else None)
         return cls(beam, grid, float(time_step), effects,
                    mass, Banded.from_sparse(matrices['stiffness']),
                    Banded.from_sparse(matrices['spin']), damping, parts['coupling'],
                    parts['rigid'], cross, parts['load'] if effects.extension else None,
                    parts['v'], parts['s'], parts['u'], matrices['mass'].shape[0], band,
-                   mass.factor())
+                   mass.factor(), extended)
+
+    @property
+    def extended_precision(self) -> bool:
+        """Whether held steps keep the state and the bending stiffness in extended precision."""
+        return self._extended is not None
 
     # -- stage factors ------------------------------------------------------------------
     def _stage(self, stages: dict | None, h: float, rate: float) -> ComplexBandedLU:
@@ -304,23 +341,84 @@ class HermiteModel(ArmModel):
     def energy(self, state: HermiteState) -> float:
         """Kinetic plus strain energy; changed only by the hub's work and by damping."""
         x, w, r = state.v, state.v_rate, state.rate
+        strain = 0.5 * float(x @ self.stiffness.matvec(x))
+        if self._extended is not None:
+            # the strain energy of a fine grid loses digits as N^4 in double, too
+            low = state.low_parts()
+            xe = x.astype(EXTENDED) + (low[0] if low is not None else 0.0)
+            strain = float(0.5 * (xe @ self._extended_product(xe)))
+            if self.axial_index is not None:
+                strain += 0.5 * float(x @ _axial_force(self, x))
         return (0.5 * self._inertia(x) * r * r + r * float(self._hub_column(x) @ w)
-                + 0.5 * float(w @ self.mass.matvec(w)) + 0.5 * float(x @ self.stiffness.matvec(x)))
+                + 0.5 * float(w @ self.mass.matvec(w)) + strain)
+
+    def _extended_product(self, x):
+        """Give K_bending x in extended precision (x extended)."""
+        out = np.zeros(len(x), dtype=EXTENDED)
+        n = len(x)
+        for k, d in self._extended[0].items():
+            if k >= 0:
+                out[:n - k] += d[:n - k] * x[k:]
+            else:
+                out[-k:] += d[-k:] * x[:n + k]
+        return out
 
     # -- stepping ----------------------------------------------------------------------
     def _jump(self, state: HermiteState, rate: float) -> None:
         """Jump the hub's rate to `rate`, keeping the beam's momentum M x' + thetadot (b + A x)."""
         change = rate - state.rate
         if change:
+            low = state.low_parts()
             state.v_rate = state.v_rate - change * self._mass_lu.solve(
                 self._hub_column(state.v))
             state.rate = rate
+            if low is not None:         # the jump is a double increment: the low parts stay
+                state.low = (state.v, state.v_rate, *low)
 
     def _advance(self, state: HermiteState, h: float) -> None:
         """One Gauss step of length h at the state's (held) rate."""
         r = state.rate
-        state.v, state.v_rate = self._held_step(state.stages, state.v, state.v_rate, r, h)
+        if self._extended is not None:
+            self._extended_step(state, h, r)
+        else:
+            state.v, state.v_rate = self._held_step(state.stages, state.v, state.v_rate, r, h)
         state.theta += r * h
+
+    def _extended_step(self, state: HermiteState, h: float, rate: float) -> None:
+        """
+        `_held_step` with the state and the bending forces in extended precision.
+
+        The stage system is still solved in double: its rounding is relative
+        to the stage unknowns, which are increments, and costs no digits of
+        the state (measured: docs/numerics.md).  The spin, damping and axial
+        terms are well conditioned and taken in double.
+        """
+        low = state.low_parts()
+        x = state.v.astype(EXTENDED)
+        w = state.v_rate.astype(EXTENDED)
+        if low is not None:
+            x += low[0]
+            w += low[1]
+        bend_x, bend_w = self._extended_product(x), self._extended_product(w)
+        xd, wd = state.v, state.v_rate
+        stiff_x, stiff_w = bend_x + _axial_force(self, xd), bend_w + _axial_force(self, wd)
+        if rate:
+            stiff_x += (rate * rate) * self.spin.matvec(xd)
+            stiff_w += (rate * rate) * self.spin.matvec(wd)
+        force = -stiff_x
+        if self.damping is not None:
+            force -= self.effects.damping * bend_w
+        if self.cross is not None:
+            force -= (2.0 * rate) * self.cross.matvec(wd)
+            force += (rate * rate) * self.centrifugal_load
+        rhs = h * force - np.clongdouble(STAGE_ROOT * h * h) * stiff_w
+        omega = self._stage(state.stages, h, rate).solve(rhs.astype(complex))
+        dx, dw = step_update(h, np.zeros(len(xd)), omega)
+        x += h * w
+        x += dx
+        w += dw
+        state.v, state.v_rate = x.astype(float), w.astype(float)
+        state.low = (state.v, state.v_rate, x - state.v, w - state.v_rate)
 
     def _held_step(self, stages, x, w, rate: float, h: float, pull=1.0):
         """
@@ -701,6 +799,37 @@ def _stage_parts(band: dict, h: float, effects: Effects):
     return base, linear, (ah * ah) * band['spin']
 
 
+def _axial_force(model: HermiteModel, x: np.ndarray):
+    """Give the axial part of K x (with extension; else 0), where the model is extended."""
+    axial = model._extended[1]
+    return 0.0 if axial is None else axial.matvec(x)
+
+
+def _extended_bending(bend: np.ndarray, elements: int, slender: float, n: int) -> dict:
+    """
+    Give the bending stiffness I* int N'' N''^T in closed form and extended precision.
+
+    `bend` numbers each element's (v_a, v'_a, v_b, v'_b) (-1 where fixed);
+    returns offset -> diagonal (length n, entry i is K[i, i + offset]).
+    """
+    h = EXTENDED(1) / EXTENDED(elements)
+    block = np.array([[12, 6 * h, -12, 6 * h], [6 * h, 4 * h * h, -6 * h, 2 * h * h],
+                      [-12, -6 * h, 12, -6 * h], [6 * h, 2 * h * h, -6 * h, 4 * h * h]],
+                     dtype=EXTENDED) * (EXTENDED(slender) / h ** 3)
+    rows = np.broadcast_to(bend[:, :, None], (elements, 4, 4))
+    cols = np.broadcast_to(bend[:, None, :], (elements, 4, 4))
+    values = np.broadcast_to(block, (elements, 4, 4))
+    keep = (rows >= 0) & (cols >= 0)
+    rows, cols, values = rows[keep], cols[keep], values[keep]
+    diagonals = {}
+    for k in np.unique(cols - rows):
+        on = (cols - rows) == k
+        d = np.zeros(n, dtype=EXTENDED)
+        np.add.at(d, rows[on], values[on])
+        diagonals[int(k)] = d
+    return diagonals
+
+
 def _cache(stages: dict, key, value) -> None:
     """Keep `value` in a state's cache, the oldest entry out when it is full."""
     while len(stages) >= _CACHE_SIZE:
@@ -800,7 +929,8 @@ def _assemble(beam: NondimensionalBeam, elements: int, effects: Effects) -> dict
     matrices['stiffness'] = matrices['bending'] + matrices['axial']
     keep = lambda idx: idx[idx >= 0]    # noqa: E731
     return {'matrices': matrices, 'coupling': coupling, 'load': load, 'rigid': rigid,
-            'v': keep(v_idx), 's': keep(s_idx), 'u': keep(u_idx) if effects.extension else None}
+            'v': keep(v_idx), 's': keep(s_idx), 'u': keep(u_idx) if effects.extension else None,
+            'bend': bend}
 
 
 class _Triplets:

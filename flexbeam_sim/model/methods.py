@@ -28,6 +28,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import partial
 import math
+import numbers
 
 from flexbeam_sim.model import hermite
 from flexbeam_sim.model.effects import Effects
@@ -52,6 +53,26 @@ METHODS = {
     'hermite': hermite.HermiteModel.build,
 }
 DEFAULT_METHOD = 'hermite'
+# the finest grid each method takes: beyond it the bending stiffness's rounding
+# (it grows as N^4) costs more accuracy than the grid gains.  Hermite keeps its
+# held steps in extended precision on fine grids and reaches the node's top of
+# range where the platform has an extended long double (docs/numerics.md,
+# "Fine grids without rounding loss")
+_ROUNDING = 'in double precision its error grows again beyond (the bending stiffness loses digits as N^4)'
+MAX_GRID_POINTS = {
+    'thesis': (1000, _ROUNDING), 'fd-staggered': (1000, _ROUNDING), 'fd-ghost': (1000, _ROUNDING),
+    'hermite': (2000, 'its extended-precision steps are measured up to it') if hermite.HAS_EXTENDED
+    else (500, _ROUNDING + ', and this platform has no extended long double'),
+}
+
+
+def grid_refusal(method: str, grid_points: int) -> str | None:
+    """Give why `grid_points` is refused for `method` (None: accepted)."""
+    top, reason = MAX_GRID_POINTS.get(method, (None, ''))
+    if top is not None and grid_points > top:
+        return (f"grid_points {grid_points} is above {top}, the finest grid of method '{method}': "
+                f'{reason} (docs/numerics.md, fine grids)')
+    return None
 
 
 def compile_model(beam: NondimensionalBeam, grid_points: int, time_step: float,
@@ -59,6 +80,10 @@ def compile_model(beam: NondimensionalBeam, grid_points: int, time_step: float,
     """Compile the beam's model by `method` (nondimensional time step) with `effects`."""
     if method not in METHODS:
         raise ValueError(f'unknown method {method!r}; choose from {tuple(METHODS)}')
+    refusal = grid_refusal(method, grid_points) \
+        if isinstance(grid_points, numbers.Integral) else None
+    if refusal is not None:
+        raise ValueError(refusal)
     return METHODS[method](beam, grid_points, time_step, effects=effects)
 
 

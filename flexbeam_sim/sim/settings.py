@@ -6,6 +6,7 @@ resimulation reads them back from a recording; both build the plant here.
 """
 from __future__ import annotations
 
+from flexbeam_sim.model.methods import grid_refusal
 from flexbeam_sim.model.methods import METHODS
 from flexbeam_sim.model.plant import Plant
 from flexbeam_sim.model.plant import VALIDITY_LIMIT
@@ -25,7 +26,7 @@ def check(settings: dict) -> str | None:
         return f"method '{settings['method']}' unknown; choose one of {', '.join(METHODS)}"
     if not settings['frame_id']:
         return 'frame_id must not be empty'
-    return None
+    return grid_refusal(settings['method'], settings['grid_points'])
 
 
 def model_keys(*settings: dict) -> tuple:
