@@ -46,7 +46,8 @@ def rotary_inertia() -> None:
 
 
 def free_modes() -> None:
-    print('## first three frequencies (nondimensional), thesis beam; payload scene with its tip body')
+    print('## first three frequencies (nondimensional), thesis beam; payload scene with its '
+          'tip body')
     print('| case | clamped hub | free hub, oracle | hermite N=20 free | fd N=300 free |')
     print('|---|---|---|---|---|')
     payload = load_scene(ROOT / 'config' / 'scenes' / 'payload.yaml').compiled_effects()

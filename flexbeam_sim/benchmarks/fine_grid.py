@@ -53,7 +53,8 @@ def pulse_errors(beam, grids, fraction):
             cells[1] += ' (extended)'
         if methods.grid_refusal('fd-staggered', n) is None:
             fd = methods.compile_model(nd, n, h, 'fd-staggered')
-            cells.append(f'{methods.relative_error(drive_profile(fd, profile, steps).tip, exact)[0]:.3%}')
+            error = methods.relative_error(drive_profile(fd, profile, steps).tip, exact)[0]
+            cells.append(f'{error:.3%}')
         else:
             cells.append('refused')
         print(f'| {n} | ' + ' | '.join(cells) + ' |', flush=True)

@@ -58,7 +58,8 @@ DEFAULT_METHOD = 'hermite'
 # held steps in extended precision on fine grids and reaches the node's top of
 # range where the platform has an extended long double (docs/numerics.md,
 # "Fine grids without rounding loss")
-_ROUNDING = 'in double precision its error grows again beyond (the bending stiffness loses digits as N^4)'
+_ROUNDING = ('in double precision its error grows again beyond (the bending stiffness loses '
+             'digits as N^4)')
 MAX_GRID_POINTS = {
     'thesis': (1000, _ROUNDING), 'fd-staggered': (1000, _ROUNDING), 'fd-ghost': (1000, _ROUNDING),
     'hermite': (2000, 'its extended-precision steps are measured up to it') if hermite.HAS_EXTENDED
