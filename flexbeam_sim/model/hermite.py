@@ -84,6 +84,10 @@ EXTENDED = np.longdouble
 # the platform's long double carries more digits than double (x86-64: 64-bit
 # mantissa); where it does not, the grid range is capped instead (sim/settings.py)
 HAS_EXTENDED = bool(np.finfo(EXTENDED).eps < 0.5 * np.finfo(float).eps)
+# how a held stretch is advanced: the Gauss step, or the exact flow of the
+# semi-discrete model (its matrix exponential, dense: for coarse grids)
+HELD_SCHEMES = ('gauss', 'exponential')
+EXPONENTIAL_MAX_ELEMENTS = 80
 
 
 def _shapes(xi: np.ndarray, h: float):
@@ -180,10 +184,27 @@ class HermiteModel(ArmModel):
     # (the bending stiffness in closed form, extended precision, as offset -> diagonal;
     # the axial stiffness in double, or None); None: held steps in double (EXTENDED_FROM)
     _extended: tuple | None = field(default=None, repr=False)
+    held_scheme: str = HELD_SCHEMES[0]
 
     @classmethod
     def build(cls, beam: NondimensionalBeam, elements: int, time_step: float, *,
-              effects: Effects = SIMPLE_FLEXURE) -> 'HermiteModel':
+              effects: Effects = SIMPLE_FLEXURE, held_scheme: str = HELD_SCHEMES[0]
+              ) -> 'HermiteModel':
+        """
+        Compile the model of `elements` elements for steps of `time_step`.
+
+        held_scheme 'exponential' advances every held-rate stretch by the
+        exact flow of the semi-discrete equations (a rate jump inside a step
+        is split there as always), so that the time step adds no error to
+        a piecewise-held drive; up to EXPONENTIAL_MAX_ELEMENTS elements.
+        """
+        if held_scheme not in HELD_SCHEMES:
+            raise ValueError(f"held_scheme must be one of {', '.join(HELD_SCHEMES)}, "
+                             f'got {held_scheme!r}')
+        if held_scheme == 'exponential' and elements > EXPONENTIAL_MAX_ELEMENTS:
+            raise ValueError(f"held_scheme 'exponential' takes at most "
+                             f'{EXPONENTIAL_MAX_ELEMENTS} elements (a dense exponential), '
+                             f'got {elements!r}')
         if not (isinstance(time_step, (int, float)) and np.isfinite(time_step) and time_step > 0):
             raise ValueError(f'time_step must be positive and finite, got {time_step!r}')
         if not isinstance(elements, (int, np.integer)) or isinstance(elements, bool) \
@@ -209,7 +230,7 @@ class HermiteModel(ArmModel):
         band['stage'] = (float(time_step), _stage_parts(band, float(time_step), effects))
         mass = Banded.from_sparse(matrices['mass'])
         extended = None
-        if n >= EXTENDED_FROM and HAS_EXTENDED:
+        if n >= EXTENDED_FROM and HAS_EXTENDED and held_scheme == 'gauss':
             extended = (_extended_bending(parts['bend'], n, beam.slenderness,
                                           matrices['mass'].shape[0]),
                         Banded.from_sparse(matrices['axial']) if effects.extension else None)
@@ -218,7 +239,7 @@ class HermiteModel(ArmModel):
                    Banded.from_sparse(matrices['spin']), damping, parts['coupling'],
                    parts['rigid'], cross, parts['load'] if effects.extension else None,
                    parts['v'], parts['s'], parts['u'], matrices['mass'].shape[0], band,
-                   mass.factor(), extended)
+                   mass.factor(), extended, held_scheme)
 
     @property
     def extended_precision(self) -> bool:
@@ -427,6 +448,11 @@ class HermiteModel(ArmModel):
         `stages` is a state's cache (None: not cached); x and w may be
         matrices of states, one a column, with `pull` as in `_stage_rhs`.
         """
+        if self.held_scheme == 'exponential':
+            flow, load = self._exponential(stages, h, rate)
+            y = flow @ np.concatenate((x, w))
+            y += np.multiply.outer(load, pull) if x.ndim == 2 else load * pull
+            return y[:len(x)], y[len(x):]
         lu = self._stage(stages, h, rate)
         operator = self._held_operator(stages, h, rate) if x.ndim == 1 else None
         if operator is None:
@@ -437,6 +463,42 @@ class HermiteModel(ArmModel):
                 rhs = rhs + (h * rate * rate * pull) * self.centrifugal_load
         dx, dw = step_update(h, w, lu.solve(rhs))
         return x + dx, w + dw
+
+    def _exponential(self, stages, h: float, rate: float):
+        """
+        Give (E, e) with the exact held-rate flow over h: (x, x') -> E (x, x') + e.
+
+        y' = F y + g with F = [[0, I], [-M^-1 (K - r^2 G), -M^-1 (C + 2 r A)]]
+        and g = (0, M^-1 r^2 c); E = exp(F h), e = int_0^h exp(F s) ds g,
+        both from one exponential of the bordered matrix [[F, g], [0, 0]] h.
+        Cached per (h, rate) in a state's cache.
+        """
+        from scipy.linalg import expm
+        key = ('exponential', h, rate)
+        cached = None if stages is None else stages.get(key)
+        if cached is not None:
+            return cached
+        n = self.n_bending
+        mass = self.mass.to_dense()
+        stiff = self.stiffness.to_dense() + (rate * rate) * self.spin.to_dense()
+        drag = np.zeros((n, n))
+        if self.damping is not None:
+            drag += self.damping.to_dense()
+        load = np.zeros(n)
+        if self.cross is not None:
+            drag += (2.0 * rate) * self.cross.to_dense()
+            load = (rate * rate) * self.centrifugal_load
+        solved = np.linalg.solve(mass, np.column_stack([stiff, drag, load]))
+        bordered = np.zeros((2 * n + 1, 2 * n + 1))
+        bordered[:n, n:2 * n] = np.eye(n)
+        bordered[n:2 * n, :n] = -solved[:, :n]
+        bordered[n:2 * n, n:2 * n] = -solved[:, n:2 * n]
+        bordered[n:2 * n, 2 * n] = solved[:, 2 * n]
+        flow = expm(bordered * h)
+        cached = (np.ascontiguousarray(flow[:2 * n, :2 * n]), flow[:2 * n, 2 * n].copy())
+        if stages is not None:
+            _cache(stages, key, cached)
+        return cached
 
     def _held_operator(self, stages, h: float, rate: float):
         """

@@ -1,0 +1,47 @@
+"""
+Print how close the Gauss steps come to the exact held-stretch flow (docs/numerics.md).
+
+    OPENBLAS_NUM_THREADS=1 python -m flexbeam_sim.benchmarks.exact_held
+
+The N = 20 thesis pulse over 1.2 te (its edges fall inside steps): the
+exponential held scheme at 1 ms and at 0.25 ms, and the Gauss steps at
+1 ms / k, compared at the multiples of 1 ms, relative to the peak tip.
+"""
+import math
+
+from flexbeam_sim.model.hermite import HermiteModel
+from flexbeam_sim.model.maneuvers import rectangular_pulse
+from flexbeam_sim.model.modal import cancelling_final_time
+from flexbeam_sim.model.modal import ModalBeam
+from flexbeam_sim.model.scene import load_scene
+from flexbeam_sim.model.transition import drive_profile
+from flexbeam_sim.paths import config_dir
+import numpy as np
+
+
+def main() -> None:
+    beam = load_scene(config_dir() / 'scenes' / 'thesis.yaml').beam
+    nd = beam.nondimensional()
+    ms = 1e-3 / beam.time_scale
+    te = cancelling_final_time(ModalBeam.build(nd, 8).frequency[0], math.pi / 2, 6)
+    profile = rectangular_pulse((math.pi / 2) / te, te)
+
+    def tip(scheme, k):
+        model = HermiteModel.build(nd, 20, ms / k, held_scheme=scheme)
+        run = drive_profile(model, profile, int(round(1.2 * te / (ms / k))))
+        return np.asarray(run.tip)[::k]
+
+    def difference(a, b):
+        n = min(len(a), len(b))
+        return np.abs(a[:n] - b[:n]).max() / np.abs(b[:n]).max()
+    exact = tip('exponential', 1)
+    print(f'te / 1 ms = {te / ms:.3f} (the edges fall inside steps)')
+    print('| run | largest difference from the exponential at 1 ms / peak |')
+    print('|---|---|')
+    print(f'| exponential, 0.25 ms | {difference(tip("exponential", 4), exact):.1e} |')
+    for k in (1, 2, 4, 8, 16):
+        print(f'| gauss, 1/{k} ms | {difference(tip("gauss", k), exact):.2e} |', flush=True)
+
+
+if __name__ == '__main__':
+    main()
