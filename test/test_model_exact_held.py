@@ -31,7 +31,7 @@ END = 1.2 * TE
 
 
 def _tip(scheme, dt, effects=Effects(), profile=PULSE, end=END, n=20):
-    """The tip deflection at the multiples of 1 ms, by steps of dt (1 ms / an integer)."""
+    """Give the tip deflection at the multiples of 1 ms, by steps of dt (1 ms / an integer)."""
     model = HermiteModel.build(BEAM, n, dt, effects=effects, held_scheme=scheme)
     steps = int(round(end / dt))
     tip = np.asarray(drive_profile(model, profile, steps).tip)
