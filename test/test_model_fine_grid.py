@@ -72,10 +72,10 @@ def _energy_drift(n: int, steps: int = 400) -> float:
 
 @needs_extended
 def test_a_free_beam_keeps_its_energy_on_the_finest_grid():
-    # in double: 7e-5 at N = 2000 (and 6e-7 at 500); the 1e-9 is met up to
-    # N = 1000 only (docs/numerics.md)
-    assert _energy_drift(2000) <= 1e-7
-    assert _energy_drift(1000) <= 1e-8
+    # in double: 9e-5 at N = 2000 and 5e-6 at 1000; now 2.4e-9 and 1.3e-10
+    # (docs/numerics.md: the 1e-9 is missed at 2000 by that factor)
+    assert _energy_drift(2000) <= 5e-9
+    assert _energy_drift(1000) <= 5e-10
 
 
 def test_the_low_parts_follow_a_copy_and_lapse_when_the_state_is_rewritten():

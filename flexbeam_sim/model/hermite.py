@@ -88,6 +88,8 @@ HAS_EXTENDED = bool(np.finfo(EXTENDED).eps < 0.5 * np.finfo(float).eps)
 # semi-discrete model (its matrix exponential, dense: for coarse grids)
 HELD_SCHEMES = ('gauss', 'exponential')
 EXPONENTIAL_MAX_ELEMENTS = 80
+# refinement passes of an extended-precision step's stage solve (docs/numerics.md)
+REFINEMENTS = 1
 
 
 def _shapes(xi: np.ndarray, h: float):
@@ -182,7 +184,8 @@ class HermiteModel(ArmModel):
     _band: dict = field(default_factory=dict, repr=False)
     _mass_lu: object = field(default=None, repr=False)
     # (the bending stiffness in closed form, extended precision, as offset -> diagonal;
-    # the axial stiffness in double, or None); None: held steps in double (EXTENDED_FROM)
+    # the axial stiffness in double, or None; each element's (v_a, v'_a, v_b, v'_b)
+    # numbers, -1 where fixed); None: held steps in double (EXTENDED_FROM)
     _extended: tuple | None = field(default=None, repr=False)
     held_scheme: str = HELD_SCHEMES[0]
 
@@ -233,7 +236,8 @@ class HermiteModel(ArmModel):
         if n >= EXTENDED_FROM and HAS_EXTENDED and held_scheme == 'gauss':
             extended = (_extended_bending(parts['bend'], n, beam.slenderness,
                                           matrices['mass'].shape[0]),
-                        Banded.from_sparse(matrices['axial']) if effects.extension else None)
+                        Banded.from_sparse(matrices['axial']) if effects.extension else None,
+                        parts['bend'])
         return cls(beam, grid, float(time_step), effects,
                    mass, Banded.from_sparse(matrices['stiffness']),
                    Banded.from_sparse(matrices['spin']), damping, parts['coupling'],
@@ -366,12 +370,45 @@ class HermiteModel(ArmModel):
         if self._extended is not None:
             # the strain energy of a fine grid loses digits as N^4 in double, too
             low = state.low_parts()
-            xe = x.astype(EXTENDED) + (low[0] if low is not None else 0.0)
-            strain = float(0.5 * (xe @ self._extended_product(xe)))
+            strain = self._bending_energy(x.astype(EXTENDED)
+                                          + (low[0] if low is not None else 0.0))
             if self.axial_index is not None:
                 strain += 0.5 * float(x @ _axial_force(self, x))
         return (0.5 * self._inertia(x) * r * r + r * float(self._hub_column(x) @ w)
                 + 0.5 * float(w @ self.mass.matvec(w)) + strain)
+
+    def _stage_residual(self, rhs, omega, h: float, rate: float):
+        """Give rhs - (M + a h (C + 2 r A) + (a h)^2 (K + r^2 S)) omega, K_bending extended."""
+        ah = np.clongdouble(STAGE_ROOT * h)
+        re, im = omega.real.copy(), omega.imag.copy()
+
+        def both(matvec):
+            return matvec(re) + 1j * np.asarray(matvec(im), dtype=EXTENDED)
+        bend = (self._extended_product(re.astype(EXTENDED))
+                + 1j * self._extended_product(im.astype(EXTENDED)))
+        stiff = bend + both(lambda y: _axial_force(self, y) + (rate * rate) * self.spin.matvec(y))
+        drag = 0.0
+        if self.damping is not None:
+            drag = self.effects.damping * bend
+        if self.cross is not None:
+            drag = drag + (2.0 * rate) * both(self.cross.matvec)
+        return rhs - both(self.mass.matvec) - ah * drag - (ah * ah) * stiff
+
+    def _bending_energy(self, x) -> float:
+        """
+        Give 1/2 I* int v''^2 of the extended state x, from each element's curvature.
+
+        x.K x of a smooth shape cancels as N^4 even in extended precision;
+        the element's curvature is (-4 + 6 xi) d_a + (-2 + 6 xi) d_b over h, with
+        d the end slopes less the chord's, a sum of squares that loses N^2 only.
+        """
+        bend = self._extended[2]
+        padded = np.append(x, EXTENDED(0))          # index -1: the clamp's zeros
+        h = EXTENDED(1) / EXTENDED(len(bend))
+        va, sa, vb, sb = (padded[bend[:, k]] for k in range(4))
+        chord = (vb - va) / h
+        da, db = sa - chord, sb - chord
+        return float(2 * EXTENDED(self.beam.slenderness) / h * np.sum(da * da + da * db + db * db))
 
     def _extended_product(self, x):
         """Give K_bending x in extended precision (x extended)."""
@@ -433,7 +470,12 @@ class HermiteModel(ArmModel):
             force -= (2.0 * rate) * self.cross.matvec(wd)
             force += (rate * rate) * self.centrifugal_load
         rhs = h * force - np.clongdouble(STAGE_ROOT * h * h) * stiff_w
-        omega = self._stage(state.stages, h, rate).solve(rhs.astype(complex))
+        lu = self._stage(state.stages, h, rate)
+        omega = lu.solve(rhs.astype(complex))
+        # one pass of refinement against the extended stiffness: the factors hold
+        # the double one, whose rounding would otherwise break the conserved energy
+        for _ in range(REFINEMENTS):
+            omega = omega + lu.solve(self._stage_residual(rhs, omega, h, rate).astype(complex))
         dx, dw = step_update(h, np.zeros(len(xd)), omega)
         x += h * w
         x += dx
