@@ -50,6 +50,8 @@ from flexbeam_sim.model.base import ArmState
 from flexbeam_sim.model.base import BeamMotion
 from flexbeam_sim.model.effects import Effects
 from flexbeam_sim.model.effects import SIMPLE_FLEXURE
+from flexbeam_sim.model.fd import check_hub
+from flexbeam_sim.model.fd import lowest_free_hub_modes
 from flexbeam_sim.model.fd import lowest_modes
 from flexbeam_sim.model.gauss_legendre import A as STAGE_ROOT
 from flexbeam_sim.model.gauss_legendre import band_layout
@@ -73,6 +75,21 @@ _GAUSS_X, _GAUSS_W = 0.5 * (_GAUSS_X + 1.0), 0.5 * _GAUSS_W
 _CACHE_SIZE = 8
 # fixed-point passes of a torque-driven step (coefficients at the step's middle)
 TORQUE_PASSES = 2
+# From this many elements on, a held step keeps the beam's state and the bending
+# stiffness in extended precision: in double the stiffness's rounding, which
+# grows as N^4 against the forces of the low modes, overtakes the grid's own
+# error and the pulse error grows with N (docs/numerics.md, "Fine grids").
+EXTENDED_FROM = 100
+EXTENDED = np.longdouble
+# the platform's long double carries more digits than double (x86-64: 64-bit
+# mantissa); where it does not, the grid range is capped instead (sim/settings.py)
+HAS_EXTENDED = bool(np.finfo(EXTENDED).eps < 0.5 * np.finfo(float).eps)
+# how a held stretch is advanced: the Gauss step, or the exact flow of the
+# semi-discrete model (its matrix exponential, dense: for coarse grids)
+HELD_SCHEMES = ('gauss', 'exponential')
+EXPONENTIAL_MAX_ELEMENTS = 80
+# refinement passes of an extended-precision step's stage solve (docs/numerics.md)
+REFINEMENTS = 1
 
 
 def _shapes(xi: np.ndarray, h: float):
@@ -121,12 +138,27 @@ class HermiteState(ArmState):
     work: float = 0.0       # hub work over the last step
     stages: dict = None     # (h, rate) -> ComplexBandedLU, oldest first
     momentum_at: tuple = None
+    # (v, v_rate, their parts below double's rounding): kept by an extended-precision
+    # held step, valid while v and v_rate are still the arrays named (any other
+    # writer replaces them, and the low parts lapse)
+    low: tuple = None
 
     def copy(self) -> 'HermiteState':
         # the factors are never written: a copy shares them, not the cache itself
-        return HermiteState(self.theta, self.theta_prev, self.step, self.torque,
-                            v=self.v.copy(), v_prev=self.v_prev.copy(), rate=self.rate,
-                            v_rate=self.v_rate.copy(), work=self.work, stages=dict(self.stages))
+        copied = HermiteState(self.theta, self.theta_prev, self.step, self.torque,
+                              v=self.v.copy(), v_prev=self.v_prev.copy(), rate=self.rate,
+                              v_rate=self.v_rate.copy(), work=self.work,
+                              stages=dict(self.stages))
+        low = self.low_parts()
+        if low is not None:
+            copied.low = (copied.v, copied.v_rate, low[0].copy(), low[1].copy())
+        return copied
+
+    def low_parts(self):
+        """Give (x_low, x'_low) where they belong to the present v and v_rate, else None."""
+        if self.low is not None and self.low[0] is self.v and self.low[1] is self.v_rate:
+            return self.low[2], self.low[3]
+        return None
 
 
 @dataclass(frozen=True)
@@ -151,10 +183,31 @@ class HermiteModel(ArmModel):
     n_bending: int = 0
     _band: dict = field(default_factory=dict, repr=False)
     _mass_lu: object = field(default=None, repr=False)
+    # (the bending stiffness in closed form, extended precision, as offset -> diagonal;
+    # the axial stiffness in double, or None; each element's (v_a, v'_a, v_b, v'_b)
+    # numbers, -1 where fixed); None: held steps in double (EXTENDED_FROM)
+    _extended: tuple | None = field(default=None, repr=False)
+    held_scheme: str = HELD_SCHEMES[0]
 
     @classmethod
     def build(cls, beam: NondimensionalBeam, elements: int, time_step: float, *,
-              effects: Effects = SIMPLE_FLEXURE) -> 'HermiteModel':
+              effects: Effects = SIMPLE_FLEXURE, held_scheme: str = HELD_SCHEMES[0]
+              ) -> 'HermiteModel':
+        """
+        Compile the model of `elements` elements for steps of `time_step`.
+
+        held_scheme 'exponential' advances every held-rate stretch by the
+        exact flow of the semi-discrete equations (a rate jump inside a step
+        is split there as always), so that the time step adds no error to
+        a piecewise-held drive; up to EXPONENTIAL_MAX_ELEMENTS elements.
+        """
+        if held_scheme not in HELD_SCHEMES:
+            raise ValueError(f"held_scheme must be one of {', '.join(HELD_SCHEMES)}, "
+                             f'got {held_scheme!r}')
+        if held_scheme == 'exponential' and elements > EXPONENTIAL_MAX_ELEMENTS:
+            raise ValueError(f"held_scheme 'exponential' takes at most "
+                             f'{EXPONENTIAL_MAX_ELEMENTS} elements (a dense exponential), '
+                             f'got {elements!r}')
         if not (isinstance(time_step, (int, float)) and np.isfinite(time_step) and time_step > 0):
             raise ValueError(f'time_step must be positive and finite, got {time_step!r}')
         if not isinstance(elements, (int, np.integer)) or isinstance(elements, bool) \
@@ -179,12 +232,23 @@ class HermiteModel(ArmModel):
         band['damping'] = band_layout(effects.damping * matrices['bending'], width, width)
         band['stage'] = (float(time_step), _stage_parts(band, float(time_step), effects))
         mass = Banded.from_sparse(matrices['mass'])
+        extended = None
+        if n >= EXTENDED_FROM and HAS_EXTENDED and held_scheme == 'gauss':
+            extended = (_extended_bending(parts['bend'], n, beam.slenderness,
+                                          matrices['mass'].shape[0]),
+                        Banded.from_sparse(matrices['axial']) if effects.extension else None,
+                        parts['bend'])
         return cls(beam, grid, float(time_step), effects,
                    mass, Banded.from_sparse(matrices['stiffness']),
                    Banded.from_sparse(matrices['spin']), damping, parts['coupling'],
                    parts['rigid'], cross, parts['load'] if effects.extension else None,
                    parts['v'], parts['s'], parts['u'], matrices['mass'].shape[0], band,
-                   mass.factor())
+                   mass.factor(), extended, held_scheme)
+
+    @property
+    def extended_precision(self) -> bool:
+        """Whether held steps keep the state and the bending stiffness in extended precision."""
+        return self._extended is not None
 
     # -- stage factors ------------------------------------------------------------------
     def _stage(self, stages: dict | None, h: float, rate: float) -> ComplexBandedLU:
@@ -303,23 +367,122 @@ class HermiteModel(ArmModel):
     def energy(self, state: HermiteState) -> float:
         """Kinetic plus strain energy; changed only by the hub's work and by damping."""
         x, w, r = state.v, state.v_rate, state.rate
+        strain = 0.5 * float(x @ self.stiffness.matvec(x))
+        if self._extended is not None:
+            # the strain energy of a fine grid loses digits as N^4 in double, too
+            low = state.low_parts()
+            strain = self._bending_energy(x.astype(EXTENDED)
+                                          + (low[0] if low is not None else 0.0))
+            if self.axial_index is not None:
+                strain += 0.5 * float(x @ _axial_force(self, x))
         return (0.5 * self._inertia(x) * r * r + r * float(self._hub_column(x) @ w)
-                + 0.5 * float(w @ self.mass.matvec(w)) + 0.5 * float(x @ self.stiffness.matvec(x)))
+                + 0.5 * float(w @ self.mass.matvec(w)) + strain)
+
+    def _stage_residual(self, rhs, omega, h: float, rate: float):
+        """Give rhs - (M + a h (C + 2 r A) + (a h)^2 (K + r^2 S)) omega, K_bending extended."""
+        ah = np.clongdouble(STAGE_ROOT * h)
+        re, im = omega.real.copy(), omega.imag.copy()
+
+        def both(matvec):
+            return matvec(re) + 1j * np.asarray(matvec(im), dtype=EXTENDED)
+        bend = (self._extended_product(re.astype(EXTENDED))
+                + 1j * self._extended_product(im.astype(EXTENDED)))
+        stiff = bend + both(lambda y: _axial_force(self, y) + (rate * rate) * self.spin.matvec(y))
+        drag = 0.0
+        if self.damping is not None:
+            drag = self.effects.damping * bend
+        if self.cross is not None:
+            drag = drag + (2.0 * rate) * both(self.cross.matvec)
+        return rhs - both(self.mass.matvec) - ah * drag - (ah * ah) * stiff
+
+    def _bending_energy(self, x) -> float:
+        """
+        Give 1/2 I* int v''^2 of the extended state x, from each element's curvature.
+
+        x.K x of a smooth shape cancels as N^4 even in extended precision;
+        the element's curvature is (-4 + 6 xi) d_a + (-2 + 6 xi) d_b over h, with
+        d the end slopes less the chord's, a sum of squares that loses N^2 only.
+        """
+        bend = self._extended[2]
+        padded = np.append(x, EXTENDED(0))          # index -1: the clamp's zeros
+        h = EXTENDED(1) / EXTENDED(len(bend))
+        va, sa, vb, sb = (padded[bend[:, k]] for k in range(4))
+        chord = (vb - va) / h
+        da, db = sa - chord, sb - chord
+        return float(2 * EXTENDED(self.beam.slenderness) / h * np.sum(da * da + da * db + db * db))
+
+    def _extended_product(self, x):
+        """Give K_bending x in extended precision (x extended)."""
+        out = np.zeros(len(x), dtype=EXTENDED)
+        n = len(x)
+        for k, d in self._extended[0].items():
+            if k >= 0:
+                out[:n - k] += d[:n - k] * x[k:]
+            else:
+                out[-k:] += d[-k:] * x[:n + k]
+        return out
 
     # -- stepping ----------------------------------------------------------------------
     def _jump(self, state: HermiteState, rate: float) -> None:
         """Jump the hub's rate to `rate`, keeping the beam's momentum M x' + thetadot (b + A x)."""
         change = rate - state.rate
         if change:
+            low = state.low_parts()
             state.v_rate = state.v_rate - change * self._mass_lu.solve(
                 self._hub_column(state.v))
             state.rate = rate
+            if low is not None:         # the jump is a double increment: the low parts stay
+                state.low = (state.v, state.v_rate, *low)
 
     def _advance(self, state: HermiteState, h: float) -> None:
         """One Gauss step of length h at the state's (held) rate."""
         r = state.rate
-        state.v, state.v_rate = self._held_step(state.stages, state.v, state.v_rate, r, h)
+        if self._extended is not None:
+            self._extended_step(state, h, r)
+        else:
+            state.v, state.v_rate = self._held_step(state.stages, state.v, state.v_rate, r, h)
         state.theta += r * h
+
+    def _extended_step(self, state: HermiteState, h: float, rate: float) -> None:
+        """
+        `_held_step` with the state and the bending forces in extended precision.
+
+        The stage system is still solved in double: its rounding is relative
+        to the stage unknowns, which are increments, and costs no digits of
+        the state (measured: docs/numerics.md).  The spin, damping and axial
+        terms are well conditioned and taken in double.
+        """
+        low = state.low_parts()
+        x = state.v.astype(EXTENDED)
+        w = state.v_rate.astype(EXTENDED)
+        if low is not None:
+            x += low[0]
+            w += low[1]
+        bend_x, bend_w = self._extended_product(x), self._extended_product(w)
+        xd, wd = state.v, state.v_rate
+        stiff_x, stiff_w = bend_x + _axial_force(self, xd), bend_w + _axial_force(self, wd)
+        if rate:
+            stiff_x += (rate * rate) * self.spin.matvec(xd)
+            stiff_w += (rate * rate) * self.spin.matvec(wd)
+        force = -stiff_x
+        if self.damping is not None:
+            force -= self.effects.damping * bend_w
+        if self.cross is not None:
+            force -= (2.0 * rate) * self.cross.matvec(wd)
+            force += (rate * rate) * self.centrifugal_load
+        rhs = h * force - np.clongdouble(STAGE_ROOT * h * h) * stiff_w
+        lu = self._stage(state.stages, h, rate)
+        omega = lu.solve(rhs.astype(complex))
+        # one pass of refinement against the extended stiffness: the factors hold
+        # the double one, whose rounding would otherwise break the conserved energy
+        for _ in range(REFINEMENTS):
+            omega = omega + lu.solve(self._stage_residual(rhs, omega, h, rate).astype(complex))
+        dx, dw = step_update(h, np.zeros(len(xd)), omega)
+        x += h * w
+        x += dx
+        w += dw
+        state.v, state.v_rate = x.astype(float), w.astype(float)
+        state.low = (state.v, state.v_rate, x - state.v, w - state.v_rate)
 
     def _held_step(self, stages, x, w, rate: float, h: float, pull=1.0):
         """
@@ -328,6 +491,11 @@ class HermiteModel(ArmModel):
         `stages` is a state's cache (None: not cached); x and w may be
         matrices of states, one a column, with `pull` as in `_stage_rhs`.
         """
+        if self.held_scheme == 'exponential':
+            flow, load = self._exponential(stages, h, rate)
+            y = flow @ np.concatenate((x, w))
+            y += np.multiply.outer(load, pull) if x.ndim == 2 else load * pull
+            return y[:len(x)], y[len(x):]
         lu = self._stage(stages, h, rate)
         operator = self._held_operator(stages, h, rate) if x.ndim == 1 else None
         if operator is None:
@@ -338,6 +506,42 @@ class HermiteModel(ArmModel):
                 rhs = rhs + (h * rate * rate * pull) * self.centrifugal_load
         dx, dw = step_update(h, w, lu.solve(rhs))
         return x + dx, w + dw
+
+    def _exponential(self, stages, h: float, rate: float):
+        """
+        Give (E, e) with the exact held-rate flow over h: (x, x') -> E (x, x') + e.
+
+        y' = F y + g with F = [[0, I], [-M^-1 (K - r^2 G), -M^-1 (C + 2 r A)]]
+        and g = (0, M^-1 r^2 c); E = exp(F h), e = int_0^h exp(F s) ds g,
+        both from one exponential of the bordered matrix [[F, g], [0, 0]] h.
+        Cached per (h, rate) in a state's cache.
+        """
+        from scipy.linalg import expm
+        key = ('exponential', h, rate)
+        cached = None if stages is None else stages.get(key)
+        if cached is not None:
+            return cached
+        n = self.n_bending
+        mass = self.mass.to_dense()
+        stiff = self.stiffness.to_dense() + (rate * rate) * self.spin.to_dense()
+        drag = np.zeros((n, n))
+        if self.damping is not None:
+            drag += self.damping.to_dense()
+        load = np.zeros(n)
+        if self.cross is not None:
+            drag += (2.0 * rate) * self.cross.to_dense()
+            load = (rate * rate) * self.centrifugal_load
+        solved = np.linalg.solve(mass, np.column_stack([stiff, drag, load]))
+        bordered = np.zeros((2 * n + 1, 2 * n + 1))
+        bordered[:n, n:2 * n] = np.eye(n)
+        bordered[n:2 * n, :n] = -solved[:, :n]
+        bordered[n:2 * n, n:2 * n] = -solved[:, n:2 * n]
+        bordered[n:2 * n, 2 * n] = solved[:, 2 * n]
+        flow = expm(bordered * h)
+        cached = (np.ascontiguousarray(flow[:2 * n, :2 * n]), flow[:2 * n, 2 * n].copy())
+        if stages is not None:
+            _cache(stages, key, cached)
+        return cached
 
     def _held_operator(self, stages, h: float, rate: float):
         """
@@ -613,8 +817,13 @@ class HermiteModel(ArmModel):
         return state.step * self.time_step
 
     # -- modes -------------------------------------------------------------------------
-    def modes(self, count: int, spin: float = 0.0):
-        """Natural frequencies and mass-normalised shapes at the constant rate `spin`."""
+    def modes(self, count: int, spin: float = 0.0, hub: str = 'clamped'):
+        """
+        Natural frequencies and mass-normalised shapes at the constant rate `spin`.
+
+        hub='free': the hub turns freely (fd.lowest_free_hub_modes), as a
+        torque-driven arm's does.
+        """
         count = min(count, self.mass.n)
         offsets = set(self.stiffness.diagonals) | set(self.spin.diagonals)
         zero = np.zeros(0)
@@ -624,11 +833,16 @@ class HermiteModel(ArmModel):
             else (self.stiffness.diagonals[k] if k in self.stiffness.diagonals
                   else spin ** 2 * self.spin.diagonals[k])
             for k in offsets})
-        w2, shapes = lowest_modes(stiffness, self.mass, count)
+        if check_hub(hub) == 'free':
+            w2, shapes = lowest_free_hub_modes(stiffness, self.mass, self.coupling,
+                                               self.rigid_inertia, count)
+        else:
+            w2, shapes = lowest_modes(stiffness, self.mass, count)
         return np.sqrt(np.maximum(w2, 0.0)), shapes
 
-    def natural_frequencies(self, count: int, spin: float = 0.0) -> np.ndarray:
-        return self.modes(count, spin)[0]
+    def natural_frequencies(self, count: int, spin: float = 0.0, hub: str = 'clamped'
+                            ) -> np.ndarray:
+        return self.modes(count, spin, hub)[0]
 
     def step_frequencies(self, count: int, spin: float = 0.0) -> np.ndarray:
         """Give the first modes' frequencies at the held rate as the Gauss scheme rings them."""
@@ -693,6 +907,37 @@ def _stage_parts(band: dict, h: float, effects: Effects):
     return base, linear, (ah * ah) * band['spin']
 
 
+def _axial_force(model: HermiteModel, x: np.ndarray):
+    """Give the axial part of K x (with extension; else 0), where the model is extended."""
+    axial = model._extended[1]
+    return 0.0 if axial is None else axial.matvec(x)
+
+
+def _extended_bending(bend: np.ndarray, elements: int, slender: float, n: int) -> dict:
+    """
+    Give the bending stiffness I* int N'' N''^T in closed form and extended precision.
+
+    `bend` numbers each element's (v_a, v'_a, v_b, v'_b) (-1 where fixed);
+    returns offset -> diagonal (length n, entry i is K[i, i + offset]).
+    """
+    h = EXTENDED(1) / EXTENDED(elements)
+    block = np.array([[12, 6 * h, -12, 6 * h], [6 * h, 4 * h * h, -6 * h, 2 * h * h],
+                      [-12, -6 * h, 12, -6 * h], [6 * h, 2 * h * h, -6 * h, 4 * h * h]],
+                     dtype=EXTENDED) * (EXTENDED(slender) / h ** 3)
+    rows = np.broadcast_to(bend[:, :, None], (elements, 4, 4))
+    cols = np.broadcast_to(bend[:, None, :], (elements, 4, 4))
+    values = np.broadcast_to(block, (elements, 4, 4))
+    keep = (rows >= 0) & (cols >= 0)
+    rows, cols, values = rows[keep], cols[keep], values[keep]
+    diagonals = {}
+    for k in np.unique(cols - rows):
+        on = (cols - rows) == k
+        d = np.zeros(n, dtype=EXTENDED)
+        np.add.at(d, rows[on], values[on])
+        diagonals[int(k)] = d
+    return diagonals
+
+
 def _cache(stages: dict, key, value) -> None:
     """Keep `value` in a state's cache, the oldest entry out when it is full."""
     while len(stages) >= _CACHE_SIZE:
@@ -749,9 +994,10 @@ def _assemble(beam: NondimensionalBeam, elements: int, effects: Effects) -> dict
     parts['tension'].append((bend, bend, (n1[None] * (w * tension)[:, None, :]) @ n1.T))
     coupling_parts = [(bend, ((n0 * w) @ x.T).T)]
     if effects.rotary_inertia:
-        # 1/2 I* int (v' + thetadot)^2 + (thetadot v')^2
+        # 1/2 I* int (v' + thetadot)^2, the thesis's form + (thetadot v')^2
         parts['mass'].append((bend, bend, slender * slope_gram))
-        parts['spin_mass'].append((bend, bend, slender * slope_gram))
+        if effects.rotary_inertia_form == 'thesis':
+            parts['spin_mass'].append((bend, bend, slender * slope_gram))
         coupling_parts.append((bend, np.broadcast_to(slender * (n1 @ w), (elements, 4))))
     if effects.extension:
         axial = np.stack([u_idx[:-1], t_idx[:-1], u_idx[1:], t_idx[1:]], axis=1)
@@ -791,7 +1037,8 @@ def _assemble(beam: NondimensionalBeam, elements: int, effects: Effects) -> dict
     matrices['stiffness'] = matrices['bending'] + matrices['axial']
     keep = lambda idx: idx[idx >= 0]    # noqa: E731
     return {'matrices': matrices, 'coupling': coupling, 'load': load, 'rigid': rigid,
-            'v': keep(v_idx), 's': keep(s_idx), 'u': keep(u_idx) if effects.extension else None}
+            'v': keep(v_idx), 's': keep(s_idx), 'u': keep(u_idx) if effects.extension else None,
+            'bend': bend}
 
 
 class _Triplets:
