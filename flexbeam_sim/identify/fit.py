@@ -62,7 +62,7 @@ MIN_EXPLAINED = 0.9     # of the tip signal's variance, by the fitted scene
 RELATIVE_LIMIT = 0.3    # relative standard deviation beyond which a parameter is not identified
 Z95 = 1.959964          # two-sided 95 % of a normal distribution
 CHI2_95 = 3.841459      # one degree of freedom
-FD_STEP = 1e-4          # relative step of the Jacobian's finite differences
+FD_STEP = 1e-3          # relative step of the Jacobian's finite differences
 DEFAULT_GRID_POINTS = 8
 
 

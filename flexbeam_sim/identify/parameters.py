@@ -57,11 +57,6 @@ def _put_actuator_bandwidth(scene, value):
     return replace(scene, actuator=replace(scene.actuator, bandwidth=float(value)))
 
 
-def _put_loop_bandwidth(scene, value):
-    loop = replace(scene.actuator.velocity_loop, bandwidth=float(value))
-    return replace(scene, actuator=replace(scene.actuator, velocity_loop=loop))
-
-
 def _sensors(scene) -> SensorSpec:
     return scene.sensors if scene.sensors is not None else SensorSpec()
 
@@ -105,10 +100,6 @@ PARAMETERS = (
               lambda s: s.actuator is not None and math.isfinite(s.actuator.bandwidth),
               'torque steps or fast reversals with the hub torque recorded at the model '
               "step rate (a lag shorter than a sample period does not show)"),
-    Parameter('velocity_loop_bandwidth', 'Hz', 'velocity loop bandwidth', 'scale',
-              lambda s: s.actuator.velocity_loop.bandwidth, _put_loop_bandwidth,
-              lambda s: s.actuator is not None and s.actuator.velocity_loop is not None,
-              'velocity steps with the hub rate recorded'),
     Parameter('tip_bias', '', 'tip sensor bias', 'offset', _bias('tip_deflection'),
               _put_bias('tip_deflection'), lambda s: True,
               'a stretch at rest before the maneuver', signal='tip'),

@@ -1,0 +1,116 @@
+"""
+Identification on recordings it did not make: the shipped scenes with parameters changed.
+
+Each recording is made here by the simulator (test/identify_recordings.py)
+from a *true* arm, the shipped scene with its parameters changed by 10 to
+30 %, with the scene's sensor noise; the fit starts from the shipped scene
+and must find the true values within the intervals it reports, and the
+first natural frequency within 0.1 %.  The refusals: a recording cut
+short, one that lost messages, one whose signal is too small, one of
+another arm, each with the reason.
+"""
+from dataclasses import replace
+import math
+
+from flexbeam_sim.bag.signals import read_recording
+from flexbeam_sim.identify.fit import identify
+from flexbeam_sim.identify.fit import Options
+from flexbeam_sim.identify.signals import IdentifyError
+from flexbeam_sim.model.plant import Plant
+from flexbeam_sim.model.scene import load_scene
+from flexbeam_sim.sim.sensors import Noise
+from identify_recordings import record
+from identify_recordings import smooth_move
+import pytest
+
+NOISY = 'scenes/noisy_sensors.yaml'
+
+
+def true_arm(start):
+    """The arm the recording is made of: the start scene changed by 10 to 30 %."""
+    beam = replace(start.beam, youngs_modulus=start.beam.youngs_modulus * 1.2,
+                   density=start.beam.density * 0.85, hub_inertia=start.beam.hub_inertia * 1.25)
+    scene = replace(start, beam=beam)
+    if scene.sensors is not None:
+        sensors = replace(scene.sensors, tip_deflection=Noise(1e-4, 8e-5),
+                          hub_rate=Noise(0.004, 0.0024))
+        scene = replace(scene, sensors=sensors, seed=11)
+    return scene
+
+
+def first_frequency(scene):
+    plant = Plant(replace(scene, sensors=None), 12, 1e-3)
+    return float(plant.model.modes(1)[0][0]) / scene.beam.time_scale / (2 * math.pi)
+
+
+TRUE_VALUES = {
+    'youngs_modulus': lambda s: s.beam.youngs_modulus, 'density': lambda s: s.beam.density,
+    'hub_inertia': lambda s: s.beam.hub_inertia,
+    'tip_bias': lambda s: s.sensors.tip_deflection.bias,
+    'rate_bias': lambda s: s.sensors.hub_rate.bias,
+    # the encoder reports whole counts (floor): on average half a count low
+    'angle_offset': lambda s: -math.pi / s.sensors.counts_per_revolution,
+}
+
+
+@pytest.fixture(scope='module')
+def noisy_recording(tmp_path_factory):
+    start = load_scene(NOISY)
+    truth = true_arm(start)
+    path = tmp_path_factory.mktemp('identify') / 'noisy.mcap'
+    record(path, truth, [('trajectory', 0.1, smooth_move(0.05, 0.8))], 3.5)
+    return start, truth, path
+
+
+@pytest.mark.slow
+def test_noisy_sensors_arm_is_recovered_within_its_intervals(noisy_recording):
+    start, truth, path = noisy_recording
+    result = identify([read_recording(path)], start)
+    checked = []
+    for e in result.estimates:
+        assert e.identified, f'{e.name}: {e.note}'
+        low, high = e.interval
+        true = TRUE_VALUES[e.name](truth)
+        assert low <= true <= high, f'{e.name}: true {true:g} outside [{low:g}, {high:g}]'
+        checked.append(e.name)
+    assert {'youngs_modulus', 'density', 'hub_inertia'} <= set(checked)
+    assert result.frequencies['fitted'] == pytest.approx(first_frequency(truth), rel=1e-3)
+    assert result.frequencies['start'] == pytest.approx(first_frequency(start), rel=1e-3)
+    # the start was really off: the frequency moved by far more than the tolerance
+    assert abs(result.frequencies['start'] / result.frequencies['fitted'] - 1) > 0.1
+    # the delay the sensors have: 3 steps inside the range the data cannot tell apart
+    low, high = result.delay_interval
+    assert low <= truth.sensors.delay_steps <= high
+
+
+def test_a_recording_cut_short_is_refused(tmp_path):
+    start = load_scene(NOISY)
+    path = record(tmp_path / 'short.mcap', true_arm(start),
+                  [('trajectory', 0.1, smooth_move(0.05, 0.8))], 1.6)
+    with pytest.raises(IdentifyError, match='ends .* after the maneuver.*cut short'):
+        identify([read_recording(path)], start)
+
+
+def test_a_recording_that_lost_messages_is_refused(tmp_path):
+    start = load_scene(NOISY)
+    path = record(tmp_path / 'lossy.mcap', true_arm(start),
+                  [('trajectory', 0.1, smooth_move(0.05, 0.8))], 3.5, drop_every=10)
+    with pytest.raises(IdentifyError, match=r'messages on /tip/deflection are missing.*lost'):
+        identify([read_recording(path)], start)
+
+
+def test_a_signal_too_small_is_refused(tmp_path):
+    start = load_scene(NOISY)
+    path = record(tmp_path / 'small.mcap', true_arm(start),
+                  [('trajectory', 0.1, smooth_move(0.0002, 0.8))], 3.5)
+    with pytest.raises(IdentifyError, match='too small'):
+        identify([read_recording(path)], start)
+
+
+def test_a_recording_of_another_arm_is_refused(tmp_path):
+    start = load_scene(NOISY)
+    other = replace(true_arm(start), payload_mass=0.05, payload_inertia=2e-6)
+    path = record(tmp_path / 'other.mcap', other,
+                  [('trajectory', 0.1, smooth_move(0.03, 0.8))], 8.0)
+    with pytest.raises(IdentifyError, match='another arm'):
+        identify([read_recording(path)], start, Options(max_change=0.3))
