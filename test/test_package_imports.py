@@ -18,7 +18,7 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 PACKAGE = REPO / 'flexbeam_sim'
 # The layers below the nodes: no ROS client library, no message packages.
-ROS_FREE_LAYERS = ('model', 'sim', 'planning')
+ROS_FREE_LAYERS = ('model', 'sim', 'planning', 'identify')
 # rosdep keys of the Python libraries that are not ROS packages.
 ROSDEP_KEYS = {
     'numpy': 'python3-numpy',

@@ -174,6 +174,7 @@ def identify(recordings: list, scene, options: Options | None = None) -> Result:
     if options.fit_delay if options.fit_delay is not None else scene.sensors is not None:
         delay = scene.sensors.delay_steps if scene.sensors is not None else 0
     fit.delay = delay
+    fit.screen()
     fit.solve()
     if delay is not None:
         fit.profile_delay(say)
@@ -474,9 +475,9 @@ class _TimeFit:
             return r
 
         z0 = self.x[free]
+        scales = [0.1 if self.params[j].kind == 'scale' else self._offset_scale(j) for j in free]
         bounds = ([-2.5 if self.params[j].kind == 'scale' else -np.inf for j in free],
                   [2.5 if self.params[j].kind == 'scale' else np.inf for j in free])
-        scales = [0.1 if self.params[j].kind == 'scale' else self._offset_scale(j) for j in free]
         solution = least_squares(fun, z0, jac=lambda z: self.jacobian(full(z)), bounds=bounds,
                                  x_scale=np.array(scales), xtol=1e-10, ftol=1e-12, gtol=1e-10,
                                  max_nfev=self.options.max_evaluations)
@@ -540,6 +541,31 @@ class _TimeFit:
             best = self._delay_costs[self.delay]
             inside = [d for d, c in self._delay_costs.items() if c - best <= CHI2_95 * scale]
             self.delay_interval = (min(inside), max(inside))
+
+    def screen(self):
+        """
+        Hold, before any fit, the parameters the recordings cannot see at the start.
+
+        The covariance here is the weights' alone (not scaled by the misfit,
+        which is large before the fit): what the data could tell at best.
+        A parameter whose relative deviation even so exceeds RELATIVE_LIMIT
+        would only wander in the fit (a lag much shorter than a sample).
+        """
+        held = []
+        while True:
+            jac = self.jacobian(self.x)
+            std = np.sqrt(np.clip(np.diag(_covariance(jac)), 0.0, None))
+            worst, largest = None, RELATIVE_LIMIT
+            for k, j in enumerate(self.free):
+                if self.params[j].kind == 'scale' and not std[k] <= largest:
+                    worst, largest = j, std[k]
+            if worst is None:
+                return held
+            name = self.params[worst].name
+            self.held[name] = (f'no visible effect on these signals (relative deviation '
+                               f'{largest:.0%} at best)')
+            held.append(name)
+            self.say(f'identify: {name} is not seen by these recordings; held')
 
     def worst_unidentified(self):
         worst, largest = None, RELATIVE_LIMIT

@@ -13,7 +13,7 @@ import yaml
 
 
 def _number(value: float) -> float:
-    return float(f'{value:.10g}')
+    return float(value)     # written in full (repr): it reads back to the same double
 
 
 def scene_mapping(scene) -> dict:
