@@ -21,13 +21,14 @@ from flexbeam_sim.model.scene import load_scene
 from flexbeam_sim.sim.sensors import Noise
 from identify_recordings import record
 from identify_recordings import smooth_move
+from identify_recordings import velocity_ramp
 import pytest
 
 NOISY = 'scenes/noisy_sensors.yaml'
 
 
 def true_arm(start):
-    """The arm the recording is made of: the start scene changed by 10 to 30 %."""
+    """Give the arm the recording is made of: the start scene changed by 10 to 30 %."""
     beam = replace(start.beam, youngs_modulus=start.beam.youngs_modulus * 1.2,
                    density=start.beam.density * 0.85, hub_inertia=start.beam.hub_inertia * 1.25)
     scene = replace(start, beam=beam)
@@ -114,3 +115,30 @@ def test_a_recording_of_another_arm_is_refused(tmp_path):
                   [('trajectory', 0.1, smooth_move(0.03, 0.8))], 8.0)
     with pytest.raises(IdentifyError, match='another arm'):
         identify([read_recording(path)], start, Options(max_change=0.3))
+
+
+LAB = 'scenes/lab_motor.yaml'
+
+
+@pytest.mark.slow
+def test_lab_motor_arm_is_recovered_within_its_intervals(tmp_path):
+    # the lab drive's arm, read by the noisy_sensors scene's sensors (a real arm is)
+    start = replace(load_scene(LAB), sensors=load_scene(NOISY).sensors, seed=5)
+    truth = true_arm(start)
+    friction = truth.hub_friction
+    truth = replace(truth, hub_friction=replace(friction, viscous=friction.viscous * 0.8,
+                                                coulomb=friction.coulomb * 1.15,
+                                                breakaway=friction.breakaway * 1.15))
+    path = record(tmp_path / 'lab.mcap', truth, velocity_ramp(0.3), 3.5, scene_name=LAB)
+    result = identify([read_recording(path)], start)
+    values = dict(TRUE_VALUES, friction_viscous=lambda s: s.hub_friction.viscous,
+                  friction_coulomb=lambda s: s.hub_friction.coulomb,
+                  actuator_bandwidth=lambda s: s.actuator.bandwidth)
+    for e in result.estimates:
+        if e.identified:
+            low, high = e.interval
+            true = values[e.name](truth)
+            assert low <= true <= high, f'{e.name}: true {true:g} outside [{low:g}, {high:g}]'
+        else:
+            assert e.hint and e.note
+    assert result.frequencies['fitted'] == pytest.approx(first_frequency(truth), rel=1e-3)

@@ -64,6 +64,7 @@ Z95 = 1.959964          # two-sided 95 % of a normal distribution
 CHI2_95 = 3.841459      # one degree of freedom
 FD_STEP = 1e-3          # relative step of the Jacobian's finite differences
 DEFAULT_GRID_POINTS = 8
+MAX_GRID_POINTS = 20    # the first modes are converged far below it (docs/numerics.md)
 
 
 class _Quit(Exception):
@@ -175,6 +176,7 @@ def identify(recordings: list, scene, options: Options | None = None) -> Result:
         delay = scene.sensors.delay_steps if scene.sensors is not None else 0
     fit.delay = delay
     fit.screen()
+    _warm_start(fit, scene, prepared, disc, options, say)
     fit.solve()
     if delay is not None:
         fit.profile_delay(say)
@@ -201,7 +203,9 @@ def identify(recordings: list, scene, options: Options | None = None) -> Result:
 
 def _discretization(recordings, options) -> Discretization:
     first = recordings[0]
-    return Discretization(options.grid_points or DEFAULT_GRID_POINTS,
+    # a `sim` recording names its grid: the fit then runs the model that made it
+    grid = options.grid_points or min(first.grid_points or DEFAULT_GRID_POINTS, MAX_GRID_POINTS)
+    return Discretization(grid,
                           options.time_step or first.time_step or 1e-3,
                           options.method or first.method or 'hermite')
 
@@ -253,7 +257,7 @@ def _prepare(recording: Recording, options: Options, warnings: list) -> _Prepare
 
 
 def _window(p: _Prepared) -> np.ndarray:
-    """Indices of the tip samples in the free vibration: new samples, no gap."""
+    """Give the indices of the tip samples in the free vibration: new samples, no gap."""
     tip = p.recording.signals['tip']
     index = np.arange(tip.t.size)
     index = index[tip.t >= p.free_start]
@@ -271,7 +275,7 @@ def _window(p: _Prepared) -> np.ndarray:
 
 
 def _first(modes: list, duration: float):
-    """The lowest mode with at least two cycles in the window and 1 % of the largest amplitude."""
+    """Give the lowest mode with two cycles in the window and 1 % of the largest amplitude."""
     modes = [m for m in modes if m.frequency * duration >= 2.0]
     if not modes:
         return None
@@ -350,7 +354,8 @@ def _frequency_step(scene, prepared, disc, options, warnings, say):
         if abs(error) < 2e-5:
             break
         step = -error / slope
-        candidate = replace(scene, beam=replace(scene.beam, youngs_modulus=base * math.exp(x + step)))
+        stiffer = replace(scene.beam, youngs_modulus=base * math.exp(x + step))
+        candidate = replace(scene, beam=stiffer)
         found, _ = model_first(candidate)
         if found is None:
             break
@@ -373,7 +378,34 @@ def _frequency_step(scene, prepared, disc, options, warnings, say):
 
 # -- the time-domain fit ---------------------------------------------------------------
 
+def _warm_start(fit, scene, prepared, disc, options, say) -> None:
+    """
+    Fit the maneuver and the first period after it before the whole recording.
+
+    An oscillation simulated a little off in frequency or phase drifts
+    further out of step with every period: far from the optimum the cost
+    of a long recording has many valleys, and Gauss-Newton steps get short.
+    The first period after the maneuver holds the same parameters with
+    little drift, and costs a fraction of the simulation.
+    """
+    period = 1.0 / _held_frequency(scene, disc)
+    horizon = max(p.free_start for p in prepared) + period
+    if horizon >= min(p.recording.end for p in prepared) - period:
+        return
+    short = [_Prepared(replace(p.recording, signals={
+        name: replace(series, t=series.t[series.t <= horizon], y=series.y[series.t <= horizon])
+        for name, series in p.recording.signals.items()}), p.compared, p.free_start)
+        for p in prepared]
+    warm = _TimeFit(scene, short, disc, options, say)
+    warm.delay, warm.held = fit.delay, dict(fit.held)
+    say(f'identify: the first {horizon:.2f} s first')
+    warm.solve()
+    fit.x = warm.x.copy()
+    fit.evaluations += warm.evaluations
+
+
 class _TimeFit:
+
     def __init__(self, scene, prepared, disc, options, say):
         self.base = scene
         self.prepared = prepared
@@ -397,7 +429,7 @@ class _TimeFit:
                 y = p.recording.signals[name].y
                 spread = float(np.std(y)) or 1.0
                 self.sigma[i, name] = max(noise_level(y), 1e-3 * spread)
-        self.factor = {key: 1.0 for key in self.sigma}
+        self.factor = dict.fromkeys(self.sigma, 1.0)
 
     # the parameter vector -------------------------------------------------------------
     @property
@@ -580,7 +612,8 @@ class _TimeFit:
                     else None
         if worst is not None:
             std = self.std[self.params.index(BY_NAME[worst])]
-            note = f'relative uncertainty {std:.0%}' if math.isfinite(std) else 'no effect on the signals'
+            note = (f'relative uncertainty {std:.0%}' if math.isfinite(std)
+                    else 'no effect on the signals')
             if self._partner is not None:
                 note += f', trades off against {self._partner[0]} (r = {self._partner[1]:+.2f})'
             self.held[worst] = note

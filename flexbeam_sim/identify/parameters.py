@@ -99,7 +99,7 @@ PARAMETERS = (
               'scale', lambda s: s.actuator.bandwidth, _put_actuator_bandwidth,
               lambda s: s.actuator is not None and math.isfinite(s.actuator.bandwidth),
               'torque steps or fast reversals with the hub torque recorded at the model '
-              "step rate (a lag shorter than a sample period does not show)"),
+              'step rate (a lag shorter than a sample period does not show)'),
     Parameter('tip_bias', '', 'tip sensor bias', 'offset', _bias('tip_deflection'),
               _put_bias('tip_deflection'), lambda s: True,
               'a stretch at rest before the maneuver', signal='tip'),

@@ -34,7 +34,8 @@ def report_text(result, title='Identification') -> str:
                      f'{note} |')
     if result.delay_steps is not None:
         span = result.delay_interval
-        lines.append(f'| sensor delay | {result.start_scene.sensors.delay_steps if result.start_scene.sensors else 0} '
+        sensors = result.start_scene.sensors
+        lines.append(f'| sensor delay | {sensors.delay_steps if sensors else 0} '
                      f'| {result.delay_steps} | '
                      f'{f"{span[0]} to {span[1]}" if span else "-"} | model steps | chosen by '
                      'profiling the cost over neighbouring whole steps |')
