@@ -11,8 +11,8 @@ from cli_support import require_ros2
 from cli_support import run
 from flexbeam_sim.model.scene import load_scene
 from flexbeam_sim.sim.sensors import Noise
-from identify_recordings import record
-from identify_recordings import smooth_move
+from flexbeam_sim.tools.identify_demo import record
+from flexbeam_sim.tools.identify_demo import smooth_move
 import pytest
 
 NOISY = 'scenes/noisy_sensors.yaml'

@@ -19,9 +19,11 @@ from flexbeam_sim.identify.signals import IdentifyError
 from flexbeam_sim.model.plant import Plant
 from flexbeam_sim.model.scene import load_scene
 from flexbeam_sim.sim.sensors import Noise
-from identify_recordings import record
-from identify_recordings import smooth_move
-from identify_recordings import velocity_ramp
+from flexbeam_sim.tools.identify_demo import QUANSER
+from flexbeam_sim.tools.identify_demo import quanser_truth
+from flexbeam_sim.tools.identify_demo import record
+from flexbeam_sim.tools.identify_demo import smooth_move
+from flexbeam_sim.tools.identify_demo import velocity_ramp
 import pytest
 
 NOISY = 'scenes/noisy_sensors.yaml'
@@ -141,4 +143,20 @@ def test_lab_motor_arm_is_recovered_within_its_intervals(tmp_path):
             assert low <= true <= high, f'{e.name}: true {true:g} outside [{low:g}, {high:g}]'
         else:
             assert e.hint and e.note
+    assert result.frequencies['fitted'] == pytest.approx(first_frequency(truth), rel=1e-3)
+
+
+@pytest.mark.slow
+def test_the_quanser_arm_is_recovered_from_a_torque_maneuver(tmp_path):
+    truth = quanser_truth()
+    path = record(tmp_path / 'rotflex.mcap', truth, [
+        ('torque', 0.1, 0.05), ('torque', 0.25, -0.05), ('torque', 0.4, 0.0)], 2.5,
+        scene_name=QUANSER)
+    result = identify([read_recording(path)], load_scene(QUANSER))
+    values = dict(TRUE_VALUES, friction_viscous=lambda s: s.hub_friction.viscous)
+    for e in result.estimates:
+        assert e.identified, f'{e.name}: {e.note}'
+        low, high = e.interval
+        true = values[e.name](truth)
+        assert low <= true <= high, f'{e.name}: true {true:g} outside [{low:g}, {high:g}]'
     assert result.frequencies['fitted'] == pytest.approx(first_frequency(truth), rel=1e-3)

@@ -424,11 +424,16 @@ class _TimeFit:
         self.condition = 0.0
         self._cache = {}
         self.sigma = {}
+        counts = scene.sensors.counts_per_revolution if scene.sensors is not None else 0
         for i, p in enumerate(prepared):
             for name in p.compared:
                 y = p.recording.signals[name].y
                 spread = float(np.std(y)) or 1.0
-                self.sigma[i, name] = max(noise_level(y), 1e-3 * spread)
+                # an encoder's counts are noise of a twelfth of a count squared, which
+                # second differences of a staircase (mostly 0) do not see
+                quantum = 2.0 * math.pi / counts / math.sqrt(12.0) \
+                    if name == 'hub_angle' and counts else 0.0
+                self.sigma[i, name] = max(noise_level(y), quantum, 1e-3 * spread)
         self.factor = dict.fromkeys(self.sigma, 1.0)
 
     # the parameter vector -------------------------------------------------------------

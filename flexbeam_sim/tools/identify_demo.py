@@ -1,19 +1,29 @@
 """
-Recordings for the identification tests, made here as the `sim` node records.
+Simulated recordings of a changed arm, and the identification run of docs/identify.md.
 
-An engine steps a scene (the true arm: the shipped scene with parameters
-changed) under a few commands, with its sensors (noise from the scene's
-seed), and the outputs go through the package's MCAP writer at 100 Hz on
-the node's topics, with a `parameters` record as the node writes one.  No
-DDS: the tests stay fast, and the files are what `ros2 bag` reads.
+    python -m flexbeam_sim.tools.identify_demo OUT_DIR
+
+`record` steps a scene (the "true" arm: a shipped scene with parameters
+changed) under a few commands with its sensors (noise from the scene's
+seed), and writes the outputs at 100 Hz on the `sim` node's topics through
+the package's MCAP writer, with a `parameters` record as the node writes
+one.  No DDS, so the identification tests stay fast, and the files are
+what `ros2 bag` reads.  `main` records two maneuvers of the Quanser rotary
+flexible link with its figures off by 10-20 %, fits the shipped scene to
+the first and validates on the second.
 """
+from dataclasses import replace
 import json
-from types import SimpleNamespace as Msg
+from pathlib import Path
+import sys
+import time
 
 from flexbeam_sim.bag.writer import McapRecorder
+from flexbeam_sim.model.scene import load_scene
 from flexbeam_sim.model.plant import Plant
 from flexbeam_sim.sim.engine import Engine
 from flexbeam_sim.sim.engine import Limits
+from flexbeam_sim.sim.sensors import Noise
 import numpy as np
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
@@ -105,4 +115,46 @@ def _outputs(rec, ns, engine, plant, k):
     rec.write(f'{ns}/tip/deflection', Float64(data=m.tip_deflection), stamp)
 
 
-__all__ = ['Msg', 'record', 'smooth_move', 'velocity_ramp']
+QUANSER = 'scenes/quanser_rotflex.yaml'
+
+
+def quanser_truth():
+    """Give the "real" Quanser arm: the maker's figures off as a unit's would be."""
+    start = load_scene(QUANSER)
+    beam = replace(start.beam, youngs_modulus=start.beam.youngs_modulus * 0.88,
+                   density=start.beam.density * 1.1, hub_inertia=start.beam.hub_inertia * 1.2)
+    friction = replace(start.hub_friction, viscous=start.hub_friction.viscous * 0.85)
+    sensors = replace(start.sensors, tip_deflection=Noise(2e-5, 3e-5))
+    return replace(start, beam=beam, hub_friction=friction, sensors=sensors, seed=3)
+
+
+def main(argv=None) -> int:
+    from flexbeam_sim.tools.identify import identify_files
+    args = sys.argv[1:] if argv is None else argv
+    out = Path(args[0] if args else 'out/identify')
+    out.mkdir(parents=True, exist_ok=True)
+    truth = quanser_truth()
+    fit = record(out / 'rotflex_fit.mcap', truth, [
+        ('torque', 0.1, 0.05), ('torque', 0.25, -0.05), ('torque', 0.4, 0.0)], 2.5,
+        scene_name=QUANSER)
+    check = record(out / 'rotflex_check.mcap', truth, [
+        ('torque', 0.1, -0.03), ('torque', 0.3, 0.03), ('torque', 0.5, 0.0)], 2.5,
+        scene_name=QUANSER)
+    began = time.monotonic()
+    result = identify_files([fit], QUANSER, out / 'rotflex_fitted.yaml', validate=[check])
+    print(f'fitted in {time.monotonic() - began:.1f} s; {result.evaluations} simulations')
+    true_values = {'youngs_modulus': truth.beam.youngs_modulus, 'density': truth.beam.density,
+                   'hub_inertia': truth.beam.hub_inertia,
+                   'friction_viscous': truth.hub_friction.viscous,
+                   'tip_bias': truth.sensors.tip_deflection.bias}
+    for e in result.estimates:
+        shown = f'{e.interval[0]:.6g} to {e.interval[1]:.6g}' if e.interval else e.note
+        true = f'  true {true_values[e.name]:.6g}' if e.name in true_values else ''
+        print(f'{e.name:<18} {e.value:.6g} [{shown}]{true}')
+    print(f"first frequency (hub held): start {result.frequencies['start']:.6g} Hz, fitted "
+          f"{result.frequencies['fitted']:.6g} Hz")
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
