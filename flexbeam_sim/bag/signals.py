@@ -5,9 +5,9 @@ Any rosbag2 MCAP recording with the hub state (sensor_msgs/JointState) and
 a tip signal (any message with a `data` number: std_msgs/Float64, Float32)
 will do; a `sim` recording also gives its commands, its model step and its
 clock origin (the `parameters` record).  Topic names are relative and
-found as replay finds them: '/ns/tip/deflection' answers 'tip/deflection'
-when it is the only such name ('truth/tip/deflection' is longer and loses);
-with several arms in one file give the namespace.  Times become seconds
+found by their ending: '/ns/tip/deflection' answers 'tip/deflection'
+('/ns/truth/tip/deflection' extends it and loses); with several arms in
+one file ('/left/...', '/right/...') give the namespace.  Times become seconds
 from the simulation's start (a `sim` recording) or the first message.
 The hub angle is taken relative to its first sample (the arm at rest).
 """
@@ -52,11 +52,12 @@ def resolve(present, name: str, namespace: str, path) -> str | None:
     matches = [t for t in present if t.endswith('/' + name.lstrip('/'))]
     if not matches:
         return None
-    shortest = [t for t in matches if len(t) == min(map(len, matches))]
-    if len(shortest) > 1:
+    # '/truth/tip/deflection' extends '/tip/deflection': the arm's own topic is the shorter
+    own = [t for t in matches if not any(o != t and t.endswith(o) for o in matches)]
+    if len(own) > 1:
         raise IdentifyError(f'{path}: {name} is recorded for several arms '
-                            f"({', '.join(sorted(shortest))}): give the arm's namespace")
-    return shortest[0]
+                            f"({', '.join(sorted(own))}): give the arm's namespace")
+    return own[0]
 
 
 def read_recording(path, topics: Topics = Topics(), tip_meaning: str = 'deflection',
