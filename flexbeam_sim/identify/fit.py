@@ -143,6 +143,7 @@ class Result:
     predictions: list = field(default_factory=list)    # per recording: name -> array
     recordings: list = field(default_factory=list)     # the prepared recordings
     frequencies: dict = field(default_factory=dict)    # 'start', 'fitted' -> Hz (hub held)
+    validation: list = field(default_factory=list)     # rows for recordings not fitted
 
     def estimate(self, name: str) -> Estimate:
         return next(e for e in self.estimates if e.name == name)
@@ -422,6 +423,7 @@ class _TimeFit:
         self.std = np.full(self.x.size, np.nan)
         self.correlation = None
         self.condition = 0.0
+        self.converged = True
         self._cache = {}
         self.sigma = {}
         counts = scene.sensors.counts_per_revolution if scene.sensors is not None else 0
@@ -519,6 +521,7 @@ class _TimeFit:
                                  x_scale=np.array(scales), xtol=1e-10, ftol=1e-12, gtol=1e-10,
                                  max_nfev=self.options.max_evaluations)
         self.x[free] = solution.x
+        self.converged = solution.status > 0     # 0: stopped at max_evaluations
 
     def _offset_scale(self, j):
         signal = self.params[j].signal
@@ -630,6 +633,11 @@ class _TimeFit:
 
     # the result -------------------------------------------------------------------------
     def result(self, start_scene, vibrations, warnings) -> Result:
+        if not self.converged:
+            warnings.append(
+                f'the least-squares fit stopped at {self.options.max_evaluations} evaluations '
+                'before it converged: the values and intervals are those of an unfinished fit '
+                '(raise --max-evaluations, or record a maneuver that keeps the hub moving)')
         scene = self.scene_at(self.x)
         estimates = []
         for j, q in enumerate(self.params):

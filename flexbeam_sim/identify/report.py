@@ -8,8 +8,6 @@ for recordings the fit did not use.
 """
 from __future__ import annotations
 
-import math
-
 from flexbeam_sim.identify.signals import SIGNALS
 
 
@@ -101,7 +99,3 @@ def validation_lines(rows) -> list:
         lines.append(f'| {source} | {name} | {_g(rms, 3)} | {_g(spread, 3)} | '
                      f'{explained:.4%} |')
     return lines
-
-
-def finite(value) -> bool:
-    return value is not None and math.isfinite(value)

@@ -83,8 +83,12 @@ def identify_files(paths, scene, out, *, report=None, figure_path=None, validate
         f' (95 % {e.interval[0]:.6g} to {e.interval[1]:.6g})' if e.interval else
         ' (not identified: held at the start value)') for e in result.estimates]
     out.write_text(scene_text(result.scene, comments))
+    try:
+        figure(result, figure_path or out.with_suffix('.png'), columns)
+    except ImportError as err:      # an optional part: the fit and the scene stand without it
+        result.warnings.append(f'no figure: {err} (install python3-matplotlib)')
+        text += f'\nNo figure: {err}.\n'
     Path(report or out.with_suffix('.md')).write_text(text)
-    figure(result, figure_path or out.with_suffix('.png'), columns)
     result.validation = rows
     return result
 
