@@ -45,7 +45,7 @@ def test_identify_writes_a_fitted_scene_report_and_figure(tmp_path, domain):
     assert fitted.beam.youngs_modulus == pytest.approx(truth.beam.youngs_modulus, rel=2e-3)
     assert fitted.beam.density == pytest.approx(truth.beam.density, rel=2e-3)
     report = out.with_suffix('.md').read_text()
-    assert '95 % interval' in report and 'Validation on recordings not used' in report
+    assert '99 % interval' in report and 'Validation on recordings not used' in report
     # the figure needs matplotlib, which a bare ROS install may lack: then it says so
     figure = out.with_suffix('.png')
     assert (figure.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n' if figure.exists()

@@ -2,7 +2,7 @@
 Fit a scene to recordings: the frequency step, then least squares through the simulator.
 
 `identify(recordings, start_scene)` returns a `Result` (the fitted scene,
-each parameter with its 95 % interval or the reason it is not identified,
+each parameter with its 99 % interval or the reason it is not identified,
 the residuals per signal).  The steps, in order:
 
 1. Checks on each recording, each refusal an `IdentifyError` that says
@@ -60,9 +60,12 @@ MIN_SNR = 10.0          # first mode amplitude over the tip signal's noise
 MAX_MISSING = 0.02      # share of a topic's messages that may be missing
 MIN_EXPLAINED = 0.9     # of the tip signal's variance, by the fitted scene
 RELATIVE_LIMIT = 0.3    # relative standard deviation beyond which a parameter is not identified
-Z95 = 1.959964          # two-sided 95 % of a normal distribution
+# Two-sided 99 % of a normal distribution: a fit claims all its intervals at
+# once, and seven at 95 % each would all hold only 70 % of the time (99 %: 93 %).
+Z99 = 2.575829
 CHI2_95 = 3.841459      # one degree of freedom
-FD_STEP = 1e-3          # relative step of the Jacobian's finite differences
+FD_STEP = 1e-3          # relative step of the Jacobian's finite differences (the fit)
+UNCERTAINTY_STEP = 1e-2  # relative half step of the central differences (the intervals)
 DEFAULT_GRID_POINTS = 8
 MAX_GRID_POINTS = 20    # the first modes are converged far below it (docs/numerics.md)
 
@@ -101,8 +104,8 @@ class Estimate:
         if self.std is None or not self.identified:
             return None
         if self.kind == 'scale':
-            return (self.value * math.exp(-Z95 * self.std), self.value * math.exp(Z95 * self.std))
-        return (self.value - Z95 * self.std, self.value + Z95 * self.std)
+            return (self.value * math.exp(-Z99 * self.std), self.value * math.exp(Z99 * self.std))
+        return (self.value - Z99 * self.std, self.value + Z99 * self.std)
 
 
 @dataclass
@@ -477,15 +480,20 @@ class _TimeFit:
     def _sim_part(self, x):
         return np.array([v if q.kind == 'scale' else 0.0 for q, v in zip(self.params, x)])
 
-    def jacobian(self, x):
+    def jacobian(self, x, step=FD_STEP, central=False):
         base = self.residuals(x)
         columns = []
         for j in self.free:
             q = self.params[j]
             if q.kind == 'scale':
                 moved = x.copy()
-                moved[j] += FD_STEP
-                columns.append((self.residuals(moved) - base) / FD_STEP)
+                moved[j] += step
+                if central:
+                    back = x.copy()
+                    back[j] -= step
+                    columns.append((self.residuals(moved) - self.residuals(back)) / (2 * step))
+                else:
+                    columns.append((self.residuals(moved) - base) / step)
             else:
                 column = []
                 for i, p in enumerate(self.prepared):
@@ -562,7 +570,10 @@ class _TimeFit:
                 rho = float(np.corrcoef(res[:-1], res[1:])[0, 1])
                 rho = min(max(rho, 0.0), 0.95)
                 self.factor[key] = math.sqrt((1.0 + rho) / (1.0 - rho))
-        jac = self.jacobian(self.x)
+        # a central secant over a per cent: a cost made rough by stick-slip friction (a
+        # sticking hub lets go a step earlier) would show a steep local slope, and claim
+        # more than the data holds; on a smooth cost the two agree to O(step^2)
+        jac = self.jacobian(self.x, UNCERTAINTY_STEP, central=True)
         r = self.residuals(self.x)
         dof = max(r.size - jac.shape[1], 1)
         scale = max(float(r @ r) / dof, 1.0)     # noise the weights underrate widens the interval

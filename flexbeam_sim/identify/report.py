@@ -1,7 +1,7 @@
 """
 The identification report (Markdown) and its figure: measured against simulated.
 
-The report lists each parameter with its 95 % interval, or why it is not
+The report lists each parameter with its 99 % interval, or why it is not
 identified and which maneuver would identify it; the modes measured and
 simulated; the residuals per signal; warnings.  `validation` does the same
 for recordings the fit did not use.
@@ -22,7 +22,7 @@ def report_text(result, title='Identification') -> str:
              f'{result.discretization.time_step:g} s; {result.evaluations} simulations; '
              f'condition number of the scaled Jacobian {_g(result.condition, 3)}.', '',
              '## Parameters', '',
-             '| parameter | start | fitted | 95 % interval | unit | note |',
+             '| parameter | start | fitted | 99 % interval | unit | note |',
              '|---|---:|---:|---|---|---|']
     for e in result.estimates:
         interval = e.interval

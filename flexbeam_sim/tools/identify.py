@@ -80,7 +80,7 @@ def identify_files(paths, scene, out, *, report=None, figure_path=None, validate
                 f'from the start scene {start.source}; the report: '
                 f'{Path(report or out.with_suffix(".md")).name}.', '']
     comments += [f'{e.name}: {e.value:.6g} {e.unit}' + (
-        f' (95 % {e.interval[0]:.6g} to {e.interval[1]:.6g})' if e.interval else
+        f' (99 % {e.interval[0]:.6g} to {e.interval[1]:.6g})' if e.interval else
         ' (not identified: held at the start value)') for e in result.estimates]
     out.write_text(scene_text(result.scene, comments))
     try:

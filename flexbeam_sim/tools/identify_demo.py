@@ -19,8 +19,8 @@ import sys
 import time
 
 from flexbeam_sim.bag.writer import McapRecorder
-from flexbeam_sim.model.scene import load_scene
 from flexbeam_sim.model.plant import Plant
+from flexbeam_sim.model.scene import load_scene
 from flexbeam_sim.sim.engine import Engine
 from flexbeam_sim.sim.engine import Limits
 from flexbeam_sim.sim.sensors import Noise
