@@ -23,6 +23,7 @@ EXECUTABLES = {
     'thesis': 'flexbeam_sim.tools.thesis:main',
     'study': 'flexbeam_sim.tools.study:main',
     'sensitivity': 'flexbeam_sim.tools.sensitivity:main',
+    'identify': 'flexbeam_sim.tools.identify:main',
 }
 
 
