@@ -18,10 +18,10 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 PACKAGE = REPO / 'flexbeam_sim'
 # The layers below the nodes: no ROS client library, no message packages.
-ROS_FREE_LAYERS = ('model', 'sim', 'planning')
+ROS_FREE_LAYERS = ('model', 'sim', 'planning', 'identify')
 # The layers, lowest first (docs/architecture.md): a module imports only from
 # its own layer and lower ones.  paths.py (where config/ is) is below them all.
-LAYERS = ('paths', 'model', 'planning', 'sim', 'bag', 'nodes', 'tools', 'benchmarks')
+LAYERS = ('paths', 'model', 'planning', 'sim', 'identify', 'bag', 'nodes', 'tools', 'benchmarks')
 # top-level modules that are entry points of a layer
 ENTRY_POINTS = {'sensitivity': 'tools'}
 # rosdep keys of the Python libraries that are not ROS packages.
