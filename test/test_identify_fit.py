@@ -18,7 +18,7 @@ from flexbeam_sim.identify.fit import Options
 from flexbeam_sim.identify.signals import IdentifyError
 from flexbeam_sim.model.plant import Plant
 from flexbeam_sim.model.scene import load_scene
-from flexbeam_sim.sim.sensors import Noise
+from flexbeam_sim.model.sensors import Noise
 from flexbeam_sim.tools.identify import identify_files
 from flexbeam_sim.tools.identify_demo import QUANSER
 from flexbeam_sim.tools.identify_demo import quanser_truth

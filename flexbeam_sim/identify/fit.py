@@ -45,6 +45,7 @@ from flexbeam_sim.identify.modal import estimate_modes
 from flexbeam_sim.identify.modal import noise_level
 from flexbeam_sim.identify.parameters import BY_NAME
 from flexbeam_sim.identify.parameters import PARAMETERS
+from flexbeam_sim.identify.parameters import with_damping
 from flexbeam_sim.identify.signals import gaps
 from flexbeam_sim.identify.signals import IdentifyError
 from flexbeam_sim.identify.signals import new_samples
@@ -166,7 +167,7 @@ def identify(recordings: list, scene, options: Options | None = None) -> Result:
     say = options.progress or (lambda text: None)
     if not recordings:
         raise IdentifyError('no recording given')
-    if not scene.flexure:
+    if not scene.effects.flexure:
         raise IdentifyError(f'{scene.source}: the start scene is a rigid arm; identify fits a '
                             'flexible beam (start from a scene with effects.flexure true)')
     disc = _discretization(recordings, options)
@@ -370,11 +371,12 @@ def _frequency_step(scene, prepared, disc, options, warnings, say):
         say(f'identify: E x {math.exp(x):.4f} gives the first mode within {abs(error):.1e}')
     model, modes = model_first(scene)
     if model is not None and model.damping > 0.0:
-        if scene.damping_ratio > 0.0:
+        if scene.effects.damping_ratio > 0.0:
             factor = min(max(target.damping / model.damping, 0.2), 5.0)
-            scene = replace(scene, damping_ratio=scene.damping_ratio * factor)
-    if model is not None and scene.damping_ratio == 0.0 and target.damping - model.damping > 3e-3:
-        scene = replace(scene, damping_ratio=target.damping - model.damping)
+            scene = with_damping(scene, scene.effects.damping_ratio * factor)
+    undamped = scene.effects.damping_ratio == 0.0
+    if model is not None and undamped and target.damping - model.damping > 3e-3:
+        scene = with_damping(scene, target.damping - model.damping)
         warnings.append(f'the start scene has no damping; the free vibration decays at a ratio '
                         f'{target.damping:.3g}, so effects.damping_ratio is fitted')
     return scene, vibrations

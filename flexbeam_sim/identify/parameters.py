@@ -19,8 +19,8 @@ from dataclasses import replace
 import math
 from typing import Callable
 
-from flexbeam_sim.sim.sensors import Noise
-from flexbeam_sim.sim.sensors import SensorSpec
+from flexbeam_sim.model.sensors import Noise
+from flexbeam_sim.model.sensors import SensorSpec
 
 
 @dataclass(frozen=True)
@@ -34,6 +34,11 @@ class Parameter:
     present: Callable               # scene -> bool
     hint: str
     signal: str = ''                # an offset's signal
+
+
+def with_damping(scene, ratio: float):
+    """Give `scene` with the structural damping ratio `ratio` (its effects otherwise kept)."""
+    return replace(scene, effects=replace(scene.effects, damping_ratio=ratio))
 
 
 def _beam(name):
@@ -75,19 +80,19 @@ def _bias(name):
 
 PARAMETERS = (
     Parameter('youngs_modulus', 'Pa', "Young's modulus (bending stiffness EI over I)", 'scale',
-              *_beam('youngs_modulus'), lambda s: s.flexure,
+              *_beam('youngs_modulus'), lambda s: s.effects.flexure,
               'any maneuver that leaves the beam vibrating; the free vibration after it '
               'gives the first frequency'),
     Parameter('density', 'kg/m^3', 'beam density (beam inertia)', 'scale',
-              *_beam('density'), lambda s: s.flexure,
+              *_beam('density'), lambda s: s.effects.flexure,
               'record the hub torque (joint_states effort) or drive the hub by torque: with '
               'the hub angle prescribed the tip sees only EI / (rho A)'),
     Parameter('hub_inertia', 'kg m^2', 'hub inertia', 'scale',
               *_beam('hub_inertia'), lambda s: s.beam.hub_inertia > 0.0,
               'hub accelerations with the hub torque recorded, or a torque-driven maneuver'),
     Parameter('damping_ratio', '1', 'structural damping (first mode ratio)', 'scale',
-              lambda s: s.damping_ratio, lambda s, v: replace(s, damping_ratio=float(v)),
-              lambda s: s.flexure and s.damping_ratio > 0.0,
+              lambda s: s.effects.damping_ratio, lambda s, v: with_damping(s, float(v)),
+              lambda s: s.effects.flexure and s.effects.damping_ratio > 0.0,
               'a longer free vibration after a stop (many periods of the first mode)'),
     Parameter('friction_viscous', 'N m s/rad', 'hub viscous friction', 'scale',
               *_friction('viscous'),

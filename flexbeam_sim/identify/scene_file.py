@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import math
 
+from flexbeam_sim.model.effects import OPTIONS
+from flexbeam_sim.model.effects import SWITCHES
 import yaml
 
 
@@ -27,15 +29,19 @@ def scene_mapping(scene) -> dict:
     for k in ('thickness', 'height'):
         if getattr(beam, k):
             data['beam'][k] = _number(getattr(beam, k))
-    if scene.payload_mass or scene.payload_inertia:
-        data['payload'] = {'mass': _number(scene.payload_mass),
-                           'inertia': _number(scene.payload_inertia)}
-    effects = {'flexure': scene.flexure}
-    for k in ('rotary_inertia', 'extension', 'centrifugal_stiffening'):
-        if getattr(scene, k):
+    on = scene.effects
+    if on.has_payload:
+        data['payload'] = {'mass': _number(on.payload_mass),
+                           'inertia': _number(on.payload_inertia)}
+    effects = {'flexure': on.flexure}
+    for k in SWITCHES:
+        if getattr(on, k):
             effects[k] = True
-    if scene.damping_ratio:
-        effects['damping_ratio'] = _number(scene.damping_ratio)
+    for k, values in OPTIONS.items():
+        if getattr(on, k) != values[0]:
+            effects[k] = getattr(on, k)
+    if on.damping_ratio:
+        effects['damping_ratio'] = _number(on.damping_ratio)
     data['effects'] = effects
     if scene.hub_friction is not None:
         f = scene.hub_friction

@@ -74,7 +74,8 @@ def xacro_arguments(scene: Scene, segments: int) -> dict[str, str]:
         'segments': check_segments(segments), 'length': beam.length,
         'hub_radius': beam.hub_radius, 'hub_inertia': beam.hub_inertia,
         'density': beam.density, 'area': beam.area, 'thickness': thickness, 'height': height,
-        'payload_mass': scene.effects.payload_mass, 'payload_inertia': scene.effects.payload_inertia}
+        'payload_mass': scene.effects.payload_mass,
+        'payload_inertia': scene.effects.payload_inertia}
     return {name: repr(value) for name, value in values.items()}
 
 

@@ -21,9 +21,9 @@ import time
 from flexbeam_sim.bag.writer import McapRecorder
 from flexbeam_sim.model.plant import Plant
 from flexbeam_sim.model.scene import load_scene
+from flexbeam_sim.model.sensors import Noise
 from flexbeam_sim.sim.engine import Engine
 from flexbeam_sim.sim.engine import Limits
-from flexbeam_sim.sim.sensors import Noise
 import numpy as np
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
