@@ -5,6 +5,7 @@ import sys
 from flexbeam_sim.bag.reader import open_bag
 from flexbeam_sim.bag.recover import recover
 from flexbeam_sim.bag.writer import McapRecorder
+from flexbeam_sim.nodes.replay_node import main
 from flexbeam_sim.nodes.replay_node import parse_args
 from mcap.reader import make_reader
 from mcap.writer import Writer
@@ -115,6 +116,9 @@ def test_a_schema_naming_a_python_module_is_never_imported(tmp_path):
     (['run.mcap', '--start', 'inf'], '--start must be a finite number'),
     (['run.mcap', '--delay', 'nan'], '--delay must be a finite number'),
     (['run.mcap', '--resimulate', '--tolerance', 'nan'], 'a NaN tolerance would pass'),
+    (['run.mcap', '--start', '1e300'], '--start 1e+300 is more than the 9.22337e+09'),
+    (['run.mcap', '--delay', '1e300'], '--delay 1e+300 is more than the 86400'),
+    (['run.mcap', '--wait-subscribers', '1e20'], '--wait-subscribers 1e+20 is more than'),
 ])
 def test_replay_refuses_non_finite_options(argv, message, capsys):
     with pytest.raises(SystemExit) as exit_:
@@ -129,3 +133,16 @@ def test_sim_record_without_a_file_is_refused(flag):
                          capture_output=True, text=True, timeout=60)
     assert run.returncode == 2 and '--record' in run.stderr, run.stderr
     assert 'needs a file name' in run.stderr or 'expected one argument' in run.stderr
+
+
+def test_a_damaged_parameters_record_is_a_clear_error(tmp_path, capsys):
+    """MCAP metadata has no checksum: a flip there reads altered, and must not be a traceback."""
+    path = tmp_path / 'altered.mcap'
+    with McapRecorder(path) as rec:
+        rec.add_topic('/tip/deflection', Float64)
+        rec.write_metadata('topics', {'tip/deflection': '/tip/deflection'})
+        rec.write_metadata('parameters', {'time_step': '0.00!', '_time_ns': '0',
+                                          '_accepted_before': '0', '_origin_ns': '0'})
+        rec.write('/tip/deflection', Float64(data=1.0), 1_000_000)
+    assert main(['replay', str(path), '--resimulate']) == 1
+    assert 'parameters record 1 is damaged (JSONDecodeError' in capsys.readouterr().err

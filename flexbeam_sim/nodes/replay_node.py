@@ -60,6 +60,10 @@ from flexbeam_sim.sim.resimulate import resimulate as run_resimulation
 
 EXIT_ERROR = 1
 EXIT_DIFFERENT = 3
+MAX_SECONDS = (2**63 - 1) / 1e9     # a recording's log times are int64 nanoseconds
+MAX_WAIT = 86400.0                  # s: a day
+LIMITS = {'--start': 'log times are int64 nanoseconds: no recording is longer',
+          '--delay': 'a day', '--wait-subscribers': 'a day'}
 
 
 def parse_args(argv):
@@ -91,10 +95,13 @@ def parse_args(argv):
     a = p.parse_args(argv)
     if (a.file is None) == (a.recover is None):
         p.error('give one recording FILE, or --recover IN OUT')
-    for name, value in (('--rate', a.rate), ('--start', a.start), ('--delay', a.delay),
-                        ('--wait-subscribers', a.wait_subscribers)):
+    for name, value, most in (('--rate', a.rate, math.inf), ('--start', a.start, MAX_SECONDS),
+                              ('--delay', a.delay, MAX_WAIT),
+                              ('--wait-subscribers', a.wait_subscribers, MAX_WAIT)):
         if not (math.isfinite(value) and value >= 0):
             p.error(f'{name} must be a finite number >= 0, got {value}')
+        if value > most:
+            p.error(f'{name} {value:g} is more than the {most:g} it may be ({LIMITS[name]})')
     if a.tolerance is not None and not (math.isfinite(a.tolerance) and a.tolerance >= 0):
         p.error(f'--tolerance must be a finite number >= 0, got {a.tolerance} '
                 '(a NaN tolerance would pass any difference)')
@@ -131,10 +138,15 @@ def _parameter_records(bag):
     records = []
     for name, data in bag.contents.metadata:
         if name == PARAMETERS_RECORD:
-            values = {k: json.loads(v) for k, v in data.items() if not k.startswith('_')}
-            records.append(ParameterRecord(int(data['_time_ns']), int(data['_accepted_before']),
-                                           values, data.get('_scene_path', ''),
-                                           int(data['_origin_ns'])))
+            try:
+                values = {k: json.loads(v) for k, v in data.items() if not k.startswith('_')}
+                records.append(ParameterRecord(
+                    int(data['_time_ns']), int(data['_accepted_before']), values,
+                    data.get('_scene_path', ''), int(data['_origin_ns'])))
+            except (ValueError, KeyError) as err:    # MCAP metadata has no checksum
+                raise BagError(f'{bag.path}: parameters record {len(records) + 1} is damaged '
+                               f'({type(err).__name__}: {str(err)[:80]}): cannot '
+                               f'resimulate') from None
     if not records:
         raise BagError(f'{bag.path} has no parameters record: not recorded by the sim node '
                        f'(cannot resimulate)')
@@ -181,6 +193,9 @@ def replay(bag, options, ros_args) -> int:
                            f'would execute; add --commands to republish them')
         topics = [t for t in (topics or bag.contents.topics) if t not in commands]
     messages = list(bag.messages(topics))          # raises BagError for a missing topic
+    if bag.contents.undecodable:
+        print(f'warning: {bag.path}: {bag.contents.undecodable} damaged messages do not '
+              f'decode as their type and are left out', file=sys.stderr, flush=True)
     if options.clock:
         messages = [m for m in messages if m.topic != '/clock']
     if not messages:
