@@ -18,6 +18,9 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from flexbeam_sim.bag.reader import BagError
 from flexbeam_sim.bag.reader import open_bag
 from flexbeam_sim.nodes import replay_node
+from mcap.reader import make_reader
+from mcap.writer import CompressionType
+from mcap.writer import Writer as McapWriter
 import pytest
 from rclpy.node import Node
 from ros_harness import SimHarness
@@ -38,8 +41,10 @@ OUTPUT_TYPES = {
     'diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
     'hub/cmd_velocity': 'std_msgs/msg/Float64',
     'hub/trajectory': 'trajectory_msgs/msg/JointTrajectory',
-    'rejected_commands': 'std_msgs/msg/String',
 }
+# what only the recording holds, under the node's own name (nothing on the graph has them)
+RECORDING_ONLY = {'recording/reset': 'std_msgs/msg/Empty',
+                  'recording/rejected_commands': 'std_msgs/msg/String'}
 
 
 def env():
@@ -77,19 +82,25 @@ def recorded(tmp_path_factory):
         time.sleep(0.1)
         live_tips = list(sim.tips)
         ns = sim.ns
+        node = sim.node
+        graph = {name for name, _ in [
+            *node.get_publisher_names_and_types_by_node('sim', ns),
+            *node.get_subscriber_names_and_types_by_node('sim', ns)]}
     finally:
         sim.close()          # destroy_node closes the recording
-    return path, ns, live_tips
+    return path, ns, live_tips, graph
 
 
 def test_recording_reads_back_with_rosbags_and_bag_reader(recorded):
-    path, ns, live_tips = recorded
+    path, ns, live_tips, _ = recorded
     with AnyReader([path]) as reader:
         types = {c.topic: c.msgtype for c in reader.connections}
         rows = [(c.topic, t, reader.deserialize(raw, c.msgtype))
                 for c, t, raw in reader.messages()]
     for rel, msg_type in OUTPUT_TYPES.items():
         assert types[f'{ns}/{rel}'] == msg_type, rel
+    for rel, msg_type in RECORDING_ONLY.items():
+        assert types[f'{ns}/sim/{rel}'] == msg_type, rel
     assert types['/clock'] == 'rosgraph_msgs/msg/Clock'
     stamps = [t for _, t, _ in rows]
     assert stamps == sorted(stamps)
@@ -104,9 +115,9 @@ def test_recording_reads_back_with_rosbags_and_bag_reader(recorded):
     assert not bag.contents.truncated
     assert bag.contents.topics[f'{ns}/tip/deflection'].message_count == len(live_tips)
     assert bag.contents.topics[f'{ns}/hub/cmd_velocity'].message_count == 2
-    assert bag.contents.topics[f'{ns}/reset'].message_count == 1
+    assert bag.contents.topics[f'{ns}/sim/recording/reset'].message_count == 1
     assert bag.contents.topics[f'{ns}/hub/trajectory'].message_count == 1
-    (rejected,) = [m.msg for m in bag.messages([f'{ns}/rejected_commands'])]
+    (rejected,) = [m.msg for m in bag.messages([f'{ns}/sim/recording/rejected_commands'])]
     refusal = json.loads(rejected.data)
     assert refusal['topic'] == f'{ns}/hub/cmd_velocity' and 'not finite' in refusal['reason']
     command, _ = list(bag.messages([f'{ns}/hub/cmd_velocity']))
@@ -118,8 +129,67 @@ def test_recording_reads_back_with_rosbags_and_bag_reader(recorded):
     assert params[2]['_time_ns'] == str(200_000_000)
 
 
+def test_the_recording_invents_no_topic_of_the_graph(recorded):
+    """
+    Every recorded topic is one the node publishes or takes, or under its own recording name.
+
+    `ros2 bag play` publishes every topic of a file: a reset or a refusal on
+    a name of the graph (`/reset`, `/rejected_commands`, as recordings had
+    them) is a message no node ever sent.
+    """
+    path, ns, _, graph = recorded
+    recorded_topics = set(open_bag(path).contents.topics)
+    own = {t for t in recorded_topics if t.startswith(f'{ns}/sim/recording/')}
+    assert own == {f'{ns}/sim/{rel}' for rel in RECORDING_ONLY}
+    assert recorded_topics - own <= graph, recorded_topics - own - graph
+    assert f'{ns}/reset' not in recorded_topics and f'{ns}/rejected_commands' not in graph
+
+
+def _written_the_old_way(path, ns, out):
+    """Copy a recording with the layout older versions wrote: <ns>/reset, <ns>/rejected_commands."""
+    old = {f'{ns}/sim/recording/reset': f'{ns}/reset',
+           f'{ns}/sim/recording/rejected_commands': f'{ns}/rejected_commands'}
+    with open(path, 'rb') as source, open(out, 'wb') as target:
+        reader = make_reader(source)
+        writer = McapWriter(target, compression=CompressionType.NONE)
+        writer.start(profile='ros2', library='older flexbeam_sim')
+        schemas, channels = {}, {}
+        summary = reader.get_summary()
+        for sid, schema in summary.schemas.items():
+            schemas[sid] = writer.register_schema(schema.name, schema.encoding, schema.data)
+        for cid, channel in summary.channels.items():
+            channels[cid] = writer.register_channel(old.get(channel.topic, channel.topic),
+                                                    channel.message_encoding,
+                                                    schemas[channel.schema_id], channel.metadata)
+        for record in reader.iter_metadata():
+            data = dict(record.metadata)
+            if record.name == 'topics':
+                data = {k: old.get(v, v) for k, v in data.items()}
+            writer.add_metadata(record.name, data)
+        for _, channel, message in reader.iter_messages(log_time_order=False):
+            writer.add_message(channels[channel.id], message.log_time, message.data,
+                               message.publish_time, message.sequence)
+        writer.finish()
+    return out
+
+
+def test_a_recording_written_the_old_way_still_resimulates_and_replays(recorded, tmp_path):
+    path, ns, live_tips, _ = recorded
+    old = _written_the_old_way(path, ns, tmp_path / 'old.mcap')
+    bag = open_bag(old)
+    assert bag.contents.topics[f'{ns}/reset'].message_count == 1
+    assert f'{ns}/sim/recording/reset' not in bag.contents.topics
+    new, then = replay_node.resimulate(open_bag(path)), replay_node.resimulate(bag)
+    assert not then.problems and (then.commands, then.resets) == (new.commands, new.resets) \
+        == (4, 1)
+    assert then.outputs == new.outputs == 3 * len(live_tips) and then.largest <= 1e-12
+    # replay still leaves the recorded commands out, the old reset among them
+    assert f'{ns}/reset' in replay_node.command_topics(bag)
+    assert f'{ns}/sim/recording/reset' in replay_node.command_topics(open_bag(path))
+
+
 def test_resimulation_reproduces_the_recorded_outputs(recorded, capsys):
-    path, _, live_tips = recorded
+    path, _, live_tips, _ = recorded
     result = replay_node.resimulate(open_bag(path))
     assert not result.problems
     assert result.commands == 4 and result.parameter_changes == 4
@@ -169,7 +239,7 @@ def test_resimulation_follows_a_fault_and_its_reset(tmp_path, capsys):
 
 
 def test_replay_over_dds_is_received(recorded, ros):
-    path, ns, live_tips = recorded
+    path, ns, live_tips, _ = recorded
     context, domain = ros
     probe = Node('replay_probe', context=context)
     got, clocks = [], []
@@ -260,7 +330,7 @@ def test_errors_exit_non_zero_with_a_reason(tmp_path, recorded, capsys):
     assert 'not an MCAP file' in capsys.readouterr().err
     assert replay_node.main(['replay', str(tmp_path / 'absent.mcap')]) == 1
     assert 'cannot open' in capsys.readouterr().err
-    path, _, _ = recorded
+    path, _, _, _ = recorded
     assert replay_node.main(['replay', str(path), '--topics', '/no/such/topic']) == 1
     assert 'has no topic /no/such/topic' in capsys.readouterr().err
     with pytest.raises(BagError):

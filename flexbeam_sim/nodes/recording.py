@@ -10,8 +10,13 @@ every command topic under its resolved name, and taps the node:
 - every accepted command (``node.command_taps``) is written on its own topic
   with log time = the simulation time at which it takes effect (it acts on
   the step that starts at that time);
-- every refused command is written on ``<ns>/rejected_commands``
-  (std_msgs/String holding JSON: topic, reason, value where it has one);
+- every refused command is written on ``~/recording/rejected_commands``
+  (std_msgs/String holding JSON: topic, reason, value where it has one),
+  and every call of ``~/reset`` on ``~/recording/reset`` (std_msgs/Empty)
+  when it took effect: streams no node publishes, so they go under the
+  node's own name (`RECORDED_AS`; older recordings have them at
+  ``<ns>/rejected_commands`` and ``<ns>/reset``, and the ``topics``
+  record says where, so readers go through it);
 - the settings in effect are written as a metadata record ``parameters``
   at start, on every parameter change and when a model rebuilt beside the
   running one takes over (the node calls `write_parameters`; with the
@@ -47,7 +52,7 @@ from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
 __all__ = ['NodeRecording', 'RecordingError', 'COMMAND_TOPICS', 'REJECTED_TOPIC',
-           'PARAMETERS_RECORD', 'TOPICS_RECORD']
+           'RECORDED_AS', 'PARAMETERS_RECORD', 'TOPICS_RECORD']
 
 COMMAND_TOPICS = {
     'hub/cmd_velocity': Float64,
@@ -56,6 +61,9 @@ COMMAND_TOPICS = {
     'reset': Empty,          # a call of the ~/reset service, when it took effect
 }
 REJECTED_TOPIC = 'rejected_commands'
+# Under the node's private name: nothing on a graph publishes or subscribes there, so
+# `ros2 bag play` of a recording cannot put a reset or a refusal where anything listens.
+RECORDED_AS = {'reset': '~/recording/reset', REJECTED_TOPIC: '~/recording/rejected_commands'}
 PARAMETERS_RECORD = 'parameters'
 TOPICS_RECORD = 'topics'          # relative name -> resolved name
 FLUSH_PERIOD = 0.5                # s of wall time between flushes of the open chunk
@@ -81,10 +89,10 @@ class NodeRecording:
                                         getattr(publisher, 'qos_profile', None))
                 self._names[relative] = name
             for relative, msg_type in COMMAND_TOPICS.items():
-                name = node.resolve_topic_name(relative)
+                name = node.resolve_topic_name(RECORDED_AS.get(relative, relative))
                 self.recorder.add_topic(name, msg_type)
                 self._names[relative] = name
-            self._names[REJECTED_TOPIC] = node.resolve_topic_name(REJECTED_TOPIC)
+            self._names[REJECTED_TOPIC] = node.resolve_topic_name(RECORDED_AS[REJECTED_TOPIC])
             self.recorder.add_topic(self._names[REJECTED_TOPIC], String)
             self.recorder.write_metadata(TOPICS_RECORD, dict(self._names))
             self.write_parameters()
