@@ -15,8 +15,10 @@ then left out).  A file cut off by a hard kill is replayed up to its last
 complete chunk, and replay says how much it recovered.
 
 The recorded commands (``hub/cmd_velocity``, ``hub/cmd_torque``,
-``hub/trajectory``, ``reset``) are left out unless ``--commands`` is given:
-a simulator running on the same names would execute them.
+``hub/trajectory``, and the ``~/reset`` calls, recorded on
+``<node>/recording/reset``; ``<ns>/reset`` in older recordings) are left
+out unless ``--commands`` is given: a simulator running on the same names
+would execute them.
 
     ros2 run flexbeam_sim replay --recover killed.mcap recovered.mcap
 
