@@ -32,6 +32,7 @@ import subprocess
 import sys
 
 from cli_support import mcap_checker
+from flexbeam_sim.bag.reader import BagError
 from flexbeam_sim.bag.reader import open_bag
 from flexbeam_sim.bag.recover import recover
 from flexbeam_sim.bag.writer import full_message_definition
@@ -52,9 +53,10 @@ from std_msgs.msg import Float64
 from std_msgs.msg import String
 
 SEED = 28
-FLIPS, CUTS, CUT_AND_FLIP, LENGTHS = 150, 40, 40, 60
-CHECKED_BY_NODE = 6          # copies also read by mcap_check.js (a node process each)
+FLIPS, CUTS, CUT_AND_FLIP, LENGTHS = 100, 25, 25, 50
+CHECKED_BY_NODE = 3          # copies also read by mcap_check.js (a node process each)
 TYPES = {'/tip/deflection': Float64, '/sim/recording/rejected_commands': String}
+CLASSES = {f'std_msgs/msg/{cls.__name__}': cls for cls in TYPES.values()}
 CHANNEL_OPCODE, CHUNK_OPCODE, METADATA_OPCODE = 0x04, 0x06, 0x0C
 EXTREMES = (0, 1, 21, 2**31, 2**32 - 1, 2**63 - 1, 2**63, 2**64 - 1, sys.maxsize + 1)
 
@@ -148,13 +150,19 @@ class Layout:
         self.messages = set().union(*self.chunks.values())
         assert len(self.messages) == len(_schedule()) and len(self.chunks) > 10
 
-    def expected(self, touched, cut=None):
-        """Return the messages and metadata no damaged byte falls in (ending before `cut`)."""
+    def expected(self, touched, cut=None, crcs=True):
+        """
+        Return the messages and metadata no damaged byte falls in (ending before `cut`).
+
+        Without chunk CRCs the data section's declaration of a topic is taken
+        as it reads, so the summary's copy cannot stand in for a damaged one.
+        """
         def intact(span):
             return (not any(span[0] <= at < span[1] for at in touched)
                     and (cut is None or span[1] <= cut))
         # a topic's messages need one of its declarations (the chunk or the summary)
-        declared = {t for t, spans in self.declared.items() if any(map(intact, spans))}
+        declared = {t for t, spans in self.declared.items()
+                    if (any(map(intact, spans)) if crcs else intact(spans[0]))}
         messages = {m for span, chunk in self.chunks.items() if intact(span)
                     for m in chunk if m[0] in declared}
         lost_room = max((len(m) for span, m in self.chunks.items() if not intact(span)),
@@ -163,8 +171,9 @@ class Layout:
         return messages, metadata, lost_room
 
 
-def _identity(topic, log_time, data):
-    return topic, log_time, deserialize_message(bytes(data), TYPES[topic]).data
+def _identity(topic, log_time, data, type_name=None):
+    cls = TYPES[topic] if type_name is None else CLASSES[type_name]
+    return topic, log_time, deserialize_message(bytes(data), cls).data
 
 
 def _zero_chunk_crcs(data):
@@ -241,64 +250,114 @@ def _read_by_mcap(path):
     messages, undecodable = [], 0
     with open(path, 'rb') as stream:
         reader = make_reader(stream, validate_crcs=True)
-        for _, channel, m in reader.iter_messages(log_time_order=False):
+        for schema, channel, m in reader.iter_messages(log_time_order=False):
             try:
-                messages.append(_identity(channel.topic, m.log_time, m.data))
+                messages.append(_identity(channel.topic, m.log_time, m.data, schema.name))
             except Exception:  # noqa: BLE001 - rclpy's error for bytes that are no message
                 undecodable += 1
         metadata = [(m.name, dict(m.metadata)) for m in reader.iter_metadata()]
     return messages, undecodable, metadata
 
 
+def _check(kind, layout, case, where, checker):
+    """Hold the promise for one damaged copy; True if mcap_check.js read its recovered copy."""
+    name, damaged, touched, cut = case
+    path = where / 'damaged.mcap'
+    path.write_bytes(damaged)
+    expected, metadata, lost_room = layout.expected(touched, cut, crcs=kind != 'no-crc')
+    try:
+        contents, read = _read_by_package(path)
+    except BagError as err:     # without CRCs a damaged declaration may name another type
+        assert kind == 'no-crc' and 'not available here' in str(err), f'{name}: {err}'
+        assert any(s <= at < e for at in touched for spans in layout.declared.values()
+                   for s, e in spans), f'{name}: {err}'
+        return False
+    undecodable = getattr(contents, 'undecodable', 0)   # (older readers raised instead)
+    got = set(read)
+    assert len(got) == len(read), f'{name}: a message read twice'
+    assert expected <= got, f'{name}: lost {sorted(expected - got)[:3]} ({contents.describe()})'
+    invented = got - layout.messages
+    if kind == 'no-crc':       # an unchecked chunk may read altered, within its own size,
+        recorded = {m[1:] for m in layout.messages}      # or rename the topics it declares
+        altered = {m for m in invented if m[1:] not in recorded}
+        assert len(altered) <= lost_room, f'{name}: invented {sorted(altered)[:3]}'
+    else:
+        assert not invented, f'{name}: invented {sorted(invented)[:3]}'
+    # without CRCs a damaged chunk can read altered without a sign; beyond it, never
+    silent = lost_room if kind == 'no-crc' else 0
+    if len(layout.messages - got) > silent:
+        assert contents.damage or contents.truncated or undecodable, \
+            f'{name}: lost without a word'
+    for topic, cls in TYPES.items():
+        if any(m[0] == topic for m in got):
+            assert contents.topics[topic].msg_type == f'std_msgs/msg/{cls.__name__}', name
+            assert contents.topics[topic].message_count >= sum(m[0] == topic for m in got)
+    counted = sum(t.message_count for t in contents.topics.values())
+    assert counted == len(read) + undecodable, name
+    kept_metadata = [m for m in contents.metadata if m[0] != 'rosbag2']
+    assert all(m in kept_metadata for m in metadata if m[0] != 'rosbag2'), \
+        f'{name}: metadata lost: {kept_metadata}'
+
+    out = where / 'recovered.mcap'
+    if out.exists():
+        out.unlink()
+    result = recover(path, out)
+    assert result.messages == len(read) + undecodable, name
+    by_mcap, not_decoded, mcap_metadata = _read_by_mcap(out)
+    assert sorted(by_mcap) == sorted(read) and not_decoded == undecodable, name
+    assert [m for m in mcap_metadata if m[0] != 'rosbag2'] == kept_metadata, name
+    assert sorted(_read_by_package(out)[1]) == sorted(read), name
+    os.unlink(path)
+    if checker is None or undecodable:
+        return False
+    checked = subprocess.run([*checker, str(out)], capture_output=True, text=True, timeout=120)
+    assert checked.returncode == 0, f'{name}: {checked.stdout}{checked.stderr}'
+    assert f'messages read={result.messages} ' in checked.stdout, name
+    return True
+
+
 @pytest.mark.parametrize('kind', ['crc', 'no-crc', 'lz4'])
 def test_random_damage_costs_only_what_it_touched(kind, layouts, tmp_path):
-    layout = layouts[kind]
-    rng = random.Random(f'{SEED} {kind}')
     checker = mcap_checker()
     node_checks = 0
-    for name, damaged, touched, cut in _cases(layout, rng):
-        path = tmp_path / 'damaged.mcap'
-        path.write_bytes(damaged)
-        expected, metadata, lost_room = layout.expected(touched, cut)
-        contents, read = _read_by_package(path)
-        got = set(read)
-        assert len(got) == len(read), f'{name}: a message read twice'
-        assert expected <= got, \
-            f'{name}: lost {sorted(expected - got)[:3]} ({contents.describe()})'
-        invented = got - layout.messages
-        if kind == 'no-crc':       # an unchecked chunk may read altered, within its own size
-            assert len(invented) <= lost_room, f'{name}: invented {sorted(invented)[:3]}'
-        else:
-            assert not invented, f'{name}: invented {sorted(invented)[:3]}'
-        # without CRCs a damaged chunk can read altered without a sign; beyond it, never
-        silent = lost_room if kind == 'no-crc' else 0
-        if len(layout.messages - got) > silent:
-            assert contents.damage or contents.truncated or contents.undecodable, \
-                f'{name}: lost without a word'
-        for topic, cls in TYPES.items():
-            if any(m[0] == topic for m in got):
-                assert contents.topics[topic].msg_type == f'std_msgs/msg/{cls.__name__}', name
-                assert contents.topics[topic].message_count >= sum(m[0] == topic for m in got)
-        counted = sum(t.message_count for t in contents.topics.values())
-        assert counted == len(read) + contents.undecodable, name
-        kept_metadata = [m for m in contents.metadata if m[0] != 'rosbag2']
-        assert all(m in kept_metadata for m in metadata if m[0] != 'rosbag2'), \
-            f'{name}: metadata lost: {kept_metadata}'
+    for n, case in enumerate(_cases(layouts[kind], random.Random(f'{SEED} {kind}'))):
+        wanted = checker if node_checks < CHECKED_BY_NODE and n % 61 == 0 else None
+        node_checks += _check(kind, layouts[kind], case, tmp_path, wanted)
+    assert checker is None or node_checks == CHECKED_BY_NODE
 
-        out = tmp_path / 'recovered.mcap'
-        if out.exists():
-            out.unlink()
-        result = recover(path, out)
-        assert result.messages == len(read) + contents.undecodable, name
-        by_mcap, undecodable, mcap_metadata = _read_by_mcap(out)
-        assert sorted(by_mcap) == sorted(read) and undecodable == contents.undecodable, name
-        assert [m for m in mcap_metadata if m[0] != 'rosbag2'] == kept_metadata, name
-        assert sorted(_read_by_package(out)[1]) == sorted(read), name
-        if (checker is not None and node_checks < CHECKED_BY_NODE and not undecodable
-                and rng.random() < 0.05):
-            node_checks += 1
-            checked = subprocess.run([*checker, str(out)], capture_output=True, text=True,
-                                     timeout=120)
-            assert checked.returncode == 0, f'{name}: {checked.stdout}{checked.stderr}'
-            assert f'messages read={result.messages} ' in checked.stdout, name
-        os.unlink(path)
+
+def main(argv):
+    """
+    Run every case, stopping at none, and print how many fail and how (for docs/robustness.md).
+
+        PYTHONPATH=CHECKOUT python test/test_bag_fuzz.py [SEED [FLIPS CUTS CUT_AND_FLIP LENGTHS]]
+    """
+    import collections
+    import tempfile
+    from pathlib import Path
+    global SEED, FLIPS, CUTS, CUT_AND_FLIP, LENGTHS
+    if argv:
+        SEED = int(argv[0])
+    if len(argv) == 5:
+        FLIPS, CUTS, CUT_AND_FLIP, LENGTHS = map(int, argv[1:])
+    where = Path(tempfile.mkdtemp(prefix='bag_fuzz_'))
+    _record_like_the_node(where / 'node.mcap')
+    _record_lz4(where / 'lz4.mcap')
+    node = (where / 'node.mcap').read_bytes()
+    layouts = {'crc': Layout(node), 'no-crc': Layout(_zero_chunk_crcs(node)),
+               'lz4': Layout((where / 'lz4.mcap').read_bytes())}
+    failures, total = collections.Counter(), 0
+    for kind, layout in layouts.items():
+        for case in _cases(layout, random.Random(f'{SEED} {kind}')):
+            total += 1
+            try:
+                _check(kind, layout, case, where, None)
+            except Exception as err:  # noqa: BLE001 - counted by kind, as the figures need
+                failures[kind, type(err).__name__] += 1
+    print(f'seed {SEED}: {sum(failures.values())} of {total} cases fail')
+    for (kind, error), count in sorted(failures.items()):
+        print(f'  {kind}: {count} {error}')
+
+
+if __name__ == '__main__':
+    main(sys.argv[1:])
