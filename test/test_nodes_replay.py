@@ -146,7 +146,7 @@ def test_the_recording_invents_no_topic_of_the_graph(recorded):
 
 
 def _written_the_old_way(path, ns, out):
-    """Copy a recording with the layout older versions wrote: <ns>/reset, <ns>/rejected_commands."""
+    """Copy a recording as older versions laid it out: <ns>/reset, <ns>/rejected_commands."""
     old = {f'{ns}/sim/recording/reset': f'{ns}/reset',
            f'{ns}/sim/recording/rejected_commands': f'{ns}/rejected_commands'}
     with open(path, 'rb') as source, open(out, 'wb') as target:
