@@ -9,10 +9,10 @@ from dataclasses import replace
 
 from cli_support import require_ros2
 from cli_support import run
+from flexbeam_sim.bag.simulated import record
+from flexbeam_sim.bag.simulated import smooth_move
 from flexbeam_sim.model.scene import load_scene
-from flexbeam_sim.sim.sensors import Noise
-from flexbeam_sim.tools.identify_demo import record
-from flexbeam_sim.tools.identify_demo import smooth_move
+from flexbeam_sim.model.sensors import Noise
 import pytest
 
 NOISY = 'scenes/noisy_sensors.yaml'

@@ -9,6 +9,8 @@ from dataclasses import replace
 
 from flexbeam_sim.bag.signals import read_recording
 from flexbeam_sim.bag.signals import Topics
+from flexbeam_sim.bag.simulated import record
+from flexbeam_sim.bag.simulated import smooth_move
 from flexbeam_sim.bag.writer import McapRecorder
 from flexbeam_sim.identify.fit import _prepare
 from flexbeam_sim.identify.fit import Options
@@ -16,8 +18,6 @@ from flexbeam_sim.identify.signals import IdentifyError
 from flexbeam_sim.identify.simulate import Discretization
 from flexbeam_sim.identify.simulate import simulate
 from flexbeam_sim.model.scene import load_scene
-from flexbeam_sim.tools.identify_demo import record
-from flexbeam_sim.tools.identify_demo import smooth_move
 import numpy as np
 import pytest
 from std_msgs.msg import Float64

@@ -42,6 +42,8 @@ OPTIONAL = {
     'exudyn': 'benchmarks.peers (.ci/requirements-peers.txt)',
     'dask': 'sweeps on a Dask cluster (--scheduler)',
     'distributed': 'sweeps on a Dask cluster (--scheduler)',
+    'lz4': 'replay of recordings with lz4 chunks (the mcap library brings it)',
+    'zstandard': 'replay of recordings with zstd chunks',
 }
 
 

@@ -13,6 +13,11 @@ from dataclasses import replace
 import math
 
 from flexbeam_sim.bag.signals import read_recording
+from flexbeam_sim.bag.simulated import QUANSER
+from flexbeam_sim.bag.simulated import quanser_truth
+from flexbeam_sim.bag.simulated import record
+from flexbeam_sim.bag.simulated import smooth_move
+from flexbeam_sim.bag.simulated import velocity_ramp
 from flexbeam_sim.identify.fit import identify
 from flexbeam_sim.identify.fit import Options
 from flexbeam_sim.identify.signals import IdentifyError
@@ -20,11 +25,6 @@ from flexbeam_sim.model.plant import Plant
 from flexbeam_sim.model.scene import load_scene
 from flexbeam_sim.model.sensors import Noise
 from flexbeam_sim.tools.identify import identify_files
-from flexbeam_sim.tools.identify_demo import QUANSER
-from flexbeam_sim.tools.identify_demo import quanser_truth
-from flexbeam_sim.tools.identify_demo import record
-from flexbeam_sim.tools.identify_demo import smooth_move
-from flexbeam_sim.tools.identify_demo import velocity_ramp
 import pytest
 
 NOISY = 'scenes/noisy_sensors.yaml'
