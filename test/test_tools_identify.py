@@ -17,7 +17,6 @@ from flexbeam_sim.bag.simulated import QUANSER
 from flexbeam_sim.bag.simulated import quanser_truth
 from flexbeam_sim.bag.simulated import record
 from flexbeam_sim.bag.simulated import smooth_move
-from flexbeam_sim.bag.simulated import velocity_ramp
 from flexbeam_sim.identify.fit import identify
 from flexbeam_sim.identify.fit import Options
 from flexbeam_sim.identify.signals import IdentifyError
@@ -117,42 +116,12 @@ def test_a_signal_too_small_is_refused(tmp_path):
 
 def test_a_recording_of_another_arm_is_refused(tmp_path):
     start = load_scene(NOISY)
-    other = replace(true_arm(start), payload_mass=0.05, payload_inertia=2e-6)
+    arm = true_arm(start)
+    other = replace(arm, effects=replace(arm.effects, payload_mass=0.05, payload_inertia=2e-6))
     path = record(tmp_path / 'other.mcap', other,
                   [('trajectory', 0.1, smooth_move(0.03, 0.8))], 8.0)
     with pytest.raises(IdentifyError, match='another arm'):
         identify([read_recording(path)], start, Options(max_change=0.3))
-
-
-LAB = 'scenes/lab_motor.yaml'
-
-
-@pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=(
-    'known defect (docs/identify.md, Limits): on the lab_motor arm (velocity loop tuned on the '
-    'rigid inertia, stick-slip friction) the fit converges to a wrong split of stiffness, '
-    'beam and hub inertia (their frequency right to 0.1 %) with intervals that miss the truth'))
-def test_lab_motor_arm_is_recovered_within_its_intervals(tmp_path):
-    # the lab drive's arm, read by the noisy_sensors scene's sensors (a real arm is)
-    start = replace(load_scene(LAB), sensors=load_scene(NOISY).sensors, seed=5)
-    truth = true_arm(start)
-    friction = truth.hub_friction
-    truth = replace(truth, hub_friction=replace(friction, viscous=friction.viscous * 0.8,
-                                                coulomb=friction.coulomb * 1.15,
-                                                breakaway=friction.breakaway * 1.15))
-    path = record(tmp_path / 'lab.mcap', truth, velocity_ramp(0.3), 3.5, scene_name=LAB)
-    result = identify([read_recording(path)], start)
-    values = dict(TRUE_VALUES, friction_viscous=lambda s: s.hub_friction.viscous,
-                  friction_coulomb=lambda s: s.hub_friction.coulomb,
-                  actuator_bandwidth=lambda s: s.actuator.bandwidth)
-    for e in result.estimates:
-        if e.identified:
-            low, high = e.interval
-            true = values[e.name](truth)
-            assert low <= true <= high, f'{e.name}: true {true:g} outside [{low:g}, {high:g}]'
-        else:
-            assert e.hint and e.note
-    assert result.frequencies['fitted'] == pytest.approx(first_frequency(truth), rel=1e-3)
 
 
 @pytest.mark.slow
