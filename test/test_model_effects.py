@@ -55,8 +55,8 @@ def test_hub_work_equals_energy_change(method, name):
         with pytest.raises(ValueError, match=refusal):
             methods.compile_model(BEAM, 20, PERIOD / 200, method, effects)
         return
-    if method == 'hermite':
-        _exact_power_balance(effects)
+    if method.startswith('hermite'):
+        _exact_power_balance(effects, method)
     elif method == 'thesis':
         mismatch = _power_mismatch(method, effects)
         assert 0.05 < mismatch[1] < 0.07 and mismatch[1] == pytest.approx(mismatch[0], rel=1e-3)
@@ -66,8 +66,8 @@ def test_hub_work_equals_energy_change(method, name):
         assert mismatch[1] < 0.6 * mismatch[0]
 
 
-def _exact_power_balance(effects):
-    model = methods.compile_model(BEAM, 12, PERIOD / 50, 'hermite', effects)
+def _exact_power_balance(effects, method):
+    model = methods.compile_model(BEAM, 12, PERIOD / 50, method, effects)
     profile = SmoothedPulse(math.pi / 2, 2 * PERIOD, 0.5 * PERIOD)
     state = model.initial_state()
     energies, work = [model.energy(state)], 0.0
@@ -76,7 +76,10 @@ def _exact_power_balance(effects):
         work += state.work
         energies.append(model.energy(state))
     scale = max(map(abs, energies))
-    assert abs(work - (energies[-1] - energies[0])) < 1e-9 * scale
+    # the dense exponential rounds at the semi-discrete system's condition, a little above
+    # the banded Gauss solve's
+    tolerance = 1e-8 if method == 'hermite-exact' else 1e-9
+    assert abs(work - (energies[-1] - energies[0])) < tolerance * scale
     # the work is the torque's: the mean torque times the angle turned, impulses apart
     assert abs(energies[-1] - energies[0]) > 1e-3 * scale
 

@@ -845,17 +845,23 @@ class HermiteModel(ArmModel):
         return self.modes(count, spin, hub)[0]
 
     def step_frequencies(self, count: int, spin: float = 0.0) -> np.ndarray:
-        """Give the first modes' frequencies at the held rate as the Gauss scheme rings them."""
-        return np.array([w * (1.0 + phase_error_per_period(w, self.time_step)) if w > 0 else 0.0
-                         for w in (float(v) for v in self.natural_frequencies(count, spin))])
+        """Give the first modes' frequencies at the held rate as the held scheme rings them."""
+        return np.array([self._rung(float(v)) for v in self.natural_frequencies(count, spin)])
 
     def step_frequency(self, mode: int, spin: float = 0.0) -> float:
-        """Give the mode's frequency at the held rate as the Gauss scheme rings it."""
+        """Give the mode's frequency at the held rate as the held scheme rings it."""
         frequencies = self.natural_frequencies(mode, spin)
         if mode > len(frequencies):
             raise ValueError(f'mode {mode} does not exist on {self.grid.cells} elements')
-        w = float(frequencies[mode - 1])
-        return w * (1.0 + phase_error_per_period(w, self.time_step)) if w > 0 else 0.0
+        return self._rung(float(frequencies[mode - 1]))
+
+    def _rung(self, w: float) -> float:
+        """Give a frequency of the semi-discrete model as the held steps ring it."""
+        if w <= 0:
+            return 0.0
+        if self.held_scheme == 'exponential':
+            return w               # the exact flow: no phase error
+        return w * (1.0 + phase_error_per_period(w, self.time_step))
 
     def mode_amplitudes(self, state: HermiteState, count: int) -> np.ndarray:
         """Free-vibration amplitude of each of the first modes (hub at rest)."""

@@ -15,6 +15,11 @@ plant and the nodes step; all keep every scene effect and both drives.
   each node) in the discrete Lagrangian, stepped by the 2-stage
   Gauss-Legendre scheme (model/hermite.py): frequencies converge as dx^4,
   the time error as dt^4, at about the cost of an FD step (docs/numerics.md).
+- "hermite-exact": the same elements, each held-rate stretch advanced by
+  the exact flow of the semi-discrete model (a dense matrix exponential,
+  cached per rate), so a piecewise-held drive (the node's rate commands, a
+  pulse) has no time error; up to hermite.EXPONENTIAL_MAX_ELEMENTS elements.
+  The torque drive keeps the Gauss step.
 
 Not a simulation method: `exact_solution`, the exact modal solution with
 n_modes terms.  It is the oracle the methods are measured against: it
@@ -51,8 +56,12 @@ METHODS = {
                             beta=TRAPEZOIDAL_BETA),
     'fd-ghost': partial(FDModel.build, closure='ghost', beta=TRAPEZOIDAL_BETA),
     'hermite': hermite.HermiteModel.build,
+    'hermite-exact': partial(hermite.HermiteModel.build, held_scheme='exponential'),
 }
 DEFAULT_METHOD = 'hermite'
+# methods exact only while the hub rate is held: their torque drive keeps the Gauss
+# step, so an accuracy target for a torque-driven scene does not count on them
+HELD_EXACT = ('hermite-exact',)
 # the finest grid each method takes: beyond it the bending stiffness's rounding
 # (it grows as N^4) costs more accuracy than the grid gains.  Hermite keeps its
 # held steps in extended precision on fine grids and reaches the node's top of
@@ -64,6 +73,9 @@ MAX_GRID_POINTS = {
     'thesis': (1000, _ROUNDING), 'fd-staggered': (1000, _ROUNDING), 'fd-ghost': (1000, _ROUNDING),
     'hermite': (2000, 'its extended-precision steps are measured up to it') if hermite.HAS_EXTENDED
     else (500, _ROUNDING + ', and this platform has no extended long double'),
+    'hermite-exact': (hermite.EXPONENTIAL_MAX_ELEMENTS,
+                      'its held stretches are a dense matrix exponential of the whole grid, '
+                      "whose cost grows as N^3; use method 'hermite' above it"),
 }
 
 
