@@ -62,6 +62,10 @@ CRITICAL_FRACTION = 0.5   # of the first frequency, the top of an unstiffened sc
 REFERENCE_GRIDS = (160, 320)
 REFERENCE_METHOD = 'fd-staggered'
 COST_TABLE = 'step_cost.csv'
+# the power of N a method's step cost grows with: banded steps 1; hermite-exact's
+# held step is a dense product of the whole grid's flow, fitted best by N^3 over
+# GRIDS (docs/numerics.md, "Exact held stretches")
+COST_POWER = {'hermite-exact': 3}
 
 
 class AccuracyError(ValueError):
@@ -238,6 +242,8 @@ def tip_error(reference, weight, relative, span: float) -> float:
 
 @lru_cache(maxsize=512)
 def _model(scene: Scene, method: str, grid_points: int, time_step: float):
+    if scene.drive == 'torque' and method in methods.HELD_EXACT:
+        return None               # its exact held flow does not drive a torque scene
     try:
         return methods.compile_scene(scene, grid_points, time_step / scene.beam.time_scale, method)
     except ValueError:            # e.g. the thesis's scheme and any effect
@@ -269,10 +275,11 @@ def _compiled_reference(scene: Scene, grid_points: int):
 
 def step_costs(path: Path | None = None) -> dict:
     """
-    Give each method's wall seconds of a step as (a, b): a + b N for N cells.
+    Give each method's wall seconds of a step as (a, b): a + b N^p for N cells.
 
-    A straight line fitted to the measured table, so that the noise of a
-    shared machine does not reorder neighbouring grids.
+    A straight line in N^p (p from COST_POWER, else 1) fitted to the
+    measured table, so that the noise of a shared machine does not reorder
+    neighbouring grids.
     """
     path = Path(path) if path else config_dir() / COST_TABLE
     try:
@@ -285,7 +292,9 @@ def step_costs(path: Path | None = None) -> dict:
     for method in {row['method'] for row in rows}:
         n = [int(r['grid_points']) for r in rows if r['method'] == method]
         cost = [float(r['us_per_step']) * 1e-6 for r in rows if r['method'] == method]
-        b, a = np.polyfit(n, cost, 1) if len(n) > 1 else (0.0, cost[0])
+        power = COST_POWER.get(method, 1)
+        b, a = np.polyfit(np.power(n, power, dtype=float), cost, 1) if len(n) > 1 \
+            else (0.0, cost[0])
         lines[method] = (float(a), float(b))
     return lines
 
@@ -296,4 +305,4 @@ def _wall(costs: dict, method: str, grid_points: int, time_step: float) -> float
         raise AccuracyError(f'the step cost table has no figures for method {method!r}; '
                             'rerun python -m flexbeam_sim.benchmarks.step_cost')
     a, b = costs[method]
-    return max(a + b * grid_points, 0.0) / time_step
+    return max(a + b * float(grid_points) ** COST_POWER.get(method, 1), 0.0) / time_step
