@@ -56,6 +56,16 @@ class Plant:
         """Prescribe the hub angle (rad) at the end of the next step."""
         self.model.step_angle(self.state, float(theta_next))
 
+    @property
+    def splits_steps(self) -> bool:
+        """Whether a step can hold several rates in turn (`step_rates`)."""
+        return self.motor is None and self.model.step_rates is not None
+
+    def step_rates(self, pieces) -> None:
+        """Hold the hub at each (duration s, rate rad/s) of `pieces` in turn: one step."""
+        scale = self.beam.time_scale
+        self.model.step_rates(self.state, [(d / scale, r * scale) for d, r in pieces])
+
     def step_torque(self, torque: float) -> None:
         """Apply the hub torque `torque` (N m) over the next step; the hub turns freely."""
         self.model.step_torque(self.state, torque / self.beam.torque_scale)

@@ -297,7 +297,13 @@ class Drive:
             plant.step_torque(self.torque)
         else:
             profile = self.profile
-            plant.step_angle(profile.angle(t_next))
+            # a velocity step inside the step is taken where it falls, not averaged over it
+            pieces = profile.pieces(t_next - plant.time_step, t_next) if plant.splits_steps \
+                else None
+            if pieces is not None and len(pieces) > 1:
+                plant.step_rates(pieces)
+            else:
+                plant.step_angle(profile.angle(t_next))
             # within a hundredth of a step of the end counts as there: t_next is a sum of steps
             if t_next >= profile.end - 1e-2 * plant.time_step:
                 self.mode, self.rate, self.profile = VELOCITY, profile.final_rate, None

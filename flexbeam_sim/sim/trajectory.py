@@ -94,6 +94,34 @@ class AngleProfile:
         straight = all(a == 0.0 for a in c[2:])
         return (c[1] if len(c) > 1 else 0.0) if straight else None, self.start + times[i + 1]
 
+    def pieces(self, t: float, t_next: float) -> list | None:
+        """
+        Give the step from t to t_next as the pieces (duration s, rate rad/s) it holds.
+
+        Split at the knots inside the step, so that a velocity step off the
+        step grid is taken where it is; None where a piece is curved.
+        """
+        pieces, a = [], t
+        # a knot within rounding of the step's ends splits nothing (each new length
+        # would build the model's step factors anew)
+        tiny, carried = 1e-9 * (t_next - t), 0.0
+        while a < t_next:
+            rate, end = self.segment(a)
+            if rate is None:
+                return None
+            b = min(end, t_next)
+            if b <= a:                  # the knot rounds onto a
+                b = min(math.nextafter(a, math.inf), t_next)
+            if b - a < tiny and pieces:
+                pieces[-1] = (pieces[-1][0] + b - a, pieces[-1][1])
+            elif b - a < tiny:
+                carried += b - a
+            else:
+                pieces.append((b - a + carried, rate))
+                carried = 0.0
+            a = b
+        return pieces
+
     def rate(self, t: float) -> float:
         """Hub rate at simulation time t, rad/s (the profile's own, before the plant)."""
         tau = t - self.start
