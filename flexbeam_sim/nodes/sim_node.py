@@ -87,6 +87,7 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from flexbeam_sim.model.methods import DEFAULT_METHOD
+from flexbeam_sim.model.methods import MAX_GRID_POINTS
 from flexbeam_sim.model.methods import METHODS
 from flexbeam_sim.model.scene import DEFAULT_SCENE
 from flexbeam_sim.nodes import arguments
@@ -165,8 +166,11 @@ PARAMETERS = {
         'grows with time beyond it); used only with accuracy_target > 0.',
         floating=(0.01, 1e5))),
     'time_step': (1e-3, _describe('Model time step, s.', floating=(1e-6, 0.1))),
-    'method': (DEFAULT_METHOD, _describe('Beam model (docs/numerics.md).',
-                                         constraints='one of: ' + ', '.join(METHODS))),
+    'method': (DEFAULT_METHOD, _describe(
+        'Beam model (docs/numerics.md). hermite-exact advances held hub rates exactly (no '
+        'time error on rate commands and pulses; the torque drive keeps the Gauss step), '
+        f"up to grid_points {MAX_GRID_POINTS['hermite-exact'][0]}.",
+        constraints='one of: ' + ', '.join(METHODS))),
     'real_time_factor': (1.0, _describe(
         'Simulated seconds per wall second; 0 = as fast as possible (/clock is published '
         'at every factor).',
