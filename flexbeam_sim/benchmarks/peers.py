@@ -51,6 +51,7 @@ from flexbeam_sim.model.params import load_beam
 from flexbeam_sim.paths import default_beam_file
 import numpy as np
 from scipy.integrate import solve_ivp
+from scipy.interpolate import CubicSpline
 
 ROOT = Path(__file__).resolve().parents[2]
 BEAM_FILE = default_beam_file()
@@ -58,7 +59,8 @@ ANGLE = math.pi / 2
 FINAL_TIME = 4.9807        # s, the thesis's te
 RAMP = 0.05                # s
 END = 8.0                  # s observed
-GRID = 1e-4                # s, the reference's output grid (every step time is on it)
+GRID = 1e-4                # s, the reference's output grid (interpolated to the runs' times)
+MIN_SAMPLE_SHARE = 0.9     # of a run's steps, the samples it must give to be scored
 
 
 # --------------------------------------------------------------------------- reference
@@ -121,17 +123,25 @@ class Reference:
         return self.beam.length * (self.modes.tip @ q)
 
 
-def errors(tip, t, ref_t, ref_tip):
+def errors(tip, t, ref_t, ref_tip, step: float):
     """
-    Return the largest and RMS difference from the reference.
+    Return the largest and RMS difference from the reference, over every sample of the run.
 
-    Both are taken on the run's own times, relative to the reference's peak
-    (over the whole 8 s).
+    The reference (a cubic spline through its grid) is taken at the run's
+    own times, so a peer whose samples fall off the grid (an adaptive step)
+    is scored on all of them; relative to the reference's peak (over the
+    whole 8 s).  A run of `step` s that gives fewer than MIN_SAMPLE_SHARE of
+    its steps' samples is refused: a handful of samples hides the error.
     """
-    idx = np.rint(np.asarray(t) / GRID).astype(int)
-    if np.max(np.abs(idx * GRID - t)) > 1e-7:
-        raise ValueError('output times are not on the reference grid')
-    diff = np.asarray(tip) - ref_tip[idx]
+    t, tip = np.asarray(t, dtype=float), np.asarray(tip, dtype=float)
+    expected = int(round(END / step))
+    if len(t) < MIN_SAMPLE_SHARE * expected:
+        raise ValueError(f'{len(t)} samples of the {expected} a {step:g} s step gives over '
+                         f'{END:g} s: too few to score (at least {MIN_SAMPLE_SHARE:.0%})')
+    if t.min() < ref_t[0] - 1e-9 or t.max() > ref_t[-1] + 1e-9:
+        raise ValueError(f'sample times {t.min():g} to {t.max():g} s lie outside the reference '
+                         f'span {ref_t[0]:g} to {ref_t[-1]:g} s')
+    diff = tip - CubicSpline(ref_t, ref_tip)(np.clip(t, ref_t[0], ref_t[-1]))
     scale = float(np.max(np.abs(ref_tip)))
     if not np.all(np.isfinite(diff)):
         return math.inf, math.inf
@@ -210,13 +220,11 @@ def run_exudyn(beam, elements: int, dt: float, relative_tolerance: float = 1e-5)
     exu.SolveDynamic(mbs, ss)
     wall = time.perf_counter() - start
     data = np.asarray(mbs.GetSensorStoredData(sensor))
-    t = np.rint(data[:, 0] / dt) * dt
     theta = prof.angle(data[:, 0])
     tip = -data[:, 1] * np.sin(theta) + data[:, 2] * np.cos(theta)
-    # keep the samples on the step grid (one per step)
-    keep = np.abs(data[:, 0] - t) < 1e-7
-    _, first = np.unique(t[keep], return_index=True)
-    return t[keep][first], tip[keep][first], wall
+    # every sample, where the adaptive steps put it (errors interpolates the reference)
+    t, first = np.unique(data[:, 0], return_index=True)
+    return t, tip[first], wall
 
 
 # --------------------------------------------------------------------------- MuJoCo
@@ -382,6 +390,8 @@ def main(argv=None) -> int:
     parser.add_argument('--out', default=str(ROOT / 'docs' / 'peers'))
     parser.add_argument('--quick', action='store_true', help='one configuration each (smoke test)')
     parser.add_argument('--modes', type=int, default=10, help='modes of the reference')
+    parser.add_argument('--only', nargs='+', choices=('ours', 'Exudyn', 'MuJoCo'),
+                        help='run only these simulators (a smaller table, e.g. to rerun one)')
     args = parser.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -413,18 +423,21 @@ def main(argv=None) -> int:
         f'rms {100 * model_gap_rms:.3f} % of peak')
 
     fd, ex, mj = configurations(args.quick)
+    if args.only:
+        fd, ex, mj = (confs if name in args.only else []
+                      for name, confs in (('ours', fd), ('Exudyn', ex), ('MuJoCo', mj)))
     rows = []
     notes = []
 
     def record(sim, setup, n, dt, t, tip, wall, against, own_ref, extra=''):
-        emax, erms = errors(tip, t, t_ref, own_ref)
+        emax, erms = errors(tip, t, t_ref, own_ref, dt)
         peak_tip_mm = 1e3 * float(np.max(np.abs(tip))) if np.all(np.isfinite(tip)) else math.inf
         row = {'simulator': sim, 'setup': setup, 'elements': n, 'dt_s': dt,
                'compared_with': against, 'max_err_pct': 100 * emax, 'rms_err_pct': 100 * erms,
                'wall_s': wall, 'wall_per_sim_s': wall / END, 'real_time_factor': END / wall,
                'peak_tip_mm': peak_tip_mm, 'note': extra}
         if sim.startswith('ours'):
-            smax, srms = errors(tip, t, t_ref, ref_tip)
+            smax, srms = errors(tip, t, t_ref, ref_tip, dt)
             row['max_err_vs_stiffened_pct'] = 100 * smax
             row['rms_err_vs_stiffened_pct'] = 100 * srms
         rows.append(row)
