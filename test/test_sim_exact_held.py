@@ -40,7 +40,7 @@ def _pulse():
 
 
 def _engine_tip(method, per_ms):
-    """Give the tip (m) at every 1 ms of the pulse through the engine, by steps of 1 ms / per_ms."""
+    """Give the tip (m) at every 1 ms of the pulse through the engine, steps of 1 ms / per_ms."""
     engine = Engine(Plant(SCENE, 20, 1e-3 / per_ms, method), Limits(0.0, 0.0))
     engine.command(TRAJECTORY, _pulse())
     tip = [engine.plant.tip_deflection]

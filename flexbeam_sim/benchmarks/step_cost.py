@@ -53,7 +53,7 @@ def main(argv=None) -> int:
     kept = []
     if args.methods and args.out.exists():
         with open(args.out, newline='') as f:
-            kept = [row for row in csv.reader(f)][1:]
+            kept = list(csv.reader(f))[1:]
         kept = [row for row in kept if row[0] not in chosen]
     best = {key: float('inf') for key in models}
     for round_ in range(ROUNDS):

@@ -96,7 +96,7 @@ class AngleProfile:
 
     def pieces(self, t: float, t_next: float) -> list | None:
         """
-        Give the step from t to t_next as the pieces (duration s, rate rad/s) it holds.
+        Split the step from t to t_next where its rate changes: a list of (duration s, rate rad/s).
 
         Split at the knots inside the step, so that a velocity step off the
         step grid is taken where it is; None where a piece is curved.
