@@ -157,3 +157,18 @@ def test_the_simulator_takes_an_accuracy_target_instead_of_a_grid(make_sim):
     plant = sim.node.engine.plant
     assert (plant.method, plant.grid_points, plant.time_step) == \
         (choice.method, choice.grid_points, choice.time_step)
+
+
+def test_the_pick_says_what_the_linear_beam_leaves_out_and_warns_below_it():
+    # the estimate's two measured points (issue 25: Exudyn ANCF on docs/peers' maneuver)
+    (r0, g0), (r1, g1) = accuracy.MODEL_FORM_GAPS
+    assert accuracy.model_form_error(r1) == pytest.approx(0.0045)
+    assert accuracy.model_form_error(r0) == pytest.approx(0.00076)
+    assert accuracy.model_form_error(0.0) == pytest.approx(0.00076)
+    scene = load_scene('scenes/thesis.yaml')
+    choice = accuracy.choose(0.01, scene, r1)
+    assert choice.model_form_error == pytest.approx(g1, rel=1e-6)
+    said = choice.describe(0.01)
+    assert '0.45%' in said and 'Exudyn ANCF' in said and 'WARNING' not in said
+    tight = accuracy.choose(0.004, scene, r1)
+    assert 'WARNING: the target 0.004 is below it' in tight.describe(0.004)

@@ -45,6 +45,7 @@ from __future__ import annotations
 import csv
 from dataclasses import dataclass
 from functools import lru_cache
+import math
 from pathlib import Path
 
 from flexbeam_sim.model import methods
@@ -62,6 +63,14 @@ CRITICAL_FRACTION = 0.5   # of the first frequency, the top of an unstiffened sc
 REFERENCE_GRIDS = (160, 320)
 REFERENCE_METHOD = 'fd-staggered'
 COST_TABLE = 'step_cost.csv'
+# What the linear beam leaves out (large deflections), as measured in issue 25: converged
+# Exudyn ANCF (a geometrically exact beam) against the converged stiffened linear model on
+# docs/peers' smooth maneuver, largest tip difference over the peak, at the maneuver's peak
+# hub rate (rad/s) and at a tenth of its angle.  (rate, gap) pairs; an estimate, not a model.
+MODEL_FORM_GAPS = ((0.1 * (math.pi / 2) / (4.9807 - 0.05), 0.00076),
+                   ((math.pi / 2) / (4.9807 - 0.05), 0.0045))
+MODEL_FORM_SOURCE = ("issue 25's Exudyn ANCF comparison on docs/peers' maneuver: 0.45 % at "
+                     '90 deg, 0.076 % at 9 deg')
 # the power of N a method's step cost grows with: banded steps 1; hermite-exact's
 # held step is a dense product of the whole grid's flow, fitted best by N^3 over
 # GRIDS (docs/numerics.md, "Exact held stretches")
@@ -87,6 +96,7 @@ class Choice:
     top_rate: float = 0.0          # rad/s, the top of the spin range judged
     expected_tip_error: float = 0.0    # RMS over the horizon, relative to the peak
     horizon: float = DEFAULT_HORIZON   # s
+    model_form_error: float = 0.0      # what the linear beam leaves out at top_rate (estimate)
 
     @property
     def real_time_factor(self) -> float:
@@ -102,7 +112,31 @@ class Choice:
                 f'{self.expected_tip_error:.2%}, frequency error {self.expected_error:.2%} '
                 f'(largest at mode {self.worst_mode}, {self.worst_rate:.4g} rad/s), '
                 f'expected cost {self.wall_per_simulated_second * 1e3:.3g} ms of wall time per '
-                f'simulated second ({self.real_time_factor:.0f}x real time, by {COST_TABLE})')
+                f'simulated second ({self.real_time_factor:.0f}x real time, by {COST_TABLE})'
+                + self._model_form(target))
+
+    def _model_form(self, target: float) -> str:
+        """Say what the linear beam leaves out at the top rate; warn if it exceeds the target."""
+        if self.model_form_error <= 0.0:
+            return ''
+        text = (f'; the linear beam itself leaves out about {self.model_form_error:.2%} '
+                f'(large deflections) at {self.top_rate:.4g} rad/s, estimated from '
+                f'{MODEL_FORM_SOURCE}, linear in the hub rate')
+        if target < self.model_form_error:
+            text += (f'. WARNING: the target {target:.3g} is below it: it is met against the '
+                     'linear model, not against the real beam')
+        return text
+
+
+def model_form_error(top_rate: float) -> float:
+    """
+    Estimate the linear beam's own error (large deflections) at hub rates up to `top_rate`.
+
+    rad/s; straight through MODEL_FORM_GAPS (extrapolated beyond them), at
+    least the smaller gap: an estimate from one maneuver, named in the message.
+    """
+    (r0, g0), (r1, g1) = MODEL_FORM_GAPS
+    return max(g0, g0 + (g1 - g0) * (abs(top_rate) - r0) / (r1 - r0))
 
 
 def spin_range(scene: Scene, max_rate: float) -> np.ndarray:
@@ -164,8 +198,9 @@ def choose(target: float, scene: Scene, max_rate: float,
             f'no candidate reaches {target:.3g} on scene {scene.name}; the most accurate is '
             f'method {best[1]}, N = {best[2]}, dt = {best[3] * 1e3:.4g} ms with {best[0]:.2%}')
     top = float(rates[-1]) / scene.beam.time_scale
+    gap = model_form_error(top)
     choices = [Choice(name, n, dt, err, mode, float(rates[k]) / scene.beam.time_scale,
-                      _wall(costs, name, n, dt), scene.name, top, tip, horizon)
+                      _wall(costs, name, n, dt), scene.name, top, tip, horizon, gap)
                for name, n, dt, (err, mode, k, tip) in meeting]
     return min(choices, key=lambda c: (c.wall_per_simulated_second, c.expected_tip_error))
 
