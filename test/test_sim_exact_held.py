@@ -16,6 +16,7 @@ from flexbeam_sim.model.modal import ModalBeam
 from flexbeam_sim.model.plant import Plant
 from flexbeam_sim.model.scene import load_scene
 from flexbeam_sim.model.transition import drive_profile
+from flexbeam_sim.sim import settings as sim_settings
 from flexbeam_sim.sim.engine import Engine
 from flexbeam_sim.sim.engine import Limits
 from flexbeam_sim.sim.engine import TRAJECTORY
@@ -80,3 +81,11 @@ def test_the_gauss_error_falls_monotonically_as_the_step_shrinks(converged):
     errors = [_difference(_engine_tip('hermite', k), converged) for k in (1, 2, 4)]
     assert errors[0] > 1e-5         # the exact method is a real gain at 1 ms
     assert all(b < 0.7 * a for a, b in zip(errors, errors[1:])), errors
+
+
+def test_the_node_settings_take_it_and_refuse_a_grid_above_its_limit():
+    base = {'method': 'hermite-exact', 'frame_id': 'world', 'grid_points': 80}
+    assert sim_settings.check(base) is None
+    refusal = sim_settings.check({**base, 'grid_points': 81})
+    assert "above 80, the finest grid of method 'hermite-exact'" in refusal
+    assert 'dense matrix exponential' in refusal
