@@ -38,6 +38,7 @@ KINDS = (
     ('test_nodes_*.py', 'ros'),
     ('test_package*.py', 'package'),
     ('test_tools_*.py', 'tools'),
+    ('test_benchmarks_*.py', 'tools'),      # a benchmark's own arithmetic, tested
     # the ROS-free core (its layers: docs/architecture.md) and the oracles it is checked by
     ('test_model_*.py', 'unit'), ('test_planning_*.py', 'unit'), ('test_sim_*.py', 'unit'),
     ('test_bag_*.py', 'unit'), ('test_oracles.py', 'unit'),

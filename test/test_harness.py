@@ -43,8 +43,9 @@ def test_contexts_and_domains_only_through_the_harness():
     assert not offenders, offenders
 
 
-def test_only_the_tools_tests_import_tools_and_none_imports_benchmarks():
-    # what a test needs lives in the package's layers or in the test helpers
+def test_only_the_tools_and_benchmarks_tests_import_their_layer():
+    # what a test needs lives in the package's layers or in the test helpers; a
+    # test_tools_* or test_benchmarks_* file tests that layer's own code
     offenders = []
     for path, tree in _modules():
         for node in ast.walk(tree):
@@ -56,7 +57,9 @@ def test_only_the_tools_tests_import_tools_and_none_imports_benchmarks():
             for name in names:
                 tools = name.startswith('flexbeam_sim.tools') and \
                     not path.name.startswith('test_tools_')
-                if tools or name.startswith('flexbeam_sim.benchmarks'):
+                benchmarks = name.startswith('flexbeam_sim.benchmarks') and \
+                    not path.name.startswith('test_benchmarks_')
+                if tools or benchmarks:
                     offenders.append(f'{path.name}:{node.lineno} imports {name}')
     assert not offenders, offenders
 
