@@ -1,4 +1,4 @@
-"""The compile of a fine grid is O(N): no n x n array, no dense eigensolver."""
+"""The compile of the finest grid is O(N): no n x n array, no dense eigensolver."""
 import tracemalloc
 
 from flexbeam_sim.model import methods
@@ -14,13 +14,15 @@ SCENES = ['scenes/thesis.yaml', 'scenes/rayleigh.yaml', 'scenes/coupled.yaml',
 
 @pytest.mark.parametrize('method', ['fd-staggered', 'hermite'])
 @pytest.mark.parametrize('scene', SCENES)
-def test_compiling_2000_cells_never_forms_a_dense_matrix(scene, method):
-    # A dense matrix of the model's n unknowns is 8 n^2 bytes (32 MB for the FD
-    # grid, 128 MB for the Hermite one); the banded model needs a few kB per unknown.
+def test_compiling_the_finest_grid_never_forms_a_dense_matrix(scene, method):
+    # A dense matrix of the model's n unknowns is 8 n^2 bytes (8 MB for the FD
+    # grid of 1000 cells, 128 MB for the Hermite one of 2000); the banded model
+    # needs a few kB per unknown.
     loaded = load_scene(scene)
+    finest, _ = methods.MAX_GRID_POINTS[method]
     tracemalloc.start()
     try:
-        plant = Plant(loaded, 2000, 1e-3, method)
+        plant = Plant(loaded, finest, 1e-3, method)
         _, peak = tracemalloc.get_traced_memory()
     finally:
         tracemalloc.stop()
