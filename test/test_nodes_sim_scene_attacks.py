@@ -164,7 +164,7 @@ def test_commands_at_1khz_with_bursts_all_arrive(ros):
                            stderr=subprocess.DEVNULL)
     flood = Node('flood', context=context, namespace=ns)
     seen = {}
-    flood.create_subscription(DiagnosticArray, 'diagnostics', lambda m: seen.update(
+    flood.create_subscription(DiagnosticArray, '/diagnostics', lambda m: seen.update(
         {kv.key: kv.value for status in m.status for kv in status.values}), 100)
     publisher = flood.create_publisher(Float64, 'hub/cmd_velocity', 1000)
     spinner = Spinner(context, flood)
