@@ -122,7 +122,7 @@ class Spinner:
 class SimHarness:
     """A SimNode and a probe that records everything it publishes, in a context of their own."""
 
-    def __init__(self, **params):
+    def __init__(self, rebuilder=None, **params):
         self._context_manager = ros_context()
         self.context, self.domain = self._context_manager.__enter__()
         self.ns = unique_namespace()
@@ -147,8 +147,9 @@ class SimHarness:
         self.set_atomically_client = probe.create_client(SetParametersAtomically,
                                                          'sim/set_parameters_atomically')
         self.reset_client = probe.create_client(Trigger, 'sim/reset')
-        self.node = SimNode(context=self.context, namespace=self.ns, parameter_overrides=[
-            Parameter(name, value=value) for name, value in params.items()])
+        self.node = SimNode(context=self.context, namespace=self.ns, rebuilder=rebuilder,
+                            parameter_overrides=[Parameter(name, value=value)
+                                                 for name, value in params.items()])
         self.spinner = Spinner(self.context, self.node, probe)
         for pub in (self.cmd_velocity, self.cmd_torque, self.trajectory):
             wait_for(lambda: pub.get_subscription_count() > 0, what='command subscription')

@@ -8,7 +8,9 @@ and the same value in every field, on every topic but diagnostics
 (published on the wall clock, so their number and their achieved rate
 differ from run to run).  Fields, not raw bytes: the CDR serializer leaves
 its alignment padding uninitialised, so equal messages can differ there.
-Pause, step-N and resume are tried on a node in this process.
+The in-process Simulator, given the commands of such a run, gives the same
+messages bit for bit.  Pause, step-N and resume are tried on a node in this
+process.
 """
 import os
 from pathlib import Path
@@ -18,6 +20,8 @@ import sys
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
+from flexbeam_sim import Simulator
+from flexbeam_sim.nodes import messages as encoders
 import pytest
 from rclpy.node import Node
 from ros_harness import ros_context
@@ -138,6 +142,36 @@ def test_two_lockstep_runs_record_identical_messages(tmp_path):
     torques = [m.data for m in typed[f'{ns}/hub/cmd_torque']]
     assert angles[0] == 0.0 and 0.0 < angles[-1] < 0.5
     assert torques[0] > 0.0 and len(set(torques)) > steps // 2
+
+
+def test_the_in_process_simulator_gives_the_lockstep_run_bit_for_bit(tmp_path):
+    ns = unique_namespace('inproc')
+    path = tmp_path / 'ros.mcap'
+    record_run(path, ns)
+    recorded, commands = [], []
+    with AnyReader([path]) as reader:
+        for connection, t, raw in reader.messages():
+            if connection.topic == f'{ns}/hub/cmd_torque':
+                commands.append((t, reader.deserialize(raw, connection.msgtype).data))
+            elif connection.topic not in (f'{ns}/diagnostics', f'{ns}/rejected_commands'):
+                recorded.append((connection.topic, t, bytes(raw)))
+    # the same settings, every step plain as a recording node takes them
+    sim = Simulator(scene='scenes/thesis.yaml', lockstep=True, real_time_factor=0.0,
+                    publish_rate=RATE, stop_time=STOP, max_velocity=10.0, max_torque=10.0,
+                    several_at_once=False)
+    ours = []
+
+    def sink(output, stamp_ns, values):
+        topic = output.name if output.name.startswith('/') else f'{ns}/{output.name}'
+        ours.append((topic, stamp_ns, encoders.encode(output.message, stamp_ns, values,
+                                                      sim.settings['frame_id'])))
+    sim.sinks.append(sink)
+    sim.start()
+    for t, torque in commands:
+        assert sim.engine.stamp_ns() == t, 'each command answers the state at its log time'
+        sim.step(torque=torque)
+    assert len(ours) == len(recorded) and len(commands) == int(round(STOP * RATE)) + 1
+    assert ours == recorded
 
 
 def test_pause_step_and_resume(make_sim):

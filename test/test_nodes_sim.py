@@ -96,8 +96,8 @@ def test_with_only_clock_taken_each_instant_is_published_once_at_its_step(make_s
     for sub in list(sim.probe.subscriptions):
         if sub.topic_name not in ('/clock', sim.ns + '/diagnostics'):
             sim.probe.destroy_subscription(sub)
-    wait_for(lambda: not any(sim.node._listeners[t] for t in ('joint_states', 'tip/deflection',
-                                                              'hub/torque', 'beam/marker')),
+    wait_for(lambda: not any(sim.node.listeners[t] for t in ('joint_states', 'tip/deflection',
+                                                             'hub/torque', 'beam/marker')),
              what='the state subscribers gone')
     engine, calls = sim.node.engine, []
     advance = engine.advance

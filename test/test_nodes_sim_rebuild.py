@@ -13,6 +13,7 @@ import time
 from diagnostic_msgs.msg import DiagnosticStatus
 from flexbeam_sim.bag.reader import open_bag
 from flexbeam_sim.nodes import replay_node
+from flexbeam_sim.sim import rebuild
 import pytest
 from ros_harness import SimHarness
 from ros_harness import stamp_s
@@ -50,21 +51,19 @@ class Arrivals:
 
 def test_a_grid_of_2000_is_built_while_the_running_model_steps_publishes_and_takes_commands(
         make_sim):
-    sim = make_sim(real_time_factor=1.0, stop_time=0.0, publish_rate=100.0,
-                   diagnostics_period=0.1)
-    node = sim.node
     # The real build, held at its end until the test has looked at the running
     # model meanwhile: a fast build would otherwise leave nothing to look at.
     release, built_in = threading.Event(), []
-    real_build = node._rebuilder._build
 
     def held_build(settings):
         started = time.monotonic()
-        built = real_build(settings)
+        built = rebuild.build(settings)
         built_in.append(time.monotonic() - started)
         assert release.wait(60.0), 'the test never let the build finish'
         return built
-    node._rebuilder._build = held_build
+    sim = make_sim(real_time_factor=1.0, stop_time=0.0, publish_rate=100.0,
+                   diagnostics_period=0.1, rebuilder=rebuild.Rebuilder(build=held_build))
+    node = sim.node
     wait_for(lambda: len(sim.tips) > 20, what='tip/deflection at real time')
     arrivals = Arrivals(sim.tips)
     try:
@@ -73,7 +72,7 @@ def test_a_grid_of_2000_is_built_while_the_running_model_steps_publishes_and_tak
         answered = time.monotonic() - asked     # the build is held: it cannot have waited
         assert result.successful, result.reason
         # the callback did not build it: the running model is still the old one
-        assert node.engine.plant.grid_points == 20 and node._rebuilder.wanted is not None
+        assert node.engine.plant.grid_points == 20 and node.simulator.rebuilder.wanted is not None
         assert node.get_parameter('grid_points').value == 2000
         sim.cmd_velocity.publish(Float64(data=0.3))
         wait_for(lambda: node.engine.accepted == 1, what='the command taken during the build')
@@ -102,7 +101,7 @@ def test_a_grid_of_2000_is_built_while_the_running_model_steps_publishes_and_tak
     assert gap < GAP_BOUND, f'tip/deflection stopped for {gap:.3f} s during the build'
     wait_for(lambda: sim.value('clock', 'grid points') == '2000', what='diagnostics: N = 2000')
     wait_for(lambda: 'rebuilding' not in sim.status('model').message, what='the rebuild done')
-    with node._lock:    # between steps: a step in progress has moved the angle, not yet its past
+    with node.lock:    # between steps: a step in progress has moved the angle, not yet its past
         assert node.engine.drive.rate == 0.3 and node.engine.plant.hub_rate == pytest.approx(0.3)
     # the pace is reported as it is: the N = 2000 model may not keep up with 1x here
     start_sim, start_wall = node.simulation_time, time.monotonic()
@@ -132,7 +131,7 @@ def test_a_wrong_model_change_is_still_refused_at_once_with_the_reason(make_sim)
     refused('sensors.rate', scene='scenes/noisy_sensors.yaml', time_step=0.05)
     refused('not a regular file', scene='/dev/zero')
     refused('bogus', method='bogus', grid_points=2000)
-    assert node._rebuilder.wanted is None
+    assert node.simulator.rebuilder.wanted is None
     assert node.get_parameter('method').value == 'hermite'
     assert node.get_parameter('grid_points').value == 20
     # while a valid change is built, the next is judged against the model it will bring
@@ -171,11 +170,11 @@ def test_a_failed_build_keeps_the_model_reports_error_and_sets_the_parameters_ba
 def test_lockstep_waits_for_the_build_and_swaps_between_periods(make_sim):
     sim = make_sim(lockstep=True, stop_time=0.0, publish_rate=100.0, diagnostics_period=0.05)
     node = sim.node
-    wait_for(lambda: sim.value('clock', 'model steps') == '0' and node._awaiting,
+    wait_for(lambda: sim.value('clock', 'model steps') == '0' and node.simulator.awaiting,
              what='lockstep waiting for the first command')
     for k in range(1, 4):
         sim.cmd_velocity.publish(Float64(data=0.1))
-        wait_for(lambda: node.simulation_time >= 0.01 * k - 1e-9 and node._awaiting,
+        wait_for(lambda: node.simulation_time >= 0.01 * k - 1e-9 and node.simulator.awaiting,
                  what=f'period {k}')
     boundary = node.simulation_time
     (result,) = sim.set_params(grid_points=2000)
@@ -185,7 +184,8 @@ def test_lockstep_waits_for_the_build_and_swaps_between_periods(make_sim):
              what='the period held for the build')
     assert node.simulation_time == boundary and node.engine.plant.grid_points == 20
     wait_for(lambda: node.engine.plant.grid_points == 2000, timeout=120, what='the swap')
-    wait_for(lambda: node._awaiting and node.simulation_time > boundary, what='the held period')
+    wait_for(lambda: node.simulator.awaiting and node.simulation_time > boundary,
+             what='the held period')
     assert node.engine.offset == boundary     # swapped at the boundary the change came at
     assert node.simulation_time == pytest.approx(boundary + 0.01)
     assert node.engine.accepted == 4

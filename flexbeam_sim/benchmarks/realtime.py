@@ -182,7 +182,7 @@ class Run:
         if listen:   # let discovery match the listener before timing
             watched = '/clock' if listen in ('clock', 'sim_time') else 'tip/deflection'
             deadline = time.monotonic() + 10.0
-            while self.node._outputs[watched].get_subscription_count() == 0 \
+            while self.node.output_publishers[watched].get_subscription_count() == 0 \
                     and time.monotonic() < deadline:
                 time.sleep(0.05)
 

@@ -137,3 +137,18 @@ def diagnostics(ns: int, statuses) -> bytes:
     msg.header.stamp.sec, msg.header.stamp.nanosec = _split(ns)
     msg.status = list(statuses)
     return serialize_exact(msg)
+
+
+# The encoder of each message type the outputs table (sim/outputs.py) names.
+_ENCODERS = {
+    'sensor_msgs/msg/JointState': lambda ns, values, frame_id: joint_state(ns, *values),
+    'std_msgs/msg/Float64': lambda ns, values, frame_id: float64(*values),
+    'rosgraph_msgs/msg/Clock': lambda ns, values, frame_id: clock(ns),
+    'visualization_msgs/msg/Marker': lambda ns, values, frame_id: beam_marker(
+        ns, frame_id, *values),
+}
+
+
+def encode(message: str, ns: int, values: tuple, frame_id: str) -> bytes:
+    """Encode an output's values (sim/outputs.py) as its message type, stamped `ns`."""
+    return _ENCODERS[message](ns, values, frame_id)

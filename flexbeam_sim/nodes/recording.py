@@ -75,7 +75,7 @@ class NodeRecording:
                       'node': node.get_fully_qualified_name()})
         try:
             self._names = {}
-            for relative, publisher in node._outputs.items():
+            for relative, publisher in node.output_publishers.items():
                 name = publisher.topic_name
                 self.recorder.add_topic(name, publisher.msg_type,
                                         getattr(publisher, 'qos_profile', None))
@@ -93,7 +93,7 @@ class NodeRecording:
             raise
         node.output_taps.append(self._on_output)
         node.command_taps.append(self._on_command)
-        self._timer = node.create_timer(flush_period, self._flush, clock=node._steady)
+        self._timer = node.create_timer(flush_period, self._flush, clock=node.steady_clock)
 
     # -- taps -----------------------------------------------------------------------
     def _on_output(self, topic, msg, stamp_ns):
@@ -144,7 +144,7 @@ class NodeRecording:
         if self._closed:
             return
         node = self._node
-        settings = dict(node._settings)
+        settings = dict(node.simulator.settings)
         record = {name: json.dumps(value) for name, value in settings.items()}
         record['_time_ns'] = str(node.engine.stamp_ns())
         record['_origin_ns'] = str(node.engine.origin_ns)

@@ -32,6 +32,7 @@ from dataclasses import field
 import math
 from pathlib import Path
 
+from flexbeam_sim.sim import outputs as out
 from flexbeam_sim.sim import settings as sim_settings
 from flexbeam_sim.sim.engine import CommandRefused
 from flexbeam_sim.sim.engine import Engine
@@ -43,8 +44,9 @@ from flexbeam_sim.sim.engine import VELOCITY
 # relative topic name in the recording -> command kind
 COMMAND_TOPICS = {'hub/cmd_velocity': VELOCITY, 'hub/cmd_torque': TORQUE,
                   'hub/trajectory': TRAJECTORY, 'reset': RESET}
-OUTPUT_TOPICS = ('tip/deflection', 'hub/torque', 'joint_states', 'diagnostics',
-                 'truth/tip/deflection', 'truth/joint_states')
+# the outputs compared: those that read the state (sim/outputs.py), and the diagnostics
+COMPARED = tuple(o for o in out.STATE_OUTPUTS if o.message in out.FIELDS)
+OUTPUT_TOPICS = tuple(o.name for o in COMPARED) + ('diagnostics',)
 
 
 @dataclass(frozen=True)
@@ -67,8 +69,7 @@ class Comparison:
     faults: int = 0           # validity faults met (each needs a recorded reset to go on)
     parameter_changes: int = 0
     max_diff: dict = field(default_factory=lambda: {
-        'tip deflection (m)': 0.0, 'hub torque (N m)': 0.0, 'joint position (rad)': 0.0,
-        'joint velocity (rad/s)': 0.0, 'joint effort (N m)': 0.0})
+        q: 0.0 for o in COMPARED for q in o.quantities})
     problems: list = field(default_factory=list)
 
     def report(self) -> str:
@@ -164,7 +165,6 @@ class Resimulation:
 
     def _compare(self, topic, t_ns, msg) -> None:
         engine, result = self.engine, self.result
-        plant = engine.plant
         if topic == 'diagnostics':
             recorded = _validity(msg)
             if recorded is not None and recorded != (engine.fault or 'valid'):
@@ -172,15 +172,11 @@ class Resimulation:
                                        f'resimulated {engine.fault or "valid"!r}')
             return
         result.outputs += 1
-        sensed = plant if topic.startswith('truth/') else engine.measurement()
-        if topic.endswith('tip/deflection'):
-            result.differ('tip deflection (m)', msg.data, sensed.tip_deflection)
-        elif topic == 'hub/torque':
-            result.differ('hub torque (N m)', msg.data, plant.hub_torque)
-        else:
-            result.differ('joint position (rad)', msg.position[0], sensed.hub_angle)
-            result.differ('joint velocity (rad/s)', msg.velocity[0], sensed.hub_rate)
-            result.differ('joint effort (N m)', msg.effort[0], plant.hub_torque)
+        output = out.BY_NAME[topic]
+        computed = output.read(out.Instant(engine))
+        for quantity, recorded, value in zip(output.quantities, out.FIELDS[output.message](msg),
+                                             computed):
+            result.differ(quantity, recorded, value)
 
 
 def _validity(diagnostics) -> str | None:

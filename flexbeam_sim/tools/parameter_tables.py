@@ -1,5 +1,5 @@
 """
-Write the nodes' parameter tables into the Markdown files that document them.
+Write the nodes' parameter tables, and the simulator's outputs, into the docs.
 
     python -m flexbeam_sim.tools.parameter_tables [--check]
 
@@ -7,7 +7,9 @@ Each node module declares its parameters in one `PARAMETERS` mapping (name ->
 (default, ParameterDescriptor)); the tables are made from it, so the
 documentation cannot drift from what the node declares.  A table sits
 between `<!-- parameters:NODE -->` and `<!-- /parameters:NODE -->` in a file;
-`--check` exits 1 when a file is out of date instead of writing it.
+the outputs table (flexbeam_sim/sim/outputs.py) between `<!-- outputs:sim -->`
+and `<!-- /outputs:sim -->`.  `--check` exits 1 when a file is out of date
+instead of writing it.
 """
 from __future__ import annotations
 
@@ -61,10 +63,13 @@ def table(node: str) -> str:
 
 def refreshed(text: str) -> str:
     """Return `text` with every marked table made anew."""
+    from flexbeam_sim.sim import outputs
+
     def fill(match):
-        return f'{match.group(1)}\n{table(match.group(2))}\n{match.group(3)}'
-    return re.sub(r'(<!-- parameters:(\w+) -->)\n(?:.*?\n)?(<!-- /parameters:\2 -->)', fill, text,
-                  flags=re.S)
+        made = table(match.group(3)) if match.group(2) == 'parameters' else outputs.table()
+        return f'{match.group(1)}\n{made}\n{match.group(4)}'
+    return re.sub(r'(<!-- (parameters|outputs):(\w+) -->)\n(?:.*?\n)?(<!-- /\2:\3 -->)', fill,
+                  text, flags=re.S)
 
 
 def main(argv=None) -> int:

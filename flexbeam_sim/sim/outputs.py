@@ -1,0 +1,116 @@
+"""
+The simulator's outputs, once: one row per topic.
+
+No ROS here.  Each row says what the output is called (its topic, relative
+to the node's namespace), its ROS message type, the setting that gives its
+rate (which also says when it comes: sim/schedule.py), the quantities it
+carries in message order, which scenes have it, and how it reads them from
+the state.  The `Simulator` publishes by this table, the node makes a
+publisher per row, the recording registers a topic per row, resimulation
+compares the rows that read the state, and the README's outputs table is
+written from it (tools/parameter_tables.py): a new output is one row.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+from typing import Callable
+
+# The rate settings, one per schedule of sim/schedule.py; diagnostics come on the wall clock.
+STATE, MARKER, CLOCK, DIAGNOSTICS = ('publish_rate', 'marker_rate', 'clock_rate',
+                                     'diagnostics_period')
+EVERY_SCENE, WITH_SENSORS = 'every scene', 'scenes with sensors'
+
+
+class Instant:
+    """The state at one instant, read once for all the outputs published there."""
+
+    def __init__(self, engine):
+        self.engine = engine
+        self.plant = engine.plant
+
+    @cached_property
+    def measured(self):
+        """Give what the sensors deliver (the true state in a scene without sensors)."""
+        return self.engine.measurement()
+
+    @cached_property
+    def torque(self) -> float:
+        return self.plant.hub_torque
+
+
+def _joint_state(at: Instant) -> tuple:
+    m = at.measured
+    return m.hub_angle, m.hub_rate, at.torque
+
+
+def _true_joint_state(at: Instant) -> tuple:
+    plant = at.plant
+    return plant.hub_angle, plant.hub_rate, at.torque
+
+
+def _marker(at: Instant) -> tuple:
+    plant = at.plant
+    x, v = plant.beam_shape()
+    return plant.hub_angle, plant.beam.hub_radius, x, v
+
+
+@dataclass(frozen=True)
+class Output:
+    """One output topic (module docstring)."""
+
+    name: str
+    message: str            # ROS message type
+    rate: str               # the setting that gives its rate: STATE, MARKER, CLOCK, DIAGNOSTICS
+    quantities: tuple       # what it carries, in message order, with units
+    scenes: str             # EVERY_SCENE or WITH_SENSORS
+    text: str               # what it is, for the README
+    read: Callable[[Instant], tuple] | None = None    # its values; None: the stamp alone
+
+    def present(self, engine) -> bool:
+        """Tell whether the engine's scene has this output."""
+        return self.scenes == EVERY_SCENE or engine.sensors is not None
+
+
+JOINT = ('joint position (rad)', 'joint velocity (rad/s)', 'joint effort (N m)')
+OUTPUTS = (
+    Output('joint_states', 'sensor_msgs/msg/JointState', STATE, JOINT, EVERY_SCENE,
+           'hub angle and rate (as measured in a scene with sensors), effort = hub torque',
+           _joint_state),
+    Output('tip/deflection', 'std_msgs/msg/Float64', STATE, ('tip deflection (m)',),
+           EVERY_SCENE, 'tip deflection, m (as measured in a scene with sensors)',
+           lambda at: (at.measured.tip_deflection,)),
+    Output('hub/torque', 'std_msgs/msg/Float64', STATE, ('hub torque (N m)',), EVERY_SCENE,
+           'torque at the hub over the last step, N m', lambda at: (at.torque,)),
+    Output('truth/joint_states', 'sensor_msgs/msg/JointState', STATE, JOINT, WITH_SENSORS,
+           'the true hub state beside the measured one', _true_joint_state),
+    Output('truth/tip/deflection', 'std_msgs/msg/Float64', STATE, ('tip deflection (m)',),
+           WITH_SENSORS, 'the true tip deflection beside the measured one',
+           lambda at: (at.plant.tip_deflection,)),
+    Output('beam/marker', 'visualization_msgs/msg/Marker', MARKER, ('beam shape (m)',),
+           EVERY_SCENE, 'LINE_STRIP of the deformed beam in `frame_id`', _marker),
+    Output('/clock', 'rosgraph_msgs/msg/Clock', CLOCK, ('simulation time (s)',), EVERY_SCENE,
+           'the simulation clock, in every mode (as Gazebo)'),
+    Output('diagnostics', 'diagnostic_msgs/msg/DiagnosticArray', DIAGNOSTICS, (), EVERY_SCENE,
+           'real-time factor, drive, refusals, validity, recording, command QoS'),
+)
+BY_NAME = {output.name: output for output in OUTPUTS}
+# the outputs that read the state at the control period (the lockstep state)
+STATE_OUTPUTS = tuple(o for o in OUTPUTS if o.rate == STATE)
+
+# A recorded message's values in the order of `quantities`, by message type.
+FIELDS = {
+    'std_msgs/msg/Float64': lambda msg: (msg.data,),
+    'sensor_msgs/msg/JointState': lambda msg: (msg.position[0], msg.velocity[0],
+                                               msg.effort[0]),
+}
+
+
+def table() -> str:
+    """Return the Markdown table of the outputs (README)."""
+    rows = ['| topic | type | rate | scenes | what |', '|---|---|---|---|---|']
+    for o in OUTPUTS:
+        rate = f'`{o.rate}`' + (' (wall s)' if o.rate == DIAGNOSTICS else '')
+        rows.append(f"| `{o.name}` | {o.message.replace('/msg/', '/')} | {rate} | "
+                    f'{o.scenes} | {o.text} |')
+    return '\n'.join(rows)
