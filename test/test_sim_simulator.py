@@ -15,6 +15,7 @@ from flexbeam_sim.sim import outputs
 from flexbeam_sim.sim import rebuild
 from flexbeam_sim.sim.engine import TRAJECTORY
 from flexbeam_sim.sim.engine import VELOCITY
+from flexbeam_sim.sim.simulator import LateCommand
 from flexbeam_sim.sim.simulator import SettingsError
 import pytest
 from wall_clock import Wall
@@ -192,3 +193,59 @@ def test_the_outputs_table_names_each_output_once_and_says_where_it_is():
     assert {t for t, _, _ in sink.rows} == {
         o.name for o in outputs.OUTPUTS
         if o.rate != outputs.DIAGNOSTICS and o.scenes == outputs.EVERY_SCENE}
+
+
+def test_lockstep_after_a_reset_the_late_answer_releases_nothing():
+    sim, sink = make(lockstep=True, real_time_factor=0.0, publish_rate=100.0)
+    sim.connect()
+    sim.command(VELOCITY, 0.1)
+    assert sim.time == pytest.approx(0.01) and sim.awaiting
+    states = len(sink.topic('joint_states'))
+    sim.reset()          # the answer to the state at 0.01 is on its way: no state offered yet
+    assert len(sink.topic('joint_states')) == states and not sim.awaiting
+    assert sim.holding == 'lockstep: waiting for the answer to the state before the reset'
+    with pytest.raises(LateCommand, match='late'):
+        sim.command(VELOCITY, 0.1)
+    # refused as late, it moved nothing; the reset state is offered now
+    assert sim.time == pytest.approx(0.01) and sim.engine.drive.rate == 0.0
+    (ns, (angle, rate, _)), = sink.topic('joint_states')[states:]
+    assert (ns, angle, rate) == (10_000_000, 0.0, 0.0) and sim.awaiting
+    sim.command(VELOCITY, 0.2)       # the answer to the reset state releases a period
+    assert sim.time == pytest.approx(0.02) and sim.engine.drive.rate == 0.2
+    for _ in range(20):              # resets in a row: still one answer due, one state offered
+        sim.reset()
+    with pytest.raises(LateCommand):
+        sim.command(VELOCITY, 0.1)
+    sim.command(VELOCITY, 0.1)
+    assert sim.time == pytest.approx(0.03) and sim.unpaired == 2
+
+
+def test_lockstep_a_command_with_no_state_offered_releases_nothing():
+    sim, _ = make(lockstep=True, real_time_factor=0.0, publish_rate=100.0, stop_time=0.01)
+    sim.connect()
+    sim.command(VELOCITY, 0.1)
+    sim.command(VELOCITY, 0.1)      # the answer at stop_time: no period to release
+    sim.command(VELOCITY, 0.1)      # a duplicate
+    assert sim.time == pytest.approx(0.01) and not sim.awaiting and sim.unpaired == 1
+
+
+def test_lockstep_a_controller_that_takes_over_is_offered_the_awaited_state():
+    sim, sink = make(lockstep=True, real_time_factor=0.0, publish_rate=100.0)
+    sim.connect()
+    sim.command(VELOCITY, 0.1)
+    offered = sink.topic('joint_states')[-1]
+    sim.disconnect()                 # the controller died before it answered
+    sim.tick()
+    assert sim.holding == 'lockstep: waiting for a controller' and sim.time == pytest.approx(0.01)
+    sim.connect()                    # a new one: the same state again, nothing else
+    assert sink.topic('joint_states')[-1] == offered and sim.awaiting
+    assert sink.rows[-1][0] in {o.name for o in outputs.STATE_OUTPUTS}
+    sim.command(VELOCITY, 0.1)
+    assert sim.time == pytest.approx(0.02)
+    # a reset while no controller is there: the next controller gets the reset state
+    sim.disconnect()
+    sim.reset()
+    sim.connect()
+    assert sink.topic('joint_states')[-1][1][:2] == (0.0, 0.0)
+    sim.command(VELOCITY, 0.1)
+    assert sim.time == pytest.approx(0.03)

@@ -31,10 +31,11 @@ class IntakeWatch:
         self.lost = {}            # topic -> messages lost
         self._reported = (0, 0)
 
-    def callbacks(self, topic: str) -> SubscriptionEventCallbacks:
+    def callbacks(self, topic: str, matched=None) -> SubscriptionEventCallbacks:
+        """Give the event callbacks of one subscription; `matched(info)` hears its peers."""
         return SubscriptionEventCallbacks(
             incompatible_qos=lambda info: self._on_incompatible(topic, info),
-            message_lost=lambda info: self._on_lost(topic, info))
+            message_lost=lambda info: self._on_lost(topic, info), matched=matched)
 
     def _on_incompatible(self, topic, info):
         try:

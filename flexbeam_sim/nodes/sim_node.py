@@ -98,6 +98,7 @@ from flexbeam_sim.sim.engine import TRAJECTORY
 from flexbeam_sim.sim.engine import VELOCITY
 from flexbeam_sim.sim.outputs import OUTPUTS
 from flexbeam_sim.sim.pacing import timer_period
+from flexbeam_sim.sim.simulator import LateCommand
 from flexbeam_sim.sim.simulator import SettingsError
 from flexbeam_sim.sim.simulator import Simulator
 from rcl_interfaces.msg import SetParametersResult
@@ -169,6 +170,7 @@ class SimNode(Node):
         self.output_taps = []    # f(topic, cdr_bytes, stamp_ns) for every publication
         self.command_taps = []   # f(topic, msg, accepted, reason) for every command
         self.lock = threading.Lock()
+        self._controller_left = False   # a command publisher went since the last tick
         origin_ns = time.time_ns() if settings['real_time_factor'] > 0 else 0
         try:
             sim = self.simulator = Simulator(settings, rebuilder=rebuilder, origin_ns=origin_ns)
@@ -194,7 +196,8 @@ class SimNode(Node):
                 (Float64, 'hub/cmd_torque', self._on_cmd_torque),
                 (JointTrajectory, 'hub/trajectory', self._on_trajectory)):
             self.create_subscription(msg_type, topic, callback, COMMAND_DEPTH,
-                                     event_callbacks=self.intake.callbacks(topic))
+                                     event_callbacks=self.intake.callbacks(
+                                         topic, matched=self._on_command_peers))
         self.create_service(Trigger, '~/reset', self._on_reset)
         self.create_service(SetBool, '~/pause', self._on_pause)
         self.create_subscription(UInt32, '~/step', self._on_step, 10)
@@ -297,11 +300,21 @@ class SimNode(Node):
                                  for name, value in set_back.items()])
 
     def _look_around(self) -> None:
-        """Before a tick advances: new subscribers, and in lockstep a controller."""
+        """Before a tick advances: new subscribers, and in lockstep the controller."""
         self._hear_new_listeners()
         sim = self.simulator
-        if sim.settings['lockstep'] and not sim.connected and self._controller_present():
+        if not sim.settings['lockstep']:
+            return
+        if self._controller_left and sim.connected:
+            sim.disconnect()    # a controller that takes its place is offered the state again
+        self._controller_left = False
+        if not sim.connected and self._controller_present():
             sim.connect()
+
+    def _on_command_peers(self, info) -> None:
+        """A command publisher came or went (a controller started or exited)."""
+        if info.current_count_change < 0:
+            self._controller_left = True
 
     def _controller_present(self) -> bool:
         commands = self.count_publishers(self.resolve_topic_name('hub/cmd_velocity')) \
@@ -422,6 +435,8 @@ class SimNode(Node):
             try:
                 self.simulator.command(kind, value, stamp_ns, note=lambda accepted, reason:
                                        self._note_command(topic, msg, accepted, reason))
+            except LateCommand as err:
+                self.get_logger().info(f'refused {topic}: {err}', throttle_duration_sec=1.0)
             except CommandRefused as err:
                 self.get_logger().warning(f'refused {topic}: {err}', throttle_duration_sec=1.0)
 

@@ -48,7 +48,7 @@ from flexbeam_sim.sim.sensors import Measurement
 from flexbeam_sim.sim.status import Settings as StatusSettings
 from flexbeam_sim.sim.status import StatusReport
 
-__all__ = ['Simulator', 'Observation', 'SettingsError', 'CommandRefused']
+__all__ = ['Simulator', 'Observation', 'SettingsError', 'CommandRefused', 'LateCommand']
 
 # Settings whose change moves the pacer's anchor (the pace itself changes); other
 # changes, and a rebuilt model, leave it, so a stall shows in the pacing figures.
@@ -57,6 +57,10 @@ PACE_SETTINGS = ('real_time_factor', 'stop_time', 'lockstep')
 
 class SettingsError(ValueError):
     """Settings the simulator cannot start with; the message says why."""
+
+
+class LateCommand(CommandRefused):
+    """Lockstep: a command that answers a state no longer offered (one before a reset)."""
 
 
 @dataclass(frozen=True)
@@ -131,8 +135,14 @@ class Simulator:
         self.set_back = None          # model settings to set back after a failed build
         self.paused = False
         self.step_budget = 0          # steps granted by ~/step while paused
-        self.awaiting = False         # lockstep: published, waiting for a command
-        self.connected = False        # lockstep: a controller is there
+        # lockstep (docs/realtime.md, "which command answers which state"): at most one
+        # state is offered and unanswered at a time
+        self.awaiting = False         # a state offered, its answer not taken yet
+        self.late = 0                 # answers due to states no longer offered
+        self.offer_pending = False    # the reset state waits for that late answer
+        self.connected = False        # a controller is there
+        self._ever_connected = False
+        self.unpaired = 0             # commands that answered no offered state
         self.swap_held = False        # lockstep: the next period waits for the rebuild
         self._apply_settings()
 
@@ -167,7 +177,12 @@ class Simulator:
         self._apply_settings()
         if note is not None:
             note()
-        if not self.settings['lockstep'] or self.connected:
+        if self.settings['lockstep'] and (self.awaiting or self.offer_pending):
+            # the answer to the state offered before is on its way: it is refused as
+            # late, then this state is offered (never two unanswered at once)
+            self.late = 1 if self.awaiting and self.connected else self.late
+            self.awaiting, self.offer_pending = False, True
+        elif not self.settings['lockstep'] or self.connected:
             self._publish_all()
             self.awaiting = self.settings['lockstep']
         return self.observation()
@@ -203,7 +218,21 @@ class Simulator:
 
         `note(accepted, reason)` hears the outcome before anything moves
         (a recording writes the command at the instant it takes effect).
+        In lockstep only the answer to the state offered releases a period;
+        the answer to a state before a reset is refused as late
+        (LateCommand), and any other command is taken but releases nothing.
         """
+        answer = kind in (VELOCITY, TORQUE) and self.settings['lockstep']
+        if answer and self.late:
+            self.late -= 1
+            self.unpaired += 1
+            reason = ('lockstep: late, it answers the state before a reset '
+                      f'({self.engine.reset_hint}); the reset state is offered now')
+            if note is not None:
+                note(False, reason)
+            if not self.late and self.offer_pending:
+                self._offer_reset_state()
+            raise LateCommand(reason)
         try:
             self.engine.command(kind, value, stamp_ns)
         except CommandRefused as err:
@@ -212,13 +241,35 @@ class Simulator:
             raise
         if note is not None:
             note(True, '')
-        if kind in (VELOCITY, TORQUE) and self.awaiting:
-            self.awaiting = False       # lockstep: the next period starts now
+        if answer and self.awaiting:
+            self.awaiting = False       # the next period starts now
             self.tick()
+        elif answer and self.connected:
+            self.unpaired += 1          # no state offered: it only sets the drive
 
     def connect(self) -> None:
-        """Lockstep: a controller is there; publish the first state and wait for its answer."""
+        """
+        Lockstep: a controller is there; offer it the state and wait for its answer.
+
+        The first time, every output at the present instant; after a
+        controller left (`disconnect`), the state still awaiting an answer
+        again, so that a new controller picks the loop up.
+        """
         self.connected = True
+        self.late = 0
+        if self.offer_pending or not self._ever_connected:
+            self._ever_connected = True
+            self._offer_reset_state()
+        elif self.awaiting:
+            self._publish(True, False, False)
+
+    def disconnect(self) -> None:
+        """Lockstep: the controller left; the answers it owed will not come."""
+        self.connected = False
+        self.late = 0
+
+    def _offer_reset_state(self) -> None:
+        self.offer_pending = False
         self._publish_all()
         self.awaiting = True
 
@@ -246,6 +297,8 @@ class Simulator:
                 return 'lockstep: waiting for the model rebuild'
             if self.awaiting:
                 return 'lockstep: waiting for the next command'
+            if self.offer_pending:
+                return 'lockstep: waiting for the answer to the state before the reset'
         return ''
 
     # -- the tick of a node -------------------------------------------------------------
@@ -446,7 +499,8 @@ class Simulator:
     def _request_rebuild(self, settings: dict) -> None:
         self.rebuilder.request(settings, self.engine.time)
         self.rebuild_failure = ''
-        if self.settings['lockstep'] and (self.awaiting or not self.connected):
+        if self.settings['lockstep'] and (self.awaiting or self.offer_pending
+                                          or not self.connected):
             self.swap_held = True         # between periods: the next one waits for it
         self.log.info(f'rebuilding the model beside the running one: {rebuild.describe(settings)} '
                       f'(asked at t = {self.engine.time:.6f} s)')
@@ -456,7 +510,7 @@ class Simulator:
         if self.rebuilder.wanted is None:
             return
         lockstep = self.settings['lockstep'] and self.connected
-        if lockstep and not (self.awaiting or self.swap_held):
+        if lockstep and not (self.awaiting or self.swap_held or self.offer_pending):
             return          # within a control period: it swaps at the period's end
         built = self.rebuilder.take()
         if built is None:
@@ -508,6 +562,7 @@ class Simulator:
             1.0 / s['clock_rate'])
         self.schedule.restart(engine.time)
         if not s['lockstep']:
-            self.awaiting = self.swap_held = False
+            self.awaiting = self.swap_held = self.offer_pending = False
+            self.late = 0
         if reanchor:
             self.pacer.reanchor(engine.time)
