@@ -279,26 +279,51 @@ def test_leaving_validity_stops_the_model_until_reset(make_sim):
     sim.cmd_velocity.publish(Float64(data=5.0))     # a jolt that bends the beam beyond 10 % of L
     wait_for(lambda: sim.status('model').level == DiagnosticStatus.ERROR, what='model fault')
     assert 'reset' in sim.status('model').message
-    stopped = float(sim.value('clock', 'simulation time (s)'))
     sim.cmd_velocity.publish(Float64(data=0.1))
     sim.wait_commands(accepted=1, refused=1)
-    assert float(sim.value('clock', 'simulation time (s)')) == stopped
-    assert all(stamp_s(m) < stopped for m in sim.joint_states)
+    # the model is stopped: what it publishes is the last valid state, frozen
+    frozen = [m for m in sim.joint_states if m.velocity[0] == sim.joint_states[-1].velocity[0]]
+    assert len({(m.position[0], m.velocity[0]) for m in frozen}) == 1
     assert all(abs(t) <= 0.1 * BEAM.length for t in sim.tips), 'published a state beyond validity'
 
     response = sim.reset()
     assert response.success and 'cleared' in response.message
     wait_for(lambda: sim.status('model').level == DiagnosticStatus.OK, what='model valid again')
+    reset_at = next(stamp_s(m) for m in sim.joint_states if m.position[0] == 0.0
+                    and stamp_s(m) > stamp_s(frozen[0]))
 
     def after_reset():
-        return [m for m in sim.joint_states if stamp_s(m) >= stopped - 1e-9]
+        return [m for m in sim.joint_states if stamp_s(m) >= reset_at - 1e-9]
     wait_for(lambda: len(after_reset()) > 5, what='joint_states after reset')
     after = after_reset()
     # back at rest at angle 0, and the clock ran on from where it stopped
     assert after[0].position[0] == 0.0
     assert all(m.velocity[0] == 0.0 for m in after)
-    assert stamp_s(after[0]) == pytest.approx(stopped, abs=1e-9)
+    stamps = [stamp_s(m) for m in sim.joint_states]
+    assert all(b > a for a, b in zip(stamps, stamps[1:])), 'the clock went back'
     assert all(stamp_s(b) > stamp_s(a) for a, b in zip(after, after[1:]))
+
+
+def test_a_stopped_model_keeps_publishing_its_frozen_state_and_clock(make_sim):
+    # what a real driver does: the clock and the outputs go on, diagnostics say why
+    sim = make_sim(publish_rate=100.0, marker_rate=20.0, stop_time=0.0, max_velocity=10.0,
+                   max_torque=10.0)
+    sim.cmd_velocity.publish(Float64(data=5.0))     # a jolt that bends the beam beyond 10 % of L
+    wait_for(lambda: sim.status('model').level == DiagnosticStatus.ERROR, what='model fault')
+    assert 'exceeds the 10% validity limit' in sim.status('model').message
+    seen = len(sim.joint_states), len(sim.tips), len(sim.clocks), len(sim.markers)
+    wait_for(lambda: len(sim.joint_states) > seen[0] + 20 and len(sim.tips) > seen[1] + 20
+             and len(sim.clocks) > seen[2] + 20 and len(sim.markers) > seen[3] + 4,
+             what='joint_states, tip/deflection, /clock and the marker while stopped')
+    held = sim.joint_states[seen[0]:]
+    assert len({(m.position[0], m.velocity[0], m.effort[0]) for m in held}) == 1
+    assert len(set(sim.tips[seen[1]:])) == 1
+    assert all(abs(t) <= 0.1 * BEAM.length for t in sim.tips), 'published a state beyond validity'
+    stamps = [stamp_s(m) for m in held]
+    assert all(b - a == pytest.approx(0.01, abs=1e-9) for a, b in zip(stamps, stamps[1:]))
+    assert [tuple((p.x, p.y) for p in m.points) for m in sim.markers[seen[3]:]].count(
+        tuple((p.x, p.y) for p in sim.markers[-1].points)) == len(sim.markers) - seen[3]
+    assert sim.status('model').level == DiagnosticStatus.ERROR
 
 
 def test_real_time_pacing_does_not_run_ahead(make_sim):

@@ -54,8 +54,10 @@ the wall-clock time of start-up, so with k = 1 they follow the wall clock.
 With k = 0 it steps as fast as it can from t = 0.  In every mode ``/clock``
 carries the simulation clock, the stamp of every output: a node with
 ``use_sim_time:=true`` follows the simulation whatever the factor, as with
-Gazebo.  After a validity fault the node stops
-advancing and publishing the state, reports ERROR and waits for ``~/reset``.
+Gazebo.  After a validity fault the model stops, reports ERROR (and why)
+and waits for ``~/reset``; as a real driver does, the clock runs on (in
+real time at factor 0) and the outputs go on at their rates, carrying the
+last valid state.
 
 Model changes at run time (``scene``, ``grid_points``, ``time_step``,
 ``method``, ``accuracy_target``): the parameter callback only checks them,
@@ -312,7 +314,7 @@ class SimNode(Node):
             sim.connect()
 
     def _on_command_peers(self, info) -> None:
-        """A command publisher came or went (a controller started or exited)."""
+        """Hear a command publisher come or go (a controller started or exited)."""
         if info.current_count_change < 0:
             self._controller_left = True
 
@@ -383,8 +385,9 @@ class SimNode(Node):
     def _on_fault(self) -> None:
         engine = self.simulator.engine
         self.get_logger().error(
-            f'stopped at t = {engine.time:.4f} s: {engine.fault}. The state is no longer '
-            f'published. To restart: ros2 service call {self._reset_name()} std_srvs/srv/Trigger')
+            f'stopped at t = {engine.time:.4f} s: {engine.fault}. The clock runs on and the '
+            f'last valid state is published, frozen. To restart: '
+            f'ros2 service call {self._reset_name()} std_srvs/srv/Trigger')
         # publish at once: waiting for the diagnostics timer would hide the stop
         self._emit_diagnostics()
 

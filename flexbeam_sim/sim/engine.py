@@ -49,7 +49,8 @@ Drive rules:
   planned end state, not a stale stream.
 - validity: when the tip deflection passes the plant's validity limit or the
   state stops being finite, `Engine.step` returns False, `fault` says why
-  and the engine does not step again until a ``reset``.
+  and the engine does not step again until a ``reset``; its clock may run
+  on meanwhile (`Engine.hold`), the state frozen.
 
 Several steps at once (`Engine.advance`): while the hub holds one rate (a
 velocity command, or a trajectory between two knots) the model's step is
@@ -384,6 +385,8 @@ class Engine:
         # simulation time of the plant's step 0: grows when the plant is
         # rebuilt or reset, so the simulation clock never runs backwards
         self.offset = 0.0
+        # steps the clock ran on with the state frozen, after a fault (`hold`)
+        self.held = 0
         self.fault: str | None = None
         self.steps = 0
         self.accepted = 0           # commands accepted, resets included
@@ -409,11 +412,28 @@ class Engine:
 
     @property
     def time(self) -> float:
-        return self.offset + self.plant.state.step * self.plant.time_step
+        return self.offset + (self.plant.state.step + self.held) * self.plant.time_step
+
+    @property
+    def clock_step(self) -> int:
+        """Count the steps of the clock on the present plant: its state's, and those held."""
+        return self.plant.state.step + self.held
 
     def time_at(self, step: int) -> float:
-        """Give the simulation time of a step of the present plant (its state's `step` count)."""
+        """Give the simulation time of a step of the clock on the present plant (`clock_step`)."""
         return self.offset + step * self.plant.time_step
+
+    def hold(self, count: int) -> None:
+        """
+        While stopped by a fault: the clock runs on `count` steps, the state stays as it is.
+
+        A real drive keeps its clock and reports its frozen state until it
+        is reset; the steps held are counted apart, so the times are those
+        of the step grid however the holds are cut.
+        """
+        if self.fault is None:
+            raise RuntimeError('hold is for a model stopped by a fault; step it otherwise')
+        self.held += count
 
     def stamp_ns(self, step: int | None = None) -> int:
         """Stamp of the present simulation time (or of a step's), ns."""
@@ -651,6 +671,7 @@ class Engine:
         state = new.model.resumed_state(old.hub_angle, old.hub_rate * new.beam.time_scale,
                                         torque, motion)
         self.offset = self.time
+        self.held = 0
         new.state = state
         if new.motor is not None and old.motor is not None:
             new.motor.resume(old.motor)
@@ -667,6 +688,7 @@ class Engine:
         Not counted as a command: `command(RESET)` is the counted way.
         """
         self.offset = self.time
+        self.held = 0
         self.plant.reset()
         self.drive = Drive(_initial_mode(self.plant))
         self.fault = None

@@ -22,8 +22,10 @@ messages are read field by field).  How it works:
   measured, and their truth/ topics when the scene has sensors) is
   compared with the engine's at its time; every recorded diagnostics message
   is compared on the model's validity, so a fault must happen at the same
-  step in both.  While the model is stopped by a fault, the recording must
-  not move on in time before its ``reset``; if it does, that is a problem.
+  step in both.  While the model is stopped by a fault its clock runs on
+  (`Engine.hold`) and each output is compared with what it carried last,
+  as the node publishes it, until the recorded ``reset``; a recording that
+  moves on meanwhile is a problem.
 """
 from __future__ import annotations
 
@@ -106,6 +108,8 @@ class Resimulation:
         self.engine = Engine(_plant(first), sim_settings.limits(first.values),
                              first.values['command_timeout'], first.origin_ns)
         self.result = Comparison()
+        self._last = {}           # topic -> values compared last (held after a fault)
+        self._fault_time = 0.0
         self.stopped = False      # a difference that makes the rest meaningless
 
     def feed(self, topic: str, t_ns: int, msg) -> None:
@@ -125,13 +129,11 @@ class Resimulation:
         while engine.stamp_ns() < t_ns:
             self._apply_due_changes()
             if engine.fault is not None:
-                self.result.problems.append(
-                    f'the model left its validity at t = {engine.time:.6f} s ({engine.fault}), '
-                    f'but the recording runs on to {t_ns} ns without a reset')
-                self.stopped = True
-                return False
+                engine.hold(1)      # the node's clock ran on, the state frozen
+                continue
             if not engine.step():
                 self.result.faults += 1
+                self._fault_time = engine.time
             self.result.steps += 1
         return True
 
@@ -173,10 +175,18 @@ class Resimulation:
             return
         result.outputs += 1
         output = out.BY_NAME[topic]
-        computed = output.read(out.Instant(engine))
-        for quantity, recorded, value in zip(output.quantities, out.FIELDS[output.message](msg),
-                                             computed):
-            result.differ(quantity, recorded, value)
+        if engine.fault is None or topic not in self._last:
+            self._last[topic] = output.read(out.Instant(engine))
+        computed = self._last[topic]      # after a fault, what it carried last
+        recorded = out.FIELDS[output.message](msg)
+        if engine.fault is not None and recorded != computed:
+            result.problems.append(
+                f'the model left its validity at t = {self._fault_time:.6f} s ({engine.fault}), '
+                f'but the recording runs on to {t_ns} ns without a reset')
+            self.stopped = True
+            return
+        for quantity, value, mine in zip(output.quantities, recorded, computed):
+            result.differ(quantity, value, mine)
 
 
 def _validity(diagnostics) -> str | None:

@@ -143,6 +143,7 @@ class Simulator:
         self.connected = False        # a controller is there
         self._ever_connected = False
         self.unpaired = 0             # commands that answered no offered state
+        self._last = {}               # output name -> values last published (held after a fault)
         self.swap_held = False        # lockstep: the next period waits for the rebuild
         self._apply_settings()
 
@@ -174,6 +175,7 @@ class Simulator:
         `note()` hears it before the outputs of the reset state go out.
         """
         self.engine.command(RESET)
+        self._last.clear()
         self._apply_settings()
         if note is not None:
             note()
@@ -204,10 +206,12 @@ class Simulator:
         if given:
             self.engine.command(*given[0], stamp_ns)
         self._take_rebuild()
-        if self.engine.fault is not None:
-            return self.observation()
         count = self._until_stop(sys.maxsize)
-        if count > 0:
+        if count > 0 and self.engine.fault is not None:
+            # stopped: the clock runs one period on, the outputs frozen
+            self._hold(min(count, self.schedule.steps_to_stop(
+                self.engine.time, self.engine.plant.time_step, True, False)))
+        elif count > 0:
             self._advance(count, math.inf, period=True)
         return self.observation()
 
@@ -306,14 +310,20 @@ class Simulator:
         """Advance as far as is due on the wall clock now (the node's stepping timer)."""
         self._take_rebuild()        # between steps: a finished build takes over here
         engine, s = self.engine, self.settings
-        if engine.fault is not None:
-            return
         for look in self.before_tick:
             look()
         if self.holding:
             self.pacer.reanchor(engine.time)    # no backlog accrues while held
             return
         dt, rtf = engine.plant.time_step, s['real_time_factor']
+        if engine.fault is not None:
+            # stopped: the clock and the frozen outputs go on, in real time at factor 0
+            rtf = rtf or 1.0
+            held = self.pacer.due(engine.time, dt, rtf, s['stop_time'])
+            if held > 0:
+                self._hold(held)
+                self.pacer.settle(engine.time, dt, rtf)
+            return
         due = self.pacer.due(engine.time, dt, rtf, s['stop_time'])
         if self.paused:
             due = min(due, self.step_budget)
@@ -351,11 +361,12 @@ class Simulator:
         lockstep = period or self.settings['lockstep']
         while count > 0:
             steps = min(count, self.schedule.steps_to_stop(engine.time, dt, state, marker))
-            start = engine.plant.state.step
+            start = engine.clock_step
             if not engine.advance(steps):
                 # the steps before the one that left validity were valid
-                self._publish_clock(start, engine.plant.state.step - 1)
+                self._publish_clock(start, engine.clock_step - 1)
                 self.step_budget = 0
+                self.pacer.reanchor(engine.time)    # the clock runs on from here (`_hold`)
                 for hear in self.on_fault:
                     hear()
                 return
@@ -367,6 +378,24 @@ class Simulator:
                 return
             if clock() > deadline:
                 return
+
+    def _hold(self, count: int) -> None:
+        """
+        After a fault: `count` steps of the clock, the outputs at their instants, frozen.
+
+        What they carry is what they carried last (the step that left
+        validity is not published); nothing is computed, so every instant
+        is a stop.
+        """
+        engine = self.engine
+        dt = engine.plant.time_step
+        marker = math.isfinite(self.schedule.marker_period)
+        while count > 0:
+            steps = min(count, self.schedule.steps_to_stop(engine.time, dt, True, marker))
+            start = engine.clock_step
+            engine.hold(steps)
+            count -= steps
+            self._publish_due(start)
 
     def _landing(self, period: bool) -> tuple[bool, bool]:
         """
@@ -388,6 +417,7 @@ class Simulator:
 
     # -- outputs ------------------------------------------------------------------------
     def _emit(self, output: out.Output, stamp_ns: int, values: tuple) -> None:
+        self._last[output.name] = values
         for sink in self.sinks:
             sink(output, stamp_ns, values)
 
@@ -399,7 +429,7 @@ class Simulator:
         outputs of the step it stopped at; True if the state outputs were due.
         """
         engine = self.engine
-        self._publish_clock(start, engine.plant.state.step)
+        self._publish_clock(start, engine.clock_step)
         state, marker = self.schedule.due(engine.time, engine.plant.time_step)
         if state or marker:
             self._publish(state, marker, False)
@@ -423,9 +453,13 @@ class Simulator:
         ns = engine.stamp_ns()
         due = {out.CLOCK: clock, out.STATE: state, out.MARKER: marker}
         at = out.Instant(engine)
+        frozen = self._last if engine.fault is not None else {}
         for output in out.OUTPUTS:
             if due.get(output.rate) and wanted(output.name) and output.present(engine):
-                self._emit(output, ns, output.read(at) if output.read is not None else ())
+                values = frozen.get(output.name)
+                if values is None:
+                    values = output.read(at) if output.read is not None else ()
+                self._emit(output, ns, values)
         if clock:
             schedule.clock_sent(engine.time)
         if state:
