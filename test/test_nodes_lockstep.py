@@ -29,6 +29,7 @@ from ros_harness import Spinner
 from ros_harness import unique_namespace
 from ros_harness import wait_for
 from rosbags.highlevel import AnyReader
+from std_msgs.msg import Float64
 from std_msgs.msg import UInt32
 from std_srvs.srv import SetBool
 
@@ -192,3 +193,21 @@ def test_pause_step_and_resume(make_sim):
     assert node.simulation_time == pytest.approx(held + 25 * dt)
     assert sim.call(pause, SetBool.Request(data=False)).success
     wait_for(lambda: node.simulation_time > held + 1.0, 30, 'the node to run on')
+
+
+def test_lockstep_waiting_for_a_command_does_not_tick(make_sim):
+    # waiting is an event, not a poll: count the ticks that reach the simulator
+    sim = make_sim(lockstep=True, stop_time=0.0, publish_rate=100.0)
+    node = sim.node
+    wait_for(lambda: node.simulator.awaiting, what='lockstep waiting for the first command')
+    ticks = []
+    tick = node.simulator.tick
+    node.simulator.tick = lambda: ticks.append(1) or tick()
+    time.sleep(1.0)     # at most a tick or two may be on their way; a poll makes hundreds
+    idle_ticks = len(ticks)
+    for k in range(1, 4):       # each command still releases its period at once
+        sim.cmd_velocity.publish(Float64(data=0.1))
+        wait_for(lambda: node.simulation_time >= 0.01 * k - 1e-9 and node.simulator.awaiting,
+                 what=f'period {k}')
+    assert idle_ticks <= 2, f'{idle_ticks} ticks in 1 s of waiting'
+    assert len(ticks) - idle_ticks <= 3 * 2

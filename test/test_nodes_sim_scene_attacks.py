@@ -10,6 +10,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from ros_harness import ros_context
+from ros_harness import wait_for
 from sensor_msgs.msg import JointState
 
 SECRET = 'sk-live-0123456789abcdef'
@@ -141,3 +142,28 @@ def test_commands_at_1khz_with_bursts_all_arrive():
     from flexbeam_sim.benchmarks.command_flood import flood
     result = flood(1000.0, 2.0, 200)      # on the process's domain (conftest)
     assert result['sent'] == 2400 and result['lost'] == 0, result
+
+
+def _commands_status(seen):
+    return next((s for d in reversed(list(seen)) for s in d.status
+                 if s.name.endswith('commands')), None)
+
+
+def test_the_best_effort_warning_goes_with_the_publisher(peer):
+    from diagnostic_msgs.msg import DiagnosticArray
+    from diagnostic_msgs.msg import DiagnosticStatus
+    from rclpy.qos import QoSProfile
+    from rclpy.qos import ReliabilityPolicy
+    from std_msgs.msg import Float64
+    p = peer(diagnostics_period=0.1)
+    seen = []
+    p.peer.create_subscription(DiagnosticArray, 'diagnostics', seen.append, 100)
+    careless = p.peer.create_publisher(Float64, 'hub/cmd_velocity', QoSProfile(
+        depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
+    wait_for(lambda: (s := _commands_status(seen)) is not None
+             and s.level == DiagnosticStatus.WARN, 20, 'the incompatible publisher reported')
+    p.peer.destroy_publisher(careless)
+    wait_for(lambda: _commands_status(seen).level == DiagnosticStatus.OK, 20,
+             'the warning gone with the publisher')
+    values = {kv.key: kv.value for kv in _commands_status(seen).values}
+    assert values['incompatible QoS on hub/cmd_velocity'].endswith('(RELIABILITY)')

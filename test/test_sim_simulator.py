@@ -249,3 +249,24 @@ def test_lockstep_a_controller_that_takes_over_is_offered_the_awaited_state():
     assert sink.topic('joint_states')[-1][1][:2] == (0.0, 0.0)
     sim.command(VELOCITY, 0.1)
     assert sim.time == pytest.approx(0.03)
+
+
+def test_idle_says_when_only_an_outside_event_moves_the_simulation():
+    wall = Wall()
+    sim, _ = make(wall, lockstep=True, real_time_factor=0.0, publish_rate=100.0)
+    assert sim.idle                         # waiting for a controller
+    sim.connect()
+    assert sim.idle                         # waiting for the answer
+    sim.command(VELOCITY, 0.1)
+    assert sim.idle and sim.time == pytest.approx(0.01)
+    sim.change({'lockstep': False, 'stop_time': 0.05})
+    assert not sim.idle                     # free-running to stop_time
+    wall.now += 1.0
+    sim.tick()
+    assert sim.time == pytest.approx(0.05) and sim.idle     # at stop_time
+    sim.change({'stop_time': 0.0})
+    assert not sim.idle
+    sim.pause(True)
+    assert sim.idle
+    sim.grant(3)
+    assert not sim.idle

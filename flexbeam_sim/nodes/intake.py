@@ -6,7 +6,12 @@ publisher to a reliable subscription) delivers nothing, and rclpy only
 logs a warning once; a message the middleware drops for a full queue is
 gone without a word.  `IntakeWatch` gives each command subscription event
 callbacks that count both, and `status()` reports them as WARN in the
-node's diagnostics, naming the topic and the policy.
+node's diagnostics, naming the topic and the policy, while such a
+publisher is there (`publishers(topic)`, the graph's QoS of the topic's
+publishers, tells).  What a flood loses in the publisher's own queue never
+reaches the middleware's events, and the node cannot see it: the
+publisher's sequence numbers would show it, but rclpy's events executor
+fails on a callback that asks for the message info (SystemError).
 
 The subscriptions' queues are COMMAND_DEPTH deep: the node takes commands
 between stepping batches of at most a few tens of milliseconds, so a
@@ -19,6 +24,7 @@ from flexbeam_sim.sim.status import Status
 from flexbeam_sim.sim.status import WARN
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.qos import QoSPolicyKind
+from rclpy.qos import ReliabilityPolicy
 
 COMMAND_DEPTH = 1000
 
@@ -26,16 +32,33 @@ COMMAND_DEPTH = 1000
 class IntakeWatch:
     """Counts incompatible-QoS peers and lost messages per command topic."""
 
-    def __init__(self):
+    def __init__(self, publishers=None):
+        """`publishers(topic)` gives the QoS profiles of the topic's publishers now."""
+        self._publishers = publishers
         self.incompatible = {}    # topic -> (count, last policy name)
         self.lost = {}            # topic -> messages lost
-        self._reported = (0, 0)
+        self._peers = {}          # topic -> publishers matched now
 
     def callbacks(self, topic: str, matched=None) -> SubscriptionEventCallbacks:
         """Give the event callbacks of one subscription; `matched(info)` hears its peers."""
+        def on_matched(info):
+            self._peers[topic] = info.current_count
+            if matched is not None:
+                matched(info)
         return SubscriptionEventCallbacks(
             incompatible_qos=lambda info: self._on_incompatible(topic, info),
-            message_lost=lambda info: self._on_lost(topic, info), matched=matched)
+            message_lost=lambda info: self._on_lost(topic, info), matched=on_matched)
+
+    def peers(self, topic: str) -> int:
+        """Count the publishers matched on a topic now (by the matched events)."""
+        return self._peers.get(topic, 0)
+
+    def _incompatible_now(self, topic: str, policy: str) -> bool:
+        """Tell whether an incompatible publisher is still there (True when it cannot tell)."""
+        if self._publishers is None or policy != 'RELIABILITY':
+            return True
+        return any(q.reliability == ReliabilityPolicy.BEST_EFFORT
+                   for q in self._publishers(topic))
 
     def _on_incompatible(self, topic, info):
         try:
@@ -55,7 +78,8 @@ class IntakeWatch:
         values.update({f'lost on {t}': n for t, n in sorted(self.lost.items())})
         problems = [f'{n} publisher(s) on {t} with incompatible QoS ({policy}): they deliver '
                     'nothing (publish reliable)'
-                    for t, (n, policy) in sorted(self.incompatible.items())]
+                    for t, (n, policy) in sorted(self.incompatible.items())
+                    if self._incompatible_now(t, policy)]
         problems += [f'{n} message(s) lost on {t}' for t, n in sorted(self.lost.items()) if n]
         if problems:
             return Status('commands', WARN, '; '.join(problems), values)

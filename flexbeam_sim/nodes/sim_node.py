@@ -192,7 +192,9 @@ class SimNode(Node):
         self.listeners = {}
         self.output_publishers = {o.name: self._output(MESSAGE_TYPES[o.message], o.name)
                                   for o in OUTPUTS}
-        self.intake = IntakeWatch()
+        self.intake = IntakeWatch(lambda topic: [
+            p.qos_profile for p in self.get_publishers_info_by_topic(
+                self.resolve_topic_name(topic))])
         for msg_type, topic, callback in (
                 (Float64, 'hub/cmd_velocity', self._on_cmd_velocity),
                 (Float64, 'hub/cmd_torque', self._on_cmd_torque),
@@ -281,6 +283,7 @@ class SimNode(Node):
             self.simulator.change(changed)
         if set(TIMER_SETTINGS) & set(changed):
             self._restart_timers()
+        self._follow(wake=True)
 
     # -- clock ----------------------------------------------------------------------
     def _restart_timers(self):
@@ -297,9 +300,28 @@ class SimNode(Node):
         with self.lock:
             self.simulator.tick()
             set_back = self.simulator.take_set_back()
+        self._follow()
         if set_back:        # outside the lock: the callbacks take it
             self.set_parameters([Parameter(name, value=value)
                                  for name, value in set_back.items()])
+
+    def _follow(self, wake: bool = False) -> None:
+        """
+        Stop the stepping timer while the simulator is idle; start it again after an event.
+
+        Idle (lockstep waiting for a command, paused, at stop_time) the node
+        waits for the event itself instead of polling; every callback that
+        can end the wait ends with this (`wake`: look at once, as for a
+        new peer, whose effect only a tick sees).
+        """
+        timer = self._step_timer
+        if timer is None:
+            return
+        if self.simulator.idle and not wake:
+            if not timer.is_canceled():
+                timer.cancel()
+        elif timer.is_canceled():
+            timer.reset()
 
     def _look_around(self) -> None:
         """Before a tick advances: new subscribers, and in lockstep the controller."""
@@ -317,11 +339,12 @@ class SimNode(Node):
         """Hear a command publisher come or go (a controller started or exited)."""
         if info.current_count_change < 0:
             self._controller_left = True
+        self._follow(wake=True)     # lockstep may wait for this publisher
 
     def _controller_present(self) -> bool:
-        commands = self.count_publishers(self.resolve_topic_name('hub/cmd_velocity')) \
-            + self.count_publishers(self.resolve_topic_name('hub/cmd_torque'))
-        # the matched counts, not a graph query: they are what _emit publishes by
+        # the matched counts, not a graph query: they are what _emit publishes by, and
+        # the events that wake an idle node (a graph query may lag behind them)
+        commands = self.intake.peers('hub/cmd_velocity') + self.intake.peers('hub/cmd_torque')
         return commands > 0 and all(self.listeners[t] > 0
                                     for t in ('joint_states', 'tip/deflection'))
 
@@ -331,6 +354,7 @@ class SimNode(Node):
 
         def matched(info, topic=topic):
             self.listeners[topic] = info.current_count
+            self._follow(wake=True)     # lockstep may wait for this subscriber
 
         return self.create_publisher(msg_type, topic, 10, event_callbacks=PublisherEventCallbacks(
             matched=matched))
@@ -397,6 +421,7 @@ class SimNode(Node):
             self._hear_new_listeners()
             # noted before the reset state goes out, so a recording can replay it
             self.simulator.reset(note=lambda: self._note_command('reset', Empty(), True, ''))
+        self._follow(wake=True)
         response.success = True
         response.message = ('reset: hub at 0 rad and at rest, beam undeformed, velocity 0'
                             + (f' (cleared: {fault})' if fault else ''))
@@ -408,6 +433,7 @@ class SimNode(Node):
         with self.lock:
             self.simulator.pause(request.data)
             t = self.simulator.time
+        self._follow(wake=True)
         response.success = True
         response.message = (f'paused at t = {t:.6f} s' if request.data
                             else f'resumed at t = {t:.6f} s')
@@ -421,6 +447,7 @@ class SimNode(Node):
                     f'{self.resolve_topic_name("~/step")}: ignored, the node is not paused '
                     f'(call {self.get_fully_qualified_name()}/pause with data: true first)',
                     throttle_duration_sec=1.0)
+        self._follow(wake=True)
 
     # -- commands -----------------------------------------------------------------
     def _on_cmd_velocity(self, msg: Float64) -> None:
@@ -442,6 +469,7 @@ class SimNode(Node):
                 self.get_logger().info(f'refused {topic}: {err}', throttle_duration_sec=1.0)
             except CommandRefused as err:
                 self.get_logger().warning(f'refused {topic}: {err}', throttle_duration_sec=1.0)
+        self._follow()      # a period it released has run; a paced one goes on at the ticks
 
     def _note_command(self, topic, msg, accepted: bool, reason: str) -> None:
         """Every command's outcome goes through here (a recorder taps it)."""

@@ -305,6 +305,22 @@ class Simulator:
                 return 'lockstep: waiting for the answer to the state before the reset'
         return ''
 
+    @property
+    def idle(self) -> bool:
+        """
+        Tell whether nothing moves until something happens outside: a command, a call, a peer.
+
+        Then a node need not tick (it waits for the event); a build
+        being made beside the running model is not idle (its swap is looked
+        for at the ticks).
+        """
+        if self.rebuilder.wanted is not None:
+            return False
+        if self.holding:
+            return True
+        stop = self.settings['stop_time']
+        return stop > 0 and self._until_stop(1) == 0
+
     # -- the tick of a node -------------------------------------------------------------
     def tick(self) -> None:
         """Advance as far as is due on the wall clock now (the node's stepping timer)."""
