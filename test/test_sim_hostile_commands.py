@@ -37,11 +37,11 @@ def refusal(e, kind, value, stamp_ns=0) -> str:
 
 
 def test_a_long_trajectory_with_a_nan_is_refused_in_a_few_words():
-    velocities = [0.1] * 100_000
+    velocities = [0.1] * 10_000
     velocities[53] = math.nan
-    msg = trajectory([i * 1e-3 for i in range(100_000)], velocities)
+    msg = trajectory([i * 1e-3 for i in range(10_000)], velocities)
     text = refusal(engine(), 'trajectory', msg)
-    assert '100000 velocities, first non-finite at index 53' in text
+    assert '10000 velocities, first non-finite at index 53' in text
     assert len(text) < 200
 
 

@@ -64,6 +64,7 @@ plain steps.
 """
 from __future__ import annotations
 
+from bisect import bisect_right
 from dataclasses import dataclass
 import math
 
@@ -71,14 +72,19 @@ from flexbeam_sim.model.plant import Plant
 from flexbeam_sim.model.plant import VALIDITY_LIMIT
 from flexbeam_sim.model.transition import finishes
 from flexbeam_sim.model.transition import HeldRate
+from flexbeam_sim.sim import jtc
 from flexbeam_sim.sim.sensors import Measurement
 from flexbeam_sim.sim.sensors import Sensors
 from flexbeam_sim.sim.trajectory import AngleProfile
+from flexbeam_sim.sim.trajectory import _check_rate
+from flexbeam_sim.sim.trajectory import _poly_rate
 from flexbeam_sim.sim.trajectory import build_profile
+from flexbeam_sim.sim.trajectory import START_TOLERANCE
 from flexbeam_sim.sim.trajectory import TrajectoryError
 
 VELOCITY, TORQUE, TRAJECTORY, RESET = 'velocity', 'torque', 'trajectory', 'reset'
-COMMANDS = (VELOCITY, TORQUE, TRAJECTORY, RESET)
+JTC = 'jtc'     # a trajectory under joint_trajectory_controller's rules (sim/jtc.py)
+COMMANDS = (VELOCITY, TORQUE, TRAJECTORY, JTC, RESET)
 HUB_JOINT = 'hub'
 
 
@@ -151,6 +157,8 @@ class PhysicalLimits:
     step_torque: float = math.inf
     first_frequency: float = math.inf   # rad/s, the beam at rest (stiffening or not)
     rate_jump: float = math.inf         # rad/s, largest rate jump in one step, as step_torque
+    # rad/s^2, largest step of the hub's acceleration: step_torque without the hub's inertia
+    step_acceleration: float = math.inf
 
     @classmethod
     def of(cls, plant: Plant, validity: float) -> 'PhysicalLimits':
@@ -164,9 +172,9 @@ class PhysicalLimits:
         tip_per_acceleration = (
             rho_a / (6.0 * stiffness) * (0.75 * r0 * length ** 4 + 0.55 * length ** 5)
             + scene.payload_mass * (r0 + length) * length ** 3 / (3.0 * stiffness))
-        torque = validity * length / (2.0 * tip_per_acceleration) * scene.rigid_inertia
+        acceleration = validity * length / (2.0 * tip_per_acceleration)
         jump = validity * length / (tip_per_acceleration * first)
-        return cls(critical, torque, first, jump)
+        return cls(critical, acceleration * scene.rigid_inertia, first, jump, acceleration)
 
     def check_rate_jump(self, rate: float, previous: float) -> None:
         if abs(rate - previous) > SAFE_FRACTION * self.rate_jump:
@@ -272,6 +280,9 @@ def trajectory_profile(msg, start: float, hub_angle: float, limits: Limits,
     points); hub_angle and hub_rate are the hub's state at `start`.  Efforts
     are ignored, and so are other joints than 'hub'.
     """
+    if len(msg.points) > jtc.MAX_POINTS:     # before anything loops over them
+        raise CommandRefused(f'trajectory has {len(msg.points)} points, more than the '
+                             f'{jtc.MAX_POINTS} a command may carry here (split it)')
     names = list(msg.joint_names)
     if HUB_JOINT not in names:
         raise CommandRefused(f"trajectory has no joint '{HUB_JOINT}' (joints: {_names(names)})")
@@ -305,6 +316,92 @@ def trajectory_profile(msg, start: float, hub_angle: float, limits: Limits,
             hub_rate=hub_rate, max_velocity=limits.max_velocity)
     except TrajectoryError as err:
         raise CommandRefused(str(err)) from None
+
+
+def check_motion(profile: AngleProfile, now: float, hub_angle: float, hub_rate: float,
+                 hub_acceleration: float, rate_jump: float, acceleration_step: float) -> None:
+    """
+    Refuse a profile whose motion from `now` the plant cannot take (issue: every drive).
+
+    The angle must start where the hub is; every step of the rate (at
+    receipt, at a knot, after the last point) is held to the rate jump a
+    velocity command may make, and every step of the acceleration (a
+    spline's knots, a ramp's ends) to the torque step's acceleration
+    (PhysicalLimits): the same limits as the velocity and torque drives.
+    """
+    angle = profile.angle(now)
+    if abs(angle - hub_angle) > START_TOLERANCE:
+        raise CommandRefused(
+            f'trajectory puts the hub at {angle:g} rad at once, but it is at {hub_angle:g} rad '
+            '(a jump in angle; start the trajectory from the hub, or give it time to get there)')
+    times, pieces = profile.times, profile.coefficients
+    rate, acceleration, at = hub_rate, hub_acceleration, now
+    if now < profile.start + times[0]:      # the hub holds still until the profile starts
+        _step_check(rate, 0.0, acceleration, 0.0, at, rate_jump, acceleration_step)
+        rate, acceleration, at = 0.0, 0.0, profile.start + times[0]
+    for i, c in enumerate(pieces):
+        start, end = profile.start + times[i], profile.start + times[i + 1]
+        if end <= now:
+            continue
+        s0 = max(now - start, 0.0)
+        _step_check(rate, _poly_rate(c, s0), acceleration, _poly_acceleration(c, s0), at,
+                    rate_jump, acceleration_step)
+        h = times[i + 1] - times[i]
+        rate, acceleration, at = _poly_rate(c, h), _poly_acceleration(c, h), end
+    _step_check(rate, profile.final_rate, acceleration, 0.0, at, rate_jump, acceleration_step)
+
+
+def _piece_at(profile: AngleProfile, t: float):
+    """Return (coefficients, s) of the profile's piece at time t, for its derivatives."""
+    tau = t - profile.start
+    times = profile.times
+    if tau < times[0] or tau >= times[-1]:
+        return (0.0,), 0.0
+    i = bisect_right(times, tau) - 1
+    return profile.coefficients[i], tau - times[i]
+
+
+def _poly_acceleration(c, s):
+    value = 0.0
+    for k in range(len(c) - 1, 1, -1):
+        value = value * s + k * (k - 1) * c[k]
+    return value
+
+
+def _step_check(rate, next_rate, acceleration, next_acceleration, at, rate_jump,
+                acceleration_step):
+    if abs(next_rate - rate) > rate_jump:
+        raise CommandRefused(
+            f'trajectory steps the hub rate by {abs(next_rate - rate):.3g} rad/s at {at:g} s, '
+            f'more than the {rate_jump:.3g} rad/s a velocity command may jump: the impulse '
+            f'would bend the tip past {VALIDITY_LIMIT:.0%} of the beam length (give the '
+            'points velocities, or more time between them)')
+    if abs(next_acceleration - acceleration) > acceleration_step:
+        raise CommandRefused(
+            f'trajectory steps the hub acceleration by {abs(next_acceleration - acceleration):.3g}'
+            f' rad/s^2 at {at:g} s, more than {acceleration_step:.3g} rad/s^2 (the torque step '
+            f'that bends the tip past {VALIDITY_LIMIT:.0%} of the beam length): give it more '
+            'time, or accelerations')
+
+
+def jtc_profile(msg, now: float, now_ns: int, stamp_ns: int, origin_ns: int, hub_angle: float,
+                hub_rate: float, options: jtc.Options, max_velocity: float) -> AngleProfile:
+    """Check a trajectory as joint_trajectory_controller does and plan it (sim/jtc.py)."""
+    try:
+        jtc.validate(msg, now_ns, options)
+        start = (stamp_ns - origin_ns) * 1e-9 if stamp_ns else now
+        if start - now > MAX_START_AHEAD:
+            raise CommandRefused(
+                f'trajectory stamped {start - now:.4g} s ahead of the simulation clock, more '
+                f"than {MAX_START_AHEAD:g} s: stamp it on the simulator's clock "
+                '(use_sim_time with a free-running simulator) or 0 to start now')
+        profile = jtc.plan(jtc.points_of(msg), start, now, hub_angle, hub_rate)
+        for i, c in enumerate(profile.coefficients[:-1]):
+            _check_rate(c, profile.times[i + 1] - profile.times[i], profile.times[i],
+                        max_velocity)
+    except (jtc.Refused, TrajectoryError) as err:
+        raise CommandRefused(str(err)) from None
+    return profile
 
 
 class Drive:
@@ -391,6 +488,7 @@ class Engine:
         self.last_refusal = ''
         self.reset_hint = 'a reset'   # how a user clears a fault, named in refusals
         self.sensors: Sensors | None = None
+        self.jtc_options = jtc.Options()    # what a JTC command may be (sim/jtc.py)
         self._fit_sensors(None)
         self.linear_steps = 0       # steps taken through a transition matrix
         # off: every step plain, so a resimulation (single steps) repeats the run bit for bit
@@ -615,9 +713,29 @@ class Engine:
             reason = derived.velocity_reason if derived.velocity_derived else None
             profile = self._within(trajectory_profile, value, reason, start,
                                    self.plant.hub_angle, self.limits, rate)
+            self._check_motion(profile, now)
+            self.drive.command_trajectory(profile)
+        elif kind == JTC:
+            reason = derived.velocity_reason if derived.velocity_derived else None
+            profile = self._within(jtc_profile, value, reason, now, self.stamp_ns(), stamp_ns,
+                                   self.origin_ns, self.plant.hub_angle, self.plant.hub_rate,
+                                   self.jtc_options, self.limits.max_velocity)
+            self._check_motion(profile, now)
             self.drive.command_trajectory(profile)
         else:
             raise ValueError(f'unknown command kind {kind!r}; one of {", ".join(COMMANDS)}')
+
+    def _check_motion(self, profile: AngleProfile, now: float) -> None:
+        """The physical limits of every drive, on a trajectory (see check_motion)."""
+        derived, physics = self.derived, self.physics
+        acceleration = 0.0
+        if self.drive.mode is TRAJECTORY:
+            p = self.drive.profile
+            acceleration = _poly_acceleration(*_piece_at(p, now))
+        jumps = derived.velocity_derived      # as for a velocity command
+        check_motion(profile, now, self.plant.hub_angle, self.plant.hub_rate, acceleration,
+                     derived.rate_jump if jumps else math.inf,
+                     SAFE_FRACTION * physics.step_acceleration if jumps else math.inf)
 
     def _within(self, check, value, reason, *args):
         """Run a limit check; a refusal by a derived limit names its physical reason."""
