@@ -137,3 +137,24 @@ def test_efforts_are_refused():
 def test_the_number_of_points_is_bounded():
     many = [{'t': 1.0 + i * 1e-3, 'p': 0.0} for i in range(jtc.MAX_POINTS + 1)]
     assert 'more than the' in refused(many)
+
+
+def test_goal_tolerances_merge_as_jtc_resolves_them():
+    defaults = jtc.Tolerances(path=0.1, goal=0.01, goal_time=0.5)
+    merged, why = jtc.goal_tolerances(defaults, 0.0, [('hub', 0.2)], [('hub', -1.0)])
+    assert (merged, why) == (jtc.Tolerances(0.2, 0.0, 0.5), '')
+    merged, why = jtc.goal_tolerances(defaults, 0.0, [('elbow', 0.2)], [])
+    assert merged == defaults and 'does not exist' in why
+    merged, why = jtc.goal_tolerances(defaults, -3.0, [], [])
+    assert merged == defaults and 'illegal' in why
+
+
+def test_the_outcome_follows_path_goal_and_goal_time_tolerances():
+    profile = planned(CUBIC, 0.0, 0.0, 0.0, 0.0)
+    tol = jtc.Tolerances(path=0.01, goal=0.001, goal_time=0.5)
+    assert jtc.outcome(profile, tol, 1.0, profile.angle(1.0) + 0.005, False) is None
+    assert jtc.outcome(profile, tol, 1.0, profile.angle(1.0) + 0.02, False)[0] == jtc.PATH_VIOLATED
+    assert jtc.outcome(profile, tol, 2.0, 0.3, False)[0] == jtc.SUCCEEDED
+    assert jtc.outcome(profile, tol, 2.2, 0.31, False) is None          # within goal time
+    assert jtc.outcome(profile, tol, 2.6, 0.31, False)[0] == jtc.GOAL_VIOLATED
+    assert jtc.outcome(profile, jtc.Tolerances(), 2.0, 0.9, False)[0] == jtc.SUCCEEDED

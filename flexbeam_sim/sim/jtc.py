@@ -71,6 +71,12 @@ class Options:
     allow_nonzero_velocity_at_trajectory_end: bool = False
 
 
+def options_of(settings: dict) -> Options:
+    """Return the options the node's settings give (a recording before them: JTC's defaults)."""
+    return Options(settings.get('allow_integration_in_goal_trajectories', False),
+                   settings.get('allow_nonzero_velocity_at_trajectory_end', False))
+
+
 @dataclass
 class Point:
     """One point for the hub: time from start (s) and the values given (None = absent)."""
@@ -141,7 +147,7 @@ def validate(msg, now_ns: int, options: Options = Options(), joints=JOINTS) -> N
                 raise Refused(f'Mismatch between joint_names size ({n}) and {field} ({size}) at '
                               f'point #{i}.{hint}')
         if len(point.effort):
-            raise Refused("Trajectories with effort fields are only supported for controllers "
+            raise Refused('Trajectories with effort fields are only supported for controllers '
                           "using the 'effort' command interface.")
         for field, size in zip(('positions', 'velocities', 'accelerations'), sizes):
             if size and not all(math.isfinite(x) for x in getattr(point, field)):
@@ -163,7 +169,7 @@ def points_of(msg, joint=JOINTS[0]) -> list[Point]:
 
 
 def _deduce(a: Point, b: Point, h: float) -> None:
-    """JTC's deduce_from_derivatives: b's missing position (and velocity) by integration."""
+    """Give b its missing position (and velocity) by integration: JTC's deduce_from_derivatives."""
     if b.p is not None:
         return
     if a.v is None:
@@ -228,3 +234,84 @@ def plan(points: list[Point], start: float, receipt: float, hub_angle: float,
 def end_velocity(points: list[Point]) -> float:
     """Return the last point's velocity (0 where it gives none)."""
     return points[-1].v or 0.0
+
+
+# -- the action's tolerances and outcome (joint_trajectory_controller tolerances.hpp) ----------
+ERASE = -1.0
+
+
+@dataclass(frozen=True)
+class Tolerances:
+    """Position tolerances on the hub (0 = not checked) and the goal time (0 = wait forever)."""
+
+    path: float = 0.0
+    goal: float = 0.0
+    goal_time: float = 0.0
+
+
+def _resolve(default: float, given: float) -> float:
+    """Resolve as JTC's resolve_tolerance_source: > 0 given, -1 erased (0), 0 the default."""
+    if given > 0.0:
+        return given
+    if abs(given - ERASE) < FLOAT_EPSILON:
+        return 0.0
+    if given < 0.0:
+        raise ValueError('illegal tolerance')
+    return default
+
+
+def goal_tolerances(defaults: Tolerances, goal_time: float, path, goal,
+                    joints=JOINTS) -> tuple[Tolerances, str]:
+    """
+    Merge a goal's tolerances into the defaults as JTC does; (tolerances, why defaults).
+
+    path, goal: (name, position) pairs of control_msgs/JointTolerance.  A
+    joint not in the controller, or an illegal value, makes JTC use the
+    defaults for all of them; the second value says why ('' if not).
+    Velocity and acceleration tolerances are not checked by JTC with a
+    position command interface (it computes no velocity error), nor here.
+    """
+    try:
+        time_tolerance = _resolve(defaults.goal_time, goal_time)
+    except ValueError:
+        return defaults, f'illegal goal_time_tolerance {goal_time:g}: using the defaults'
+    values = {'path': defaults.path, 'goal': defaults.goal}
+    for which, given in (('path', path), ('goal', goal)):
+        for name, position in given:
+            if name not in joints:
+                return defaults, (f'joint {name[:40]!r} in goal.{which}_tolerance does not '
+                                  'exist: using the defaults')
+            try:
+                values[which] = _resolve(values[which], position)
+            except ValueError:
+                return defaults, (f'joint {name[:40]!r} in goal.{which}_tolerance has an '
+                                  'invalid position tolerance: using the defaults')
+    return Tolerances(values['path'], values['goal'], time_tolerance), ''
+
+
+SUCCEEDED, PATH_VIOLATED, GOAL_VIOLATED = 'succeeded', 'path', 'goal'
+
+
+def outcome(profile: AngleProfile, tolerances: Tolerances, t: float, actual: float,
+            first: bool) -> tuple[str, str] | None:
+    """
+    Judge a goal at time t with the hub at `actual` (JTC's update()); None = going on.
+
+    Path tolerance before the last point (and at the first sample); after
+    it, success inside the goal tolerance, else an abort once the goal time
+    tolerance (if not 0) has passed.
+    """
+    error = profile.angle(t) - actual
+    before_end = t < profile.end
+    if (before_end or first) and tolerances.path > 0.0 and abs(error) > tolerances.path:
+        return PATH_VIOLATED, (f'Aborted due to path tolerance violation (position error '
+                               f'{error:.3g} rad, tolerance {tolerances.path:g} rad)')
+    if before_end:
+        return None
+    if not (tolerances.goal > 0.0 and abs(error) > tolerances.goal):
+        return SUCCEEDED, 'Goal successfully reached!'
+    late = t - profile.end
+    if tolerances.goal_time != 0.0 and late > tolerances.goal_time:
+        return GOAL_VIOLATED, (f'Aborted due to goal_time_tolerance exceeding by {late:f} '
+                               'seconds')
+    return None
