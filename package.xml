@@ -20,6 +20,9 @@
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>control_msgs</exec_depend>
+  <exec_depend>simulation_interfaces</exec_depend>
+  <exec_depend>xacro</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>rosidl_parser</exec_depend>
   <exec_depend>launch</exec_depend>

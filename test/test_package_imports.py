@@ -34,6 +34,9 @@ OPTIONAL = {
     'exudyn': 'benchmarks.peers (.ci/requirements-peers.txt)',
     'dask': 'sweeps on a Dask cluster (--scheduler)',
     'distributed': 'sweeps on a Dask cluster (--scheduler)',
+    # from the ROS toolbox or a Jazzy install (package.xml); the node runs without them
+    'control_msgs': 'the FollowJointTrajectory action (nodes/control_interfaces.py)',
+    'simulation_interfaces': 'the simulation_interfaces services (nodes/control_interfaces.py)',
 }
 
 

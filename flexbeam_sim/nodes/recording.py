@@ -41,6 +41,7 @@ from flexbeam_sim.bag.writer import RecordingError
 from flexbeam_sim.sim.status import ERROR
 from flexbeam_sim.sim.status import OK
 from flexbeam_sim.sim.status import Status
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Empty
 from std_msgs.msg import Float64
 from std_msgs.msg import String
@@ -54,6 +55,8 @@ COMMAND_TOPICS = {
     'hub/cmd_torque': Float64,
     'hub/trajectory': JointTrajectory,
     'reset': Empty,          # a call of the ~/reset service, when it took effect
+    'follow_joint_trajectory': JointTrajectory,   # an action goal's trajectory (JTC rules)
+    'joint_commands': JointState,   # refused only: an accepted one is its hub/cmd_* Float64
 }
 REJECTED_TOPIC = 'rejected_commands'
 PARAMETERS_RECORD = 'parameters'

@@ -86,6 +86,7 @@ from flexbeam_sim.model.methods import DEFAULT_METHOD
 from flexbeam_sim.model.methods import METHODS
 from flexbeam_sim.model.scene import DEFAULT_SCENE
 from flexbeam_sim.nodes import arguments
+from flexbeam_sim.nodes import control_interfaces
 from flexbeam_sim.nodes import messages
 from flexbeam_sim.nodes.intake import COMMAND_DEPTH
 from flexbeam_sim.nodes.intake import IntakeWatch
@@ -191,6 +192,7 @@ PARAMETERS = {
         floating=(0.0, 1e9))),
     'diagnostics_period': (1.0, _describe('Wall seconds between diagnostics.',
                                           floating=(0.01, 60.0))),
+    **control_interfaces.PARAMETERS,
     'allow_scene_change': (True, _describe(
         'Whether `scene` may be set at run time (any peer on the graph can set parameters); '
         'false locks it. Read-only: fixed at start-up.', read_only=True)),
@@ -226,6 +228,8 @@ class SimNode(Node):
         self._swap_held = False       # lockstep: the next period waits for the rebuild
         self._paused = False
         self._step_budget = 0         # steps granted by ~/step while paused
+        self.steps_at_reset = 0       # engine steps at the last reset (stopped = paused there)
+        self.state_hooks = []         # f() after each state publication, lock held
         self._awaiting = False        # lockstep: published, waiting for a command
         self._connected = False       # lockstep: a controller is there
         self._apply_settings()
@@ -243,8 +247,10 @@ class SimNode(Node):
                 (Float64, 'hub/cmd_velocity', self._on_cmd_velocity),
                 (Float64, 'hub/cmd_torque', self._on_cmd_torque),
                 (JointTrajectory, 'hub/trajectory', self._on_trajectory)):
+            # a trajectory comes as bytes: its size is checked before it is decoded
             self.create_subscription(msg_type, topic, callback, COMMAND_DEPTH,
-                                     event_callbacks=self.intake.callbacks(topic))
+                                     event_callbacks=self.intake.callbacks(topic),
+                                     raw=msg_type is JointTrajectory)
         self.create_service(Trigger, '~/reset', self._on_reset)
         self.create_service(SetBool, '~/pause', self._on_pause)
         self.create_subscription(UInt32, '~/step', self._on_step, 10)
@@ -263,6 +269,7 @@ class SimNode(Node):
         if not self._settings['lockstep']:
             self._publish_all()
         self._log_start()
+        self.control = control_interfaces.attach(self)   # ros2_control, JTC, simulation_interfaces
 
     # -- start-up -------------------------------------------------------------------
     def _declare_parameters(self) -> dict:
@@ -440,6 +447,7 @@ class SimNode(Node):
         s, engine = self._settings, self._engine
         engine.limits = sim_settings.limits(s)
         engine.timeout = s['command_timeout']
+        engine.jtc_options = control_interfaces.jtc_options(s)
         self._outputs_due = OutputSchedule(
             1.0 / s['publish_rate'], 1.0 / s['marker_rate'] if s['marker_rate'] > 0 else math.inf,
             1.0 / s['clock_rate'])
@@ -640,6 +648,8 @@ class SimNode(Node):
             if wanted('hub/torque'):
                 self._emit('hub/torque', messages.float64(torque), ns)
             self._outputs_due.state_sent(engine.time)
+            for hook in self.state_hooks:
+                hook()
         if marker:
             if wanted('beam/marker'):
                 x, v = plant.beam_shape()
@@ -682,7 +692,14 @@ class SimNode(Node):
         self._emit_diagnostics()
 
     def _on_reset(self, request, response):
+        response.success = True
+        response.message = self.reset_simulation()
+        return response
+
+    def reset_simulation(self) -> str:
+        """Reset the arm (module docstring); the outcome in words."""
         with self._lock:
+            self.steps_at_reset = self._engine.steps
             fault = self._engine.fault
             self._engine.command(RESET)
             self._apply_settings()
@@ -690,11 +707,10 @@ class SimNode(Node):
             if not self._settings['lockstep'] or self._connected:
                 self._publish_all()
                 self._awaiting = self._settings['lockstep']
-        response.success = True
-        response.message = ('reset: hub at 0 rad and at rest, beam undeformed, velocity 0'
-                            + (f' (cleared: {fault})' if fault else ''))
-        self.get_logger().info(response.message)
-        return response
+        message = ('reset: hub at 0 rad and at rest, beam undeformed, velocity 0'
+                   + (f' (cleared: {fault})' if fault else ''))
+        self.get_logger().info(message)
+        return message
 
     # -- pause, step, lockstep ---------------------------------------------------------
     def _holding_text(self) -> str:
@@ -711,15 +727,29 @@ class SimNode(Node):
         return ''
 
     def _on_pause(self, request, response):
+        response.success = True
+        response.message = self.set_paused(bool(request.data))
+        return response
+
+    def set_paused(self, paused: bool) -> str:
+        """Pause or resume (steps granted and not taken are dropped); the outcome in words."""
         with self._lock:
-            self._paused = bool(request.data)
+            self._paused = paused
             self._step_budget = 0
             self._pacer.reanchor(self._engine.time)
-        response.success = True
-        response.message = (f'paused at t = {self._engine.time:.6f} s' if request.data
-                            else f'resumed at t = {self._engine.time:.6f} s')
-        self.get_logger().info(response.message)
-        return response
+        message = (f'paused at t = {self._engine.time:.6f} s' if paused
+                   else f'resumed at t = {self._engine.time:.6f} s')
+        self.get_logger().info(message)
+        return message
+
+    @property
+    def paused(self) -> bool:
+        return self._paused
+
+    def grant_steps(self, count: int) -> int:
+        """While paused, grant `count` more steps; return the steps still granted (lock held)."""
+        self._step_budget += count
+        return self._step_budget
 
     def _on_step(self, msg: UInt32) -> None:
         with self._lock:
@@ -729,7 +759,7 @@ class SimNode(Node):
                     f'(call {self.get_fully_qualified_name()}/pause with data: true first)',
                     throttle_duration_sec=1.0)
                 return
-            self._step_budget += int(msg.data)
+            self.grant_steps(int(msg.data))
 
     # -- commands -----------------------------------------------------------------
     def _on_cmd_velocity(self, msg: Float64) -> None:
@@ -738,22 +768,47 @@ class SimNode(Node):
     def _on_cmd_torque(self, msg: Float64) -> None:
         self._command('hub/cmd_torque', msg, TORQUE, msg.data)
 
-    def _on_trajectory(self, msg: JointTrajectory) -> None:
+    def _on_trajectory(self, data: bytes) -> None:
+        msg = control_interfaces.decode_trajectory(data)
+        if isinstance(msg, str):        # too large to decode: refused by its size
+            self._refuse('hub/trajectory', JointTrajectory(), msg)
+            return
         self._command('hub/trajectory', msg, TRAJECTORY, msg,
                       messages.nanoseconds(msg.header.stamp))
 
-    def _command(self, topic, msg, kind, value, stamp_ns=0) -> None:
+    def _refuse(self, topic, msg, reason: str) -> None:
         with self._lock:
-            try:
-                self._engine.command(kind, value, stamp_ns)
-            except CommandRefused as err:
-                self.get_logger().warning(f'refused {topic}: {err}', throttle_duration_sec=1.0)
-                self._note_command(topic, msg, False, str(err))
-                return
-            self._note_command(topic, msg, True, '')
-            if kind in (VELOCITY, TORQUE) and self._awaiting:
-                self._awaiting = False     # lockstep: the next period starts now
-                self._run()
+            self._engine.refused += 1
+            self._engine.last_refusal = f'{topic}: {reason}'
+            self.get_logger().warning(f'refused {topic}: {reason}', throttle_duration_sec=1.0)
+            self._note_command(topic, msg, False, reason)
+
+    def _command(self, topic, msg, kind, value, stamp_ns=0) -> str:
+        """Hand a command to the engine; '' if accepted, else the reason it was refused."""
+        with self._lock:
+            return self.command_locked(topic, msg, kind, value, stamp_ns)
+
+    def command_locked(self, topic, msg, kind, value, stamp_ns=0) -> str:
+        """`_command` for a caller that holds the lock (a state hook)."""
+        try:
+            self._engine.command(kind, value, stamp_ns)
+        except CommandRefused as err:
+            self.get_logger().warning(f'refused {topic}: {err}', throttle_duration_sec=1.0)
+            self._note_command(topic, msg, False, str(err))
+            return str(err)
+        self._note_command(topic, msg, True, '')
+        if kind in (VELOCITY, TORQUE) and self._awaiting:
+            self._awaiting = False     # lockstep: the next period starts now
+            self._run()
+        return ''
+
+    @property
+    def lock(self) -> threading.Lock:
+        return self._lock
+
+    @property
+    def settings(self) -> dict:
+        return self._settings
 
     def _note_command(self, topic, msg, accepted: bool, reason: str) -> None:
         """Every command's outcome goes through here (a recorder taps it)."""
@@ -761,6 +816,9 @@ class SimNode(Node):
             tap(topic, msg, accepted, reason)
 
     def destroy_node(self):
+        control = getattr(self, 'control', None)
+        if control is not None:
+            control.close()
         rebuilder = getattr(self, '_rebuilder', None)
         if rebuilder is not None:
             rebuilder.cancel()      # a build still running is discarded when it ends

@@ -37,12 +37,15 @@ from flexbeam_sim.sim.engine import CommandRefused
 from flexbeam_sim.sim.engine import Engine
 from flexbeam_sim.sim.engine import RESET
 from flexbeam_sim.sim.engine import TORQUE
+from flexbeam_sim.sim.engine import JTC
 from flexbeam_sim.sim.engine import TRAJECTORY
+from flexbeam_sim.sim.jtc import options_of
 from flexbeam_sim.sim.engine import VELOCITY
 
 # relative topic name in the recording -> command kind
 COMMAND_TOPICS = {'hub/cmd_velocity': VELOCITY, 'hub/cmd_torque': TORQUE,
-                  'hub/trajectory': TRAJECTORY, 'reset': RESET}
+                  'hub/trajectory': TRAJECTORY, 'reset': RESET,
+                  'follow_joint_trajectory': JTC}
 OUTPUT_TOPICS = ('tip/deflection', 'hub/torque', 'joint_states', 'diagnostics',
                  'truth/tip/deflection', 'truth/joint_states')
 
@@ -104,6 +107,7 @@ class Resimulation:
         self._settings = first.values
         self.engine = Engine(_plant(first), sim_settings.limits(first.values),
                              first.values['command_timeout'], first.origin_ns)
+        self.engine.jtc_options = options_of(first.values)
         self.result = Comparison()
         self.stopped = False      # a difference that makes the rest meaningless
 
@@ -144,6 +148,7 @@ class Resimulation:
             self._settings = record.values
             engine.limits = sim_settings.limits(record.values)
             engine.timeout = record.values['command_timeout']
+            engine.jtc_options = options_of(record.values)
             self.result.parameter_changes += 1
 
     def _command(self, topic, t_ns, msg) -> None:
@@ -151,7 +156,7 @@ class Resimulation:
         kind = COMMAND_TOPICS[topic]
         value = getattr(msg, 'data', msg)
         stamp_ns = 0
-        if kind == TRAJECTORY:
+        if kind in (TRAJECTORY, JTC):
             stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         try:
             self.engine.command(kind, value, stamp_ns)
