@@ -1,5 +1,5 @@
 """
-Every drive under the same physical limits (issue 28, item 5), and a command's bounded cost (item 6).
+Every drive under the same physical limits (issue 28, item 5), and a command's bounded cost.
 
 A 6 rad/s velocity command is refused as a rate jump; the same jump sent as a
 velocity-only or a positions-only trajectory, or as a JTC goal, must be

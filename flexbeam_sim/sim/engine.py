@@ -20,6 +20,14 @@ Commands (`Engine.command(kind, value, stamp_ns)`):
   the hub.  It starts at ``stamp_ns`` (the header stamp)
   on the simulation clock; a zero or past stamp starts it at once, and the
   hub holds its angle until a future one.
+- ``jtc`` (a JointTrajectory, from the FollowJointTrajectory action):
+  checked and planned as joint_trajectory_controller does
+  (sim/jtc.py states its rules; options in ``jtc_options``).
+- Every trajectory, of either kind, must also stay within the physical
+  limits of the other drives (`check_motion`): start at the hub's angle,
+  step the rate by no more than a velocity command may jump and the
+  acceleration by no more than the torque step allows (both where
+  max_velocity is derived), and carry at most jtc.MAX_POINTS points.
 - ``reset``: hub at angle 0 and at rest, beam undeformed, velocity drive at
   0, validity fault cleared; the clock runs on.
 - While the model is stopped by a validity fault every command but
@@ -75,9 +83,9 @@ from flexbeam_sim.model.transition import HeldRate
 from flexbeam_sim.sim import jtc
 from flexbeam_sim.sim.sensors import Measurement
 from flexbeam_sim.sim.sensors import Sensors
-from flexbeam_sim.sim.trajectory import AngleProfile
 from flexbeam_sim.sim.trajectory import _check_rate
 from flexbeam_sim.sim.trajectory import _poly_rate
+from flexbeam_sim.sim.trajectory import AngleProfile
 from flexbeam_sim.sim.trajectory import build_profile
 from flexbeam_sim.sim.trajectory import START_TOLERANCE
 from flexbeam_sim.sim.trajectory import TrajectoryError
@@ -726,7 +734,7 @@ class Engine:
             raise ValueError(f'unknown command kind {kind!r}; one of {", ".join(COMMANDS)}')
 
     def _check_motion(self, profile: AngleProfile, now: float) -> None:
-        """The physical limits of every drive, on a trajectory (see check_motion)."""
+        """Hold a trajectory to the physical limits of every drive (see check_motion)."""
         derived, physics = self.derived, self.physics
         acceleration = 0.0
         if self.drive.mode is TRAJECTORY:
