@@ -29,7 +29,7 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 PACKAGE_FILES = ('package.xml', 'setup.py', 'setup.cfg', 'resource', 'flexbeam_sim', 'config',
-                 'launch', 'LICENSE')
+                 'launch', 'urdf', 'LICENSE')
 HOW_TO_ENABLE = (
     'no ROS 2 command line: set FLEXBEAM_ROS2_SETUP to a setup script, either a toolbox '
     'built with `bash ../shared/ros2-cli/build.sh DIR` (DIR/activate.sh) or '
