@@ -25,9 +25,12 @@ import os
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument
 from launch.actions import OpaqueFunction
-from launch.actions import Shutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
+
+class MissingPackages(RuntimeError):
+    """What ros2_control needs is not installed; launch exits 1 with this text."""
+
 
 CONTROLLERS = {'position': 'joint_trajectory_controller',
                'velocity': 'hub_velocity_controller',
@@ -52,10 +55,10 @@ def _missing():
 
 def _nodes(context):
     missing = _missing()
-    if missing:
-        return [Shutdown(reason='ros2_control.launch.py needs ' + ', '.join(missing)
-                         + ' (apt install ros-jazzy-ros2-control ros-jazzy-ros2-controllers '
-                         'ros-jazzy-topic-based-ros2-control ros-jazzy-xacro)')]
+    if missing:     # an exception is the one way launch turns into exit status 1
+        raise MissingPackages('ros2_control.launch.py needs ' + ', '.join(missing)
+                              + ' (apt install ros-jazzy-ros2-control ros-jazzy-ros2-controllers '
+                              'ros-jazzy-topic-based-ros2-control ros-jazzy-xacro)')
     import xacro
     from ament_index_python.packages import get_package_share_directory
     share = get_package_share_directory('flexbeam_sim')

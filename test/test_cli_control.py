@@ -66,3 +66,13 @@ def test_simulation_interfaces_services_answer(sim):
     state = graph(['ros2', 'service', 'call', f'{NS}/sim/get_simulation_state',
                    'simulation_interfaces/srv/GetSimulationState'], sim.domain)
     assert 'state=1' in state.stdout.replace(' ', ''), state.stdout     # STATE_PLAYING
+
+
+def test_the_ros2_control_launch_says_what_is_missing(domain):
+    require_ros2()
+    launched = run(['ros2', 'launch', 'flexbeam_sim', 'ros2_control.launch.py'], domain,
+                   timeout=90)
+    if launched.returncode == 0:
+        pytest.skip('ros2_control is installed here: the launch ran')
+    assert launched.returncode == 1, launched.stdout
+    assert 'ros2_control.launch.py needs' in launched.stdout, launched.stdout
