@@ -100,9 +100,10 @@ def test_trajectory_starts_at_its_stamp_or_at_once():
     run(e, 100)                                   # t = 0.1 s
     e.command(TRAJECTORY, trajectory([0.0, 0.2], velocities=[0.5, 0.0]),
               origin + 300_000_000)               # starts at t = 0.3 s
-    assert e.drive.profile.start == pytest.approx(0.3)
+    # planned from receipt (as JTC blends from the state there): its first point at the stamp
+    assert e.drive.profile.start + e.drive.profile.times[1] == pytest.approx(0.3)
     run(e, 200)
-    assert e.plant.hub_angle == 0.0               # held until the stamp
+    assert e.plant.hub_angle == 0.0               # velocity-only: at rest until the stamp
     run(e, 200)
     assert e.plant.hub_angle == pytest.approx(0.1)
     assert e.drive.mode == VELOCITY and e.drive.rate == 0.0

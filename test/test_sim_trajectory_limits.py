@@ -117,3 +117,34 @@ def test_a_trajectory_of_more_points_than_the_bound_is_refused_before_it_is_read
         text = refused(engine(), kind, fake)
         assert '10001 points, more than the 10000' in text
     assert math.isfinite(engine().plant.hub_angle)
+
+
+def stamped(m, ns):
+    m.header.stamp.sec, m.header.stamp.nanosec = ns // 10**9, ns % 10**9
+    return m
+
+
+def test_hub_trajectory_refuses_what_jtc_refuses():
+    e = engine()
+    runs_without_fault(e, 1.0)
+    extra = msg([1.0], positions=[0.0], velocities=[0.0])
+    extra.joint_names = ['hub', 'elbow']
+    extra.points[0].positions = [0.0, 0.0]
+    extra.points[0].velocities = [0.0, 0.0]
+    assert "don't match the controller joints" in refused(e, 'trajectory', extra)
+    assert 'is not zero' in refused(e, 'trajectory', msg([1.0], velocities=[0.1]))
+    past = stamped(msg([0.2], positions=[0.0], velocities=[0.0]), 500_000_000)   # ends at 0.7 s
+    assert 'ends in the past' in refused(e, 'trajectory', past)
+
+
+def test_hub_trajectory_stamped_ahead_blends_from_the_turning_hub():
+    e = engine()
+    e.command('velocity', 0.1)
+    runs_without_fault(e, 1.0)
+    # stamped 2 s ahead: the hub does not stop dead at receipt (that jump is now refused)
+    e.command('trajectory', stamped(msg([0.5], positions=[0.3], velocities=[0.0]),
+                                    3_000_000_000), 3_000_000_000)   # the node passes the stamp
+    rate_at_receipt = e.drive.profile.rate(e.time + 1e-3)
+    assert rate_at_receipt == pytest.approx(0.1, abs=1e-3)
+    runs_without_fault(e, 3.0)
+    assert e.plant.hub_angle == pytest.approx(0.3, abs=1e-9)

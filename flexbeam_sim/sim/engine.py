@@ -17,9 +17,14 @@ Commands (`Engine.command(kind, value, stamp_ns)`):
   times, non-finite values, fewer values than joints, a velocity beyond
   ``max_velocity``, an interpolated motion faster than that anywhere,
   accelerations without velocities, or a first point at time 0 away from
-  the hub.  It starts at ``stamp_ns`` (the header stamp)
-  on the simulation clock; a zero or past stamp starts it at once, and the
-  hub holds its angle until a future one.
+  the hub, and what joint_trajectory_controller refuses besides (sim/jtc.py:
+  other or extra joints, a non-zero last velocity unless
+  ``allow_nonzero_velocity_at_trajectory_end``, a stamped trajectory that
+  ends in the past, efforts).  It starts at ``stamp_ns`` (the header
+  stamp) on the simulation clock; a zero or past stamp starts it at once;
+  a future one is planned from receipt, its first point reached from the
+  hub's state there, as JTC blends (velocity-only points: at rest until
+  the first point).
 - ``jtc`` (a JointTrajectory, from the FollowJointTrajectory action):
   checked and planned as joint_trajectory_controller does
   (sim/jtc.py states its rules; options in ``jtc_options``).
@@ -47,9 +52,8 @@ Drive rules:
   puts them), interpolated as joint_trajectory_controller does: positions
   linearly, with velocities by cubic splines, with accelerations too by
   quintic splines; velocity-only points hold each velocity until the next
-  point (sim/trajectory.py states the rule).  A trajectory that starts at
-  once starts from the hub's rate; one that waits for a later stamp starts
-  from rest.  After its last point the drive switches to velocity mode and
+  point (sim/trajectory.py states the rule).  It starts from the hub's
+  angle and rate at receipt.  After its last point the drive switches to velocity mode and
   holds the last point's velocity (0 if the point gives only a position).
 - command timeout (if > 0): a velocity or torque command older than the
   timeout (simulation time) falls back to rate 0 or torque 0 in the same
@@ -279,7 +283,7 @@ def derive_limits(given: Limits, physics: PhysicalLimits) -> DerivedLimits:
 
 
 def trajectory_profile(msg, start: float, hub_angle: float, limits: Limits,
-                       hub_rate: float = 0.0) -> AngleProfile:
+                       hub_rate: float = 0.0, delay: float = 0.0) -> AngleProfile:
     """
     Check a trajectory_msgs/JointTrajectory and turn it into a hub angle profile.
 
@@ -319,7 +323,7 @@ def trajectory_profile(msg, start: float, hub_angle: float, limits: Limits,
 
     try:
         return build_profile(
-            [_duration(p.time_from_start) for p in points], column('positions'),
+            [_duration(p.time_from_start) + delay for p in points], column('positions'),
             column('velocities'), column('accelerations'), start=start, hub_angle=hub_angle,
             hub_rate=hub_rate, max_velocity=limits.max_velocity)
     except TrajectoryError as err:
@@ -717,10 +721,16 @@ class Engine:
                     f'trajectory stamped {start - now:.4g} s ahead of the simulation clock, more '
                     f"than {MAX_START_AHEAD:g} s: stamp it on the simulator's clock "
                     '(use_sim_time with a free-running simulator) or 0 to start now')
-            rate = self.plant.hub_rate if start <= now else 0.0   # a later start waits at rest
+            # a later stamp is reached from the hub's state at receipt, as JTC blends to it
             reason = derived.velocity_reason if derived.velocity_derived else None
-            profile = self._within(trajectory_profile, value, reason, start,
-                                   self.plant.hub_angle, self.limits, rate)
+            profile = self._within(trajectory_profile, value, reason, now,
+                                   self.plant.hub_angle, self.limits, self.plant.hub_rate,
+                                   start - now)
+            try:        # then what JTC refuses besides; velocity-only points stay held steps
+                jtc.validate(value, self.stamp_ns(), jtc.Options(
+                    True, self.jtc_options.allow_nonzero_velocity_at_trajectory_end))
+            except jtc.Refused as err:
+                raise CommandRefused(str(err)) from None
             self._check_motion(profile, now)
             self.drive.command_trajectory(profile)
         elif kind == JTC:

@@ -118,7 +118,8 @@ def validate(msg, now_ns: int, options: Options = Options(), joints=JOINTS) -> N
             if not abs(v) <= FLOAT_EPSILON:
                 raise Refused(f'Velocity of last trajectory point of joint {name} is not zero: '
                               f'{v:.15f} (allow_nonzero_velocity_at_trajectory_end is false)')
-    stamp_ns = _ns(msg.header.stamp)
+    header = getattr(msg, 'header', None)     # a recorded message read field by field may lack it
+    stamp_ns = _ns(header.stamp) if header is not None else 0
     if stamp_ns != 0 and stamp_ns + _ns(points[-1].time_from_start) < now_ns:
         raise Refused(
             f'Received trajectory with non-zero start time ({stamp_ns * 1e-9:f}) that ends in '
