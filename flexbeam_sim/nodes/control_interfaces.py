@@ -103,8 +103,9 @@ PARAMETERS = {
         'FollowJointTrajectory goals: as the JTC parameter, points may leave positions out '
         '(integrated from velocities or accelerations).')),
     'allow_nonzero_velocity_at_trajectory_end': (False, _describe(
-        'FollowJointTrajectory goals: as the JTC parameter, the last point may have a non-zero '
-        'velocity (the hub then stops at the last position).')),
+        'FollowJointTrajectory goals and hub/trajectory: as the JTC parameter, the last point '
+        'may have a non-zero velocity (a goal then stops at the last position; hub/trajectory '
+        'keeps the velocity).')),
 }
 
 
