@@ -1,5 +1,5 @@
 """
-The simulator under ros2_control through topics (topic_based_ros2_control), where ros2_control is installed.
+The simulator under ros2_control through topics (topic_based_ros2_control), where installed.
 
     ros2 launch flexbeam_sim ros2_control.launch.py [command_interface:=position|velocity|effort]
 
@@ -27,6 +27,7 @@ from launch.actions import DeclareLaunchArgument
 from launch.actions import OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
+
 
 class MissingPackages(RuntimeError):
     """What ros2_control needs is not installed; launch exits 1 with this text."""

@@ -1,5 +1,5 @@
 """
-The controller-stack interfaces as a ROS 2 user drives them: ros2 action send_goal, ros2 service call.
+The controller-stack interfaces as a ROS 2 user drives them: action send_goal, service call.
 
 One simulator (`ros2 run flexbeam_sim sim`) in its own namespace and
 domain; a JTC-shaped goal through `ros2 action send_goal` succeeds with

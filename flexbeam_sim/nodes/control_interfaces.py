@@ -150,7 +150,7 @@ class ControlInterfaces:
     def close(self) -> None:
         self._stop.set()
         self._thread.join(timeout=5.0)
-        self.executor.shutdown()
+        self.executor.shutdown(timeout_sec=5.0)     # a step request still waiting ends above
         self.node.destroy_node()
 
     # -- ros2_control through topics ------------------------------------------------------
@@ -416,6 +416,8 @@ class ControlInterfaces:
 
     def _taken(self, target: int) -> str | None:
         """None while steps up to `target` are due; then '' or why they were not all taken."""
+        if self._stop.is_set():
+            return 'the simulator is shutting down'
         sim = self.sim
         with sim.lock:
             engine = sim.engine

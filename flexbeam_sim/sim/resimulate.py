@@ -35,12 +35,12 @@ from pathlib import Path
 from flexbeam_sim.sim import settings as sim_settings
 from flexbeam_sim.sim.engine import CommandRefused
 from flexbeam_sim.sim.engine import Engine
+from flexbeam_sim.sim.engine import JTC
 from flexbeam_sim.sim.engine import RESET
 from flexbeam_sim.sim.engine import TORQUE
-from flexbeam_sim.sim.engine import JTC
 from flexbeam_sim.sim.engine import TRAJECTORY
-from flexbeam_sim.sim.jtc import options_of
 from flexbeam_sim.sim.engine import VELOCITY
+from flexbeam_sim.sim.jtc import options_of
 
 # relative topic name in the recording -> command kind
 COMMAND_TOPICS = {'hub/cmd_velocity': VELOCITY, 'hub/cmd_torque': TORQUE,
