@@ -44,7 +44,7 @@ FIELDS = ('position', 'velocity', 'effort')
 def convert(names, position, velocity, effort, hub_angle: float, gain: float,
             control_rate: float) -> tuple[str, float]:
     """Return (kind, value) for the engine, or raise CommandRefused saying why."""
-    names = list(names[:64])
+    names = list(names)
     if HUB_JOINT not in names:
         raise CommandRefused(f"joint command names no joint '{HUB_JOINT}' "
                              f"(names: {', '.join(repr(n[:40]) for n in names[:5])})")
