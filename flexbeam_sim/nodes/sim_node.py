@@ -35,6 +35,9 @@ Topics (relative names; SI units):
 - service ``~/pause`` (std_srvs/SetBool): true pauses, false resumes;
   topic ``~/step`` (std_msgs/UInt32): while paused, advance that many model
   steps (outputs at their usual instants), then pause again.
+- ``joint_commands`` (topic_based_ros2_control), the FollowJointTrajectory
+  action and the simulation_interfaces services: nodes/control_interfaces.py,
+  attached at start-up.
 
 Lockstep (``lockstep`` true): the node advances one control period
 (1 / ``publish_rate``), publishes, and waits for the next velocity or
@@ -90,6 +93,7 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from flexbeam_sim.nodes import arguments
+from flexbeam_sim.nodes import control_interfaces
 from flexbeam_sim.nodes import messages
 from flexbeam_sim.nodes.graph import DuplicateWatch
 from flexbeam_sim.nodes.intake import COMMAND_DEPTH
@@ -145,10 +149,12 @@ class StartupError(RuntimeError):
     """The node cannot start with the given parameters; the message says why."""
 
 
-# The settings of sim/settings.py, declared as ROS parameters with their ranges.
-PARAMETERS = {name: (s.default, _describe(s.text, floating=s.floating, integer=s.integer,
-                                          read_only=s.read_only, constraints=s.constraints))
-              for name, s in sim_settings.SETTINGS.items()}
+# The settings of sim/settings.py, declared as ROS parameters with their ranges, and
+# the controller interfaces' own (nodes/control_interfaces.py).
+PARAMETERS = {**{name: (s.default, _describe(s.text, floating=s.floating, integer=s.integer,
+                                             read_only=s.read_only, constraints=s.constraints))
+                 for name, s in sim_settings.SETTINGS.items()},
+              **control_interfaces.PARAMETERS}
 
 
 class _Log:
@@ -181,6 +187,10 @@ class SimNode(Node):
         self.output_taps = []    # f(topic, cdr_bytes, stamp_ns) for every publication
         self.command_taps = []   # f(topic, msg, accepted, reason) for every command
         self.lock = threading.Lock()
+        self.steps_at_reset = 0     # engine steps at the last reset (stopped = paused there)
+        # the node's own parameters beside the simulator's settings
+        self._control_settings = {name: settings.pop(name)
+                                  for name in control_interfaces.PARAMETERS}
         self._controller_left = False   # a command publisher went since the last tick
         origin_ns = time.time_ns() if settings['real_time_factor'] > 0 else 0
         try:
@@ -195,6 +205,7 @@ class SimNode(Node):
         sim.on_fault.append(self._on_fault)
         sim.urgent.append(self._emit_diagnostics)
         sim.before_tick.append(self._look_around)
+        self.state_hooks = sim.after_state    # f() after each state publication, lock held
 
         # Publishers count their subscribers (matched events): an output nobody
         # listens to is neither encoded nor published, unless a recorder taps it.
@@ -217,9 +228,11 @@ class SimNode(Node):
                 (Float64, 'hub/cmd_velocity', self._on_cmd_velocity),
                 (Float64, 'hub/cmd_torque', self._on_cmd_torque),
                 (JointTrajectory, 'hub/trajectory', self._on_trajectory)):
+            # a trajectory comes as bytes: its size is checked before it is decoded
             self.create_subscription(msg_type, topic, callback, COMMAND_DEPTH,
                                      event_callbacks=self.intake.callbacks(
-                                         topic, matched=self._on_command_peers))
+                                         topic, matched=self._on_command_peers),
+                                     raw=msg_type is JointTrajectory)
         self.create_service(Trigger, '~/reset', self._on_reset)
         self.create_service(SetBool, '~/pause', self._on_pause)
         self.create_subscription(UInt32, '~/step', self._on_step, 10)
@@ -239,6 +252,7 @@ class SimNode(Node):
             self._hear_new_listeners()
             sim.start()
         self._log_start()
+        self.control = control_interfaces.attach(self)   # ros2_control, JTC, simulation_interfaces
 
     # -- start-up -------------------------------------------------------------------
     def _declare_parameters(self) -> dict:
@@ -288,15 +302,17 @@ class SimNode(Node):
     # -- parameters at run time (the rules: sim/simulator.py, sim/rebuild.py) ----------
     def _check_parameters(self, parameters) -> SetParametersResult:
         """Refuse a change with a reason: only cheap checks here (sim/rebuild.py)."""
-        changed = {p.name: p.value for p in parameters if p.name in PARAMETERS}
+        changed = {p.name: p.value for p in parameters if p.name in sim_settings.SETTINGS}
         problem = self.simulator.check_change(changed)
         if problem is not None:
             return SetParametersResult(successful=False, reason=problem)
         return SetParametersResult(successful=True)
 
     def _apply_parameters(self, parameters) -> None:
-        changed = {p.name: p.value for p in parameters if p.name in PARAMETERS}
+        changed = {p.name: p.value for p in parameters if p.name in sim_settings.SETTINGS}
         with self.lock:
+            self._control_settings.update({p.name: p.value for p in parameters
+                                           if p.name in control_interfaces.PARAMETERS})
             # runs between timer callbacks, hence between model steps
             self.simulator.change(changed)
         if set(TIMER_SETTINGS) & set(changed):
@@ -475,29 +491,49 @@ class SimNode(Node):
         self._emit_diagnostics()
 
     def _on_reset(self, request, response):
+        response.success = True
+        response.message = self.reset_simulation()
+        return response
+
+    def reset_simulation(self) -> str:
+        """Reset the arm (module docstring); the outcome in words."""
         with self.lock:
+            self.steps_at_reset = self.simulator.engine.steps
             fault = self.simulator.engine.fault
             self._hear_new_listeners()
             # noted before the reset state goes out, so a recording can replay it
             self.simulator.reset(note=lambda: self._note_command('reset', Empty(), True, ''))
         self._follow(wake=True)
-        response.success = True
-        response.message = ('reset: hub at 0 rad and at rest, beam undeformed, velocity 0'
-                            + (f' (cleared: {fault})' if fault else ''))
-        self.get_logger().info(response.message)
-        return response
+        message = ('reset: hub at 0 rad and at rest, beam undeformed, velocity 0'
+                   + (f' (cleared: {fault})' if fault else ''))
+        self.get_logger().info(message)
+        return message
 
     # -- pause, step --------------------------------------------------------------------
     def _on_pause(self, request, response):
+        response.success = True
+        response.message = self.set_paused(bool(request.data))
+        return response
+
+    def set_paused(self, paused: bool) -> str:
+        """Pause or resume (steps granted and not taken are dropped); the outcome in words."""
         with self.lock:
-            self.simulator.pause(request.data)
+            self.simulator.pause(paused)
             t = self.simulator.time
         self._follow(wake=True)
-        response.success = True
-        response.message = (f'paused at t = {t:.6f} s' if request.data
-                            else f'resumed at t = {t:.6f} s')
-        self.get_logger().info(response.message)
-        return response
+        message = f'paused at t = {t:.6f} s' if paused else f'resumed at t = {t:.6f} s'
+        self.get_logger().info(message)
+        return message
+
+    @property
+    def paused(self) -> bool:
+        return self.simulator.paused
+
+    def grant_steps(self, count: int) -> int:
+        """While paused, grant `count` more steps; return the steps still granted (lock held)."""
+        self.simulator.grant(count)
+        self._follow(wake=True)
+        return self.simulator.step_budget
 
     def _on_step(self, msg: UInt32) -> None:
         with self.lock:
@@ -515,20 +551,40 @@ class SimNode(Node):
     def _on_cmd_torque(self, msg: Float64) -> None:
         self._command('hub/cmd_torque', msg, TORQUE, msg.data)
 
-    def _on_trajectory(self, msg: JointTrajectory) -> None:
+    def _on_trajectory(self, data: bytes) -> None:
+        msg = control_interfaces.decode_trajectory(data)
+        if isinstance(msg, str):        # too large to decode: refused by its size
+            self._refuse('hub/trajectory', JointTrajectory(), msg)
+            return
         self._command('hub/trajectory', msg, TRAJECTORY, msg,
                       messages.nanoseconds(msg.header.stamp))
 
-    def _command(self, topic, msg, kind, value, stamp_ns=0) -> None:
+    def _refuse(self, topic, msg, reason: str) -> None:
         with self.lock:
-            try:
-                self.simulator.command(kind, value, stamp_ns, note=lambda accepted, reason:
-                                       self._note_command(topic, msg, accepted, reason))
-            except LateCommand as err:
-                self.get_logger().info(f'refused {topic}: {err}', throttle_duration_sec=1.0)
-            except CommandRefused as err:
-                self.get_logger().warning(f'refused {topic}: {err}', throttle_duration_sec=1.0)
-        self._follow()      # a period it released has run; a paced one goes on at the ticks
+            self.simulator.engine.refused += 1
+            self.simulator.engine.last_refusal = f'{topic}: {reason}'
+            self.get_logger().warning(f'refused {topic}: {reason}', throttle_duration_sec=1.0)
+            self._note_command(topic, msg, False, reason)
+
+    def _command(self, topic, msg, kind, value, stamp_ns=0) -> str:
+        """Hand a command to the simulator; '' if accepted, else the reason it was refused."""
+        with self.lock:
+            return self.command_locked(topic, msg, kind, value, stamp_ns)
+
+    def command_locked(self, topic, msg, kind, value, stamp_ns=0) -> str:
+        """`_command` for a caller that holds the lock (a state hook)."""
+        try:
+            self.simulator.command(kind, value, stamp_ns, note=lambda accepted, reason:
+                                   self._note_command(topic, msg, accepted, reason))
+        except LateCommand as err:
+            self.get_logger().info(f'refused {topic}: {err}', throttle_duration_sec=1.0)
+            return str(err)
+        except CommandRefused as err:
+            self.get_logger().warning(f'refused {topic}: {err}', throttle_duration_sec=1.0)
+            return str(err)
+        finally:
+            self._follow()      # a period it released has run; a paced one goes on at the ticks
+        return ''
 
     def _note_command(self, topic, msg, accepted: bool, reason: str) -> None:
         """Every command's outcome goes through here (a recorder taps it)."""
@@ -536,6 +592,9 @@ class SimNode(Node):
             tap(topic, msg, accepted, reason)
 
     def destroy_node(self):
+        control = getattr(self, 'control', None)
+        if control is not None:
+            control.close()
         simulator = getattr(self, 'simulator', None)
         if simulator is not None:
             simulator.rebuilder.cancel()      # a build still running is discarded when it ends
@@ -555,6 +614,11 @@ class SimNode(Node):
     @property
     def engine(self):
         return self.simulator.engine
+
+    @property
+    def settings(self) -> dict:
+        """Give the settings in effect and the node's own parameters (read only)."""
+        return {**self.simulator.settings, **self._control_settings}
 
 
 def main(args=None) -> int:

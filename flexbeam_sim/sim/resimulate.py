@@ -38,14 +38,17 @@ from flexbeam_sim.sim import outputs as out
 from flexbeam_sim.sim import settings as sim_settings
 from flexbeam_sim.sim.engine import CommandRefused
 from flexbeam_sim.sim.engine import Engine
+from flexbeam_sim.sim.engine import JTC
 from flexbeam_sim.sim.engine import RESET
 from flexbeam_sim.sim.engine import TORQUE
 from flexbeam_sim.sim.engine import TRAJECTORY
 from flexbeam_sim.sim.engine import VELOCITY
+from flexbeam_sim.sim.jtc import options_of
 
 # relative topic name in the recording -> command kind
 COMMAND_TOPICS = {'hub/cmd_velocity': VELOCITY, 'hub/cmd_torque': TORQUE,
-                  'hub/trajectory': TRAJECTORY, 'reset': RESET}
+                  'hub/trajectory': TRAJECTORY, 'reset': RESET,
+                  'follow_joint_trajectory': JTC}
 # the outputs compared: those that read the state (sim/outputs.py), and the diagnostics
 COMPARED = tuple(o for o in out.STATE_OUTPUTS if o.message in out.FIELDS)
 OUTPUT_TOPICS = tuple(o.name for o in COMPARED) + ('diagnostics',)
@@ -107,6 +110,7 @@ class Resimulation:
         self._settings = first.values
         self.engine = Engine(_plant(first), sim_settings.limits(first.values),
                              first.values['command_timeout'], first.origin_ns)
+        self.engine.jtc_options = options_of(first.values)
         self.result = Comparison()
         self._last = {}           # topic -> values compared last (held after a fault)
         self._fault_time = 0.0
@@ -147,6 +151,7 @@ class Resimulation:
             self._settings = record.values
             engine.limits = sim_settings.limits(record.values)
             engine.timeout = record.values['command_timeout']
+            engine.jtc_options = options_of(record.values)
             self.result.parameter_changes += 1
 
     def _command(self, topic, t_ns, msg) -> None:
@@ -154,7 +159,7 @@ class Resimulation:
         kind = COMMAND_TOPICS[topic]
         value = getattr(msg, 'data', msg)
         stamp_ns = 0
-        if kind == TRAJECTORY:
+        if kind in (TRAJECTORY, JTC):
             stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         try:
             self.engine.command(kind, value, stamp_ns)

@@ -100,6 +100,13 @@ SETTINGS = {
     'publish_clock': Setting(True, (
         'Publish /clock; false leaves it to another simulator on the graph (one clock for '
         'several arms). Read-only: fixed at start-up.'), read_only=True),
+    'allow_integration_in_goal_trajectories': Setting(False, (
+        'FollowJointTrajectory goals: as the JTC parameter, points may leave positions out '
+        '(integrated from velocities or accelerations).')),
+    'allow_nonzero_velocity_at_trajectory_end': Setting(False, (
+        'FollowJointTrajectory goals and hub/trajectory: as the JTC parameter, the last point '
+        'may have a non-zero velocity (a goal then stops at the last position; hub/trajectory '
+        'keeps the velocity).')),
     'allow_scene_change': Setting(True, (
         'Whether `scene` may be set at run time (any peer on the graph can set parameters); '
         'false locks it. Read-only: fixed at start-up.'), read_only=True),

@@ -32,6 +32,7 @@ import math
 import sys
 import time
 
+from flexbeam_sim.sim import jtc
 from flexbeam_sim.sim import outputs as out
 from flexbeam_sim.sim import rebuild
 from flexbeam_sim.sim import settings as sim_settings
@@ -129,6 +130,7 @@ class Simulator:
         self.urgent = []        # f() when the diagnostics must tell at once (a failed build)
         self.before_tick = []   # f() before a tick advances (the node looks for new listeners)
         self.on_settings = []   # f() when the settings in effect change (a recording notes them)
+        self.after_state = []   # f() after the state outputs of an instant went to the sinks
         self.log = _Log()
         self.report = StatusReport()
         self.rebuild_failure = ''     # why the last model change failed (ERROR until the next)
@@ -480,6 +482,8 @@ class Simulator:
             schedule.clock_sent(engine.time)
         if state:
             schedule.state_sent(engine.time)
+            for hear in self.after_state:
+                hear()      # the action's feedback and outcome (nodes/control_interfaces.py)
         if marker:
             schedule.marker_sent(engine.time)
 
@@ -607,6 +611,7 @@ class Simulator:
         s, engine = self.settings, self.engine
         engine.limits = sim_settings.limits(s)
         engine.timeout = s['command_timeout']
+        engine.jtc_options = jtc.options_of(s)
         self.schedule = OutputSchedule(
             1.0 / s['publish_rate'], 1.0 / s['marker_rate'] if s['marker_rate'] > 0 else math.inf,
             1.0 / s['clock_rate'])
