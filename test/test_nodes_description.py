@@ -108,7 +108,7 @@ def test_diagnostics_are_on_the_absolute_topic_under_the_nodes_full_name(make_si
     sim = make_sim()
     names = {status.name for status in sim.diagnostics.status}
     assert f'{sim.ns}/sim: clock' in names and f'{sim.ns}/sim: graph' in names
-    assert sim.node._outputs['diagnostics'].topic_name == '/diagnostics'
+    assert sim.node.output_publishers['diagnostics'].topic_name == '/diagnostics'
 
 
 def test_the_limits_in_force_are_in_diagnostics_while_the_parameter_says_0(make_sim):

@@ -8,7 +8,9 @@ and the same value in every field, on every topic but diagnostics
 (published on the wall clock, so their number and their achieved rate
 differ from run to run).  Fields, not raw bytes: the CDR serializer leaves
 its alignment padding uninitialised, so equal messages can differ there.
-Pause, step-N and resume are tried on a node in this process.
+The in-process Simulator, given the commands of such a run, gives the same
+messages bit for bit.  Pause, step-N and resume are tried on a node in this
+process.
 """
 import os
 from pathlib import Path
@@ -18,6 +20,8 @@ import sys
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
+from flexbeam_sim import Simulator
+from flexbeam_sim.nodes import messages as encoders
 import pytest
 from rclpy.node import Node
 from ros_harness import ros_context
@@ -25,6 +29,7 @@ from ros_harness import Spinner
 from ros_harness import unique_namespace
 from ros_harness import wait_for
 from rosbags.highlevel import AnyReader
+from std_msgs.msg import Float64
 from std_msgs.msg import UInt32
 from std_srvs.srv import SetBool
 
@@ -140,6 +145,36 @@ def test_two_lockstep_runs_record_identical_messages(tmp_path):
     assert torques[0] > 0.0 and len(set(torques)) > steps // 2
 
 
+def test_the_in_process_simulator_gives_the_lockstep_run_bit_for_bit(tmp_path):
+    ns = unique_namespace('inproc')
+    path = tmp_path / 'ros.mcap'
+    record_run(path, ns)
+    recorded, commands = [], []
+    with AnyReader([path]) as reader:
+        for connection, t, raw in reader.messages():
+            if connection.topic == f'{ns}/hub/cmd_torque':
+                commands.append((t, reader.deserialize(raw, connection.msgtype).data))
+            elif connection.topic not in ('/diagnostics', f'{ns}/rejected_commands'):
+                recorded.append((connection.topic, t, bytes(raw)))
+    # the same settings, every step plain as a recording node takes them
+    sim = Simulator(scene='scenes/thesis.yaml', lockstep=True, real_time_factor=0.0,
+                    publish_rate=RATE, stop_time=STOP, max_velocity=10.0, max_torque=10.0,
+                    several_at_once=False)
+    ours = []
+
+    def sink(output, stamp_ns, values):
+        topic = output.name if output.name.startswith('/') else f'{ns}/{output.name}'
+        ours.append((topic, stamp_ns, encoders.encode(output.message, stamp_ns, values,
+                                                      sim.settings['frame_id'])))
+    sim.sinks.append(sink)
+    sim.start()
+    for t, torque in commands:
+        assert sim.engine.stamp_ns() == t, 'each command answers the state at its log time'
+        sim.step(torque=torque)
+    assert len(ours) == len(recorded) and len(commands) == int(round(STOP * RATE)) + 1
+    assert ours == recorded
+
+
 def test_pause_step_and_resume(make_sim):
     sim = make_sim(stop_time=0.0)
     node, client_node = sim.node, sim.probe
@@ -159,3 +194,21 @@ def test_pause_step_and_resume(make_sim):
         assert node.simulation_time == pytest.approx(held + total * dt)
     assert sim.call(pause, SetBool.Request(data=False)).success
     wait_for(lambda: node.simulation_time > held + 1.0, 30, 'the node to run on')
+
+
+def test_lockstep_waiting_for_a_command_does_not_tick(make_sim):
+    # waiting is an event, not a poll: count the ticks that reach the simulator
+    sim = make_sim(lockstep=True, stop_time=0.0, publish_rate=100.0)
+    node = sim.node
+    wait_for(lambda: node.simulator.awaiting, what='lockstep waiting for the first command')
+    ticks = []
+    tick = node.simulator.tick
+    node.simulator.tick = lambda: ticks.append(1) or tick()
+    time.sleep(1.0)     # at most a tick or two may be on their way; a poll makes hundreds
+    idle_ticks = len(ticks)
+    for k in range(1, 4):       # each command still releases its period at once
+        sim.cmd_velocity.publish(Float64(data=0.1))
+        wait_for(lambda: node.simulation_time >= 0.01 * k - 1e-9 and node.simulator.awaiting,
+                 what=f'period {k}')
+    assert idle_ticks <= 2, f'{idle_ticks} ticks in 1 s of waiting'
+    assert len(ticks) - idle_ticks <= 3 * 2

@@ -44,6 +44,9 @@ OPTIONAL = {
     'distributed': 'sweeps on a Dask cluster (--scheduler)',
     'lz4': 'replay of recordings with lz4 chunks (the mcap library brings it)',
     'zstandard': 'replay of recordings with zstd chunks',
+    # from the ROS toolbox or a Jazzy install (package.xml); the node runs without them
+    'control_msgs': 'the FollowJointTrajectory action (nodes/control_interfaces.py)',
+    'simulation_interfaces': 'the simulation_interfaces services (nodes/control_interfaces.py)',
 }
 
 
@@ -198,6 +201,8 @@ def test_no_layer_imports_a_later_one():
     """Nothing imports upward: model < planning < sim < bag < nodes < tools (< benchmarks)."""
     offenders = []
     for path in source_files():
+        if path == PACKAGE / '__init__.py':
+            continue    # the package's face, above the layers (flexbeam_sim.Simulator)
         own = layer_of('.'.join(['flexbeam_sim', *path.relative_to(PACKAGE).parts]))
         if own is None:
             continue

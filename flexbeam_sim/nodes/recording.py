@@ -46,6 +46,7 @@ from flexbeam_sim.bag.writer import RecordingError
 from flexbeam_sim.sim.status import ERROR
 from flexbeam_sim.sim.status import OK
 from flexbeam_sim.sim.status import Status
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Empty
 from std_msgs.msg import Float64
 from std_msgs.msg import String
@@ -59,6 +60,8 @@ COMMAND_TOPICS = {
     'hub/cmd_torque': Float64,
     'hub/trajectory': JointTrajectory,
     'reset': Empty,          # a call of the ~/reset service, when it took effect
+    'follow_joint_trajectory': JointTrajectory,   # an action goal's trajectory (JTC rules)
+    'joint_commands': JointState,   # refused only: an accepted one is its hub/cmd_* Float64
 }
 REJECTED_TOPIC = 'rejected_commands'
 # Under the node's private name: nothing on a graph publishes or subscribes there, so
@@ -83,7 +86,7 @@ class NodeRecording:
                       'node': node.get_fully_qualified_name()})
         try:
             self._names = {}
-            for relative, publisher in node._outputs.items():
+            for relative, publisher in node.output_publishers.items():
                 name = publisher.topic_name
                 self.recorder.add_topic(name, publisher.msg_type,
                                         getattr(publisher, 'qos_profile', None))
@@ -101,7 +104,7 @@ class NodeRecording:
             raise
         node.output_taps.append(self._on_output)
         node.command_taps.append(self._on_command)
-        self._timer = node.create_timer(flush_period, self._flush, clock=node._steady)
+        self._timer = node.create_timer(flush_period, self._flush, clock=node.steady_clock)
 
     # -- taps -----------------------------------------------------------------------
     def _on_output(self, topic, msg, stamp_ns):
@@ -152,7 +155,7 @@ class NodeRecording:
         if self._closed:
             return
         node = self._node
-        settings = dict(node._settings)
+        settings = dict(node.simulator.settings)
         record = {name: json.dumps(value) for name, value in settings.items()}
         record['_time_ns'] = str(node.engine.stamp_ns())
         record['_origin_ns'] = str(node.engine.origin_ns)

@@ -11,6 +11,7 @@ is a change of the other.
 """
 from __future__ import annotations
 
+from bisect import bisect_right
 from dataclasses import dataclass
 import math
 
@@ -19,15 +20,20 @@ from flexbeam_sim.model.plant import VALIDITY_LIMIT
 from flexbeam_sim.model.transition import finishes
 from flexbeam_sim.model.transition import HeldRate
 from flexbeam_sim.model.transition import takes_products
+from flexbeam_sim.sim import jtc
 from flexbeam_sim.sim.sensors import Measurement
 from flexbeam_sim.sim.sensors import Sensors
 from flexbeam_sim.sim.shown import shown_limit
+from flexbeam_sim.sim.trajectory import _check_rate
+from flexbeam_sim.sim.trajectory import _poly_rate
 from flexbeam_sim.sim.trajectory import AngleProfile
 from flexbeam_sim.sim.trajectory import build_profile
+from flexbeam_sim.sim.trajectory import START_TOLERANCE
 from flexbeam_sim.sim.trajectory import TrajectoryError
 
 VELOCITY, TORQUE, TRAJECTORY, RESET = 'velocity', 'torque', 'trajectory', 'reset'
-COMMANDS = (VELOCITY, TORQUE, TRAJECTORY, RESET)
+JTC = 'jtc'     # a trajectory under joint_trajectory_controller's rules (sim/jtc.py)
+COMMANDS = (VELOCITY, TORQUE, TRAJECTORY, JTC, RESET)
 HUB_JOINT = 'hub'
 
 
@@ -100,6 +106,8 @@ class PhysicalLimits:
     step_torque: float = math.inf
     first_frequency: float = math.inf   # rad/s, the beam at rest (stiffening or not)
     rate_jump: float = math.inf         # rad/s, largest rate jump in one step, as step_torque
+    # rad/s^2, largest step of the hub's acceleration: step_torque without the hub's inertia
+    step_acceleration: float = math.inf
 
     @classmethod
     def of(cls, plant: Plant, validity: float) -> 'PhysicalLimits':
@@ -113,9 +121,9 @@ class PhysicalLimits:
         tip_per_acceleration = (
             rho_a / (6.0 * stiffness) * (0.75 * r0 * length ** 4 + 0.55 * length ** 5)
             + scene.effects.payload_mass * (r0 + length) * length ** 3 / (3.0 * stiffness))
-        torque = validity * length / (2.0 * tip_per_acceleration) * scene.rigid_inertia
+        acceleration = validity * length / (2.0 * tip_per_acceleration)
         jump = validity * length / (tip_per_acceleration * first)
-        return cls(critical, torque, first, jump)
+        return cls(critical, acceleration * scene.rigid_inertia, first, jump, acceleration)
 
     def check_rate_jump(self, rate: float, previous: float) -> None:
         if abs(rate - previous) > SAFE_FRACTION * self.rate_jump:
@@ -214,7 +222,7 @@ def derive_limits(given: Limits, physics: PhysicalLimits) -> DerivedLimits:
 
 
 def trajectory_profile(msg, start: float, hub_angle: float, limits: Limits,
-                       hub_rate: float = 0.0) -> AngleProfile:
+                       hub_rate: float = 0.0, delay: float = 0.0) -> AngleProfile:
     """
     Check a trajectory_msgs/JointTrajectory and turn it into a hub angle profile.
 
@@ -223,6 +231,9 @@ def trajectory_profile(msg, start: float, hub_angle: float, limits: Limits,
     points); hub_angle and hub_rate are the hub's state at `start`.  Efforts
     are ignored, and so are other joints than 'hub'.
     """
+    if len(msg.points) > jtc.MAX_POINTS:     # before anything loops over them
+        raise CommandRefused(f'trajectory has {len(msg.points)} points, more than the '
+                             f'{jtc.MAX_POINTS} a command may carry here (split it)')
     names = list(msg.joint_names)
     if HUB_JOINT not in names:
         raise CommandRefused(f"trajectory has no joint '{HUB_JOINT}' (joints: {_names(names)})")
@@ -251,11 +262,97 @@ def trajectory_profile(msg, start: float, hub_angle: float, limits: Limits,
 
     try:
         return build_profile(
-            [_duration(p.time_from_start) for p in points], column('positions'),
+            [_duration(p.time_from_start) + delay for p in points], column('positions'),
             column('velocities'), column('accelerations'), start=start, hub_angle=hub_angle,
             hub_rate=hub_rate, max_velocity=limits.max_velocity)
     except TrajectoryError as err:
         raise CommandRefused(str(err)) from None
+
+
+def check_motion(profile: AngleProfile, now: float, hub_angle: float, hub_rate: float,
+                 hub_acceleration: float, rate_jump: float, acceleration_step: float) -> None:
+    """
+    Refuse a profile whose motion from `now` the plant cannot take (issue: every drive).
+
+    The angle must start where the hub is; every step of the rate (at
+    receipt, at a knot, after the last point) is held to the rate jump a
+    velocity command may make, and every step of the acceleration (a
+    spline's knots, a ramp's ends) to the torque step's acceleration
+    (PhysicalLimits): the same limits as the velocity and torque drives.
+    """
+    angle = profile.angle(now)
+    if abs(angle - hub_angle) > START_TOLERANCE:
+        raise CommandRefused(
+            f'trajectory puts the hub at {angle:g} rad at once, but it is at {hub_angle:g} rad '
+            '(a jump in angle; start the trajectory from the hub, or give it time to get there)')
+    times, pieces = profile.times, profile.coefficients
+    rate, acceleration, at = hub_rate, hub_acceleration, now
+    if now < profile.start + times[0]:      # the hub holds still until the profile starts
+        _step_check(rate, 0.0, acceleration, 0.0, at, rate_jump, acceleration_step)
+        rate, acceleration, at = 0.0, 0.0, profile.start + times[0]
+    for i, c in enumerate(pieces):
+        start, end = profile.start + times[i], profile.start + times[i + 1]
+        if end <= now:
+            continue
+        s0 = max(now - start, 0.0)
+        _step_check(rate, _poly_rate(c, s0), acceleration, _poly_acceleration(c, s0), at,
+                    rate_jump, acceleration_step)
+        h = times[i + 1] - times[i]
+        rate, acceleration, at = _poly_rate(c, h), _poly_acceleration(c, h), end
+    _step_check(rate, profile.final_rate, acceleration, 0.0, at, rate_jump, acceleration_step)
+
+
+def _piece_at(profile: AngleProfile, t: float):
+    """Return (coefficients, s) of the profile's piece at time t, for its derivatives."""
+    tau = t - profile.start
+    times = profile.times
+    if tau < times[0] or tau >= times[-1]:
+        return (0.0,), 0.0
+    i = bisect_right(times, tau) - 1
+    return profile.coefficients[i], tau - times[i]
+
+
+def _poly_acceleration(c, s):
+    value = 0.0
+    for k in range(len(c) - 1, 1, -1):
+        value = value * s + k * (k - 1) * c[k]
+    return value
+
+
+def _step_check(rate, next_rate, acceleration, next_acceleration, at, rate_jump,
+                acceleration_step):
+    if abs(next_rate - rate) > rate_jump:
+        raise CommandRefused(
+            f'trajectory steps the hub rate by {abs(next_rate - rate):.3g} rad/s at {at:g} s, '
+            f'more than the {rate_jump:.3g} rad/s a velocity command may jump: the impulse '
+            f'would bend the tip past {VALIDITY_LIMIT:.0%} of the beam length (give the '
+            'points velocities, or more time between them)')
+    if abs(next_acceleration - acceleration) > acceleration_step:
+        raise CommandRefused(
+            f'trajectory steps the hub acceleration by {abs(next_acceleration - acceleration):.3g}'
+            f' rad/s^2 at {at:g} s, more than {acceleration_step:.3g} rad/s^2 (the torque step '
+            f'that bends the tip past {VALIDITY_LIMIT:.0%} of the beam length): give it more '
+            'time, or accelerations')
+
+
+def jtc_profile(msg, now: float, now_ns: int, stamp_ns: int, origin_ns: int, hub_angle: float,
+                hub_rate: float, options: jtc.Options, max_velocity: float) -> AngleProfile:
+    """Check a trajectory as joint_trajectory_controller does and plan it (sim/jtc.py)."""
+    try:
+        jtc.validate(msg, now_ns, options)
+        start = (stamp_ns - origin_ns) * 1e-9 if stamp_ns else now
+        if start - now > MAX_START_AHEAD:
+            raise CommandRefused(
+                f'trajectory stamped {start - now:.4g} s ahead of the simulation clock, more '
+                f"than {MAX_START_AHEAD:g} s: stamp it on the simulator's clock "
+                '(use_sim_time with a free-running simulator) or 0 to start now')
+        profile = jtc.plan(jtc.points_of(msg), start, now, hub_angle, hub_rate)
+        for i, c in enumerate(profile.coefficients[:-1]):
+            _check_rate(c, profile.times[i + 1] - profile.times[i], profile.times[i],
+                        max_velocity)
+    except (jtc.Refused, TrajectoryError) as err:
+        raise CommandRefused(str(err)) from None
+    return profile
 
 
 class Drive:
@@ -341,6 +438,8 @@ class Engine:
         # simulation time of the plant's step 0: grows when the plant is
         # rebuilt or reset, so the simulation clock never runs backwards
         self.offset = 0.0
+        # steps the clock ran on with the state frozen, after a fault (`hold`)
+        self.held = 0
         self.fault: str | None = None
         self.steps = 0
         self.accepted = 0           # commands accepted, resets included
@@ -348,6 +447,7 @@ class Engine:
         self.last_refusal = ''
         self.reset_hint = 'a reset'   # how a user clears a fault, named in refusals
         self.sensors: Sensors | None = None
+        self.jtc_options = jtc.Options()    # what a JTC command may be (sim/jtc.py)
         self._fit_sensors(None)
         self.linear_steps = 0       # steps taken through a transition matrix
         # off: every step plain, so a resimulation (single steps) repeats the run bit for bit
@@ -366,11 +466,28 @@ class Engine:
 
     @property
     def time(self) -> float:
-        return self.offset + self.plant.state.step * self.plant.time_step
+        return self.offset + (self.plant.state.step + self.held) * self.plant.time_step
+
+    @property
+    def clock_step(self) -> int:
+        """Count the steps of the clock on the present plant: its state's, and those held."""
+        return self.plant.state.step + self.held
 
     def time_at(self, step: int) -> float:
-        """Give the simulation time of a step of the present plant (its state's `step` count)."""
+        """Give the simulation time of a step of the clock on the present plant (`clock_step`)."""
         return self.offset + step * self.plant.time_step
+
+    def hold(self, count: int) -> None:
+        """
+        While stopped by a fault: the clock runs on `count` steps, the state stays as it is.
+
+        A real drive keeps its clock and reports its frozen state until it
+        is reset; the steps held are counted apart, so the times are those
+        of the step grid however the holds are cut.
+        """
+        if self.fault is None:
+            raise RuntimeError('hold is for a model stopped by a fault; step it otherwise')
+        self.held += count
 
     def stamp_ns(self, step: int | None = None) -> int:
         """Stamp of the present simulation time (or of a step's), ns."""
@@ -569,13 +686,39 @@ class Engine:
                     f'trajectory stamped {start - now:.4g} s ahead of the simulation clock, more '
                     f"than {MAX_START_AHEAD:g} s: stamp it on the simulator's clock "
                     '(use_sim_time with a free-running simulator) or 0 to start now')
-            rate = self.plant.hub_rate if start <= now else 0.0   # a later start waits at rest
+            # a later stamp is reached from the hub's state at receipt, as JTC blends to it
             reason = derived.velocity_reason if derived.velocity_derived else None
-            profile = self._within(trajectory_profile, value, reason, start,
-                                   self.plant.hub_angle, self.limits, rate)
+            profile = self._within(trajectory_profile, value, reason, now,
+                                   self.plant.hub_angle, self.limits, self.plant.hub_rate,
+                                   start - now)
+            try:        # then what JTC refuses besides; velocity-only points stay held steps
+                jtc.validate(value, self.stamp_ns(), jtc.Options(
+                    True, self.jtc_options.allow_nonzero_velocity_at_trajectory_end))
+            except jtc.Refused as err:
+                raise CommandRefused(str(err)) from None
+            self._check_motion(profile, now)
+            self.drive.command_trajectory(profile)
+        elif kind == JTC:
+            reason = derived.velocity_reason if derived.velocity_derived else None
+            profile = self._within(jtc_profile, value, reason, now, self.stamp_ns(), stamp_ns,
+                                   self.origin_ns, self.plant.hub_angle, self.plant.hub_rate,
+                                   self.jtc_options, self.limits.max_velocity)
+            self._check_motion(profile, now)
             self.drive.command_trajectory(profile)
         else:
             raise ValueError(f'unknown command kind {kind!r}; one of {", ".join(COMMANDS)}')
+
+    def _check_motion(self, profile: AngleProfile, now: float) -> None:
+        """Hold a trajectory to the physical limits of every drive (see check_motion)."""
+        derived, physics = self.derived, self.physics
+        acceleration = 0.0
+        if self.drive.mode is TRAJECTORY:
+            p = self.drive.profile
+            acceleration = _poly_acceleration(*_piece_at(p, now))
+        jumps = derived.velocity_derived      # as for a velocity command
+        check_motion(profile, now, self.plant.hub_angle, self.plant.hub_rate, acceleration,
+                     derived.rate_jump if jumps else math.inf,
+                     SAFE_FRACTION * physics.step_acceleration if jumps else math.inf)
 
     def _within(self, check, value, reason, *args):
         """Run a limit check; a refusal by a derived limit names its physical reason."""
@@ -610,6 +753,7 @@ class Engine:
         state = new.model.resumed_state(old.hub_angle, old.hub_rate * new.beam.time_scale,
                                         torque, motion)
         self.offset = self.time
+        self.held = 0
         new.state = state
         if new.motor is not None and old.motor is not None:
             new.motor.resume(old.motor)
@@ -626,6 +770,7 @@ class Engine:
         Not counted as a command: `command(RESET)` is the counted way.
         """
         self.offset = self.time
+        self.held = 0
         self.plant.reset()
         self.drive = Drive(_initial_mode(self.plant))
         self.fault = None

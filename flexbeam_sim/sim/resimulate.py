@@ -22,8 +22,10 @@ messages are read field by field).  How it works:
   measured, and their truth/ topics when the scene has sensors) is
   compared with the engine's at its time; every recorded diagnostics message
   is compared on the model's validity, so a fault must happen at the same
-  step in both.  While the model is stopped by a fault, the recording must
-  not move on in time before its ``reset``; if it does, that is a problem.
+  step in both.  While the model is stopped by a fault its clock runs on
+  (`Engine.hold`) and each output is compared with what it carried last,
+  as the node publishes it, until the recorded ``reset``; a recording that
+  moves on meanwhile is a problem.
 """
 from __future__ import annotations
 
@@ -32,19 +34,24 @@ from dataclasses import field
 import math
 from pathlib import Path
 
+from flexbeam_sim.sim import outputs as out
 from flexbeam_sim.sim import settings as sim_settings
 from flexbeam_sim.sim.engine import CommandRefused
 from flexbeam_sim.sim.engine import Engine
+from flexbeam_sim.sim.engine import JTC
 from flexbeam_sim.sim.engine import RESET
 from flexbeam_sim.sim.engine import TORQUE
 from flexbeam_sim.sim.engine import TRAJECTORY
 from flexbeam_sim.sim.engine import VELOCITY
+from flexbeam_sim.sim.jtc import options_of
 
 # relative topic name in the recording -> command kind
 COMMAND_TOPICS = {'hub/cmd_velocity': VELOCITY, 'hub/cmd_torque': TORQUE,
-                  'hub/trajectory': TRAJECTORY, 'reset': RESET}
-OUTPUT_TOPICS = ('tip/deflection', 'hub/torque', 'joint_states', 'diagnostics',
-                 'truth/tip/deflection', 'truth/joint_states')
+                  'hub/trajectory': TRAJECTORY, 'reset': RESET,
+                  'follow_joint_trajectory': JTC}
+# the outputs compared: those that read the state (sim/outputs.py), and the diagnostics
+COMPARED = tuple(o for o in out.STATE_OUTPUTS if o.message in out.FIELDS)
+OUTPUT_TOPICS = tuple(o.name for o in COMPARED) + ('diagnostics',)
 
 
 @dataclass(frozen=True)
@@ -67,8 +74,7 @@ class Comparison:
     faults: int = 0           # validity faults met (each needs a recorded reset to go on)
     parameter_changes: int = 0
     max_diff: dict = field(default_factory=lambda: {
-        'tip deflection (m)': 0.0, 'hub torque (N m)': 0.0, 'joint position (rad)': 0.0,
-        'joint velocity (rad/s)': 0.0, 'joint effort (N m)': 0.0})
+        q: 0.0 for o in COMPARED for q in o.quantities})
     problems: list = field(default_factory=list)
 
     def report(self) -> str:
@@ -104,7 +110,10 @@ class Resimulation:
         self._settings = first.values
         self.engine = Engine(_plant(first), sim_settings.limits(first.values),
                              first.values['command_timeout'], first.origin_ns)
+        self.engine.jtc_options = options_of(first.values)
         self.result = Comparison()
+        self._last = {}           # topic -> values compared last (held after a fault)
+        self._fault_time = 0.0
         self.stopped = False      # a difference that makes the rest meaningless
 
     def feed(self, topic: str, t_ns: int, msg) -> None:
@@ -124,13 +133,11 @@ class Resimulation:
         while engine.stamp_ns() < t_ns:
             self._apply_due_changes()
             if engine.fault is not None:
-                self.result.problems.append(
-                    f'the model left its validity at t = {engine.time:.6f} s ({engine.fault}), '
-                    f'but the recording runs on to {t_ns} ns without a reset')
-                self.stopped = True
-                return False
+                engine.hold(1)      # the node's clock ran on, the state frozen
+                continue
             if not engine.step():
                 self.result.faults += 1
+                self._fault_time = engine.time
             self.result.steps += 1
         return True
 
@@ -144,6 +151,7 @@ class Resimulation:
             self._settings = record.values
             engine.limits = sim_settings.limits(record.values)
             engine.timeout = record.values['command_timeout']
+            engine.jtc_options = options_of(record.values)
             self.result.parameter_changes += 1
 
     def _command(self, topic, t_ns, msg) -> None:
@@ -151,7 +159,7 @@ class Resimulation:
         kind = COMMAND_TOPICS[topic]
         value = getattr(msg, 'data', msg)
         stamp_ns = 0
-        if kind == TRAJECTORY:
+        if kind in (TRAJECTORY, JTC):
             stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         try:
             self.engine.command(kind, value, stamp_ns)
@@ -164,7 +172,6 @@ class Resimulation:
 
     def _compare(self, topic, t_ns, msg) -> None:
         engine, result = self.engine, self.result
-        plant = engine.plant
         if topic == 'diagnostics':
             recorded = _validity(msg)
             if recorded is not None and recorded != (engine.fault or 'valid'):
@@ -172,15 +179,19 @@ class Resimulation:
                                        f'resimulated {engine.fault or "valid"!r}')
             return
         result.outputs += 1
-        sensed = plant if topic.startswith('truth/') else engine.measurement()
-        if topic.endswith('tip/deflection'):
-            result.differ('tip deflection (m)', msg.data, sensed.tip_deflection)
-        elif topic == 'hub/torque':
-            result.differ('hub torque (N m)', msg.data, plant.hub_torque)
-        else:
-            result.differ('joint position (rad)', msg.position[0], sensed.hub_angle)
-            result.differ('joint velocity (rad/s)', msg.velocity[0], sensed.hub_rate)
-            result.differ('joint effort (N m)', msg.effort[0], plant.hub_torque)
+        output = out.BY_NAME[topic]
+        if engine.fault is None or topic not in self._last:
+            self._last[topic] = output.read(out.Instant(engine))
+        computed = self._last[topic]      # after a fault, what it carried last
+        recorded = out.FIELDS[output.message](msg)
+        if engine.fault is not None and recorded != computed:
+            result.problems.append(
+                f'the model left its validity at t = {self._fault_time:.6f} s ({engine.fault}), '
+                f'but the recording runs on to {t_ns} ns without a reset')
+            self.stopped = True
+            return
+        for quantity, value, mine in zip(output.quantities, recorded, computed):
+            result.differ(quantity, value, mine)
 
 
 def _validity(diagnostics) -> str | None:
