@@ -187,6 +187,8 @@ def test_no_layer_imports_a_later_one():
     """Nothing imports upward: model < planning < sim < bag < nodes < tools (< benchmarks)."""
     offenders = []
     for path in source_files():
+        if path == PACKAGE / '__init__.py':
+            continue        # the package's front door re-exports the public API
         own = layer_of('.'.join(['flexbeam_sim', *path.relative_to(PACKAGE).parts]))
         if own is None:
             continue
