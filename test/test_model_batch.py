@@ -1,0 +1,121 @@
+"""
+A batch of arms (model/batch.py) against the same arms stepped one by one by plant.Plant.
+
+The batch writes the stage solve by one eigendecomposition instead of a
+banded factorization per rate, so the two agree to round-off only:
+TOLERANCE, relative to the largest |value| over the arms.  A wrong term
+(a missing jump, the spin left out) is off by far more, as the last test
+shows.
+"""
+from flexbeam_sim.model.batch import ArmBatch
+from flexbeam_sim.model.batch import BatchError
+from flexbeam_sim.model.plant import Plant
+from flexbeam_sim.model.scene import load_scene
+import numpy as np
+import pytest
+
+TOLERANCE = 1e-8
+DT = 1e-3
+ARMS = 4
+STEPS = 600
+OUTPUTS = ('hub_angle', 'hub_rate', 'hub_torque', 'tip_deflection')
+# scale of the random commands per drive: velocity rad/s, torque N m
+DRIVES = {'velocity': 0.15, 'torque': 0.01}
+
+
+def commands(drive: str, steps: int = STEPS, arms: int = ARMS, seed: int = 3):
+    """Give smooth-ish random commands, one row per step, a column per arm."""
+    rng = np.random.default_rng(seed)
+    walk = np.cumsum(rng.normal(size=(steps, arms)), axis=0) / np.sqrt(steps)
+    return DRIVES[drive] * walk
+
+
+def run_both(scene: str, drive: str, grid_points: int = 12):
+    """Step a batch and ARMS plants with the same commands; give both outputs per step."""
+    scene = load_scene(f'scenes/{scene}.yaml')
+    batch = ArmBatch(Plant(scene, grid_points, DT), ARMS)
+    plants = [Plant(scene, grid_points, DT) for _ in range(ARMS)]
+    batch_out, single_out = [], []
+    for row in commands(drive):
+        getattr(batch, f'step_{drive}')(row)
+        for plant, value in zip(plants, row):
+            getattr(plant, f'step_{drive}')(float(value))
+        batch_out.append([getattr(batch, name) for name in OUTPUTS])
+        single_out.append([[getattr(p, name) for p in plants] for name in OUTPUTS])
+    assert not batch.fault.any() and all(p.validity() is None for p in plants)
+    return np.array(batch_out), np.array(single_out)
+
+
+def largest_error(batch, single) -> np.ndarray:
+    """Give, per output, the largest difference over steps and arms relative to its peak."""
+    scale = np.max(np.abs(single), axis=(0, 2))
+    return np.max(np.abs(batch - single), axis=(0, 2)) / scale
+
+
+@pytest.mark.parametrize('drive', sorted(DRIVES))
+@pytest.mark.parametrize('scene', ['thesis', 'damped', 'payload', 'rayleigh', 'fast_spin'])
+def test_a_batch_equals_the_arms_stepped_one_by_one(scene, drive):
+    batch, single = run_both(scene, drive)
+    assert np.max(np.abs(single[:, 3])) > 1e-4      # the beams really vibrate
+    errors = largest_error(batch, single)
+    assert np.all(errors < TOLERANCE), dict(zip(OUTPUTS, errors))
+
+
+def test_arms_with_different_commands_differ_and_equal_commands_agree():
+    scene = load_scene('scenes/thesis.yaml')
+    batch = ArmBatch(Plant(scene, 12, DT), 3)
+    for j in range(200):
+        batch.step_torque([0.01, 0.01, -0.01])
+    tip = batch.tip_deflection
+    assert tip[0] == tip[1] and abs(tip[0] - tip[2]) > 1e-4
+
+
+def test_an_arm_past_the_validity_limit_stops_alone():
+    scene = load_scene('scenes/thesis.yaml')
+    plant = Plant(scene, 12, DT)
+    batch = ArmBatch(plant, 2)
+    steps = 0
+    while not batch.fault[0] and steps < 5000:
+        batch.step_velocity([40.0, 0.1])
+        steps += 1
+    assert batch.fault.tolist() == [True, False]
+    frozen = batch.hub_angle[0], batch.tip_deflection[0]
+    batch.step_velocity([40.0, 0.1])
+    assert (batch.hub_angle[0], batch.tip_deflection[0]) == frozen
+    assert batch.hub_angle[1] > 0.0
+
+
+def test_a_wrong_term_is_caught():
+    """The comparison sees a batch whose rate jump forgets the beam's momentum."""
+    scene = load_scene('scenes/thesis.yaml')
+    batch = ArmBatch(Plant(scene, 12, DT), ARMS)
+    batch._jump = 0.0 * batch._jump
+    plants = [Plant(scene, 12, DT) for _ in range(ARMS)]
+    for row in commands('velocity', 200):
+        batch.step_velocity(row)
+        for plant, value in zip(plants, row):
+            plant.step_velocity(float(value))
+    single = np.array([p.tip_deflection for p in plants])
+    assert np.max(np.abs(batch.tip_deflection - single)) / np.max(np.abs(single)) > 1e-3
+
+
+@pytest.mark.parametrize('scene, reason', [
+    ('coupled', 'extension'), ('lab_motor', 'hub friction'), ('rigid', 'hermite beam')])
+def test_a_scene_the_batch_cannot_step_is_refused_with_the_reason(scene, reason):
+    with pytest.raises(BatchError, match=reason):
+        ArmBatch(Plant(load_scene(f'scenes/{scene}.yaml'), 12, DT), 2)
+
+
+@pytest.mark.parametrize('arms', [0, 2.5, True])
+def test_a_bad_arm_count_is_refused(arms):
+    with pytest.raises(BatchError, match='arms'):
+        ArmBatch(Plant(load_scene('scenes/thesis.yaml'), 12, DT), arms)
+
+
+def test_a_non_finite_command_is_refused_and_changes_nothing():
+    batch = ArmBatch(Plant(load_scene('scenes/thesis.yaml'), 12, DT), 2)
+    batch.step_velocity(0.3)
+    before = batch.y.copy(), batch.steps
+    with pytest.raises(BatchError, match='finite'):
+        batch.step_torque([0.01, float('nan')])
+    assert np.array_equal(batch.y, before[0]) and batch.steps == before[1]
