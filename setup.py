@@ -28,6 +28,7 @@ setup(
         *share_tree('launch'),
     ],
     install_requires=['setuptools'],
+    extras_require={'gym': ['gymnasium>=1.0']},     # flexbeam_sim/sim/gym_env.py only
     zip_safe=True,
     maintainer='flexbeam_sim maintainers',
     maintainer_email='maintainer@example.com',

@@ -8,6 +8,7 @@ slip past as a hand-kept list would let it.
 import ast
 import functools
 import importlib.metadata
+import importlib.util
 from pathlib import Path
 import subprocess
 import sys
@@ -39,7 +40,11 @@ OPTIONAL = {
     'exudyn': 'benchmarks.peers (.ci/requirements-peers.txt)',
     'dask': 'sweeps on a Dask cluster (--scheduler)',
     'distributed': 'sweeps on a Dask cluster (--scheduler)',
+    'gymnasium': 'the Gymnasium environment (the gym extra)',
 }
+# The module that is an optional feature itself imports its library at top level
+# (a Gymnasium env subclasses gymnasium.Env); no other module may import it.
+OPTIONAL_OWNERS = {'gymnasium': 'flexbeam_sim/sim/gym_env.py'}
 
 
 def imported_modules(path):
@@ -117,8 +122,17 @@ def test_the_optional_imports_are_made_inside_functions():
             elif isinstance(node, ast.ImportFrom) and node.module:
                 names = [node.module.split('.')[0]]
             for name in names:
+                if OPTIONAL_OWNERS.get(name) == str(path.relative_to(REPO)):
+                    continue
                 assert name not in OPTIONAL, (
                     f'{path.relative_to(REPO)} imports {name} at top level')
+
+
+def test_no_module_imports_an_optional_feature_module():
+    owners = {'.'.join(Path(path).with_suffix('').parts) for path in OPTIONAL_OWNERS.values()}
+    offenders = [f'{path.relative_to(REPO)} imports {module}' for path in source_files()
+                 for module in package_imports(path) if module in owners]
+    assert not offenders, '\n'.join(offenders)
 
 
 @pytest.mark.parametrize('layer', ROS_FREE_LAYERS)
@@ -136,7 +150,9 @@ def test_importing_the_core_layers_loads_no_ros():
     # imports; load every core module in a fresh interpreter and look.
     modules = [
         '.'.join(path.relative_to(REPO).with_suffix('').parts)
-        for layer in ROS_FREE_LAYERS for path in source_files(PACKAGE / layer)]
+        for layer in ROS_FREE_LAYERS for path in source_files(PACKAGE / layer)
+        if str(path.relative_to(REPO)) not in OPTIONAL_OWNERS.values()
+        or importlib.util.find_spec(_owned_library(path)) is not None]
     code = (
         'import importlib, sys\n'
         f'for name in {modules!r}:\n'
@@ -147,6 +163,11 @@ def test_importing_the_core_layers_loads_no_ros():
                             cwd=REPO, timeout=120)
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip() == '[]'
+
+
+def _owned_library(path):
+    return next(name for name, owner in OPTIONAL_OWNERS.items()
+                if owner == str(path.relative_to(REPO)))
 
 
 def package_imports(path):

@@ -1,0 +1,120 @@
+"""
+The Gymnasium environment (sim/gym_env.py): Gymnasium's own checker, seeding, the episode's ends.
+
+Skipped, saying why, where the optional `gym` extra is not installed; CI
+installs it (.ci/requirements.txt).
+"""
+import importlib
+import math
+
+import numpy as np
+import pytest
+
+gymnasium = pytest.importorskip('gymnasium', reason='the gym extra: pip install gymnasium')
+# imported only once gymnasium is known to be there; an error in it fails, never skips
+gym_env = importlib.import_module('flexbeam_sim.sim.gym_env')
+env_checker = importlib.import_module('gymnasium.utils.env_checker')
+
+
+def make(scene='scenes/thesis.yaml', **kwargs):
+    return gymnasium.make(gym_env.ENV_ID, scene=scene, **kwargs)
+
+
+@pytest.mark.parametrize('scene', ['thesis', 'noisy_sensors', 'payload'])
+def test_gymnasiums_checker_passes(scene):
+    env = make(f'scenes/{scene}.yaml')
+    env_checker.check_env(env.unwrapped, skip_render_check=True)
+
+
+def test_the_action_is_the_scenes_drive():
+    assert make().unwrapped.drive == 'velocity'
+    assert make('scenes/payload.yaml').unwrapped.drive == 'torque'
+
+
+def episode(env, seed, steps=60, scale=0.2):
+    """Give the observations and rewards of one episode under a fixed sine of actions."""
+    obs, _ = env.reset(seed=seed)
+    limit = env.unwrapped.action_limit
+    rows = [obs]
+    rewards = []
+    for k in range(steps):
+        obs, reward, terminated, truncated, _ = env.step(
+            np.array([scale * limit * math.sin(0.2 * k)]))
+        rows.append(obs)
+        rewards.append(reward)
+        if terminated or truncated:
+            break
+    return np.array(rows), np.array(rewards)
+
+
+def test_a_seed_reproduces_an_episode_even_after_others():
+    env = make('scenes/noisy_sensors.yaml')
+    first = episode(env, 11)
+    episode(env, 12)
+    again = episode(env, 11)
+    other = episode(make('scenes/noisy_sensors.yaml'), 11)
+    for a, b in zip(first, again):
+        assert np.array_equal(a, b)
+    for a, b in zip(first, other):
+        assert np.array_equal(a, b)
+
+
+def test_another_seed_draws_another_target_and_other_noise():
+    env = make('scenes/noisy_sensors.yaml', target_range=(0.3, 0.3))
+    one, two = episode(env, 1)[0], episode(env, 2)[0]
+    assert one[0, 3] == two[0, 3] == 0.3
+    assert not np.array_equal(one[:, 2], two[:, 2])    # the gauge's noise differs
+    free = make(target_range=(0.2, 0.8))
+    assert free.reset(seed=1)[0][3] != free.reset(seed=2)[0][3]
+
+
+def test_the_reward_is_the_documented_one():
+    env = make(target_range=(0.5, 0.5))
+    env.reset(seed=0)
+    action = 0.2     # rad/s, inside the rate jump (not clipped)
+    _, reward, _, _, info = env.step(np.array([action]))
+    u = env.unwrapped
+    expected = -(((info['true_hub_angle'] - 0.5) / 0.1) ** 2
+                 + (info['true_tip_deflection'] / 1e-3) ** 2
+                 + 0.01 * (action / u.action_limit) ** 2) * u.period
+    assert reward == pytest.approx(expected, rel=1e-12)
+    assert info['true_tip_deflection'] != 0.0
+
+
+def test_leaving_the_validity_limit_terminates_with_the_penalty():
+    # bang-bang torque against the tip's motion pumps the first mode up
+    env = make('scenes/payload.yaml', control_rate=200.0)
+    obs, _ = env.reset(seed=0)
+    limit, previous = env.unwrapped.action_limit, 0.0
+    for _ in range(800):
+        push = -limit if obs[2] >= previous else limit
+        previous = obs[2]
+        obs, reward, terminated, truncated, info = env.step(np.array([push]))
+        if terminated or truncated:
+            break
+    assert terminated and not truncated
+    assert 'validity' in info['fault'] and reward <= -100.0
+
+
+def test_an_episode_is_truncated_at_its_time():
+    env = make(episode_time=0.5, control_rate=20.0)
+    env.reset(seed=0)
+    ends = [env.step(np.array([0.0]))[3] for _ in range(10)]
+    assert ends == [False] * 9 + [True]
+
+
+def test_a_rate_jump_the_node_would_refuse_is_clipped():
+    env = make()
+    env.reset(seed=0)
+    u = env.unwrapped
+    assert math.isfinite(u.rate_jump) and u.rate_jump < u.action_limit
+    obs, *_ = env.step(np.array([u.action_limit]))
+    assert 0.0 < u.sim.engine.plant.hub_rate <= u.rate_jump
+
+
+@pytest.mark.parametrize('bad, match', [
+    ({'target_range': (1.0, 0.0)}, 'target_range'), ({'episode_time': 0.0}, 'episode_time'),
+    ({'render_mode': 'human'}, 'render')])
+def test_bad_arguments_are_refused_by_name(bad, match):
+    with pytest.raises(ValueError, match=match):
+        gym_env.FlexBeamEnv(**bad)
