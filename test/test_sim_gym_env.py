@@ -112,7 +112,23 @@ def test_a_rate_jump_the_node_would_refuse_is_clipped():
     assert 0.0 < u.sim.engine.plant.hub_rate <= u.rate_jump
 
 
+def test_the_lqr_policy_turns_the_arm_through_the_env():
+    """planning/lqr.py's law as a policy: torque drive, the target from the observation."""
+    lqr = importlib.import_module('flexbeam_sim.planning.lqr')
+    scene = importlib.import_module('flexbeam_sim.model.scene')
+    env = make(drive='torque', control_rate=1000.0, episode_time=6.0, target_range=(0.5, 0.5))
+    policy = lqr.LQRLaw(scene.load_scene('scenes/thesis.yaml'), 1e-3, 0.5, duration=2.0)
+    obs, _ = env.reset(seed=0)
+    done = False
+    while not done:
+        obs, _, terminated, truncated, info = env.step(policy.act(obs))
+        done = terminated or truncated
+    assert truncated and not terminated
+    assert abs(info['true_hub_angle'] - 0.5) < 1e-3 and abs(info['true_tip_deflection']) < 1e-3
+
+
 @pytest.mark.parametrize('bad, match', [
+    ({'drive': 'position'}, 'drive'),
     ({'target_range': (1.0, 0.0)}, 'target_range'), ({'episode_time': 0.0}, 'episode_time'),
     ({'render_mode': 'human'}, 'render')])
 def test_bad_arguments_are_refused_by_name(bad, match):

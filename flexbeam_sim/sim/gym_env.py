@@ -16,7 +16,8 @@ One env step is one control period of `sim.simulator.Simulator`
 node's drives, effects, sensors, limits and refusals.
 
 Action: the hub torque (N m) or the hub rate (rad/s), per the scene's
-`drive`, one number, within the simulator's limits in force (a derived
+`drive` (or the `drive` argument: a torque command drives any scene's hub,
+as on the node), one number, within the simulator's limits in force (a derived
 `max_velocity` also bounds a rate's jump in one period: an action beyond
 it is clipped to it, as the node would refuse it).
 
@@ -63,7 +64,7 @@ class FlexBeamEnv(gymnasium.Env):
                  episode_time: float = 4.0, target_range=(0.2, 0.8), angle_scale: float = 0.1,
                  tip_scale: float = 1e-3, vibration_weight: float = 1.0,
                  effort_weight: float = 0.01, fault_penalty: float = 100.0,
-                 render_mode=None, **settings):
+                 drive: str | None = None, render_mode=None, **settings):
         if render_mode is not None:
             raise ValueError(f'FlexBeam-v0 renders nothing, got render_mode={render_mode!r}')
         low, high = (float(v) for v in target_range)
@@ -74,7 +75,10 @@ class FlexBeamEnv(gymnasium.Env):
             raise ValueError(f'episode_time must be positive, got {episode_time!r}')
         self.sim = Simulator(scene=scene, publish_rate=float(control_rate), **settings)
         engine = self.sim.engine
-        self.drive = engine.plant.scene.drive
+        if drive not in (None, 'velocity', TORQUE):
+            raise ValueError(f"drive must be None (the scene's), 'velocity' or 'torque', "
+                             f'got {drive!r}')
+        self.drive = drive or engine.plant.scene.drive
         limit = engine.limits.max_torque if self.drive == TORQUE else engine.limits.max_velocity
         self.action_limit = float(limit)
         self.rate_jump = SAFE_FRACTION * engine.physics.rate_jump \
