@@ -18,6 +18,7 @@ from ros_harness import unique_namespace
 from ros_harness import wait_for
 from rosbags.highlevel import AnyReader
 from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from test_nodes_lockstep import _start
 from test_nodes_lockstep import _stop
@@ -130,3 +131,26 @@ def test_after_resets_each_period_is_released_by_the_answer_to_its_state(tmp_pat
             stale.append(t)
     assert len(times) > 1.0 * RATE
     assert not stale, f'{len(stale)} of {len(times) - 1} periods released by a stale command'
+
+
+def test_the_lqr_controller_turns_the_arm_in_lockstep():
+    """nodes/lqr_controller.py closes the loop over DDS and brings the hub to its target."""
+    ns = unique_namespace('lqr')
+    with ros_context() as (context, domain):
+        probe = Probe(context, ns)
+        angles = []
+        probe.node.create_subscription(
+            JointState, 'joint_states', lambda m: angles.append(m.position[0]), 100)
+        sim = _sim(ns, domain)
+        controller = _start(['flexbeam_sim.nodes.lqr_controller', '--ros-args', '-r',
+                             f'__ns:={ns}', '-p', f'control_rate:={RATE}',
+                             '-p', 'target_angle:=0.5', '-p', 'duration:=1.0'], domain)
+        try:
+            wait_for(lambda: probe.now > 4.0, 180, 'four simulated seconds of the LQR loop')
+        finally:
+            controller_out = _stop(controller)
+            sim_out = _stop(sim)
+            probe.close()
+    assert sim.returncode == 0, sim_out
+    assert controller.returncode == 0, controller_out
+    assert abs(angles[-1] - 0.5) < 0.01 and max(angles) < 0.55

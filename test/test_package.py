@@ -20,6 +20,7 @@ EXECUTABLES = {
     'trajectory': 'flexbeam_sim.nodes.trajectory_node:main',
     'replay': 'flexbeam_sim.nodes.replay_node:main',
     'pd_controller': 'flexbeam_sim.nodes.pd_controller:main',
+    'lqr_controller': 'flexbeam_sim.nodes.lqr_controller:main',
     'thesis': 'flexbeam_sim.tools.thesis:main',
     'study': 'flexbeam_sim.tools.study:main',
     'sensitivity': 'flexbeam_sim.tools.sensitivity:main',
