@@ -1,0 +1,180 @@
+"""
+LQR with an observer against PD and ZVD shaping: python -m flexbeam_sim.tools.controllers.
+
+The thesis maneuver (the hub turned by pi/2) in the thesis and noisy_sensors
+scenes, in process (sim/simulator.py at a 1 kHz control rate), on the
+nominal beam and on beams whose every frequency is 10 % higher or lower
+(the bending stiffness scaled by (1 +- 0.1)^2) while each controller stays
+designed for the nominal one:
+
+- pd: nodes/pd_controller.py's PDLaw with its default gains, a step to the
+  target, torque drive;
+- zvd: the ZVD-shaped velocity maneuver planned for the nominal beam
+  (planning/planner.py), the velocity drive sampled every period;
+- lqr: planning/lqr.py's LQRLaw designed on the nominal scene's reduced
+  modal model with its default weights, tracking a quintic reference of
+  LQR_DURATION s (shorter than the ZVD maneuver), torque drive.
+
+The controllers see the measured outputs; the figures are of the true
+state: residual tip vibration (largest |tip| after the ZVD maneuver's end),
+settling time to 1 mm (the last time |tip| is above it), peak hub torque
+(what the motor delivered) and the hub angle's final error.  Prints the
+table (docs/controllers.md holds it) and writes controllers.csv (the same
+figures) and controllers.png (the nominal time histories) into --out
+(default docs/controllers/).
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+from pathlib import Path
+import tempfile
+
+from flexbeam_sim.model.params import read_yaml
+from flexbeam_sim.model.scene import load_scene
+from flexbeam_sim.model.scene import resolve_scene
+from flexbeam_sim.nodes.pd_controller import PARAMETERS as PD_PARAMETERS
+from flexbeam_sim.nodes.pd_controller import PDLaw
+from flexbeam_sim.planning import planner
+from flexbeam_sim.planning.lqr import LQRLaw
+from flexbeam_sim.sim.simulator import Simulator
+import numpy as np
+import yaml
+
+ANGLE = math.pi / 2
+PERIOD = 1e-3
+RUN_TIME = 10.0            # s
+SETTLED = 1e-3             # m
+SCENES = ('thesis', 'noisy_sensors')
+ERRORS = (0.0, 0.1, -0.1)
+CONTROLLERS = ('pd', 'zvd', 'lqr')
+LQR_DURATION = 3.0         # s, the LQR's reference maneuver
+FIGURES = ('residual_mm', 'settle_s', 'peak_torque_mNm', 'angle_error_mrad')
+
+
+def scene_with_error(name: str, error: float, folder: Path) -> str:
+    """Write the scene with every frequency (1 + error) times the nominal; give its path."""
+    path = resolve_scene(f'scenes/{name}.yaml')
+    if error == 0.0:
+        return str(path)
+    data = read_yaml(path, 'scene file')
+    beam_file = data.pop('beam_file', None)
+    if beam_file is not None:
+        data.update(read_yaml(path.parent / beam_file, 'beam file'))
+    data['beam'] = dict(data['beam'])
+    data['beam']['youngs_modulus'] = float(data['beam']['youngs_modulus']) * (1.0 + error) ** 2
+    target = folder / f'{name}_{error:+.2f}.yaml'
+    target.write_text(yaml.safe_dump(data))
+    return str(target)
+
+
+def zvd_plan(scene) -> planner.Plan:
+    model = planner.PlanningModel(scene.beam, 20, time_step=PERIOD)
+    return planner.plan_maneuver(model, ANGLE, shape='zvd')
+
+
+def run(controller: str, scene_path: str, nominal, plan) -> dict:
+    """Run one controller on one scene; give its time histories (true state)."""
+    sim = Simulator(scene=scene_path, publish_rate=1.0 / PERIOD)
+    obs = sim.reset()
+    pd_defaults = {name: default for name, (default, _) in PD_PARAMETERS.items()}
+    pd = PDLaw(**{**pd_defaults, 'target_angle': ANGLE})
+    lqr = LQRLaw(nominal, PERIOD, ANGLE, LQR_DURATION)
+    steps = round(RUN_TIME / PERIOD)
+    rows = np.zeros((steps, 4))
+    for k in range(steps):
+        if controller == 'pd':
+            obs = sim.step(torque=pd.torque(obs.hub_angle, obs.hub_rate, obs.tip_deflection))
+        elif controller == 'lqr':
+            obs = sim.step(torque=lqr.torque(obs.hub_angle, obs.tip_deflection))
+        else:
+            t = k * PERIOD
+            obs = sim.step(velocity=(plan.profile.angle(t + PERIOD) - plan.profile.angle(t))
+                           / PERIOD)
+        if obs.fault is not None:
+            raise RuntimeError(f'{controller} on {scene_path}: {obs.fault}')
+        rows[k] = ((k + 1) * PERIOD, obs.truth.hub_angle, obs.truth.tip_deflection,
+                   obs.hub_torque)
+    return {'t': rows[:, 0], 'angle': rows[:, 1], 'tip': rows[:, 2], 'torque': rows[:, 3]}
+
+
+def figures(history: dict, maneuver_end: float) -> dict:
+    tip = np.abs(history['tip'])
+    after = history['t'] >= maneuver_end
+    above = np.nonzero(tip > SETTLED)[0]
+    settle = history['t'][above[-1]] if len(above) else 0.0
+    return {'residual_mm': 1e3 * float(tip[after].max()),
+            'settle_s': float(settle) if settle < history['t'][-1] else math.inf,
+            'peak_torque_mNm': 1e3 * float(np.max(np.abs(history['torque']))),
+            'angle_error_mrad': 1e3 * float(abs(history['angle'][-1] - ANGLE))}
+
+
+def table(results) -> str:
+    lines = ['| scene | frequency error | controller | residual tip after the maneuver, mm '
+             '| settling to 1 mm, s | peak torque, mN m | final angle error, mrad |',
+             '|---|---:|---|---:|---:|---:|---:|']
+    for (scene, error, controller), f in results.items():
+        settle = 'not in 10 s' if math.isinf(f['settle_s']) else f"{f['settle_s']:.2f}"
+        lines.append(f"| {scene} | {error:+.0%} | {controller} | {f['residual_mm']:.3f} | "
+                     f"{settle} | {f['peak_torque_mNm']:.2f} | {f['angle_error_mrad']:.2f} |")
+    return '\n'.join(lines)
+
+
+def plot(histories, maneuver_end: float, path: Path) -> None:
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(3, len(SCENES), figsize=(11, 8), sharex=True, squeeze=False)
+    for column, scene in enumerate(SCENES):
+        for controller in CONTROLLERS:
+            h = histories[(scene, controller)]
+            axes[0][column].plot(h['t'], h['angle'], label=controller)
+            axes[1][column].plot(h['t'], 1e3 * h['tip'], label=controller)
+            axes[2][column].plot(h['t'], 1e3 * h['torque'], label=controller)
+        axes[0][column].set_title(f'{scene} scene (nominal beam)')
+        for row, label in enumerate(('hub angle, rad', 'tip deflection, mm', 'hub torque, mN m')):
+            axes[row][column].axvline(maneuver_end, color='grey', lw=0.5)
+            axes[row][column].set_ylabel(label)
+        axes[1][column].axhline(1.0, color='grey', lw=0.5, ls=':')
+        axes[1][column].axhline(-1.0, color='grey', lw=0.5, ls=':')
+        axes[2][column].set_xlabel('time, s')
+    axes[0][0].legend()
+    fig.suptitle('the thesis maneuver (pi/2): PD, open-loop ZVD, '
+                 'LQR with an observer (true state)')
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    parser.add_argument('--out', type=Path, default=Path('docs/controllers'))
+    args = parser.parse_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    results, histories = {}, {}
+    with tempfile.TemporaryDirectory() as folder:
+        for scene in SCENES:
+            nominal = load_scene(f'scenes/{scene}.yaml')
+            plan = zvd_plan(nominal)
+            for error in ERRORS:
+                path = scene_with_error(scene, error, Path(folder))
+                for controller in CONTROLLERS:
+                    history = run(controller, path, nominal, plan)
+                    results[(scene, error, controller)] = figures(history, plan.duration)
+                    if error == 0.0:
+                        histories[(scene, controller)] = history
+                    print(scene, f'{error:+.0%}', controller, results[(scene, error, controller)],
+                          flush=True)
+    text = table(results)
+    with open(args.out / 'controllers.csv', 'w', newline='') as f:
+        writer = csv.writer(f)
+        writer.writerow(['scene', 'frequency_error', 'controller', *FIGURES])
+        for (scene, error, controller), values in results.items():
+            writer.writerow([scene, error, controller, *(values[name] for name in FIGURES)])
+    plot(histories, plan.duration, args.out / 'controllers.png')
+    print(text)
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
