@@ -134,3 +134,49 @@ def test_the_lqr_policy_turns_the_arm_through_the_env():
 def test_bad_arguments_are_refused_by_name(bad, match):
     with pytest.raises(ValueError, match=match):
         gym_env.FlexBeamEnv(**bad)
+
+
+@pytest.mark.parametrize('scene, drive', [('thesis', None), ('thesis', 'torque'),
+                                          ('payload', None)])
+def test_the_vector_env_equals_single_envs_to_round_off(scene, drive):
+    """FlexBeamVectorEnv (the batch of arms) against FlexBeam-v0 envs with the same actions."""
+    targets = np.array([0.3, 0.5, 0.7])
+    vector = gym_env.FlexBeamVectorEnv(3, f'scenes/{scene}.yaml', drive=drive)
+    singles = [make(f'scenes/{scene}.yaml', drive=drive) for _ in targets]
+    obs, _ = vector.reset(seed=0, options={'targets': targets})
+    single_obs = [env.reset(seed=0, options={'target': t})[0] for env, t in zip(singles, targets)]
+    limit = singles[0].unwrapped.action_limit
+    rng = np.random.default_rng(5)
+    worst = 0.0
+    for k in range(150):
+        actions = 0.05 * limit * np.sin(0.02 * k + rng.uniform(0, 0.3, 3))
+        obs, rewards, terminated, truncated, _ = vector.step(actions)
+        for i, env in enumerate(singles):
+            o, r, te, tr, _ = env.step(np.array([actions[i]]))
+            assert (te, tr) == (terminated[i], truncated[i])
+            scale = np.maximum(np.abs(o), 1e-3)
+            worst = max(worst, float(np.max(np.abs(obs[i] - o) / scale)))
+            assert r == pytest.approx(rewards[i], rel=1e-6, abs=1e-12)
+        assert not (terminated.any() or truncated.any())
+    assert worst < 1e-7
+    assert np.max(np.abs(obs[:, 2])) > 1e-4        # the beams vibrate
+
+
+def test_the_vector_env_resets_an_ended_arm_at_the_next_step():
+    vector = gym_env.FlexBeamVectorEnv(2, episode_time=0.05, control_rate=100.0)
+    vector.reset(seed=1)
+    ends = [vector.step(np.array([0.1, 0.1]))[3] for _ in range(5)]
+    assert ends[4].tolist() == [True, True]
+    obs, rewards, *_ = vector.step(np.array([0.1, 0.1]))
+    assert np.all(obs[:, :3] == 0.0) and np.all(rewards == 0.0)
+
+
+def test_the_vector_env_refuses_a_scene_with_sensors():
+    with pytest.raises(ValueError, match='sensors'):
+        gym_env.FlexBeamVectorEnv(2, 'scenes/noisy_sensors.yaml')
+
+
+def test_make_vec_builds_the_vector_env():
+    envs = gymnasium.make_vec(gym_env.ENV_ID, num_envs=4, vectorization_mode='vector_entry_point')
+    obs, _ = envs.reset(seed=0)
+    assert obs.shape == (4, 4)

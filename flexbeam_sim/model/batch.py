@@ -100,16 +100,26 @@ class ArmBatch:
         self._ah = ah
 
     # -- state ------------------------------------------------------------------------
-    def reset(self) -> None:
-        """Every arm back to rest at angle 0, no fault."""
-        n, arms = self._n, self.arms
-        self.y = np.zeros((2 * n, arms))              # (x, x') per arm, a column each
-        self.theta = np.zeros(arms)
-        self.theta_prev = np.zeros(arms)
-        self.rate_nd = np.zeros(arms)                 # model units
-        self.torque_nd = np.zeros(arms)
-        self.steps = 0
-        self.fault = np.zeros(arms, dtype=bool)
+    def reset(self, arms=None) -> None:
+        """
+        Put every arm (or those `arms` selects: a mask or indices) back at rest at 0, no fault.
+
+        The batch's clock (`steps`) goes back to 0 only when every arm is reset.
+        """
+        n = self._n
+        if arms is None:
+            self.y = np.zeros((2 * n, self.arms))      # (x, x') per arm, a column each
+            self.theta = np.zeros(self.arms)
+            self.theta_prev = np.zeros(self.arms)
+            self.rate_nd = np.zeros(self.arms)         # model units
+            self.torque_nd = np.zeros(self.arms)
+            self.steps = 0
+            self.fault = np.zeros(self.arms, dtype=bool)
+            return
+        for values in (self.theta, self.theta_prev, self.rate_nd, self.torque_nd):
+            values[arms] = 0.0
+        self.y[:, arms] = 0.0
+        self.fault[arms] = False
 
     def _values(self, value, name: str) -> np.ndarray:
         values = np.broadcast_to(np.asarray(value, dtype=float), (self.arms,))

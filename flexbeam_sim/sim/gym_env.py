@@ -143,5 +143,101 @@ class FlexBeamEnv(gymnasium.Env):
         return self._observe(obs), float(reward), terminated, truncated, self._info(obs)
 
 
-if ENV_ID not in gymnasium.registry:
-    gymnasium.register(id=ENV_ID, entry_point='flexbeam_sim.sim.gym_env:FlexBeamEnv')
+class FlexBeamVectorEnv(gymnasium.vector.VectorEnv):
+    """
+    `num_envs` FlexBeam-v0 arms stepped at once by model/batch.py: the same task, vectorized.
+
+    The arguments are FlexBeam-v0's (the simulator settings only
+    `grid_points` and `time_step`).  The batch reads the true state, so a
+    scene with sensors is refused, as are the scenes the batch refuses.  An
+    arm whose episode ended is reset at the next step (that step's action
+    for it is ignored, its reward 0: Gymnasium's next-step autoreset).
+    """
+
+    metadata = {'autoreset_mode': gymnasium.vector.AutoresetMode.NEXT_STEP}
+
+    def __init__(self, num_envs: int = 8, scene: str = 'scenes/thesis.yaml', *,
+                 control_rate: float = 100.0, episode_time: float = 4.0,
+                 target_range=(0.2, 0.8), angle_scale: float = 0.1, tip_scale: float = 1e-3,
+                 vibration_weight: float = 1.0, effort_weight: float = 0.01,
+                 fault_penalty: float = 100.0, drive: str | None = None,
+                 grid_points: int = 20, time_step: float = 1e-3):
+        from flexbeam_sim.model.batch import ArmBatch
+        single = FlexBeamEnv(scene, control_rate=control_rate, episode_time=episode_time,
+                             target_range=target_range, angle_scale=angle_scale,
+                             tip_scale=tip_scale, vibration_weight=vibration_weight,
+                             effort_weight=effort_weight, fault_penalty=fault_penalty,
+                             drive=drive, grid_points=grid_points, time_step=time_step)
+        plant = single.sim.engine.plant
+        if plant.scene.sensors is not None:
+            raise ValueError(f'{scene}: the vector env reads the true state and cannot '
+                             'simulate sensors; use FlexBeam-v0 for a scene with them')
+        self.batch = ArmBatch(plant, num_envs)
+        self.single = single
+        self.num_envs = self.batch.arms
+        self.model_steps = max(1, round(single.period / plant.time_step))
+        self.single_action_space = single.action_space
+        self.single_observation_space = single.observation_space
+        self.action_space = gymnasium.vector.utils.batch_space(single.action_space, num_envs)
+        self.observation_space = gymnasium.vector.utils.batch_space(
+            single.observation_space, num_envs)
+        self.targets = np.zeros(num_envs)
+        self.steps = np.zeros(num_envs, dtype=int)
+        self._ended = np.zeros(num_envs, dtype=bool)
+
+    def _observe(self) -> np.ndarray:
+        b = self.batch
+        return np.column_stack([b.hub_angle, b.hub_rate, b.tip_deflection, self.targets])
+
+    def _draw(self, arms) -> None:
+        low, high = self.single.target_range
+        self.targets[arms] = self.np_random.uniform(low, high, size=int(np.count_nonzero(arms)))
+        self.batch.reset(arms)
+        self.steps[arms] = 0
+
+    def reset(self, *, seed=None, options=None):
+        """Start every arm's episode; options={'targets': array} sets the targets."""
+        super().reset(seed=seed)
+        self.batch.reset()
+        self._draw(np.ones(self.num_envs, dtype=bool))
+        if options and 'targets' in options:
+            self.targets[:] = np.broadcast_to(np.asarray(options['targets'], float),
+                                              (self.num_envs,))
+        self._ended[:] = False
+        return self._observe(), {}
+
+    def step(self, actions):
+        s, b = self.single, self.batch
+        values = np.clip(np.asarray(actions, dtype=float).reshape(self.num_envs),
+                         -s.action_limit, s.action_limit)
+        restart = self._ended.copy()
+        if restart.any():
+            self._draw(restart)
+        values = np.where(restart, 0.0, values)
+        if s.drive != TORQUE:
+            jump, previous = s.rate_jump * JUMP_MARGIN, b.hub_rate
+            values = np.minimum(np.maximum(values, previous - jump), previous + jump)
+            values = np.where(restart, 0.0, values)
+        was_faulted = b.fault.copy()
+        for _ in range(self.model_steps):
+            if s.drive != TORQUE:
+                b.step_velocity(values)
+            else:
+                b.step_torque(values)
+        self.steps += 1
+        angle_scale, tip_scale, vibration, effort, penalty = s.weights
+        terminated = b.fault & ~was_faulted & ~restart
+        cost = ((b.hub_angle - self.targets) / angle_scale) ** 2 \
+            + vibration * (b.tip_deflection / tip_scale) ** 2 \
+            + effort * (values / s.action_limit) ** 2
+        rewards = np.where(terminated, -cost * s.period - penalty, -cost * s.period)
+        rewards = np.where(np.isfinite(rewards), rewards, -penalty)
+        rewards = np.where(restart, 0.0, rewards)
+        truncated = ~terminated & ~restart & (self.steps >= s.max_steps)
+        self._ended = terminated | truncated
+        return self._observe(), rewards, terminated, truncated, {}
+
+
+if ENV_ID not in gymnasium.registry or gymnasium.registry[ENV_ID].vector_entry_point is None:
+    gymnasium.register(id=ENV_ID, entry_point='flexbeam_sim.sim.gym_env:FlexBeamEnv',
+                       vector_entry_point='flexbeam_sim.sim.gym_env:FlexBeamVectorEnv')
