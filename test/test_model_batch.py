@@ -119,3 +119,13 @@ def test_a_non_finite_command_is_refused_and_changes_nothing():
     with pytest.raises(BatchError, match='finite'):
         batch.step_torque([0.01, float('nan')])
     assert np.array_equal(batch.y, before[0]) and batch.steps == before[1]
+
+
+def test_resetting_some_arms_leaves_the_others_as_they_were():
+    batch = ArmBatch(Plant(load_scene('scenes/thesis.yaml'), 12, DT), 3)
+    for _ in range(100):
+        batch.step_velocity([0.1, 0.2, 0.3])
+    kept = batch.y[:, 1].copy(), batch.hub_angle[1]
+    batch.reset(np.array([True, False, True]))
+    assert np.all(batch.y[:, [0, 2]] == 0.0) and np.all(batch.hub_angle[[0, 2]] == 0.0)
+    assert np.array_equal(batch.y[:, 1], kept[0]) and batch.hub_angle[1] == kept[1]

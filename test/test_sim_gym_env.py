@@ -139,12 +139,13 @@ def test_bad_arguments_are_refused_by_name(bad, match):
 @pytest.mark.parametrize('scene, drive', [('thesis', None), ('thesis', 'torque'),
                                           ('payload', None)])
 def test_the_vector_env_equals_single_envs_to_round_off(scene, drive):
-    """FlexBeamVectorEnv (the batch of arms) against FlexBeam-v0 envs with the same actions."""
+    """The vector env (the batch of arms) against FlexBeam-v0 envs given the same actions."""
     targets = np.array([0.3, 0.5, 0.7])
     vector = gym_env.FlexBeamVectorEnv(3, f'scenes/{scene}.yaml', drive=drive)
     singles = [make(f'scenes/{scene}.yaml', drive=drive) for _ in targets]
     obs, _ = vector.reset(seed=0, options={'targets': targets})
-    single_obs = [env.reset(seed=0, options={'target': t})[0] for env, t in zip(singles, targets)]
+    for env, target in zip(singles, targets):
+        env.reset(seed=0, options={'target': target})
     limit = singles[0].unwrapped.action_limit
     rng = np.random.default_rng(5)
     worst = 0.0

@@ -2,7 +2,8 @@
 Steps per second of FlexBeam-v0 beside a MuJoCo Gymnasium environment, each in its own interpreter.
 
 FlexBeam-v0 (sim/gym_env.py, thesis scene, N = 20) at two control rates
-(100 Hz: ten model steps per env step; 1 kHz: one), with the bare model
+(100 Hz: ten model steps per env step; 1 kHz: one), its vector env over
+the batch of arms (1000 arms at 100 Hz, in arm-steps), with the bare model
 step (plant.Plant) in the same interpreter for the ratio; and MuJoCo's
 InvertedPendulum-v5 (one env step = 2 MuJoCo steps of 0.02 s) in the
 interpreter given by --mujoco-python, which needs mujoco and gymnasium
@@ -26,6 +27,7 @@ import time
 
 ROUNDS = 3
 STEPS = 2000
+VECTOR_ARMS, VECTOR_STEPS = 1000, 10
 
 MUJOCO = f"""
 import json, time
@@ -59,6 +61,14 @@ def flexbeam_rates() -> dict:
             if any(env.step(action)[2:4]):
                 env.reset()
         rates[f'FlexBeam-v0 at {control_rate:g} Hz'] = STEPS / (time.perf_counter() - start)
+    vector = gym_env.FlexBeamVectorEnv(VECTOR_ARMS, episode_time=1e6)
+    vector.reset(seed=0)
+    jump = 0.1 * min(vector.single.rate_jump, vector.single.action_limit)
+    start = time.perf_counter()
+    for k in range(VECTOR_STEPS):
+        vector.step(np.full(VECTOR_ARMS, jump * math.sin(0.01 * k)))
+    rates[f'FlexBeamVectorEnv, {VECTOR_ARMS} arms, 100 Hz (arm-steps)'] = \
+        VECTOR_STEPS * VECTOR_ARMS / (time.perf_counter() - start)
     plant = Plant(load_scene('scenes/thesis.yaml'), 20, 1e-3)
     start = time.perf_counter()
     for k in range(STEPS):
@@ -93,7 +103,7 @@ def main(argv=None) -> int:
     print(f'{os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}; best of {ROUNDS}')
     reference = best['InvertedPendulum-v5']
     for name, rate in best.items():
-        print(f'{name:28s} {rate:10.4g} steps/s  ({rate / reference:5.2f} x InvertedPendulum-v5)')
+        print(f'{name:52s} {rate:10.4g} steps/s  ({rate / reference:5.2f} x InvertedPendulum-v5)')
     return 0
 
 
