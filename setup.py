@@ -29,6 +29,7 @@ setup(
         *share_tree('urdf'),
     ],
     install_requires=['setuptools'],
+    extras_require={'gym': ['gymnasium>=1.0']},     # flexbeam_sim/sim/gym_env.py only
     zip_safe=True,
     maintainer='flexbeam_sim maintainers',
     maintainer_email='maintainer@example.com',
@@ -41,6 +42,7 @@ setup(
             'trajectory = flexbeam_sim.nodes.entry:trajectory',
             'replay = flexbeam_sim.nodes.replay_node:main',
             'pd_controller = flexbeam_sim.nodes.pd_controller:main',
+            'lqr_controller = flexbeam_sim.nodes.lqr_controller:main',
             'thesis = flexbeam_sim.tools.thesis:main',
             'study = flexbeam_sim.tools.study:main',
             'sensitivity = flexbeam_sim.tools.sensitivity:main',
