@@ -13,6 +13,10 @@ each other.
 from contextlib import contextmanager
 import itertools
 import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
 import threading
 import time
 
@@ -240,3 +244,25 @@ class SimHarness:
         wait_for(lambda: self.joint_states and stamp_s(self.joint_states[-1]) >= t - 1e-9,
                  what=f'joint_states at t = {t}')
         return self.joint_states[-1]
+
+
+def node_process(args, domain):
+    """Start `python -m ARGS` in its own process group on ROS domain `domain`."""
+    repo = Path(__file__).resolve().parents[1]
+    env = {**os.environ, 'ROS_DOMAIN_ID': str(domain),
+           'PYTHONPATH': os.pathsep.join([str(repo), os.environ.get('PYTHONPATH', '')])}
+    return subprocess.Popen([sys.executable, '-m', *args], env=env, cwd=repo,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            start_new_session=True)
+
+
+def stop_process(process):
+    """Stop a node_process with SIGINT to its group (SIGKILL after 20 s); give its output."""
+    if process.poll() is None:
+        os.killpg(process.pid, signal.SIGINT)
+    try:
+        out, _ = process.communicate(timeout=20)
+    except subprocess.TimeoutExpired:
+        os.killpg(process.pid, signal.SIGKILL)
+        out, _ = process.communicate()
+    return out

@@ -12,11 +12,7 @@ The in-process Simulator, given the commands of such a run, gives the same
 messages bit for bit.  Pause, step-N and resume are tried on a node in this
 process.
 """
-import os
 from pathlib import Path
-import signal
-import subprocess
-import sys
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -24,8 +20,10 @@ from flexbeam_sim import Simulator
 from flexbeam_sim.nodes import messages as encoders
 import pytest
 from rclpy.node import Node
+from ros_harness import node_process as _start
 from ros_harness import ros_context
 from ros_harness import Spinner
+from ros_harness import stop_process as _stop
 from ros_harness import unique_namespace
 from ros_harness import wait_for
 from rosbags.highlevel import AnyReader
@@ -36,28 +34,6 @@ from std_srvs.srv import SetBool
 REPO = Path(__file__).resolve().parents[1]
 STOP = 0.5         # s of simulation time per run
 RATE = 1000.0      # Hz: the control period is one model step
-
-
-def _environment(domain):
-    return {**os.environ, 'ROS_DOMAIN_ID': str(domain),
-            'PYTHONPATH': os.pathsep.join([str(REPO), os.environ.get('PYTHONPATH', '')])}
-
-
-def _start(args, domain):
-    return subprocess.Popen([sys.executable, '-m', *args], env=_environment(domain), cwd=REPO,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                            start_new_session=True)
-
-
-def _stop(process):
-    if process.poll() is None:
-        os.killpg(process.pid, signal.SIGINT)
-    try:
-        out, _ = process.communicate(timeout=20)
-    except subprocess.TimeoutExpired:
-        os.killpg(process.pid, signal.SIGKILL)
-        out, _ = process.communicate()
-    return out
 
 
 def _accepted(diagnostics):

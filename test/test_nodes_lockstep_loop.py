@@ -12,16 +12,16 @@ from flexbeam_sim.nodes.pd_controller import PARAMETERS as PD_PARAMETERS
 from flexbeam_sim.nodes.pd_controller import PDLaw
 import pytest
 from rclpy.node import Node
+from ros_harness import node_process as _start
 from ros_harness import ros_context
 from ros_harness import Spinner
+from ros_harness import stop_process as _stop
 from ros_harness import unique_namespace
 from ros_harness import wait_for
 from rosbags.highlevel import AnyReader
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
-from test_nodes_lockstep import _start
-from test_nodes_lockstep import _stop
 
 RATE = 200.0       # Hz, the control period
 LAW = PDLaw(**{name: default for name, (default, _) in PD_PARAMETERS.items()})
