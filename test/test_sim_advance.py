@@ -102,8 +102,8 @@ def test_a_call_longer_than_one_product_takes_several():
     calls = 2 * MAX_SPAN + 500
     e = compare({0: (VELOCITY, 0.3), 60: (VELOCITY, 0.3)}, 60 + 2 * calls, interval=calls)
     assert e.linear_steps > 2 * MAX_SPAN
-    # the products really were cut: the longest plan built is MAX_SPAN steps
-    assert max(k for k, _ in e._segment._plans) == MAX_SPAN
+    # the products really were cut: the longest one took MAX_SPAN steps
+    assert e.longest_product == MAX_SPAN
 
 
 def test_a_command_timeout_falls_on_a_plain_step():

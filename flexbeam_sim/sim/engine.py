@@ -450,6 +450,7 @@ class Engine:
         self.jtc_options = jtc.Options()    # what a JTC command may be (sim/jtc.py)
         self._fit_sensors(None)
         self.linear_steps = 0       # steps taken through a transition matrix
+        self.longest_product = 0    # the most steps one product took (MAX_SPAN at most)
         # off: every step plain, so a resimulation (single steps) repeats the run bit for bit
         self.several_at_once = True
         self._forget_hold()
@@ -641,6 +642,7 @@ class Engine:
             return True
         self.steps += span
         self.linear_steps += span
+        self.longest_product = max(self.longest_product, span)
         self._hold_steps += span
         return True
 
