@@ -184,7 +184,9 @@ class Resimulation:
             self._last[topic] = output.read(out.Instant(engine))
         computed = self._last[topic]      # after a fault, what it carried last
         recorded = out.FIELDS[output.message](msg)
-        if engine.fault is not None and recorded != computed:
+        # the quantities compared (a JointState's beam joints follow them)
+        count = len(output.quantities)
+        if engine.fault is not None and tuple(recorded)[:count] != tuple(computed)[:count]:
             result.problems.append(
                 f'the model left its validity at t = {self._fault_time:.6f} s ({engine.fault}), '
                 f'but the recording runs on to {t_ns} ns without a reset')
