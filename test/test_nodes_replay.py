@@ -43,7 +43,8 @@ OUTPUT_TYPES = {
 }
 # what only the recording holds, under the node's own name (nothing on the graph has them)
 RECORDING_ONLY = {'recording/reset': 'std_msgs/msg/Empty',
-                  'recording/rejected_commands': 'std_msgs/msg/String'}
+                  'recording/rejected_commands': 'std_msgs/msg/String',
+                  'recording/follow_joint_trajectory': 'trajectory_msgs/msg/JointTrajectory'}
 
 
 def env():

@@ -66,7 +66,9 @@ COMMAND_TOPICS = {
 REJECTED_TOPIC = 'rejected_commands'
 # Under the node's private name: nothing on a graph publishes or subscribes there, so
 # `ros2 bag play` of a recording cannot put a reset or a refusal where anything listens.
-RECORDED_AS = {'reset': '~/recording/reset', REJECTED_TOPIC: '~/recording/rejected_commands'}
+RECORDED_AS = {'reset': '~/recording/reset', REJECTED_TOPIC: '~/recording/rejected_commands',
+               # an action goal is no topic anywhere on the graph
+               'follow_joint_trajectory': '~/recording/follow_joint_trajectory'}
 PARAMETERS_RECORD = 'parameters'
 TOPICS_RECORD = 'topics'          # relative name -> resolved name
 FLUSH_PERIOD = 0.5                # s of wall time between flushes of the open chunk
