@@ -29,6 +29,7 @@ from flexbeam_sim.identify.signals import Command
 from flexbeam_sim.identify.signals import IdentifyError
 from flexbeam_sim.identify.signals import new_samples
 from flexbeam_sim.model.plant import Plant
+from flexbeam_sim.sim import jtc
 from flexbeam_sim.sim.engine import CommandRefused
 from flexbeam_sim.sim.engine import Engine
 from flexbeam_sim.sim.engine import Limits
@@ -84,6 +85,8 @@ def simulate(scene, recording, disc: Discretization, delay_steps: int | None = N
     dt = disc.time_step
     plant = Plant(replace(scene, sensors=None), disc.grid_points, dt, disc.method)
     engine = Engine(plant, FIT_LIMITS)
+    # a measured angle may end mid-motion: the hub then holds its last rate
+    engine.jtc_options = jtc.Options(allow_nonzero_velocity_at_trajectory_end=True)
     sensors = None
     if scene.sensors is not None:
         sensors = Sensors(without_noise(scene.sensors, delay_steps), dt)
