@@ -31,6 +31,7 @@ from functools import lru_cache
 import math
 import time
 
+from flexbeam_sim.benchmarks.spin_hold import FLAPWISE_AT_50
 from flexbeam_sim.model import methods
 from flexbeam_sim.model.maneuvers import rectangular_pulse
 from flexbeam_sim.model.maneuvers import VelocitySteps
@@ -38,7 +39,6 @@ from flexbeam_sim.model.modal import cancelling_final_time
 from flexbeam_sim.model.modal import ModalBeam
 from flexbeam_sim.model.scene import load_scene
 from flexbeam_sim.planning import accuracy
-from flexbeam_sim.sim.spin_hold import FLAPWISE_AT_50
 from flexbeam_sim.sim.spin_hold import spin_unit
 from flexbeam_sim.sim.spin_hold import spin_up_and_hold
 from flexbeam_sim.sim.spin_hold import stiffened_scene
