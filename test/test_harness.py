@@ -16,16 +16,22 @@ def _modules():
         yield path, ast.parse(path.read_text(), str(path))
 
 
+def _imports(tree):
+    """Yield (node, module name) for every import statement in a module."""
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            for alias in node.names:
+                yield node, alias.name
+        elif isinstance(node, ast.ImportFrom) and node.module:
+            yield node, node.module
+
+
 def test_no_test_module_imports_another():
     offenders = []
     for path, tree in _modules():
-        for node in ast.walk(tree):
-            names = []
-            if isinstance(node, ast.Import):
-                names = [a.name for a in node.names]
-            elif isinstance(node, ast.ImportFrom) and node.module:
-                names = [node.module]
-            offenders += [f'{path.name} imports {n}' for n in names if n.startswith('test_')]
+        for node, name in _imports(tree):
+            if name.startswith('test_'):
+                offenders.append(f'{path.name} imports {name}')
     assert not offenders, offenders
 
 
@@ -48,19 +54,13 @@ def test_only_the_tools_and_benchmarks_tests_import_their_layer():
     # test_tools_* or test_benchmarks_* file tests that layer's own code
     offenders = []
     for path, tree in _modules():
-        for node in ast.walk(tree):
-            names = []
-            if isinstance(node, ast.Import):
-                names = [a.name for a in node.names]
-            elif isinstance(node, ast.ImportFrom) and node.module:
-                names = [node.module]
-            for name in names:
-                tools = name.startswith('flexbeam_sim.tools') and \
-                    not path.name.startswith('test_tools_')
-                benchmarks = name.startswith('flexbeam_sim.benchmarks') and \
-                    not path.name.startswith('test_benchmarks_')
-                if tools or benchmarks:
-                    offenders.append(f'{path.name}:{node.lineno} imports {name}')
+        for node, name in _imports(tree):
+            tools = name.startswith('flexbeam_sim.tools') and \
+                not path.name.startswith('test_tools_')
+            benchmarks = name.startswith('flexbeam_sim.benchmarks') and \
+                not path.name.startswith('test_benchmarks_')
+            if tools or benchmarks:
+                offenders.append(f'{path.name}:{node.lineno} imports {name}')
     assert not offenders, offenders
 
 
