@@ -1,16 +1,9 @@
 """
-Spin up smoothly, hold the rate, and measure the in-plane frequency from the tip.
+Print the in-plane frequency after a smooth spin-up, against the published one.
 
-The scene is the thesis beam with centrifugal stiffening on a hub of radius
-0, spun up to mu = Omega sqrt(rho A L^4 / EI) along a smooth (1 - cos)
-rate profile sent as a trajectory of positions and velocities every
-`knot` seconds (cubic between them, as joint_trajectory_controller
-interpolates).  The trajectory starts `offset` steps after
-t = 0, so its knots fall differently against the model's steps.  After
-the spin-up the rate is held and the first in-plane frequency is read off
-the tip deflection (the largest spectral peak near it, Hann window).
-
-It prints, for each offset, that frequency against the reference
+The maneuver and the frequency reading are flexbeam_sim.sim.spin_hold's (its
+docstring says how); this script prints, for each offset of the trajectory
+against the model's steps, that frequency against the reference
 sqrt(flap^2 - mu^2) (published flapwise 51.0805 at mu = 50), against the
 model's own frequency at the held spin, and the spin the step matrix was
 last factored at:
