@@ -162,29 +162,35 @@ def _has_package(name):
     return True
 
 
+# name, default, description: one row a launch argument
+ARGUMENTS = [
+    ('scene', 'beam_thesis.yaml',
+     'scene file (a path, or a name in the package config/)'),
+    ('record', '',
+     'MCAP file to record to; empty = off'),
+    ('linger', '1.0',
+     'wall seconds to keep simulating after the maneuver'),
+    ('rviz', 'false',
+     'start RViz 2 with config/rviz/flexbeam.rviz'),
+    ('namespace', '',
+     'namespace of every node the launch starts'),
+    ('use_sim_time', 'true',
+     'use_sim_time of every node the launch starts'),
+    ('beam_segments', '10',
+     'beam pieces in the URDF and joint_states'),
+    ('shape', '',
+     "pulse shape (the trajectory node's; '' = its default)"),
+    ('mode', '',
+     "mode left at rest ('' = the trajectory node's)"),
+    ('angle', '',
+     "hub turn, rad ('' = the trajectory node's default)"),
+    ('robust', '',
+     "plan the robust shape ('' = the trajectory node's)"),
+]
+
+
 def generate_launch_description():
-    return LaunchDescription([
-        DeclareLaunchArgument('scene', default_value='beam_thesis.yaml',
-                              description='scene file (a path, or a name in the package config/)'),
-        DeclareLaunchArgument('record', default_value='',
-                              description='MCAP file to record to; empty = off'),
-        DeclareLaunchArgument('linger', default_value='1.0',
-                              description='wall seconds to keep simulating after the maneuver'),
-        DeclareLaunchArgument('rviz', default_value='false',
-                              description='start RViz 2 with config/rviz/flexbeam.rviz'),
-        DeclareLaunchArgument('namespace', default_value='',
-                              description='namespace of every node the launch starts'),
-        DeclareLaunchArgument('use_sim_time', default_value='true',
-                              description='use_sim_time of every node the launch starts'),
-        DeclareLaunchArgument('beam_segments', default_value='10',
-                              description='beam pieces in the URDF and joint_states'),
-        DeclareLaunchArgument('shape', default_value='',
-                              description="pulse shape (the trajectory node's; '' = its default)"),
-        DeclareLaunchArgument('mode', default_value='',
-                              description="mode left at rest ('' = the trajectory node's)"),
-        DeclareLaunchArgument('angle', default_value='',
-                              description="hub turn, rad ('' = the trajectory node's default)"),
-        DeclareLaunchArgument('robust', default_value='',
-                              description="plan the robust shape ('' = the trajectory node's)"),
-        OpaqueFunction(function=_nodes),
-    ])
+    return LaunchDescription(
+        [DeclareLaunchArgument(name, default_value=default, description=description)
+         for name, default, description in ARGUMENTS]
+        + [OpaqueFunction(function=_nodes)])
