@@ -89,7 +89,7 @@ def test_a_wrong_term_is_caught():
     """The comparison sees a batch whose rate jump forgets the beam's momentum."""
     scene = load_scene('scenes/thesis.yaml')
     batch = ArmBatch(Plant(scene, 12, DT), ARMS)
-    batch._jump = 0.0 * batch._jump
+    batch._c['jump'] = 0.0 * batch._c['jump']
     plants = [Plant(scene, 12, DT) for _ in range(ARMS)]
     for row in commands('velocity', 200):
         batch.step_velocity(row)
@@ -125,7 +125,7 @@ def test_resetting_some_arms_leaves_the_others_as_they_were():
     batch = ArmBatch(Plant(load_scene('scenes/thesis.yaml'), 12, DT), 3)
     for _ in range(100):
         batch.step_velocity([0.1, 0.2, 0.3])
-    kept = batch.y[:, 1].copy(), batch.hub_angle[1]
+    kept = batch.beam_state[1], batch.hub_angle[1]
     batch.reset(np.array([True, False, True]))
-    assert np.all(batch.y[:, [0, 2]] == 0.0) and np.all(batch.hub_angle[[0, 2]] == 0.0)
-    assert np.array_equal(batch.y[:, 1], kept[0]) and batch.hub_angle[1] == kept[1]
+    assert np.all(batch.beam_state[[0, 2]] == 0.0) and np.all(batch.hub_angle[[0, 2]] == 0.0)
+    assert np.array_equal(batch.beam_state[1], kept[0]) and batch.hub_angle[1] == kept[1]

@@ -1,22 +1,38 @@
 """
-M arms of one scene stepped at once, each with its own commands and state.
+Arms stepped at once, each with its own commands and state.
 
 For Monte-Carlo studies and vector environments: every step advances all
-arms by a few dense matrix products over the arms instead of M model calls.
-It is the compiled Hermite model's own step (hermite.py: the 2-stage
-Gauss scheme, a rate jump that keeps the beam's momentum, the bordered hub
-row of the torque drive with its coefficients at the step's middle), from
-that model's matrices; only the stage solve is written differently.
+arms by a few dense matrix products over the arms instead of one model
+call per arm.  It is the compiled Hermite model's own step (hermite.py:
+the 2-stage Gauss scheme, a rate jump that keeps the beam's momentum, the
+bordered hub row of the torque drive with its coefficients at the step's
+middle), from that model's matrices; only the stage solve is written
+differently.
 
-The stage matrix of a step at hub rate r is P + r^2 Q, with
+The arms come in groups: every arm of a group is a copy of one plant, and
+each group may be a different plant (another beam, payload or hub) with
+the same unknowns and the same time step.  `ArmBatch(plant, arms)` is one
+group; `ArmBatch.grouped(plants, arms)` one group per plant.  A group's
+matrices are shared by its arms, so a big group is a dense product per
+step; many small groups are a stack of small products (np.matmul).
+
+The stage matrix of a step at hub rate r is Z(r) = P + r^2 Q, with
 P = M + a h C + (a h)^2 K and Q = (a h)^2 S (S the spin matrix).  Each
 arm has its own r, so no factorization is shared; instead
-P^-1 Q = V diag(lambda) V^-1 once, and
+P^-1 Q = V diag(lambda) V^-1 once per group, and
 
-    (P + r^2 Q)^-1 = V diag(1 / (1 + r^2 lambda)) V^-1 P^-1,
+    Z(r)^-1 = V diag(1 / (1 + r^2 lambda)) V^-1 P^-1.
 
-so an arm's solve is two dense products and a division per mode.  This is
-exact algebra: a batch equals M single runs (plant.Plant) to round-off
+The stage right-hand side is f = -(K + r^2 S) u - h C x' with
+u = h x + a h^2 x'.  Since (K + r^2 S) u = (Z(r) u - (M + a h C) u) / (a h)^2,
+
+    Z(r)^-1 f = Z(r)^-1 g - u / (a h)^2,   g = (M x / (a h) + C x + M x') / a,
+
+and g does not depend on r: one product B (x, x') with B = V^-1 P^-1 [..]
+gives every arm's modal right-hand side, a division per mode applies its
+own rate, and one more product V gives the step (the u term cancels h x'
+in the update of x exactly and leaves 12 x / h in that of x').  This is
+exact algebra: a batch equals single runs (plant.Plant) to round-off
 (test/test_model_batch.py).
 
 Covered: the Hermite method with flexure, rotary inertia, centrifugal
@@ -37,9 +53,63 @@ from flexbeam_sim.model.plant import Plant
 from flexbeam_sim.model.plant import VALIDITY_LIMIT
 import numpy as np
 
+# Re(2 alpha / a^2): the x' update's share of -u / (a h)^2, times h
+_U_SHARE = -(2.0 * ALPHA / (STAGE_ROOT * STAGE_ROOT)).real
+
 
 class BatchError(ValueError):
     """A scene, plant or command a batch cannot take; says which."""
+
+
+def _check_plant(plant: Plant) -> HermiteModel:
+    model = plant.model
+    if not isinstance(model, HermiteModel):
+        raise BatchError(f'a batch steps the hermite beam model only, not '
+                         f'{type(model).__name__} (method {plant.method!r})')
+    if model.cross is not None:
+        raise BatchError('a batch cannot step a scene with extension '
+                         '(its Coriolis term is linear in the rate)')
+    if plant.motor is not None:
+        raise BatchError('a batch cannot step a scene with hub friction or an actuator')
+    if model.held_scheme != 'gauss' or model.extended_precision:
+        raise BatchError('a batch steps the double-precision Gauss scheme only '
+                         f'(held_scheme {model.held_scheme!r}, extended precision '
+                         f'{model.extended_precision})')
+    return model
+
+
+def _compile(plant: Plant) -> dict:
+    """Give one plant's matrices for the batch step (the state of an arm is a column)."""
+    m = plant.model
+    h = m.time_step
+    ah = STAGE_ROOT * h
+    mass, stiff, spin = m.mass.to_dense(), m.stiffness.to_dense(), m.spin.to_dense()
+    damp = m.damping.to_dense() if m.damping is not None else np.zeros_like(mass)
+    n = len(mass)
+    p = mass + ah * damp + (ah * ah) * stiff
+    p_inv = np.linalg.solve(p, np.eye(n))
+    lam, vec = np.linalg.eig(p_inv @ ((ah * ah) * spin))
+    t = np.linalg.solve(vec, p_inv)                        # V^-1 P^-1
+    b = t @ np.hstack([(mass / ah + damp) / STAGE_ROOT, mass / STAGE_ROOT])
+    ux, uw = 2.0 * ALPHA * ah * vec, 2.0 * ALPHA * vec
+    col = t @ m.coupling                                   # V^-1 P^-1 b
+    return {
+        'rhs': np.vstack([b.real, b.imag]),                # (Re, Im) of B (x, x')
+        # (dx, dx' - 12 x / h) = Re(2 alpha (a h, 1) V e) from e's (Re, Im)
+        'update': np.block([[ux.real, -ux.imag], [uw.real, -uw.imag]]),
+        'lam_re': lam.real[:, None], 'lam_im': lam.imag[:, None],
+        'col_re': col.real[:, None], 'col_im': col.imag[:, None],
+        'spin': spin,
+        # S x, Re and Im of V^T S x in one product
+        'spin_vec': np.vstack([spin, (vec.T @ spin).real, (vec.T @ spin).imag]),
+        'jump': np.linalg.solve(mass, m.coupling)[:, None],          # M^-1 b
+        'b': m.coupling[None, :],
+        'bv_re': (m.coupling @ vec).real[:, None], 'bv_im': (m.coupling @ vec).imag[:, None],
+        'j0': np.array([m.rigid_inertia]),
+        'h': np.array([h]),
+        'torque_scale': np.array([plant.beam.torque_scale]),
+        'length': np.array([plant.beam.length]),
+    }
 
 
 class ArmBatch:
@@ -48,56 +118,55 @@ class ArmBatch:
 
     `step_velocity(rates)` / `step_torque(torques)` take one value per arm
     (a scalar is broadcast) and advance every arm not in fault one step.
+    Per-arm outputs are flat arrays, group after group.
     """
 
     def __init__(self, plant: Plant, arms: int):
+        self._build([plant], arms)
+
+    @classmethod
+    def grouped(cls, plants, arms: int = 1) -> 'ArmBatch':
+        """
+        Give a batch of one group of `arms` arms per plant (the plants may differ).
+
+        The plants must have the same grid and time step.  Arm j of group
+        g is arm g * arms + j of the flat outputs and commands.
+        """
+        batch = cls.__new__(cls)
+        batch._build(list(plants), arms)
+        return batch
+
+    def _build(self, plants, arms) -> None:
         if not isinstance(arms, (int, np.integer)) or isinstance(arms, bool) or arms < 1:
             raise BatchError(f'arms must be an integer >= 1, got {arms!r}')
-        model = plant.model
-        if not isinstance(model, HermiteModel):
-            raise BatchError(f'a batch steps the hermite beam model only, not '
-                             f'{type(model).__name__} (method {plant.method!r})')
-        if model.cross is not None:
-            raise BatchError('a batch cannot step a scene with extension '
-                             '(its Coriolis term is linear in the rate)')
-        if plant.motor is not None:
-            raise BatchError('a batch cannot step a scene with hub friction or an actuator')
-        self.plant, self.model, self.arms = plant, model, int(arms)
-        self._compile()
+        if not plants:
+            raise BatchError('a batch needs at least one plant')
+        models = [_check_plant(p) for p in plants]
+        first = plants[0]
+        for plant, model in zip(plants, models):
+            if model.n_bending != models[0].n_bending:
+                raise BatchError(f'every plant of a batch must have the same unknowns: '
+                                 f'{model.n_bending} against {models[0].n_bending}')
+            if plant.time_step != first.time_step:
+                raise BatchError(f'every plant of a batch must have the same time step: '
+                                 f'{plant.time_step} s against {first.time_step} s')
+        self.plant, self.model = first, models[0]
+        self.groups, self.per_group = len(plants), int(arms)
+        self.arms = self.groups * self.per_group
+        self.time_step = first.time_step
+        compiled = {}
+        for plant in plants:          # a plant given twice is compiled once
+            if id(plant) not in compiled:
+                compiled[id(plant)] = _compile(plant)
+        # every entry is stacked over the groups, (groups, ...), or over one group
+        # when all are the same plant: it broadcasts against (groups, ., arms)
+        parts = list(compiled.values()) if len(compiled) == 1 else \
+            [compiled[id(p)] for p in plants]
+        self._c = {key: np.ascontiguousarray(np.stack([c[key] for c in parts]))
+                   for key in parts[0]}
+        self._n = self.model.n_bending
+        self._tip = int(self.model.deflection_index[-1])
         self.reset()
-
-    # -- the matrices, once -----------------------------------------------------------
-    def _compile(self) -> None:
-        m = self.model
-        h = m.time_step
-        ah = STAGE_ROOT * h
-        mass, stiff, spin = m.mass.to_dense(), m.stiffness.to_dense(), m.spin.to_dense()
-        damp = m.damping.to_dense() if m.damping is not None else np.zeros_like(mass)
-        n = len(mass)
-        p = mass + ah * damp + (ah * ah) * stiff
-        p_inv = np.linalg.solve(p, np.eye(n))
-        lam, vec = np.linalg.eig(p_inv @ ((ah * ah) * spin))
-        t = np.linalg.solve(vec, p_inv)                   # V^-1 P^-1
-        # stage right-hand side = R0 y + r^2 R2 y, y = (x, x')
-        r0 = np.hstack([-h * stiff, -h * damp - (STAGE_ROOT * h * h) * stiff])
-        r2 = np.hstack([-h * spin, -(STAGE_ROOT * h * h) * spin])
-        e0, e2 = t @ r0, t @ r2
-        self._lam = lam[:, None]
-        # one real product gives (Re, Im) of both modal right-hand sides
-        self._rhs = np.ascontiguousarray(np.vstack([e0.real, e0.imag, e2.real, e2.imag]))
-        # (dx - h x', dx') = Re(2 alpha a h V z), Re(2 alpha V z) from z's (Re, Im)
-        ux, uw = 2.0 * ALPHA * ah * vec, 2.0 * ALPHA * vec
-        self._update = np.ascontiguousarray(np.block([[ux.real, -ux.imag],
-                                                      [uw.real, -uw.imag]]))
-        self._vec = vec
-        self._col = (t @ m.coupling)[:, None]              # V^-1 P^-1 b
-        self._spin = spin
-        self._jump = np.linalg.solve(mass, m.coupling)[:, None]    # M^-1 b
-        self._b = m.coupling
-        self._j0 = m.rigid_inertia
-        self._tip = int(m.deflection_index[-1])
-        self._n = n
-        self._ah = ah
 
     # -- state ------------------------------------------------------------------------
     def reset(self, arms=None) -> None:
@@ -106,129 +175,239 @@ class ArmBatch:
 
         The batch's clock (`steps`) goes back to 0 only when every arm is reset.
         """
-        n = self._n
+        shape = (self.groups, self.per_group)
         if arms is None:
-            self.y = np.zeros((2 * n, self.arms))      # (x, x') per arm, a column each
-            self.theta = np.zeros(self.arms)
-            self.theta_prev = np.zeros(self.arms)
-            self.rate_nd = np.zeros(self.arms)         # model units
-            self.torque_nd = np.zeros(self.arms)
+            self.y = np.zeros((self.groups, 2 * self._n, self.per_group))   # (x, x') columns
+            self.theta = np.zeros(shape)
+            self.theta_prev = np.zeros(shape)
+            self.rate_nd = np.zeros(shape)              # model units
+            self.torque_nd = np.zeros(shape)
+            self._momentum_now = np.zeros(shape)        # at (y, rate_nd)
             self.steps = 0
-            self.fault = np.zeros(self.arms, dtype=bool)
+            self._fault = np.zeros(shape, dtype=bool)
             return
-        for values in (self.theta, self.theta_prev, self.rate_nd, self.torque_nd):
-            values[arms] = 0.0
-        self.y[:, arms] = 0.0
-        self.fault[arms] = False
+        select = np.zeros(self.arms, dtype=bool)
+        select[arms] = True
+        select = select.reshape(shape)
+        for values in (self.theta, self.theta_prev, self.rate_nd, self.torque_nd,
+                       self._momentum_now):
+            values[select] = 0.0
+        self.y[np.broadcast_to(select[:, None, :], self.y.shape)] = 0.0
+        self._fault[select] = False
 
     def _values(self, value, name: str) -> np.ndarray:
         values = np.broadcast_to(np.asarray(value, dtype=float), (self.arms,))
         if not np.all(np.isfinite(values)):
             raise BatchError(f'{name} must be finite for every arm')
-        return values
+        return values.reshape(self.groups, self.per_group)
 
-    # -- stepping ---------------------------------------------------------------------
-    def _modal_rhs(self, y, rate2):
-        """Give z = V^-1 P^-1 (stage right-hand side) at the rates^2 `rate2`, complex (n, arms)."""
-        n = self._n
-        parts = self._rhs @ y
-        real = parts[:n] + rate2 * parts[2 * n:3 * n]
-        imag = parts[n:2 * n] + rate2 * parts[3 * n:]
-        return real + 1j * imag
-
-    def _apply(self, z):
-        """(dx - h x', dx') from modal z (already divided by 1 + r^2 lambda)."""
-        return self._update @ np.concatenate([z.real, z.imag])
+    # -- products over the groups ---------------------------------------------------
+    @staticmethod
+    def _times(matrix, columns):
+        """Give matrix @ columns per group: (groups or 1, i, j) x (groups, j, arms)."""
+        if matrix.shape[0] == 1 and columns.shape[0] == 1:
+            return (matrix[0] @ columns[0])[None]
+        return np.matmul(matrix, columns)
 
     def _momentum(self, x, w, rate):
-        spin_x = self._spin @ x
-        return (self._j0 - np.einsum('ij,ij->j', x, spin_x)) * rate + self._b @ w
+        """Give the hub momentum (J0 - x.S x) rate + b.x' of every arm."""
+        c = self._c
+        spin_x = self._times(c['spin'], x)
+        spin_x *= x
+        return (c['j0'] - spin_x.sum(axis=1)) * rate + self._times(c['b'], w)[:, 0]
 
+    def _modal_scale(self, r2):
+        """Give (Re, Im) of 1 / (1 + r^2 lambda) per group, mode and arm."""
+        c = self._c
+        r2 = r2[:, None, :]
+        re = c['lam_re'] * r2
+        re += 1.0
+        im = c['lam_im'] * r2
+        size = re * re
+        size += im * im
+        np.reciprocal(size, out=size)
+        re *= size
+        im *= size
+        np.negative(im, out=im)
+        return re, im
+
+    def _buffers(self) -> dict:
+        """Give the velocity step's work arrays, made once (new arrays each step cost more)."""
+        buffers = getattr(self, '_work', None)
+        if buffers is None or buffers['y'].shape != self.y.shape:
+            n2, k, g = 2 * self._n, self.per_group, self.groups
+            buffers = {name: np.empty((g, n2, k)) for name in ('start', 'z', 'e', 'y')}
+            buffers.update({name: np.empty((g, n2 // 2, k)) for name in ('a', 'b', 'c')})
+            self._work = buffers
+        return buffers
+
+    # -- stepping ---------------------------------------------------------------------
     def step_velocity(self, rates) -> None:
         """Hold each arm's hub rate (rad/s) over the next step, as Plant.step_velocity."""
         rates = self._values(rates, 'rates')
-        dt = self.plant.time_step
-        theta_next = self.theta + rates * dt
-        h, n = self.model.time_step, self._n
-        live = ~self.fault
+        c, n = self._c, self._n
+        h = c['h']
+        theta_next = self.theta + rates * self.time_step
+        live = ~self._fault
         rate = np.where(live, (theta_next - self.theta) / h, self.rate_nd)
-        x, w = self.y[:n], self.y[n:]
-        start = self._momentum(x, w, self.rate_nd)
-        change = rate - self.rate_nd
-        w = w - self._jump * change          # the jump keeps the beam's momentum
-        y = np.vstack([x, w])
-        r2 = rate * rate
-        z = self._modal_rhs(y, r2) / (1.0 + r2 * self._lam)
-        d = self._apply(z)
-        x_new, w_new = x + h * w + d[:n], w + d[n:]
-        end = self._momentum(x_new, w_new, rate)
-        self._commit(live, np.vstack([x_new, w_new]), self.theta + rate * h, rate,
-                     (end - start) / h)
+        work = self._buffers()
+        start, z, e, y = work['start'], work['z'], work['e'], work['y']
+        d_re, d_im, tmp = work['a'], work['b'], work['c']
+        np.copyto(start, self.y)
+        x, w = start[:, :n], start[:, n:]
+        np.multiply(c['jump'], (rate - self.rate_nd)[:, None, :], out=tmp)
+        w -= tmp                                # the jump keeps the beam's momentum
+        self._into(c['rhs'], start, z)
+        z_re, z_im = z[:, :n], z[:, n:]
+        # d = 1 / (1 + r^2 lambda) per mode and arm
+        r2 = (rate * rate)[:, None, :]
+        np.multiply(c['lam_re'], r2, out=d_re)
+        d_re += 1.0
+        np.multiply(c['lam_im'], r2, out=d_im)
+        np.multiply(d_re, d_re, out=tmp)
+        size = d_im * d_im
+        size += tmp
+        np.reciprocal(size, out=size)
+        d_re *= size
+        d_im *= size
+        np.negative(d_im, out=d_im)
+        # e = d z
+        e_re, e_im = e[:, :n], e[:, n:]
+        np.multiply(d_re, z_re, out=e_re)
+        np.multiply(d_im, z_im, out=tmp)
+        e_re -= tmp
+        np.multiply(d_re, z_im, out=e_im)
+        np.multiply(d_im, z_re, out=tmp)
+        e_im += tmp
+        self._into(c['update'], e, y)
+        y += start
+        np.multiply((_U_SHARE / h)[:, :, None], x, out=tmp)
+        y[:, n:] += tmp
+        end = self._momentum(y[:, :n], y[:, n:], rate)
+        work['y'] = self.y if live.all() else np.empty_like(y)   # the next step writes there
+        self._commit(live, y, self.theta + rate * h, rate,
+                     (end - self._momentum_now) / h, end)
+
+    @staticmethod
+    def _into(matrix, columns, out):
+        if matrix.shape[0] == 1 and columns.shape[0] == 1:
+            np.matmul(matrix[0], columns[0], out=out[0])
+        else:
+            np.matmul(matrix, columns, out=out)
 
     def step_torque(self, torques) -> None:
         """Apply each arm's hub torque (N m) over the next step, as Plant.step_torque."""
-        torque = self._values(torques, 'torques') / self.plant.beam.torque_scale
-        h, n, ah = self.model.time_step, self._n, self._ah
-        live = ~self.fault
-        x, w, r = self.y[:n], self.y[n:], self.rate_nd
-        parts = self._rhs @ self.y
-        spin_x = self._spin @ x
-        x_c, r_c, spin_c = x, r, spin_x
+        c, n = self._c, self._n
+        torque = self._values(torques, 'torques') / c['torque_scale']
+        h = c['h']
+        ah = STAGE_ROOT * h                       # (groups or 1, 1)
+        ah_re, ah_im = ah.real, ah.imag
+        live = ~self._fault
+        x, w, r = self.y[:, :n], self.y[:, n:], self.rate_nd
+        z = self._times(c['rhs'], self.y)
+        z_re, z_im = z[:, :n], z[:, n:]
+        # the right-hand side's -u / (a h)^2 share, u = h x + a h^2 x'
+        inv = -1.0 / (ah * ah)
+        u_re = h[:, :, None] * x + (STAGE_ROOT.real * h * h)[:, :, None] * w
+        u_im = (STAGE_ROOT.imag * h * h)[:, :, None] * w
+        u_re, u_im = (u_re * inv.real[:, :, None] - u_im * inv.imag[:, :, None],
+                      u_re * inv.imag[:, :, None] + u_im * inv.real[:, :, None])
+        b_u_re = self._times(c['b'], u_re)[:, 0]
+        b_u_im = self._times(c['b'], u_im)[:, 0]
+        x_c, r_c = x, r
         for _ in range(TORQUE_PASSES):
-            r2 = r_c * r_c
-            scale = 1.0 / (1.0 + r2 * self._lam)
-            z = (parts[:n] + r2 * parts[2 * n:3 * n]) \
-                + 1j * (parts[n:2 * n] + r2 * parts[3 * n:])
-            y_rhs = self._vec @ (z * scale)
-            y_col = self._vec @ (self._col * scale)
-            gyro = -spin_c
-            hub_force = torque - 2.0 * r_c * np.einsum('ij,ij->j', gyro, w)
-            pivot = self._j0 - np.einsum('ij,ij->j', x_c, spin_c)
-            row = self._b[:, None] + (2.0 * ah * r_c) * gyro
-            omega_hub = (h * hub_force - np.einsum('ij,ij->j', row, y_rhs)) \
-                / (pivot - np.einsum('ij,ij->j', row, y_col))
-            omega = y_rhs - y_col * omega_hub
-            dx = h * w + (2.0 * ALPHA * ah * omega).real
-            dw = (2.0 * ALPHA * omega).real
-            dtheta = h * r + (2.0 * ALPHA * ah * omega_hub).real
-            drate = (2.0 * ALPHA * omega_hub).real
-            x_c, r_c = x + 0.5 * dx, r + 0.5 * drate
-            spin_c = self._spin @ x_c
-        self._commit(live, np.vstack([x + dx, w + dw]), self.theta + dtheta, r + drate, torque)
+            d_re, d_im = self._modal_scale(r_c * r_c)
+            e_re, e_im = d_re * z_re - d_im * z_im, d_re * z_im + d_im * z_re
+            k_re = d_re * c['col_re'] - d_im * c['col_im']
+            k_im = d_re * c['col_im'] + d_im * c['col_re']
+            spun = self._times(c['spin_vec'], x_c)
+            spin_c, sv_re, sv_im = spun[:, :n], spun[:, n:2 * n], spun[:, 2 * n:]
+            # the hub row b - 2 a h r_c S x_c: its products with V and with u
+            f = 2.0 * r_c
+            fa_re, fa_im = (f * ah_re)[:, None, :], (f * ah_im)[:, None, :]
+            rv_re = c['bv_re'] - fa_re * sv_re + fa_im * sv_im
+            rv_im = c['bv_im'] - fa_re * sv_im - fa_im * sv_re
+            s_u_re, s_u_im = _dot(spin_c, u_re), _dot(spin_c, u_im)
+            ru_re = b_u_re - f * (ah_re * s_u_re - ah_im * s_u_im)
+            ru_im = b_u_im - f * (ah_re * s_u_im + ah_im * s_u_re)
+            num_re = _dot(rv_re, e_re) - _dot(rv_im, e_im) + ru_re
+            num_im = _dot(rv_re, e_im) + _dot(rv_im, e_re) + ru_im
+            den_re = _dot(rv_re, k_re) - _dot(rv_im, k_im)
+            den_im = _dot(rv_re, k_im) + _dot(rv_im, k_re)
+            hub_force = torque + f * _dot(spin_c, w)
+            pivot = c['j0'] - _dot(x_c, spin_c)
+            top_re, top_im = h * hub_force - num_re, -num_im
+            bot_re, bot_im = pivot - den_re, -den_im
+            size = bot_re * bot_re + bot_im * bot_im
+            hub_re = (top_re * bot_re + top_im * bot_im) / size
+            hub_im = (top_im * bot_re - top_re * bot_im) / size
+            # omega = V (e - k omega_hub) + the u share
+            o_re = e_re - (k_re * hub_re[:, None, :] - k_im * hub_im[:, None, :])
+            o_im = e_im - (k_re * hub_im[:, None, :] + k_im * hub_re[:, None, :])
+            y = self._times(c['update'], np.concatenate([o_re, o_im], axis=1))
+            y[:, :n] += x
+            y[:, n:] += w
+            y[:, n:] += (_U_SHARE / h)[:, :, None] * x
+            weight = 2.0 * ALPHA * ah
+            dtheta = h * r + (weight.real * hub_re - weight.imag * hub_im)
+            drate = (2.0 * ALPHA).real * hub_re - (2.0 * ALPHA).imag * hub_im
+            x_c, r_c = 0.5 * (x + y[:, :n]), r + 0.5 * drate
+        end = self._momentum(y[:, :n], y[:, n:], r + drate)
+        self._commit(live, y, self.theta + dtheta, r + drate, torque, end)
 
-    def _commit(self, live, y, theta, rate, torque) -> None:
+    def _commit(self, live, y, theta, rate, torque, momentum) -> None:
         if live.all():
             self.theta_prev, self.y = self.theta, y
             self.theta, self.rate_nd, self.torque_nd = theta, rate, torque
+            self._momentum_now = momentum
         else:
             self.theta_prev = np.where(live, self.theta, self.theta_prev)
-            self.y = np.where(live, y, self.y)
+            self.y = np.where(live[:, None, :], y, self.y)
             self.theta = np.where(live, theta, self.theta)
             self.rate_nd = np.where(live, rate, self.rate_nd)
             self.torque_nd = np.where(live, torque, self.torque_nd)
+            self._momentum_now = np.where(live, momentum, self._momentum_now)
         self.steps += 1
-        tip = self.y[self._tip]
+        tip = self.y[:, self._tip]
         bad = ~(np.abs(tip) <= VALIDITY_LIMIT) | ~np.isfinite(self.theta)
-        self.fault |= bad
+        self._fault |= bad
 
     # -- outputs (SI, one value per arm) --------------------------------------------------
+    def _flat(self, values) -> np.ndarray:
+        return np.broadcast_to(values, (self.groups, self.per_group)).reshape(-1).copy()
+
+    @property
+    def fault(self) -> np.ndarray:
+        """Give whether each arm has passed the validity limit (and stopped there)."""
+        return self._flat(self._fault)
+
     @property
     def time(self) -> float:
         """Give the batch's simulation time, s (a faulted arm's state stays at its fault)."""
-        return self.steps * self.plant.time_step
+        return self.steps * self.time_step
 
     @property
     def hub_angle(self) -> np.ndarray:
-        return self.theta.copy()
+        return self._flat(self.theta)
 
     @property
     def hub_rate(self) -> np.ndarray:
-        return (self.theta - self.theta_prev) / self.plant.time_step
+        return self._flat((self.theta - self.theta_prev) / self.time_step)
 
     @property
     def hub_torque(self) -> np.ndarray:
-        return self.torque_nd * self.plant.beam.torque_scale
+        return self._flat(self.torque_nd * self._c['torque_scale'])
 
     @property
     def tip_deflection(self) -> np.ndarray:
-        return self.y[self._tip] * self.plant.beam.length
+        return self._flat(self.y[:, self._tip] * self._c['length'])
+
+    @property
+    def beam_state(self) -> np.ndarray:
+        """Give each arm's model state (x, x') in model units, a row per arm."""
+        return np.moveaxis(self.y, 1, 2).reshape(self.arms, -1).copy()
+
+
+def _dot(a, b):
+    """Give the column-wise dot product of (groups, n, arms) arrays."""
+    return np.einsum('gia,gia->ga', a, b)
