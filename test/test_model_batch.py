@@ -129,3 +129,41 @@ def test_resetting_some_arms_leaves_the_others_as_they_were():
     batch.reset(np.array([True, False, True]))
     assert np.all(batch.beam_state[[0, 2]] == 0.0) and np.all(batch.hub_angle[[0, 2]] == 0.0)
     assert np.array_equal(batch.beam_state[1], kept[0]) and batch.hub_angle[1] == kept[1]
+
+
+def test_groups_of_different_plants_equal_their_arms_stepped_one_by_one():
+    """Each group its own beam (scenes of the same grid): the Monte Carlo's case."""
+    names = ('thesis', 'payload', 'damped')
+    plants = [Plant(load_scene(f'scenes/{name}.yaml'), 12, DT) for name in names]
+    batch = ArmBatch.grouped(plants, 2)
+    alone = [Plant(load_scene(f'scenes/{name}.yaml'), 12, DT) for name in names for _ in (0, 1)]
+    for drive in sorted(DRIVES):
+        batch.reset()
+        for plant in alone:
+            plant.reset()
+        batch_out, single_out = [], []
+        for row in commands(drive, arms=6):
+            getattr(batch, f'step_{drive}')(row)
+            for plant, value in zip(alone, row):
+                getattr(plant, f'step_{drive}')(float(value))
+            batch_out.append([getattr(batch, name) for name in OUTPUTS])
+            single_out.append([[getattr(p, name) for p in alone] for name in OUTPUTS])
+        batch_out, single_out = np.array(batch_out), np.array(single_out)
+        errors = largest_error(batch_out, single_out)
+        assert np.all(errors < TOLERANCE), (drive, dict(zip(OUTPUTS, errors)))
+    # the groups really differ: one command moves each beam its own way
+    batch.reset()
+    for _ in range(200):
+        batch.step_torque(0.01)
+    tip = batch.tip_deflection
+    assert tip[0] == tip[1] and tip[2] == tip[3] and len(set(tip[::2])) == 3
+
+
+def test_plants_of_another_grid_or_step_are_refused_in_one_batch():
+    scene = load_scene('scenes/thesis.yaml')
+    with pytest.raises(BatchError, match='same unknowns'):
+        ArmBatch.grouped([Plant(scene, 12, DT), Plant(scene, 10, DT)])
+    with pytest.raises(BatchError, match='same time step'):
+        ArmBatch.grouped([Plant(scene, 12, DT), Plant(scene, 12, 2 * DT)])
+    with pytest.raises(BatchError, match='at least one plant'):
+        ArmBatch.grouped([])

@@ -1,25 +1,17 @@
 """The sweeps' executor: the local process pool and a Dask cluster give the same numbers."""
-import math
-
-from flexbeam_sim.model.params import load_beam
-from flexbeam_sim.planning import planner
 from flexbeam_sim.tools import sensitivity
 from flexbeam_sim.tools.executor import DaskCluster
 from flexbeam_sim.tools.executor import LocalPool
 from flexbeam_sim.tools.executor import make_executor
-from flexbeam_sim.tools.thesis import default_beam_file
 import pytest
 
 
 def small_sweep():
-    """Monte-Carlo FD runs of two shapes on three random beams (about a second each)."""
-    model = planner.PlanningModel(load_beam(default_beam_file()))
-    tasks = []
-    for shape in ('rectangular', 'zv'):
-        plan = planner.plan_maneuver(model, math.pi / 2, k=6, shape=shape)
-        tasks += [sensitivity.Task(shape, plan.profile.times, plan.profile.rates, d, model.beam)
-                  for d in sensitivity.draws(3)]
-    return tasks
+    """Monte-Carlo batches of two shapes on three random beams, a beam a batch (1.5 s each)."""
+    tasks, plans, _ = sensitivity.monte_carlo_tasks(3, chunk=1)
+    keep = [list(plans).index(s) for s in ('rectangular', 'zv')]
+    return [sensitivity.Task(('rectangular', 'zv'), tuple(t.rates[i][:1500] for i in keep),
+                             t.draws, t.beam) for t in tasks]
 
 
 def test_local_pool_and_dask_cluster_give_the_same_numbers():
@@ -41,11 +33,11 @@ def test_local_pool_and_dask_cluster_give_the_same_numbers():
         finally:
             dask.close()
     assert len(local) == len(remote) == len(tasks)
-    for (amplitude, frequency, *_), (amplitude_d, frequency_d, *_) in zip(local, remote):
-        assert amplitude == amplitude_d and frequency == frequency_d
+    for (runs, *_), (runs_d, *_) in zip(local, remote):
+        assert runs == runs_d
     # and the numbers are the physics: the rectangular pulse rings far more off-tune
-    rectangular = [r[0] for t, r in zip(tasks, local) if t.shape == 'rectangular']
-    zv = [r[0] for t, r in zip(tasks, local) if t.shape == 'zv']
+    rectangular = [runs[0][0] for runs, *_ in local]
+    zv = [runs[1][0] for runs, *_ in local]
     assert all(a > 0.0 for a in rectangular + zv)
     assert sum(zv) < 0.5 * sum(rectangular)
 

@@ -14,8 +14,9 @@ Insensitivity curves and a Monte-Carlo check: python -m flexbeam_sim.sensitivity
    Writes curves.csv and curves.png.
 
 2. Monte Carlo: each shape, planned for the nominal thesis beam on the
-   simulator's grid, runs in the FD simulator on beams drawn at random
-   (the same draws for every shape):
+   simulator's grid, runs in the simulator's model on beams drawn at random
+   (the same draws for every shape), the hub angle prescribed at every
+   1 ms step as the simulator's loop does:
 
    - bending stiffness E I: nominal x uniform(0.85, 1.15)
    - hub inertia: nominal x uniform(0.8, 1.2)
@@ -24,8 +25,11 @@ Insensitivity curves and a Monte-Carlo check: python -m flexbeam_sim.sensitivity
    and reports the first mode's residual tip amplitude after the maneuver:
    median and 95th percentile per shape, in mm and in % of the nominal
    unshaped pulse's residual.  Writes monte_carlo.csv and monte_carlo.png.
-   The runs go through flexbeam_sim.tools.executor: a local process pool
-   (every core) or, with --scheduler, a Dask cluster.
+   The runs are batches of arms (model/batch.py): a group of one arm per
+   shape for each drawn beam, CHUNK beams a batch; the batches go through
+   flexbeam_sim.tools.executor: a local process pool (every core) or,
+   with --scheduler, a Dask cluster.  A run that passes the validity limit
+   (plant.VALIDITY_LIMIT) stops there and counts as failed.
 """
 from __future__ import annotations
 
@@ -38,12 +42,13 @@ from pathlib import Path
 import sys
 import time
 
-from flexbeam_sim.model import methods
-from flexbeam_sim.model.effects import Effects
+from flexbeam_sim.model.batch import ArmBatch
 from flexbeam_sim.model.maneuvers import VelocitySteps
 from flexbeam_sim.model.params import BeamParameters
 from flexbeam_sim.model.params import load_beam
+from flexbeam_sim.model.plant import Plant
 from flexbeam_sim.model.scene import load_scene
+from flexbeam_sim.model.scene import Scene
 from flexbeam_sim.paths import default_beam_file
 from flexbeam_sim.planning import planner
 from flexbeam_sim.planning import sensitivity
@@ -54,8 +59,10 @@ ANGLE = math.pi / 2
 K_INDEX = 6
 CURVE_ERRORS = np.linspace(-0.30, 0.30, 601)
 GRID_POINTS = 20            # the simulator's default grid, method and step
-METHOD = 'fd-staggered'
+METHOD = 'hermite'          # the batch's model
 TIME_STEP = 1e-3            # s
+SETTLE_STEPS = 10           # steps after the longest command's end
+CHUNK = 50                  # drawn beams a batch (a task of the executor)
 STIFFNESS = (0.85, 1.15)    # uniform factor on E I
 HUB_INERTIA = (0.8, 1.2)    # uniform factor on the hub inertia
 PAYLOAD_MASS = (0.0, 2e-3)  # kg, uniform
@@ -125,13 +132,12 @@ class Draw:
 
 @dataclass(frozen=True)
 class Task:
-    """One FD run: a plan's command (SI) on one drawn beam."""
+    """Every shape's command on some drawn beams: one batch of arms."""
 
-    shape: str
-    times: tuple
-    rates: tuple
-    draw: Draw
-    beam: BeamParameters      # the nominal beam the draw scales
+    shapes: tuple             # names
+    rates: tuple              # per shape, the hub rate of every step (rad/s), equal lengths
+    draws: tuple              # Draw
+    beam: BeamParameters      # the nominal beam the draws scale
 
 
 def draws(count: int, seed: int = SEED) -> list:
@@ -140,79 +146,141 @@ def draws(count: int, seed: int = SEED) -> list:
                  float(rng.uniform(*PAYLOAD_MASS))) for i in range(count)]
 
 
+def step_rates(times, rates, steps: int) -> np.ndarray:
+    """Give each step's mean rate of a held-rates command: the angle is its own at every step's end."""
+    angle = VelocitySteps(tuple(times), tuple(rates)).angle(np.arange(steps + 1) * TIME_STEP)
+    return np.diff(angle) / TIME_STEP
+
+
+def drawn_plant(draw: Draw, nominal: BeamParameters) -> Plant:
+    """Give the simulator's arm of one drawn beam."""
+    beam = dataclasses.replace(nominal, youngs_modulus=nominal.youngs_modulus * draw.stiffness,
+                               hub_inertia=nominal.hub_inertia * draw.hub_inertia)
+    scene = Scene.from_beam(beam, payload_mass=draw.payload_mass)
+    return Plant(scene, GRID_POINTS, TIME_STEP, METHOD)
+
+
+def first_mode_residual(plant: Plant, flat_state) -> tuple:
+    """Give (residual tip amplitude m, frequency Hz) of the first mode at a model state (x, x')."""
+    model = plant.model
+    state = model.initial_state()
+    model.set_flat_state(state, np.asarray(flat_state, dtype=float))
+    frequency, shapes = model.modes(1)
+    tip = abs(float(shapes[model.deflection_index[-1], 0]))
+    amplitude = float(model.mode_amplitudes(state, 1)[0]) * tip * plant.beam.length
+    return amplitude, float(frequency[0]) / plant.beam.time_scale / (2 * math.pi)
+
+
 def run_task(task: Task) -> tuple:
-    """Return (first-mode residual tip amplitude m, its frequency Hz, wall s, CPU s) of one run."""
+    """
+    Return ((residual m or nan past the limit, f1 Hz) per draw and shape, wall s, CPU s).
+
+    One batch: a group of one arm per shape for every drawn beam.
+    """
     start, cpu = time.perf_counter(), time.process_time()
-    nominal = task.beam
-    beam = dataclasses.replace(nominal,
-                               youngs_modulus=nominal.youngs_modulus * task.draw.stiffness,
-                               hub_inertia=nominal.hub_inertia * task.draw.hub_inertia)
-    ts = beam.time_scale
-    effects = Effects(payload_mass=task.draw.payload_mass
-                      / (beam.density * beam.area * beam.length))
-    profile = VelocitySteps(tuple(t / ts for t in task.times), tuple(r * ts for r in task.rates))
-    step = TIME_STEP / ts
-    end = (math.ceil(task.times[-1] / TIME_STEP) + 10) * step
-    solution = methods.simulate(beam.nondimensional(), profile, end, METHOD,
-                                grid_points=GRID_POINTS, time_step=step, residual_modes=1,
-                                effects=effects)
-    frequency, shapes = methods.fd_modes(solution.model, 1)
-    tip = abs(float(solution.model.grid.tip @ shapes[:solution.model.n_bending, 0]))
-    amplitude = float(solution.residual[0]) * tip * beam.length
-    return (amplitude, float(frequency[0]) / ts / (2 * math.pi), time.perf_counter() - start,
-            time.process_time() - cpu)
+    plants = [drawn_plant(d, task.beam) for d in task.draws]
+    batch = ArmBatch.grouped(plants, len(task.shapes))
+    for row in np.array(task.rates).T:
+        batch.step_velocity(np.tile(row, len(plants)))
+    states, fault = batch.beam_state, batch.fault
+    results = []
+    for g, plant in enumerate(plants):
+        for j in range(len(task.shapes)):
+            arm = g * len(task.shapes) + j
+            amplitude, f1 = first_mode_residual(plant, states[arm])
+            results.append((math.nan if fault[arm] else amplitude, f1))
+    return results, time.perf_counter() - start, time.process_time() - cpu
 
 
-def monte_carlo(samples: int, executor, log) -> tuple:
-    """Return rows (shape, draw, residual m, f1 Hz, % of unshaped) and the wall time."""
+def run_alone(task: Task) -> list:
+    """Give run_task's results with every arm a Plant stepped on its own (the reference)."""
+    results = []
+    for draw in task.draws:
+        for rates in task.rates:
+            plant = drawn_plant(draw, task.beam)
+            for rate in rates:
+                if plant.validity() is not None:
+                    break
+                plant.step_velocity(float(rate))
+            amplitude, f1 = first_mode_residual(plant, plant.model.flat_state(plant.state))
+            results.append((amplitude if plant.validity() is None else math.nan, f1))
+    return results
+
+
+def monte_carlo_tasks(samples: int, chunk: int = CHUNK) -> tuple:
+    """Give (tasks, plans by shape, nominal exact planning model) of the Monte Carlo."""
     model = planner.PlanningModel(load_beam(default_beam_file()), GRID_POINTS, METHOD, TIME_STEP)
     exact = planner.PlanningModel(model.beam)
     plans = {shape: planner.plan_maneuver(model, ANGLE, k=K_INDEX, shape=shape)
              for shape in planner.SHAPES}
+    steps = max(math.ceil(p.profile.times[-1] / TIME_STEP) for p in plans.values()) \
+        + SETTLE_STEPS
+    rates = tuple(tuple(step_rates(p.profile.times, p.profile.rates, steps))
+                  for p in plans.values())
     sample = draws(samples)
-    tasks = [Task(shape, plan.profile.times, plan.profile.rates, d, model.beam)
-             for shape, plan in plans.items() for d in sample]
-    log(f'Monte Carlo: {len(tasks)} FD runs ({samples} beams x {len(plans)} shapes) on '
-        f'{executor.describe()}')
+    tasks = [Task(tuple(plans), rates, tuple(sample[i:i + chunk]), model.beam)
+             for i in range(0, samples, chunk)]
+    return tasks, plans, exact
+
+
+def monte_carlo(samples: int, executor, log) -> tuple:
+    """Return rows (shape, draw, residual m, f1 Hz, % of unshaped) and the wall time."""
+    tasks, plans, exact = monte_carlo_tasks(samples)
+    log(f'Monte Carlo: {samples * len(plans)} runs ({samples} beams x {len(plans)} shapes) '
+        f'in {len(tasks)} batch(es) on {executor.describe()}')
     started = time.perf_counter()
-    every = max(1, len(tasks) // 20)
 
     def progress(done, total):
-        if done % every == 0 or done == total:
-            elapsed = time.perf_counter() - started
-            log(f'  [{done:5d}/{total}] {elapsed:7.1f} s, about '
-                f'{elapsed / done * (total - done):6.0f} s to go')
+        elapsed = time.perf_counter() - started
+        log(f'  [{done:5d}/{total}] batches, {elapsed:7.1f} s')
 
     results = executor.map(run_task, tasks, progress)
     wall = time.perf_counter() - started
     rows = []
-    for task, (amplitude, f1, run_wall, run_cpu) in zip(tasks, results):
-        unshaped = sensitivity.unshaped_residual_per_rate(exact) * plans[task.shape].rate
-        d = task.draw
-        rows.append((task.shape, d.index, d.stiffness, d.hub_inertia, d.payload_mass,
-                     amplitude, f1, amplitude / unshaped, run_wall, run_cpu))
+    for task, (runs, run_wall, run_cpu) in zip(tasks, results):
+        share = len(runs)
+        for (amplitude, f1), (d, shape) in zip(runs, [(d, s) for d in task.draws
+                                                        for s in task.shapes]):
+            unshaped = sensitivity.unshaped_residual_per_rate(exact) * plans[shape].rate
+            rows.append((shape, d.index, d.stiffness, d.hub_inertia, d.payload_mass,
+                         amplitude, f1, amplitude / unshaped, run_wall / share,
+                         run_cpu / share))
     return rows, wall, {s: p.duration for s, p in plans.items()}
 
 
 def summary(rows, durations) -> list:
-    """Lines: median and p95 of the residual per shape."""
+    """Lines: median and p95 of the residual per shape (a run past the limit counts as worst)."""
     lines = [f'{"shape":12s} {"duration":>9s} {"median":>10s} {"p95":>10s} '
-             f'{"median %":>9s} {"p95 %":>7s}']
+             f'{"median %":>9s} {"p95 %":>7s} {"past limit":>10s}']
     for shape in planner.SHAPES:
         amp = np.array([r[5] for r in rows if r[0] == shape])
         frac = np.array([r[7] for r in rows if r[0] == shape])
         if not len(amp):
             continue
-        lines.append(f'{shape:12s} {durations[shape]:8.3f}s {np.median(amp) * 1e3:7.3f} mm '
-                     f'{np.percentile(amp, 95) * 1e3:7.3f} mm {np.median(frac):9.2%} '
-                     f'{np.percentile(frac, 95):7.2%}')
+        past = int(np.isnan(amp).sum())
+        cells = [_percentile(amp, q) for q in (50, 95)] + [_percentile(frac, q) for q in (50, 95)]
+        text = [f'{v * 1e3:7.3f} mm' if math.isfinite(v) else f'{"past":>10s}' for v in cells[:2]]
+        text += [f'{v:9.2%}' if math.isfinite(v) else f'{"past":>9s}' for v in cells[2:3]]
+        text += [f'{v:7.2%}' if math.isfinite(v) else f'{"past":>7s}' for v in cells[3:]]
+        lines.append(f'{shape:12s} {durations[shape]:8.3f}s ' + ' '.join(text) + f' {past:10d}')
     return lines
+
+
+def _percentile(values, q: float) -> float:
+    """Give the q-th percentile with a run past the validity limit (nan) as the largest."""
+    values = np.sort(np.where(np.isnan(values), np.inf, values))
+    at = q / 100.0 * (len(values) - 1)      # numpy's linear rule, inf kept as inf
+    low, share = int(math.floor(at)), at - math.floor(at)
+    if share == 0.0:
+        return float(values[low])
+    return float(values[low] + share * (values[low + 1] - values[low]))
 
 
 def plot_monte_carlo(rows, path: Path) -> None:
     plt = _pyplot()
     fig, (left, right) = plt.subplots(1, 2, figsize=(12, 4.5))
-    data = [[100 * r[7] for r in rows if r[0] == s] for s in planner.SHAPES]
+    data = [[100 * r[7] for r in rows if r[0] == s and math.isfinite(r[7])]
+            for s in planner.SHAPES]
     left.boxplot(data, whis=(5, 95), showfliers=False)
     left.set_xticks(range(1, len(planner.SHAPES) + 1), planner.SHAPES)
     left.set(ylabel="residual, % of the nominal unshaped pulse's",
@@ -225,26 +293,23 @@ def plot_monte_carlo(rows, path: Path) -> None:
               title='each run')
     right.grid(alpha=0.3)
     right.legend(fontsize=8)
-    fig.suptitle('Monte Carlo in the FD simulator: E I, hub inertia and payload drawn at random')
+    fig.suptitle('Monte Carlo in the simulator: E I, hub inertia and payload drawn at random')
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
 
 def profile_one_run() -> int:
-    """Print where one Monte-Carlo run (ZVD, the first drawn beam) spends its time."""
+    """Print where one Monte-Carlo batch (8 drawn beams, every shape) spends its time."""
     import cProfile
     import pstats
-    model = planner.PlanningModel(load_beam(default_beam_file()), GRID_POINTS, METHOD, TIME_STEP)
-    plan = planner.plan_maneuver(model, ANGLE, k=K_INDEX, shape='zvd')
-    task = Task('zvd', plan.profile.times, plan.profile.rates, draws(1)[0], model.beam)
-    run_task(task)        # warm: imports and caches
+    tasks, _, _ = monte_carlo_tasks(8)
     profiler = cProfile.Profile()
     profiler.enable()
-    _, _, wall, _ = run_task(task)
+    runs, wall, _ = run_task(tasks[0])
     profiler.disable()
-    print(f'one FD run: {wall:.3f} s wall ({len(task.times)} rate steps, '
-          f'{task.times[-1]:.3f} s of maneuver, N = {GRID_POINTS}, dt = {TIME_STEP * 1e3:g} ms)')
+    print(f'one batch of {len(runs)} arms: {wall:.3f} s wall ({len(tasks[0].rates[0])} steps '
+          f'of {TIME_STEP * 1e3:g} ms, N = {GRID_POINTS})')
     pstats.Stats(profiler).sort_stats('tottime').print_stats(10)
     return 0
 
@@ -274,9 +339,10 @@ def run(out_dir: Path, samples: int, executor, log) -> dict:
               ('shape', 'draw', 'stiffness_factor', 'hub_inertia_factor', 'payload_kg',
                'residual_tip_m', 'f1_hz', 'residual_fraction', 'run_wall_s', 'run_cpu_s'), rows)
     plot_monte_carlo(rows, out_dir / 'monte_carlo.png')
-    print(f'Monte Carlo, {len(rows)} FD runs in {wall:.1f} s wall on {executor.describe()} '
-          f'(per run inside a worker: mean {np.mean([r[8] for r in rows]):.3f} s wall, '
-          f'{np.mean([r[9] for r in rows]):.3f} s CPU)')
+    failed = sum(1 for r in rows if math.isnan(r[5]))
+    print(f'Monte Carlo, {len(rows)} runs in {wall:.1f} s wall on {executor.describe()} '
+          f'(per run inside a worker: mean {np.mean([r[8] for r in rows]):.4f} s wall, '
+          f'{np.mean([r[9] for r in rows]):.4f} s CPU; {failed} past the validity limit)')
     for line in summary(rows, durations):
         print('  ' + line)
     for name in ('curves.csv', 'curves.png', 'monte_carlo.csv', 'monte_carlo.png'):
