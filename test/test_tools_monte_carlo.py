@@ -50,6 +50,7 @@ def test_step_rates_keep_the_commanded_angle_at_every_step_end():
 def test_a_run_past_the_validity_limit_counts_as_the_worst():
     assert sensitivity._percentile(np.array([1.0, 2.0, math.nan]), 50) == 2.0
     assert sensitivity._percentile(np.array([1.0, 2.0, math.nan]), 95) == math.inf
+    assert sensitivity._percentile(np.array([1.0, math.nan, math.nan]), 75) == math.inf
     finite = np.random.default_rng(1).normal(size=17)
     for q in (50, 95):
         assert sensitivity._percentile(finite, q) == pytest.approx(np.percentile(finite, q))

@@ -4,7 +4,9 @@ Arm-steps per second of a batch of arms (model/batch.py) beside one arm stepped 
 The thesis scene at N grid points, M arms each with its own command (a
 slow random walk of hub rates, or of torques), against plant.Plant
 stepping one arm at a time in the same run, best of ROUNDS, the two
-interleaved so that they see the same machine load:
+interleaved so that they see the same machine load.  Each rate is given
+by the wall clock and by the process's CPU time (on a shared machine the
+CPU time is the steadier of the two):
 
     python -m flexbeam_sim.benchmarks.batch [--grid-points 20] [--arms 1000]
 """
@@ -30,26 +32,27 @@ def walk(steps: int, arms: int, scale: float) -> np.ndarray:
     return scale * np.cumsum(rng.normal(size=(steps, arms)), axis=0) / np.sqrt(steps)
 
 
-def batch_rate(batch: ArmBatch, drive: str) -> float:
-    """Give arm-steps per second of BATCH_STEPS steps of the whole batch."""
+def batch_rate(batch: ArmBatch, drive: str) -> np.ndarray:
+    """Give arm-steps per second (wall, CPU) of BATCH_STEPS steps of the whole batch."""
     batch.reset()
     rows = walk(BATCH_STEPS, batch.arms, SCALE[drive])
     step = getattr(batch, f'step_{drive}')
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     for row in rows:
         step(row)
-    return BATCH_STEPS * batch.arms / (time.perf_counter() - start)
+    return BATCH_STEPS * batch.arms / np.array([time.perf_counter() - start,
+                                                time.process_time() - cpu])
 
 
-def single_rate(plant: Plant, drive: str) -> float:
-    """Give steps per second of one arm stepped alone."""
+def single_rate(plant: Plant, drive: str) -> np.ndarray:
+    """Give steps per second (wall, CPU) of one arm stepped alone."""
     plant.reset()
     rows = [float(v) for v in walk(SINGLE_STEPS, 1, SCALE[drive])[:, 0]]
     step = getattr(plant, f'step_{drive}')
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     for value in rows:
         step(value)
-    return SINGLE_STEPS / (time.perf_counter() - start)
+    return SINGLE_STEPS / np.array([time.perf_counter() - start, time.process_time() - cpu])
 
 
 def main(argv=None) -> int:
@@ -64,13 +67,15 @@ def main(argv=None) -> int:
           f'{os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}, '
           f'OPENBLAS_NUM_THREADS={os.environ.get("OPENBLAS_NUM_THREADS", "unset")}')
     for drive in ('velocity', 'torque'):
-        best_batch = best_single = 0.0
+        best_batch, best_single = np.zeros(2), np.zeros(2)
         for _ in range(ROUNDS):
-            best_batch = max(best_batch, batch_rate(batch, drive))
-            best_single = max(best_single, single_rate(plant, drive))
-        print(f'{drive:8s} drive: batch {best_batch:10.3g} arm-steps/s, '
-              f'one arm alone {best_single:10.3g} steps/s ({1e6 / best_single:6.1f} us a step), '
-              f'ratio {best_batch / best_single:6.1f}')
+            best_batch = np.maximum(best_batch, batch_rate(batch, drive))
+            best_single = np.maximum(best_single, single_rate(plant, drive))
+        for clock, b, s in zip(('wall', 'CPU'), best_batch, best_single):
+            print(f'{drive:8s} drive, {clock:4s}: batch {b:10.3g} arm-steps/s, '
+                  f'one arm alone {s:10.3g} steps/s ({1e6 / s:6.1f} us a step), '
+                  f'ratio {b / s:6.1f}')
+    print(f'load average at the end {os.getloadavg()[0]:.1f}')
     return 0
 
 

@@ -271,7 +271,7 @@ def _percentile(values, q: float) -> float:
     values = np.sort(np.where(np.isnan(values), np.inf, values))
     at = q / 100.0 * (len(values) - 1)      # numpy's linear rule, inf kept as inf
     low, share = int(math.floor(at)), at - math.floor(at)
-    if share == 0.0:
+    if share == 0.0 or values[low + 1] == values[low]:
         return float(values[low])
     return float(values[low] + share * (values[low + 1] - values[low]))
 
