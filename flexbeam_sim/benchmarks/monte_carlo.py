@@ -94,9 +94,10 @@ def main(argv=None) -> int:
     same_fault = np.array_equal(np.isnan(batch[:, 0]), np.isnan(alone[:, 0]))
     ok = ~np.isnan(alone[:, 0])
     scale = np.max(np.abs(alone[ok, 0]))
+    equal = np.array_equal(batch[:, 1], alone[:, 1])
     print(f'batch against alone: largest residual difference '
           f'{np.max(np.abs(batch[ok, 0] - alone[ok, 0])) / scale:.2e} of the largest residual '
-          f'({scale * 1e3:.3f} mm), frequencies equal: {np.array_equal(batch[:, 1], alone[:, 1])}, '
+          f'({scale * 1e3:.3f} mm), frequencies equal: {equal}, '
           f'the same {int((~ok).sum())} run(s) past the limit: {same_fault}')
     print(f'load average at the end {os.getloadavg()[0]:.1f}')
     return 0

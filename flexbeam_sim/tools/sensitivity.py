@@ -147,7 +147,7 @@ def draws(count: int, seed: int = SEED) -> list:
 
 
 def step_rates(times, rates, steps: int) -> np.ndarray:
-    """Give each step's mean rate of a held-rates command: the angle is its own at every step's end."""
+    """Give each step's mean rate of a held-rates command (its angle at every step's end)."""
     angle = VelocitySteps(tuple(times), tuple(rates)).angle(np.arange(steps + 1) * TIME_STEP)
     return np.diff(angle) / TIME_STEP
 
@@ -239,8 +239,8 @@ def monte_carlo(samples: int, executor, log) -> tuple:
     rows = []
     for task, (runs, run_wall, run_cpu) in zip(tasks, results):
         share = len(runs)
-        for (amplitude, f1), (d, shape) in zip(runs, [(d, s) for d in task.draws
-                                                        for s in task.shapes]):
+        arms = [(d, s) for d in task.draws for s in task.shapes]
+        for (amplitude, f1), (d, shape) in zip(runs, arms):
             unshaped = sensitivity.unshaped_residual_per_rate(exact) * plans[shape].rate
             rows.append((shape, d.index, d.stiffness, d.hub_inertia, d.payload_mass,
                          amplitude, f1, amplitude / unshaped, run_wall / share,
