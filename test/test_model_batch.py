@@ -167,3 +167,10 @@ def test_plants_of_another_grid_or_step_are_refused_in_one_batch():
         ArmBatch.grouped([Plant(scene, 12, DT), Plant(scene, 12, 2 * DT)])
     with pytest.raises(BatchError, match='at least one plant'):
         ArmBatch.grouped([])
+
+
+def test_a_plant_of_another_scheme_is_refused_not_stepped_by_gauss():
+    """hermite-exact's held steps are the exact flow, which a batch does not step."""
+    plant = Plant(load_scene('scenes/thesis.yaml'), 6, DT, 'hermite-exact')
+    with pytest.raises(BatchError, match='Gauss scheme only'):
+        ArmBatch(plant, 2)
