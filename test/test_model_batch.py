@@ -30,13 +30,13 @@ def commands(drive: str, steps: int = STEPS, arms: int = ARMS, seed: int = 3):
     return DRIVES[drive] * walk
 
 
-def run_both(scene: str, drive: str, grid_points: int = 12):
+def run_both(scene: str, drive: str, grid_points: int = 12, rows=None):
     """Step a batch and ARMS plants with the same commands; give both outputs per step."""
     scene = load_scene(f'scenes/{scene}.yaml')
     batch = ArmBatch(Plant(scene, grid_points, DT), ARMS)
     plants = [Plant(scene, grid_points, DT) for _ in range(ARMS)]
     batch_out, single_out = [], []
-    for row in commands(drive):
+    for row in commands(drive) if rows is None else rows:
         getattr(batch, f'step_{drive}')(row)
         for plant, value in zip(plants, row):
             getattr(plant, f'step_{drive}')(float(value))
@@ -57,6 +57,14 @@ def largest_error(batch, single) -> np.ndarray:
 def test_a_batch_equals_the_arms_stepped_one_by_one(scene, drive):
     batch, single = run_both(scene, drive)
     assert np.max(np.abs(single[:, 3])) > 1e-4      # the beams really vibrate
+    errors = largest_error(batch, single)
+    assert np.all(errors < TOLERANCE), dict(zip(OUTPUTS, errors))
+
+
+def test_held_rates_equal_the_arms_stepped_one_by_one():
+    """A command held for many steps (the batch keeps its modal scale) and then changed."""
+    rows = np.repeat(commands('velocity', 12), 50, axis=0)
+    batch, single = run_both('thesis', 'velocity', rows=rows)
     errors = largest_error(batch, single)
     assert np.all(errors < TOLERANCE), dict(zip(OUTPUTS, errors))
 

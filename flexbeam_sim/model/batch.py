@@ -259,18 +259,21 @@ class ArmBatch:
         w -= tmp                                # the jump keeps the beam's momentum
         self._into(c['rhs'], start, z)
         z_re, z_im = z[:, :n], z[:, n:]
-        # d = 1 / (1 + r^2 lambda) per mode and arm
-        r2 = (rate * rate)[:, None, :]
-        np.multiply(c['lam_re'], r2, out=d_re)
-        d_re += 1.0
-        np.multiply(c['lam_im'], r2, out=d_im)
-        np.multiply(d_re, d_re, out=tmp)
-        size = d_im * d_im
-        size += tmp
-        np.reciprocal(size, out=size)
-        d_re *= size
-        d_im *= size
-        np.negative(d_im, out=d_im)
+        # d = 1 / (1 + r^2 lambda) per mode and arm; the same rates (a held
+        # command) give the same d, so it is kept from the step before
+        if work.get('rate') is None or not np.array_equal(work['rate'], rate):
+            r2 = (rate * rate)[:, None, :]
+            np.multiply(c['lam_re'], r2, out=d_re)
+            d_re += 1.0
+            np.multiply(c['lam_im'], r2, out=d_im)
+            np.multiply(d_re, d_re, out=tmp)
+            size = d_im * d_im
+            size += tmp
+            np.reciprocal(size, out=size)
+            d_re *= size
+            d_im *= size
+            np.negative(d_im, out=d_im)
+            work['rate'] = rate.copy()
         # e = d z
         e_re, e_im = e[:, :n], e[:, n:]
         np.multiply(d_re, z_re, out=e_re)
