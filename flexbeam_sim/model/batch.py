@@ -216,28 +216,15 @@ class ArmBatch:
         spin_x *= x
         return (c['j0'] - spin_x.sum(axis=1)) * rate + self._times(c['b'], w)[:, 0]
 
-    def _modal_scale(self, r2):
-        """Give (Re, Im) of 1 / (1 + r^2 lambda) per group, mode and arm."""
-        c = self._c
-        r2 = r2[:, None, :]
-        re = c['lam_re'] * r2
-        re += 1.0
-        im = c['lam_im'] * r2
-        size = re * re
-        size += im * im
-        np.reciprocal(size, out=size)
-        re *= size
-        im *= size
-        np.negative(im, out=im)
-        return re, im
-
     def _buffers(self) -> dict:
-        """Give the velocity step's work arrays, made once (new arrays each step cost more)."""
+        """Give a step's work arrays, made once (new arrays each step cost more)."""
         buffers = getattr(self, '_work', None)
         if buffers is None or buffers['y'].shape != self.y.shape:
             n2, k, g = 2 * self._n, self.per_group, self.groups
             buffers = {name: np.empty((g, n2, k)) for name in ('start', 'z', 'e', 'y')}
-            buffers.update({name: np.empty((g, n2 // 2, k)) for name in ('a', 'b', 'c')})
+            buffers.update({name: np.empty((g, n2 // 2, k)) for name in (
+                'a', 'b', 'c', 'k_re', 'k_im', 'rv_re', 'rv_im', 'u_re', 'u_im', 'x_c')})
+            buffers['spun'] = np.empty((g, 3 * n2 // 2, k))
             self._work = buffers
         return buffers
 
@@ -262,26 +249,9 @@ class ArmBatch:
         # d = 1 / (1 + r^2 lambda) per mode and arm; the same rates (a held
         # command) give the same d, so it is kept from the step before
         if work.get('rate') is None or not np.array_equal(work['rate'], rate):
-            r2 = (rate * rate)[:, None, :]
-            np.multiply(c['lam_re'], r2, out=d_re)
-            d_re += 1.0
-            np.multiply(c['lam_im'], r2, out=d_im)
-            np.multiply(d_re, d_re, out=tmp)
-            size = d_im * d_im
-            size += tmp
-            np.reciprocal(size, out=size)
-            d_re *= size
-            d_im *= size
-            np.negative(d_im, out=d_im)
+            self._scale_into(rate, d_re, d_im, tmp)
             work['rate'] = rate.copy()
-        # e = d z
-        e_re, e_im = e[:, :n], e[:, n:]
-        np.multiply(d_re, z_re, out=e_re)
-        np.multiply(d_im, z_im, out=tmp)
-        e_re -= tmp
-        np.multiply(d_re, z_im, out=e_im)
-        np.multiply(d_im, z_re, out=tmp)
-        e_im += tmp
+        _complex_product(d_re, d_im, z_re, z_im, e[:, :n], e[:, n:], tmp)
         self._into(c['update'], e, y)
         y += start
         np.multiply((_U_SHARE / h)[:, :, None], x, out=tmp)
@@ -307,29 +277,47 @@ class ArmBatch:
         ah_re, ah_im = ah.real, ah.imag
         live = ~self._fault
         x, w, r = self.y[:, :n], self.y[:, n:], self.rate_nd
-        z = self._times(c['rhs'], self.y)
+        work = self._buffers()
+        z, e, y, spun = work['z'], work['e'], work['y'], work['spun']
+        d_re, d_im, tmp = work['a'], work['b'], work['c']
+        k_re, k_im, rv_re, rv_im = work['k_re'], work['k_im'], work['rv_re'], work['rv_im']
+        u_re, u_im, x_c = work['u_re'], work['u_im'], work['x_c']
+        work['rate'] = None                       # d is overwritten here
+        self._into(c['rhs'], self.y, z)
         z_re, z_im = z[:, :n], z[:, n:]
+        e_re, e_im = e[:, :n], e[:, n:]
         # the right-hand side's -u / (a h)^2 share, u = h x + a h^2 x'
         inv = -1.0 / (ah * ah)
-        u_re = h[:, :, None] * x + (STAGE_ROOT.real * h * h)[:, :, None] * w
-        u_im = (STAGE_ROOT.imag * h * h)[:, :, None] * w
-        u_re, u_im = (u_re * inv.real[:, :, None] - u_im * inv.imag[:, :, None],
-                      u_re * inv.imag[:, :, None] + u_im * inv.real[:, :, None])
+        np.multiply(h[:, :, None], x, out=u_re)
+        np.multiply((STAGE_ROOT.real * h * h)[:, :, None], w, out=tmp)
+        u_re += tmp
+        np.multiply((STAGE_ROOT.imag * h * h)[:, :, None], w, out=u_im)
+        np.multiply(u_im, inv.imag[:, :, None], out=tmp)     # Im(u) Im(inv)
+        np.multiply(u_im, inv.real[:, :, None], out=u_im)
+        u_im += inv.imag[:, :, None] * u_re
+        u_re *= inv.real[:, :, None]
+        u_re -= tmp
         b_u_re = self._times(c['b'], u_re)[:, 0]
         b_u_im = self._times(c['b'], u_im)[:, 0]
-        x_c, r_c = x, r
-        for _ in range(TORQUE_PASSES):
-            d_re, d_im = self._modal_scale(r_c * r_c)
-            e_re, e_im = d_re * z_re - d_im * z_im, d_re * z_im + d_im * z_re
-            k_re = d_re * c['col_re'] - d_im * c['col_im']
-            k_im = d_re * c['col_im'] + d_im * c['col_re']
-            spun = self._times(c['spin_vec'], x_c)
+        np.copyto(x_c, x)
+        r_c = r
+        for step in range(TORQUE_PASSES):
+            self._scale_into(r_c, d_re, d_im, tmp)
+            _complex_product(d_re, d_im, z_re, z_im, e_re, e_im, tmp)
+            _complex_product(d_re, d_im, c['col_re'], c['col_im'], k_re, k_im, tmp)
+            self._into(c['spin_vec'], x_c, spun)
             spin_c, sv_re, sv_im = spun[:, :n], spun[:, n:2 * n], spun[:, 2 * n:]
             # the hub row b - 2 a h r_c S x_c: its products with V and with u
             f = 2.0 * r_c
             fa_re, fa_im = (f * ah_re)[:, None, :], (f * ah_im)[:, None, :]
-            rv_re = c['bv_re'] - fa_re * sv_re + fa_im * sv_im
-            rv_im = c['bv_im'] - fa_re * sv_im - fa_im * sv_re
+            np.multiply(fa_re, sv_re, out=rv_re)
+            np.multiply(fa_im, sv_im, out=tmp)
+            rv_re -= tmp
+            np.subtract(c['bv_re'], rv_re, out=rv_re)
+            np.multiply(fa_re, sv_im, out=rv_im)
+            np.multiply(fa_im, sv_re, out=tmp)
+            rv_im += tmp
+            np.subtract(c['bv_im'], rv_im, out=rv_im)
             s_u_re, s_u_im = _dot(spin_c, u_re), _dot(spin_c, u_im)
             ru_re = b_u_re - f * (ah_re * s_u_re - ah_im * s_u_im)
             ru_im = b_u_im - f * (ah_re * s_u_im + ah_im * s_u_re)
@@ -342,21 +330,46 @@ class ArmBatch:
             top_re, top_im = h * hub_force - num_re, -num_im
             bot_re, bot_im = pivot - den_re, -den_im
             size = bot_re * bot_re + bot_im * bot_im
-            hub_re = (top_re * bot_re + top_im * bot_im) / size
-            hub_im = (top_im * bot_re - top_re * bot_im) / size
+            hub_re = ((top_re * bot_re + top_im * bot_im) / size)[:, None, :]
+            hub_im = ((top_im * bot_re - top_re * bot_im) / size)[:, None, :]
             # omega = V (e - k omega_hub) + the u share
-            o_re = e_re - (k_re * hub_re[:, None, :] - k_im * hub_im[:, None, :])
-            o_im = e_im - (k_re * hub_im[:, None, :] + k_im * hub_re[:, None, :])
-            y = self._times(c['update'], np.concatenate([o_re, o_im], axis=1))
-            y[:, :n] += x
-            y[:, n:] += w
-            y[:, n:] += (_U_SHARE / h)[:, :, None] * x
+            np.multiply(k_re, hub_re, out=tmp)
+            e_re -= tmp
+            np.multiply(k_im, hub_im, out=tmp)
+            e_re += tmp
+            np.multiply(k_re, hub_im, out=tmp)
+            e_im -= tmp
+            np.multiply(k_im, hub_re, out=tmp)
+            e_im -= tmp
+            self._into(c['update'], e, y)
+            y += self.y
+            np.multiply((_U_SHARE / h)[:, :, None], x, out=tmp)
+            y[:, n:] += tmp
             weight = 2.0 * ALPHA * ah
-            dtheta = h * r + (weight.real * hub_re - weight.imag * hub_im)
-            drate = (2.0 * ALPHA).real * hub_re - (2.0 * ALPHA).imag * hub_im
-            x_c, r_c = 0.5 * (x + y[:, :n]), r + 0.5 * drate
+            dtheta = h * r + (weight.real * hub_re[:, 0] - weight.imag * hub_im[:, 0])
+            drate = (2.0 * ALPHA).real * hub_re[:, 0] - (2.0 * ALPHA).imag * hub_im[:, 0]
+            if step + 1 < TORQUE_PASSES:
+                np.add(x, y[:, :n], out=x_c)
+                x_c *= 0.5
+                r_c = r + 0.5 * drate
         end = self._momentum(y[:, :n], y[:, n:], r + drate)
+        work['y'] = self.y if live.all() else np.empty_like(y)   # the next step writes there
         self._commit(live, y, self.theta + dtheta, r + drate, torque, end)
+
+    def _scale_into(self, rate, d_re, d_im, tmp) -> None:
+        """Write (Re, Im) of 1 / (1 + r^2 lambda) per group, mode and arm into d_re, d_im."""
+        c = self._c
+        r2 = (rate * rate)[:, None, :]
+        np.multiply(c['lam_re'], r2, out=d_re)
+        d_re += 1.0
+        np.multiply(c['lam_im'], r2, out=d_im)
+        np.multiply(d_re, d_re, out=tmp)
+        size = d_im * d_im
+        size += tmp
+        np.reciprocal(size, out=size)
+        d_re *= size
+        d_im *= size
+        np.negative(d_im, out=d_im)
 
     def _commit(self, live, y, theta, rate, torque, momentum) -> None:
         if live.all():
@@ -409,6 +422,16 @@ class ArmBatch:
     def beam_state(self) -> np.ndarray:
         """Give each arm's model state (x, x') in model units, a row per arm."""
         return np.moveaxis(self.y, 1, 2).reshape(self.arms, -1).copy()
+
+
+def _complex_product(a_re, a_im, b_re, b_im, out_re, out_im, tmp) -> None:
+    """Write (Re, Im) of the elementwise product a b into out_re, out_im (tmp: scratch)."""
+    np.multiply(a_re, b_re, out=out_re)
+    np.multiply(a_im, b_im, out=tmp)
+    out_re -= tmp
+    np.multiply(a_re, b_im, out=out_im)
+    np.multiply(a_im, b_re, out=tmp)
+    out_im += tmp
 
 
 def _dot(a, b):
