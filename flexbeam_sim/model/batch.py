@@ -33,13 +33,17 @@ gives every arm's modal right-hand side, a division per mode applies its
 own rate, and one more product V gives the step (the u term cancels h x'
 in the update of x exactly and leaves 12 x / h in that of x').  This is
 exact algebra: a batch equals single runs (plant.Plant) to round-off
-(test/test_model_batch.py).
+(test/test_model_batch.py), though the x / h terms cancel in the update
+of x', which costs digits against a right-hand side taken with K
+(docs/batch.md).
 
 Covered: the Hermite method with flexure, rotary inertia, centrifugal
 stiffening, damping and a payload; velocity and torque drives.  Refused,
 with the reason: extension (its Coriolis term is linear in r and breaks the
 one decomposition), hub friction and an actuator (set-valued, per-arm
-branches).  Sensors are the sim layer's; a batch reads the true state.
+branches), and held steps other than the double-precision Gauss step
+(hermite-exact, extended precision).  Sensors are the sim layer's; a
+batch reads the true state.
 An arm whose tip passes plant.VALIDITY_LIMIT stops where it is (its
 `fault` set) while the others go on, as the engine stops one arm.
 """
