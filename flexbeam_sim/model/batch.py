@@ -213,12 +213,11 @@ class ArmBatch:
             return (matrix[0] @ columns[0])[None]
         return np.matmul(matrix, columns)
 
-    def _momentum(self, x, w, rate):
-        """Give the hub momentum (J0 - x.S x) rate + b.x' of every arm."""
+    def _momentum(self, x, w, rate, work):
+        """Give the hub momentum (J0 - x.S x) rate + b.x' of every arm (`work`: scratch)."""
         c = self._c
-        spin_x = self._times(c['spin'], x)
-        spin_x *= x
-        return (c['j0'] - spin_x.sum(axis=1)) * rate + self._times(c['b'], w)[:, 0]
+        self._into(c['spin'], x, work)
+        return (c['j0'] - _dot(x, work)) * rate + self._times(c['b'], w)[:, 0]
 
     def _buffers(self) -> dict:
         """Give a step's work arrays, made once (new arrays each step cost more)."""
@@ -260,7 +259,7 @@ class ArmBatch:
         y += start
         np.multiply((_U_SHARE / h)[:, :, None], x, out=tmp)
         y[:, n:] += tmp
-        end = self._momentum(y[:, :n], y[:, n:], rate)
+        end = self._momentum(y[:, :n], y[:, n:], rate, tmp)
         work['y'] = self.y if live.all() else np.empty_like(y)   # the next step writes there
         self._commit(live, y, self.theta + rate * h, rate,
                      (end - self._momentum_now) / h, end)
@@ -356,7 +355,7 @@ class ArmBatch:
                 np.add(x, y[:, :n], out=x_c)
                 x_c *= 0.5
                 r_c = r + 0.5 * drate
-        end = self._momentum(y[:, :n], y[:, n:], r + drate)
+        end = self._momentum(y[:, :n], y[:, n:], r + drate, tmp)
         work['y'] = self.y if live.all() else np.empty_like(y)   # the next step writes there
         self._commit(live, y, self.theta + dtheta, r + drate, torque, end)
 
