@@ -30,13 +30,13 @@ def commands(drive: str, steps: int = STEPS, arms: int = ARMS, seed: int = 3):
     return DRIVES[drive] * walk
 
 
-def run_both(scene: str, drive: str, grid_points: int = 12):
+def run_both(scene: str, drive: str, grid_points: int = 12, rows=None):
     """Step a batch and ARMS plants with the same commands; give both outputs per step."""
     scene = load_scene(f'scenes/{scene}.yaml')
     batch = ArmBatch(Plant(scene, grid_points, DT), ARMS)
     plants = [Plant(scene, grid_points, DT) for _ in range(ARMS)]
     batch_out, single_out = [], []
-    for row in commands(drive):
+    for row in commands(drive) if rows is None else rows:
         getattr(batch, f'step_{drive}')(row)
         for plant, value in zip(plants, row):
             getattr(plant, f'step_{drive}')(float(value))
@@ -57,6 +57,14 @@ def largest_error(batch, single) -> np.ndarray:
 def test_a_batch_equals_the_arms_stepped_one_by_one(scene, drive):
     batch, single = run_both(scene, drive)
     assert np.max(np.abs(single[:, 3])) > 1e-4      # the beams really vibrate
+    errors = largest_error(batch, single)
+    assert np.all(errors < TOLERANCE), dict(zip(OUTPUTS, errors))
+
+
+def test_held_rates_equal_the_arms_stepped_one_by_one():
+    """A command held for many steps (the batch keeps its modal scale) and then changed."""
+    rows = np.repeat(commands('velocity', 12), 50, axis=0)
+    batch, single = run_both('thesis', 'velocity', rows=rows)
     errors = largest_error(batch, single)
     assert np.all(errors < TOLERANCE), dict(zip(OUTPUTS, errors))
 
@@ -89,7 +97,7 @@ def test_a_wrong_term_is_caught():
     """The comparison sees a batch whose rate jump forgets the beam's momentum."""
     scene = load_scene('scenes/thesis.yaml')
     batch = ArmBatch(Plant(scene, 12, DT), ARMS)
-    batch._jump = 0.0 * batch._jump
+    batch._c['jump'] = 0.0 * batch._c['jump']
     plants = [Plant(scene, 12, DT) for _ in range(ARMS)]
     for row in commands('velocity', 200):
         batch.step_velocity(row)
@@ -125,7 +133,52 @@ def test_resetting_some_arms_leaves_the_others_as_they_were():
     batch = ArmBatch(Plant(load_scene('scenes/thesis.yaml'), 12, DT), 3)
     for _ in range(100):
         batch.step_velocity([0.1, 0.2, 0.3])
-    kept = batch.y[:, 1].copy(), batch.hub_angle[1]
+    kept = batch.beam_state[1], batch.hub_angle[1]
     batch.reset(np.array([True, False, True]))
-    assert np.all(batch.y[:, [0, 2]] == 0.0) and np.all(batch.hub_angle[[0, 2]] == 0.0)
-    assert np.array_equal(batch.y[:, 1], kept[0]) and batch.hub_angle[1] == kept[1]
+    assert np.all(batch.beam_state[[0, 2]] == 0.0) and np.all(batch.hub_angle[[0, 2]] == 0.0)
+    assert np.array_equal(batch.beam_state[1], kept[0]) and batch.hub_angle[1] == kept[1]
+
+
+def test_groups_of_different_plants_equal_their_arms_stepped_one_by_one():
+    """Each group its own beam (scenes of the same grid): the Monte Carlo's case."""
+    names = ('thesis', 'payload', 'damped')
+    plants = [Plant(load_scene(f'scenes/{name}.yaml'), 12, DT) for name in names]
+    batch = ArmBatch.grouped(plants, 2)
+    alone = [Plant(load_scene(f'scenes/{name}.yaml'), 12, DT) for name in names for _ in (0, 1)]
+    for drive in sorted(DRIVES):
+        batch.reset()
+        for plant in alone:
+            plant.reset()
+        batch_out, single_out = [], []
+        for row in commands(drive, arms=6):
+            getattr(batch, f'step_{drive}')(row)
+            for plant, value in zip(alone, row):
+                getattr(plant, f'step_{drive}')(float(value))
+            batch_out.append([getattr(batch, name) for name in OUTPUTS])
+            single_out.append([[getattr(p, name) for p in alone] for name in OUTPUTS])
+        batch_out, single_out = np.array(batch_out), np.array(single_out)
+        errors = largest_error(batch_out, single_out)
+        assert np.all(errors < TOLERANCE), (drive, dict(zip(OUTPUTS, errors)))
+    # the groups really differ: one command moves each beam its own way
+    batch.reset()
+    for _ in range(200):
+        batch.step_torque(0.01)
+    tip = batch.tip_deflection
+    assert tip[0] == tip[1] and tip[2] == tip[3] and len(set(tip[::2])) == 3
+
+
+def test_plants_of_another_grid_or_step_are_refused_in_one_batch():
+    scene = load_scene('scenes/thesis.yaml')
+    with pytest.raises(BatchError, match='same unknowns'):
+        ArmBatch.grouped([Plant(scene, 12, DT), Plant(scene, 10, DT)])
+    with pytest.raises(BatchError, match='same time step'):
+        ArmBatch.grouped([Plant(scene, 12, DT), Plant(scene, 12, 2 * DT)])
+    with pytest.raises(BatchError, match='at least one plant'):
+        ArmBatch.grouped([])
+
+
+def test_a_plant_of_another_scheme_is_refused_not_stepped_by_gauss():
+    """hermite-exact's held steps are the exact flow, which a batch does not step."""
+    plant = Plant(load_scene('scenes/thesis.yaml'), 6, DT, 'hermite-exact')
+    with pytest.raises(BatchError, match='Gauss scheme only'):
+        ArmBatch(plant, 2)
