@@ -62,9 +62,11 @@ def record(script, ticks, changes=None, origin_ns=0):
             t, plant = engine.stamp_ns(), engine.plant
             messages += [
                 ('tip/deflection', t, Msg(data=plant.tip_deflection)),
-                ('hub/torque', t, Msg(data=plant.hub_torque)),
+                # the mean since the last publication, as the node reads it (sim/outputs.py)
+                ('hub/torque', t, Msg(data=engine.mean_torque())),
                 ('joint_states', t, Msg(position=[plant.hub_angle], velocity=[plant.hub_rate],
                                         effort=[plant.hub_torque]))]
+            engine.mark_interval()
         if t is None or tick % 50 == 0:
             messages.append(('diagnostics', engine.stamp_ns(), diagnostics(engine)))
     return records, messages

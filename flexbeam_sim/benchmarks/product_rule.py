@@ -16,6 +16,7 @@ import timeit
 
 from flexbeam_sim.model.plant import Plant
 from flexbeam_sim.model.scene import load_scene
+from flexbeam_sim.model.transition import finishes
 from flexbeam_sim.model.transition import HeldRate
 from flexbeam_sim.model.transition import MAX_PRODUCT_SIZE
 from flexbeam_sim.model.transition import plan_pays_off
@@ -56,7 +57,7 @@ def main(argv=None) -> None:
             step = best(lambda: plant.step_velocity(0.3), 200)
             y = np.random.default_rng(0).standard_normal((1, size))
             held = HeldRate(plant.model, plant.state, 0.3 * plant.beam.time_scale)
-            finish = plant.model.momentum_form is not None
+            finish = finishes(plant.model)
             verdicts = []
             for k in SPANS:
                 plan = held._plan(k, finish)

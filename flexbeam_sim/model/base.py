@@ -193,8 +193,10 @@ class ArmModel(Protocol):
     """
     (rate) -> (Q, l): the hub momentum at a held rate is y.Q y + l.y + a constant.
 
-    y is `flat_state`.  With it (and `finish_held_step`) the step that ends
-    a held stretch may be a product too; None: that step is a plain one.
+    y is `flat_state`.  Its change over held steps is their torques summed
+    times the step: a product's impulse (without it the engine takes no
+    products).  With it and `finish_held_step` the step that ends a held
+    stretch may be a product too; else that step is a plain one.
     """
 
     finish_held_step: ClassVar[Callable | None] = None

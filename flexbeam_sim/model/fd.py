@@ -584,6 +584,31 @@ class FDModel(ArmModel):
         row[: self.n_bending] = self.grid.tip
         return row
 
+    def momentum_form(self, rate: float) -> tuple[np.ndarray, np.ndarray]:
+        """
+        (Q, l): the discrete hub momentum P(y) = y.Q y + l.y at a held `rate`.
+
+        y = (v, v_prev) is `flat_state`.  At a held rate the step's torque
+        (`_torque`, at the middle level) times the step is P(y_next) - P(y):
+        its spin, coupling and Coriolis parts are central differences that
+        telescope, P = r v.W v_prev + c.(u + u_prev) r + b.(v - v_prev)/dt
+        + v.E v_prev/dt (W = -S as the torque rule sees it, symmetric; E
+        the extension's antisymmetric shape column), so the torque summed
+        over a held stretch needs its two ends only.
+        """
+        n, dt = self.mass.n, self.time_step
+        eye = np.eye(n)
+        spin = self.quadrature(self.spin_quadrature, eye, self.spin.to_dense())
+        q = np.zeros((2 * n, 2 * n))
+        q[:n, n:] = rate * spin
+        linear = np.concatenate([self.hub_coupling, -self.hub_coupling]) / dt
+        for coupling in self.couplings:
+            q[:n, n:] += np.column_stack([coupling.hub_column(e) for e in eye]) / dt
+            pull = np.zeros(n)
+            pull[coupling.n_bending:] = rate * coupling.centrifugal_load
+            linear += np.concatenate([pull, pull])
+        return q, linear
+
     # -- frequencies -------------------------------------------------------------
     def natural_frequencies(self, count: int, spin: float = 0.0, hub: str = 'clamped'
                             ) -> np.ndarray:

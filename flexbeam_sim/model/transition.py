@@ -46,6 +46,7 @@ import bisect
 import math
 
 import numpy as np
+from scipy import sparse
 
 
 class Transition:
@@ -214,6 +215,20 @@ class HeldRate:
         got = self.transition.advance(base, 1)
         scale = max(float(np.max(np.abs(expected), initial=0.0)), 1e-300)
         self.valid = bool(np.max(np.abs(got - expected), initial=0.0) <= 1e-9 * scale)
+        self._momentum = None       # the model's momentum form at this rate, once asked for
+
+    def momentum(self, y: np.ndarray) -> float:
+        """
+        Give the hub momentum of the flat state y at this rate, less its constant.
+
+        Its change over held steps is their torques summed times the step
+        (`momentum_form`), so a product's impulse needs its two ends only.
+        """
+        if self._momentum is None:
+            q, linear = self.model.momentum_form(self.rate)
+            self._momentum = (sparse.csr_matrix(q), linear)     # banded: O(size) a call
+        q, linear = self._momentum
+        return float(y @ (q @ y) + linear @ y)
 
     def _plan(self, k: int, finish: bool) -> '_Plan':
         """Give the k-step plan, built once per (k, finish) for this rate."""

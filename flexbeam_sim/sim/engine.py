@@ -453,6 +453,10 @@ class Engine:
         self.longest_product = 0    # the most steps one product took (MAX_SPAN at most)
         # off: every step plain, so a resimulation (single steps) repeats the run bit for bit
         self.several_at_once = True
+        # N m s: the hub's angular impulse over every step taken, and (time, impulse) where
+        # the present output interval began (`mean_torque`)
+        self.impulse = 0.0
+        self._interval = (0.0, 0.0)
         self._forget_hold()
 
     @property
@@ -503,6 +507,7 @@ class Engine:
         profile = drive.profile
         drive.step(plant, t_next, self.timeout)
         self.steps += 1
+        self.impulse += plant.hub_torque * plant.time_step
         self._note_hold(_held_rate(held, drive, profile, t_next - plant.time_step, t_next,
                                    plant.time_step))
         fault = plant.validity()
@@ -510,6 +515,24 @@ class Engine:
             self.fault = fault
             return False
         return True
+
+    def mean_torque(self) -> float:
+        """
+        Give the hub torque's mean (N m) since `mark_interval`: the impulse over the time.
+
+        What a sampled torque sensor with a hold reports, so that a rate
+        jump's one-step impulse shows whatever the publish timing; over no
+        time at all (start-up, a reset), the last step's torque.
+        """
+        start, impulse = self._interval
+        span = self.time - start
+        if span < 0.5 * self.plant.time_step:
+            return self.plant.hub_torque
+        return (self.impulse - impulse) / span
+
+    def mark_interval(self) -> None:
+        """Begin the interval of `mean_torque` here (the outputs were read)."""
+        self._interval = (self.time, self.impulse)
 
     def _sensed_step(self) -> bool:
         """`step` for a scene with sensors: they observe every step's truth."""
@@ -579,13 +602,15 @@ class Engine:
 
         Not with sensors (they observe every step), a motor (its own
         dynamics are not held), the torque drive (not linear in the state),
-        several_at_once off (a recording), or a model the size rule of
+        several_at_once off (a recording), a model without a momentum form
+        (the product's impulse comes from it), or a model the size rule of
         model/transition.py leaves out (a rigid arm; a grid whose dense
         powers would stall the node at every new rate).
         """
         plant = self.plant
         return self.several_at_once and self.sensors is None and plant.motor is None \
-            and self.drive.mode in (VELOCITY, TRAJECTORY) and takes_products(plant.model)
+            and self.drive.mode in (VELOCITY, TRAJECTORY) and takes_products(plant.model) \
+            and plant.model.momentum_form is not None
 
     def _linear_span(self, limit: int) -> int:
         """Count the steps (at most `limit`) that may go as one product from here; 0 if none."""
@@ -634,12 +659,17 @@ class Engine:
             first = state.step + span - 2
             theta_prev = float(drive.profile.angle(self.offset + first * dt + dt))
             theta = float(drive.profile.angle(self.offset + (first + 1) * dt + dt))
-        if not self._segment.advance(state, span, (theta_prev, theta), VALIDITY_LIMIT, finish):
+        segment = self._segment
+        start = segment.momentum(plant.model.flat_state(state))
+        if not segment.advance(state, span, (theta_prev, theta), VALIDITY_LIMIT, finish):
             # find the very step that left validity, as single steps would
             for _ in range(span):
                 if not self.step():
                     return False
             return True
+        # the steps' torques summed: the momentum's change (model units) over the span
+        change = segment.momentum(plant.model.flat_state(state)) - start
+        self.impulse += change / plant.model.time_step * plant.beam.torque_scale * dt
         self.steps += span
         self.linear_steps += span
         self.longest_product = max(self.longest_product, span)
@@ -778,6 +808,7 @@ class Engine:
         self.fault = None
         if self.sensors is not None:
             self.sensors.restart(self.plant, self.steps, self.time)
+        self.mark_interval()
         self._forget_hold()
 
 

@@ -45,6 +45,11 @@ class Instant:
         return self.plant.hub_torque
 
     @cached_property
+    def mean_torque(self) -> float:
+        """Give the hub torque's mean over the output interval ending here (Engine.mean_torque)."""
+        return self.engine.mean_torque()
+
+    @cached_property
     def beam(self) -> tuple | None:
         """Give the beam joints' (positions, velocities) (sim/description.py); None if K = 0."""
         # they follow the true beam: no sensor measures its shape
@@ -82,6 +87,9 @@ class Output:
     scenes: str             # EVERY_SCENE or WITH_SENSORS
     text: str               # what it is, for the README
     read: Callable[[Instant], tuple] | None = None    # its values; None: the stamp alone
+    # a mean over the interval since the state outputs were read last: each reading
+    # ends that interval (Engine.mark_interval), in the node and in resimulation alike
+    interval: bool = False
 
     @property
     def topic(self) -> str:
@@ -103,7 +111,9 @@ OUTPUTS = (
            EVERY_SCENE, 'tip deflection, m (as measured in a scene with sensors)',
            lambda at: (at.measured.tip_deflection,)),
     Output('hub/torque', 'std_msgs/msg/Float64', STATE, ('hub torque (N m)',), EVERY_SCENE,
-           'torque at the hub over the last step, N m', lambda at: (at.torque,)),
+           'torque at the hub, N m: the mean over each publish interval (angular impulse / '
+           "period, as a sampled sensor with a hold); `joint_states` effort is the last step's",
+           lambda at: (at.mean_torque,), interval=True),
     Output('truth/joint_states', 'sensor_msgs/msg/JointState', STATE, JOINT, WITH_SENSORS,
            'the true hub and beam joints beside the measured ones', _true_joint_state),
     Output('truth/tip/deflection', 'std_msgs/msg/Float64', STATE, ('tip deflection (m)',),

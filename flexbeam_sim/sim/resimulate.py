@@ -182,6 +182,8 @@ class Resimulation:
         output = out.BY_NAME[topic]
         if engine.fault is None or topic not in self._last:
             self._last[topic] = output.read(out.Instant(engine))
+            if output.interval:
+                engine.mark_interval()      # as the node's next reading began there
         computed = self._last[topic]      # after a fault, what it carried last
         recorded = out.FIELDS[output.message](msg)
         # the quantities compared (a JointState's beam joints follow them)

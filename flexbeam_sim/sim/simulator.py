@@ -481,6 +481,7 @@ class Simulator:
         if clock:
             schedule.clock_sent(engine.time)
         if state:
+            engine.mark_interval()      # the next state instant's means start here
             schedule.state_sent(engine.time)
             for hear in self.after_state:
                 hear()      # the action's feedback and outcome (nodes/control_interfaces.py)
