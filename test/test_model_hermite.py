@@ -17,6 +17,7 @@ from flexbeam_sim.model.effects import Effects
 from flexbeam_sim.model.gauss_legendre import A as STAGE_ROOT
 from flexbeam_sim.model.gauss_legendre import ALPHA
 from flexbeam_sim.model.gauss_legendre import phase_error_per_period
+from flexbeam_sim.model.gauss_legendre import SmoothPiece
 from flexbeam_sim.model.hermite import HermiteModel
 from flexbeam_sim.model.hermite import TORQUE_PASSES
 from flexbeam_sim.model.maneuvers import rectangular_pulse
@@ -27,6 +28,7 @@ from flexbeam_sim.model.modal import pulse_response as exact_pulse
 from flexbeam_sim.model.plant import Plant
 from flexbeam_sim.model.scene import load_scene
 from flexbeam_sim.model.transition import drive_profile
+from flexbeam_sim.model.transition import pieces_of_step
 import numpy as np
 import oracles
 import pytest
@@ -311,8 +313,13 @@ def test_held_stretches_by_transition_match_single_steps():
     single = model.initial_state()
     tips, roots = [0.0], [0.0]
     means = []
+    h, breaks = model.time_step, sorted(profile.breakpoints())
     for j in range(1, steps + 1):
-        means.append(model.step_angle(single, profile.angle(j * model.time_step)))
+        # the ramps' steps at their stage times, as drive_profile takes them
+        pieces = pieces_of_step(profile, (j - 1) * h, j * h, breaks, smooth=True)
+        means.append(model.step_rates(single, pieces)
+                     if any(isinstance(p, SmoothPiece) for p in pieces)
+                     else model.step_angle(single, profile.angle(j * h)))
         tips.append(model.tip_deflection(single))
         roots.append(model.root_moment(single))
     # the torque at a level: the mean of the steps on either side (drive_profile)

@@ -207,6 +207,8 @@ class ArmModel(Protocol):
     (state, pieces) -> mean hub torque: one step made of (duration, rate) pieces held in turn.
 
     A model that offers it takes a velocity jump inside a step by splitting
-    the step there, and its step torques are means over a step; None: a
+    the step there, a piece may be a gauss_legendre.SmoothPiece (a curved
+    stretch, at the stage times), and its step torques are means over a
+    step; None: a
     step goes to the angle at its end and returns the torque at its start.
     """

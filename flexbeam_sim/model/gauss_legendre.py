@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from functools import lru_cache
 import math
+from typing import NamedTuple
 
 import numpy as np
 from scipy import sparse
@@ -24,6 +25,48 @@ from scipy.linalg import lapack
 
 A = 1.0 / complex(3.0, math.sqrt(3.0))      # 1/root of 1 - s/2 + s^2/12
 ALPHA = complex(0.5, 0.5 * math.sqrt(3.0))  # residue weight: 2 Re(ALPHA) = 1
+# The scheme as a Runge-Kutta tableau on [0, 1], for coefficients that change within a
+# step (`SmoothPiece`): its stage times, its matrix and (both 1/2) its weights.
+NODES = (0.5 - math.sqrt(3.0) / 6.0, 0.5 + math.sqrt(3.0) / 6.0)
+BUTCHER = ((0.25, 0.25 - math.sqrt(3.0) / 6.0), (0.25 + math.sqrt(3.0) / 6.0, 0.25))
+WEIGHTS = (0.5, 0.5)
+
+
+class SmoothPiece(NamedTuple):
+    """
+    A stretch of a step over which the hub's angle is prescribed as a smooth function.
+
+    `motion` holds the hub's rate and acceleration at the piece's start,
+    at its two stage times (`NODES`) and at its end, the ends as its own one-sided
+    limits (a jump onto its start rate is an impulse, as a held piece's
+    rate); `angle` is the turn over it.  A step made of such pieces keeps
+    the scheme's fourth order where the rate is not held over the step.
+    """
+
+    duration: float
+    angle: float
+    motion: tuple       # 4 times (start, stage 1, stage 2, end) x (rate, acceleration)
+
+    @property
+    def start_rate(self) -> float:
+        return self.motion[0][0]
+
+    @property
+    def end_rate(self) -> float:
+        return self.motion[3][0]
+
+    @classmethod
+    def of(cls, t0: float, t1: float, angle, derivatives) -> 'SmoothPiece':
+        """Sample a smooth stretch from t0 to t1: angle(t), derivatives(t) -> (rate, accel.)."""
+        h = t1 - t0
+        times = (t0, t0 + NODES[0] * h, t0 + NODES[1] * h, t1)
+        return cls(h, angle(t1) - angle(t0), tuple(tuple(derivatives(t)) for t in times))
+
+    def scaled(self, time_scale: float) -> 'SmoothPiece':
+        """Give the piece with its time in units of 1/time_scale s (the model's units)."""
+        s = time_scale
+        return SmoothPiece(self.duration / s, self.angle, tuple(
+            tuple(value * s ** (k + 1) for k, value in enumerate(row)) for row in self.motion))
 
 
 def band_layout(matrix, lower: int, upper: int) -> np.ndarray:

@@ -30,9 +30,11 @@ the step the beam equation is linear with constant coefficients and the
 Gauss scheme keeps its energy (the Jacobi integral) exactly, so the hub's
 work equals the change of kinetic plus strain energy to rounding.  A
 velocity jump inside a step is taken by splitting the step there
-(`step_rates`).  With the hub torque given the hub row borders the stage
-system (one more banded solve); the shape-dependent hub inertia and the
-spin terms are taken at the step's start.
+(`step_rates`); a curved stretch of a prescribed motion is taken with the
+hub's rate and acceleration at the stage times (`_smooth_advance`).  With
+the hub torque given the hub row borders the stage system (one more banded
+solve); the shape-dependent hub inertia and the spin terms are taken at the
+step's start.
 
 Everything is nondimensional (thesis eq. 3.2).
 """
@@ -56,15 +58,20 @@ from flexbeam_sim.model.fd import lowest_modes
 from flexbeam_sim.model.gauss_legendre import A as STAGE_ROOT
 from flexbeam_sim.model.gauss_legendre import band_layout
 from flexbeam_sim.model.gauss_legendre import bandwidth
+from flexbeam_sim.model.gauss_legendre import BUTCHER
 from flexbeam_sim.model.gauss_legendre import ComplexBandedLU
+from flexbeam_sim.model.gauss_legendre import NODES
 from flexbeam_sim.model.gauss_legendre import phase_error_per_period
+from flexbeam_sim.model.gauss_legendre import SmoothPiece
 from flexbeam_sim.model.gauss_legendre import stage_matrix
 from flexbeam_sim.model.gauss_legendre import step_update
+from flexbeam_sim.model.gauss_legendre import WEIGHTS
 from flexbeam_sim.model.grid import Nodes
 from flexbeam_sim.model.params import NondimensionalBeam
 from flexbeam_sim.model.transition import Transition
 import numpy as np
 from scipy import sparse
+from scipy.linalg import lapack
 
 # Gauss points on [0, 1]: five are exact for every element integral here
 # (degree <= 8: tension quadratic times two slopes quadratic)
@@ -581,7 +588,9 @@ class HermiteModel(ArmModel):
         """
         Advance one step made of pieces (duration, rate) held in turn.
 
-        The durations add up to the step.  Returns the mean hub torque.
+        A piece may also be a gauss_legendre.SmoothPiece, the hub's motion
+        given at its stage times (`_smooth_advance`).  The durations add up
+        to the step.  Returns the mean hub torque.
         """
         start_momentum = self._start_momentum(state)
         theta, x = state.theta, state.v
@@ -589,16 +598,23 @@ class HermiteModel(ArmModel):
         # the momentum is a pure function of (x, x', rate): where a piece does not
         # change them (no jump), the value in hand is reused rather than recomputed
         before = end = start_momentum
-        for duration, rate in pieces:
+        for piece in pieces:
+            smooth = isinstance(piece, SmoothPiece)
+            duration, rate = (piece.duration, piece.start_rate) if smooth else piece
             old_rate = state.rate
             after = before
             if rate != old_rate:
                 self._jump(state, rate)
                 after = self.momentum(state.v, state.v_rate, rate)
-            self._advance(state, duration)
-            end = self.momentum(state.v, state.v_rate, rate)
+            if smooth:
+                driven = self._smooth_advance(state, piece)
+                end = self.momentum(state.v, state.v_rate, state.rate)
+            else:
+                self._advance(state, duration)
+                end = self.momentum(state.v, state.v_rate, rate)
+                driven = rate * (end - after)
             # an impulse works at the mean of the rates it joins; a held rate at itself
-            work += 0.5 * (old_rate + rate) * (after - before) + rate * (end - after)
+            work += 0.5 * (old_rate + rate) * (after - before) + driven
             total += duration
             before = end
         state.theta_prev, state.v_prev = theta, x
@@ -607,6 +623,82 @@ class HermiteModel(ArmModel):
         state.work = work
         state.momentum_at = (state.v, state.v_rate, state.rate, end)
         return state.torque
+
+    def _smooth_advance(self, state: HermiteState, piece: SmoothPiece) -> float:
+        """
+        One Gauss step over a piece whose hub rate and acceleration change within it.
+
+        The beam rows' coefficients are taken at each stage's own time, so
+        the two stages no longer share one matrix: the stage accelerations
+        k_1, k_2 solve the real coupled system
+
+            M k_j + h sum_m a_jm D_j k_m + h^2 sum_m (a^2)_jm K_j k_m
+                = f_j - D_j x'0 - K_j (x0 + c_j h x'0),
+
+        D_j = C + 2 r_j A, K_j = K + r_j^2 S + alpha_j A, f_j = r_j^2 c -
+        alpha_j b (r, alpha the hub's rate and acceleration at stage j),
+        unknowns interleaved node by node so that it stays banded.  With the
+        rate held it is the held step (the same collocation).  Returns the
+        hub's work over the piece, by the scheme's quadrature of rate x torque.
+        """
+        h, band, w = piece.duration, self._band, self._band['width']
+        n = self.n_bending
+        x0, w0 = state.v, state.v_rate
+        square = np.array(BUTCHER) @ np.array(BUTCHER)
+        cross = self.cross is not None
+        stiff, drag, loads = [], [], []
+        for j in range(2):
+            r, alpha = piece.motion[j + 1]
+            k_band = band['stiffness'] + (r * r) * band['spin']
+            d_band = band['damping'] if self.damping is not None else None
+            y = x0 + (NODES[j] * h) * w0
+            load = -self.stiffness.matvec(y) - (r * r) * self.spin.matvec(y) \
+                - alpha * self.coupling
+            if self.damping is not None:
+                load -= self.damping.matvec(w0)
+            if cross:
+                k_band = k_band + alpha * band['cross']
+                d_band = (2.0 * r) * band['cross'] + (d_band if d_band is not None else 0.0)
+                load -= alpha * self.cross.matvec(y) + (2.0 * r) * self.cross.matvec(w0)
+                load += (r * r) * self.centrifugal_load
+            stiff.append(k_band)
+            drag.append(d_band)
+            loads.append(load)
+        wide = 2 * w + 1
+        ab = np.zeros((3 * wide + 1, 2 * n), order='F')
+        offsets = 2 * wide + 2 * (np.arange(w, 3 * w + 1) - 2 * w)
+        columns = 2 * np.arange(n)
+        for j in range(2):
+            for m in range(2):
+                block = (h * h * square[j][m]) * stiff[j]
+                if drag[j] is not None:
+                    block += (h * BUTCHER[j][m]) * drag[j]
+                if j == m:
+                    block += band['mass']
+                ab[(offsets + j - m)[:, None], (columns + m)[None, :]] = block[w:3 * w + 1]
+        rhs = np.empty(2 * n)
+        rhs[0::2], rhs[1::2] = loads
+        _, _, solved, info = lapack.dgbsv(wide, wide, ab, rhs, overwrite_ab=1, overwrite_b=1)
+        if info != 0:
+            raise np.linalg.LinAlgError(f'smooth stage system is singular (LAPACK dgbsv '
+                                        f'info={info})')
+        k = (solved[0::2], solved[1::2])
+        work = 0.0
+        for j in range(2):          # the hub torque at each stage, from the hub's row
+            r, alpha = piece.motion[j + 1]
+            x = x0 + (NODES[j] * h) * w0 + (h * h) * (square[j][0] * k[0] + square[j][1] * k[1])
+            v = w0 + h * (BUTCHER[j][0] * k[0] + BUTCHER[j][1] * k[1])
+            torque = self._inertia(x) * alpha + 2.0 * r * float(-x @ self.spin.matvec(v)) \
+                + float(self._hub_column(x) @ k[j])
+            if self.centrifugal_load is not None:
+                torque += 2.0 * r * float(self.centrifugal_load @ v)
+            work += WEIGHTS[j] * h * r * torque
+        state.v = x0 + h * w0 + (h * h) * sum(WEIGHTS[j] * (1.0 - NODES[j]) * k[j]
+                                              for j in range(2))
+        state.v_rate = w0 + h * (WEIGHTS[0] * k[0] + WEIGHTS[1] * k[1])
+        state.rate = piece.end_rate
+        state.theta += piece.angle
+        return work
 
     def _start_momentum(self, state: HermiteState) -> float:
         """

@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 
 from flexbeam_sim.model.actuator import ArmDrive
+from flexbeam_sim.model.gauss_legendre import SmoothPiece
 from flexbeam_sim.model.methods import compile_scene
 from flexbeam_sim.model.methods import DEFAULT_METHOD
 from flexbeam_sim.model.params import BeamParameters
@@ -62,9 +63,16 @@ class Plant:
         return self.motor is None and self.model.step_rates is not None
 
     def step_rates(self, pieces) -> None:
-        """Hold the hub at each (duration s, rate rad/s) of `pieces` in turn: one step."""
+        """
+        Hold the hub at each (duration s, rate rad/s) of `pieces` in turn: one step.
+
+        A piece may be a gauss_legendre.SmoothPiece instead (SI units): the
+        hub follows its motion, given at the stage times.
+        """
         scale = self.beam.time_scale
-        self.model.step_rates(self.state, [(d / scale, r * scale) for d, r in pieces])
+        self.model.step_rates(self.state, [
+            piece.scaled(scale) if isinstance(piece, SmoothPiece)
+            else (piece[0] / scale, piece[1] * scale) for piece in pieces])
 
     def step_torque(self, torque: float) -> None:
         """Apply the hub torque `torque` (N m) over the next step; the hub turns freely."""

@@ -45,6 +45,7 @@ from __future__ import annotations
 import bisect
 import math
 
+from flexbeam_sim.model.gauss_legendre import SmoothPiece
 import numpy as np
 from scipy import sparse
 
@@ -407,7 +408,9 @@ def drive_profile(model, profile, steps: int, progress=None) -> ProfileRun:
 
     Gives the tip deflection, root moment, hub torque and angle at every
     level.  A model with `step_rates` splits a step at the profile's
-    velocity jumps inside it, and its held stretches go by products where
+    velocity jumps inside it, takes a step where the profile is not steady
+    at its stage times (split at the breakpoints: `pieces_of_step`), and
+    its held stretches go by products where
     `path_pays_off` (the module's rule); its torque at a level is the mean
     of the steps on either side.  Any other model steps to the profile's
     angle at every step end and gives the torque at each step's start.
@@ -427,6 +430,9 @@ def drive_profile(model, profile, steps: int, progress=None) -> ProfileRun:
         j = int(math.floor(t / h))
         if 0 <= j < steps and j * h < t < (j + 1) * h:
             plan[j] = pieces_of_step(profile, j * h, (j + 1) * h, jumps)
+    breaks = sorted(set(profile.breakpoints()) | set(jumps))
+    for j in _curved_steps(profile, breaks, h, steps):
+        plan[j] = pieces_of_step(profile, j * h, (j + 1) * h, breaks, smooth=True)
     every = max(1, steps // 20)
     lengths = _held_lengths(plan)
     products = finishes(model)
@@ -474,18 +480,37 @@ def _angle_steps(model, profile, steps, progress) -> ProfileRun:
     return ProfileRun(tip, root, torque, np.concatenate([[0.0], angles]), state, 0)
 
 
-def pieces_of_step(profile, start: float, end: float, jumps) -> list:
+def pieces_of_step(profile, start: float, end: float, jumps, smooth: bool = False) -> list:
     """
     Split the step [start, end] at the profile's velocity jumps inside it.
 
-    Each piece holds the rate that turns the hub by the profile's angle over it.
+    Each piece holds the rate that turns the hub by the profile's angle over
+    it; with `smooth` (jumps then holds the breakpoints too) a piece where
+    the profile is not steady is a gauss_legendre.SmoothPiece instead, its
+    motion at the stage times, so that a smooth stretch keeps fourth order.
     """
     # jumps is sorted: the ones inside the step are one slice of it
     cuts = [start] + jumps[bisect.bisect_right(jumps, start):bisect.bisect_left(jumps, end)] \
         + [end]
     angles = profile.angle(np.asarray(cuts))
-    return [(b - a, (angles[k + 1] - angles[k]) / (b - a))
-            for k, (a, b) in enumerate(zip(cuts[:-1], cuts[1:]))]
+    pieces = []
+    for k, (a, b) in enumerate(zip(cuts[:-1], cuts[1:])):
+        if smooth and not profile.steady(0.5 * (a + b)):
+            pieces.append(SmoothPiece.of(a, b, profile.angle, lambda t: (
+                profile.velocity(t), profile.acceleration(t))))
+        else:
+            pieces.append((b - a, (angles[k + 1] - angles[k]) / (b - a)))
+    return pieces
+
+
+def _curved_steps(profile, breaks, h: float, steps: int) -> list:
+    """Give the steps of a run that the profile is not steady over somewhere (sorted)."""
+    found = set()
+    for a, b in zip(breaks[:-1], breaks[1:]):
+        if b > a and not profile.steady(0.5 * (a + b)):
+            first, last = int(math.floor(a / h)), int(math.ceil(b / h))
+            found.update(range(max(first, 0), min(last, steps)))
+    return sorted(found)
 
 
 def _held_lengths(plan) -> np.ndarray:
@@ -496,7 +521,8 @@ def _held_lengths(plan) -> np.ndarray:
     held stretch; differences below 1e-9 of the largest rate are rounding.
     """
     steps = len(plan)
-    rates = np.array([p[0][1] if len(p) == 1 else np.nan for p in plan])
+    rates = np.array([p[0][1] if len(p) == 1 and not isinstance(p[0], SmoothPiece) else np.nan
+                      for p in plan])
     tol = 1e-9 * max(float(np.nanmax(np.abs(rates))) if steps else 0.0, 1e-300)
     length = np.ones(steps, dtype=int)
     for j in range(steps - 2, -1, -1):

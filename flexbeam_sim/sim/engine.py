@@ -15,6 +15,7 @@ from bisect import bisect_right
 from dataclasses import dataclass
 import math
 
+from flexbeam_sim.model.gauss_legendre import SmoothPiece
 from flexbeam_sim.model.plant import Plant
 from flexbeam_sim.model.plant import VALIDITY_LIMIT
 from flexbeam_sim.model.transition import finishes
@@ -25,6 +26,7 @@ from flexbeam_sim.sim.sensors import Measurement
 from flexbeam_sim.sim.sensors import Sensors
 from flexbeam_sim.sim.shown import shown_limit
 from flexbeam_sim.sim.trajectory import _check_rate
+from flexbeam_sim.sim.trajectory import _poly_acceleration
 from flexbeam_sim.sim.trajectory import _poly_rate
 from flexbeam_sim.sim.trajectory import AngleProfile
 from flexbeam_sim.sim.trajectory import build_profile
@@ -312,13 +314,6 @@ def _piece_at(profile: AngleProfile, t: float):
     return profile.coefficients[i], tau - times[i]
 
 
-def _poly_acceleration(c, s):
-    value = 0.0
-    for k in range(len(c) - 1, 1, -1):
-        value = value * s + k * (k - 1) * c[k]
-    return value
-
-
 def _step_check(rate, next_rate, acceleration, next_acceleration, at, rate_jump,
                 acceleration_step):
     if abs(next_rate - rate) > rate_jump:
@@ -394,10 +389,11 @@ class Drive:
             plant.step_torque(self.torque)
         else:
             profile = self.profile
-            # a velocity step inside the step is taken where it falls, not averaged over it
-            pieces = profile.pieces(t_next - plant.time_step, t_next) if plant.splits_steps \
-                else None
-            if pieces is not None and len(pieces) > 1:
+            # a velocity step inside the step is taken where it falls, not averaged over it,
+            # and a curved piece at its stage times (fourth order); a held one stays held
+            pieces = profile.pieces(t_next - plant.time_step, t_next, smooth=True) \
+                if plant.splits_steps else None
+            if pieces is not None and (len(pieces) > 1 or isinstance(pieces[0], SmoothPiece)):
                 plant.step_rates(pieces)
             else:
                 plant.step_angle(profile.angle(t_next))

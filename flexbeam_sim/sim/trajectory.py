@@ -27,6 +27,7 @@ from bisect import bisect_right
 from dataclasses import dataclass
 import math
 
+from flexbeam_sim.model.gauss_legendre import SmoothPiece
 from flexbeam_sim.sim.shown import shown_limit
 
 # A first trajectory point at time 0 must start where the hub is; closer than
@@ -94,33 +95,47 @@ class AngleProfile:
         straight = all(a == 0.0 for a in c[2:])
         return (c[1] if len(c) > 1 else 0.0) if straight else None, self.start + times[i + 1]
 
-    def pieces(self, t: float, t_next: float) -> list | None:
+    def pieces(self, t: float, t_next: float, smooth: bool = False) -> list | None:
         """
         Split the step from t to t_next where its rate changes: a list of (duration s, rate rad/s).
 
         Split at the knots inside the step, so that a velocity step off the
-        step grid is taken where it is; None where a piece is curved.
+        step grid is taken where it is; None where a piece is curved, or
+        with `smooth` a gauss_legendre.SmoothPiece for it (its motion at the
+        stage times, from its own polynomial: a knot's kink stays outside).
         """
         pieces, a = [], t
         # a knot within rounding of the step's ends splits nothing (each new length
         # would build the model's step factors anew)
-        tiny, carried = 1e-9 * (t_next - t), 0.0
+        tiny, carried, begun = 1e-9 * (t_next - t), 0.0, (t, t)
         while a < t_next:
             rate, end = self.segment(a)
-            if rate is None:
+            if rate is None and not smooth:
                 return None
             b = min(end, t_next)
             if b <= a:                  # the knot rounds onto a
                 b = min(math.nextafter(a, math.inf), t_next)
             if b - a < tiny and pieces:
-                pieces[-1] = (pieces[-1][0] + b - a, pieces[-1][1])
+                last = pieces[-1]
+                pieces[-1] = self._curved(begun[0], b, begun[1]) if isinstance(last, SmoothPiece) \
+                    else (last[0] + b - a, last[1])
             elif b - a < tiny:
                 carried += b - a
             else:
-                pieces.append((b - a + carried, rate))
+                begun = (a - carried, a)
+                pieces.append(self._curved(a - carried, b, a) if rate is None
+                              else (b - a + carried, rate))
                 carried = 0.0
             a = b
         return pieces
+
+    def _curved(self, t0: float, t1: float, at: float) -> SmoothPiece:
+        """Sample the curved piece the profile is on at time `at`, from t0 to t1."""
+        i = bisect_right(self.times, at - self.start) - 1
+        c, base = self.coefficients[i], self.start + self.times[i]
+        return SmoothPiece.of(t0, t1, lambda t: _poly(c, t - base),
+                              lambda t: (_poly_rate(c, t - base),
+                                         _poly_acceleration(c, t - base)))
 
     def rate(self, t: float) -> float:
         """Hub rate at simulation time t, rad/s (the profile's own, before the plant)."""
@@ -145,6 +160,13 @@ def _poly_rate(c, s):
     value = 0.0
     for k in range(len(c) - 1, 0, -1):
         value = value * s + k * c[k]
+    return value
+
+
+def _poly_acceleration(c, s):
+    value = 0.0
+    for k in range(len(c) - 1, 1, -1):
+        value = value * s + k * (k - 1) * c[k]
     return value
 
 
