@@ -72,10 +72,21 @@ def _energy_drift(n: int, steps: int = 400) -> float:
 
 @needs_extended
 def test_a_free_beam_keeps_its_energy_on_the_finest_grid():
-    # in double: 9e-5 at N = 2000 and 5e-6 at 1000; now 2.4e-9 and 1.3e-10
-    # (docs/numerics.md: the issue's 1e-9 is missed at 2000 by that factor)
-    assert _energy_drift(2000) <= 5e-9
-    assert _energy_drift(1000) <= 5e-10
+    # in double: 9e-5 at N = 2000 and 5e-6 at 1000; with K x as a matrix product in
+    # long double 2.4e-9 and 1.3e-10; from the elements' curvatures, rounding
+    # (docs/numerics.md)
+    assert _energy_drift(2000) <= 1e-12     # the issue's target: 1e-9
+    assert _energy_drift(1000) <= 1e-12
+
+
+@needs_extended
+def test_the_elementwise_bending_force_is_the_stiffness_matrix_product():
+    # a random shape: no cancellation, so the double product is exact to rounding
+    model = HermiteModel.build(BEAM, 200, H)
+    x = np.random.default_rng(3).standard_normal(model.n_bending)
+    force = model._extended_product(x.astype(hermite.EXTENDED))
+    expected = model.stiffness.matvec(x)
+    assert np.max(np.abs(force - expected)) <= 1e-14 * np.max(np.abs(expected))
 
 
 def test_the_low_parts_follow_a_copy_and_lapse_when_the_state_is_rewritten():

@@ -190,9 +190,9 @@ class HermiteModel(ArmModel):
     n_bending: int = 0
     _band: dict = field(default_factory=dict, repr=False)
     _mass_lu: object = field(default=None, repr=False)
-    # (the bending stiffness in closed form, extended precision, as offset -> diagonal;
-    # the axial stiffness in double, or None; each element's (v_a, v'_a, v_b, v'_b)
-    # numbers, -1 where fixed); None: held steps in double (EXTENDED_FROM)
+    # (the axial stiffness in double, or None; each element's (v_a, v'_a, v_b, v'_b)
+    # numbers, -1 where fixed): the bending forces come from the elements' curvatures
+    # in extended precision; None: held steps in double (EXTENDED_FROM)
     _extended: tuple | None = field(default=None, repr=False)
     held_scheme: str = HELD_SCHEMES[0]
 
@@ -241,9 +241,7 @@ class HermiteModel(ArmModel):
         mass = Banded.from_sparse(matrices['mass'])
         extended = None
         if n >= EXTENDED_FROM and HAS_EXTENDED and held_scheme == 'gauss':
-            extended = (_extended_bending(parts['bend'], n, beam.slenderness,
-                                          matrices['mass'].shape[0]),
-                        Banded.from_sparse(matrices['axial']) if effects.extension else None,
+            extended = (Banded.from_sparse(matrices['axial']) if effects.extension else None,
                         parts['bend'])
         return cls(beam, grid, float(time_step), effects,
                    mass, Banded.from_sparse(matrices['stiffness']),
@@ -410,24 +408,41 @@ class HermiteModel(ArmModel):
         the element's curvature is (-4 + 6 xi) d_a + (-2 + 6 xi) d_b over h, with
         d the end slopes less the chord's, a sum of squares that loses N^2 only.
         """
-        bend = self._extended[2]
+        da, db, h = self._chord_slopes(x)
+        return float(2 * EXTENDED(self.beam.slenderness) / h * np.sum(da * da + da * db + db * db))
+
+    def _chord_slopes(self, x):
+        """Give each element's end slopes less its chord's slope, and h (x extended)."""
+        bend = self._extended[1]
         padded = np.append(x, EXTENDED(0))          # index -1: the clamp's zeros
         h = EXTENDED(1) / EXTENDED(len(bend))
         va, sa, vb, sb = (padded[bend[:, k]] for k in range(4))
         chord = (vb - va) / h
-        da, db = sa - chord, sb - chord
-        return float(2 * EXTENDED(self.beam.slenderness) / h * np.sum(da * da + da * db + db * db))
+        return sa - chord, sb - chord, h
 
     def _extended_product(self, x):
-        """Give K_bending x in extended precision (x extended)."""
-        out = np.zeros(len(x), dtype=EXTENDED)
-        n = len(x)
-        for k, d in self._extended[0].items():
-            if k >= 0:
-                out[:n - k] += d[:n - k] * x[k:]
-            else:
-                out[-k:] += d[-k:] * x[:n + k]
-        return out
+        """
+        Give K_bending x in extended precision (x extended), element by element.
+
+        K's entries are of size I* N^3 and K x of a smooth shape of size
+        I* N^-1, so the matrix product loses N^4 of the digits even in long
+        double, and that rounding, a new force error every step, broke the
+        conserved energy at fine grids.  Written in the chord-relative slopes
+        d_a, d_b (small differences taken once), each element's forces are
+        6 I*/h^2 (d_a + d_b) on v_a, -that on v_b, I*/h (4 d_a + 2 d_b) on
+        v'_a and I*/h (2 d_a + 4 d_b) on v'_b: the same K x, without the loss.
+        """
+        da, db, h = self._chord_slopes(x)
+        slender = EXTENDED(self.beam.slenderness)
+        shear = (6 * slender / (h * h)) * (da + db)
+        out = np.zeros(len(x) + 1, dtype=EXTENDED)     # the last: the clamp's, dropped
+        bend = self._extended[1]
+        # each column numbers every unknown at most once: plain fancy adds are exact
+        out[bend[:, 0]] += shear
+        out[bend[:, 1]] += (slender / h) * (4 * da + 2 * db)
+        out[bend[:, 2]] -= shear
+        out[bend[:, 3]] += (slender / h) * (2 * da + 4 * db)
+        return out[:-1]
 
     # -- stepping ----------------------------------------------------------------------
     def _jump(self, state: HermiteState, rate: float) -> None:
@@ -1007,33 +1022,8 @@ def _stage_parts(band: dict, h: float, effects: Effects):
 
 def _axial_force(model: HermiteModel, x: np.ndarray):
     """Give the axial part of K x (with extension; else 0), where the model is extended."""
-    axial = model._extended[1]
+    axial = model._extended[0]
     return 0.0 if axial is None else axial.matvec(x)
-
-
-def _extended_bending(bend: np.ndarray, elements: int, slender: float, n: int) -> dict:
-    """
-    Give the bending stiffness I* int N'' N''^T in closed form and extended precision.
-
-    `bend` numbers each element's (v_a, v'_a, v_b, v'_b) (-1 where fixed);
-    returns offset -> diagonal (length n, entry i is K[i, i + offset]).
-    """
-    h = EXTENDED(1) / EXTENDED(elements)
-    block = np.array([[12, 6 * h, -12, 6 * h], [6 * h, 4 * h * h, -6 * h, 2 * h * h],
-                      [-12, -6 * h, 12, -6 * h], [6 * h, 2 * h * h, -6 * h, 4 * h * h]],
-                     dtype=EXTENDED) * (EXTENDED(slender) / h ** 3)
-    rows = np.broadcast_to(bend[:, :, None], (elements, 4, 4))
-    cols = np.broadcast_to(bend[:, None, :], (elements, 4, 4))
-    values = np.broadcast_to(block, (elements, 4, 4))
-    keep = (rows >= 0) & (cols >= 0)
-    rows, cols, values = rows[keep], cols[keep], values[keep]
-    diagonals = {}
-    for k in np.unique(cols - rows):
-        on = (cols - rows) == k
-        d = np.zeros(n, dtype=EXTENDED)
-        np.add.at(d, rows[on], values[on])
-        diagonals[int(k)] = d
-    return diagonals
 
 
 def _cache(stages: dict, key, value) -> None:
