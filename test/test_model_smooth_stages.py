@@ -27,8 +27,8 @@ def _rest_to_rest(duration, angle):
                         'quintic')
 
 
-def _tips(dt, method, end=0.7):
-    engine = Engine(Plant(load_scene(SCENE), 20, dt, method), Limits(10.0, 10.0))
+def _tips(dt, method, end=0.7, n=20):
+    engine = Engine(Plant(load_scene(SCENE), n, dt, method), Limits(10.0, 10.0))
     engine.drive.command_trajectory(_rest_to_rest(MOVE, TURN))
     every, tips = round(SAMPLE / dt), []
     for j in range(round(end / dt)):
@@ -46,6 +46,12 @@ def test_a_smooth_trajectory_converges_at_fourth_order_against_the_same_grid(met
               for dt in (SAMPLE / 2, SAMPLE / 4, SAMPLE / 8)]
     orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
     assert np.all(orders >= 3.8), (errors, orders)
+
+
+def test_a_fine_grid_takes_a_smooth_stretch_without_rounding_loss():
+    # the grid is converged by N = 250; in double N = 1000 would differ by 4e-8 of the peak
+    coarse, fine = (_tips(1e-3, 'hermite', end=0.35, n=n) for n in (250, 1000))
+    assert np.max(np.abs(fine - coarse)) <= 1e-10 * np.max(np.abs(coarse))
 
 
 def test_a_piece_at_a_held_rate_is_the_held_step():

@@ -659,6 +659,16 @@ class HermiteModel(ArmModel):
         h, band, w = piece.duration, self._band, self._band['width']
         n = self.n_bending
         x0, w0 = state.v, state.v_rate
+        # a fine grid keeps its state and bending forces in extended precision here too,
+        # its double factors refined once against them (as `_extended_step`)
+        extended = self._extended is not None
+        xe, we = x0, w0
+        if extended:
+            low = state.low_parts()
+            xe, we = x0.astype(EXTENDED), w0.astype(EXTENDED)
+            if low is not None:
+                xe += low[0]
+                we += low[1]
         square = np.array(BUTCHER) @ np.array(BUTCHER)
         cross = self.cross is not None
         stiff, drag, loads = [], [], []
@@ -666,11 +676,16 @@ class HermiteModel(ArmModel):
             r, alpha = piece.motion[j + 1]
             k_band = band['stiffness'] + (r * r) * band['spin']
             d_band = band['damping'] if self.damping is not None else None
-            y = x0 + (NODES[j] * h) * w0
-            load = -self.stiffness.matvec(y) - (r * r) * self.spin.matvec(y) \
-                - alpha * self.coupling
+            ye = xe + (NODES[j] * h) * we
+            y = ye.astype(float) if extended else ye
+            if extended:
+                load = -(self._extended_product(ye) + _axial_force(self, y))
+            else:
+                load = -self.stiffness.matvec(y)
+            load = load - (r * r) * self.spin.matvec(y) - alpha * self.coupling
             if self.damping is not None:
-                load -= self.damping.matvec(w0)
+                load -= self.effects.damping * self._extended_product(we) if extended \
+                    else self.damping.matvec(w0)
             if cross:
                 k_band = k_band + alpha * band['cross']
                 d_band = (2.0 * r) * band['cross'] + (d_band if d_band is not None else 0.0)
@@ -692,12 +707,31 @@ class HermiteModel(ArmModel):
                     block += band['mass']
                 ab[(offsets + j - m)[:, None], (columns + m)[None, :]] = block[w:3 * w + 1]
         rhs = np.empty(2 * n)
-        rhs[0::2], rhs[1::2] = loads
-        _, _, solved, info = lapack.dgbsv(wide, wide, ab, rhs, overwrite_ab=1, overwrite_b=1)
+        rhs[0::2], rhs[1::2] = (np.asarray(load, dtype=float) for load in loads)
+        lu, pivots, info = lapack.dgbtrf(ab, wide, wide, overwrite_ab=1)
         if info != 0:
-            raise np.linalg.LinAlgError(f'smooth stage system is singular (LAPACK dgbsv '
+            raise np.linalg.LinAlgError(f'smooth stage system is singular (LAPACK dgbtrf '
                                         f'info={info})')
+        solved, _ = lapack.dgbtrs(lu, wide, wide, rhs, pivots)
         k = (solved[0::2], solved[1::2])
+        if extended:
+            # one pass of refinement against the extended bending forces, as a held step
+            residual = np.empty(2 * n)
+            for j in range(2):
+                r, alpha = piece.motion[j + 1]
+                u = (h * h) * (square[j][0] * k[0] + square[j][1] * k[1])
+                v = h * (BUTCHER[j][0] * k[0] + BUTCHER[j][1] * k[1])
+                bend_u = self._extended_product(u.astype(EXTENDED))
+                got = self.mass.matvec(k[j]) + bend_u + _axial_force(self, u) \
+                    + (r * r) * self.spin.matvec(u)
+                if self.damping is not None:
+                    got = got + self.effects.damping * self._extended_product(v.astype(EXTENDED))
+                if cross:
+                    got = got + alpha * self.cross.matvec(u) + (2.0 * r) * self.cross.matvec(v)
+                residual[j::2] = np.asarray(loads[j] - got, dtype=float)
+            correction, _ = lapack.dgbtrs(lu, wide, wide, residual, pivots)
+            solved = solved + correction
+            k = (solved[0::2], solved[1::2])
         work = 0.0
         for j in range(2):          # the hub torque at each stage, from the hub's row
             r, alpha = piece.motion[j + 1]
@@ -708,9 +742,11 @@ class HermiteModel(ArmModel):
             if self.centrifugal_load is not None:
                 torque += 2.0 * r * float(self.centrifugal_load @ v)
             work += WEIGHTS[j] * h * r * torque
-        state.v = x0 + h * w0 + (h * h) * sum(WEIGHTS[j] * (1.0 - NODES[j]) * k[j]
-                                              for j in range(2))
-        state.v_rate = w0 + h * (WEIGHTS[0] * k[0] + WEIGHTS[1] * k[1])
+        x1 = xe + h * we + (h * h) * sum(WEIGHTS[j] * (1.0 - NODES[j]) * k[j] for j in range(2))
+        w1 = we + h * (WEIGHTS[0] * k[0] + WEIGHTS[1] * k[1])
+        state.v, state.v_rate = np.asarray(x1, dtype=float), np.asarray(w1, dtype=float)
+        if extended:
+            state.low = (state.v, state.v_rate, x1 - state.v, w1 - state.v_rate)
         state.rate = piece.end_rate
         state.theta += piece.angle
         return work
