@@ -97,6 +97,8 @@ HELD_SCHEMES = ('gauss', 'exponential')
 EXPONENTIAL_MAX_ELEMENTS = 80
 # refinement passes of an extended-precision step's stage solve (docs/numerics.md)
 REFINEMENTS = 1
+# the square of the Gauss tableau's matrix: a smooth step's positions from its accelerations
+_BUTCHER_SQUARED = tuple(map(tuple, np.array(BUTCHER) @ np.array(BUTCHER)))
 
 
 def _shapes(xi: np.ndarray, h: float):
@@ -669,7 +671,7 @@ class HermiteModel(ArmModel):
             if low is not None:
                 xe += low[0]
                 we += low[1]
-        square = np.array(BUTCHER) @ np.array(BUTCHER)
+        square = _BUTCHER_SQUARED
         cross = self.cross is not None
         stiff, drag, loads = [], [], []
         for j in range(2):
@@ -696,8 +698,6 @@ class HermiteModel(ArmModel):
             loads.append(load)
         wide = 2 * w + 1
         ab = np.zeros((3 * wide + 1, 2 * n), order='F')
-        offsets = 2 * wide + 2 * (np.arange(w, 3 * w + 1) - 2 * w)
-        columns = 2 * np.arange(n)
         for j in range(2):
             for m in range(2):
                 block = (h * h * square[j][m]) * stiff[j]
@@ -705,7 +705,9 @@ class HermiteModel(ArmModel):
                     block += (h * BUTCHER[j][m]) * drag[j]
                 if j == m:
                     block += band['mass']
-                ab[(offsets + j - m)[:, None], (columns + m)[None, :]] = block[w:3 * w + 1]
+                # entry (i, k) of block (j, m) is entry (2i + j, 2k + m) of the whole
+                start = 2 * wide - 2 * w + j - m
+                ab[start:start + 2 * wide:2, m::2] = block[w:3 * w + 1]
         rhs = np.empty(2 * n)
         rhs[0::2], rhs[1::2] = (np.asarray(load, dtype=float) for load in loads)
         lu, pivots, info = lapack.dgbtrf(ab, wide, wide, overwrite_ab=1)
@@ -742,7 +744,8 @@ class HermiteModel(ArmModel):
             if self.centrifugal_load is not None:
                 torque += 2.0 * r * float(self.centrifugal_load @ v)
             work += WEIGHTS[j] * h * r * torque
-        x1 = xe + h * we + (h * h) * sum(WEIGHTS[j] * (1.0 - NODES[j]) * k[j] for j in range(2))
+        x1 = xe + h * we + (h * h) * (WEIGHTS[0] * (1.0 - NODES[0]) * k[0]
+                                      + WEIGHTS[1] * (1.0 - NODES[1]) * k[1])
         w1 = we + h * (WEIGHTS[0] * k[0] + WEIGHTS[1] * k[1])
         state.v, state.v_rate = np.asarray(x1, dtype=float), np.asarray(w1, dtype=float)
         if extended:
