@@ -30,9 +30,11 @@ the step the beam equation is linear with constant coefficients and the
 Gauss scheme keeps its energy (the Jacobi integral) exactly, so the hub's
 work equals the change of kinetic plus strain energy to rounding.  A
 velocity jump inside a step is taken by splitting the step there
-(`step_rates`).  With the hub torque given the hub row borders the stage
-system (one more banded solve); the shape-dependent hub inertia and the
-spin terms are taken at the step's start.
+(`step_rates`); a curved stretch of a prescribed motion is taken with the
+hub's rate and acceleration at the stage times (`_smooth_advance`).  With
+the hub torque given the hub row borders the stage system (one more banded
+solve); the shape-dependent hub inertia and the spin terms are taken at the
+step's start.
 
 Everything is nondimensional (thesis eq. 3.2).
 """
@@ -56,15 +58,20 @@ from flexbeam_sim.model.fd import lowest_modes
 from flexbeam_sim.model.gauss_legendre import A as STAGE_ROOT
 from flexbeam_sim.model.gauss_legendre import band_layout
 from flexbeam_sim.model.gauss_legendre import bandwidth
+from flexbeam_sim.model.gauss_legendre import BUTCHER
 from flexbeam_sim.model.gauss_legendre import ComplexBandedLU
+from flexbeam_sim.model.gauss_legendre import NODES
 from flexbeam_sim.model.gauss_legendre import phase_error_per_period
+from flexbeam_sim.model.gauss_legendre import SmoothPiece
 from flexbeam_sim.model.gauss_legendre import stage_matrix
 from flexbeam_sim.model.gauss_legendre import step_update
+from flexbeam_sim.model.gauss_legendre import WEIGHTS
 from flexbeam_sim.model.grid import Nodes
 from flexbeam_sim.model.params import NondimensionalBeam
 from flexbeam_sim.model.transition import Transition
 import numpy as np
 from scipy import sparse
+from scipy.linalg import lapack
 
 # Gauss points on [0, 1]: five are exact for every element integral here
 # (degree <= 8: tension quadratic times two slopes quadratic)
@@ -90,6 +97,8 @@ HELD_SCHEMES = ('gauss', 'exponential')
 EXPONENTIAL_MAX_ELEMENTS = 80
 # refinement passes of an extended-precision step's stage solve (docs/numerics.md)
 REFINEMENTS = 1
+# the square of the Gauss tableau's matrix: a smooth step's positions from its accelerations
+_BUTCHER_SQUARED = tuple(map(tuple, np.array(BUTCHER) @ np.array(BUTCHER)))
 
 
 def _shapes(xi: np.ndarray, h: float):
@@ -183,9 +192,9 @@ class HermiteModel(ArmModel):
     n_bending: int = 0
     _band: dict = field(default_factory=dict, repr=False)
     _mass_lu: object = field(default=None, repr=False)
-    # (the bending stiffness in closed form, extended precision, as offset -> diagonal;
-    # the axial stiffness in double, or None; each element's (v_a, v'_a, v_b, v'_b)
-    # numbers, -1 where fixed); None: held steps in double (EXTENDED_FROM)
+    # (the axial stiffness in double, or None; each element's (v_a, v'_a, v_b, v'_b)
+    # numbers, -1 where fixed): the bending forces come from the elements' curvatures
+    # in extended precision; None: held steps in double (EXTENDED_FROM)
     _extended: tuple | None = field(default=None, repr=False)
     held_scheme: str = HELD_SCHEMES[0]
 
@@ -234,9 +243,7 @@ class HermiteModel(ArmModel):
         mass = Banded.from_sparse(matrices['mass'])
         extended = None
         if n >= EXTENDED_FROM and HAS_EXTENDED and held_scheme == 'gauss':
-            extended = (_extended_bending(parts['bend'], n, beam.slenderness,
-                                          matrices['mass'].shape[0]),
-                        Banded.from_sparse(matrices['axial']) if effects.extension else None,
+            extended = (Banded.from_sparse(matrices['axial']) if effects.extension else None,
                         parts['bend'])
         return cls(beam, grid, float(time_step), effects,
                    mass, Banded.from_sparse(matrices['stiffness']),
@@ -403,24 +410,41 @@ class HermiteModel(ArmModel):
         the element's curvature is (-4 + 6 xi) d_a + (-2 + 6 xi) d_b over h, with
         d the end slopes less the chord's, a sum of squares that loses N^2 only.
         """
-        bend = self._extended[2]
+        da, db, h = self._chord_slopes(x)
+        return float(2 * EXTENDED(self.beam.slenderness) / h * np.sum(da * da + da * db + db * db))
+
+    def _chord_slopes(self, x):
+        """Give each element's end slopes less its chord's slope, and h (x extended)."""
+        bend = self._extended[1]
         padded = np.append(x, EXTENDED(0))          # index -1: the clamp's zeros
         h = EXTENDED(1) / EXTENDED(len(bend))
         va, sa, vb, sb = (padded[bend[:, k]] for k in range(4))
         chord = (vb - va) / h
-        da, db = sa - chord, sb - chord
-        return float(2 * EXTENDED(self.beam.slenderness) / h * np.sum(da * da + da * db + db * db))
+        return sa - chord, sb - chord, h
 
     def _extended_product(self, x):
-        """Give K_bending x in extended precision (x extended)."""
-        out = np.zeros(len(x), dtype=EXTENDED)
-        n = len(x)
-        for k, d in self._extended[0].items():
-            if k >= 0:
-                out[:n - k] += d[:n - k] * x[k:]
-            else:
-                out[-k:] += d[-k:] * x[:n + k]
-        return out
+        """
+        Give K_bending x in extended precision (x extended), element by element.
+
+        K's entries are of size I* N^3 and K x of a smooth shape of size
+        I* N^-1, so the matrix product loses N^4 of the digits even in long
+        double, and that rounding, a new force error every step, broke the
+        conserved energy at fine grids.  Written in the chord-relative slopes
+        d_a, d_b (small differences taken once), each element's forces are
+        6 I*/h^2 (d_a + d_b) on v_a, -that on v_b, I*/h (4 d_a + 2 d_b) on
+        v'_a and I*/h (2 d_a + 4 d_b) on v'_b: the same K x, without the loss.
+        """
+        da, db, h = self._chord_slopes(x)
+        slender = EXTENDED(self.beam.slenderness)
+        shear = (6 * slender / (h * h)) * (da + db)
+        out = np.zeros(len(x) + 1, dtype=EXTENDED)     # the last: the clamp's, dropped
+        bend = self._extended[1]
+        # each column numbers every unknown at most once: plain fancy adds are exact
+        out[bend[:, 0]] += shear
+        out[bend[:, 1]] += (slender / h) * (4 * da + 2 * db)
+        out[bend[:, 2]] -= shear
+        out[bend[:, 3]] += (slender / h) * (2 * da + 4 * db)
+        return out[:-1]
 
     # -- stepping ----------------------------------------------------------------------
     def _jump(self, state: HermiteState, rate: float) -> None:
@@ -581,7 +605,9 @@ class HermiteModel(ArmModel):
         """
         Advance one step made of pieces (duration, rate) held in turn.
 
-        The durations add up to the step.  Returns the mean hub torque.
+        A piece may also be a gauss_legendre.SmoothPiece, the hub's motion
+        given at its stage times (`_smooth_advance`).  The durations add up
+        to the step.  Returns the mean hub torque.
         """
         start_momentum = self._start_momentum(state)
         theta, x = state.theta, state.v
@@ -589,16 +615,23 @@ class HermiteModel(ArmModel):
         # the momentum is a pure function of (x, x', rate): where a piece does not
         # change them (no jump), the value in hand is reused rather than recomputed
         before = end = start_momentum
-        for duration, rate in pieces:
+        for piece in pieces:
+            smooth = isinstance(piece, SmoothPiece)
+            duration, rate = (piece.duration, piece.start_rate) if smooth else piece
             old_rate = state.rate
             after = before
             if rate != old_rate:
                 self._jump(state, rate)
                 after = self.momentum(state.v, state.v_rate, rate)
-            self._advance(state, duration)
-            end = self.momentum(state.v, state.v_rate, rate)
+            if smooth:
+                driven = self._smooth_advance(state, piece)
+                end = self.momentum(state.v, state.v_rate, state.rate)
+            else:
+                self._advance(state, duration)
+                end = self.momentum(state.v, state.v_rate, rate)
+                driven = rate * (end - after)
             # an impulse works at the mean of the rates it joins; a held rate at itself
-            work += 0.5 * (old_rate + rate) * (after - before) + rate * (end - after)
+            work += 0.5 * (old_rate + rate) * (after - before) + driven
             total += duration
             before = end
         state.theta_prev, state.v_prev = theta, x
@@ -607,6 +640,119 @@ class HermiteModel(ArmModel):
         state.work = work
         state.momentum_at = (state.v, state.v_rate, state.rate, end)
         return state.torque
+
+    def _smooth_advance(self, state: HermiteState, piece: SmoothPiece) -> float:
+        """
+        One Gauss step over a piece whose hub rate and acceleration change within it.
+
+        The beam rows' coefficients are taken at each stage's own time, so
+        the two stages no longer share one matrix: the stage accelerations
+        k_1, k_2 solve the real coupled system
+
+            M k_j + h sum_m a_jm D_j k_m + h^2 sum_m (a^2)_jm K_j k_m
+                = f_j - D_j x'0 - K_j (x0 + c_j h x'0),
+
+        D_j = C + 2 r_j A, K_j = K + r_j^2 S + alpha_j A, f_j = r_j^2 c -
+        alpha_j b (r, alpha the hub's rate and acceleration at stage j),
+        unknowns interleaved node by node so that it stays banded.  With the
+        rate held it is the held step (the same collocation).  Returns the
+        hub's work over the piece, by the scheme's quadrature of rate x torque.
+        """
+        h, band, w = piece.duration, self._band, self._band['width']
+        n = self.n_bending
+        x0, w0 = state.v, state.v_rate
+        # a fine grid keeps its state and bending forces in extended precision here too,
+        # its double factors refined once against them (as `_extended_step`)
+        extended = self._extended is not None
+        xe, we = x0, w0
+        if extended:
+            low = state.low_parts()
+            xe, we = x0.astype(EXTENDED), w0.astype(EXTENDED)
+            if low is not None:
+                xe += low[0]
+                we += low[1]
+        square = _BUTCHER_SQUARED
+        cross = self.cross is not None
+        stiff, drag, loads = [], [], []
+        for j in range(2):
+            r, alpha = piece.motion[j + 1]
+            k_band = band['stiffness'] + (r * r) * band['spin']
+            d_band = band['damping'] if self.damping is not None else None
+            ye = xe + (NODES[j] * h) * we
+            y = ye.astype(float) if extended else ye
+            if extended:
+                load = -(self._extended_product(ye) + _axial_force(self, y))
+            else:
+                load = -self.stiffness.matvec(y)
+            load = load - (r * r) * self.spin.matvec(y) - alpha * self.coupling
+            if self.damping is not None:
+                load -= self.effects.damping * self._extended_product(we) if extended \
+                    else self.damping.matvec(w0)
+            if cross:
+                k_band = k_band + alpha * band['cross']
+                d_band = (2.0 * r) * band['cross'] + (d_band if d_band is not None else 0.0)
+                load -= alpha * self.cross.matvec(y) + (2.0 * r) * self.cross.matvec(w0)
+                load += (r * r) * self.centrifugal_load
+            stiff.append(k_band)
+            drag.append(d_band)
+            loads.append(load)
+        wide = 2 * w + 1
+        ab = np.zeros((3 * wide + 1, 2 * n), order='F')
+        for j in range(2):
+            for m in range(2):
+                block = (h * h * square[j][m]) * stiff[j]
+                if drag[j] is not None:
+                    block += (h * BUTCHER[j][m]) * drag[j]
+                if j == m:
+                    block += band['mass']
+                # entry (i, k) of block (j, m) is entry (2i + j, 2k + m) of the whole
+                start = 2 * wide - 2 * w + j - m
+                ab[start:start + 2 * wide:2, m::2] = block[w:3 * w + 1]
+        rhs = np.empty(2 * n)
+        rhs[0::2], rhs[1::2] = (np.asarray(load, dtype=float) for load in loads)
+        lu, pivots, info = lapack.dgbtrf(ab, wide, wide, overwrite_ab=1)
+        if info != 0:
+            raise np.linalg.LinAlgError(f'smooth stage system is singular (LAPACK dgbtrf '
+                                        f'info={info})')
+        solved, _ = lapack.dgbtrs(lu, wide, wide, rhs, pivots)
+        k = (solved[0::2], solved[1::2])
+        if extended:
+            # one pass of refinement against the extended bending forces, as a held step
+            residual = np.empty(2 * n)
+            for j in range(2):
+                r, alpha = piece.motion[j + 1]
+                u = (h * h) * (square[j][0] * k[0] + square[j][1] * k[1])
+                v = h * (BUTCHER[j][0] * k[0] + BUTCHER[j][1] * k[1])
+                bend_u = self._extended_product(u.astype(EXTENDED))
+                got = self.mass.matvec(k[j]) + bend_u + _axial_force(self, u) \
+                    + (r * r) * self.spin.matvec(u)
+                if self.damping is not None:
+                    got = got + self.effects.damping * self._extended_product(v.astype(EXTENDED))
+                if cross:
+                    got = got + alpha * self.cross.matvec(u) + (2.0 * r) * self.cross.matvec(v)
+                residual[j::2] = np.asarray(loads[j] - got, dtype=float)
+            correction, _ = lapack.dgbtrs(lu, wide, wide, residual, pivots)
+            solved = solved + correction
+            k = (solved[0::2], solved[1::2])
+        work = 0.0
+        for j in range(2):          # the hub torque at each stage, from the hub's row
+            r, alpha = piece.motion[j + 1]
+            x = x0 + (NODES[j] * h) * w0 + (h * h) * (square[j][0] * k[0] + square[j][1] * k[1])
+            v = w0 + h * (BUTCHER[j][0] * k[0] + BUTCHER[j][1] * k[1])
+            torque = self._inertia(x) * alpha + 2.0 * r * float(-x @ self.spin.matvec(v)) \
+                + float(self._hub_column(x) @ k[j])
+            if self.centrifugal_load is not None:
+                torque += 2.0 * r * float(self.centrifugal_load @ v)
+            work += WEIGHTS[j] * h * r * torque
+        x1 = xe + h * we + (h * h) * (WEIGHTS[0] * (1.0 - NODES[0]) * k[0]
+                                      + WEIGHTS[1] * (1.0 - NODES[1]) * k[1])
+        w1 = we + h * (WEIGHTS[0] * k[0] + WEIGHTS[1] * k[1])
+        state.v, state.v_rate = np.asarray(x1, dtype=float), np.asarray(w1, dtype=float)
+        if extended:
+            state.low = (state.v, state.v_rate, x1 - state.v, w1 - state.v_rate)
+        state.rate = piece.end_rate
+        state.theta += piece.angle
+        return work
 
     def _start_momentum(self, state: HermiteState) -> float:
         """
@@ -915,33 +1061,8 @@ def _stage_parts(band: dict, h: float, effects: Effects):
 
 def _axial_force(model: HermiteModel, x: np.ndarray):
     """Give the axial part of K x (with extension; else 0), where the model is extended."""
-    axial = model._extended[1]
+    axial = model._extended[0]
     return 0.0 if axial is None else axial.matvec(x)
-
-
-def _extended_bending(bend: np.ndarray, elements: int, slender: float, n: int) -> dict:
-    """
-    Give the bending stiffness I* int N'' N''^T in closed form and extended precision.
-
-    `bend` numbers each element's (v_a, v'_a, v_b, v'_b) (-1 where fixed);
-    returns offset -> diagonal (length n, entry i is K[i, i + offset]).
-    """
-    h = EXTENDED(1) / EXTENDED(elements)
-    block = np.array([[12, 6 * h, -12, 6 * h], [6 * h, 4 * h * h, -6 * h, 2 * h * h],
-                      [-12, -6 * h, 12, -6 * h], [6 * h, 2 * h * h, -6 * h, 4 * h * h]],
-                     dtype=EXTENDED) * (EXTENDED(slender) / h ** 3)
-    rows = np.broadcast_to(bend[:, :, None], (elements, 4, 4))
-    cols = np.broadcast_to(bend[:, None, :], (elements, 4, 4))
-    values = np.broadcast_to(block, (elements, 4, 4))
-    keep = (rows >= 0) & (cols >= 0)
-    rows, cols, values = rows[keep], cols[keep], values[keep]
-    diagonals = {}
-    for k in np.unique(cols - rows):
-        on = (cols - rows) == k
-        d = np.zeros(n, dtype=EXTENDED)
-        np.add.at(d, rows[on], values[on])
-        diagonals[int(k)] = d
-    return diagonals
 
 
 def _cache(stages: dict, key, value) -> None:
