@@ -17,6 +17,7 @@ The comparison with PD and ZVD shaping: docs/controllers.md.
 """
 from __future__ import annotations
 
+from dataclasses import replace
 import sys
 
 from flexbeam_sim.model.scene import load_scene
@@ -24,7 +25,7 @@ from flexbeam_sim.nodes.parameters import describe as _describe
 from flexbeam_sim.nodes.spinning import events_executor
 from flexbeam_sim.nodes.spinning import init_stoppable
 from flexbeam_sim.nodes.spinning import spin_until
-from flexbeam_sim.planning.lqr import Design
+from flexbeam_sim.planning.lqr import design_for
 from flexbeam_sim.planning.lqr import LQRLaw
 import rclpy
 from rclpy.node import Node
@@ -54,9 +55,10 @@ class LQRController(Node):
         for name, (default, descriptor) in PARAMETERS.items():
             self.declare_parameter(name, default, descriptor)
             values[name] = self.get_parameter(name).value
-        self.law = LQRLaw(load_scene(values['scene']), 1.0 / values['control_rate'],
-                          values['target_angle'], values['duration'],
-                          Design(max_torque=values['max_torque']))
+        scene = load_scene(values['scene'])
+        self.law = LQRLaw(scene, 1.0 / values['control_rate'], values['target_angle'],
+                          values['duration'],
+                          replace(design_for(scene), max_torque=values['max_torque']))
         self._angle = self._tip = None      # newest measurements not yet answered
         self.commands = 0
         self.create_subscription(JointState, 'joint_states', self._on_joint_states, 10)

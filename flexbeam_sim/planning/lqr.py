@@ -1,5 +1,5 @@
 """
-State feedback on the package's own reduced modal model: LQR with a Kalman observer.
+State feedback on the package's own reduced modal model: LQR with a robust Kalman observer.
 
 The model is the compiled Hermite beam of the scene (methods.compile_scene)
 linearized at rest and reduced to its first `modes` clamped modes
@@ -13,19 +13,29 @@ scene's damping.  The spin terms are second order in the rate and left out.
 In SI units (time_scale, torque_scale, length) and with the torque held
 over each control period it is discretized exactly (zero-order hold).
 
-The law (`LQRLaw`): a discrete LQR gain K on the state error
-z - (target, 0, ...), u = clip(-K (z_hat - z_ref)), where z_hat comes from a
-steady-state Kalman filter that sees the hub angle and the tip deflection
-(the encoder and the strain gauge in a scene with sensors).  The weights
-(`Design`) are on the angle error, the tip deflection and the torque.
+The law (`LQRLaw`): an LQR gain K on the state error z - (target, 0, ...),
+u = clip(-K (z_hat - z_ref)), where z_hat comes from a steady-state Kalman
+filter that sees the hub angle and the tip deflection (the encoder and the
+strain gauge in a scene with sensors).  The weights (`Design`) are on the
+angle error, the tip deflection and the torque.
+
+Robust to a frequency error: the filter's process noise holds, besides the
+torque, each mode's stiffness error at `frequency_tolerance` (a real beam
+is never the model's), so it follows the measured tip rather than its
+model's phase of the modes; it corrects at the sensors' own sample period
+and delay (the scene's `sensors`).  `closed_loop` gives the loop of the law
+with another plant (a beam 10 % softer or stiffer, more modes) for checking
+its stability (test_planning_lqr.py).
 """
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 from dataclasses import field
 import math
 
 from flexbeam_sim.model.methods import compile_scene
+from flexbeam_sim.model.sensors import SensorSpec
 import numpy as np
 from scipy import linalg
 
@@ -41,9 +51,25 @@ class Design:
     tip_rate_scale: float = 3e-2     # m/s: damps the modes
     torque_scale: float = 0.005      # N m
     torque_noise: float = 2e-3       # N m, the observer's process noise on the input
+    # the observer's model error: every mode's frequency known to within this
+    # fraction, acting on a vibration of `vibration_scale` m at the tip
+    frequency_tolerance: float = 0.1
+    vibration_scale: float = 1e-2    # m
     angle_noise: float = 5e-4        # rad, an encoder's quantization
-    tip_noise: float = 1e-3          # m: above the gauge's noise, so a model error is trusted less
+    tip_noise: float = 1e-4          # m, a strain gauge's
     max_torque: float = 0.015        # N m, the command is clipped to it (as pd_controller)
+
+
+# The observer of a scene with sensors (sampled, delayed, a truncating encoder,
+# a noisy gauge): their errors are not white, and each correction comes with
+# the model's phase of the modes over a sample period, so it leans on them
+# less and on a smaller frequency error (docs/controllers.md, the runs).
+SENSED = {'angle_noise': 3e-3, 'tip_noise': 5e-4, 'vibration_scale': 2e-2}
+
+
+def design_for(scene) -> Design:
+    """Give the default design for the scene: `SENSED`'s observer where it has sensors."""
+    return Design(**SENSED) if scene.sensors is not None else Design()
 
 
 @dataclass(frozen=True)
@@ -57,6 +83,15 @@ class ReducedModel:
     period: float                    # s, of the discretization
     ad: np.ndarray = field(repr=False, default=None)
     bd: np.ndarray = field(repr=False, default=None)
+
+
+def _hold(a: np.ndarray, b: np.ndarray, period: float) -> tuple[np.ndarray, np.ndarray]:
+    """Give exp(A T) and the input matrix of an input held over T (zero-order hold)."""
+    size, inputs = b.shape
+    block = np.zeros((size + inputs, size + inputs))
+    block[:size, :size], block[:size, size:] = a, b
+    exp = linalg.expm(block * period)
+    return exp[:size, :size], exp[:size, size:]
 
 
 def reduced_model(scene, period: float, modes: int = 3, grid_points: int = 20,
@@ -99,10 +134,8 @@ def reduced_model(scene, period: float, modes: int = 3, grid_points: int = 20,
     tip_row = np.zeros(model.unknowns)
     tip_row[model.deflection_index[-1]] = 1.0
     c[1, 1:n] = beam.length * (tip_row @ shapes)
-    block = np.zeros((2 * n + 1, 2 * n + 1))
-    block[:2 * n, :2 * n], block[:2 * n, 2 * n:] = a, b
-    exp = linalg.expm(block * period)
-    return ReducedModel(a, b, c, omega / t, period, exp[:2 * n, :2 * n], exp[:2 * n, 2 * n:])
+    ad, bd = _hold(a, b, period)
+    return ReducedModel(a, b, c, omega / t, period, ad, bd)
 
 
 def lqr_gain(model: ReducedModel, design: Design) -> np.ndarray:
@@ -126,30 +159,83 @@ def lqr_gain(model: ReducedModel, design: Design) -> np.ndarray:
     return np.linalg.solve(r, model.b.T @ p)
 
 
-def observer_gain(model: ReducedModel, design: Design) -> np.ndarray:
-    """Give the steady-state Kalman gain L (states x 2) of the measurement update."""
-    process = (model.bd @ model.bd.T) * design.torque_noise ** 2 \
-        + 1e-12 * np.eye(model.ad.shape[0])
+def process_noise(model: ReducedModel, design: Design) -> np.ndarray:
+    """
+    Give the observer's process noise covariance over one control period.
+
+    Besides the unknown part of the torque, each mode's frequency error:
+    a stiffness off by ((1 + tolerance)^2 - 1) Omega_i^2 is a modal force
+    proportional to q_i, taken as a noise of the size it has at a tip
+    vibration of `vibration_scale` (a Kalman filter that expects it trusts
+    the measurements over its model's phase of the modes).
+    """
+    n = model.ad.shape[0] // 2
+    error = (1.0 + design.frequency_tolerance) ** 2 - 1.0
+    tips = np.abs(model.c[1, 1:n])
+    # the stiffness columns of A, each for a modal coordinate of that tip amplitude
+    forces = model.a[:, 1:n] * error * design.vibration_scale / np.where(tips > 0, tips, 1.0)
+    _, held = _hold(model.a, np.hstack([model.b, forces]), model.period)
+    held[:, 0] *= design.torque_noise
+    return held @ held.T + 1e-12 * np.eye(2 * n)
+
+
+def observer_gain(model: ReducedModel, design: Design, sample_steps: int = 1) -> np.ndarray:
+    """
+    Give the steady-state Kalman gain L (states x 2) of the measurement update.
+
+    The measurement comes every `sample_steps` control periods (a sensor
+    slower than the control loop): the gain is the one of that sample period.
+    """
+    one = process_noise(model, design)
+    process = np.zeros_like(one)
+    power = np.eye(len(one))
+    for _ in range(sample_steps):
+        process += power @ one @ power.T
+        power = model.ad @ power
     noise = np.diag([design.angle_noise ** 2, design.tip_noise ** 2])
-    p = linalg.solve_discrete_are(model.ad.T, model.c.T, process, noise)
+    p = linalg.solve_discrete_are(power.T, model.c.T, process, noise)
     return p @ model.c.T @ np.linalg.inv(model.c @ p @ model.c.T + noise)
 
 
-def closed_loop(model: ReducedModel, gain: np.ndarray, observer: np.ndarray) -> np.ndarray:
+def closed_loop(plant: ReducedModel, law: 'LQRLaw') -> np.ndarray:
     """
-    Give the discrete closed loop of plant and observer on (x, x_hat), unclipped.
+    Give the loop of `plant` and `law` over one of its sample periods, unclipped.
 
-    The observer corrects the predicted state with the new measurement, then
-    the law acts on the corrected estimate (as `LQRLaw.torque`).
+    The state is the plant's and the law's estimate over the last `delay`+1
+    control periods; the law predicts every period and corrects with a
+    sample of the plant `delay` periods old every `sample_steps` (as
+    `LQRLaw.torque`).  Stable when every eigenvalue is inside the unit
+    circle.  `plant` may be another model than the law's (a beam of another
+    stiffness, more modes).
     """
-    ad, bd, c = model.ad, model.bd, model.c
-    size = len(ad)
-    # x_hat_k = (I - L C)(Ad x_hat_{k-1} + Bd u_{k-1}) + L C x_k, u = -K x_hat
-    correct = np.eye(size) - observer @ c
-    plant_rows = np.hstack([ad, -bd @ gain])
-    observer_rows = np.hstack([observer @ c @ ad,
-                               correct @ (ad - bd @ gain) - observer @ c @ bd @ gain])
-    return np.vstack([plant_rows, observer_rows])
+    m = law.model
+    d, sp, sm = law.delay, len(plant.ad), len(m.ad)
+    blocks = d + 1
+    size = blocks * (sp + sm)
+
+    def x(j):           # the plant's state j periods after the oldest kept
+        return slice(j * sp, (j + 1) * sp)
+
+    def h(j):           # the estimate j periods after the oldest kept
+        return slice(blocks * sp + j * sm, blocks * sp + (j + 1) * sm)
+
+    step = np.zeros((size, size))
+    for j in range(d):
+        step[x(j), x(j + 1)] = np.eye(sp)
+        step[h(j), h(j + 1)] = np.eye(sm)
+    # u = -K h_newest moves the plant and the prediction
+    step[x(d), x(d)] = plant.ad
+    step[x(d), h(d)] = -plant.bd @ law.gain
+    step[h(d), h(d)] = m.ad - m.bd @ law.gain
+    correct = np.eye(size)
+    innovation = np.zeros((2, size))
+    innovation[:, x(0)] = plant.c
+    innovation[:, h(0)] = -m.c
+    power = np.eye(sm)
+    for j in range(blocks):
+        correct[h(j)] += power @ law.observer @ innovation
+        power = m.ad @ power
+    return correct @ np.linalg.matrix_power(step, law.sample_steps)
 
 
 def reference(angle: float, duration: float, t: float) -> tuple[float, float, float]:
@@ -173,17 +259,33 @@ class LQRLaw:
     It tracks `reference(target_angle, duration, t)` from its reset, with
     the rigid arm's torque for the reference's acceleration fed forward,
     and the LQR on the error of the estimate from the reference state.  It
-    keeps the observer's estimate and the last torque it sent; `reset` puts
-    the estimate at rest at `angle` and the clock at 0.  The rate is not
-    used (the observer estimates it), so a noisy tachometer does not enter.
+    keeps the observer's estimates of the last `delay`+1 periods and the
+    last torque it sent; `reset` puts the estimate at rest at `angle` and
+    the clock at 0.  The rate is not used (the observer estimates it), so a
+    noisy tachometer does not enter.
+
+    The scene's sensors set the observer's timing: a sample every
+    `sample_steps` control periods, `delay` periods old when it arrives
+    (its delay_steps at the simulator's `time_step`, s); the correction is
+    made at the sample's instant and carried to now through the model.  An
+    encoder's count is read at its middle (the sensor truncates).
     """
 
     def __init__(self, scene, period: float, target_angle: float, duration: float = 0.0,
-                 design: Design = Design(), grid_points: int = 20):
+                 design: Design | None = None, grid_points: int = 20, time_step: float = 1e-3):
+        design = design_for(scene) if design is None else design
         self.design = design
         self.model = reduced_model(scene, period, design.modes, grid_points)
+        spec = scene.sensors or SensorSpec()
+        self.sample_steps = 1 if not math.isfinite(spec.rate) \
+            else max(1, round(1.0 / (spec.rate * period)))
+        self.delay = round(spec.delay_steps * time_step / period)
+        self.half_count = math.pi / spec.counts_per_revolution \
+            if spec.counts_per_revolution else 0.0
         self.gain = lqr_gain(self.model, design)
-        self.observer = observer_gain(self.model, design)
+        self.observer = observer_gain(self.model, design, self.sample_steps)
+        self._carry = [np.linalg.matrix_power(self.model.ad, j) @ self.observer
+                       for j in range(self.delay + 1)]
         self.target_angle = float(target_angle)
         self.duration = float(duration)
         beam = scene.beam
@@ -195,6 +297,7 @@ class LQRLaw:
     def reset(self, angle: float = 0.0) -> None:
         self.estimate = np.zeros(self.model.ad.shape[0])
         self.estimate[0] = angle
+        self._history = deque([self.estimate], maxlen=self.delay + 1)
         self.start = angle
         self.last = 0.0
         self.steps = 0
@@ -206,11 +309,16 @@ class LQRLaw:
         m = self.model
         if self._started:
             self.estimate = m.ad @ self.estimate + m.bd[:, 0] * self.last
+            self._history.append(self.estimate)
         self._started = True
-        measured = np.array([angle, tip_deflection])
+        measured = np.array([angle + self.half_count, tip_deflection])
         if self._sample is None or not np.array_equal(measured, self._sample):
-            # a sample-and-hold sensor repeats its value: only a new sample corrects
-            self.estimate = self.estimate + self.observer @ (measured - m.c @ self.estimate)
+            # a sample-and-hold sensor repeats its value: only a new sample corrects,
+            # the estimate at its instant and every one since
+            innovation = measured - m.c @ self._history[0]
+            for j, carry in enumerate(self._carry[:len(self._history)]):
+                self._history[j] = self._history[j] + carry @ innovation
+            self.estimate = self._history[-1]
             self._sample = measured
         n = len(self.estimate) // 2
         angle_ref, rate_ref, accel_ref = reference(self.target_angle - self.start, self.duration,
