@@ -134,7 +134,12 @@ def test_after_resets_each_period_is_released_by_the_answer_to_its_state(tmp_pat
 
 
 def test_the_lqr_controller_turns_the_arm_in_lockstep():
-    """nodes/lqr_controller.py closes the loop over DDS and brings the hub to its target."""
+    """
+    nodes/lqr_controller.py closes the loop over DDS and brings the hub to its target.
+
+    Over 2 s: a 1 s reference asks twice max_torque for its acceleration alone,
+    and the saturated loop swung the hub to 0.64 rad.
+    """
     ns = unique_namespace('lqr')
     with ros_context() as (context, domain):
         probe = Probe(context, ns)
@@ -144,7 +149,7 @@ def test_the_lqr_controller_turns_the_arm_in_lockstep():
         sim = _sim(ns, domain)
         controller = _start(['flexbeam_sim.nodes.lqr_controller', '--ros-args', '-r',
                              f'__ns:={ns}', '-p', f'control_rate:={RATE}',
-                             '-p', 'target_angle:=0.5', '-p', 'duration:=1.0'], domain)
+                             '-p', 'target_angle:=0.5', '-p', 'duration:=2.0'], domain)
         try:
             wait_for(lambda: probe.now > 4.0, 180, 'four simulated seconds of the LQR loop')
         finally:
