@@ -12,16 +12,19 @@ designed for the nominal one:
 - zvd: the ZVD-shaped velocity maneuver planned for the nominal beam
   (planning/planner.py), the velocity drive sampled every period;
 - lqr: planning/lqr.py's LQRLaw designed on the nominal scene's reduced
-  modal model with its default weights, tracking a quintic reference of
-  LQR_DURATION s (shorter than the ZVD maneuver), torque drive.
+  modal model with the design the node and the env policy use
+  (design_for), tracking a quintic reference of LQR_DURATION s (shorter
+  than the ZVD maneuver), torque drive.
 
 The controllers see the measured outputs; the figures are of the true
 state: residual tip vibration (largest |tip| after the ZVD maneuver's end),
 settling time to 1 mm (the last time |tip| is above it), peak hub torque
-(what the motor delivered) and the hub angle's final error.  Prints the
-table (docs/controllers.md holds it) and writes controllers.csv (the same
-figures) and controllers.png (the nominal time histories) into --out
-(default docs/controllers/).
+(what the motor delivered), the hub angle's final error and the largest
+|tip| over the run.  Prints the table (docs/controllers.md holds it) and
+writes controllers.csv (the same figures) and controllers.png (the time
+histories of every scene and frequency error) into --out (default
+docs/controllers/); then the stability of the LQR's loop on the reduced
+model of each beam (`stability`).
 """
 from __future__ import annotations
 
@@ -37,7 +40,9 @@ from flexbeam_sim.model.scene import resolve_scene
 from flexbeam_sim.nodes.pd_controller import PARAMETERS as PD_PARAMETERS
 from flexbeam_sim.nodes.pd_controller import PDLaw
 from flexbeam_sim.planning import planner
+from flexbeam_sim.planning.lqr import closed_loop
 from flexbeam_sim.planning.lqr import LQRLaw
+from flexbeam_sim.planning.lqr import reduced_model
 from flexbeam_sim.sim.simulator import Simulator
 import numpy as np
 import yaml
@@ -50,7 +55,7 @@ SCENES = ('thesis', 'noisy_sensors')
 ERRORS = (0.0, 0.1, -0.1)
 CONTROLLERS = ('pd', 'zvd', 'lqr')
 LQR_DURATION = 3.0         # s, the LQR's reference maneuver
-FIGURES = ('residual_mm', 'settle_s', 'peak_torque_mNm', 'angle_error_mrad')
+FIGURES = ('residual_mm', 'settle_s', 'peak_torque_mNm', 'angle_error_mrad', 'peak_tip_mm')
 
 
 def scene_with_error(name: str, error: float, folder: Path) -> str:
@@ -107,17 +112,51 @@ def figures(history: dict, maneuver_end: float) -> dict:
     return {'residual_mm': 1e3 * float(tip[after].max()),
             'settle_s': float(settle) if settle < history['t'][-1] else math.inf,
             'peak_torque_mNm': 1e3 * float(np.max(np.abs(history['torque']))),
-            'angle_error_mrad': 1e3 * float(abs(history['angle'][-1] - ANGLE))}
+            'angle_error_mrad': 1e3 * float(abs(history['angle'][-1] - ANGLE)),
+            'peak_tip_mm': 1e3 * float(tip.max())}
+
+
+def stability(scenes=SCENES, extra_modes: int = 2) -> list[tuple]:
+    """
+    Give the LQR's loop on the reduced model of each beam: (scene, error, modes, radius, tau).
+
+    The spectral radius of closed_loop per control period, on the design's
+    modes and on `extra_modes` more (the modes the design leaves out), and
+    the slowest time constant, s (inf where it grows).
+    """
+    rows = []
+    for scene in scenes:
+        nominal = load_scene(f'scenes/{scene}.yaml')
+        law = LQRLaw(nominal, PERIOD, ANGLE, LQR_DURATION)
+        for error in sorted(ERRORS):
+            for modes in (law.design.modes, law.design.modes + extra_modes):
+                plant = reduced_model(nominal, PERIOD, modes, frequency_factor=1.0 + error)
+                loop = closed_loop(plant, law)
+                radius = float(np.max(np.abs(np.linalg.eigvals(loop)))) ** (1.0 / law.sample_steps)
+                tau = -PERIOD / math.log(radius) if radius < 1.0 else math.inf
+                rows.append((scene, error, modes, radius, tau))
+    return rows
+
+
+def stability_table(rows) -> str:
+    lines = ['| scene | frequency error | plant modes | spectral radius per period '
+             '| slowest time constant, s |', '|---|---:|---:|---:|---:|']
+    for scene, error, modes, radius, tau in rows:
+        shown = 'grows' if math.isinf(tau) else f'{tau:.2f}'
+        lines.append(f'| {scene} | {error:+.0%} | {modes} | {radius:.6f} | {shown} |')
+    return '\n'.join(lines)
 
 
 def table(results) -> str:
     lines = ['| scene | frequency error | controller | residual tip after the maneuver, mm '
-             '| settling to 1 mm, s | peak torque, mN m | final angle error, mrad |',
-             '|---|---:|---|---:|---:|---:|---:|']
+             '| settling to 1 mm, s | peak torque, mN m | final angle error, mrad '
+             '| peak tip, mm |',
+             '|---|---:|---|---:|---:|---:|---:|---:|']
     for (scene, error, controller), f in results.items():
         settle = 'not in 10 s' if math.isinf(f['settle_s']) else f"{f['settle_s']:.2f}"
         lines.append(f"| {scene} | {error:+.0%} | {controller} | {f['residual_mm']:.3f} | "
-                     f"{settle} | {f['peak_torque_mNm']:.2f} | {f['angle_error_mrad']:.2f} |")
+                     f"{settle} | {f['peak_torque_mNm']:.2f} | {f['angle_error_mrad']:.2f} | "
+                     f"{f['peak_tip_mm']:.1f} |")
     return '\n'.join(lines)
 
 
@@ -125,25 +164,38 @@ def plot(histories, maneuver_end: float, path: Path) -> None:
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
-    fig, axes = plt.subplots(3, len(SCENES), figsize=(11, 8), sharex=True, squeeze=False)
-    for column, scene in enumerate(SCENES):
-        for controller in CONTROLLERS:
-            h = histories[(scene, controller)]
-            axes[0][column].plot(h['t'], h['angle'], label=controller)
-            axes[1][column].plot(h['t'], 1e3 * h['tip'], label=controller)
-            axes[2][column].plot(h['t'], 1e3 * h['torque'], label=controller)
-        axes[0][column].set_title(f'{scene} scene (nominal beam)')
-        for row, label in enumerate(('hub angle, rad', 'tip deflection, mm', 'hub torque, mN m')):
-            axes[row][column].axvline(maneuver_end, color='grey', lw=0.5)
-            axes[row][column].set_ylabel(label)
-        axes[1][column].axhline(1.0, color='grey', lw=0.5, ls=':')
-        axes[1][column].axhline(-1.0, color='grey', lw=0.5, ls=':')
-        axes[2][column].set_xlabel('time, s')
+    rows = ('hub angle, rad', 'tip deflection, mm', 'tip, mm (zoom)', 'hub torque, mN m')
+    errors = sorted(ERRORS)
+    fig, axes = plt.subplots(len(rows) * len(SCENES), len(errors), figsize=(14, 20),
+                             sharex=True, squeeze=False)
+    for block, scene in enumerate(SCENES):
+        for column, error in enumerate(errors):
+            ax = [axes[block * len(rows) + row][column] for row in range(len(rows))]
+            for controller in CONTROLLERS:
+                h = histories[(scene, error, controller)]
+                style = {'label': controller, 'lw': 0.6 if controller == 'zvd' else 1.5,
+                         'zorder': 1 if controller == 'zvd' else 2}
+                ax[0].plot(h['t'], h['angle'], **style)
+                ax[1].plot(h['t'], 1e3 * h['tip'], **style)
+                ax[2].plot(h['t'], 1e3 * h['tip'], **style)
+                ax[3].plot(h['t'], 1e3 * h['torque'], **style)
+            ax[0].set_title(f'{scene}, frequencies {error:+.0%}')
+            ax[1].set_ylim(-65.0, 65.0)
+            ax[2].set_ylim(-3.0, 3.0)       # the residual vibration
+            ax[3].set_ylim(-20.0, 20.0)     # ZVD's torque impulses go off the scale
+            for axis, label in zip(ax, rows):
+                axis.axvline(maneuver_end, color='grey', lw=0.5)
+                if column == 0:
+                    axis.set_ylabel(label)
+            for level in (-1.0, 1.0):
+                ax[2].axhline(level, color='grey', lw=0.5, ls=':')
+    for axis in axes[-1]:
+        axis.set_xlabel('time, s')
     axes[0][0].legend()
-    fig.suptitle('the thesis maneuver (pi/2): PD, open-loop ZVD, '
-                 'LQR with an observer (true state)')
+    fig.suptitle('the thesis maneuver (pi/2), each controller designed for the nominal beam: '
+                 'PD, open-loop ZVD, LQR with its observer (true state)')
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
+    fig.savefig(path, dpi=90)
 
 
 def main(argv=None) -> int:
@@ -161,8 +213,7 @@ def main(argv=None) -> int:
                 for controller in CONTROLLERS:
                     history = run(controller, path, nominal, plan)
                     results[(scene, error, controller)] = figures(history, plan.duration)
-                    if error == 0.0:
-                        histories[(scene, controller)] = history
+                    histories[(scene, error, controller)] = history
                     print(scene, f'{error:+.0%}', controller, results[(scene, error, controller)],
                           flush=True)
     text = table(results)
@@ -173,6 +224,8 @@ def main(argv=None) -> int:
             writer.writerow([scene, error, controller, *(values[name] for name in FIGURES)])
     plot(histories, plan.duration, args.out / 'controllers.png')
     print(text)
+    print()
+    print(stability_table(stability()))
     return 0
 
 
