@@ -37,10 +37,11 @@ def _run(law, plant, state, steps):
 
     A sample of the plant every `sample_steps` periods, delivered `delay`
     periods late and held; no noise.  Gives the plant's states and, after
-    each call, the law's estimates of the last `delay` + 1 periods.
+    each call, the law's estimates of the last `delay` + 1 periods and the
+    torque it applies.
     """
     d, m = law.delay, law.sample_steps
-    states, estimates = [state], []
+    states, estimates, applied = [state], [], []
     held = plant.c @ state
     for k in range(steps):
         if k:
@@ -49,7 +50,8 @@ def _run(law, plant, state, steps):
                 held = plant.c @ states[k - d]
         law.torque(held[0] - law.half_count, held[1])
         estimates.append(list(law._history))
-    return states, estimates
+        applied.append(np.array([law.last]))
+    return states, estimates, applied
 
 
 def _unclipped(scene):
@@ -76,11 +78,12 @@ def test_the_loop_matrix_is_what_the_law_does(scene):
     state = np.zeros(len(plant.ad))
     state[0], state[1], state[5] = 0.01, 1e-3, 0.05
     d, m = law.delay, law.sample_steps
-    states, estimates = _run(law, plant, state, d + 4 * m + 1)
+    states, estimates, applied = _run(law, plant, state, d + 4 * m + 1)
     loop = closed_loop(plant, law)
     for k in range(d + m, d + 3 * m + 1, m):            # calls that corrected with a sample
-        now = np.concatenate([*states[k - d:k + 1], *estimates[k]])
-        later = np.concatenate([*states[k + m - d:k + m + 1], *estimates[k + m]])
+        now = np.concatenate([*states[k - d:k + 1], *estimates[k], applied[k]])
+        later = np.concatenate([*states[k + m - d:k + m + 1], *estimates[k + m],
+                                applied[k + m]])
         assert np.allclose(loop @ now, later, rtol=1e-9, atol=1e-12 * np.max(np.abs(later)))
     if scene == 'noisy_sensors':
         assert (m, d) == (20, 3)             # its 50 Hz sensors, 3 ms late, at 1 kHz
@@ -92,7 +95,7 @@ def test_the_observer_converges(scene):
     law = _unclipped(scene)
     state = np.zeros(len(law.model.ad))
     state[0], state[1], state[4] = 0.05, 2e-3, 0.1
-    states, estimates = _run(law, law.model, state, 6000)
+    states, estimates, _ = _run(law, law.model, state, 6000)
     errors = [np.linalg.norm(law.model.c @ (x - e[-1])) for x, e in zip(states, estimates)]
     assert errors[0] > 1e-3
     assert max(errors[-law.sample_steps:]) < 1e-4 * errors[0]
@@ -112,7 +115,7 @@ def test_the_loop_settles_on_the_reduced_model():
     law = _unclipped('thesis')
     state = np.zeros(len(law.model.ad))
     state[0], state[1] = 0.2, 1e-3      # angle off, first mode bent; the estimate at rest
-    states, _ = _run(law, law.model, state, 6000)
+    states, _, _ = _run(law, law.model, state, 6000)
     angle, tip = law.model.c @ states[-1]
     assert abs(angle) < 1e-3 and abs(tip) < 1e-4      # rad, m: from 0.2 rad and a 1.5 mm tip
 

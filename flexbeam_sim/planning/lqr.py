@@ -23,9 +23,12 @@ Robust to a frequency error: the filter's process noise holds, besides the
 torque, each mode's stiffness error at `frequency_tolerance` (a real beam
 is never the model's), so it follows the measured tip rather than its
 model's phase of the modes; it corrects at the sensors' own sample period
-and delay (the scene's `sensors`).  `closed_loop` gives the loop of the law
-with another plant (a beam 10 % softer or stiffer, more modes) for checking
-its stability (test_planning_lqr.py).
+and delay (the scene's `sensors`).  Where those are slow, the command
+goes through a low-pass the gain is designed with (`Design.roll_off`), so
+the held corrections feed the modes near the samples' Nyquist rate less.
+`closed_loop` gives the loop of the law with another plant (a beam 10 %
+softer or stiffer, more modes) for checking its stability
+(test_planning_lqr.py).
 """
 from __future__ import annotations
 
@@ -58,13 +61,18 @@ class Design:
     angle_noise: float = 5e-4        # rad, an encoder's quantization
     tip_noise: float = 1e-4          # m, a strain gauge's
     max_torque: float = 0.015        # N m, the command is clipped to it (as pd_controller)
+    # Hz: the command through a first-order low-pass of this corner, which the
+    # gain is designed with (0: none); it keeps the loop off the modes near
+    # a slow sensor's Nyquist rate
+    roll_off: float = 0.0
 
 
-# The observer of a scene with sensors (sampled, delayed, a truncating encoder,
-# a noisy gauge): their errors are not white, and each correction comes with
-# the model's phase of the modes over a sample period, so it leans on them
-# less and on a smaller frequency error (docs/controllers.md, the runs).
-SENSED = {'angle_noise': 3e-3, 'tip_noise': 5e-4, 'vibration_scale': 2e-2}
+# The design for a scene with sensors (sampled, delayed, a truncating encoder,
+# a noisy gauge): their errors are not white, so the observer leans on them
+# less, and the command is rolled off well below the samples' Nyquist rate,
+# near which the held corrections feed the beam's third mode
+# (docs/controllers.md, the runs).
+SENSED = {'angle_noise': 3e-3, 'tip_noise': 5e-4, 'vibration_scale': 2e-2, 'roll_off': 5.0}
 
 
 def design_for(scene) -> Design:
@@ -140,7 +148,10 @@ def reduced_model(scene, period: float, modes: int = 3, grid_points: int = 20,
 
 def lqr_gain(model: ReducedModel, design: Design) -> np.ndarray:
     """
-    Give the LQR gain K (1 x states) of the design's weights.
+    Give the LQR gain K (1 x states + 1) of the design's weights.
+
+    The last column is on the low-pass's output (the torque applied), for
+    a model that has the design's roll-off before the arm; 0 without one.
 
     Solved in continuous time: at a control period far below the modes'
     periods the discrete Riccati equation's pencil is too ill-conditioned
@@ -155,8 +166,20 @@ def lqr_gain(model: ReducedModel, design: Design) -> np.ndarray:
     tip_rate = np.concatenate([np.zeros(n), model.c[1, :n]])
     weights += np.outer(tip_rate, tip_rate) / design.tip_rate_scale ** 2
     r = np.array([[design.torque_scale ** -2]])
-    p = linalg.solve_continuous_are(model.a, model.b, weights, r)
-    return np.linalg.solve(r, model.b.T @ p)
+    if design.roll_off <= 0.0:
+        p = linalg.solve_continuous_are(model.a, model.b, weights, r)
+        return np.hstack([np.linalg.solve(r, model.b.T @ p), [[0.0]]])
+    corner = 2.0 * math.pi * design.roll_off
+    size = 2 * n + 1
+    a = np.zeros((size, size))
+    a[:2 * n, :2 * n], a[:2 * n, 2 * n:] = model.a, model.b
+    a[2 * n, 2 * n] = -corner
+    b = np.zeros((size, 1))
+    b[2 * n, 0] = corner
+    q = np.zeros((size, size))
+    q[:2 * n, :2 * n] = weights
+    p = linalg.solve_continuous_are(a, b, q, r)
+    return np.linalg.solve(r, b.T @ p)
 
 
 def process_noise(model: ReducedModel, design: Design) -> np.ndarray:
@@ -202,7 +225,8 @@ def closed_loop(plant: ReducedModel, law: 'LQRLaw') -> np.ndarray:
     Give the loop of `plant` and `law` over one of its sample periods, unclipped.
 
     The state is the plant's and the law's estimate over the last `delay`+1
-    control periods; the law predicts every period and corrects with a
+    control periods, then the torque applied over the last period; the law
+    predicts every period and corrects with a
     sample of the plant `delay` periods old every `sample_steps` (as
     `LQRLaw.torque`).  Stable when every eigenvalue is inside the unit
     circle.  `plant` may be another model than the law's (a beam of another
@@ -211,7 +235,8 @@ def closed_loop(plant: ReducedModel, law: 'LQRLaw') -> np.ndarray:
     m = law.model
     d, sp, sm = law.delay, len(plant.ad), len(m.ad)
     blocks = d + 1
-    size = blocks * (sp + sm)
+    size = blocks * (sp + sm) + 1
+    f = size - 1        # the torque applied over the last period (the low-pass's output)
 
     def x(j):           # the plant's state j periods after the oldest kept
         return slice(j * sp, (j + 1) * sp)
@@ -219,15 +244,16 @@ def closed_loop(plant: ReducedModel, law: 'LQRLaw') -> np.ndarray:
     def h(j):           # the estimate j periods after the oldest kept
         return slice(blocks * sp + j * sm, blocks * sp + (j + 1) * sm)
 
-    step = np.zeros((size, size))
+    step = np.zeros((size, size))      # one period of the torque applied, and the prediction
     for j in range(d):
         step[x(j), x(j + 1)] = np.eye(sp)
         step[h(j), h(j + 1)] = np.eye(sm)
-    # u = -K h_newest moves the plant and the prediction
     step[x(d), x(d)] = plant.ad
-    step[x(d), h(d)] = -plant.bd @ law.gain
-    step[h(d), h(d)] = m.ad - m.bd @ law.gain
-    correct = np.eye(size)
+    step[x(d), f] = plant.bd[:, 0]
+    step[h(d), h(d)] = m.ad
+    step[h(d), f] = m.bd[:, 0]
+    step[f, f] = 1.0
+    correct = np.eye(size)             # a sample of the plant `delay` periods old
     innovation = np.zeros((2, size))
     innovation[:, x(0)] = plant.c
     innovation[:, h(0)] = -m.c
@@ -235,7 +261,12 @@ def closed_loop(plant: ReducedModel, law: 'LQRLaw') -> np.ndarray:
     for j in range(blocks):
         correct[h(j)] += power @ law.observer @ innovation
         power = m.ad @ power
-    return correct @ np.linalg.matrix_power(step, law.sample_steps)
+    # the next torque: the gain on the newest estimate and the applied torque, low-passed
+    update = np.eye(size)
+    update[f, h(d)] = -(1.0 - law.alpha) * law.gain[0, :sm]
+    update[f, f] = law.alpha - (1.0 - law.alpha) * law.gain[0, sm]
+    between = update @ step
+    return update @ correct @ step @ np.linalg.matrix_power(between, law.sample_steps - 1)
 
 
 def reference(angle: float, duration: float, t: float) -> tuple[float, float, float]:
@@ -283,6 +314,8 @@ class LQRLaw:
         self.half_count = math.pi / spec.counts_per_revolution \
             if spec.counts_per_revolution else 0.0
         self.gain = lqr_gain(self.model, design)
+        self.alpha = math.exp(-2.0 * math.pi * design.roll_off * period) \
+            if design.roll_off > 0.0 else 0.0       # the low-pass over one period
         self.observer = observer_gain(self.model, design, self.sample_steps)
         self._carry = [np.linalg.matrix_power(self.model.ad, j) @ self.observer
                        for j in range(self.delay + 1)]
@@ -327,7 +360,10 @@ class LQRLaw:
         error = self.estimate.copy()
         error[0] -= self.start + angle_ref
         error[n] -= rate_ref
-        torque = self.inertia * accel_ref - float((self.gain @ error)[0])
+        feedforward = self.inertia * accel_ref
+        command = feedforward - float(self.gain[0, :-1] @ error) \
+            - float(self.gain[0, -1]) * (self.last - feedforward)
+        torque = self.alpha * self.last + (1.0 - self.alpha) * command
         limit = self.design.max_torque
         self.last = max(-limit, min(limit, torque))
         return self.last
