@@ -3,8 +3,11 @@ An example controller that beats PD: LQR with an observer (planning/lqr.py) on `
 
 Designed at start-up on the reduced modal model of `scene` (the one the
 simulator runs) for the control period 1 / `control_rate` (the simulator's
-`publish_rate`), it tracks a rest-to-rest reference to `target_angle` over
-`duration` s from its first state, and sends one torque for every state the
+`publish_rate`), with `design_for(scene)` as in process and in the
+Gymnasium policy (the scene's sensors set the observer's sample period and
+delay, at the simulator's default time_step of 1 ms), it tracks a
+rest-to-rest reference to `target_angle` over `duration` s from its first
+state, and sends one torque for every state the
 simulator publishes, from the measured hub angle and tip deflection (it
 answers once it has a new ``joint_states`` and a new ``tip/deflection``, as
 pd_controller does, so the loop is deterministic in lockstep):

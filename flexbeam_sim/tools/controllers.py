@@ -79,14 +79,14 @@ def zvd_plan(scene) -> planner.Plan:
     return planner.plan_maneuver(model, ANGLE, shape='zvd')
 
 
-def run(controller: str, scene_path: str, nominal, plan) -> dict:
+def run(controller: str, scene_path: str, nominal, plan, run_time: float = RUN_TIME) -> dict:
     """Run one controller on one scene; give its time histories (true state)."""
     sim = Simulator(scene=scene_path, publish_rate=1.0 / PERIOD)
     obs = sim.reset()
     pd_defaults = {name: default for name, (default, _) in PD_PARAMETERS.items()}
     pd = PDLaw(**{**pd_defaults, 'target_angle': ANGLE})
     lqr = LQRLaw(nominal, PERIOD, ANGLE, LQR_DURATION)
-    steps = round(RUN_TIME / PERIOD)
+    steps = round(run_time / PERIOD)
     rows = np.zeros((steps, 4))
     for k in range(steps):
         if controller == 'pd':
@@ -116,24 +116,25 @@ def figures(history: dict, maneuver_end: float) -> dict:
             'peak_tip_mm': 1e3 * float(tip.max())}
 
 
-def stability(scenes=SCENES, extra_modes: int = 2) -> list[tuple]:
+def stability(scenes=SCENES, plant_modes=(4, 8)) -> list[tuple]:
     """
     Give the LQR's loop on the reduced model of each beam: (scene, error, modes, radius, tau).
 
     The spectral radius of closed_loop per control period, on the design's
-    modes and on `extra_modes` more (the modes the design leaves out), and
-    the slowest time constant, s (inf where it grows).
+    modes and on `plant_modes` (with the modes the design leaves out), and
+    the slowest time constant, s (negative where the loop grows: its
+    e-folding time).
     """
     rows = []
     for scene in scenes:
         nominal = load_scene(f'scenes/{scene}.yaml')
         law = LQRLaw(nominal, PERIOD, ANGLE, LQR_DURATION)
         for error in sorted(ERRORS):
-            for modes in (law.design.modes, law.design.modes + extra_modes):
+            for modes in (law.design.modes, *plant_modes):
                 plant = reduced_model(nominal, PERIOD, modes, frequency_factor=1.0 + error)
                 loop = closed_loop(plant, law)
                 radius = float(np.max(np.abs(np.linalg.eigvals(loop)))) ** (1.0 / law.sample_steps)
-                tau = -PERIOD / math.log(radius) if radius < 1.0 else math.inf
+                tau = -PERIOD / math.log(radius) if radius != 1.0 else math.inf
                 rows.append((scene, error, modes, radius, tau))
     return rows
 
@@ -142,7 +143,8 @@ def stability_table(rows) -> str:
     lines = ['| scene | frequency error | plant modes | spectral radius per period '
              '| slowest time constant, s |', '|---|---:|---:|---:|---:|']
     for scene, error, modes, radius, tau in rows:
-        shown = 'grows' if math.isinf(tau) else f'{tau:.2f}'
+        shown = 'marginal' if math.isinf(tau) else f'{tau:.2f}' if tau > 0 \
+            else f'grows, e-folding in {-tau:.0f} s'
         lines.append(f'| {scene} | {error:+.0%} | {modes} | {radius:.6f} | {shown} |')
     return '\n'.join(lines)
 
@@ -198,10 +200,30 @@ def plot(histories, maneuver_end: float, path: Path) -> None:
     fig.savefig(path, dpi=90)
 
 
+def hold(seconds: float) -> None:
+    """Print the LQR's largest |tip|, mm, in every 10 s of a run of `seconds`."""
+    with tempfile.TemporaryDirectory() as folder:
+        for scene in SCENES:
+            nominal = load_scene(f'scenes/{scene}.yaml')
+            for error in ERRORS:
+                tip = np.abs(run('lqr', scene_with_error(scene, error, Path(folder)), nominal,
+                                 None, seconds)['tip'])
+                blocks = [1e3 * tip[k:k + round(10.0 / PERIOD)].max()
+                          for k in range(0, len(tip), round(10.0 / PERIOD))]
+                print(f'{scene} {error:+.0%}: largest |tip| per 10 s, mm:',
+                      ' '.join(f'{b:.3f}' for b in blocks), flush=True)
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--out', type=Path, default=Path('docs/controllers'))
+    parser.add_argument('--hold', type=float, default=0.0, metavar='SECONDS',
+                        help='instead: run the LQR this long in each scene and beam and '
+                             'print the largest |tip| of every 10 s (a slowly growing loop)')
     args = parser.parse_args(argv)
+    if args.hold > 0.0:
+        hold(args.hold)
+        return 0
     args.out.mkdir(parents=True, exist_ok=True)
     results, histories = {}, {}
     with tempfile.TemporaryDirectory() as folder:
