@@ -116,14 +116,24 @@ def figures(history: dict, maneuver_end: float) -> dict:
             'peak_tip_mm': 1e3 * float(tip.max())}
 
 
+def pd_loop(plant) -> np.ndarray:
+    """Give PDLaw's loop with its default gains on `plant`, measured every period, unclipped."""
+    gains = {name: default for name, (default, _) in PD_PARAMETERS.items()}
+    n = len(plant.ad) // 2
+    feedback = -gains['tip_gain'] * plant.c[1]
+    feedback[0] += gains['kp']
+    feedback[n] += gains['kd']
+    return plant.ad - np.outer(plant.bd[:, 0], feedback)
+
+
 def stability(scenes=SCENES, plant_modes=(4, 8)) -> list[tuple]:
     """
-    Give the LQR's loop on the reduced model of each beam: (scene, error, modes, radius, tau).
+    Give the LQR's loop on the reduced model of each beam: (scene, error, modes, radius, tau, pd).
 
     The spectral radius of closed_loop per control period, on the design's
     modes and on `plant_modes` (with the modes the design leaves out), and
     the slowest time constant, s (negative where the loop grows: its
-    e-folding time).
+    e-folding time); then PD's spectral radius on the same plant.
     """
     rows = []
     for scene in scenes:
@@ -135,17 +145,19 @@ def stability(scenes=SCENES, plant_modes=(4, 8)) -> list[tuple]:
                 loop = closed_loop(plant, law)
                 radius = float(np.max(np.abs(np.linalg.eigvals(loop)))) ** (1.0 / law.sample_steps)
                 tau = -PERIOD / math.log(radius) if radius != 1.0 else math.inf
-                rows.append((scene, error, modes, radius, tau))
+                pd = float(np.max(np.abs(np.linalg.eigvals(pd_loop(plant)))))
+                rows.append((scene, error, modes, radius, tau, pd))
     return rows
 
 
 def stability_table(rows) -> str:
     lines = ['| scene | frequency error | plant modes | spectral radius per period '
-             '| slowest time constant, s |', '|---|---:|---:|---:|---:|']
-    for scene, error, modes, radius, tau in rows:
+             "| slowest time constant, s | PD's spectral radius |",
+             '|---|---:|---:|---:|---:|---:|']
+    for scene, error, modes, radius, tau, pd in rows:
         shown = 'marginal' if math.isinf(tau) else f'{tau:.2f}' if tau > 0 \
             else f'grows, e-folding in {-tau:.0f} s'
-        lines.append(f'| {scene} | {error:+.0%} | {modes} | {radius:.6f} | {shown} |')
+        lines.append(f'| {scene} | {error:+.0%} | {modes} | {radius:.6f} | {shown} | {pd:.6f} |')
     return '\n'.join(lines)
 
 
