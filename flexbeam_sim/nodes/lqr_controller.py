@@ -3,8 +3,11 @@ An example controller that beats PD: LQR with an observer (planning/lqr.py) on `
 
 Designed at start-up on the reduced modal model of `scene` (the one the
 simulator runs) for the control period 1 / `control_rate` (the simulator's
-`publish_rate`), it tracks a rest-to-rest reference to `target_angle` over
-`duration` s from its first state, and sends one torque for every state the
+`publish_rate`), with `design_for(scene)` as in process and in the
+Gymnasium policy (the scene's sensors set the observer's sample period and
+delay, at the simulator's default time_step of 1 ms), it tracks a
+rest-to-rest reference to `target_angle` over `duration` s from its first
+state, and sends one torque for every state the
 simulator publishes, from the measured hub angle and tip deflection (it
 answers once it has a new ``joint_states`` and a new ``tip/deflection``, as
 pd_controller does, so the loop is deterministic in lockstep):
@@ -17,6 +20,7 @@ The comparison with PD and ZVD shaping: docs/controllers.md.
 """
 from __future__ import annotations
 
+from dataclasses import replace
 import sys
 
 from flexbeam_sim.model.scene import load_scene
@@ -24,7 +28,7 @@ from flexbeam_sim.nodes.parameters import describe as _describe
 from flexbeam_sim.nodes.spinning import events_executor
 from flexbeam_sim.nodes.spinning import init_stoppable
 from flexbeam_sim.nodes.spinning import spin_until
-from flexbeam_sim.planning.lqr import Design
+from flexbeam_sim.planning.lqr import design_for
 from flexbeam_sim.planning.lqr import LQRLaw
 import rclpy
 from rclpy.node import Node
@@ -54,9 +58,10 @@ class LQRController(Node):
         for name, (default, descriptor) in PARAMETERS.items():
             self.declare_parameter(name, default, descriptor)
             values[name] = self.get_parameter(name).value
-        self.law = LQRLaw(load_scene(values['scene']), 1.0 / values['control_rate'],
-                          values['target_angle'], values['duration'],
-                          Design(max_torque=values['max_torque']))
+        scene = load_scene(values['scene'])
+        self.law = LQRLaw(scene, 1.0 / values['control_rate'], values['target_angle'],
+                          values['duration'],
+                          replace(design_for(scene), max_torque=values['max_torque']))
         self._angle = self._tip = None      # newest measurements not yet answered
         self.commands = 0
         self.create_subscription(JointState, 'joint_states', self._on_joint_states, 10)
