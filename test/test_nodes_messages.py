@@ -144,3 +144,31 @@ def test_diagnostics_round_trip():
                                messages.DiagnosticArray)
     assert back.header.stamp == _time(STAMPS[4])
     assert back.status[0].message == 'behind' and back.status[0].values[0].value == '0.5'
+
+
+@pytest.mark.parametrize('value', VALUES)
+def test_float64_value_reads_rclpys_bytes(value):
+    assert _same(messages.float64_value(serialize_exact(Float64(data=value))), value)
+
+
+def test_first_joint_reads_rclpys_bytes_of_every_shape():
+    # frame ids and names of every length mod 4, empty and uneven arrays: the alignment cases
+    rng = np.random.default_rng(5)
+    for _ in range(400):
+        n = int(rng.integers(0, 5))
+        msg = JointState(name=['j' * int(rng.integers(0, 7)) for _ in range(n)],
+                         position=list(rng.normal(size=int(rng.choice([0, 1, n, 3])))),
+                         velocity=list(rng.normal(size=int(rng.choice([0, 1, n, 2])))),
+                         effort=list(rng.normal(size=int(rng.choice([0, n])))))
+        msg.header.frame_id = 'f' * int(rng.integers(0, 9))
+        msg.header.stamp = _time(int(rng.choice(STAMPS)))
+        expected = ((msg.position[0], msg.velocity[0])
+                    if len(msg.position) and len(msg.velocity) else None)
+        assert messages.first_joint(serialize_exact(msg)) == expected, msg
+
+
+@pytest.mark.parametrize('segments', [0, 1, 10, description.MAX_SEGMENTS])
+def test_first_joint_reads_the_nodes_joint_state(segments):
+    beam = (RNG.normal(size=2 * segments), RNG.normal(size=2 * segments)) if segments else None
+    data = messages.joint_state(STAMPS[4], 0.25, -1.5, 3e-3, beam)
+    assert messages.first_joint(data) == (0.25, -1.5)

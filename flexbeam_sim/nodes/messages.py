@@ -176,6 +176,68 @@ def diagnostics(ns: int, statuses) -> bytes:
     return serialize_exact(msg)
 
 
+_U32 = struct.Struct('<I')
+_DOUBLE = struct.Struct('<d')
+
+
+def float64_value(data: bytes) -> float:
+    """Decode a std_msgs/Float64 from its CDR bytes (a raw subscription's message)."""
+    if data[:2] == _HEADER[:2] and len(data) >= 12:
+        return _DOUBLE.unpack_from(data, 4)[0]
+    from rclpy.serialization import deserialize_message     # another encoding: rclpy's way
+    from std_msgs.msg import Float64
+    return deserialize_message(data, Float64).data
+
+
+def first_joint(data: bytes) -> tuple[float, float] | None:
+    """
+    Decode the first joint's position and velocity from a sensor_msgs/JointState's CDR bytes.
+
+    None when either array is empty.  A controller needs the hub joint
+    alone: rclpy's decoding of the whole message (the beam joints' names
+    and values as Python objects) costs it several times the rest of its
+    answer (docs/realtime.md).  Little-endian XCDR1, as `joint_state`
+    writes it (alignment counted from the end of the 4-byte header); any
+    other encoding goes through rclpy.
+    """
+    if data[:2] == _HEADER[:2]:
+        try:
+            return _first_joint(data)
+        except struct.error:    # cut short: rclpy says what is wrong
+            pass
+    from rclpy.serialization import deserialize_message
+    msg = deserialize_message(data, JointState)
+    if len(msg.position) == 0 or len(msg.velocity) == 0:
+        return None
+    return msg.position[0], msg.velocity[0]
+
+
+def _first_joint(data: bytes) -> tuple[float, float] | None:
+    at = 8                  # after the stamp, counted from the end of the header
+
+    def skip_string(at):
+        at += -at % 4
+        return at + 4 + _U32.unpack_from(data, 4 + at)[0]
+
+    at = skip_string(at)    # header.frame_id
+    at += -at % 4
+    names = _U32.unpack_from(data, 4 + at)[0]
+    at += 4
+    for _ in range(names):
+        at = skip_string(at)
+    first = []
+    for _ in range(2):      # position, velocity
+        at += -at % 4
+        count = _U32.unpack_from(data, 4 + at)[0]
+        at += 4
+        at += -at % 8
+        if count == 0:
+            return None
+        first.append(_DOUBLE.unpack_from(data, 4 + at)[0])
+        at += 8 * count
+    return first[0], first[1]
+
+
 # The encoder of each message type the outputs table (sim/outputs.py) names.
 _ENCODERS = {
     'sensor_msgs/msg/JointState': lambda ns, values, frame_id: joint_state(ns, *values),

@@ -24,6 +24,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 import sys
 
+from flexbeam_sim.nodes import messages
 from flexbeam_sim.nodes.parameters import describe as _describe
 from flexbeam_sim.nodes.spinning import events_executor
 from flexbeam_sim.nodes.spinning import init_stoppable
@@ -71,25 +72,28 @@ class PDController(Node):
         self._joint = None          # (angle, rate) of the newest state not yet answered
         self._tip = None            # newest tip deflection not yet answered
         self.commands = 0
-        # subscriptions first: a simulator in lockstep starts once it sees them and the publisher
-        self.create_subscription(JointState, 'joint_states', self._on_joint_states, 10)
-        self.create_subscription(Float64, 'tip/deflection', self._on_tip, 10)
+        # subscriptions first: a simulator in lockstep starts once it sees them and the publisher.
+        # Raw: it reads the hub joint off the bytes and sends bytes, for it is in the loop's
+        # every round trip, where rclpy's message objects cost more than the law
+        self.create_subscription(JointState, 'joint_states', self._on_joint_states, 10, raw=True)
+        self.create_subscription(Float64, 'tip/deflection', self._on_tip, 10, raw=True)
         self._command = self.create_publisher(Float64, 'hub/cmd_torque', 10)
 
-    def _on_joint_states(self, msg: JointState) -> None:
-        if msg.position and msg.velocity:
-            self._joint = (msg.position[0], msg.velocity[0])
+    def _on_joint_states(self, data: bytes) -> None:
+        joint = messages.first_joint(data)
+        if joint is not None:
+            self._joint = joint
             self._answer()
 
-    def _on_tip(self, msg: Float64) -> None:
-        self._tip = msg.data
+    def _on_tip(self, data: bytes) -> None:
+        self._tip = messages.float64_value(data)
         self._answer()
 
     def _answer(self) -> None:
         if self._joint is None or self._tip is None:
             return
         angle, rate = self._joint
-        self._command.publish(Float64(data=self.law.torque(angle, rate, self._tip)))
+        self._command.publish(messages.float64(self.law.torque(angle, rate, self._tip)))
         self.commands += 1
         self._joint = self._tip = None
 
