@@ -26,6 +26,7 @@ same name on a ROS install).
 """
 from __future__ import annotations
 
+import functools
 import threading
 
 from flexbeam_sim.model.scene import Scene
@@ -118,10 +119,9 @@ def beam_joints(segments: int, length: float, x, v, rate) -> tuple[np.ndarray, n
     if segments == 0:
         return np.zeros(0), np.zeros(0)
     x, v, rate = drawn(x, v, rate)
-    h = length / segments
-    ends = np.arange(segments + 1) * h
-    at_ends = np.stack([np.interp(ends, x, v), np.interp(ends, x, rate)])
-    dv, drate = at_ends[:, 1:] - at_ends[:, :-1]
+    h, ends = _segment_ends(segments, length)
+    v_ends, rate_ends = np.interp(ends, x, v), np.interp(ends, x, rate)
+    dv, drate = v_ends[1:] - v_ends[:-1], rate_ends[1:] - rate_ends[:-1]
     chord = np.hypot(h, dv)
     phi = np.arctan2(dv, h)
     phi_rate = h * drate / (chord * chord)
@@ -134,6 +134,15 @@ def beam_joints(segments: int, length: float, x, v, rate) -> tuple[np.ndarray, n
     velocities[2::2] -= phi_rate[:-1]
     velocities[1::2] = dv * drate / chord
     return positions, velocities
+
+
+@functools.lru_cache(maxsize=16)
+def _segment_ends(segments: int, length: float) -> tuple[float, np.ndarray]:
+    """Give the segment length and the segment ends along the beam (read only: shared)."""
+    h = length / segments
+    ends = np.arange(segments + 1) * h
+    ends.flags.writeable = False
+    return h, ends
 
 
 def arm_joints(plant, segments: int) -> tuple[np.ndarray, np.ndarray]:

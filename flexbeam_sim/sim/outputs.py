@@ -13,7 +13,6 @@ written from it (tools/parameter_tables.py): a new output is one row.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
 from typing import Callable
 
 from flexbeam_sim.sim import description
@@ -22,36 +21,50 @@ from flexbeam_sim.sim import description
 STATE, MARKER, CLOCK, DIAGNOSTICS = ('publish_rate', 'marker_rate', 'clock_rate',
                                      'diagnostics_period')
 EVERY_SCENE, WITH_SENSORS = 'every scene', 'scenes with sensors'
+_UNREAD = object()      # an Instant's quantity not read yet
 # Outputs whose topic is absolute whatever the namespace: the diagnostic aggregator
 # and rqt_robot_monitor read /diagnostics only (the name stays the recorded key).
 ABSOLUTE = {'diagnostics': '/diagnostics'}
 
 
 class Instant:
-    """The state at one instant, read once for all the outputs published there."""
+    """
+    The state at one instant, read once for all the outputs published there.
+
+    Each quantity is read at its first use and kept (plain attributes, not
+    functools.cached_property: before Python 3.12 that takes a lock at every
+    read, and the lockstep loop reads these at every control period).
+    """
 
     def __init__(self, engine, segments: int = 0):
         self.engine = engine
         self.plant = engine.plant
         self.segments = segments    # beam_segments: the beam joints of joint_states
+        self._measured = self._torque = self._beam = _UNREAD
 
-    @cached_property
+    @property
     def measured(self):
         """Give what the sensors deliver (the true state in a scene without sensors)."""
-        return self.engine.measurement()
+        if self._measured is _UNREAD:
+            self._measured = self.engine.measurement()
+        return self._measured
 
-    @cached_property
+    @property
     def torque(self) -> float:
-        return self.plant.hub_torque
+        if self._torque is _UNREAD:
+            self._torque = self.plant.hub_torque
+        return self._torque
 
-    @cached_property
+    @property
     def beam(self) -> tuple | None:
         """Give the beam joints' (positions, velocities) (sim/description.py); None if K = 0."""
-        # they follow the true beam: no sensor measures its shape
-        if self.segments == 0:
-            return None
-        positions, velocities = description.arm_joints(self.plant, self.segments)
-        return tuple(positions.tolist()), tuple(velocities.tolist())     # comparable values
+        if self._beam is _UNREAD:
+            # they follow the true beam: no sensor measures its shape
+            self._beam = None
+            if self.segments:
+                positions, velocities = description.arm_joints(self.plant, self.segments)
+                self._beam = tuple(positions.tolist()), tuple(velocities.tolist())  # comparable
+        return self._beam
 
 
 def _joint_state(at: Instant) -> tuple:
