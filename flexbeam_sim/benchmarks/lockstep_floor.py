@@ -298,6 +298,82 @@ def loop(duration: float, domain: int, tree: Path, grid_points: int,
             'driver_cpu': s1 - s0, 'answer_cpu': c1 - c0}
 
 
+# Where a control period of the node goes (--profile): (label, module, owner, function);
+# each is timed around its calls, nested ones inside their callers.
+PARTS = (
+    ('command callback', 'flexbeam_sim.nodes.sim_node', 'SimNode', '_on_cmd_torque'),
+    ('  Simulator.tick', 'flexbeam_sim.sim.simulator', 'Simulator', 'tick'),
+    ('    look around (listeners)', 'flexbeam_sim.nodes.sim_node', 'SimNode', '_look_around'),
+    ('    Engine.advance (model)', 'flexbeam_sim.sim.engine', 'Engine', 'advance'),
+    ('    Simulator._publish', 'flexbeam_sim.sim.simulator', 'Simulator', '_publish'),
+    ('      beam joints', 'flexbeam_sim.sim.description', None, 'arm_joints'),
+    ('      CDR encoding', 'flexbeam_sim.nodes.messages', None, 'encode'),
+    ('      rclpy publish', 'rclpy.publisher', 'Publisher', 'publish'),
+    ('  timer follow-up', 'flexbeam_sim.nodes.sim_node', 'SimNode', '_follow'),
+)
+
+
+def profile(duration: float, domain: int, grid_points: int) -> None:
+    """Time the parts of the node's control period, the node in this process (`PARTS`)."""
+    import importlib
+    import rclpy
+    from flexbeam_sim.nodes.sim_node import SimNode
+    from flexbeam_sim.nodes.spinning import events_executor
+    from rclpy.parameter import Parameter
+
+    spent = {label: 0.0 for label, *_ in PARTS}
+    calls = dict.fromkeys(spent, 0)
+
+    def timed(label, function):
+        def wrapper(*args, **kwargs):
+            start = time.perf_counter()
+            try:
+                return function(*args, **kwargs)
+            finally:
+                spent[label] += time.perf_counter() - start
+                calls[label] += 1
+        return wrapper
+
+    originals = []
+    for label, module, owner, name in PARTS:
+        holder = importlib.import_module(module)
+        holder = getattr(holder, owner) if owner else holder
+        originals.append((holder, name, getattr(holder, name)))
+        setattr(holder, name, timed(label, getattr(holder, name)))
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=domain)
+    node = SimNode(context=context, parameter_overrides=[Parameter(k, value=v) for k, v in {
+        'lockstep': True, 'real_time_factor': 0.0, 'publish_rate': RATE,
+        'scene': 'scenes/thesis.yaml', 'grid_points': grid_points, 'max_velocity': 10.0,
+        'max_torque': 10.0, 'stop_time': WARMUP + duration + 1.0}.items()])
+    executor = events_executor(context)
+    executor.add_node(node)
+    controller = _child(['-m', 'flexbeam_sim.nodes.pd_controller'], _environment(domain, TREE),
+                        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        while node.simulation_time < WARMUP:
+            executor.spin_once(timeout_sec=0.1)
+        for label in spent:
+            spent[label], calls[label] = 0.0, 0
+        start, cpu, t0 = time.perf_counter(), time.process_time(), node.simulation_time
+        while node.simulation_time < WARMUP + duration - 0.5 / RATE:
+            executor.spin_once(timeout_sec=0.1)
+        wall, cpu = time.perf_counter() - start, time.process_time() - cpu
+        steps = round((node.simulation_time - t0) * RATE)
+    finally:
+        _stop(controller)
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+        for holder, name, original in originals:
+            setattr(holder, name, original)
+    print(f'\nthe node in this process, {steps} periods: {1e6 * wall / steps:.0f} us a period '
+          f'(RTF {steps / RATE / wall:.2f}), process CPU {1e6 * cpu / steps:.0f} us a period')
+    for label, *_ in PARTS:
+        print(f'{label:<32} {1e6 * spent[label] / steps:8.1f} us a period '
+              f'({calls[label] / steps:.1f} calls)')
+
+
 def _row(label: str, result: dict, loop_rate: float | None) -> str:
     trips, wall = result['round_trips'], result['wall']
     rate = trips / wall
@@ -318,6 +394,8 @@ def main(argv=None) -> int:
                         help='checkouts to run the loop from, a row each (default: this one)')
     parser.add_argument('--rounds', type=int, default=2,
                         help='runs of every row, in turn; the fastest of each is printed')
+    parser.add_argument('--profile', action='store_true',
+                        help="after the rows, time the parts of the node's control period")
     parser.add_argument('--role', choices=ROLES, help=argparse.SUPPRESS)
     parser.add_argument('--executor', choices=('events', 'single'), help=argparse.SUPPRESS)
     parser.add_argument('--sends', choices=('float64', 'state'), help=argparse.SUPPRESS)
@@ -360,6 +438,8 @@ def main(argv=None) -> int:
           f"{'CPU us/trip: driver (sim)':>26}, answer")
     for name, *_ in rows:
         print(_row(name, best[name], loop_rate))
+    if options.profile:
+        profile(options.duration, domain, options.grid_points)
     print(f'load average at end: {os.getloadavg()[0]:.2f}')
     return 0
 
