@@ -32,6 +32,9 @@ factor of a 1 kHz loop at that pace, and the loop's share of the row.
 
 The machine may be shared: the rows of one run are comparable, the
 figures across runs less so; the load average is printed beside them.
+`--together` also runs the loops of the `--tree` checkouts at the same
+time, each on a domain of its own, so that the load falls on them alike;
+`--profile` times the parts of the node's control period.
 """
 from __future__ import annotations
 
@@ -374,6 +377,30 @@ def profile(duration: float, domain: int, grid_points: int) -> None:
               f'({calls[label] / steps:.1f} calls)')
 
 
+def together(duration: float, trees: list[Path], grid_points: int, rounds: int) -> None:
+    """Run the loop of every checkout at the same time (`--together`), `rounds` times."""
+    import threading
+    from flexbeam_sim.benchmarks.realtime import _domain
+    domains = [_domain() for _ in trees]
+    print(f'\nthe loops at once, {rounds} rounds (round trips / s; CPU us a trip: node, '
+          'controller):')
+    for k in range(rounds):
+        results = [None] * len(trees)
+
+        def run(i):
+            results[i] = loop(duration, domains[i], trees[i], grid_points)
+        threads = [threading.Thread(target=run, args=(i,)) for i in range(len(trees))]
+        for thread in threads:
+            thread.start()
+        for thread in threads:
+            thread.join()
+        figures = [(r['round_trips'] / r['wall'], 1e6 * r['driver_cpu'] / r['round_trips'],
+                    1e6 * r['answer_cpu'] / r['round_trips']) for r in results]
+        print(f'round {k + 1}: ' + ', '.join(
+            f'{tree}: {rate:.0f} ({node:.0f}, {controller:.0f})'
+            for tree, (rate, node, controller) in zip(trees, figures)), flush=True)
+
+
 def _row(label: str, result: dict, loop_rate: float | None) -> str:
     trips, wall = result['round_trips'], result['wall']
     rate = trips / wall
@@ -394,6 +421,9 @@ def main(argv=None) -> int:
                         help='checkouts to run the loop from, a row each (default: this one)')
     parser.add_argument('--rounds', type=int, default=2,
                         help='runs of every row, in turn; the fastest of each is printed')
+    parser.add_argument('--together', action='store_true',
+                        help="run the checkouts' loops at once, each on a domain of its own, "
+                        'so that the load of a shared machine falls on them alike')
     parser.add_argument('--profile', action='store_true',
                         help="after the rows, time the parts of the node's control period")
     parser.add_argument('--role', choices=ROLES, help=argparse.SUPPRESS)
@@ -438,6 +468,8 @@ def main(argv=None) -> int:
           f"{'CPU us/trip: driver (sim)':>26}, answer")
     for name, *_ in rows:
         print(_row(name, best[name], loop_rate))
+    if options.together:
+        together(options.duration, trees, options.grid_points, options.rounds)
     if options.profile:
         profile(options.duration, domain, options.grid_points)
     print(f'load average at end: {os.getloadavg()[0]:.2f}')
