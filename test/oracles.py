@@ -764,3 +764,34 @@ def stick_slip_hub(t_end, rate0, torque, coulomb, breakaway, inertia, viscous=0.
                 events.append((t, 'slip'))
                 sign = -math.copysign(1.0, hold(y[1:n + 1]))
     return y[0], y[n + 1], events
+
+
+def elastica_tip(load):
+    """
+    Give the tip (x, y, angle) of the elastica: a cantilever of unit length under a dead tip load.
+
+    The load P L^2 / EI = `load` acts at the tip perpendicular to the
+    undeformed axis.  EI phi'' = -P cos phi with phi(0) = 0, phi'(1) = 0;
+    with 1 + sin phi = 2 k^2 sin^2 psi (Bisshopp & Drucker 1945) the tip
+    angle alpha solves sqrt(load) = K(k) - F(psi0, k), k^2 = (1 + sin alpha)/2,
+    sin psi0 = 1 / (k sqrt 2), and y = 1 - 2 (E(k) - E(psi0, k)) / sqrt(load),
+    x = sqrt(2 sin alpha / load).
+    """
+    from scipy.special import ellipeinc
+    from scipy.special import ellipkinc
+
+    def parts(alpha):
+        m = 0.5 * (1.0 + math.sin(alpha))
+        psi0 = math.asin(min(1.0, 1.0 / math.sqrt(2.0 * m)))
+        return m, psi0
+
+    def length(alpha):
+        m, psi0 = parts(alpha)
+        return ellipkinc(0.5 * math.pi, m) - ellipkinc(psi0, m) - math.sqrt(load)
+
+    alpha = brentq(length, 1e-12, 0.5 * math.pi - 1e-12, xtol=1e-15, rtol=1e-15)
+    m, psi0 = parts(alpha)
+    root = math.sqrt(load)
+    y = 1.0 - 2.0 * (ellipeinc(0.5 * math.pi, m) - ellipeinc(psi0, m)) / root
+    x = math.sqrt(2.0 * math.sin(alpha) / load)
+    return x, y, alpha

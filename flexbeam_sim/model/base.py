@@ -13,7 +13,7 @@ it last refactored at).  So one compiled model can step any number of
 states at once: the planner's, a resimulation's and the node's.
 
 Optional hooks (`transition`, `momentum_form`, `finish_held_step`,
-`step_rates`) are declared here as None; a model that offers one defines
+`step_rates`) are declared here as None (`held_linear` as True); a model that offers one defines
 it in their place, and every model subclasses `ArmModel` so that it
 inherits the None of those it does not offer.  model/transition.py asks
 them, never `hasattr` or a model's class.
@@ -186,6 +186,14 @@ class ArmModel(Protocol):
         """
 
     # -- optional hooks (None where a model does not offer one) ----------------
+    held_linear: ClassVar[bool] = True
+    """
+    Whether a held-rate step is an affine map of `flat_state`.
+
+    False (a geometrically nonlinear beam): model/transition.py never takes
+    a product of it, whatever the operation count.
+    """
+
     transition: ClassVar[Callable | None] = None
     """(rate) -> transition.Transition of one held-rate step; None: probed from `step_angle`."""
 

@@ -17,6 +17,7 @@ default first.
       rotary_inertia_form: consistent   # or thesis: adds 1/2 rho I (thetadot v')^2
       extension: false              # axial deflection, coupled to bending
       centrifugal_stiffening: false
+      large_deflection: false       # geometrically exact beam (needs centrifugal_stiffening)
       damping_ratio: 0.0            # Kelvin-Voigt, as the first mode's damping ratio
     payload: {mass: 0.05, inertia: 2.0e-6}     # kg, kg m^2 about its centre
 """
@@ -32,7 +33,7 @@ from flexbeam_sim.model.params import read_section
 from flexbeam_sim.model.safe_yaml import describe_value
 
 # the on/off effects, each a bool of both classes below; they need a flexible beam
-SWITCHES = ('rotary_inertia', 'extension', 'centrifugal_stiffening')
+SWITCHES = ('rotary_inertia', 'extension', 'centrifugal_stiffening', 'large_deflection')
 # the named forms of an effect: field -> its values, the default first
 # (rotary inertia: docs/numerics.md, "One rotary inertia")
 OPTIONS = {'rotary_inertia_form': ('consistent', 'thesis')}
@@ -50,6 +51,7 @@ class Effects:
     rotary_inertia_form: str = OPTIONS['rotary_inertia_form'][0]
     centrifugal_stiffening: bool = False
     extension: bool = False               # axial unknowns, coupled to bending
+    large_deflection: bool = False        # geometrically exact beam (model/large_deflection.py)
     damping: float = 0.0                  # Kelvin-Voigt coefficient eta: C = eta K_bending
     payload_mass: float = 0.0             # m / (rho A L)
     payload_inertia: float = 0.0          # J / (rho A L^3)
@@ -71,6 +73,7 @@ class SceneEffects:
     rotary_inertia_form: str = OPTIONS['rotary_inertia_form'][0]
     extension: bool = False
     centrifugal_stiffening: bool = False
+    large_deflection: bool = False
     damping_ratio: float = 0.0
     payload_mass: float = 0.0       # kg
     payload_inertia: float = 0.0    # kg m^2
@@ -125,9 +128,28 @@ class SceneEffects:
             if getattr(self, name) != OPTIONS[name][0] and not getattr(self, switch):
                 raise ParameterError(f'{source}: effects.{name}: {getattr(self, name)} needs '
                                      f'effects.{switch}: true')
+        refusal = large_deflection_refusal(self)
+        if refusal is not None:
+            raise ParameterError(f'{source}: {refusal}')
         if self.extension and self.rotary_inertia:
             raise ParameterError(f'{source}: effects.extension with effects.rotary_inertia is '
                                  'not modelled (the coupled model is Bernoulli-Euler)')
+
+
+def large_deflection_refusal(effects) -> str | None:
+    """Give why `effects` (either class) cannot have large_deflection on; None: they can."""
+    if not effects.large_deflection:
+        return None
+    if effects.extension:
+        return ('effects.large_deflection is an inextensible beam: it does not take '
+                'effects.extension')
+    if effects.rotary_inertia and effects.rotary_inertia_form != OPTIONS['rotary_inertia_form'][0]:
+        return ('effects.large_deflection turns each section by its exact angle: it takes '
+                'only effects.rotary_inertia_form: consistent')
+    if not effects.centrifugal_stiffening:
+        return ('effects.large_deflection contains centrifugal stiffening (the exact '
+                'kinematics stiffen a spinning beam): set effects.centrifugal_stiffening: true')
+    return None
 
 
 def effects_from_mapping(effects, payload, source: str) -> SceneEffects:

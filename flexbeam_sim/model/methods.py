@@ -26,6 +26,10 @@ n_modes terms.  It is the oracle the methods are measured against: it
 solves a prescribed hub profile of simple flexure in closed form, mode by
 mode, so it has no state to step, no torque drive and no scene effects.
 
+With the large-deflection effect on, "hermite" compiles the geometrically
+exact beam of model/large_deflection.py on the same elements and scheme;
+the other methods refuse it (`LARGE_DEFLECTION`).
+
 All work in nondimensional units (thesis eq. 3.2) and return a `Solution`.
 """
 from __future__ import annotations
@@ -41,6 +45,7 @@ from flexbeam_sim.model.effects import SIMPLE_FLEXURE
 from flexbeam_sim.model.fd import FDModel
 from flexbeam_sim.model.fd import THESIS_BETA
 from flexbeam_sim.model.fd import TRAPEZOIDAL_BETA
+from flexbeam_sim.model.large_deflection import LargeDeflectionModel
 from flexbeam_sim.model.modal import integrate
 from flexbeam_sim.model.modal import ModalBeam
 from flexbeam_sim.model.params import NondimensionalBeam
@@ -59,6 +64,9 @@ METHODS = {
     'hermite-exact': partial(hermite.HermiteModel.build, held_scheme='exponential'),
 }
 DEFAULT_METHOD = 'hermite'
+# the methods that take the large-deflection effect, and the model each builds for it
+# (the FD schemes and the exact held flow are linear in the state)
+LARGE_DEFLECTION = {'hermite': LargeDeflectionModel.build}
 # methods exact only while the hub rate is held: their torque drive keeps the Gauss
 # step, so an accuracy target for a torque-driven scene does not count on them
 HELD_EXACT = ('hermite-exact',)
@@ -97,6 +105,12 @@ def compile_model(beam: NondimensionalBeam, grid_points: int, time_step: float,
         if isinstance(grid_points, numbers.Integral) else None
     if refusal is not None:
         raise ValueError(refusal)
+    if effects.large_deflection:
+        if method not in LARGE_DEFLECTION:
+            raise ValueError(f"method '{method}' does not take effects.large_deflection (its "
+                             'model is linear in the beam state); use method '
+                             f"{' or '.join(repr(m) for m in LARGE_DEFLECTION)}")
+        return LARGE_DEFLECTION[method](beam, grid_points, time_step, effects=effects)
     return METHODS[method](beam, grid_points, time_step, effects=effects)
 
 

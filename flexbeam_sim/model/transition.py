@@ -29,6 +29,9 @@ its state and the spin terms go with its square, so that step is not linear
 in the state), a step across a trajectory knot (the hub accelerates), and
 the first step at a new rate.
 
+A model whose held step is not affine at all (`held_linear` False: the
+large-deflection beam) is always stepped one by one.
+
 Which way a stretch goes is a fixed rule on the model's size, never a
 timing, so a run takes the same arithmetic on any machine: no product for
 a flat state with no unknowns (a rigid arm) or above MAX_PRODUCT_SIZE
@@ -152,7 +155,7 @@ def product_size(model) -> int:
 
 def takes_products(model) -> bool:
     """Tell whether the model's held stretches may go as products at all (module docstring)."""
-    return 0 < product_size(model) <= MAX_PRODUCT_SIZE
+    return model.held_linear and 0 < product_size(model) <= MAX_PRODUCT_SIZE
 
 
 def pays_off(multiply_adds: int, products: int, steps: int) -> bool:
@@ -414,7 +417,7 @@ def drive_profile(model, profile, steps: int, progress=None) -> ProfileRun:
             plan[j] = pieces_of_step(profile, j * h, (j + 1) * h, jumps)
     every = max(1, steps // 20)
     lengths = _held_lengths(plan)
-    products = finishes(model)
+    products = finishes(model) and model.held_linear
     size, linear = len(model.flat_state(state)), 0
     plain_until = 0         # a stretch whose map failed its check goes step by step
     j = 0
