@@ -22,10 +22,12 @@ import pytest
 SCENES = Path(__file__).resolve().parent.parent / 'config' / 'scenes'
 THESIS = load_scene(SCENES / 'thesis.yaml')
 BEAM = THESIS.beam.nondimensional()
-SHIPPED = ('rigid', 'thesis', 'rayleigh', 'coupled', 'fast_spin', 'damped', 'payload')
+SHIPPED = ('rigid', 'thesis', 'rayleigh', 'coupled', 'fast_spin', 'damped', 'payload',
+           'large_deflection')
 EXPECTED_EFFECTS = {'rigid': {'rigid'}, 'thesis': set(), 'rayleigh': {'rotary_inertia'},
                     'coupled': {'extension'}, 'fast_spin': {'centrifugal_stiffening'},
-                    'damped': {'damping'}, 'payload': {'payload'}}
+                    'damped': {'damping'}, 'payload': {'payload'},
+                    'large_deflection': {'centrifugal_stiffening', 'large_deflection'}}
 
 
 def test_every_shipped_scene_loads_and_says_what_it_simulates():
@@ -35,8 +37,8 @@ def test_every_shipped_scene_loads_and_says_what_it_simulates():
         assert name.split('_')[0] in scene.describe() or name in ('thesis', 'coupled', 'damped')
         # describe() starts with the name: what matters is that each scene
         # switches on exactly the effect it is named for
-        on = {e for e in ('rotary_inertia', 'extension', 'centrifugal_stiffening')
-              if getattr(scene.effects, e)}
+        on = {e for e in ('rotary_inertia', 'extension', 'centrifugal_stiffening',
+                          'large_deflection') if getattr(scene.effects, e)}
         on |= {'rigid'} if not scene.effects.flexure else set()
         on |= {'damping'} if scene.effects.damping_ratio else set()
         on |= {'payload'} if scene.effects.payload_mass else set()
