@@ -166,3 +166,22 @@ def test_torque_drive_keeps_energy_and_momentum():
     assert abs(model.momentum(state.v, state.v_rate, state.rate) - m0) < 1e-10
     assert abs(model.energy(state) - e0) / e0 < 1e-6
     assert state.rate != 0.0 and state.theta != 0.0     # the hub did turn
+
+
+def test_the_simulator_runs_it_step_by_step():
+    # a long held rate: the linear model's engine takes products, this one never
+    from flexbeam_sim import Simulator
+    runs = {}
+    for scene in ('scenes/large_deflection.yaml', 'scenes/fast_spin.yaml'):
+        sim = Simulator(scene=scene, publish_rate=10.0, grid_points=6)
+        sim.reset()
+        sim.step(velocity=0.3)
+        for _ in range(3):
+            obs = sim.step()
+        runs[scene] = (sim.engine.linear_steps, obs.tip_deflection)
+        assert type(sim.engine.plant.model).__name__ == (
+            'LargeDeflectionModel' if 'large' in scene else 'HermiteModel')
+    assert runs['scenes/large_deflection.yaml'][0] == 0
+    assert runs['scenes/fast_spin.yaml'][0] > 0
+    large, linear = runs['scenes/large_deflection.yaml'][1], runs['scenes/fast_spin.yaml'][1]
+    assert large != linear and abs(large - linear) < 0.05 * abs(linear)
