@@ -1,5 +1,8 @@
 """
-Print the figures of docs/numerics.md, "Large deflections": python test/measure_large_deflection.py.
+Print the figures of docs/numerics.md, "Large deflections".
+
+    python test/measure_large_deflection.py
+
 
 The same four checks test_model_large_deflection.py asserts, with their numbers.
 """
@@ -26,9 +29,10 @@ def main():
                 for e in (ON, LINEAR)]
         tips = [r.tip_deflection for r in runs]
         torques = [r.hub_torque for r in runs]
+        torque_gap = np.nanmax(np.abs(torques[0] - torques[1])) / np.nanmax(np.abs(torques[1]))
         print(f'  angle {angle:g} rad: peak tip {np.max(np.abs(tips[1])):.3e} L, '
               f'tip gap {np.max(np.abs(tips[0] - tips[1])) / np.max(np.abs(tips[1])):.3e}, '
-              f'torque gap {np.nanmax(np.abs(torques[0] - torques[1])) / np.nanmax(np.abs(torques[1])):.3e}')
+              f'torque gap {torque_gap:.3e}')
     print('free beam from a 10 % tip deflection, 8 elements: largest energy change / energy')
     for k in (1, 2, 4):
         model = LargeDeflectionModel.build(BEAM, 8, 2.0 / k, effects=ON)

@@ -168,12 +168,15 @@ def run_fd(beam, grid_points: int, dt: float, method: str = 'fd-staggered',
 
 
 # --------------------------------------------------------------------------- Exudyn
-def run_exudyn(beam, elements: int, dt: float, relative_tolerance: float = 1e-5):
+def run_exudyn(beam, elements: int, dt: float, relative_tolerance: float = 1e-5,
+               profile=None, end: float = END, residual_mode: int | None = None):
     """
     Run Exudyn on ANCF Cable2D elements.
 
     Node 0 follows the hub rim and the hub's direction (four coordinate
-    constraints with offset user functions).
+    constraints with offset user functions).  `profile` (SI; None: this
+    module's maneuver) is the hub angle, observed to `end` s;
+    `residual_mode` Exudyn's newton.residualMode (None: its default).
     """
     import exudyn as exu
     from exudyn.itemInterface import CoordinateConstraint
@@ -182,7 +185,7 @@ def run_exudyn(beam, elements: int, dt: float, relative_tolerance: float = 1e-5)
     from exudyn.itemInterface import NodePointGround
     from exudyn.itemInterface import ObjectANCFCable2D
     from exudyn.itemInterface import SensorNode
-    prof = SmoothedPulse(ANGLE, FINAL_TIME, RAMP)
+    prof = SmoothedPulse(ANGLE, FINAL_TIME, RAMP) if profile is None else profile
     L, r0 = beam.length, beam.hub_radius
     ell = L / elements
     sc = exu.SystemContainer()
@@ -210,10 +213,12 @@ def run_exudyn(beam, elements: int, dt: float, relative_tolerance: float = 1e-5)
                                       outputVariableType=exu.OutputVariableType.Position))
     mbs.Assemble()
     ss = exu.SimulationSettings()
-    ss.timeIntegration.numberOfSteps = int(round(END / dt))
-    ss.timeIntegration.endTime = END
+    ss.timeIntegration.numberOfSteps = int(round(end / dt))
+    ss.timeIntegration.endTime = end
     ss.timeIntegration.verboseMode = 0
     ss.timeIntegration.newton.relativeTolerance = relative_tolerance
+    if residual_mode is not None:
+        ss.timeIntegration.newton.residualMode = residual_mode
     ss.solution.file.write = False
     ss.solution.sensors.writePeriod = dt
     start = time.perf_counter()
