@@ -185,3 +185,13 @@ def test_the_simulator_runs_it_step_by_step():
     assert runs['scenes/fast_spin.yaml'][0] > 0
     large, linear = runs['scenes/large_deflection.yaml'][1], runs['scenes/fast_spin.yaml'][1]
     assert large != linear and abs(large - linear) < 0.05 * abs(linear)
+
+
+def test_the_accuracy_target_takes_a_large_deflection_scene():
+    # its frequencies are its linearisation's; no linear model-form error is claimed
+    from flexbeam_sim.model.scene import load_scene
+    from flexbeam_sim.paths import config_dir
+    from flexbeam_sim.planning import accuracy
+    scene = load_scene(config_dir() / 'scenes' / 'large_deflection.yaml')
+    choice = accuracy.choose(0.01, scene, 1.0, ('hermite', 'fd-staggered'))
+    assert choice.method == 'hermite' and choice.model_form_error == 0.0

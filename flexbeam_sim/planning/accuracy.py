@@ -44,6 +44,7 @@ from __future__ import annotations
 
 import csv
 from dataclasses import dataclass
+from dataclasses import replace
 from functools import lru_cache
 import math
 from pathlib import Path
@@ -198,7 +199,8 @@ def choose(target: float, scene: Scene, max_rate: float,
             f'no candidate reaches {target:.3g} on scene {scene.name}; the most accurate is '
             f'method {best[1]}, N = {best[2]}, dt = {best[3] * 1e3:.4g} ms with {best[0]:.2%}')
     top = float(rates[-1]) / scene.beam.time_scale
-    gap = model_form_error(top)
+    # the large-deflection beam has what the linear one leaves out
+    gap = 0.0 if scene.effects.large_deflection else model_form_error(top)
     choices = [Choice(name, n, dt, err, mode, float(rates[k]) / scene.beam.time_scale,
                       _wall(costs, name, n, dt), scene.name, top, tip, horizon, gap)
                for name, n, dt, (err, mode, k, tip) in meeting]
@@ -305,7 +307,9 @@ def _reference(scene: Scene, rate: float) -> tuple[np.ndarray, np.ndarray]:
 
 @lru_cache(maxsize=16)
 def _compiled_reference(scene: Scene, grid_points: int):
-    return methods.compile_scene(scene, grid_points, 1.0, REFERENCE_METHOD)
+    # a large-deflection beam's frequencies are its linearisation's: the linear model's
+    linear = replace(scene, effects=replace(scene.effects, large_deflection=False))
+    return methods.compile_scene(linear, grid_points, 1.0, REFERENCE_METHOD)
 
 
 def step_costs(path: Path | None = None) -> dict:
