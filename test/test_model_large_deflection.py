@@ -195,3 +195,14 @@ def test_the_accuracy_target_takes_a_large_deflection_scene():
     scene = load_scene(config_dir() / 'scenes' / 'large_deflection.yaml')
     choice = accuracy.choose(0.01, scene, 1.0, ('hermite', 'fd-staggered'))
     assert choice.method == 'hermite' and choice.model_form_error == 0.0
+
+
+def test_a_scene_refuses_hub_friction_with_it(tmp_path):
+    from flexbeam_sim.model.scene import load_scene
+    from flexbeam_sim.paths import config_dir
+    text = (config_dir() / 'scenes' / 'large_deflection.yaml').read_text().replace(
+        '../beam_thesis.yaml', str(config_dir() / 'beam_thesis.yaml'))
+    path = tmp_path / 'scene.yaml'
+    path.write_text(text + 'hub_friction: {viscous: 0.0, coulomb: 0.01, breakaway: 0.02}\n')
+    with pytest.raises(ParameterError, match='hub_friction with effects.large_deflection'):
+        load_scene(path)

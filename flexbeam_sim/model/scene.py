@@ -182,3 +182,6 @@ def _check_combination(scene: Scene) -> None:
         # but a massless hub driving a rigid arm is almost certainly a typo
         raise ParameterError(f'{scene.source}: drive is torque but hub.inertia is 0 on a '
                              'rigid arm')
+    if scene.effects.large_deflection and scene.hub_friction is not None:
+        raise ParameterError(f'{scene.source}: hub_friction with effects.large_deflection is '
+                             'not modelled (the geometrically exact beam has no hub law)')
