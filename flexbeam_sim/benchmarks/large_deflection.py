@@ -177,7 +177,7 @@ def main(argv=None) -> int:
                   f"(wall {row['large_wall']:.1f} s / {row['linear_wall']:.1f} s)", flush=True)
         results[maneuver] = (peak, peer, convergence, ours, peer_confs[-1], order,
                              (ref_t, ref_tip))
-    write(out, results, args)
+        write(out, results, args)       # after each maneuver: a long run keeps what it has
     return 0
 
 
@@ -231,12 +231,26 @@ def write(out: Path, results: dict, args) -> None:
                          f"({100 * row['large_finest']:.4f}) | {100 * row['linear']:.4f} "
                          f"({100 * row['linear_finest']:.4f}) | {row['large_wall']:.1f} / "
                          f"{row['linear_wall']:.1f} |")
-    lines += ['', '![tip traces and gaps](large_deflection_traces.png)', '']
+    lines += ['', '![tip traces and gaps](large_deflection_traces.png)', '', NOTES]
     (out / 'large_deflection.md').write_text('\n'.join(lines) + '\n')
     (out / 'large_deflection.json').write_text(json.dumps({
         m: {'peak_m': r[0], 'exudyn': [[e, dt, g] for e, dt, g in r[2]], 'order': r[5],
             'ours': [{k: v for k, v in row.items() if not k.endswith('_trace')} for row in r[3]]}
         for m, r in results.items()}, indent=1))
+
+
+NOTES = """## What is compared
+
+- Both beams are Euler-Bernoulli without rotary inertia (Cable2D has none; the effect runs with
+  `rotary_inertia` off), clamped radially at the same hub radius r0 = 0.09525 m, driven by the
+  same hub angle; the tip deflection is the tip's transverse position in the turning frame.
+- Ours is inextensible, the peer extensible (EA = 1.15e6 N): the axial strain it can show is
+  about 1e-8 here (docs/numerics.md, "Large deflections"), far below the gaps in the tables.
+- The linear column is the linear Hermite model with centrifugal stiffening on the same grid
+  and step: what the effect removes is its gap to the geometrically exact peer.
+- Our time step holds the hub rate over each step (second order on a smooth maneuver, as the
+  linear model's), so part of ours' gap at 2 ms is its own time error.
+"""
 
 
 def figure(out: Path, results: dict) -> None:
