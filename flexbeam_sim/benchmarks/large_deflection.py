@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import json
 import math
 import os
 from pathlib import Path
@@ -202,10 +201,11 @@ def write(out: Path, results: dict, args) -> None:
              '', "Set-up: docs/peers/peers.md's (thesis beam, hub angle prescribed, tip "
              'deflection in the turning frame), on two maneuvers (90 degrees with half-cosine '
              'ramps):', '']
+    length = load_beam(default_beam_file()).length
     for maneuver, (peak, _, _, _, finest, _, _) in results.items():
         angle, final, ramp, end = MANEUVERS[maneuver]
         lines.append(f'- **{maneuver}**: te = {final:g} s, ramps {ramp:g} s, observed {end:g} s; '
-                     f'converged peak tip {1e3 * peak:.3f} mm = {100 * peak / 0.762:.2f} % of L.')
+                     f'converged peak tip {1e3 * peak:.3f} mm = {100 * peak / length:.2f} % of L.')
     lines += ['', 'The reference is Exudyn ANCF Cable2D (extensible, geometrically exact, no '
               'rotary inertia, as ours here) refined in elements and step until it stops '
               'changing; its generalized-alpha step is second order, so the reference is the '
@@ -233,10 +233,6 @@ def write(out: Path, results: dict, args) -> None:
                          f"{row['linear_wall']:.1f} |")
     lines += ['', '![tip traces and gaps](large_deflection_traces.png)', '', NOTES]
     (out / 'large_deflection.md').write_text('\n'.join(lines) + '\n')
-    (out / 'large_deflection.json').write_text(json.dumps({
-        m: {'peak_m': r[0], 'exudyn': [[e, dt, g] for e, dt, g in r[2]], 'order': r[5],
-            'ours': [{k: v for k, v in row.items() if not k.endswith('_trace')} for row in r[3]]}
-        for m, r in results.items()}, indent=1))
 
 
 NOTES = """## What is compared
