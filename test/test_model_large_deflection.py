@@ -206,3 +206,18 @@ def test_a_scene_refuses_hub_friction_with_it(tmp_path):
     path.write_text(text + 'hub_friction: {viscous: 0.0, coulomb: 0.01, breakaway: 0.02}\n')
     with pytest.raises(ParameterError, match='hub_friction with effects.large_deflection'):
         load_scene(path)
+
+
+def test_a_step_at_rest_evaluates_nothing(monkeypatch):
+    # an idle node steps a straight beam at rest: the equilibrium, without the kinematics
+    model = LargeDeflectionModel.build(BEAM, 6, 1.0, effects=ON)
+    state = model.initial_state()
+    calls = []
+    original = LargeDeflectionModel._inertial
+    monkeypatch.setattr(LargeDeflectionModel, '_inertial',
+                        lambda *a, **k: calls.append(1) or original(*a, **k))
+    for _ in range(5):
+        assert model.step_angle(state, 0.0) == 0.0
+    assert calls == [] and not state.v.any() and state.step == 5
+    model.step_angle(state, 1e-3)
+    assert calls and state.v.any()

@@ -361,8 +361,10 @@ class LargeDeflectionModel(ArmModel):
         """
         lin = self.linear
         n = len(q0)
-        lu = lin._stage(stages, h, rate0)
         free = torque is not None
+        if not free and rate0 == 0.0 and not q0.any() and not p0.any():
+            return q0, p0, 0.0, 0.0         # at rest and straight: the equilibrium, exactly
+        lu = lin._stage(stages, h, rate0)
         # the last step's stage accelerations start the passes (a state's cache)
         warm = None if stages is None else stages.get(_WARM)
         acc = warm[0].copy() if warm is not None and warm[0].shape == (2, n) else np.zeros((2, n))
@@ -422,6 +424,8 @@ class LargeDeflectionModel(ArmModel):
 
     def momentum(self, q, p, rate) -> float:
         """Hub angular momentum of the whole arm."""
+        if rate == 0.0 and not q.any() and not p.any():
+            return 0.0
         return float(self._inertial(q, p, np.zeros_like(q), rate, 0.0, outputs=True).momentum[0])
 
     def step_rates(self, state: HermiteState, pieces) -> float:
