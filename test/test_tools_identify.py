@@ -13,6 +13,10 @@ from dataclasses import replace
 import math
 
 from flexbeam_sim.bag.signals import read_recording
+from flexbeam_sim.bag.simulated import LAB_GRID_POINTS
+from flexbeam_sim.bag.simulated import LAB_MOTOR
+from flexbeam_sim.bag.simulated import lab_motor_arms
+from flexbeam_sim.bag.simulated import lab_motor_ramps
 from flexbeam_sim.bag.simulated import QUANSER
 from flexbeam_sim.bag.simulated import quanser_truth
 from flexbeam_sim.bag.simulated import record
@@ -41,8 +45,8 @@ def true_arm(start):
     return scene
 
 
-def first_frequency(scene):
-    plant = Plant(replace(scene, sensors=None), 12, 1e-3)
+def first_frequency(scene, grid_points=12):
+    plant = Plant(replace(scene, sensors=None), grid_points, 1e-3)
     return float(plant.model.modes(1)[0][0]) / scene.beam.time_scale / (2 * math.pi)
 
 
@@ -122,6 +126,30 @@ def test_a_recording_of_another_arm_is_refused(tmp_path):
                   [('trajectory', 0.1, smooth_move(0.03, 0.8))], 8.0)
     with pytest.raises(IdentifyError, match='another arm'):
         identify([read_recording(path)], start, Options(max_change=0.3))
+
+
+@pytest.mark.slow
+def test_lab_motor_arm_is_recovered_within_its_intervals(tmp_path):
+    # velocity ramps through the PI loop tuned on the rigid inertia, with stick-slip
+    # friction; a coarse grid and a short recording (the fit runs the recording's grid)
+    start, truth = lab_motor_arms()
+    path = record(tmp_path / 'lab.mcap', truth, lab_motor_ramps(), 3.0, scene_name=LAB_MOTOR,
+                  grid_points=LAB_GRID_POINTS)
+    result = identify([read_recording(path)], start, Options(fit_delay=False))
+    values = dict(TRUE_VALUES, friction_viscous=lambda s: s.hub_friction.viscous,
+                  friction_coulomb=lambda s: s.hub_friction.coulomb)
+    names = []
+    for e in result.estimates:
+        # the hub torque is recorded: every parameter is identified
+        assert e.identified, f'{e.name}: {e.note}'
+        low, high = e.interval
+        true = values[e.name](truth)
+        assert low <= true <= high, f'{e.name}: true {true:g} outside [{low:g}, {high:g}]'
+        names.append(e.name)
+    assert {'youngs_modulus', 'density', 'hub_inertia', 'friction_viscous',
+            'friction_coulomb'} <= set(names)
+    assert result.frequencies['fitted'] == pytest.approx(
+        first_frequency(truth, LAB_GRID_POINTS), rel=1e-3)
 
 
 @pytest.mark.slow

@@ -7,7 +7,8 @@ seed), and writes the outputs at 100 Hz on the `sim` node's topics through
 the package's MCAP writer, with a `parameters` record as the node writes
 one.  No DDS, so the identification tests stay fast, and the files are
 what `ros2 bag` reads.  `quanser_truth` is the Quanser rotary flexible link
-with its figures off by 10-20 %, as tools/identify_demo.py fits it.
+with its figures off by 10-20 %, and `lab_motor_arms` the lab drive's arm
+and its changed twin, as tools/identify_demo.py and the tests fit them.
 """
 from dataclasses import replace
 import json
@@ -54,13 +55,14 @@ def velocity_ramp(peak, ramp=0.2, hold=0.3, start=0.1, steps=20):
 
 
 def record(path, scene, commands, duration, *, scene_name='scenes/noisy_sensors.yaml',
-           drop_every=0, namespace=''):
+           drop_every=0, namespace='', grid_points=GRID_POINTS):
     """
     Run `scene` under `commands` [(kind, time, value)] for `duration` s; write `path`.
 
     `drop_every` > 0 leaves out every n-th output message (a lossy recording).
+    `grid_points` goes in the parameters record, so a fit runs that model.
     """
-    plant = Plant(scene, GRID_POINTS, TIME_STEP)
+    plant = Plant(scene, grid_points, TIME_STEP)
     engine = Engine(plant, Limits(1000.0, 1e4))
     engine.several_at_once = False
     every = int(round(1.0 / (PUBLISH_RATE * TIME_STEP)))
@@ -72,7 +74,7 @@ def record(path, scene, commands, duration, *, scene_name='scenes/noisy_sensors.
                             (f'{ns}/hub/cmd_velocity', Float64), (f'{ns}/hub/cmd_torque', Float64),
                             (f'{ns}/hub/trajectory', JointTrajectory)):
             rec.add_topic(topic, kind)
-        settings = {'scene': scene_name, 'grid_points': GRID_POINTS, 'time_step': TIME_STEP,
+        settings = {'scene': scene_name, 'grid_points': grid_points, 'time_step': TIME_STEP,
                     'method': 'hermite', 'accuracy_target': 0.0, 'max_velocity': 1000.0,
                     'max_torque': 1e4, 'command_timeout': 0.0}
         values = {k: json.dumps(v) for k, v in settings.items()}
@@ -120,3 +122,36 @@ def quanser_truth():
     friction = replace(start.hub_friction, viscous=start.hub_friction.viscous * 0.85)
     sensors = replace(start.sensors, tip_deflection=Noise(2e-5, 3e-5))
     return replace(start, beam=beam, hub_friction=friction, sensors=sensors, seed=3)
+
+
+LAB_MOTOR = 'scenes/lab_motor.yaml'
+NOISY = 'scenes/noisy_sensors.yaml'
+LAB_GRID_POINTS = 6     # coarse, so the lab_motor fit stays short enough for the tests
+
+
+def lab_motor_arms():
+    """
+    Give the lab drive's arm (the start) and the "real" one, changed by 10-30 %.
+
+    The arm is read by noisy_sensors' sensors, as a real arm is; the
+    current loop's lag is left out (a parameter fewer keeps the fit short).
+    The real one: Young's modulus +20 %, density -15 %, hub inertia +25 %,
+    viscous friction -20 %, Coulomb friction and breakaway +15 %, other
+    sensor biases and noise from another seed.
+    """
+    lab = load_scene(LAB_MOTOR)
+    start = replace(lab, sensors=load_scene(NOISY).sensors, seed=5,
+                    actuator=replace(lab.actuator, bandwidth=float('inf')))
+    b, f = start.beam, start.hub_friction
+    beam = replace(b, youngs_modulus=b.youngs_modulus * 1.2, density=b.density * 0.85,
+                   hub_inertia=b.hub_inertia * 1.25)
+    friction = replace(f, viscous=f.viscous * 0.8, coulomb=f.coulomb * 1.15,
+                       breakaway=f.breakaway * 1.15)
+    sensors = replace(start.sensors, tip_deflection=Noise(1e-4, 8e-5),
+                      hub_rate=Noise(0.004, 0.0024))
+    return start, replace(start, beam=beam, hub_friction=friction, sensors=sensors, seed=11)
+
+
+def lab_motor_ramps():
+    """Give the lab_motor maneuver: velocity ramps to 0.3 rad/s and back, then rest."""
+    return velocity_ramp(0.3, ramp=0.1, hold=0.15, steps=10)
