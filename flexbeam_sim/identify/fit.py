@@ -26,7 +26,9 @@ the residuals per signal).  The steps, in order:
 4. Uncertainty: the covariance (J^T J)^-1 of the whitened residuals, each
    signal's rows scaled by its residuals' correlation (a sample-and-hold or
    a slow misfit makes neighbouring residuals alike: fewer independent
-   samples than messages).  A scale parameter whose relative standard
+   samples than messages), each scale parameter's interval checked
+   against the cost itself at its edges (and widened where the cost
+   rises less there).  A scale parameter whose relative standard
    deviation exceeds RELATIVE_LIMIT is not identified: it is held at its
    start value, the fit is repeated without it, and the report names the
    parameter it trades off against and the maneuver that would pin it.
@@ -65,8 +67,12 @@ RELATIVE_LIMIT = 0.3    # relative standard deviation beyond which a parameter i
 # once, and seven at 95 % each would all hold only 70 % of the time (99 %: 93 %).
 Z99 = 2.575829
 CHI2_95 = 3.841459      # one degree of freedom
-FD_STEP = 1e-3          # relative step of the Jacobian's finite differences (the fit)
-UNCERTAINTY_STEP = 1e-2  # relative half step of the central differences (the intervals)
+# Relative steps of the Jacobian's differences, small against the tightest interval:
+# a signal without noise (a simulated torque) pins parameters far below a per cent,
+# and a longer secant describes a cost that is not linear over it (Gauss-Newton
+# stalls short of the minimum, the intervals claim a curvature the cost lacks).
+FD_STEP = 1e-5          # forward differences (the fit)
+UNCERTAINTY_STEP = 1e-5  # half step of the central differences (the intervals)
 DEFAULT_GRID_POINTS = 8
 MAX_GRID_POINTS = 20    # the first modes are converged far below it (docs/numerics.md)
 
@@ -527,8 +533,10 @@ class _TimeFit:
         scales = [0.1 if self.params[j].kind == 'scale' else self._offset_scale(j) for j in free]
         bounds = ([-2.5 if self.params[j].kind == 'scale' else -np.inf for j in free],
                   [2.5 if self.params[j].kind == 'scale' else np.inf for j in free])
+        # stop once a step changes the cost by a part in 1e8: the parameters then move
+        # far less than their deviations, and more iterations only cost simulations
         solution = least_squares(fun, z0, jac=lambda z: self.jacobian(full(z)), bounds=bounds,
-                                 x_scale=np.array(scales), xtol=1e-10, ftol=1e-12, gtol=1e-10,
+                                 x_scale=np.array(scales), xtol=1e-8, ftol=1e-8, gtol=1e-10,
                                  max_nfev=self.options.max_evaluations)
         self.x[free] = solution.x
         self.converged = solution.status > 0     # 0: stopped at max_evaluations
@@ -572,9 +580,6 @@ class _TimeFit:
                 rho = float(np.corrcoef(res[:-1], res[1:])[0, 1])
                 rho = min(max(rho, 0.0), 0.95)
                 self.factor[key] = math.sqrt((1.0 + rho) / (1.0 - rho))
-        # a central secant over a per cent: a cost made rough by stick-slip friction (a
-        # sticking hub lets go a step earlier) would show a steep local slope, and claim
-        # more than the data holds; on a smooth cost the two agree to O(step^2)
         jac = self.jacobian(self.x, UNCERTAINTY_STEP, central=True)
         r = self.residuals(self.x)
         dof = max(r.size - jac.shape[1], 1)
@@ -585,6 +590,15 @@ class _TimeFit:
         self.condition = float(values[0] / values[-1]) if values[-1] > 0 else math.inf
         covariance = _covariance(jac) * scale
         std = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
+        fitted = 0.5 * float(r @ r)
+
+        def rise(step):
+            x = self.x.copy()
+            x[self.free] += step
+            moved = self.residuals(x)
+            return 0.5 * float(moved @ moved) - fitted
+        std = widened_by_the_cost(rise, covariance, std, scale,
+                                  [self.params[j].kind == 'scale' for j in self.free])
         self.std[:] = np.nan
         self.std[self.free] = std
         outer = np.outer(std, std)
@@ -690,6 +704,40 @@ class _TimeFit:
                       [p.recording for p in self.prepared],
                       {'start': _held_frequency(start_scene, self.disc),
                        'fitted': _held_frequency(scene, self.disc)})
+
+
+def widened_by_the_cost(rise: Callable, covariance, std, scale: float, checked) -> np.ndarray:
+    """
+    Give the deviations `std`, widened where the cost does not bear them out.
+
+    The Jacobian's claim is local: a cost made rough by stick-slip friction
+    (a sticking hub lets go a step earlier), or not quadratic over the
+    interval, or a fit short of its minimum, each make it claim more than
+    the data holds.  So each `checked` parameter k is moved to either edge
+    of its interval, the others along their correlation with it (the
+    linearised profile: covariance[:, k] / covariance[k, k] per unit of k),
+    where the cost must rise (`rise(step)`: the cost there less the fit's)
+    by Z99^2 / 2 times `scale`.  A parabola through the two rises and the
+    fit gives the interval the cost does bear: wider where it rises less or
+    is lower to one side, never narrower; a cost that does not rise leaves
+    the parameter unidentified (an infinite deviation).
+    """
+    std = np.array(std, dtype=float)
+    expected = 0.5 * Z99 ** 2 * scale
+    for k, check in enumerate(checked):
+        if not check or not 0.0 < std[k] < math.inf:
+            continue
+        edge = covariance[:, k] / covariance[k, k] * (Z99 * std[k])
+        if not np.all(np.isfinite(edge)):
+            continue
+        up, down = rise(edge), rise(-edge)
+        curvature = 0.5 * (up + down)       # of the parabola in t, t = +-1 at the edges
+        if curvature <= 0.0:
+            std[k] = math.inf
+            continue
+        lowest = -0.25 * (up - down) / curvature
+        std[k] *= max(abs(lowest) + math.sqrt(expected / curvature), 1.0)
+    return std
 
 
 def _covariance(jac: np.ndarray) -> np.ndarray:
