@@ -128,16 +128,25 @@ def test_a_recording_of_another_arm_is_refused(tmp_path):
         identify([read_recording(path)], start, Options(max_change=0.3))
 
 
-@pytest.mark.slow
-def test_lab_motor_arm_is_recovered_within_its_intervals(tmp_path):
+@pytest.fixture(scope='module')
+def lab_recording(tmp_path_factory):
     # velocity ramps through the PI loop tuned on the rigid inertia, with stick-slip
     # friction; a coarse grid and a short recording (the fit runs the recording's grid)
     start, truth = lab_motor_arms()
-    path = record(tmp_path / 'lab.mcap', truth, lab_motor_ramps(), 3.0, scene_name=LAB_MOTOR,
-                  grid_points=LAB_GRID_POINTS)
-    result = identify([read_recording(path)], start, Options(fit_delay=False))
-    values = dict(TRUE_VALUES, friction_viscous=lambda s: s.hub_friction.viscous,
+    path = record(tmp_path_factory.mktemp('identify') / 'lab.mcap', truth, lab_motor_ramps(),
+                  3.0, scene_name=LAB_MOTOR, grid_points=LAB_GRID_POINTS)
+    return start, truth, path
+
+
+LAB_VALUES = dict(TRUE_VALUES, friction_viscous=lambda s: s.hub_friction.viscous,
                   friction_coulomb=lambda s: s.hub_friction.coulomb)
+
+
+@pytest.mark.slow
+def test_lab_motor_arm_is_recovered_within_its_intervals(lab_recording):
+    start, truth, path = lab_recording
+    result = identify([read_recording(path)], start, Options(fit_delay=False))
+    values = LAB_VALUES
     names = []
     for e in result.estimates:
         # the hub torque is recorded: every parameter is identified
@@ -148,6 +157,26 @@ def test_lab_motor_arm_is_recovered_within_its_intervals(tmp_path):
         names.append(e.name)
     assert {'youngs_modulus', 'density', 'hub_inertia', 'friction_viscous',
             'friction_coulomb'} <= set(names)
+    assert result.frequencies['fitted'] == pytest.approx(
+        first_frequency(truth, LAB_GRID_POINTS), rel=1e-3)
+
+
+@pytest.mark.slow
+def test_lab_motor_arm_without_the_torque_says_what_it_cannot_separate(lab_recording):
+    # The loop's gains follow the rigid inertia: scaling stiffness, inertias and friction
+    # together leaves every kinematic signal as it was. Without the torque, the friction
+    # is held at its start value, and what it ties must not be claimed tightly.
+    start, truth, path = lab_recording
+    result = identify([read_recording(path)], start,
+                      Options(fit_delay=False, signals=('tip', 'hub_angle', 'hub_rate')))
+    held = [e for e in result.estimates if not e.identified]
+    assert held and all('torque' in e.hint and e.note for e in held)
+    for e in result.estimates:
+        if e.identified:
+            low, high = e.interval
+            true = LAB_VALUES[e.name](truth)
+            assert low <= true <= high, f'{e.name}: true {true:g} outside [{low:g}, {high:g}]'
+    assert 'tied to' in result.estimate('hub_inertia').note
     assert result.frequencies['fitted'] == pytest.approx(
         first_frequency(truth, LAB_GRID_POINTS), rel=1e-3)
 

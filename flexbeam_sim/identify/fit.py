@@ -67,6 +67,7 @@ RELATIVE_LIMIT = 0.3    # relative standard deviation beyond which a parameter i
 # once, and seven at 95 % each would all hold only 70 % of the time (99 %: 93 %).
 Z99 = 2.575829
 CHI2_95 = 3.841459      # one degree of freedom
+HELD_PRIOR = 0.3        # relative trust in a held parameter's start value (the scene's guess)
 # Relative steps of the Jacobian's differences, small against the tightest interval:
 # a signal without noise (a simulated torque) pins parameters far below a per cent,
 # and a longer secant describes a cost that is not linear over it (Gauss-Newton
@@ -205,6 +206,7 @@ def identify(recordings: list, scene, options: Options | None = None) -> Result:
         say(f'identify: {worst} is not identified by these recordings; fitting without it')
         fit.solve()
         fit.uncertainty()
+    fit.carry_the_held()
     result = fit.result(start_scene, vibrations, warnings)
     _check_explained(result)
     return result
@@ -430,6 +432,7 @@ class _TimeFit:
         self.params = [q for q in PARAMETERS if q.present(scene) and (
             q.get(scene) > 0.0 if q.kind == 'scale' else q.signal in compared)]
         self.held = {}                       # name -> note
+        self.tied = {}                       # name -> note: fitted, but tied to a held one
         self.x = np.array([0.0 if q.kind == 'scale' else q.get(scene) for q in self.params])
         self.std = np.full(self.x.size, np.nan)
         self.correlation = None
@@ -654,6 +657,54 @@ class _TimeFit:
             self.held[worst] = note
         return worst
 
+    def carry_the_held(self):
+        """
+        Widen the intervals by what the held parameters' start values leave open.
+
+        A held parameter keeps its start value, which is a guess: trusted
+        to HELD_PRIOR (relative), no better.  Where the recordings tie
+        another parameter to it (a velocity loop tuned on the rigid
+        inertia commands torques in proportion to the inertia, so without
+        the torque recorded only ratios of stiffness, inertias and friction
+        show), that parameter's value is as uncertain as the held one makes
+        it: its interval takes the shift the fit would make per unit of the
+        held value (the least-squares regression on the held column), times
+        HELD_PRIOR, in quadrature, and its note names the held parameter.
+        """
+        held = [j for j, q in enumerate(self.params)
+                if q.name in self.held and q.kind == 'scale']
+        free = self.free
+        if not held or not free:
+            return
+        jac = self.jacobian(self.x, UNCERTAINTY_STEP, central=True)
+        pinv = np.linalg.pinv(jac)
+        added = np.zeros(len(free))
+        biggest = {}
+        for j in held:
+            column = self._column(j)
+            shift = -(pinv @ column) * HELD_PRIOR
+            added += shift ** 2
+            for k, value in enumerate(shift):
+                if abs(value) > abs(biggest.get(k, (0.0, ''))[0]):
+                    biggest[k] = (float(value), self.params[j].name)
+        for k, j in enumerate(free):
+            if not math.isfinite(self.std[j]) or self.params[j].kind != 'scale':
+                continue
+            widened = math.sqrt(self.std[j] ** 2 + added[k])
+            if widened > 1.5 * self.std[j]:
+                value, name = biggest[k]
+                self.tied[self.params[j].name] = (
+                    f'tied to {name} (held at its start value): {value:+.0%} per '
+                    f'{HELD_PRIOR:.0%} of it; the interval carries that')
+            self.std[j] = widened
+
+    def _column(self, j):
+        """Give the whitened residuals' central difference in parameter j (held or not)."""
+        moved, back = self.x.copy(), self.x.copy()
+        moved[j] += UNCERTAINTY_STEP
+        back[j] -= UNCERTAINTY_STEP
+        return (self.residuals(moved) - self.residuals(back)) / (2 * UNCERTAINTY_STEP)
+
     def hold(self, name):
         j = self.params.index(BY_NAME[name])
         self.x[j] = 0.0
@@ -675,7 +726,7 @@ class _TimeFit:
                 q.name, q.label, q.unit or _signal_unit(self.prepared, q.signal), q.kind,
                 q.get(start_scene) if q.kind == 'scale' else q.get(start_scene),
                 value, None if held else float(self.std[j]), not held,
-                self.held.get(q.name, ''), q.hint))
+                self.held.get(q.name, self.tied.get(q.name, '')), q.hint))
         raw = self.split(self.residuals(self.x, weighted=False))
         signals = []
         for (i, name), res in raw.items():
