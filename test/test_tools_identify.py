@@ -176,7 +176,8 @@ def test_lab_motor_arm_without_the_torque_says_what_it_cannot_separate(lab_recor
             low, high = e.interval
             true = LAB_VALUES[e.name](truth)
             assert low <= true <= high, f'{e.name}: true {true:g} outside [{low:g}, {high:g}]'
-    assert 'tied to' in result.estimate('hub_inertia').note
+    note = result.estimate('hub_inertia').note
+    assert 'tied to friction' in note and 'torque recorded' in note
     assert result.frequencies['fitted'] == pytest.approx(
         first_frequency(truth, LAB_GRID_POINTS), rel=1e-3)
 

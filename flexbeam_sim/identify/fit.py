@@ -695,7 +695,8 @@ class _TimeFit:
                 value, name = biggest[k]
                 self.tied[self.params[j].name] = (
                     f'tied to {name} (held at its start value): {value:+.0%} per '
-                    f'{HELD_PRIOR:.0%} of it; the interval carries that')
+                    f'{HELD_PRIOR:.0%} of it; the interval carries that. To separate '
+                    f'them: {BY_NAME[name].hint}')
             self.std[j] = widened
 
     def _column(self, j):
