@@ -47,6 +47,7 @@ from flexbeam_sim.model.effects import Effects
 from flexbeam_sim.model.effects import large_deflection_refusal
 from flexbeam_sim.model.effects import SIMPLE_FLEXURE
 from flexbeam_sim.model.gauss_legendre import A as STAGE_ROOT
+from flexbeam_sim.model.gauss_legendre import SmoothPiece
 from flexbeam_sim.model.hermite import HermiteModel
 from flexbeam_sim.model.hermite import HermiteState
 from flexbeam_sim.model.params import NondimensionalBeam
@@ -350,25 +351,32 @@ class LargeDeflectionModel(ArmModel):
             momentum += change * (float(unit.hub[0]) - float(beta @ y))
         return momentum
 
-    def _collocate(self, stages, q0, p0, rate0, h, torque=None):
+    def _collocate(self, stages, q0, p0, rate0, h, torque=None, motion=None):
         """
-        Give (q1, p1, rate1) after one Gauss collocation step of length h.
+        Give (q1, p1, rate1, turn, work) after one Gauss collocation step of length h.
 
-        torque None: the rate is held; else the hub turns freely under
-        `torque` and its angular acceleration is one more unknown per stage.
+        torque None: the rate is held, or with `motion` (a SmoothPiece) the
+        hub's rate and acceleration are the prescribed ones at the stage
+        times; else the hub turns freely under `torque` and its angular
+        acceleration is one more unknown per stage.  `work` is the hub's work
+        over the step (the stage torques by the weights); the turn of a
+        prescribed motion is the piece's own.
         Simplified Newton on the stage accelerations with the linear model's
         stage factors (bordered by the hub row for the torque drive).
         """
         lin = self.linear
         n = len(q0)
         free = torque is not None
-        if not free and rate0 == 0.0 and not q0.any() and not p0.any():
-            return q0, p0, 0.0, 0.0         # at rest and straight: the equilibrium, exactly
+        if motion is None and not free and rate0 == 0.0 and not q0.any() and not p0.any():
+            return q0, p0, 0.0, 0.0, 0.0    # at rest and straight: the equilibrium, exactly
         lu = lin._stage(stages, h, rate0)
         # the last step's stage accelerations start the passes (a state's cache)
         warm = None if stages is None else stages.get(_WARM)
         acc = warm[0].copy() if warm is not None and warm[0].shape == (2, n) else np.zeros((2, n))
         hub_acc = warm[1].copy() if warm is not None and free else np.zeros(2)
+        if motion is not None:
+            prescribed = np.array([motion.motion[1][0], motion.motion[2][0]])
+            hub_acc = np.array([motion.motion[1][1], motion.motion[2][1]])
         if free:
             border = lin._hub_column(np.zeros(n))
             border_solved = lu.solve(border.astype(complex))
@@ -379,7 +387,10 @@ class LargeDeflectionModel(ArmModel):
         for count in range(MAX_PASSES):
             qs = q0[None] + h * NODES[:, None] * p0[None] + h * h * (TABLEAU2 @ acc)
             ps = p0[None] + h * (TABLEAU @ acc)
-            rates = rate0 + h * (TABLEAU @ hub_acc) if free else np.full(2, rate0)
+            if motion is not None:
+                rates = prescribed
+            else:
+                rates = rate0 + h * (TABLEAU @ hub_acc) if free else np.full(2, rate0)
             stage = self._inertial(qs, ps, acc, rates, hub_acc)
             residual = stage.beam + self._forces(qs, ps)
             hub_residual = stage.hub - torque if free else None
@@ -411,16 +422,19 @@ class LargeDeflectionModel(ArmModel):
             last = change
         if not converged:
             nan = np.full(n, np.nan)
-            return nan, nan, math.nan, math.nan
+            return nan, nan, math.nan, math.nan, math.nan
         if stages is not None:
             stages[_WARM] = (acc, hub_acc)
         q1 = q0 + h * p0 + h * h * (POSITION_WEIGHTS @ acc)
         p1 = p0 + h * (WEIGHTS @ acc)
+        work = h * float(WEIGHTS @ (rates * stage.hub))
+        if motion is not None:
+            return q1, p1, motion.end_rate, motion.angle, work
         if free:
             rate1 = rate0 + h * float(WEIGHTS @ hub_acc)
             turn = h * rate0 + h * h * float(POSITION_WEIGHTS @ hub_acc)
-            return q1, p1, rate1, turn
-        return q1, p1, rate0, h * rate0
+            return q1, p1, rate1, turn, work
+        return q1, p1, rate0, h * rate0, work
 
     def momentum(self, q, p, rate) -> float:
         """Hub angular momentum of the whole arm."""
@@ -429,18 +443,28 @@ class LargeDeflectionModel(ArmModel):
         return float(self._inertial(q, p, np.zeros_like(q), rate, 0.0, outputs=True).momentum[0])
 
     def step_rates(self, state: HermiteState, pieces) -> float:
-        """Advance one step made of (duration, rate) pieces held in turn; give the mean torque."""
+        """
+        Advance one step made of pieces held in turn; give the mean torque.
+
+        A piece is (duration, rate), the rate held, or a gauss_legendre.SmoothPiece,
+        the hub's motion prescribed at the stage times (model/hermite.py's contract).
+        """
         start = self._start_momentum(state)
         theta, x = state.theta, state.v
         before, work, total = start, 0.0, 0.0
-        for duration, rate in pieces:
+        for piece in pieces:
+            smooth = isinstance(piece, SmoothPiece)
+            duration, rate = (piece.duration, piece.start_rate) if smooth else piece
             old_rate = state.rate
             after = self._jump(state, rate, before)
-            state.v, state.v_rate, _, turn = self._collocate(state.stages, state.v,
-                                                             state.v_rate, rate, duration)
+            state.v, state.v_rate, end_rate, turn, stage_work = self._collocate(
+                state.stages, state.v, state.v_rate, rate, duration,
+                motion=piece if smooth else None)
             state.theta += turn
-            end = self.momentum(state.v, state.v_rate, rate)
-            work += 0.5 * (old_rate + rate) * (after - before) + rate * (end - after)
+            state.rate = end_rate
+            end = self.momentum(state.v, state.v_rate, end_rate)
+            driven = stage_work if smooth else rate * (end - after)
+            work += 0.5 * (old_rate + rate) * (after - before) + driven
             total += duration
             before = end
         state.theta_prev, state.v_prev = theta, x
@@ -470,7 +494,7 @@ class LargeDeflectionModel(ArmModel):
     def step_torque(self, state: HermiteState, torque: float) -> float:
         """Advance with the hub torque held over the step; the hub turns freely."""
         torque = float(torque)
-        q1, p1, rate1, turn = self._collocate(state.stages, state.v, state.v_rate, state.rate,
+        q1, p1, rate1, turn, _ = self._collocate(state.stages, state.v, state.v_rate, state.rate,
                                               self.time_step, torque)
         state.theta_prev, state.v_prev = state.theta, state.v
         state.v, state.v_rate = q1, p1
