@@ -102,8 +102,9 @@ def test_a_trajectory_above_the_derived_rate_names_the_reason():
     from trajectory_msgs.msg import JointTrajectory
     from trajectory_msgs.msg import JointTrajectoryPoint
     msg = JointTrajectory(joint_names=['hub'])
-    for t, v in ((0, 0.0), (5, 7.0), (10, 0.0)):
-        msg.points.append(JointTrajectoryPoint(velocities=[v], time_from_start=Duration(sec=t)))
+    for t, p, v in ((0, 0.0, 0.0), (5, 17.5, 7.0), (10, 35.0, 0.0)):
+        msg.points.append(JointTrajectoryPoint(positions=[p], velocities=[v],
+                                               time_from_start=Duration(sec=t)))
     text = refusal(engine(), 'trajectory', msg)
     assert 'max_velocity' in text and 'first natural frequency 7.58 rad/s' in text
 

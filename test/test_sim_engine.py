@@ -18,6 +18,7 @@ from flexbeam_sim.sim.engine import TORQUE
 from flexbeam_sim.sim.engine import TRAJECTORY
 from flexbeam_sim.sim.engine import VELOCITY
 import numpy as np
+from pulses import pulse
 import pytest
 
 BEAM = load_beam(Path(__file__).resolve().parents[1] / 'config' / 'beam_thesis.yaml')
@@ -68,11 +69,16 @@ def test_velocity_and_torque_commands_select_the_mode():
     (VELOCITY, -math.inf, 'not finite'),
     (VELOCITY, 2.5, 'max_velocity'),
     (TORQUE, 1.5, 'max_torque'),
-    (TRAJECTORY, trajectory([0.0, 1.0], velocities=[0.3, 0.0], joint='elbow'), "no joint 'hub'"),
-    (TRAJECTORY, trajectory([]), 'no points'),
-    (TRAJECTORY, trajectory([0.5, 0.2], velocities=[0.3, 0.0]), 'increase strictly'),
-    (TRAJECTORY, trajectory([0.0, 1.0], velocities=[3.0, 0.0]), 'max_velocity'),
-    (TRAJECTORY, trajectory([0.0, 1.0], positions=[0.5, 1.0]), 'the hub is at'),
+    (TRAJECTORY, trajectory([0.0, 1.0], velocities=[0.3, 0.0], joint='elbow'),
+     "Incoming joint 'elbow' doesn't match"),
+    (TRAJECTORY, trajectory([]), 'Empty trajectory received'),
+    (TRAJECTORY, trajectory([0.5, 0.2], velocities=[0.3, 0.0], positions=[0.1, 0.1]),
+     'not strictly increasing'),
+    (TRAJECTORY, trajectory([0.0, 1.0], velocities=[3.0, 0.0]),
+     'allow_integration_in_goal_trajectories'),      # velocity-only: JTC's positions check
+    (TRAJECTORY, trajectory([0.5, 1.0], positions=[0.5, 1.0], velocities=[3.0, 0.0]),
+     'max_velocity'),
+    (TRAJECTORY, trajectory([0.0, 1.0], positions=[0.5, 1.0]), 'puts the hub at'),
     (TRAJECTORY, trajectory([0.1, 1.0], positions=[1.0, 1.0]), 'beyond max_velocity'),
 ])
 def test_a_refused_command_changes_nothing_and_says_why(kind, value, says):
@@ -98,18 +104,20 @@ def test_trajectory_starts_at_its_stamp_or_at_once():
     origin = 1_700_000_000_000_000_000
     e = engine(origin_ns=origin)
     run(e, 100)                                   # t = 0.1 s
-    e.command(TRAJECTORY, trajectory([0.0, 0.2], velocities=[0.5, 0.0]),
-              origin + 300_000_000)               # starts at t = 0.3 s
+    e.command(TRAJECTORY, pulse((0.0, 0.2), (0.5, 0.0)), origin + 300_000_000)
     # planned from receipt (as JTC blends from the state there): its first point at the stamp
     assert e.drive.profile.start + e.drive.profile.times[1] == pytest.approx(0.3)
     run(e, 200)
-    assert e.plant.hub_angle == 0.0               # velocity-only: at rest until the stamp
+    assert e.plant.hub_angle == 0.0               # at rest, where its first point is
     run(e, 200)
     assert e.plant.hub_angle == pytest.approx(0.1)
     assert e.drive.mode == VELOCITY and e.drive.rate == 0.0
-    for stamp in (0, origin + 1):                 # zero or past: from now
-        e.command(TRAJECTORY, trajectory([0.0, 0.1], velocities=[0.5, 0.0]), stamp)
-        assert e.drive.profile.start == pytest.approx(e.time)
+    e.command(TRAJECTORY, pulse((0.0, 0.1), (0.5, 0.0), e.plant.hub_angle), 0)
+    assert e.drive.profile.start == pytest.approx(e.time)      # zero: from now
+    past = pulse((0.0, 0.1), (0.5, 0.0))
+    past.header.stamp.sec, past.header.stamp.nanosec = divmod(origin + 1, 10**9)
+    with pytest.raises(CommandRefused, match='ends in the past'):
+        e.command(TRAJECTORY, past, origin + 1)
 
 
 def test_a_fault_refuses_every_command_until_reset():

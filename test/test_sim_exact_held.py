@@ -7,7 +7,6 @@ held flow at another step (edges elsewhere in their steps), which
 test_model_exact_held shows the Gauss steps converge to.
 """
 import math
-from types import SimpleNamespace
 
 from flexbeam_sim.model.hermite import HermiteModel
 from flexbeam_sim.model.maneuvers import rectangular_pulse
@@ -21,6 +20,7 @@ from flexbeam_sim.sim.engine import Engine
 from flexbeam_sim.sim.engine import Limits
 from flexbeam_sim.sim.engine import TRAJECTORY
 import numpy as np
+from pulses import pulse
 import pytest
 
 SCENE = load_scene('scenes/thesis.yaml')
@@ -33,11 +33,8 @@ SAMPLES = int(END / 1e-3)
 
 
 def _pulse():
-    def point(t, v):
-        return SimpleNamespace(time_from_start=SimpleNamespace(sec=int(t),
-                                                               nanosec=int(round((t % 1) * 1e9))),
-                               positions=[], velocities=[v], accelerations=[], effort=[])
-    return SimpleNamespace(joint_names=['hub'], points=[point(0.0, RATE), point(TE, 0.0)])
+    # as the trajectory node sends it: a pair of points at each edge (planning/edges.py)
+    return pulse((0.0, TE), (RATE, 0.0))
 
 
 def _engine_tip(method, per_ms):

@@ -23,7 +23,7 @@ def trajectory(times, velocities, joints=('hub',)):
     msg = JointTrajectory(joint_names=list(joints))
     for t, v in zip(times, velocities):
         msg.points.append(JointTrajectoryPoint(
-            velocities=[float(v)] * len(joints),
+            positions=[0.0] * len(joints), velocities=[float(v)] * len(joints),
             time_from_start=Duration(sec=int(t), nanosec=int(round((t % 1) * 1e9)) % 10**9)))
     return msg
 
@@ -37,29 +37,30 @@ def refusal(e, kind, value, stamp_ns=0) -> str:
 
 
 def test_a_long_trajectory_with_a_nan_is_refused_in_a_few_words():
-    velocities = [0.1] * 10_000
+    velocities = [0.1] * 9_999 + [0.0]
     velocities[53] = math.nan
     msg = trajectory([i * 1e-3 for i in range(10_000)], velocities)
     text = refusal(engine(), 'trajectory', msg)
-    assert '10000 velocities, first non-finite at index 53' in text
+    assert 'velocities at point #53 are not finite' in text
     assert len(text) < 200
 
 
 def test_duplicate_joint_names_are_refused():
     msg = trajectory([0.0, 1.0], [0.1, 0.0], joints=('hub', 'hub'))
-    assert "names joint 'hub' more than once" in refusal(engine(), 'trajectory', msg)
+    assert "don't match the controller joints (hub; got 2 joint names)" in refusal(
+        engine(), 'trajectory', msg)
 
 
 def test_many_joint_names_are_not_echoed():
     msg = trajectory([0.0, 1.0], [0.1, 0.0], joints=[f'j{i}' * 30 for i in range(10_000)])
     text = refusal(engine(), 'trajectory', msg)
-    assert 'and 9995 more' in text and len(text) < 400
+    assert 'got 10000 joint names' in text and len(text) < 400
 
 
 def test_a_trajectory_stamped_years_ahead_is_refused():
     e = engine()
     years = int(11 * 365.25 * 86400 * 1e9)
-    text = refusal(e, 'trajectory', trajectory([0.0, 1.0], [0.1, 0.0]), stamp_ns=years)
+    text = refusal(e, 'trajectory', trajectory([0.0, 1.0], [0.0, 0.0]), stamp_ns=years)
     assert f'more than {MAX_START_AHEAD:g} s' in text
 
 

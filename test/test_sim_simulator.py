@@ -23,12 +23,12 @@ from wall_clock import Wall
 SCENE = 'scenes/thesis.yaml'
 
 
-def trajectory(times, velocities):
+def trajectory(times, positions, velocities):
     """Make a JointTrajectory-like object of the hub joint (the engine reads it by field)."""
     return SimpleNamespace(joint_names=['hub'], points=[SimpleNamespace(
         time_from_start=SimpleNamespace(sec=int(t), nanosec=int(round((t % 1) * 1e9))),
-        velocities=[v], positions=[], accelerations=[], effort=[])
-        for t, v in zip(times, velocities)])
+        velocities=[v], positions=[p], accelerations=[], effort=[])
+        for t, p, v in zip(times, positions, velocities)])
 
 
 class Sink:
@@ -154,7 +154,7 @@ def test_lockstep_waits_for_a_controller_then_one_period_per_command():
     assert sim.time == 0.0
     sim.command(VELOCITY, 0.1)
     assert sim.time == pytest.approx(0.01) and sim.awaiting
-    sim.command(TRAJECTORY, trajectory([0.0, 1.0], velocities=[0.1, 0.0]))
+    sim.command(TRAJECTORY, trajectory([1.0], positions=[0.1], velocities=[0.0]))
     assert sim.time == pytest.approx(0.01), 'a trajectory does not release a period'
     sim.command(VELOCITY, 0.1)
     assert sim.time == pytest.approx(0.02)

@@ -14,6 +14,7 @@ from flexbeam_sim.model.scene import load_scene
 from flexbeam_sim.sim.engine import CommandRefused
 from flexbeam_sim.sim.engine import Engine
 from flexbeam_sim.sim.engine import Limits
+from pulses import pulse
 import pytest
 from trajectory_msgs.msg import JointTrajectory
 from trajectory_msgs.msg import JointTrajectoryPoint
@@ -56,7 +57,8 @@ def test_the_velocity_command_is_refused_as_a_rate_jump():
 
 
 def test_a_velocity_only_trajectory_with_the_same_jump_is_refused():
-    text = refused(engine(), 'trajectory', msg([0.001, 2.0], velocities=[6.0, 0.0]))
+    # as the trajectory node sends it: a pair of points 1 ns apart at each edge
+    text = refused(engine(), 'trajectory', pulse((0.001, 2.0), (6.0, 0.0)))
     assert 'steps the hub rate by 6 rad/s' in text
 
 
@@ -87,7 +89,7 @@ def test_a_gentle_cubic_is_taken_and_runs_without_a_fault():
 
 def test_a_gentle_velocity_only_trajectory_is_taken_and_runs():
     e = engine()
-    e.command('trajectory', msg([0.0, 1.0], velocities=[0.1, 0.0]))
+    e.command('trajectory', pulse((0.0, 1.0), (0.1, 0.0)))
     runs_without_fault(e, 1.5)
 
 
@@ -95,7 +97,7 @@ def test_with_given_limits_the_jump_checks_are_off_as_for_velocity_commands():
     e = Engine(Plant(load_scene('scenes/thesis.yaml'), 20, 1e-3), Limits(10.0, 10.0))
     e.command('velocity', 6.0)
     e2 = Engine(Plant(load_scene('scenes/thesis.yaml'), 20, 1e-3), Limits(10.0, 10.0))
-    e2.command('trajectory', msg([0.001, 2.0], velocities=[6.0, 0.0]))
+    e2.command('trajectory', pulse((0.001, 2.0), (6.0, 0.0)))
 
 
 def test_a_trajectory_of_more_points_than_the_bound_is_refused_before_it_is_read():

@@ -27,7 +27,6 @@ from flexbeam_sim.sim.shown import shown_limit
 from flexbeam_sim.sim.trajectory import _check_rate
 from flexbeam_sim.sim.trajectory import _poly_rate
 from flexbeam_sim.sim.trajectory import AngleProfile
-from flexbeam_sim.sim.trajectory import build_profile
 from flexbeam_sim.sim.trajectory import START_TOLERANCE
 from flexbeam_sim.sim.trajectory import TrajectoryError
 
@@ -64,23 +63,9 @@ def check_torque(torque: float, limits: Limits) -> float:
     return _check(torque, limits.max_torque, 'torque', 'N m', 'max_torque')
 
 
-def _name(name) -> str:
-    return repr(name if len(name) <= 40 else name[:40] + '...')
-
-
-def _names(names) -> str:
-    shown = ', '.join(_name(n) for n in names[:_SHOWN_NAMES])
-    return shown + (f' and {len(names) - _SHOWN_NAMES} more' if len(names) > _SHOWN_NAMES else '')
-
-
-def _duration(d) -> float:
-    return d.sec + d.nanosec * 1e-9
-
-
 # A trajectory may be stamped at most this far ahead of the simulation clock:
 # further is a stamp on another clock (or a typo), and the hub would wait for years.
 MAX_START_AHEAD = 86400.0     # s
-_SHOWN_NAMES = 5
 
 
 @dataclass(frozen=True)
@@ -221,56 +206,9 @@ def derive_limits(given: Limits, physics: PhysicalLimits) -> DerivedLimits:
                          SAFE_FRACTION * physics.rate_jump)
 
 
-def trajectory_profile(msg, start: float, hub_angle: float, limits: Limits,
-                       hub_rate: float = 0.0, delay: float = 0.0) -> AngleProfile:
-    """
-    Check a trajectory_msgs/JointTrajectory and turn it into a hub angle profile.
-
-    The points are interpolated as joint_trajectory_controller does
-    (sim/trajectory.py states the rule, including the one for velocity-only
-    points); hub_angle and hub_rate are the hub's state at `start`.  Efforts
-    are ignored, and so are other joints than 'hub'.
-    """
-    if len(msg.points) > jtc.MAX_POINTS:     # before anything loops over them
-        raise CommandRefused(f'trajectory has {len(msg.points)} points, more than the '
-                             f'{jtc.MAX_POINTS} a command may carry here (split it)')
-    names = list(msg.joint_names)
-    if HUB_JOINT not in names:
-        raise CommandRefused(f"trajectory has no joint '{HUB_JOINT}' (joints: {_names(names)})")
-    if len(set(names)) != len(names):
-        twice = next(n for i, n in enumerate(names) if n in names[:i])
-        raise CommandRefused(f'trajectory names joint {_name(twice)} more than once '
-                             f'(joints: {_names(names)})')
-    j = names.index(HUB_JOINT)
-    points = list(msg.points)
-
-    def column(field):
-        given = [len(getattr(p, field)) for p in points]
-        if all(n == 0 for n in given):
-            return None
-        wrong = next((i for i, n in enumerate(given) if n != len(names)), None)
-        if wrong is not None:
-            raise CommandRefused(f'trajectory {field}: every point needs one value per joint '
-                                 f'({len(names)}); point {wrong} of {len(points)} has '
-                                 f'{given[wrong]}')
-        values = [float(getattr(p, field)[j]) for p in points]
-        bad = next((i for i, v in enumerate(values) if not math.isfinite(v)), None)
-        if bad is not None:
-            raise CommandRefused(f'trajectory: {len(values)} {field}, first non-finite at '
-                                 f'index {bad} ({values[bad]})')
-        return values
-
-    try:
-        return build_profile(
-            [_duration(p.time_from_start) + delay for p in points], column('positions'),
-            column('velocities'), column('accelerations'), start=start, hub_angle=hub_angle,
-            hub_rate=hub_rate, max_velocity=limits.max_velocity)
-    except TrajectoryError as err:
-        raise CommandRefused(str(err)) from None
-
-
 def check_motion(profile: AngleProfile, now: float, hub_angle: float, hub_rate: float,
-                 hub_acceleration: float, rate_jump: float, acceleration_step: float) -> None:
+                 hub_acceleration: float, rate_jump: float, acceleration_step: float,
+                 time_step: float = 0.0) -> None:
     """
     Refuse a profile whose motion from `now` the plant cannot take (issue: every drive).
 
@@ -279,6 +217,10 @@ def check_motion(profile: AngleProfile, now: float, hub_angle: float, hub_rate: 
     velocity command may make, and every step of the acceleration (a
     spline's knots, a ramp's ends) to the torque step's acceleration
     (PhysicalLimits): the same limits as the velocity and torque drives.
+    Pieces that together last less than one time_step are one step to the
+    plant, which sees the hub at step ends only: a rate ramp that short (a
+    pair of points at a rate edge, planning/edges.py) is a rate jump, held
+    to the rate jump bound across it, not an acceleration step.
     """
     angle = profile.angle(now)
     if abs(angle - hub_angle) > START_TOLERANCE:
@@ -290,11 +232,16 @@ def check_motion(profile: AngleProfile, now: float, hub_angle: float, hub_rate: 
     if now < profile.start + times[0]:      # the hub holds still until the profile starts
         _step_check(rate, 0.0, acceleration, 0.0, at, rate_jump, acceleration_step)
         rate, acceleration, at = 0.0, 0.0, profile.start + times[0]
+    collapsed = 0.0     # s of short pieces since the last check
     for i, c in enumerate(pieces):
         start, end = profile.start + times[i], profile.start + times[i + 1]
-        if end <= now:
+        if end <= now or end == start:
             continue
         s0 = max(now - start, 0.0)
+        if collapsed + (end - start - s0) < time_step:
+            collapsed += end - start - s0
+            continue
+        collapsed = 0.0
         _step_check(rate, _poly_rate(c, s0), acceleration, _poly_acceleration(c, s0), at,
                     rate_jump, acceleration_step)
         h = times[i + 1] - times[i]
@@ -336,8 +283,14 @@ def _step_check(rate, next_rate, acceleration, next_acceleration, at, rate_jump,
 
 
 def jtc_profile(msg, now: float, now_ns: int, stamp_ns: int, origin_ns: int, hub_angle: float,
-                hub_rate: float, options: jtc.Options, max_velocity: float) -> AngleProfile:
-    """Check a trajectory as joint_trajectory_controller does and plan it (sim/jtc.py)."""
+                hub_rate: float, options: jtc.Options, max_velocity: float,
+                keep_velocity: bool = False) -> AngleProfile:
+    """
+    Check a trajectory as joint_trajectory_controller does and plan it (sim/jtc.py).
+
+    keep_velocity: after the last point hold its velocity (hub/trajectory)
+    instead of its position (JTC's position command, the action).
+    """
     try:
         jtc.validate(msg, now_ns, options)
         start = (stamp_ns - origin_ns) * 1e-9 if stamp_ns else now
@@ -346,7 +299,9 @@ def jtc_profile(msg, now: float, now_ns: int, stamp_ns: int, origin_ns: int, hub
                 f'trajectory stamped {start - now:.4g} s ahead of the simulation clock, more '
                 f"than {MAX_START_AHEAD:g} s: stamp it on the simulator's clock "
                 '(use_sim_time with a free-running simulator) or 0 to start now')
-        profile = jtc.plan(jtc.points_of(msg), start, now, hub_angle, hub_rate)
+        points = jtc.points_of(msg)
+        profile = jtc.plan(points, start, now, hub_angle, hub_rate,
+                           jtc.end_velocity(points) if keep_velocity else 0.0)
         for i, c in enumerate(profile.coefficients[:-1]):
             _check_rate(c, profile.times[i + 1] - profile.times[i], profile.times[i],
                         max_velocity)
@@ -681,30 +636,14 @@ class Engine:
         elif kind == TORQUE:
             reason = derived.torque_reason if derived.torque_derived else None
             self.drive.command_torque(self._within(check_torque, value, reason), now)
-        elif kind == TRAJECTORY:
-            start = max(now, (stamp_ns - self.origin_ns) * 1e-9) if stamp_ns else now
-            if start - now > MAX_START_AHEAD:
-                raise CommandRefused(
-                    f'trajectory stamped {start - now:.4g} s ahead of the simulation clock, more '
-                    f"than {MAX_START_AHEAD:g} s: stamp it on the simulator's clock "
-                    '(use_sim_time with a free-running simulator) or 0 to start now')
-            # a later stamp is reached from the hub's state at receipt, as JTC blends to it
-            reason = derived.velocity_reason if derived.velocity_derived else None
-            profile = self._within(trajectory_profile, value, reason, now,
-                                   self.plant.hub_angle, self.limits, self.plant.hub_rate,
-                                   start - now)
-            try:        # then what JTC refuses besides; velocity-only points stay held steps
-                jtc.validate(value, self.stamp_ns(), jtc.Options(
-                    True, self.jtc_options.allow_nonzero_velocity_at_trajectory_end))
-            except jtc.Refused as err:
-                raise CommandRefused(str(err)) from None
-            self._check_motion(profile, now)
-            self.drive.command_trajectory(profile)
-        elif kind == JTC:
+        elif kind in (TRAJECTORY, JTC):
+            # both as joint_trajectory_controller takes them (sim/jtc.py): the topic
+            # as JTC's ~/joint_trajectory, the action's goals as its own
             reason = derived.velocity_reason if derived.velocity_derived else None
             profile = self._within(jtc_profile, value, reason, now, self.stamp_ns(), stamp_ns,
                                    self.origin_ns, self.plant.hub_angle, self.plant.hub_rate,
-                                   self.jtc_options, self.limits.max_velocity)
+                                   self.jtc_options, self.limits.max_velocity,
+                                   kind == TRAJECTORY)
             self._check_motion(profile, now)
             self.drive.command_trajectory(profile)
         else:
@@ -720,7 +659,8 @@ class Engine:
         jumps = derived.velocity_derived      # as for a velocity command
         check_motion(profile, now, self.plant.hub_angle, self.plant.hub_rate, acceleration,
                      derived.rate_jump if jumps else math.inf,
-                     SAFE_FRACTION * physics.step_acceleration if jumps else math.inf)
+                     SAFE_FRACTION * physics.step_acceleration if jumps else math.inf,
+                     self.plant.time_step)
 
     def _within(self, check, value, reason, *args):
         """Run a limit check; a refusal by a derived limit names its physical reason."""

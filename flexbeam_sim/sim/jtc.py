@@ -185,20 +185,39 @@ def _deduce(a: Point, b: Point, h: float) -> None:
 def _segment(a: Point, b: Point, h: float):
     _deduce(a, b, h)
     if a.v is not None and b.v is not None:
+        if _straight(a, b, h):
+            return (a.p, a.v), 'cubic'
         if a.a is not None and b.a is not None:
             return _quintic(a.p, a.v, a.a, b.p, b.v, b.a, h), 'quintic'
         return _cubic(a.p, a.v, b.p, b.v, h), 'cubic'
     return _linear(a.p, b.p, h), 'linear'
 
 
+def _straight(a: Point, b: Point, h: float) -> bool:
+    """
+    Tell whether JTC's spline from a to b is the line of one held rate.
+
+    So it is where both give the same velocity (and no acceleration) and the
+    positions lie on its line to within their own rounding: the spline then
+    leaves the line by no more than that rounding, and the plant may take the
+    segment as a held rate (model/transition.py, the exact held stretches).
+    """
+    if a.v != b.v or (a.a or 0.0) != 0.0 or (b.a or 0.0) != 0.0:
+        return False
+    off = b.p - (a.p + a.v * h)
+    rounding = math.ulp(max(abs(a.p), abs(b.p))) + abs(a.v) * math.ulp(max(abs(b.t), h))
+    return abs(off) <= 4.0 * rounding
+
+
 def plan(points: list[Point], start: float, receipt: float, hub_angle: float,
-         hub_rate: float) -> AngleProfile:
+         hub_rate: float, final_rate: float = 0.0) -> AngleProfile:
     """
     Return the hub angle JTC commands for `points` (module docstring), as a profile.
 
     start: simulation time of time_from_start 0 (the stamp, or receipt for
     stamp 0); receipt: simulation time the trajectory is taken at, with
     the hub at hub_angle, hub_rate.  Times in the profile are from start.
+    final_rate: the rate after the last point (JTC's position command: 0).
     """
     points = [Point(p.t, p.p, p.v, p.a) for p in points]      # deduction writes into them
     now = receipt - start
@@ -229,7 +248,7 @@ def plan(points: list[Point], start: float, receipt: float, hub_angle: float,
     coefficients.append((last.p,))
     times.append(times[-1])
     kind = ('quintic' if 'quintic' in kinds else 'cubic' if 'cubic' in kinds else 'linear')
-    return AngleProfile(start, tuple(times), tuple(coefficients), 0.0, kind)
+    return AngleProfile(start, tuple(times), tuple(coefficients), final_rate, kind)
 
 
 def end_velocity(points: list[Point]) -> float:

@@ -34,6 +34,10 @@ from flexbeam_sim.sim.shown import shown_limit
 START_TOLERANCE = 1e-6
 # Rate samples per segment when checking a spline against max_velocity.
 _RATE_SAMPLES = 32
+# A curved piece this fraction of a step long, or shorter, is a rate step to
+# the model (AngleProfile.pieces): the angle in it differs from the step's by
+# at most the rate change times an eighth of its length.
+RAMP_AS_STEP = 1e-3
 
 
 class TrajectoryError(ValueError):
@@ -104,23 +108,62 @@ class AngleProfile:
         pieces, a = [], t
         # a knot within rounding of the step's ends splits nothing (each new length
         # would build the model's step factors anew)
-        tiny, carried = 1e-9 * (t_next - t), 0.0
+        tiny, carried = 1e-9 * (t_next - t), [0.0]
+
+        def add(length, rate):
+            if length < tiny and pieces:
+                pieces[-1] = (pieces[-1][0] + length, pieces[-1][1])
+            elif length < tiny:
+                carried[0] += length
+            else:
+                pieces.append((length + carried[0], rate))
+                carried[0] = 0.0
+
         while a < t_next:
             rate, end = self.segment(a)
             if rate is None:
-                return None
+                ramp = self._ramp(a, RAMP_AS_STEP * (t_next - t))
+                if ramp is None:
+                    return None
+                middle, before, after, end = ramp
+                b = min(end, t_next)
+                if a < middle:
+                    add(min(middle, b) - a, before)
+                if b > middle:
+                    add(b - max(a, middle), after)
+                a = b
+                continue
             b = min(end, t_next)
             if b <= a:                  # the knot rounds onto a
                 b = min(math.nextafter(a, math.inf), t_next)
-            if b - a < tiny and pieces:
-                pieces[-1] = (pieces[-1][0] + b - a, pieces[-1][1])
-            elif b - a < tiny:
-                carried += b - a
-            else:
-                pieces.append((b - a + carried, rate))
-                carried = 0.0
+            add(b - a, rate)
             a = b
         return pieces
+
+    def _ramp(self, t: float, shortest: float):
+        """
+        Return (middle, rate before, rate after, end) of a curved piece at t no longer than shortest.
+
+        A rate ramp that short (a pair of trajectory points at a rate edge,
+        planning/edges.py) is to the model a rate step: held rates at its end
+        rates, split where the angle across it comes out as the piece's own.
+        None for a longer piece, or one whose angle no split gives.
+        """
+        tau = t - self.start
+        i = bisect_right(self.times, tau) - 1
+        h = self.times[i + 1] - self.times[i]
+        if not 0.0 < h <= shortest:
+            return None
+        c = self.coefficients[i]
+        before, after = _poly_rate(c, 0.0), _poly_rate(c, h)
+        if before == after:
+            return None
+        # before * s + after * (h - s) = the piece's turn
+        s = (_poly(c, h) - c[0] - after * h) / (before - after)
+        if not 0.0 <= s <= h:
+            return None
+        start = self.start + self.times[i]
+        return start + s, before, after, start + h
 
     def rate(self, t: float) -> float:
         """Hub rate at simulation time t, rad/s (the profile's own, before the plant)."""
