@@ -1,4 +1,4 @@
-"""A held-rate pulse as the trajectory node sends it: pairs of points with positions and velocities."""
+"""A held-rate pulse as the trajectory node sends it: pairs of points, positions and velocities."""
 from builtin_interfaces.msg import Duration
 from flexbeam_sim.planning.edges import held_rate_points
 from trajectory_msgs.msg import JointTrajectory

@@ -237,6 +237,22 @@ class SimHarness:
         return (int(self.value('drive', 'accepted commands')),
                 int(self.value('drive', 'refused commands')) - 1)
 
+    def show_state_to(self, node, period=0.01):
+        """
+        Run one publish period so that `node`, subscribed to joint_states, hears the hub.
+
+        A paused simulator publishes nothing; the trajectory node reads the hub's
+        angle from joint_states before it sends.  Returns the time it pauses at.
+        """
+        topic = self.node.resolve_topic_name('joint_states')
+        wait_for(lambda: any(i.node_name == node.get_name()
+                             for i in self.node.get_subscriptions_info_by_topic(topic)),
+                 what='the node subscribed to joint_states')
+        wait_for(lambda: self.node.listeners['joint_states'] >= 2, what='the subscription matched')
+        t = round(self.node.simulation_time + period, 9)
+        self.run_until(t)
+        return t
+
     def run_until(self, t):
         """Resume to simulation time t (a multiple of the publish period) and wait for it."""
         (result,) = self.set_params(stop_time=t)

@@ -2,7 +2,8 @@
 The `trajectory` node end to end: it plans, the `sim` node executes, over DDS.
 
 The simulator runs as fast as it can on its own clock (real_time_factor 0),
-paused at HOLD until the trajectory has arrived, then released to run past
+paused at SENT (one publish period after HOLD, where it shows the trajectory
+node the hub's angle) until the trajectory has arrived, then released to run past
 the maneuver.  The vibration left after the maneuver is measured the way an
 outside observer could: the published beam/marker points are rotated back
 into the hub frame, projected on a cantilever mode, and the projection's
@@ -34,6 +35,7 @@ from work_count import calls_of
 BEAM = load_beam(default_beam_file())
 SETTLE = 3.0         # s of free vibration observed after the maneuver
 GRID = {'grid_points': 20, 'method': 'hermite', 'time_step': 1e-3}   # the simulator's defaults
+SENT = HOLD + 0.01   # s: the trajectory starts there (ros_harness.SimHarness.show_state_to)
 
 
 def send(sim, **params):
@@ -42,6 +44,7 @@ def send(sim, **params):
     node = TrajectoryNode(context=sim.context, namespace=sim.ns, parameter_overrides=[
         Parameter(n, value=v) for n, v in params.items()])
     try:
+        assert sim.show_state_to(node) == pytest.approx(SENT)
         status = node.run(out=printed.append)
     finally:
         node.destroy_node()
@@ -53,8 +56,8 @@ def run_maneuver(sim, **params):
     status, plan, text = send(sim, **params)
     assert status == EXIT_OK, text
     wait_for(lambda: sim.node.engine.drive.mode == 'trajectory', what='the trajectory to arrive')
-    assert sim.node.simulation_time == pytest.approx(HOLD)
-    end = math.ceil((HOLD + plan.duration + SETTLE) * 100.0) / 100.0   # on a publication
+    assert sim.node.simulation_time == pytest.approx(SENT)
+    end = math.ceil((SENT + plan.duration + SETTLE) * 100.0) / 100.0   # on a publication
     sim.node.set_parameters([Parameter('stop_time', value=end)])
     wait_for(lambda: sim.joint_states and stamp_s(sim.joint_states[-1]) >= end - 1e-6,
              what='the simulator to run past the maneuver')
@@ -116,17 +119,17 @@ def test_thesis_maneuver_leaves_first_mode_at_rest(rig):
     plan, text = run_maneuver(on_grid, **thesis)
     assert "planned on the simulator's grid (N = 20, method hermite, time step 1 ms)" in text
     assert 'te = 4.98' in text and 'mode 1 (1.2057 Hz)' in text
-    cancelled = free_vibration_amplitude(on_grid, HOLD + plan.duration + 0.02, 1)
+    cancelled = free_vibration_amplitude(on_grid, SENT + plan.duration + 0.02, 1)
 
     exact = rig()
     exact_plan, text = run_maneuver(exact, **thesis, simulator='')
     assert 'te = 4.98' in text
-    exact_left = free_vibration_amplitude(exact, HOLD + exact_plan.duration + 0.02, 1)
+    exact_left = free_vibration_amplitude(exact, SENT + exact_plan.duration + 0.02, 1)
 
     missed = rig()
     missed_plan, _ = run_maneuver(missed, angle=math.pi / 2,
                                   final_time=quarter_period_off(plan, 1))
-    reference = free_vibration_amplitude(missed, HOLD + missed_plan.duration + 0.02, 1)
+    reference = free_vibration_amplitude(missed, SENT + missed_plan.duration + 0.02, 1)
     RESULTS['mode 1'] = (cancelled / reference, exact_left / reference, reference)
     print(f'\nmode 1 left, relative to a pulse a quarter period off ({reference:.3e} m): '
           f'planned on the grid {cancelled / reference:.2e}, '
@@ -144,11 +147,11 @@ def test_mode_two_cancelled(rig):
     cancelling = rig()
     plan, text = run_maneuver(cancelling, **case)
     assert 'designed to leave mode 2' in text
-    cancelled = free_vibration_amplitude(cancelling, HOLD + plan.duration + 0.02, 2)
+    cancelled = free_vibration_amplitude(cancelling, SENT + plan.duration + 0.02, 2)
     missed = rig()
     missed_plan, _ = run_maneuver(missed, angle=math.pi / 2,
                                   final_time=quarter_period_off(plan, 2), **GRID)
-    reference = free_vibration_amplitude(missed, HOLD + missed_plan.duration + 0.02, 2)
+    reference = free_vibration_amplitude(missed, SENT + missed_plan.duration + 0.02, 2)
     RESULTS['mode 2'] = (cancelled / reference, reference)
     print(f'\nmode 2 left, relative to a pulse a quarter period off ({reference:.3e} m): '
           f'{cancelled / reference:.2e}')

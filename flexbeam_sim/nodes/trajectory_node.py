@@ -18,13 +18,15 @@ the model cannot honour is refused with the reason and exit status 2.
 Transports (relative names):
 
 - ``trajectory``: one trajectory_msgs/JointTrajectory on ``hub/trajectory``,
-  joint ``hub``, one point per rate step with its velocity (zero-order hold
-  until the next point, as the simulator executes it) and the last point at
-  rest.  The edges fall exactly on the simulation clock.  Only velocities are
-  sent: positions would be absolute and must match the hub's angle at the
-  start, which this node does not know.  header.stamp is zero (start at the
-  simulator's next step) or, with start_delay > 0, now + start_delay on this
-  node's clock (use_sim_time to share the simulator's).
+  joint ``hub``, positions with velocities as joint_trajectory_controller
+  takes them without allow_integration_in_goal_trajectories: a pair of
+  points 1 ns apart at each rate edge, at the rates before and after it,
+  on the held-rate angle from the hub's angle (read from ``joint_states``
+  before sending), so JTC's cubics between them are the held rates and the
+  ramp across each pair is the rate step (planning/edges.py).  The last
+  point is at rest.  header.stamp is zero (start at the simulator's next
+  step) or, with start_delay > 0, now + start_delay on this node's clock
+  (use_sim_time to share the simulator's).
 - ``stream``: std_msgs/Float64 on ``hub/cmd_velocity`` at stream_rate Hz,
   each value the mean rate over the coming period (so the angle comes out
   right); edges are quantised to the stream period and delivery jitter, so
@@ -50,6 +52,7 @@ from flexbeam_sim.nodes.entry import INTERRUPTED
 from flexbeam_sim.nodes.parameters import describe
 from flexbeam_sim.planning import planner
 from flexbeam_sim.planning import sensitivity
+from flexbeam_sim.planning.edges import held_rate_points
 from flexbeam_sim.sim.engine import HUB_JOINT
 from rcl_interfaces.msg import Parameter as ParameterMsg
 import rclpy
@@ -179,11 +182,12 @@ class TrajectoryNode(Node):
             self.plan = make_plan(self.settings)
         except (planner.PlanError, ParameterError) as err:
             self.refusal = str(err)
-        self._latest_stamp_ns = None    # of the simulator's joint_states, with wait_until_done
-        if self.settings['wait_until_done']:
+        self._latest_stamp_ns = None    # of the simulator's joint_states
+        self._hub_angle = None          # rad, the hub's in the latest joint_states
+        transport = self.settings['transport']
+        if self.settings['wait_until_done'] or transport == 'trajectory':
             # depth 1: a message waiting in the queue is the latest one, never a stale backlog
             self.create_subscription(JointState, 'joint_states', self._on_joint_state, 1)
-        transport = self.settings['transport']
         if transport == 'stream':
             self._publisher = self.create_publisher(Float64, 'hub/cmd_velocity', 10)
         else:
@@ -278,7 +282,13 @@ class TrajectoryNode(Node):
             log.error(f"no /clock within {self.settings['wait_timeout']:g} s (use_sim_time): "
                       'cannot stamp the start; is the simulator running? nothing sent')
             return EXIT_FAILED
-        msg = self.trajectory_message()
+        # the positions start at the hub's angle, which only the simulator knows
+        if not self._wait(lambda: self._hub_angle is not None, self.settings['wait_timeout']):
+            log.error(f"no {self.resolve_topic_name('joint_states')} with joint '{HUB_JOINT}' "
+                      f"within {self.settings['wait_timeout']:g} s: the trajectory's positions "
+                      "start at the hub's angle; nothing sent")
+            return EXIT_FAILED
+        msg = self.trajectory_message(self._hub_angle)
         self._publisher.publish(msg)
         # the node exits right after: make sure the message got there first
         if not self._publisher.wait_for_all_acked(Span(seconds=5.0)):
@@ -292,6 +302,8 @@ class TrajectoryNode(Node):
 
     def _on_joint_state(self, msg: JointState) -> None:
         self._latest_stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        if HUB_JOINT in msg.name and len(msg.position) == len(msg.name):
+            self._hub_angle = float(msg.position[list(msg.name).index(HUB_JOINT)])
 
     def _wait_until_done(self, msg: JointTrajectory) -> int:
         """Wait until the simulator's stamps pass the maneuver's end; 1 if it stops first."""
@@ -307,23 +319,24 @@ class TrajectoryNode(Node):
         # the simulator starts a zero-stamped trajectory at its next step after receipt
         requested = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         start = max(self._latest_stamp_ns, requested)
-        end = start + int(round(self.plan.profile.times[-1] * 1e9))
+        last = msg.points[-1].time_from_start
+        end = start + last.sec * 1_000_000_000 + last.nanosec
         if not self._wait(lambda: self._latest_stamp_ns > end or gone(), 0.0) or gone():
             log.error('the simulator stopped before the maneuver ended')
             return EXIT_FAILED
         log.info(f'the maneuver ran to its end at {end * 1e-9:.3f} s of simulation time')
         return EXIT_OK
 
-    def trajectory_message(self) -> JointTrajectory:
+    def trajectory_message(self, hub_angle: float) -> JointTrajectory:
+        """Return the plan as points with positions and velocities from the hub at hub_angle."""
         steps = self.plan.profile
         msg = JointTrajectory(joint_names=[HUB_JOINT])
         delay = self.settings['start_delay']
         if delay > 0.0:
             msg.header.stamp = (self._now_when_clock_runs() + Span(seconds=delay)).to_msg()
-        for t, rate in zip(steps.times, steps.rates):
-            ns = int(round(t * 1e9))
+        for ns, position, velocity in held_rate_points(steps.times, steps.rates, hub_angle):
             msg.points.append(JointTrajectoryPoint(
-                velocities=[float(rate)],
+                positions=[position], velocities=[velocity],
                 time_from_start=Duration(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)))
         return msg
 

@@ -105,8 +105,9 @@ SETTINGS = {
         'Publish /clock; false leaves it to another simulator on the graph (one clock for '
         'several arms). Read-only: fixed at start-up.'), read_only=True),
     'allow_integration_in_goal_trajectories': Setting(False, (
-        'FollowJointTrajectory goals: as the JTC parameter, points may leave positions out '
-        '(integrated from velocities or accelerations).')),
+        'FollowJointTrajectory goals and hub/trajectory: as the JTC parameter, points may '
+        'leave positions out (integrated from velocities or accelerations: the rate ramps '
+        'between points); false refuses them, as JTC does.')),
     'allow_nonzero_velocity_at_trajectory_end': Setting(False, (
         'FollowJointTrajectory goals and hub/trajectory: as the JTC parameter, the last point '
         'may have a non-zero velocity (a goal then stops at the last position; hub/trajectory '

@@ -142,7 +142,7 @@ class AngleProfile:
 
     def _ramp(self, t: float, shortest: float):
         """
-        Return (middle, rate before, rate after, end) of a curved piece at t no longer than shortest.
+        Return (middle, rate before, rate after, end) of a curved piece at t, if that short.
 
         A rate ramp that short (a pair of trajectory points at a rate edge,
         planning/edges.py) is to the model a rate step: held rates at its end
