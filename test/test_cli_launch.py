@@ -71,7 +71,7 @@ def test_ctrl_c_stops_the_launch_with_status_0_and_no_traceback(domain, tmp_path
     launch = Background(['ros2', 'launch', 'flexbeam_sim', 'thesis.launch.py', 'linger:=30'],
                         domain, tmp_path / 'launch.log')
     launch.wait_for_output('simulating beam_thesis.yaml' if moment == 'planning'
-                           else 'sent 2 trajectory points', timeout=120)
+                           else 'sent 4 trajectory points', timeout=120)
     status = launch.stop(timeout=60)
     out = (tmp_path / 'launch.log').read_text()
     assert 'user interrupted with ctrl-c' in out, out

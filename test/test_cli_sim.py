@@ -87,7 +87,7 @@ def test_dry_run_prints_the_plan_a_real_run_sends(sim):
     te = re.compile(r'te = ([0-9.]+) s')
     assert te.search(dry.stdout).group(1) == te.search(real.stdout).group(1)
     assert "planned on the simulator's grid" in dry.stdout
-    assert 'sent 2 trajectory points' in real.stdout
+    assert 'sent 4 trajectory points' in real.stdout   # a pair at each edge
 
 
 def test_unknown_flags_are_refused_with_status_2(sim):

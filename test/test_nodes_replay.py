@@ -21,12 +21,12 @@ from flexbeam_sim.nodes import replay_node
 from mcap.reader import make_reader
 from mcap.writer import CompressionType
 from mcap.writer import Writer as McapWriter
+from pulses import pulse
 import pytest
 from rclpy.node import Node
 from ros_harness import SimHarness
 from ros_harness import Spinner
 from ros_harness import stamp_s
-from ros_harness import trajectory
 from ros_harness import wait_for
 from rosbags.highlevel import AnyReader
 from rosgraph_msgs.msg import Clock
@@ -67,10 +67,10 @@ def recorded(tmp_path_factory):
         sim.cmd_velocity.publish(Float64(data=0.1))
         sim.cmd_velocity.publish(Float64(data=math.nan))          # refused
         sim.wait_commands(accepted=1, refused=1)
-        sim.run_until(0.2)
+        angle = sim.run_until(0.2).position[0]
         (result,) = sim.set_params(max_velocity=5.0)
         assert result.successful
-        sim.trajectory.publish(trajectory([0.1, 0.3], velocities=[0.05, 0.0]))
+        sim.trajectory.publish(pulse((0.1, 0.3), (0.05, 0.0), angle))
         sim.wait_commands(accepted=2, refused=1)
         sim.run_until(0.6)
         wait_for(lambda: len(sim.tips) >= 121, what='tip messages before the reset')

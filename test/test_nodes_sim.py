@@ -21,6 +21,7 @@ from flexbeam_sim.sim.description import DEFAULT_SEGMENTS
 from flexbeam_sim.sim.description import joint_names
 from flexbeam_sim.sim.schedule import UNWATCHED_STEPS
 import numpy as np
+from pulses import pulse
 import pytest
 from ros_harness import HOLD
 from ros_harness import stamp_s
@@ -119,7 +120,7 @@ def test_with_only_clock_taken_each_instant_is_published_once_at_its_step(make_s
 def test_trajectory_pulse_has_exact_edges_then_holds(make_sim):
     rate, end = 0.3, 0.5
     sim = make_sim(publish_rate=100.0)
-    sim.trajectory.publish(trajectory([0.0, end], velocities=[rate, 0.0]))
+    sim.trajectory.publish(pulse((0.0, end), (rate, 0.0)))     # as the trajectory node sends it
     sim.wait_commands(accepted=1)
     assert sim.value('drive', 'mode') == 'trajectory'
     last = sim.run_until(1.0)
@@ -128,7 +129,8 @@ def test_trajectory_pulse_has_exact_edges_then_holds(make_sim):
     sim.wait_value('drive', 'mode', lambda m: m == 'velocity',
                    what='velocity hold after the trajectory')
 
-    profile = VelocitySteps((HOLD, HOLD + end), (rate, 0.0))
+    delay = 0.5e-9      # each edge's pair of points straddles it (planning/edges.py)
+    profile = VelocitySteps((HOLD + delay, HOLD + end + delay), (rate, 0.0))
     plant = plant_at_hold()
     for k in range(11, 1001):
         plant.step_angle(profile.angle(k * DT))
@@ -144,7 +146,7 @@ def test_torque_mode_reproduces_the_velocity_mode(make_sim, method, angle_tol, t
     # step, drive the hub with that torque: the motion must come back.
     rate, end, total = 0.3, 0.3, 0.5
     sim = make_sim(publish_rate=1000.0, method=method)
-    sim.trajectory.publish(trajectory([0.0, end], velocities=[rate, 0.0]))
+    sim.trajectory.publish(pulse((0.0, end), (rate, 0.0)))
     sim.wait_commands(accepted=1)
     sim.run_until(total)
     wait_for(lambda: len(sim.tips) >= round((total - HOLD) / DT), what='all tip messages')

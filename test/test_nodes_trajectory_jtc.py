@@ -113,8 +113,10 @@ def test_the_trajectory_node_sends_positions_with_velocities_from_the_hub(make_s
     sim.cmd_velocity.publish(Float64(data=0.0))
     sim.wait_commands(accepted=2)
     start = sim.run_until(0.6).position[0]       # at rest from 0.5 s on
+    # a short pulse (0.2 rad in 1 s), planned for the simulator's model as by default
     node = TrajectoryNode(context=sim.context, namespace=sim.ns, parameter_overrides=[
-        Parameter('wait_timeout', value=20.0)])
+        Parameter('wait_timeout', value=20.0), Parameter('angle', value=0.2),
+        Parameter('final_time', value=1.0)])
     sent, build = [], node.trajectory_message      # what it publishes
     node.trajectory_message = lambda angle: sent.append(build(angle)) or sent[-1]
     try:

@@ -109,7 +109,7 @@ def test_trajectory_starts_at_its_stamp_or_at_once():
     assert e.drive.profile.start + e.drive.profile.times[1] == pytest.approx(0.3)
     run(e, 200)
     assert e.plant.hub_angle == 0.0               # at rest, where its first point is
-    run(e, 200)
+    run(e, 201)                                   # its last pair ends 1 ns after 0.5 s
     assert e.plant.hub_angle == pytest.approx(0.1)
     assert e.drive.mode == VELOCITY and e.drive.rate == 0.0
     e.command(TRAJECTORY, pulse((0.0, 0.1), (0.5, 0.0), e.plant.hub_angle), 0)

@@ -6,8 +6,9 @@ Print how close the Gauss steps come to the exact held-stretch flow (docs/numeri
 The N = 20 thesis pulse over 1.2 te (its edges fall inside steps): the
 exponential held scheme at 1 ms and at 0.25 ms, and the Gauss steps at
 1 ms / k, compared at the multiples of 1 ms, relative to the peak tip.
-Then the same pulse through the engine as the node runs it (a velocity-step
-trajectory), hermite-exact at 1 ms and hermite at 1 ms / k.
+Then the same pulse through the engine as the node runs it (the trajectory
+node's pair of points at each edge), hermite-exact at 1 ms and hermite at
+1 ms / k.
 """
 import math
 from types import SimpleNamespace
@@ -20,6 +21,7 @@ from flexbeam_sim.model.plant import Plant
 from flexbeam_sim.model.scene import load_scene
 from flexbeam_sim.model.transition import drive_profile
 from flexbeam_sim.paths import config_dir
+from flexbeam_sim.planning.edges import held_rate_points
 from flexbeam_sim.sim.engine import Engine
 from flexbeam_sim.sim.engine import Limits
 from flexbeam_sim.sim.engine import TRAJECTORY
@@ -28,13 +30,14 @@ import numpy as np
 
 def engine_tip(scene, te_s, method, k):
     """Give the pulse's tip at every 1 ms through the engine, by steps of 1 ms / k."""
-    def point(t, v):
-        stamp = SimpleNamespace(sec=int(t), nanosec=int(round((t % 1) * 1e9)))
-        return SimpleNamespace(time_from_start=stamp, positions=[], velocities=[v],
+    def point(ns, p, v):
+        stamp = SimpleNamespace(sec=ns // 10**9, nanosec=ns % 10**9)
+        return SimpleNamespace(time_from_start=stamp, positions=[p], velocities=[v],
                                accelerations=[], effort=[])
     engine = Engine(Plant(scene, 20, 1e-3 / k, method), Limits(0.0, 0.0))
+    points = held_rate_points((0.0, te_s), ((math.pi / 2) / te_s, 0.0))
     engine.command(TRAJECTORY, SimpleNamespace(
-        joint_names=['hub'], points=[point(0.0, (math.pi / 2) / te_s), point(te_s, 0.0)]))
+        joint_names=['hub'], points=[point(*p) for p in points]))
     tip = [0.0]
     for _ in range(int(1.2 * te_s / 1e-3)):
         engine.advance(k)

@@ -356,8 +356,9 @@ class Drive:
                 plant.step_rates(pieces)
             else:
                 plant.step_angle(profile.angle(t_next))
-            # within a hundredth of a step of the end counts as there: t_next is a sum of steps
-            if t_next >= profile.end - 1e-2 * plant.time_step:
+            # within rounding of the end counts as there (t_next is a sum of steps); no more:
+            # a pair of points 1 ns after a step's end still moves the hub (planning/edges.py)
+            if t_next >= profile.end - 1e-7 * plant.time_step:
                 self.mode, self.rate, self.profile = VELOCITY, profile.final_rate, None
 
     def describe(self) -> str:

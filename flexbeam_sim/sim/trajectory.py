@@ -127,6 +127,8 @@ class AngleProfile:
                     return None
                 middle, before, after, end = ramp
                 b = min(end, t_next)
+                if b <= a:              # the piece's end rounds onto a
+                    b = min(math.nextafter(a, math.inf), t_next)
                 if a < middle:
                     add(min(middle, b) - a, before)
                 if b > middle:
@@ -163,7 +165,7 @@ class AngleProfile:
         if not 0.0 <= s <= h:
             return None
         start = self.start + self.times[i]
-        return start + s, before, after, start + h
+        return start + s, before, after, self.start + self.times[i + 1]
 
     def rate(self, t: float) -> float:
         """Hub rate at simulation time t, rad/s (the profile's own, before the plant)."""
