@@ -1,5 +1,11 @@
 """
-Hub trajectories interpolated as ros2_control's joint_trajectory_controller does.
+Hub angle profiles, and the package's own trajectories interpolated as JTC does.
+
+hub/trajectory and FollowJointTrajectory goals are checked and planned by
+sim/jtc.py (JTC's rules, velocity-only points refused or integrated); the
+AngleProfile it plans into is here.  build_profile below serves the
+package's own drives (sim/spin_hold.py, the benchmarks), with its own rule
+for velocity-only points.
 
 No ROS here: the points come in as plain lists, so the rule can be read and
 tested without a graph.  The rule, by what every point gives for the hub:
