@@ -1,5 +1,11 @@
 """
-Hub trajectories interpolated as ros2_control's joint_trajectory_controller does.
+Hub angle profiles, and the package's own trajectories interpolated as JTC does.
+
+hub/trajectory and FollowJointTrajectory goals are checked and planned by
+sim/jtc.py (JTC's rules, velocity-only points refused or integrated); the
+AngleProfile it plans into is here.  build_profile below serves the
+package's own drives (sim/spin_hold.py, the benchmarks), with its own rule
+for velocity-only points.
 
 No ROS here: the points come in as plain lists, so the rule can be read and
 tested without a graph.  The rule, by what every point gives for the hub:
@@ -35,6 +41,10 @@ from flexbeam_sim.sim.shown import shown_limit
 START_TOLERANCE = 1e-6
 # Rate samples per segment when checking a spline against max_velocity.
 _RATE_SAMPLES = 32
+# A curved piece this fraction of a step long, or shorter, is a rate step to
+# the model (AngleProfile.pieces): the angle in it differs from the step's by
+# at most the rate change times an eighth of its length.
+RAMP_AS_STEP = 1e-3
 
 
 class TrajectoryError(ValueError):
@@ -107,25 +117,39 @@ class AngleProfile:
         pieces, a = [], t
         # a knot within rounding of the step's ends splits nothing (each new length
         # would build the model's step factors anew)
-        tiny, carried, begun = 1e-9 * (t_next - t), 0.0, (t, t)
+        tiny, carried, begun = 1e-9 * (t_next - t), [0.0], [(t, t)]
+
+        def add(a, b, rate):
+            # rate None: the curved piece the profile is on at a
+            if b - a < tiny and pieces:
+                last = pieces[-1]
+                pieces[-1] = self._curved(begun[0][0], b, begun[0][1]) \
+                    if isinstance(last, SmoothPiece) else (last[0] + b - a, last[1])
+            elif b - a < tiny:
+                carried[0] += b - a
+            else:
+                begun[0] = (a - carried[0], a)
+                pieces.append(self._curved(a - carried[0], b, a) if rate is None
+                              else (b - a + carried[0], rate))
+                carried[0] = 0.0
+
         while a < t_next:
             rate, end = self.segment(a)
-            if rate is None and not smooth:
+            ramp = None if rate is not None else self._ramp(a, RAMP_AS_STEP * (t_next - t))
+            if rate is None and ramp is None and not smooth:
                 return None
+            if ramp is not None:
+                middle, before, after, end = ramp
             b = min(end, t_next)
             if b <= a:                  # the knot rounds onto a
                 b = min(math.nextafter(a, math.inf), t_next)
-            if b - a < tiny and pieces:
-                last = pieces[-1]
-                pieces[-1] = self._curved(begun[0], b, begun[1]) if isinstance(last, SmoothPiece) \
-                    else (last[0] + b - a, last[1])
-            elif b - a < tiny:
-                carried += b - a
+            if ramp is None:
+                add(a, b, rate)
             else:
-                begun = (a - carried, a)
-                pieces.append(self._curved(a - carried, b, a) if rate is None
-                              else (b - a + carried, rate))
-                carried = 0.0
+                if a < middle:
+                    add(a, min(middle, b), before)
+                if b > middle:
+                    add(max(a, middle), b, after)
             a = b
         return pieces
 
@@ -136,6 +160,31 @@ class AngleProfile:
         return SmoothPiece.of(t0, t1, lambda t: _poly(c, t - base),
                               lambda t: (_poly_rate(c, t - base),
                                          _poly_acceleration(c, t - base)))
+
+    def _ramp(self, t: float, shortest: float):
+        """
+        Return (middle, rate before, rate after, end) of a curved piece at t, if that short.
+
+        A rate ramp that short (a pair of trajectory points at a rate edge,
+        planning/edges.py) is to the model a rate step: held rates at its end
+        rates, split where the angle across it comes out as the piece's own.
+        None for a longer piece, or one whose angle no split gives.
+        """
+        tau = t - self.start
+        i = bisect_right(self.times, tau) - 1
+        h = self.times[i + 1] - self.times[i]
+        if not 0.0 < h <= shortest:
+            return None
+        c = self.coefficients[i]
+        before, after = _poly_rate(c, 0.0), _poly_rate(c, h)
+        if before == after:
+            return None
+        # before * s + after * (h - s) = the piece's turn
+        s = (_poly(c, h) - c[0] - after * h) / (before - after)
+        if not 0.0 <= s <= h:
+            return None
+        start = self.start + self.times[i]
+        return start + s, before, after, self.start + self.times[i + 1]
 
     def rate(self, t: float) -> float:
         """Hub rate at simulation time t, rad/s (the profile's own, before the plant)."""
