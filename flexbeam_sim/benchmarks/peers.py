@@ -168,12 +168,15 @@ def run_fd(beam, grid_points: int, dt: float, method: str = 'fd-staggered',
 
 
 # --------------------------------------------------------------------------- Exudyn
-def run_exudyn(beam, elements: int, dt: float, relative_tolerance: float = 1e-5):
+def run_exudyn(beam, elements: int, dt: float, relative_tolerance: float = 1e-5,
+               profile=None, end: float = END, modified_newton: bool = True):
     """
     Run Exudyn on ANCF Cable2D elements.
 
     Node 0 follows the hub rim and the hub's direction (four coordinate
-    constraints with offset user functions).
+    constraints with offset user functions).  `profile` (in seconds; the
+    smooth pulse by default) over `end` s; full Newton where the modified
+    one fails (fine grids at short steps).
     """
     import exudyn as exu
     from exudyn.itemInterface import CoordinateConstraint
@@ -182,7 +185,7 @@ def run_exudyn(beam, elements: int, dt: float, relative_tolerance: float = 1e-5)
     from exudyn.itemInterface import NodePointGround
     from exudyn.itemInterface import ObjectANCFCable2D
     from exudyn.itemInterface import SensorNode
-    prof = SmoothedPulse(ANGLE, FINAL_TIME, RAMP)
+    prof = profile or SmoothedPulse(ANGLE, FINAL_TIME, RAMP)
     L, r0 = beam.length, beam.hub_radius
     ell = L / elements
     sc = exu.SystemContainer()
@@ -210,10 +213,11 @@ def run_exudyn(beam, elements: int, dt: float, relative_tolerance: float = 1e-5)
                                       outputVariableType=exu.OutputVariableType.Position))
     mbs.Assemble()
     ss = exu.SimulationSettings()
-    ss.timeIntegration.numberOfSteps = int(round(END / dt))
-    ss.timeIntegration.endTime = END
+    ss.timeIntegration.numberOfSteps = int(round(end / dt))
+    ss.timeIntegration.endTime = end
     ss.timeIntegration.verboseMode = 0
     ss.timeIntegration.newton.relativeTolerance = relative_tolerance
+    ss.timeIntegration.newton.useModifiedNewton = modified_newton
     ss.solution.file.write = False
     ss.solution.sensors.writePeriod = dt
     start = time.perf_counter()
