@@ -12,8 +12,10 @@ from flexbeam_sim.model import methods
 from flexbeam_sim.model.maneuvers import rectangular_pulse
 from flexbeam_sim.model.modal import cancelling_final_time
 from flexbeam_sim.model.modal import ModalBeam
+from flexbeam_sim.model.plant import VALIDITY_LIMIT
 from flexbeam_sim.model.scene import load_scene
 from flexbeam_sim.planning import accuracy
+from flexbeam_sim.planning import model_form
 from flexbeam_sim.sim.spin_hold import spin_unit
 from flexbeam_sim.sim.spin_hold import spin_up_and_hold
 from flexbeam_sim.sim.spin_hold import stiffened_scene
@@ -159,16 +161,50 @@ def test_the_simulator_takes_an_accuracy_target_instead_of_a_grid(make_sim):
         (choice.method, choice.grid_points, choice.time_step)
 
 
-def test_the_pick_says_what_the_linear_beam_leaves_out_and_warns_below_it():
-    # the estimate's two measured points (issue 25: Exudyn ANCF on docs/peers' maneuver)
-    (r0, g0), (r1, g1) = accuracy.MODEL_FORM_GAPS
-    assert accuracy.model_form_error(r1) == pytest.approx(0.0045)
-    assert accuracy.model_form_error(r0) == pytest.approx(0.00076)
-    assert accuracy.model_form_error(0.0) == pytest.approx(0.00076)
+def test_the_pick_says_the_measured_linear_model_error_and_the_remedy_below_it():
     scene = load_scene('scenes/thesis.yaml')
-    choice = accuracy.choose(0.01, scene, r1)
-    assert choice.model_form_error == pytest.approx(g1, rel=1e-6)
+    rows = model_form.table()
+    choice = accuracy.choose(0.01, scene, 10.0)
+    # a jump to 10 rad/s would bend the beam far past the validity limit, where the node stops
+    assert choice.amplitude == pytest.approx(VALIDITY_LIMIT)
+    assert choice.model_form_error == pytest.approx(model_form.linear_model_error(VALIDITY_LIMIT))
+    assert choice.linear_limit == pytest.approx(model_form.deflection_for(0.01))
     said = choice.describe(0.01)
-    assert '0.45%' in said and 'Exudyn ANCF' in said and 'WARNING' not in said
-    tight = accuracy.choose(0.004, scene, r1)
-    assert 'WARNING: the target 0.004 is below it' in tight.describe(0.004)
+    assert 'geometrically exact beam' in said and model_form.TABLE in said
+    assert 'WARNING' not in said and 'Exudyn' not in said
+    tight_target = 0.5 * min(gap for _, gap in rows if gap > 0)
+    tight = accuracy.choose(tight_target, scene, 10.0)
+    said = tight.describe(tight_target)
+    assert f'WARNING: the target {tight_target:.3g} cannot be met by the linear model' in said
+    assert 'large_deflection' in said
+    # a slow scene bends little: the linear model's own error is smaller there
+    slow = accuracy.choose(0.01, scene, 0.05)
+    assert slow.amplitude < VALIDITY_LIMIT
+    assert slow.model_form_error < choice.model_form_error
+
+
+@pytest.mark.parametrize('scene_file,max_rate,target', [
+    ('scenes/thesis.yaml', 10.0, 0.01), ('scenes/thesis.yaml', 10.0, 0.003),
+    ('scenes/fast_spin.yaml', 20.0, 0.01), ('scenes/payload.yaml', 10.0, 0.005)])
+def test_every_pick_lies_on_the_pareto_front_of_the_cost_table(scene_file, max_rate, target):
+    # nothing in config/step_cost.csv is cheaper than the pick and at least as accurate
+    scene = load_scene(scene_file)
+    pick = accuracy.choose(target, scene, max_rate)
+    judged = max(pick.expected_error, pick.expected_tip_error)
+    costs = accuracy.step_costs()
+    rates = accuracy.spin_range(scene, max_rate)
+    span = pick.horizon / scene.beam.time_scale
+    cheaper = 0
+    for (method, n, dt_ms, drive), _ in costs.items():
+        if drive != scene.drive or (n not in accuracy.GRIDS) \
+                or dt_ms * 1e-3 not in accuracy.TIME_STEPS:
+            continue
+        dt = dt_ms * 1e-3
+        if accuracy._wall(costs, method, n, dt, drive) >= pick.wall_per_simulated_second:
+            continue
+        estimate = accuracy.expected_error(scene, method, n, dt, rates, span)
+        if estimate is None:
+            continue
+        cheaper += 1
+        assert max(estimate[0], estimate[3]) > judged, (method, n, dt_ms, estimate, pick)
+    assert pick.wall_per_simulated_second > 0

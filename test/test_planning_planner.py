@@ -198,3 +198,22 @@ def test_stiffened_scene_torque_is_what_the_simulator_measures_and_says_where_fr
     text = plan.describe()
     assert 'between the jumps' in text and 'finite differences' in text
     assert 'mode series' not in text
+
+
+def test_the_printout_says_the_linear_models_own_error_and_when_a_target_cannot_be_met():
+    from flexbeam_sim.planning import model_form
+    plan = planner.cancelling_pulse(EXACT, ANGLE)
+    amplitude = plan.peak_tip_deflection / BEAM.length
+    gap = model_form.linear_model_error(amplitude)
+    assert 0.0 < gap
+    said = plan.describe()
+    assert f"the linear beam's own error at this deflection: about {gap:.3%}" in said
+    assert 'large_deflection' in said
+    loose = plan.describe(accuracy_target=2 * gap)
+    assert f'within the accuracy target {2 * gap:.3g}' in loose and 'large_deflection' not in loose
+    tight = plan.describe(accuracy_target=0.5 * gap)
+    assert f'the accuracy target {0.5 * gap:.3g} cannot be met by the linear model' in tight
+    assert 'scene switch large_deflection' in tight
+    # a tenth of the turn bends the beam a tenth as much: less of the linear model's own error
+    small = planner.cancelling_pulse(EXACT, 0.1 * ANGLE)
+    assert model_form.linear_model_error(small.peak_tip_deflection / BEAM.length) < gap

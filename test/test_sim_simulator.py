@@ -270,3 +270,29 @@ def test_idle_says_when_only_an_outside_event_moves_the_simulation():
     assert sim.idle
     sim.grant(3)
     assert not sim.idle
+
+
+def test_diagnostics_warn_once_the_tip_passes_where_the_linear_model_misses_the_target():
+    from flexbeam_sim.planning import model_form
+    target = 0.002
+    limit = model_form.deflection_for(target)
+    for settings, warns in (({'accuracy_target': target}, True), ({}, False)):
+        sim, _ = make(**settings)
+        sim.reset()
+        length = sim.engine.plant.beam.length
+        seen = []
+        for _ in range(150):
+            obs = sim.step(velocity=0.2)
+            model = sim.statuses()[2]
+            assert model.part == 'model'
+            seen.append((abs(sim.engine.plant.tip_deflection) / length, model))
+        passed = [status for deflection, status in seen if deflection > limit]
+        below = [status for deflection, status in seen if deflection < 0.99 * limit]
+        assert passed and below and obs.time > 1.0
+        assert all(status.level == 0 for status in below)
+        if warns:
+            assert all(status.level == 1 for status in passed)
+            assert 'large_deflection' in passed[0].message
+            assert f'accuracy target {target:g}' in passed[0].message
+        else:
+            assert all(status.level == 0 for status in passed)

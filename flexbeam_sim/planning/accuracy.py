@@ -30,27 +30,30 @@ For the scene it is given, `choose`:
    the scene, on a ladder of grids and steps) for its own frequencies
    (base.ArmModel.step_frequency), and from their errors the frequency
    error and the tip error over the horizon above;
-4. keeps the cheapest that meets the target, by the measured wall time of
-   a step of each method and grid (config/step_cost.csv, written by
-   `python -m flexbeam_sim.benchmarks.step_cost`; a table, not a timing
-   taken now, so that the pick is the same in every run and a
-   resimulation rebuilds the same model); `Choice.describe` says what it
-   picked and what it expects.
+4. keeps the cheapest that meets the target, by the counted cost of a
+   step of each method, grid, step and drive (config/step_cost.csv,
+   written by `python -m flexbeam_sim.tools.study` from operation counts,
+   planning/step_cost.py; a table, not a timing taken now, so that the
+   pick is the same in every run and a resimulation rebuilds the same
+   model); `Choice.describe` says what it picked and what it expects,
+   and what the linear beam itself leaves out at the scene's deflections
+   (planning/model_form.py).
 
 Method-agnostic: a new method in methods.METHODS is a candidate as soon as
 it is registered.
 """
 from __future__ import annotations
 
-import csv
 from dataclasses import dataclass
 from functools import lru_cache
-import math
 from pathlib import Path
 
 from flexbeam_sim.model import methods
+from flexbeam_sim.model.plant import VALIDITY_LIMIT
 from flexbeam_sim.model.scene import Scene
 from flexbeam_sim.paths import config_dir
+from flexbeam_sim.planning import model_form
+from flexbeam_sim.planning import step_cost
 import numpy as np
 
 GRIDS = (8, 10, 14, 20, 28, 40, 56, 80, 112, 160, 224)
@@ -62,19 +65,7 @@ SPIN_SAMPLES = 3          # rates from 0 to the top of the spin range
 CRITICAL_FRACTION = 0.5   # of the first frequency, the top of an unstiffened scene's range
 REFERENCE_GRIDS = (160, 320)
 REFERENCE_METHOD = 'fd-staggered'
-COST_TABLE = 'step_cost.csv'
-# What the linear beam leaves out (large deflections), as measured in issue 25: converged
-# Exudyn ANCF (a geometrically exact beam) against the converged stiffened linear model on
-# docs/peers' smooth maneuver, largest tip difference over the peak, at the maneuver's peak
-# hub rate (rad/s) and at a tenth of its angle.  (rate, gap) pairs; an estimate, not a model.
-MODEL_FORM_GAPS = ((0.1 * (math.pi / 2) / (4.9807 - 0.05), 0.00076),
-                   ((math.pi / 2) / (4.9807 - 0.05), 0.0045))
-MODEL_FORM_SOURCE = ("issue 25's Exudyn ANCF comparison on docs/peers' maneuver: 0.45 % at "
-                     '90 deg, 0.076 % at 9 deg')
-# the power of N a method's step cost grows with: banded steps 1; hermite-exact's
-# held step is a dense product of the whole grid's flow, fitted best by N^3 over
-# GRIDS (docs/numerics.md, "Exact held stretches")
-COST_POWER = {'hermite-exact': 3}
+COST_TABLE = step_cost.TABLE
 
 
 class AccuracyError(ValueError):
@@ -96,7 +87,9 @@ class Choice:
     top_rate: float = 0.0          # rad/s, the top of the spin range judged
     expected_tip_error: float = 0.0    # RMS over the horizon, relative to the peak
     horizon: float = DEFAULT_HORIZON   # s
-    model_form_error: float = 0.0      # what the linear beam leaves out at top_rate (estimate)
+    model_form_error: float = 0.0      # the linear beam's own error at `amplitude`
+    amplitude: float = 0.0             # tip / L a jump to top_rate gives (at most the limit)
+    linear_limit: float = 0.0          # tip / L past which the linear beam's error > target
 
     @property
     def real_time_factor(self) -> float:
@@ -116,27 +109,29 @@ class Choice:
                 + self._model_form(target))
 
     def _model_form(self, target: float) -> str:
-        """Say what the linear beam leaves out at the top rate; warn if it exceeds the target."""
+        """Say what the linear beam leaves out at the scene's deflection; warn if too much."""
         if self.model_form_error <= 0.0:
             return ''
-        text = (f'; the linear beam itself leaves out about {self.model_form_error:.2%} '
-                f'(large deflections) at {self.top_rate:.4g} rad/s, estimated from '
-                f'{MODEL_FORM_SOURCE}, linear in the hub rate')
+        text = (f'; the linear beam itself is off by about {self.model_form_error:.2%} of the '
+                f'peak at a tip deflection of {self.amplitude:.1%} of L (a jump to '
+                f'{self.top_rate:.4g} rad/s, at most the validity limit), measured against a '
+                f'geometrically exact beam ({model_form.TABLE}), and by more than the target '
+                f'past a tip deflection of {self.linear_limit:.2%} of L')
         if target < self.model_form_error:
-            text += (f'. WARNING: the target {target:.3g} is below it: it is met against the '
-                     'linear model, not against the real beam')
+            text += (f'. WARNING: the target {target:.3g} cannot be met by the linear model at '
+                     'these deflections; the remedy is the large-deflection effect (scene '
+                     'switch large_deflection)')
         return text
 
 
-def model_form_error(top_rate: float) -> float:
+def jump_amplitude(scene: Scene, rate: float) -> float:
     """
-    Estimate the linear beam's own error (large deflections) at hub rates up to `top_rate`.
+    Give the tip deflection / L a jump of the hub from rest to `rate` (nondimensional) gives.
 
-    rad/s; straight through MODEL_FORM_GAPS (extrapolated beyond them), at
-    least the smaller gap: an estimate from one maneuver, named in the message.
+    Each mode's share of the tip per unit jump summed (a bound of the
+    peak), at most VALIDITY_LIMIT, where the node stops the linear model.
     """
-    (r0, g0), (r1, g1) = MODEL_FORM_GAPS
-    return max(g0, g0 + (g1 - g0) * (abs(top_rate) - r0) / (r1 - r0))
+    return min(abs(rate) * _reference(scene, float(rate))[2], VALIDITY_LIMIT)
 
 
 def spin_range(scene: Scene, max_rate: float) -> np.ndarray:
@@ -171,17 +166,17 @@ def choose(target: float, scene: Scene, max_rate: float,
     if not scene.effects.flexure:
         # a rigid arm has no frequencies to get wrong: the coarsest is exact
         return Choice(names[0], GRIDS[0], TIME_STEPS[0], 0.0, 0, 0.0,
-                      _wall(costs, names[0], GRIDS[0], TIME_STEPS[0]), scene.name,
+                      _wall(costs, names[0], GRIDS[0], TIME_STEPS[0], scene.drive), scene.name,
                       horizon=horizon)
     rates = spin_range(scene, max_rate)
     span = horizon / scene.beam.time_scale
     meeting, best = [], None
     for name in names:
-        # a finer grid or a shorter step only costs more: for each shorter
-        # step, only the grids below the last one found are worth trying
-        below = len(GRIDS)
+        # at one step a finer grid only costs more, but a shorter step need not
+        # (a held control period is one product however many steps it has:
+        # planning/step_cost.py), so every step is searched from the coarsest grid
         for dt in TIME_STEPS:
-            found = _smallest_grid(scene, name, dt, rates, span, target, below)
+            found = _smallest_grid(scene, name, dt, rates, span, target, len(GRIDS))
             if found is None:
                 break
             index, estimate = found
@@ -190,7 +185,6 @@ def choose(target: float, scene: Scene, max_rate: float,
             if _judged(estimate) > target:
                 continue          # the step's own error is the floor: try a shorter one
             meeting.append((name, GRIDS[index], dt, estimate))
-            below = index
     if not meeting:
         if best is None:
             raise AccuracyError(f'none of the methods {names} models scene {scene.name}')
@@ -198,9 +192,11 @@ def choose(target: float, scene: Scene, max_rate: float,
             f'no candidate reaches {target:.3g} on scene {scene.name}; the most accurate is '
             f'method {best[1]}, N = {best[2]}, dt = {best[3] * 1e3:.4g} ms with {best[0]:.2%}')
     top = float(rates[-1]) / scene.beam.time_scale
-    gap = model_form_error(top)
+    amplitude = jump_amplitude(scene, float(rates[-1]))
+    gap, limit = model_form.linear_model_error(amplitude), model_form.deflection_for(target)
     choices = [Choice(name, n, dt, err, mode, float(rates[k]) / scene.beam.time_scale,
-                      _wall(costs, name, n, dt), scene.name, top, tip, horizon, gap)
+                      _wall(costs, name, n, dt, scene.drive), scene.name, top, tip, horizon, gap,
+                      amplitude, limit)
                for name, n, dt, (err, mode, k, tip) in meeting]
     return min(choices, key=lambda c: (c.wall_per_simulated_second, c.expected_tip_error))
 
@@ -248,7 +244,7 @@ def expected_error(scene: Scene, method: str, grid_points: int, time_step: float
         return None
     worst, tip = (0.0, 1, 0), 0.0
     for k, rate in enumerate(rates):
-        reference, weight = _reference(scene, float(rate))
+        reference, weight, _ = _reference(scene, float(rate))
         own = np.zeros(len(reference))
         frequencies = model.step_frequencies(len(reference), float(rate))
         own[: len(frequencies)] = frequencies     # a grid too coarse to have a mode: 0
@@ -286,12 +282,13 @@ def _model(scene: Scene, method: str, grid_points: int, time_step: float):
 
 
 @lru_cache(maxsize=64)
-def _reference(scene: Scene, rate: float) -> tuple[np.ndarray, np.ndarray]:
+def _reference(scene: Scene, rate: float) -> tuple[np.ndarray, np.ndarray, float]:
     """
-    Give the converged frequencies of the first modes at `rate`, and their weights.
+    Give the converged frequencies of the first modes at `rate`, their weights, the tip per jump.
 
     The weight of a mode is its share of the tip's motion after a jump in
-    hub rate, relative to the first mode's (at most 1).
+    hub rate, relative to the first mode's (at most 1); the last, the sum
+    of the shares (tip / L per unit jump of the nondimensional rate).
     """
     coarse, fine = (_compiled_reference(scene, n) for n in REFERENCE_GRIDS)
     w_coarse = coarse.natural_frequencies(TIP_MODES, rate)
@@ -300,7 +297,7 @@ def _reference(scene: Scene, rate: float) -> tuple[np.ndarray, np.ndarray]:
     reference = w_fine + (w_fine - w_coarse) / (ratio ** 2 - 1.0)
     share = np.abs(fine.coupling @ shapes) * np.abs(fine.grid.tip @ shapes[: fine.n_bending])
     share = share / np.maximum(w_fine, 1e-300)
-    return reference, np.minimum(share / share[0], 1.0)
+    return reference, np.minimum(share / share[0], 1.0), float(np.sum(share))
 
 
 @lru_cache(maxsize=16)
@@ -310,34 +307,25 @@ def _compiled_reference(scene: Scene, grid_points: int):
 
 def step_costs(path: Path | None = None) -> dict:
     """
-    Give each method's wall seconds of a step as (a, b): a + b N^p for N cells.
+    Give the counted seconds of a step, {(method, N, dt ms, drive): s}, from config/step_cost.csv.
 
-    A straight line in N^p (p from COST_POWER, else 1) fitted to the
-    measured table, so that the noise of a shared machine does not reorder
-    neighbouring grids.
+    Counts, not timings (planning/step_cost.py), so that the pick does not
+    depend on the load of the machine that wrote the table.
     """
     path = Path(path) if path else config_dir() / COST_TABLE
     try:
-        with open(path, newline='') as f:
-            rows = list(csv.DictReader(f))
-    except OSError as err:
-        raise AccuracyError(f'step cost table {path} cannot be read ({err.strerror}); run '
-                            'python -m flexbeam_sim.benchmarks.step_cost to measure it') from None
-    lines = {}
-    for method in {row['method'] for row in rows}:
-        n = [int(r['grid_points']) for r in rows if r['method'] == method]
-        cost = [float(r['us_per_step']) * 1e-6 for r in rows if r['method'] == method]
-        power = COST_POWER.get(method, 1)
-        b, a = np.polyfit(np.power(n, power, dtype=float), cost, 1) if len(n) > 1 \
-            else (0.0, cost[0])
-        lines[method] = (float(a), float(b))
-    return lines
+        return step_cost.read(path)
+    except (OSError, KeyError, ValueError) as err:
+        raise AccuracyError(f'step cost table {path} cannot be read ({err}); run '
+                            'python -m flexbeam_sim.tools.study to write it') from None
 
 
-def _wall(costs: dict, method: str, grid_points: int, time_step: float) -> float:
+def _wall(costs: dict, method: str, grid_points: int, time_step: float,
+          drive: str = 'velocity') -> float:
     """Give the wall seconds per simulated second of the candidate, by the cost table."""
-    if method not in costs:
-        raise AccuracyError(f'the step cost table has no figures for method {method!r}; '
-                            'rerun python -m flexbeam_sim.benchmarks.step_cost')
-    a, b = costs[method]
-    return max(a + b * float(grid_points) ** COST_POWER.get(method, 1), 0.0) / time_step
+    key = (method, grid_points, round(time_step * 1e3, 6), drive)
+    if key not in costs:
+        raise AccuracyError(f'the step cost table has no figures for method {method!r}, '
+                            f'N = {grid_points}, dt = {time_step * 1e3:g} ms, {drive} drive; '
+                            'rerun python -m flexbeam_sim.tools.study')
+    return costs[key] / time_step

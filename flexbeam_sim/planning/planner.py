@@ -33,6 +33,7 @@ from flexbeam_sim.model.maneuvers import VelocitySteps
 from flexbeam_sim.model.modal import ModalBeam
 from flexbeam_sim.model.params import BeamParameters
 from flexbeam_sim.model.plant import VALIDITY_LIMIT
+from flexbeam_sim.planning import model_form
 from flexbeam_sim.planning.shapers import SHAPERS
 import numpy as np
 from scipy.optimize import brentq
@@ -225,7 +226,8 @@ class Plan:
     def residual_ratio(self, other: 'Plan', mode: int = 1) -> float:
         return self.residual[mode - 1] / other.residual[mode - 1]
 
-    def describe(self) -> str:
+    def describe(self, accuracy_target: float = 0.0) -> str:
+        """Say what the plan is and predicts; against `accuracy_target` (0: none) if given."""
         beam = self.model.beam
         lines = [f'maneuver: {_SHAPE_NAMES[self.shape]} '
                  f'through {math.degrees(self.angle):.4g} deg '
@@ -251,12 +253,31 @@ class Plan:
         lines.append(f'  peak tip deflection {self.peak_tip_deflection * 1e3:.4g} mm '
                      f'({self.peak_tip_deflection / beam.length:.2%} of L; '
                      f'the limit is {VALIDITY_LIMIT:.0%})')
+        lines.append('  ' + linear_model_verdict(self.peak_tip_deflection / beam.length,
+                                                 accuracy_target))
         lines.append(f'  vibration left after the maneuver (tip amplitude, {self.prediction}):')
         for n, (amplitude, hz) in enumerate(zip(self.residual, self.mode_frequencies), start=1):
             lines.append(f'    mode {n} ({hz:.4f} Hz): {amplitude:.3e} m'
                          + (f'; in the simulator {self.grid_residual[n - 1]:.3e} m'
                             if self.grid_residual else ''))
         return '\n'.join(lines)
+
+
+def linear_model_verdict(amplitude: float, target: float = 0.0) -> str:
+    """Say the linear beam's own error at a peak tip deflection `amplitude` / L, and its remedy."""
+    try:
+        gap = model_form.linear_model_error(amplitude)
+    except model_form.ModelFormError as err:
+        return f"the linear beam's own error at this deflection is not known: {err}"
+    text = (f"the linear beam's own error at this deflection: about {gap:.3%} of the peak "
+            f'(largest tip gap to a geometrically exact beam, {model_form.TABLE})')
+    remedy = 'the remedy is the large-deflection effect (scene switch large_deflection)'
+    if target <= 0.0:
+        return text + f'; an accuracy target below it cannot be met by the linear model: {remedy}'
+    if target < gap:
+        return text + (f'; the accuracy target {target:.3g} cannot be met by the linear model: '
+                       f'{remedy}')
+    return text + f'; within the accuracy target {target:.3g}'
 
 
 _SHAPE_NAMES = {'rectangular': 'rectangular rate pulse',

@@ -20,6 +20,7 @@ from flexbeam_sim.model.plant import VALIDITY_LIMIT
 from flexbeam_sim.model.scene import DEFAULT_SCENE
 from flexbeam_sim.model.scene import load_scene
 from flexbeam_sim.planning import accuracy
+from flexbeam_sim.planning import model_form
 from flexbeam_sim.sim import description
 from flexbeam_sim.sim.engine import derive_limits
 from flexbeam_sim.sim.engine import Limits
@@ -182,6 +183,16 @@ def accuracy_choice(settings: dict, scene) -> accuracy.Choice | None:
         rate = settings['max_velocity'] or derived_max_velocity(scene)
         return accuracy.choose(settings['accuracy_target'], scene, rate, horizon=horizon)
     return None
+
+
+def linear_limit(target: float) -> float:
+    """Give the tip / L past which the linear beam's own error exceeds `target` (0: none known)."""
+    if target <= 0.0:
+        return 0.0
+    try:
+        return model_form.deflection_for(target)
+    except model_form.ModelFormError:
+        return 0.0
 
 
 def derived_max_velocity(scene) -> float:

@@ -495,7 +495,8 @@ class Simulator:
             s['real_time_factor'], s['stop_time'], s['publish_rate'], s['scene'],
             self.engine.reset_hint, self.holding,
             rebuild.describe(wanted.settings) if wanted is not None else '',
-            self.rebuilder.seconds_wanted(), self.rebuild_failure))
+            self.rebuilder.seconds_wanted(), self.rebuild_failure, s['accuracy_target'],
+            sim_settings.linear_limit(s['accuracy_target'])))
 
     # -- settings at run time -----------------------------------------------------------
     def check_change(self, changed: dict) -> str | None:

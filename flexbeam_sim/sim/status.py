@@ -40,6 +40,9 @@ class Settings:
     rebuilding: str = ''        # the model being built beside the running one (sim/rebuild.py)
     rebuilding_for: float = 0.0     # wall s since it was asked for
     rebuild_failed: str = ''    # why the last model change failed, until the next one
+    accuracy_target: float = 0.0
+    # tip / L past which the linear beam's own error exceeds the target (0: no target)
+    linear_limit: float = 0.0
 
 
 class StatusReport:
@@ -127,6 +130,13 @@ class StatusReport:
             text = f'valid; rebuilding: {s.rebuilding}, since {s.rebuilding_for:.1f} s'
         else:
             level, text = OK, 'valid'
+        deflection = abs(plant.tip_deflection) / plant.beam.length
+        if level == OK and 0.0 < s.linear_limit < deflection:
+            level = WARN
+            text += (f'; the tip deflection {deflection:.2%} of L is past {s.linear_limit:.2%}, '
+                     "where the linear model's own error exceeds the accuracy target "
+                     f'{s.accuracy_target:g} (large deflections; the remedy is the scene switch '
+                     'large_deflection)')
         return Status('model', level, text, {
             'validity': engine.fault or 'valid',
             'rebuilding': s.rebuilding or 'no',
