@@ -1,40 +1,35 @@
-"""The accuracy-against-cost study, on a tiny sweep (a few seconds)."""
+"""The accuracy-against-cost study, on its quick plan (a minute)."""
 import csv
 import math
 
 from flexbeam_sim.tools import study
 
-TINY = {'grids': (10, 20, 40), 'steps_per_te': (1250,),
-        'modal_terms': {'rectangular': (2, 4), 'smooth': (2,)}}
 
-
-def test_study_writes_its_outputs_and_errors_converge_with_the_grid(tmp_path):
-    rows = study.run(tmp_path, TINY, 'test', log=lambda msg: None)
+def test_study_writes_its_outputs_with_two_errors_and_two_costs_per_run(tmp_path):
+    rows = study.run(tmp_path, 'quick', log=lambda msg: None, tables=False)
     for suffix in ('md', 'csv', 'png'):
         path = tmp_path / f'accuracy_cost.{suffix}'
         assert path.exists() and path.stat().st_size > 0
     with open(tmp_path / 'accuracy_cost.csv') as f:
         table = list(csv.DictReader(f))
-    hermite_grids = len(study.GRIDS['hermite']['full'])
-    assert len(table) == len(rows) == 2 * (3 * 3 + hermite_grids) + 2 + 1
+    assert len(table) == len(rows) == len(study.runs(study.PLANS['quick']))
+    # every variant is a row family: a method or an effect added later is one more row
+    assert {r['variant'] for r in table} == {v.label for v in study.VARIANTS}
     for row in table:
-        for key in ('tip_max_rel', 'tip_rms_rel', 'residual1_error_rel', 'torque_rms_rel',
-                    'real_time_factor'):
+        for key in ('tip_max_rel', 'tip_rms_rel', 'exact_beam_max_rel', 'bare_real_time_factor'):
             assert math.isfinite(float(row[key])), (row, key)
         assert float(row['tip_rms_rel']) <= float(row['tip_max_rel'])
-        assert float(row['real_time_factor']) > 0
-    for maneuver in ('rectangular', 'smooth'):
-        fd = sorted((r for r in rows if r.maneuver == maneuver and r.method == 'fd-staggered'),
-                    key=lambda r: r.grid_points)
-        errors = [r.tip_rms for r in fd]
-        assert all(b < 0.7 * a for a, b in zip(errors, errors[1:])), errors
-        freq = [abs(r.freq_space) for r in fd]
-        assert all(b < a for a, b in zip(freq, freq[1:])), freq
-        assert any(r.pareto for r in rows if r.maneuver == maneuver)
-    # the Hermite elements converge faster than second order on the smooth pulse
-    hermite = sorted((r for r in rows if r.maneuver == 'smooth' and r.method == 'hermite'),
-                     key=lambda r: r.grid_points)
-    errors = [r.tip_rms for r in hermite]
-    assert errors[1] < errors[0] / 8, errors
-    modal = [r.tip_rms for r in rows if r.maneuver == 'rectangular' and r.method == 'modal']
-    assert modal[1] < modal[0]
+        if row['method'] != 'modal':
+            assert float(row['node_real_time_factor']) > 0
+    text = (tmp_path / 'accuracy_cost.md').read_text()
+    assert 'load average' in text and 'target on the smooth pulse' in text
+    assert 'goal' not in text.lower()
+    by = {(r.variant, r.size): r for r in rows}
+    # the Hermite elements converge against the linear solution ...
+    assert by[('hermite', 10)].tip_max < by[('hermite', 5)].tip_max / 8
+    # ... but not against the geometrically exact beam: the linear model is the floor there,
+    # and simple flexure (no stiffening) leaves far more out than the stiffened beam
+    stiff = by[('hermite+stiffening', 10)]
+    assert stiff.exact_max > 3 * stiff.tip_max
+    assert by[('hermite', 10)].exact_max > 5 * stiff.exact_max
+    assert any(r.pareto for r in rows)

@@ -1,266 +1,389 @@
 """
-Accuracy against cost: python -m flexbeam_sim.tools.study [--out docs/study] [--quick].
+Accuracy against cost: python -m flexbeam_sim.tools.study [--plan full|reduced|quick].
+
+    [--out docs/study] [--no-tables]
 
     [--workers N | --scheduler ADDRESS]: where the runs execute (tools/executor.py).
 
-Sweeps the grid size N and the time step dt for the simulation methods
-("hermite": cubic Hermite elements stepped by 2-stage Gauss-Legendre, our
-default; the finite-difference schemes "thesis", the published closure as
-the thesis's program runs it, "fd-staggered", the published matrix read as
-a staggered grid, and "fd-ghost", our ghost-node closure) and the number
-of terms n of the modal solution, on two maneuvers of the thesis beam:
+Every variant of VARIANTS (a simulation method with the scene effects it
+runs with; the exact modal solution too) on a ladder of grids and time
+steps, on the maneuvers of the thesis beam in planning.model_form: the
+thesis's rectangular pulse, the smooth pulse (half-cosine ramps of 0.05 s)
+and the same turn in 4/6 of the time, the tip near the 10 % validity limit.
 
-- "rectangular": the thesis's pulse through 90 degrees (te = 4.98 s,
-  cancelling the first mode), observed to 1.2 te as the thesis's program;
-- "smooth": the same pulse with half-cosine ramps of 0.05 s at both edges
-  (same total angle, same te), observed for 8 s.
+Two errors per run, the largest and RMS tip difference relative to the
+reference's peak: against the exact solution of the linear model the run
+simulates (the modal series for simple flexure; with centrifugal
+stiffening a converged Hermite run, its convergence printed), and against
+a geometrically exact beam (converged Exudyn ANCF, the traces in
+docs/study/exact_reference.npz made by benchmarks.exact_reference), where
+the linear model's own error is the floor.
 
-Each configuration is measured against the exact solution (the modal
-series with many terms, evaluated at the same times): tip deflection
-(largest and RMS error over the run, relative to the exact peak), first
-natural frequency, first-mode residual after the maneuver, hub torque; and
-its cost, the wall time of the `methods.simulate` call per simulated
-second and the real-time factor.  Writes accuracy_cost.{md,csv,png}.
+Two costs per run, wall time per simulated second: the bare model
+(`methods.simulate`), and the node as a ROS user runs it: the same method,
+grid and step in `flexbeam_sim.Simulator` (what the node runs) with its
+outputs at 100 Hz, driven by a velocity command each period along the
+maneuver (benchmarks.node_cost measures the node itself beside it).
+
+Writes accuracy_cost.{md,csv,png}, and the two tables the node reads:
+config/step_cost.csv (the accuracy target's cost of a step, from operation
+counts: planning/step_cost.py) and config/model_form.csv (the linear
+model's own error against the geometrically exact beam, per amplitude:
+planning/model_form.py).  A method or effect added later is one more row
+of VARIANTS (and of EFFECTS).
 """
 from __future__ import annotations
 
 import argparse
 import csv
 from dataclasses import dataclass
-from dataclasses import field
 import math
+import os
 from pathlib import Path
-import shutil
 import sys
 import time
 
 from flexbeam_sim.model import methods
-from flexbeam_sim.model.maneuvers import rectangular_pulse
-from flexbeam_sim.model.maneuvers import SmoothedPulse
+from flexbeam_sim.model.effects import Effects
+from flexbeam_sim.model.effects import SIMPLE_FLEXURE
+from flexbeam_sim.model.params import load_beam
+from flexbeam_sim.model.scene import load_scene
+from flexbeam_sim.paths import config_dir
+from flexbeam_sim.paths import default_beam_file
+from flexbeam_sim.planning import accuracy
+from flexbeam_sim.planning import model_form
+from flexbeam_sim.planning import step_cost
 from flexbeam_sim.tools import executor as executors
-from flexbeam_sim.tools.thesis import ANGLE
-from flexbeam_sim.tools.thesis import ThesisCase
 import numpy as np
 
-FD_NAMES = ('thesis', 'fd-staggered', 'fd-ghost', 'hermite')
-# fourth-order elements reach the FD's accuracy on far fewer nodes
-GRIDS = {'hermite': {'full': (5, 10, 20, 40), 'quick': (5, 10)}}
-# Steps per te: dt = te / M.  The finest divides every coarser one, so the
-# reference evaluated at te / max(M) contains every run's time points.
-FULL = {'name': 'full', 'grids': (10, 20, 40, 80), 'steps_per_te': (1250, 2500, 5000, 10000),
-        'modal_terms': {'rectangular': (2, 4, 8, 16), 'smooth': (2, 4, 8, 16)}}
-QUICK = {'name': 'quick', 'grids': (10, 20, 40), 'steps_per_te': (1250,),
-         'modal_terms': {'rectangular': (2, 4), 'smooth': (2,)}}
-MODAL_STEPS_PER_TE = 2500     # output spacing of the modal runs (te/2500, 2 ms)
-RECT_REFERENCE_TERMS = 60
-SMOOTH_REFERENCE_TERMS = 24
-RAMP_SECONDS = 0.05
-SMOOTH_SECONDS = 8.0
-GOAL_ERROR = 0.01
-GOAL_RTF = 100.0
+ROOT = Path(__file__).resolve().parents[2]
+EXACT_REFERENCE = ROOT / 'docs' / 'study' / 'exact_reference.npz'
 
 
-@dataclass
-class Maneuver:
-    name: str
-    profile: object
-    end_time: float           # nondimensional, a whole number of coarsest steps
-    rate: float               # plateau rate (nondimensional)
-    jumps: tuple              # instants of rate jumps (excluded from the torque error)
-    reference: object = None  # reference arrays on the finest grid
-    ref_steps_per_te: int = 0
+@dataclass(frozen=True)
+class Variant:
+    """A row family of the study: a method and the scene effects it runs with."""
+
+    label: str
+    method: str           # a methods.METHODS name, or 'modal' (the exact series)
+    effects: str          # a key of EFFECTS
+    family: str           # which grid ladder of a plan: 'fd', 'hermite' or 'modal'
+
+
+# each effect set: the effects, the scene the node runs it in, the linear reference
+EFFECTS = {
+    'simple flexure': (SIMPLE_FLEXURE, 'scenes/thesis.yaml', 'modal series'),
+    'stiffened': (Effects(centrifugal_stiffening=True), 'scenes/fast_spin.yaml',
+                  'converged hermite'),
+}
+VARIANTS = (
+    Variant('thesis', 'thesis', 'simple flexure', 'fd'),
+    Variant('fd-staggered', 'fd-staggered', 'simple flexure', 'fd'),
+    Variant('fd-ghost', 'fd-ghost', 'simple flexure', 'fd'),
+    Variant('hermite', 'hermite', 'simple flexure', 'hermite'),
+    Variant('hermite-exact', 'hermite-exact', 'simple flexure', 'hermite'),
+    Variant('modal', 'modal', 'simple flexure', 'modal'),
+    Variant('fd-staggered+stiffening', 'fd-staggered', 'stiffened', 'fd'),
+    Variant('hermite+stiffening', 'hermite', 'stiffened', 'hermite'),
+    Variant('hermite-exact+stiffening', 'hermite-exact', 'stiffened', 'hermite'),
+)
+SWEPT = ('rectangular', 'smooth', 'fast')
+PLANS = {
+    'full': {'fd': (10, 20, 40, 80), 'hermite': (5, 8, 12, 20, 40), 'modal': (2, 4, 8, 16),
+             'steps_ms': (4.0, 2.0, 1.0, 0.5), 'maneuvers': SWEPT, 'node_seconds': 8.0},
+    'reduced': {'fd': (20, 40), 'hermite': (8, 12, 20), 'modal': (4, 8),
+                'steps_ms': (4.0, 1.0), 'maneuvers': SWEPT, 'node_seconds': 8.0},
+    # for the tests: a coarser stiffened reference, a second of the node
+    'quick': {'fd': (10,), 'hermite': (5, 10), 'modal': (2,), 'steps_ms': (4.0,),
+              'maneuvers': ('smooth',), 'node_seconds': 1.0,
+              'converged': ('hermite', 20, 14, 0.5)},
+}
+MODAL_STEP_MS = 2.0
+SERIES_TERMS = {'rectangular': 60}       # the modal reference's terms (else DEFAULT_TERMS)
+DEFAULT_TERMS = 24
+CONVERGED = ('hermite', 40, 28, 0.125)   # the stiffened reference: method, N, check N, dt ms
+NODE_RATE = 100.0                        # Hz, outputs and commands of the node runs
+TARGET = (1e-4, 1000.0)                  # the smooth pulse's front: largest tip error, RTF
 
 
 @dataclass
 class Reference:
-    t: np.ndarray
-    tip: np.ndarray
-    torque: np.ndarray
-    residual1: float
-    wall: float
-    terms: int
+    """A maneuver's references on the finest step of the plan (SI tip, m)."""
+
+    name: str
+    maneuver: object            # model_form.ReferenceManeuver
+    step_ms: float
+    t: np.ndarray               # s
+    linear: dict                # effects key -> tip
+    linear_note: dict           # effects key -> how it was made and how converged
+    exact: np.ndarray | None    # the geometrically exact tip at t, or None
+    peak: float                 # m, of the geometrically exact tip (else the linear one)
 
 
 @dataclass
 class Row:
     maneuver: str
+    variant: str
     method: str
-    grid_points: int | None
-    modal_terms: int | None
-    steps_per_te: int
+    effects: str
+    size: int                   # N, or the modal terms
     dt_ms: float
     tip_max: float
     tip_rms: float
-    freq_space: float
-    freq_spacetime: float
-    residual_error: float
-    torque_rms: float
-    wall: float
-    simulated_s: float
+    exact_max: float
+    exact_rms: float
+    bare: float                 # wall s per simulated s
+    node: float = math.nan      # wall s per simulated s in the Simulator at 100 Hz
+    counted: float = math.nan   # s per simulated s by config/step_cost.csv
     pareto: bool = False
-    extra: dict = field(default_factory=dict)
-
-    @property
-    def wall_per_s(self) -> float:
-        return self.wall / self.simulated_s
-
-    @property
-    def rtf(self) -> float:
-        return self.simulated_s / self.wall
 
     @property
     def label(self) -> str:
-        if self.method == 'modal':
-            return f'modal n={self.modal_terms}'
-        return f'{self.method} N={self.grid_points} dt=te/{self.steps_per_te}'
+        kind = 'n' if self.method == 'modal' else 'N'
+        return f'{self.variant} {kind}={self.size} dt={self.dt_ms:g} ms'
 
 
-def build_maneuvers(case, finest: int, log) -> list[Maneuver]:
-    te, ts = case.final_time, case.time_scale
-    coarse = te / 1250.0
-    rect = Maneuver('rectangular', rectangular_pulse(case.rate, te), 1.2 * te, case.rate,
-                    (0.0, te))
-    smooth_end = round(SMOOTH_SECONDS / ts / coarse) * coarse
-    smooth_profile = SmoothedPulse(ANGLE, te, RAMP_SECONDS / ts)
-    smooth = Maneuver('smooth', smooth_profile, smooth_end, smooth_profile.rate, ())
-    for m in (rect, smooth):
-        start = time.perf_counter()
-        # the modal solution propagates steady stretches in closed form and
-        # integrates only the ramps, so many terms stay cheap
-        terms = RECT_REFERENCE_TERMS if m.name == 'rectangular' else SMOOTH_REFERENCE_TERMS
-        sol = methods.exact_solution(case.beam, m.profile, m.end_time, time_step=te / finest,
+def _log(msg):
+    print(msg, file=sys.stderr, flush=True)
+
+
+def load_text() -> str:
+    """Give the machine's load average (1, 5, 15 min) and cores, as a sentence."""
+    one, five, fifteen = os.getloadavg()
+    return f'load average {one:.2f} / {five:.2f} / {fifteen:.2f} on {os.cpu_count()} cores'
+
+
+# -- references -----------------------------------------------------------------------
+def exact_traces(path: Path = EXACT_REFERENCE) -> dict:
+    """Give {maneuver: (t, tip)} of the geometrically exact reference file (empty if none)."""
+    if not path.exists():
+        return {}
+    with np.load(path) as data:
+        t = data['t']
+        return {k.split('|', 1)[1]: (t[: len(data[k])], data[k]) for k in data.files
+                if k.startswith('tip|')}
+
+
+def _times(maneuver, step_ms: float) -> tuple[float, int]:
+    """Give the end (s) on the step grid and the number of steps."""
+    count = int(round(maneuver.end / (step_ms * 1e-3)))
+    return count * step_ms * 1e-3, count
+
+
+def _at(t, trace_t, trace):
+    from scipy.interpolate import CubicSpline
+    return CubicSpline(trace_t, trace)(np.clip(t, trace_t[0], trace_t[-1]))
+
+
+_LINEAR = {}     # (maneuver, effects, step ms) -> linear_reference's answer, made once
+
+
+def linear_reference(beam_si, maneuver, effects_key: str, step_ms: float, name: str,
+                     converged=CONVERGED):
+    """Give (t, tip m, note) of the linear model's exact (or converged) solution."""
+    key = (name, effects_key, step_ms, converged)
+    if key not in _LINEAR:
+        _LINEAR[key] = _linear_reference(beam_si, maneuver, effects_key, step_ms, name,
+                                         converged)
+    return _LINEAR[key]
+
+
+def _linear_reference(beam_si, maneuver, effects_key, step_ms, name, converged):
+    beam = beam_si.nondimensional()
+    ts = beam_si.time_scale
+    end, _ = _times(maneuver, step_ms)
+    profile = maneuver.profile(ts)
+    if EFFECTS[effects_key][2] == 'modal series':
+        terms = SERIES_TERMS.get(name, DEFAULT_TERMS)
+        sol = methods.exact_solution(beam, profile, end / ts, time_step=step_ms * 1e-3 / ts,
                                      n_modes=terms, residual_modes=1)
-        ref = Reference(sol.t, sol.tip_deflection, sol.hub_torque, float(sol.residual[0]), 0.0,
-                        terms)
-        ref.wall = time.perf_counter() - start
-        m.reference, m.ref_steps_per_te = ref, finest
-        log(f'reference {m.name}: {ref.terms} modes, {len(ref.t)} times, {ref.wall:.1f} s wall')
-    return [rect, smooth]
+        return sol.t * ts, sol.tip_deflection * beam_si.length, f'modal series, {terms} terms'
+    method, n, check, fine_ms = converged
+    stride = int(round(step_ms / fine_ms))
+    effects = EFFECTS[effects_key][0]
+    tips = []
+    for grid in (n, check):
+        sol = methods.simulate(beam, profile, end / ts, method, grid_points=grid,
+                               time_step=fine_ms * 1e-3 / ts, residual_modes=1, effects=effects)
+        tips.append(sol.tip_deflection[::stride] * beam_si.length)
+    t = sol.t[::stride] * ts
+    gap = float(np.max(np.abs(tips[0] - tips[1])) / np.max(np.abs(tips[0])))
+    return t, tips[0], (f'{method} N = {n}, dt = {fine_ms:g} ms (differs from N = {check} by '
+                        f'{gap:.1e} of the peak)')
 
 
-# -- measuring one configuration -------------------------------------------------
-def _reference_at(m: Maneuver, steps_per_te: int, count: int):
-    stride = m.ref_steps_per_te // steps_per_te
-    if stride * steps_per_te != m.ref_steps_per_te:
-        raise ValueError(f'te/{steps_per_te} is not a multiple of the reference spacing')
-    ref = m.reference
-    sl = slice(0, (count - 1) * stride + 1, stride)
-    return ref.t[sl], ref.tip[sl], ref.torque[sl]
+def build_references(beam_si, plan: dict, log) -> dict:
+    finest = min(plan['steps_ms'] + (MODAL_STEP_MS,))
+    traces = exact_traces()
+    wanted = {v.effects for v in VARIANTS}
+    refs = {}
+    for name in plan['maneuvers']:
+        m = model_form.REFERENCE_MANEUVERS[name]
+        start = time.perf_counter()
+        linear, notes, t = {}, {}, None
+        for key in sorted(wanted):
+            t, linear[key], notes[key] = linear_reference(beam_si, m, key, finest, name,
+                                                          plan.get('converged', CONVERGED))
+        exact = _at(t, *traces[name]) if name in traces else None
+        peak = float(np.max(np.abs(exact if exact is not None else linear['stiffened'])))
+        refs[name] = Reference(name, m, finest, t, linear, notes, exact, peak)
+        log(f'references {name}: {"; ".join(notes.values())}; geometrically exact: '
+            f'{"yes" if exact is not None else "none"} ({time.perf_counter() - start:.1f} s)')
+    return refs
 
 
-def torque_error(m: Maneuver, t, torque, ref_torque, dt) -> float:
-    """
-    Return the RMS torque error relative to the exact peak.
+def model_form_rows(beam_si, log) -> list[dict]:
+    """Give the linear (stiffened) model's gap to the geometrically exact beam, per maneuver."""
+    rows = []
+    for name, (trace_t, trace) in exact_traces().items():
+        m = model_form.REFERENCE_MANEUVERS[name]
+        t, tip, note = linear_reference(beam_si, m, 'stiffened', 1.0, name)
+        exact = _at(t, trace_t, trace)
+        peak = float(np.max(np.abs(exact)))
+        diff = tip - exact
+        rows.append({'maneuver': name, 'amplitude': f'{peak / beam_si.length:.5f}',
+                     'gap_max': f'{np.max(np.abs(diff)) / peak:.3e}',
+                     'gap_rms': f'{np.sqrt(np.mean(diff ** 2)) / peak:.3e}', 'linear': note})
+        log(f'model form {name}: peak {peak * 1e3:.2f} mm ({peak / beam_si.length:.2%} of L), '
+            f"gap {float(rows[-1]['gap_max']):.3%} max")
+    return sorted(rows, key=lambda r: float(r['amplitude']))
 
-    Only the samples more than two steps away from a rate jump count (the
-    one-step impulses of a rectangular pulse and their neighbours are left
-    out); NaNs (the last level) are left out too.
-    """
-    keep = np.isfinite(torque) & np.isfinite(ref_torque)
-    for tj in m.jumps:
-        keep &= np.abs(t - tj) > 2.0 * dt + 1e-9 * dt
-    diff = torque[keep] - ref_torque[keep]
-    return float(math.sqrt(np.mean(diff ** 2)) / np.max(np.abs(ref_torque[keep])))
 
-
-def measure(case, m: Maneuver, method: str, *, grid_points=None, modal_terms=None,
-            steps_per_te: int) -> Row:
-    te, ts = case.final_time, case.time_scale
-    dt = te / steps_per_te
-    w1 = case.modes.frequency[0]
+# -- one run ----------------------------------------------------------------------------
+def measure(beam_si, ref: Reference, variant: Variant, size: int, step_ms: float) -> Row:
+    beam, ts = beam_si.nondimensional(), beam_si.time_scale
+    m = ref.maneuver
+    end, count = _times(m, step_ms)
+    profile = m.profile(ts)
     start = time.perf_counter()
-    if method == 'modal':
-        sol = methods.exact_solution(case.beam, m.profile, m.end_time, time_step=dt,
-                                     n_modes=modal_terms, residual_modes=1)
+    if variant.method == 'modal':
+        sol = methods.exact_solution(beam, profile, end / ts, time_step=step_ms * 1e-3 / ts,
+                                     n_modes=size, residual_modes=1)
     else:
-        sol = methods.simulate(case.beam, m.profile, m.end_time, method, grid_points=grid_points,
-                               time_step=dt, residual_modes=1)
+        sol = methods.simulate(beam, profile, end / ts, variant.method, grid_points=size,
+                               time_step=step_ms * 1e-3 / ts, residual_modes=1,
+                               effects=EFFECTS[variant.effects][0])
     wall = time.perf_counter() - start
-    t_ref, tip_ref, torque_ref = _reference_at(m, steps_per_te, len(sol.t))
-    if len(t_ref) != len(sol.t) or np.max(np.abs(t_ref - sol.t)) > 1e-6 * dt:
-        raise RuntimeError('reference and solution times do not match')
-    tip_max, tip_rms = methods.relative_error(sol.tip_deflection, tip_ref)
-    if method == 'modal':
-        freq_space = freq_spacetime = 0.0
-    else:
-        w_grid = float(sol.model.natural_frequencies(1)[0])
-        freq_space = w_grid / w1 - 1.0
-        freq_spacetime = sol.model.step_frequency(1) / w1 - 1.0
-    scale = 2.0 * case.modes.load[0] * m.rate / w1      # the non-cancelling residual
-    residual_error = abs(float(sol.residual[0]) - m.reference.residual1) / scale
-    return Row(m.name, method, grid_points, modal_terms, steps_per_te, dt * ts * 1e3,
-               tip_max, tip_rms, freq_space, freq_spacetime, residual_error,
-               torque_error(m, sol.t, sol.hub_torque, torque_ref, dt), wall, m.end_time * ts)
+    stride = int(round(step_ms / ref.step_ms))
+    keep = slice(0, count * stride + 1, stride)
+    t, linear = ref.t[keep], ref.linear[variant.effects][keep]
+    if len(t) != len(sol.t) or np.max(np.abs(t - sol.t * ts)) > 1e-6 * step_ms * 1e-3:
+        raise RuntimeError(f'{variant.label}: reference and run times do not match')
+    tip = sol.tip_deflection * beam_si.length
+    tip_max, tip_rms = methods.relative_error(tip, linear)
+    exact_max = exact_rms = math.nan
+    if ref.exact is not None:
+        diff = tip - ref.exact[keep]
+        exact_max = float(np.max(np.abs(diff)) / ref.peak)
+        exact_rms = float(np.sqrt(np.mean(diff ** 2)) / ref.peak)
+    return Row(ref.name, variant.label, variant.method, variant.effects, size, step_ms,
+               tip_max, tip_rms, exact_max, exact_rms, wall / end)
 
 
-# -- the sweep -------------------------------------------------------------------
-def _measure_task(task) -> Row:
-    case, m, name, kw = task
-    return measure(case, m, name, **kw)
+def node_cost(maneuver, variant: Variant, size: int, step_ms: float, seconds: float) -> float:
+    """
+    Give wall s per simulated s of the Simulator (what the node runs) at NODE_RATE.
+
+    Outputs at NODE_RATE to a sink, a velocity command each period along
+    the maneuver: what a ROS user's controller sends.
+    """
+    from flexbeam_sim import Simulator
+    sim = Simulator(scene=EFFECTS[variant.effects][1], method=variant.method, grid_points=size,
+                    time_step=step_ms * 1e-3, publish_rate=NODE_RATE, real_time_factor=0.0)
+    sim.sinks.append(lambda output, ns, values: None)
+    profile = maneuver.profile()
+    periods = int(round(min(seconds, maneuver.end) * NODE_RATE))
+    sim.reset()
+    start = time.perf_counter()
+    for j in range(periods):
+        sim.step(velocity=float(profile.velocity((j + 0.5) / NODE_RATE)))
+    return (time.perf_counter() - start) / (periods / NODE_RATE)
 
 
-def sweep(case, plan: dict, log, executor=None) -> tuple[list[Row], list[Maneuver]]:
-    finest = max(plan['steps_per_te'] + (MODAL_STEPS_PER_TE,))
-    maneuvers = build_maneuvers(case, finest, log)
-    cases = []
-    for m in maneuvers:
-        for name in FD_NAMES:
-            grids = GRIDS.get(name, {}).get(plan.get('name', 'full'), plan['grids'])
-            for n in grids:
-                for steps in plan['steps_per_te']:
-                    cases.append((m, name, {'grid_points': n, 'steps_per_te': steps}))
-        for terms in plan['modal_terms'][m.name]:
-            cases.append((m, 'modal', {'modal_terms': terms,
-                                       'steps_per_te': MODAL_STEPS_PER_TE}))
+# -- the sweep --------------------------------------------------------------------------
+def _task(task):
+    kind, beam_si, ref, variant, size, step_ms, seconds = task
+    if kind == 'node':
+        return node_cost(ref.maneuver, variant, size, step_ms, seconds)
+    return measure(beam_si, ref, variant, size, step_ms)
+
+
+def runs(plan: dict) -> list:
+    """Give the (maneuver, variant, size, step) of every run of the plan."""
+    out = []
+    for name in plan['maneuvers']:
+        for v in VARIANTS:
+            steps = (MODAL_STEP_MS,) if v.method == 'modal' else plan['steps_ms']
+            for size in plan[v.family]:
+                for step_ms in steps:
+                    out.append((name, v, size, step_ms))
+    return out
+
+
+def sweep(beam_si, plan: dict, log, executor=None) -> tuple[list[Row], dict]:
+    refs = build_references(beam_si, plan, log)
+    todo = runs(plan)
     executor = executor or executors.LocalPool()
-    log(f'{len(cases)} runs on {executor.describe()}')
+    log(f'{len(todo)} runs on {executor.describe()}')
 
     def progress(done, total):
         log(f'[{done:3d}/{total}] runs done')
 
-    rows = executor.map(_measure_task, [(case, m, name, kw) for m, name, kw in cases], progress)
-    for row in rows:
-        log(f'{row.maneuver:11s} {row.label:28s} tip rms {row.tip_rms:8.2e}  '
-            f'max {row.tip_max:8.2e}  {row.rtf:8.1f}x real time')
-    for name in ('rectangular', 'smooth'):
+    rows = executor.map(_task, [('bare', beam_si, refs[n], v, s, d, 0.0) for n, v, s, d in todo],
+                        progress)
+    # the node's cost on the smooth pulse (the maneuver changes it little), one per model
+    node_maneuver = 'smooth' if 'smooth' in refs else next(iter(refs))
+    models = sorted({(v, s, d) for _, v, s, d in todo if v.method != 'modal'},
+                    key=lambda k: (k[0].label, k[1], -k[2]))
+    log(f'{len(models)} node runs (flexbeam_sim.Simulator, outputs at {NODE_RATE:g} Hz)')
+    costs = executor.map(_task, [('node', beam_si, refs[node_maneuver], v, s, d,
+                                  plan['node_seconds']) for v, s, d in models], progress)
+    node = {(v.label, s, d): c for (v, s, d), c in zip(models, costs)}
+    table = step_cost.read(config_dir() / step_cost.TABLE) \
+        if (config_dir() / step_cost.TABLE).exists() else {}
+    for r in rows:
+        r.node = node.get((r.variant, r.size, r.dt_ms), math.nan)
+        drive_key = (r.method, r.size, r.dt_ms, 'velocity')
+        if drive_key in table:
+            r.counted = table[drive_key] / (r.dt_ms * 1e-3)
+        log(f'{r.maneuver:11s} {r.label:40s} tip max {r.tip_max:8.2e}  vs exact beam '
+            f'{r.exact_max:8.2e}  {1 / r.bare:8.0f}x bare, {1 / r.node:6.0f}x node')
+    for name in plan['maneuvers']:
         mark_pareto([r for r in rows if r.maneuver == name])
-    return rows, maneuvers
+    return rows, refs
 
 
 def mark_pareto(rows: list[Row]) -> None:
-    """Pareto-optimal in (wall time per simulated second, RMS tip error)."""
+    """Pareto-optimal in (bare wall time per simulated second, largest tip error)."""
     best = math.inf
-    for r in sorted(rows, key=lambda r: (r.wall_per_s, r.tip_rms)):
-        r.pareto = r.tip_rms < best
-        best = min(best, r.tip_rms)
+    for r in sorted(rows, key=lambda r: (r.bare, r.tip_max)):
+        r.pareto = r.tip_max < best
+        best = min(best, r.tip_max)
 
 
-def goal_lines(rows: list[Row]) -> list[str]:
-    lines = []
-    for maneuver in ('rectangular', 'smooth'):
-        for method in (*FD_NAMES, 'modal'):
-            ok = [r for r in rows if r.maneuver == maneuver and r.method == method
-                  and r.tip_rms <= GOAL_ERROR]
-            if not ok:
-                best = min((r for r in rows if r.maneuver == maneuver and r.method == method),
-                           key=lambda r: r.tip_rms, default=None)
-                tail = (f'; best RMS {best.tip_rms:.2%} ({best.label}, {best.rtf:.0f}x)'
-                        if best else '')
-                lines.append(f'{maneuver:11s} {method:9s}: no configuration within 1 % RMS{tail}')
-                continue
-            r = max(ok, key=lambda r: r.rtf)
-            verdict = 'meets' if r.rtf >= GOAL_RTF else 'misses'
-            lines.append(f'{maneuver:11s} {method:9s}: {r.label} gives {r.tip_rms:.2%} RMS '
-                         f'({r.tip_max:.2%} max) at {r.rtf:.0f}x real time -> '
-                         f'{verdict} 1 % at 100x')
-    return lines
+def target_verdict(rows: list[Row]) -> str:
+    """Say whether the smooth pulse's front reaches TARGET for the bare model."""
+    error, rtf = TARGET
+    smooth = [r for r in rows if r.maneuver == 'smooth']
+    if not smooth:
+        return 'target not judged: the plan has no smooth pulse'
+    ok = [r for r in smooth if r.tip_max <= error and 1.0 / r.bare >= rtf]
+    head = f'target on the smooth pulse, largest tip error <= {error:.2%} at >= {rtf:g}x (bare)'
+    if ok:
+        best = max(ok, key=lambda r: 1.0 / r.bare)
+        return f'{head}: met by {best.label} ({best.tip_max:.4%} at {1 / best.bare:.0f}x)'
+    within = [r for r in smooth if r.tip_max <= error]
+    fastest = max(within, key=lambda r: 1.0 / r.bare) if within else None
+    tail = (f'; the fastest within the error is {fastest.label} at {1 / fastest.bare:.0f}x'
+            if fastest else '; no run is within the error')
+    return f'{head}: not met{tail}'
 
 
-# -- outputs ---------------------------------------------------------------------
-CSV_FIELDS = ('maneuver', 'method', 'grid_points', 'modal_terms', 'steps_per_te', 'dt_ms',
-              'tip_max_rel', 'tip_rms_rel', 'f1_rel_error_space', 'f1_rel_error_space_time',
-              'residual1_error_rel', 'torque_rms_rel', 'wall_s', 'simulated_s',
-              'wall_s_per_simulated_s', 'real_time_factor', 'pareto')
+# -- outputs ----------------------------------------------------------------------------
+CSV_FIELDS = ('maneuver', 'variant', 'method', 'effects', 'size', 'dt_ms', 'tip_max_rel',
+              'tip_rms_rel', 'exact_beam_max_rel', 'exact_beam_rms_rel',
+              'bare_wall_per_sim_s', 'node_wall_per_sim_s', 'counted_wall_per_sim_s',
+              'bare_real_time_factor', 'node_real_time_factor', 'pareto')
 
 
 def write_csv(rows, path: Path) -> None:
@@ -268,136 +391,163 @@ def write_csv(rows, path: Path) -> None:
         w = csv.writer(f)
         w.writerow(CSV_FIELDS)
         for r in rows:
-            w.writerow([r.maneuver, r.method, r.grid_points or '', r.modal_terms or '',
-                        r.steps_per_te, f'{r.dt_ms:.4f}', f'{r.tip_max:.4e}', f'{r.tip_rms:.4e}',
-                        f'{r.freq_space:.4e}', f'{r.freq_spacetime:.4e}',
-                        f'{r.residual_error:.4e}', f'{r.torque_rms:.4e}',
-                        f'{r.wall:.4f}', f'{r.simulated_s:.4f}', f'{r.wall_per_s:.4e}',
-                        f'{r.rtf:.2f}', int(r.pareto)])
+            w.writerow([r.maneuver, r.variant, r.method, r.effects, r.size, f'{r.dt_ms:g}',
+                        f'{r.tip_max:.4e}', f'{r.tip_rms:.4e}', f'{r.exact_max:.4e}',
+                        f'{r.exact_rms:.4e}', f'{r.bare:.4e}', f'{r.node:.4e}',
+                        f'{r.counted:.4e}', f'{1 / r.bare:.1f}', f'{1 / r.node:.1f}',
+                        int(r.pareto)])
 
 
-def write_markdown(case, rows, maneuvers_info, goals, path: Path, plan_name: str) -> None:
-    te_s = case.final_time * case.time_scale
-    out = ['# Accuracy against cost', '',
-           f'Generated by `python -m flexbeam_sim.tools.study` ({plan_name} sweep). '
-           'Thesis beam, '
-           f'f1 = {case.modes.frequency[0] / case.time_scale / (2 * math.pi):.4f} Hz, '
-           f'te = {te_s:.4f} s, 90 degrees.', '',
+def write_markdown(rows, refs, form, verdict, loads, plan_name, command, path: Path) -> None:
+    out = ['# Accuracy against cost: the largest tip error against the real-time factor', '',
+           f'Generated by `{command}` ({plan_name} plan). Thesis beam '
+           '(config/beam_thesis.yaml). Machine: ' + loads + '.', '',
+           f'**{verdict}.**', '',
+           '![accuracy against cost](accuracy_cost.png)', '',
            '## How to read', '',
-           'Each row is one run of `methods.simulate` compared with the exact solution at the '
-           'same times. *Exact* is the modal series: '
-           f'{RECT_REFERENCE_TERMS} terms in closed form for the rectangular pulse, '
-           f'{SMOOTH_REFERENCE_TERMS} terms for the smooth pulse (ramps integrated with DOP853 at '
-           'rtol 1e-10, plateau and rest propagated in closed form, by `modal.integrate`). '
-           '**tip max / tip RMS**: largest and RMS difference of the tip deflection over the '
-           "whole run, relative to the exact peak. **f1 (space)**: relative error of the grid's "
-           'first natural frequency (generalised eigenproblem of the discrete beam); '
-           '**f1 (space+time)**: '
-           "the frequency at which the time scheme rings that mode at this dt (the model's "
-           '`step_frequency`: for FD '
-           'cos(W dt) = (1 - (1/2 - beta) w^2 dt^2) / (1 + beta w^2 dt^2), '
-           'for the Gauss-Legendre steps 2 atan((w dt/2) / (1 - (w dt)^2/12)) / dt); the modal '
-           'solution has exact frequencies (0). **residual**: |A1 - A1_exact| of the first-mode '
-           'amplitude '
-           "sqrt(q^2 + (q'/w1)^2) at the end of the run (hub at rest), divided by the residual a "
-           "non-cancelling pulse would leave, 2 a1 rate / w1 (the rectangular pulse's te cancels "
-           'the first mode exactly, so there A1_exact = 0). **torque RMS**: RMS hub-torque '
-           'difference relative to the exact peak, leaving out the samples within two steps of a '
-           "rate jump (the rectangular pulse's one-step impulses at t = 0 and te) and the last "
-           "level (undefined); the modal runs' torque is the smooth part. On the rectangular "
-           'pulse the torque reference itself is not converged (the modal torque series '
-           'converges slowly after a rate jump: 16 terms still differ from 60 by about 10 % '
-           'RMS), so those torque errors are dominated by the reference and read only as an '
-           "upper bound; the smooth pulse's torque errors are meaningful. **cost**: wall time of "
-           'the `simulate` call (compile, stepping, outputs, residual projection; one run, '
-           'perf_counter, a shared 2-core machine, so +-30 %) per simulated second, and the '
-           'real-time factor RTF = simulated s / wall s. FD runs step at dt = te/M; modal runs '
-           f'are evaluated at te/{MODAL_STEPS_PER_TE} (cost of the modal method on the smooth '
-           'pulse is its adaptive ODE integrator, limited to a quarter period of its highest '
-           'mode). '
-           '**P** marks the Pareto-optimal configurations in (wall time per simulated s, RMS tip '
-           'error): nothing is both cheaper and more accurate.', '']
-    out += ['## The goal: 1 % RMS tip error at 100x real time', '',
-            'Best real-time factor among configurations within 1 % RMS tip error:', '', '```']
-    out += goals + ['```', '']
-    for m in maneuvers_info:
-        sub = [r for r in rows if r.maneuver == m.name]
-        front = sorted((r for r in sub if r.pareto), key=lambda r: r.wall_per_s)
-        out += [f'## {m.name} pulse ({m.end_time * case.time_scale:.3f} s simulated; reference '
-                f'{m.reference.terms} modes, {m.reference.wall:.1f} s wall)', '',
-                'Pareto front (cheapest first): ' + '; '.join(
-                    f'{r.label} ({r.tip_rms:.2%}, {r.rtf:.0f}x)' for r in front), '',
-                '| method | N / n | dt (ms) | tip max | tip RMS | f1 (space) | f1 (space+time) | '
-                'residual | torque RMS | wall ms / sim s | RTF | P |',
-                '|---|---|---|---|---|---|---|---|---|---|---|---|']
+           'Each row is one run of a variant (a method and the scene effects it runs with) on '
+           'one grid (N; for the modal solution n, its terms) and time step. **tip max / RMS**: '
+           'largest and RMS tip-deflection difference over the run from the exact solution of '
+           'the linear model the run simulates, relative to its peak (simple flexure: the modal '
+           'series; with centrifugal stiffening: a converged Hermite run, see References). '
+           '**vs exact beam**: the same against the geometrically exact beam (converged Exudyn '
+           "ANCF, docs/study/exact_reference.md), relative to that beam's peak: where it stops "
+           "falling, the linear model's own error is the floor, not the grid. **bare**: wall "
+           'time of `methods.simulate` per simulated second (real-time factor = its inverse). '
+           '**node**: the same method, grid and step in `flexbeam_sim.Simulator` (what the '
+           f'node runs) with its outputs at {NODE_RATE:g} Hz and a velocity command each '
+           'period along the smooth pulse (the node itself, with a /clock subscriber, is '
+           'measured beside it by `python -m flexbeam_sim.benchmarks.node_cost`, '
+           'docs/study/node_cost.md). **counted**: the cost the accuracy target ranks '
+           'candidates by (config/step_cost.csv, operation counts at a held rate). **P**: on '
+           'the Pareto front of (bare cost, tip max): nothing is both cheaper and more '
+           'accurate. Wall times are single runs on a shared machine: read them as ratios '
+           'within one run.', '',
+           '## References', '']
+    for ref in refs.values():
+        notes = '; '.join(f'{k}: {v}' for k, v in ref.linear_note.items())
+        m = ref.maneuver
+        out.append(f'- **{ref.name}** ({np.degrees(m.angle):.4g} deg in {m.final_time:.4f} s, '
+                   f'ramps {m.ramp:g} s, observed {m.end:g} s): {notes}; geometrically exact: '
+                   + ('converged Exudyn ANCF' if ref.exact is not None else 'none') + '.')
+    out += ['', "## The linear model's own error (config/model_form.csv)", '',
+            'The stiffened linear model (converged) against the geometrically exact beam, per '
+            'maneuver; what `accuracy_target` and the plan printout quote, and where the '
+            "node's diagnostics warn:", '',
+            '| maneuver | peak tip / L | largest gap | RMS gap | linear model |',
+            '|---|---|---|---|---|']
+    out += [f"| {r['maneuver']} | {float(r['amplitude']):.2%} | {float(r['gap_max']):.3%} | "
+            f"{float(r['gap_rms']):.3%} | {r['linear']} |" for r in form]
+    for name in refs:
+        sub = [r for r in rows if r.maneuver == name]
+        front = sorted((r for r in sub if r.pareto), key=lambda r: r.bare)
+        out += ['', f'## {name}', '', 'Pareto front (cheapest first): ' + '; '.join(
+            f'{r.label} ({r.tip_max:.3%}, {1 / r.bare:.0f}x)' for r in front), '',
+            '| variant | N / n | dt (ms) | tip max | tip RMS | vs exact beam max | RTF bare | '
+            'RTF node | RTF counted | P |', '|---|---|---|---|---|---|---|---|---|---|']
         for r in sub:
-            size = f'n={r.modal_terms}' if r.method == 'modal' else f'N={r.grid_points}'
-            out.append(f'| {r.method} | {size} | {r.dt_ms:.3f} | {r.tip_max:.2e} | '
-                       f'{r.tip_rms:.2e} | '
-                       f'{r.freq_space:+.2e} | {r.freq_spacetime:+.2e} | {r.residual_error:.2e} | '
-                       f'{r.torque_rms:.2e} | {r.wall_per_s * 1e3:.1f} | {r.rtf:.1f} | '
-                       f"{'P' if r.pareto else ''} |")
-        out.append('')
-    path.write_text('\n'.join(out))
+            out.append(f'| {r.variant} | {r.size} | {r.dt_ms:g} | {r.tip_max:.2e} | '
+                       f'{r.tip_rms:.2e} | {r.exact_max:.2e} | {1 / r.bare:.0f} | '
+                       f'{1 / r.node:.0f} | {1 / r.counted:.0f} | {"P" if r.pareto else ""} |')
+    path.write_text('\n'.join(out) + '\n')
 
 
-def plot(rows, path: Path) -> None:
+STYLE = {'thesis': ('o', 'tab:red'), 'fd-staggered': ('s', 'tab:blue'),
+         'fd-ghost': ('^', 'tab:green'), 'hermite': ('P', 'tab:orange'),
+         'hermite-exact': ('X', 'tab:brown'), 'modal': ('D', 'tab:purple')}
+EFFECT_SIZE = {'simple flexure': 22, 'stiffened': 60}
+
+
+def plot(rows, refs, loads, path: Path) -> None:
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
 
-    style = {'thesis': ('o', 'tab:red'), 'fd-staggered': ('s', 'tab:blue'),
-             'fd-ghost': ('^', 'tab:green'), 'hermite': ('P', 'tab:orange'),
-             'modal': ('D', 'tab:purple')}
-    fig, axes = plt.subplots(1, 2, figsize=(12, 5), sharey=True)
-    floor = 1e-9
-    for ax, name in zip(axes, ('rectangular', 'smooth')):
+    names = list(refs)
+    fig, axes = plt.subplots(2, len(names), figsize=(5.5 * len(names), 9), sharey=True,
+                             squeeze=False)
+    floor = 1e-8
+    for col, name in enumerate(names):
         sub = [r for r in rows if r.maneuver == name]
-        for method, (marker, colour) in style.items():
-            pts = [r for r in sub if r.method == method]
-            if pts:
-                ax.scatter([r.rtf for r in pts], [max(r.tip_rms, floor) for r in pts],
-                           marker=marker, color=colour, label=method, alpha=0.8, s=28)
-        front = sorted((r for r in sub if r.pareto), key=lambda r: -r.rtf)
-        if front:
-            xs, ys = [], []
-            for r in front:      # staircase: from the fastest to the most accurate
-                if xs:
-                    xs.append(r.rtf), ys.append(ys[-1])
-                xs.append(r.rtf), ys.append(max(r.tip_rms, floor))
-            ax.plot(xs, ys, color='k', lw=1, ls='--', label='Pareto front', zorder=0)
-        ax.axhline(GOAL_ERROR, color='grey', lw=0.8, ls=':')
-        ax.axvline(GOAL_RTF, color='grey', lw=0.8, ls=':')
-        ax.scatter([GOAL_RTF], [GOAL_ERROR], marker='*', s=150, color='gold', edgecolor='k',
-                   zorder=5, label='goal: 1 % at 100x')
-        ax.set(xscale='log', yscale='log', xlabel='real-time factor (simulated s / wall s)',
-               title=f'{name} pulse')
-        ax.grid(True, which='both', alpha=0.25)
-    axes[0].set_ylabel('RMS tip-deflection error / exact peak')
-    axes[1].legend(fontsize=8, loc='lower left')
-    fig.suptitle('flexbeam_sim: accuracy against cost (right and down is better)')
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
+        for row, (cost, what) in enumerate((('bare', 'bare model (methods.simulate)'),
+                                            ('node', f'node (Simulator, outputs at '
+                                                     f'{NODE_RATE:g} Hz)'))):
+            ax = axes[row][col]
+            for r in sub:
+                x = 1.0 / getattr(r, cost)
+                if not math.isfinite(x):
+                    continue
+                marker, colour = STYLE.get(r.method, ('*', 'k'))
+                size = EFFECT_SIZE.get(r.effects, 30)
+                ax.scatter([x], [max(r.tip_max, floor)], marker=marker, color=colour, s=size,
+                           alpha=0.85)
+                if math.isfinite(r.exact_max):
+                    ax.scatter([x], [max(r.exact_max, floor)], marker=marker, s=size,
+                               facecolors='none', edgecolors=colour, alpha=0.85)
+            ax.set(xscale='log', yscale='log', title=f'{name}: {what}',
+                   xlabel='real-time factor (simulated s / wall s)')
+            ax.grid(True, which='both', alpha=0.25)
+        axes[0][col].set_ylabel('largest tip error / peak')
+        axes[1][col].set_ylabel('largest tip error / peak')
+    handles = [plt.Line2D([], [], marker=mk, color=c, ls='', label=k)
+               for k, (mk, c) in STYLE.items()]
+    handles += [plt.Line2D([], [], marker='o', color='k', ls='', label='filled: vs exact linear'),
+                plt.Line2D([], [], marker='o', color='k', mfc='none', ls='',
+                           label='open: vs geometrically exact beam'),
+                plt.Line2D([], [], marker='o', color='grey', ls='', ms=9,
+                           label='large: with centrifugal stiffening')]
+    axes[0][-1].legend(handles=handles, fontsize=7, loc='lower left')
+    fig.suptitle('flexbeam_sim, thesis beam: largest tip error against real-time factor, '
+                 'against the exact linear solution (filled) and a geometrically exact beam '
+                 '(open)', fontsize=10)
+    fig.text(0.01, 0.005, f'machine: {loads}; single runs, shared machine', fontsize=7)
+    fig.tight_layout(rect=(0, 0.02, 1, 0.96))
+    fig.savefig(path, dpi=100)
     plt.close(fig)
 
 
-def run(out_dir: Path, plan: dict | None = None, plan_name: str = 'full', log=None,
-        executor=None) -> list[Row]:
-    if log is None:
-        def log(msg):
-            print(msg, file=sys.stderr, flush=True)
-    plan = plan or FULL
+def write_tables(beam_si, log) -> list[dict]:
+    """Write config/step_cost.csv (counts) and config/model_form.csv; give the latter's rows."""
+    scene = load_scene('scenes/thesis.yaml')
+    table = step_cost.rows(scene, accuracy.GRIDS, accuracy.TIME_STEPS)
+    step_cost.write(config_dir() / step_cost.TABLE, table)
+    log(f'wrote {config_dir() / step_cost.TABLE} ({len(table)} rows, counted)')
+    form = model_form_rows(beam_si, log)
+    if form:
+        with open(config_dir() / model_form.TABLE, 'w', newline='') as f:
+            w = csv.DictWriter(f, ('maneuver', 'amplitude', 'gap_max', 'gap_rms', 'linear'))
+            w.writeheader()
+            w.writerows(form)
+        log(f'wrote {config_dir() / model_form.TABLE}')
+    return form
+
+
+def shipped_model_form() -> list[dict]:
+    """Give the rows of config/model_form.csv as they are (empty if none)."""
+    path = config_dir() / model_form.TABLE
+    if not path.exists():
+        return []
+    with open(path, newline='') as f:
+        return list(csv.DictReader(f))
+
+
+def run(out_dir: Path, plan_name: str = 'reduced', log=_log, executor=None,
+        tables: bool = True, command: str = 'python -m flexbeam_sim.tools.study') -> list[Row]:
+    plan = PLANS[plan_name]
     out_dir.mkdir(parents=True, exist_ok=True)
-    case = ThesisCase.build()
+    beam_si = load_beam(default_beam_file())
     started = time.perf_counter()
-    rows, info = sweep(case, plan, log, executor)
-    goals = goal_lines(rows)
+    before = load_text()
+    form = write_tables(beam_si, log) if tables else shipped_model_form()
+    rows, refs = sweep(beam_si, plan, log, executor)
+    loads = f'{before} at the start, {load_text()} at the end'
+    verdict = target_verdict(rows)
     write_csv(rows, out_dir / 'accuracy_cost.csv')
-    write_markdown(case, rows, info, goals, out_dir / 'accuracy_cost.md', plan_name)
-    plot(rows, out_dir / 'accuracy_cost.png')
-    print('1 % RMS tip error at 100x real time, best real-time factor per method:')
-    for line in goals:
-        print('  ' + line)
+    write_markdown(rows, refs, form, verdict, loads, plan_name, command,
+                   out_dir / 'accuracy_cost.md')
+    plot(rows, refs, loads, out_dir / 'accuracy_cost.png')
+    print(verdict)
+    print(f'machine: {loads}')
     for suffix in ('md', 'csv', 'png'):
         print(f"wrote {out_dir / ('accuracy_cost.' + suffix)}")
     log(f'study took {time.perf_counter() - started:.1f} s')
@@ -405,24 +555,23 @@ def run(out_dir: Path, plan: dict | None = None, plan_name: str = 'full', log=No
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument('--out', type=Path, default=Path('docs/study'), help='output folder')
-    parser.add_argument('--quick', action='store_true', help='a tiny sweep (seconds), for tests')
-    parser.add_argument('--cost-model', type=Path, default=None,
-                        help="also install the table as the simulator's cost model "
-                             '(config/accuracy_cost.csv, read by its accuracy_target)')
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
+    parser.add_argument('--out', type=Path, default=ROOT / 'docs' / 'study',
+                        help='output folder')
+    parser.add_argument('--plan', choices=tuple(PLANS), default='reduced',
+                        help='full (a quiet machine, tens of minutes), reduced, quick (tests)')
+    parser.add_argument('--no-tables', action='store_true',
+                        help='leave config/step_cost.csv and config/model_form.csv as they are')
     executors.add_arguments(parser)
     args = parser.parse_args(argv)
     executor = executors.make_executor(args.workers, args.scheduler)
+    command = 'python -m flexbeam_sim.tools.study ' + ' '.join(argv or sys.argv[1:])
     try:
-        run(args.out, QUICK if args.quick else FULL, 'quick' if args.quick else 'full',
-            executor=executor)
+        run(args.out, args.plan, executor=executor, tables=not args.no_tables,
+            command=command.strip())
     finally:
         if hasattr(executor, 'close'):
             executor.close()
-    if args.cost_model:
-        shutil.copyfile(args.out / 'accuracy_cost.csv', args.cost_model)
-        print(f'wrote {args.cost_model}')
     return 0
 
 
