@@ -113,6 +113,37 @@ def reference(runs: dict, name: str):
     return tip, space, time_gap, shift, label
 
 
+def borrowed(runs: dict, name: str, got):
+    """
+    Correct a maneuver run at one step only by the time correction of a sibling's ladder.
+
+    A sibling turns through another angle in the same time with the same
+    ramps; its correction (ladder extrapolated minus its run at that step)
+    scaled by the angle ratio stands for this one's: the motion is linear to
+    within the gap measured, so its time error scales with the angle.
+    """
+    m = REFERENCE_MANEUVERS[name]
+    mine = {(int(e), float(d)): v for (n, e, d), v in
+            ((tuple(k.split('|')), v) for k, v in runs.items()) if n == name}
+    if len({d for _, d in mine}) > 1:
+        return got
+    (e, d), tip = max(mine.items())
+    for other, o in REFERENCE_MANEUVERS.items():
+        if other == name or (o.final_time, o.ramp, o.end) != (m.final_time, m.ramp, m.end):
+            continue
+        theirs = reference(runs, other)
+        key = f'{other}|{e}|{d:.3e}'
+        if theirs is None or key not in runs or math.isnan(theirs[3]):
+            continue
+        scale = m.angle / o.angle
+        corrected = tip + scale * (theirs[0] - runs[key])
+        peak = float(np.max(np.abs(tip)))
+        return (corrected, got[1], float('nan'), _gap(corrected, tip, peak),
+                f'{e} elements at {d * 1e3:g} ms, corrected in time by {other}\'s correction '
+                f'scaled by the angle ratio {scale:.3g}')
+    return got
+
+
 def write(path: Path, runs: dict, beam, walls: dict) -> None:
     arrays = dict(runs)
     lines = ['# Geometrically exact reference (converged Exudyn ANCF Cable2D)', '',
@@ -131,6 +162,7 @@ def write(path: Path, runs: dict, beam, walls: dict) -> None:
         got = reference(runs, name)
         if got is None:
             continue
+        got = borrowed(runs, name, got)
         tip, space, time_gap, shift, label = got
         arrays[f'tip|{name}'] = tip
         peak = float(np.max(np.abs(tip)))
