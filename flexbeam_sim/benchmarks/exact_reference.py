@@ -72,7 +72,7 @@ def _gap(a, b, peak) -> float:
     return float(np.max(np.abs(a - b))) / peak
 
 
-def reference(runs: dict, name: str):
+def reference(runs: dict, name: str, order_hint: float = 0.0):
     """
     Give (tip, space gap, time gap, extrapolation shift, label) of a maneuver, or None.
 
@@ -98,11 +98,19 @@ def reference(runs: dict, name: str):
     if len(steps) > 2:
         mid, coarse = (mine[(ladder, d)] for d in steps[1:3])
         ratio = steps[1] / steps[0]
-        order = math.log(_gap(mid, coarse, peak) / time_gap) / math.log(ratio)
+        order = ladder_order(runs, name)
         tip = fine + (fine - mid) / (ratio ** order - 1.0)
         shift = _gap(tip, fine, peak)
         label += (f', extrapolated in time at the order {order:.2f} that '
                   f'{steps[1] * 1e3:g} and {steps[2] * 1e3:g} ms show')
+    if len(steps) == 2 and order_hint:
+        # two steps: extrapolated at the order another maneuver's longer ladder shows
+        coarse = mine[(ladder, steps[1])]
+        ratio = steps[1] / steps[0]
+        tip = fine + (fine - coarse) / (ratio ** order_hint - 1.0)
+        shift = _gap(tip, fine, peak)
+        label += (f', extrapolated in time from {steps[1] * 1e3:g} ms at the order '
+                  f'{order_hint:.2f} that the longest ladder shows')
     finer = [(e, d) for e, d in mine if e > ladder and d in steps]
     if finer:
         e, d = max(finer, key=lambda k: (k[0], -k[1]))
@@ -111,6 +119,29 @@ def reference(runs: dict, name: str):
         label = (f'{e} elements at {d * 1e3:g} ms, corrected in time by the {ladder}-element '
                  f'ladder ({label})')
     return tip, space, time_gap, shift, label
+
+
+def ladder_order(runs: dict, name: str) -> float:
+    """Give the order in time the three shortest steps of a maneuver's ladder show (0: none)."""
+    mine = {(int(e), float(d)): v for (n, e, d), v in
+            ((tuple(k.split('|')), v) for k, v in runs.items()) if n == name}
+    if not mine:
+        return 0.0
+    grids = sorted({e for e, _ in mine})
+    ladder = max(grids, key=lambda g: (sum(e == g for e, _ in mine), -g))
+    steps = sorted(d for e, d in mine if e == ladder)
+    if len(steps) < 3:
+        return 0.0
+    fine, mid, coarse = (mine[(ladder, d)] for d in steps[:3])
+    return math.log(np.max(np.abs(mid - coarse)) / np.max(np.abs(fine - mid))) \
+        / math.log(steps[1] / steps[0])
+
+
+def longest_ladder_order(runs: dict) -> float:
+    """Give the order of the maneuver with the most steps on one grid."""
+    names = {k.split('|')[0] for k in runs}
+    best = max(names, key=lambda n: len({k for k in runs if k.startswith(n + '|')}))
+    return ladder_order(runs, best)
 
 
 def borrowed(runs: dict, name: str, got):
@@ -159,7 +190,7 @@ def write(path: Path, runs: dict, beam, walls: dict) -> None:
              '| extrapolation moved |',
              '|---|---|---|---|---|---|---|---|---|---|']
     for name, m in REFERENCE_MANEUVERS.items():
-        got = reference(runs, name)
+        got = reference(runs, name, longest_ladder_order(runs))
         if got is None:
             continue
         got = borrowed(runs, name, got)
