@@ -21,9 +21,10 @@ the linear model's own error is the floor.
 
 Two costs per run, wall time per simulated second: the bare model
 (`methods.simulate`), and the node as a ROS user runs it: the same method,
-grid and step in `flexbeam_sim.Simulator` (what the node runs) with its
-outputs at 100 Hz, driven by a velocity command each period along the
-maneuver (benchmarks.node_cost measures the node itself beside it).
+grid and step in `flexbeam_sim.Simulator` (what the node runs) ticked
+free-running as the node ticks it, outputs at 100 Hz with /clock wanted
+(a /clock subscriber), the maneuver's plateau rate held
+(benchmarks.node_cost measures the node itself beside it).
 
 Writes accuracy_cost.{md,csv,png}, and the two tables the node reads:
 config/step_cost.csv (the accuracy target's cost of a step, from operation
@@ -281,23 +282,32 @@ def measure(beam_si, ref: Reference, variant: Variant, size: int, step_ms: float
 
 
 def node_cost(maneuver, variant: Variant, size: int, step_ms: float, seconds: float) -> float:
-    """
-    Give wall s per simulated s of the Simulator (what the node runs) at NODE_RATE.
+    """Give wall s per simulated s of the Simulator ticked as the node ticks it, at NODE_RATE."""
+    return ticked_cost(EFFECTS[variant.effects][1], variant.method, size, step_ms * 1e-3,
+                       maneuver.angle / maneuver.final_time, min(seconds, maneuver.end))
 
-    Outputs at NODE_RATE to a sink, a velocity command each period along
-    the maneuver: what a ROS user's controller sends.
+
+def ticked_cost(scene: str, method: str, size: int, dt: float, rate: float,
+                seconds: float) -> float:
+    """
+    Give wall s per simulated s of `flexbeam_sim.Simulator` run as the node runs it.
+
+    Free-running (real_time_factor 0), its timer's `tick` in a loop, outputs
+    at NODE_RATE with /clock the one wanted (a /clock subscriber: the node
+    builds only what is subscribed), a velocity command of `rate` rad/s held
+    (benchmarks.node_cost measures the node beside it).
     """
     from flexbeam_sim import Simulator
-    sim = Simulator(scene=EFFECTS[variant.effects][1], method=variant.method, grid_points=size,
-                    time_step=step_ms * 1e-3, publish_rate=NODE_RATE, real_time_factor=0.0)
+    sim = Simulator(scene=scene, method=method, grid_points=size, time_step=dt,
+                    publish_rate=NODE_RATE, real_time_factor=0.0, stop_time=seconds)
     sim.sinks.append(lambda output, ns, values: None)
-    profile = maneuver.profile()
-    periods = int(round(min(seconds, maneuver.end) * NODE_RATE))
+    sim.wanted = lambda name: name == '/clock'
     sim.reset()
+    sim.command('velocity', rate)
     start = time.perf_counter()
-    for j in range(periods):
-        sim.step(velocity=float(profile.velocity((j + 0.5) / NODE_RATE)))
-    return (time.perf_counter() - start) / (periods / NODE_RATE)
+    while sim.engine.time < seconds - 0.5 * dt:
+        sim.tick()
+    return (time.perf_counter() - start) / sim.engine.time
 
 
 # -- the sweep --------------------------------------------------------------------------
@@ -374,7 +384,8 @@ def target_verdict(rows: list[Row]) -> str:
         return f'{head}: met by {best.label} ({best.tip_max:.4%} at {1 / best.bare:.0f}x)'
     within = [r for r in smooth if r.tip_max <= error]
     fastest = max(within, key=lambda r: 1.0 / r.bare) if within else None
-    tail = (f'; the fastest within the error is {fastest.label} at {1 / fastest.bare:.0f}x'
+    tail = (f'; the fastest within the error is {fastest.label} at {1 / fastest.bare:.0f}x '
+            f'measured ({1 / fastest.counted:.0f}x by the counted table)'
             if fastest else '; no run is within the error')
     return f'{head}: not met{tail}'
 
@@ -415,14 +426,22 @@ def write_markdown(rows, refs, form, verdict, loads, plan_name, command, path: P
            "falling, the linear model's own error is the floor, not the grid. **bare**: wall "
            'time of `methods.simulate` per simulated second (real-time factor = its inverse). '
            '**node**: the same method, grid and step in `flexbeam_sim.Simulator` (what the '
-           f'node runs) with its outputs at {NODE_RATE:g} Hz and a velocity command each '
-           'period along the smooth pulse (the node itself, with a /clock subscriber, is '
+           f'node runs), ticked free-running as the node ticks it, outputs at {NODE_RATE:g} '
+           "Hz with /clock wanted (a /clock subscriber), the maneuver's plateau rate held "
+           '(the node itself, with a /clock subscriber, is '
            'measured beside it by `python -m flexbeam_sim.benchmarks.node_cost`, '
            'docs/study/node_cost.md). **counted**: the cost the accuracy target ranks '
            'candidates by (config/step_cost.csv, operation counts at a held rate). **P**: on '
            'the Pareto front of (bare cost, tip max): nothing is both cheaper and more '
            'accurate. Wall times are single runs on a shared machine: read them as ratios '
            'within one run.', '',
+           '## Commands', '',
+           f'- This run: `{command}`.',
+           '- The full plan, for a quiet machine (tens of minutes; writes docs/study/, '
+           'config/step_cost.csv and config/model_form.csv): `OPENBLAS_NUM_THREADS=1 python -m '
+           'flexbeam_sim.tools.study --plan full --workers 1`.',
+           '- The geometrically exact reference it reads (Exudyn, in its own venv): '
+           'docs/study/exact_reference.md.', '',
            '## References', '']
     for ref in refs.values():
         notes = '; '.join(f'{k}: {v}' for k, v in ref.linear_note.items())
