@@ -274,7 +274,7 @@ def test_idle_says_when_only_an_outside_event_moves_the_simulation():
 
 def test_diagnostics_warn_once_the_tip_passes_where_the_linear_model_misses_the_target():
     from flexbeam_sim.planning import model_form
-    target = 0.002
+    target = 0.001
     limit = model_form.deflection_for(target)
     for settings, warns in (({'accuracy_target': target}, True), ({}, False)):
         sim, _ = make(**settings)
@@ -282,7 +282,7 @@ def test_diagnostics_warn_once_the_tip_passes_where_the_linear_model_misses_the_
         length = sim.engine.plant.beam.length
         seen = []
         for _ in range(150):
-            obs = sim.step(velocity=0.2)
+            obs = sim.step(velocity=0.3)
             model = sim.statuses()[2]
             assert model.part == 'model'
             seen.append((abs(sim.engine.plant.tip_deflection) / length, model))

@@ -113,7 +113,7 @@ class Choice:
         if self.model_form_error <= 0.0:
             return ''
         text = (f'; the linear beam itself is off by about {self.model_form_error:.2%} of the '
-                f'peak at a tip deflection of {self.amplitude:.1%} of L (a jump to '
+                f'peak RMS at a tip deflection of {self.amplitude:.1%} of L (a jump to '
                 f'{self.top_rate:.4g} rad/s, at most the validity limit), measured against a '
                 f'geometrically exact beam ({model_form.TABLE}), and by more than the target '
                 f'past a tip deflection of {self.linear_limit:.2%} of L')

@@ -67,18 +67,20 @@ class ModelFormError(ValueError):
     """The model-form table cannot be read."""
 
 
-@lru_cache(maxsize=4)
-def table(path: Path | None = None) -> tuple:
+@lru_cache(maxsize=8)
+def table(path: Path | None = None, column: str = 'gap_rms') -> tuple:
     """
     Give ((amplitude, gap), ...) sorted by amplitude, from config/model_form.csv.
 
-    amplitude: the peak tip deflection over the length; gap: the largest
-    tip difference from the geometrically exact reference over that peak.
+    amplitude: the peak tip deflection over the length; gap: the RMS
+    (column 'gap_rms', as the accuracy target's tip error is judged) or the
+    largest ('gap_max') tip difference from the geometrically exact
+    reference, over that peak.
     """
     path = Path(path) if path else config_dir() / TABLE
     try:
         with open(path, newline='') as f:
-            rows = [(float(r['amplitude']), float(r['gap_max'])) for r in csv.DictReader(f)]
+            rows = [(float(r['amplitude']), float(r[column])) for r in csv.DictReader(f)]
     except (OSError, KeyError, ValueError) as err:
         raise ModelFormError(f'model-form table {path} cannot be read ({err}); run '
                              'python -m flexbeam_sim.tools.study to write it') from None
@@ -89,7 +91,9 @@ def table(path: Path | None = None) -> tuple:
 
 def linear_model_error(amplitude: float, rows: tuple | None = None) -> float:
     """
-    Give the linear model's own tip error (over the peak) at a peak deflection `amplitude` / L.
+    Give the linear model's own RMS tip error (over the peak) at a peak deflection `amplitude` / L.
+
+    By the RMS column of the table unless `rows` (e.g. table(column='gap_max')) are given.
 
     Interpolated through the measured rows; beyond the largest, the gap
     grows in proportion to the amplitude (the missing terms are one power of

@@ -267,10 +267,12 @@ def linear_model_verdict(amplitude: float, target: float = 0.0) -> str:
     """Say the linear beam's own error at a peak tip deflection `amplitude` / L, and its remedy."""
     try:
         gap = model_form.linear_model_error(amplitude)
+        largest = model_form.linear_model_error(amplitude, model_form.table(column='gap_max'))
     except model_form.ModelFormError as err:
         return f"the linear beam's own error at this deflection is not known: {err}"
     text = (f"the linear beam's own error at this deflection: about {gap:.3%} of the peak "
-            f'(largest tip gap to a geometrically exact beam, {model_form.TABLE})')
+            f'RMS, {largest:.3%} largest (its tip against a geometrically exact beam, '
+            f'{model_form.TABLE})')
     remedy = 'the remedy is the large-deflection effect (scene switch large_deflection)'
     if target <= 0.0:
         return text + f'; an accuracy target below it cannot be met by the linear model: {remedy}'
