@@ -134,6 +134,7 @@ class Row:
     exact_max: float
     exact_rms: float
     bare: float                 # wall s per simulated s
+    bare_cpu: float             # CPU s of the process per simulated s (less load-dependent)
     node: float = math.nan      # wall s per simulated s in the Simulator at 100 Hz
     counted: float = math.nan   # s per simulated s by config/step_cost.csv
     pareto: bool = False
@@ -256,7 +257,7 @@ def measure(beam_si, ref: Reference, variant: Variant, size: int, step_ms: float
     m = ref.maneuver
     end, count = _times(m, step_ms)
     profile = m.profile(ts)
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     if variant.method == 'modal':
         sol = methods.exact_solution(beam, profile, end / ts, time_step=step_ms * 1e-3 / ts,
                                      n_modes=size, residual_modes=1)
@@ -264,7 +265,7 @@ def measure(beam_si, ref: Reference, variant: Variant, size: int, step_ms: float
         sol = methods.simulate(beam, profile, end / ts, variant.method, grid_points=size,
                                time_step=step_ms * 1e-3 / ts, residual_modes=1,
                                effects=EFFECTS[variant.effects][0])
-    wall = time.perf_counter() - start
+    wall, cpu = time.perf_counter() - start, time.process_time() - cpu
     stride = int(round(step_ms / ref.step_ms))
     keep = slice(0, count * stride + 1, stride)
     t, linear = ref.t[keep], ref.linear[variant.effects][keep]
@@ -278,7 +279,7 @@ def measure(beam_si, ref: Reference, variant: Variant, size: int, step_ms: float
         exact_max = float(np.max(np.abs(diff)) / ref.peak)
         exact_rms = float(np.sqrt(np.mean(diff ** 2)) / ref.peak)
     return Row(ref.name, variant.label, variant.method, variant.effects, size, step_ms,
-               tip_max, tip_rms, exact_max, exact_rms, wall / end)
+               tip_max, tip_rms, exact_max, exact_rms, wall / end, cpu / end)
 
 
 def node_cost(maneuver, variant: Variant, size: int, step_ms: float, seconds: float) -> float:
@@ -385,15 +386,17 @@ def target_verdict(rows: list[Row]) -> str:
     within = [r for r in smooth if r.tip_max <= error]
     fastest = max(within, key=lambda r: 1.0 / r.bare) if within else None
     tail = (f'; the fastest within the error is {fastest.label} at {1 / fastest.bare:.0f}x '
-            f'measured ({1 / fastest.counted:.0f}x by the counted table)'
-            if fastest else '; no run is within the error')
+            f'wall ({1 / fastest.bare_cpu:.0f}x by its CPU time, {1 / fastest.counted:.0f}x by '
+            'the counted table) on this loaded machine' if fastest
+            else '; no run is within the error')
     return f'{head}: not met{tail}'
 
 
 # -- outputs ----------------------------------------------------------------------------
 CSV_FIELDS = ('maneuver', 'variant', 'method', 'effects', 'size', 'dt_ms', 'tip_max_rel',
               'tip_rms_rel', 'exact_beam_max_rel', 'exact_beam_rms_rel',
-              'bare_wall_per_sim_s', 'node_wall_per_sim_s', 'counted_wall_per_sim_s',
+              'bare_wall_per_sim_s', 'bare_cpu_per_sim_s', 'node_wall_per_sim_s',
+              'counted_wall_per_sim_s',
               'bare_real_time_factor', 'node_real_time_factor', 'pareto')
 
 
@@ -404,7 +407,8 @@ def write_csv(rows, path: Path) -> None:
         for r in rows:
             w.writerow([r.maneuver, r.variant, r.method, r.effects, r.size, f'{r.dt_ms:g}',
                         f'{r.tip_max:.4e}', f'{r.tip_rms:.4e}', f'{r.exact_max:.4e}',
-                        f'{r.exact_rms:.4e}', f'{r.bare:.4e}', f'{r.node:.4e}',
+                        f'{r.exact_rms:.4e}', f'{r.bare:.4e}', f'{r.bare_cpu:.4e}',
+                        f'{r.node:.4e}',
                         f'{r.counted:.4e}', f'{1 / r.bare:.1f}', f'{1 / r.node:.1f}',
                         int(r.pareto)])
 
@@ -424,7 +428,8 @@ def write_markdown(rows, refs, form, verdict, loads, plan_name, command, path: P
            '**vs exact beam**: the same against the geometrically exact beam (converged Exudyn '
            "ANCF, docs/study/exact_reference.md), relative to that beam's peak: where it stops "
            "falling, the linear model's own error is the floor, not the grid. **bare**: wall "
-           'time of `methods.simulate` per simulated second (real-time factor = its inverse). '
+           'time of `methods.simulate` per simulated second (real-time factor = its inverse); '
+           '**bare (CPU)**: its CPU time instead, less sensitive to a loaded machine. '
            '**node**: the same method, grid and step in `flexbeam_sim.Simulator` (what the '
            f'node runs), ticked free-running as the node ticks it, outputs at {NODE_RATE:g} '
            "Hz with /clock wanted (a /clock subscriber), the maneuver's plateau rate held "
@@ -463,11 +468,13 @@ def write_markdown(rows, refs, form, verdict, loads, plan_name, command, path: P
         out += ['', f'## {name}', '', 'Pareto front (cheapest first): ' + '; '.join(
             f'{r.label} ({r.tip_max:.3%}, {1 / r.bare:.0f}x)' for r in front), '',
             '| variant | N / n | dt (ms) | tip max | tip RMS | vs exact beam max | RTF bare | '
-            'RTF node | RTF counted | P |', '|---|---|---|---|---|---|---|---|---|---|']
+            'RTF bare (CPU) | RTF node | RTF counted | P |',
+            '|---|---|---|---|---|---|---|---|---|---|---|']
         for r in sub:
             out.append(f'| {r.variant} | {r.size} | {r.dt_ms:g} | {r.tip_max:.2e} | '
                        f'{r.tip_rms:.2e} | {r.exact_max:.2e} | {1 / r.bare:.0f} | '
-                       f'{1 / r.node:.0f} | {1 / r.counted:.0f} | {"P" if r.pareto else ""} |')
+                       f'{1 / r.bare_cpu:.0f} | {1 / r.node:.0f} | {1 / r.counted:.0f} | '
+                       f'{"P" if r.pareto else ""} |')
     path.write_text('\n'.join(out) + '\n')
 
 
@@ -481,6 +488,7 @@ def plot(rows, refs, loads, path: Path) -> None:
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
+    import matplotlib.ticker
 
     names = list(refs)
     fig, axes = plt.subplots(2, len(names), figsize=(5.5 * len(names), 9), sharey=True,
@@ -489,8 +497,8 @@ def plot(rows, refs, loads, path: Path) -> None:
     for col, name in enumerate(names):
         sub = [r for r in rows if r.maneuver == name]
         for row, (cost, what) in enumerate((('bare', 'bare model (methods.simulate)'),
-                                            ('node', f'node (Simulator, outputs at '
-                                                     f'{NODE_RATE:g} Hz)'))):
+                                            ('node', f'node (Simulator ticked as the node, '
+                                                     f'outputs at {NODE_RATE:g} Hz)'))):
             ax = axes[row][col]
             for r in sub:
                 x = 1.0 / getattr(r, cost)
@@ -505,6 +513,7 @@ def plot(rows, refs, loads, path: Path) -> None:
                                facecolors='none', edgecolors=colour, alpha=0.85)
             ax.set(xscale='log', yscale='log', title=f'{name}: {what}',
                    xlabel='real-time factor (simulated s / wall s)')
+            ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
             ax.grid(True, which='both', alpha=0.25)
         axes[0][col].set_ylabel('largest tip error / peak')
         axes[1][col].set_ylabel('largest tip error / peak')
