@@ -497,8 +497,8 @@ def plot(rows, refs, loads, path: Path) -> None:
     for col, name in enumerate(names):
         sub = [r for r in rows if r.maneuver == name]
         for row, (cost, what) in enumerate((('bare', 'bare model (methods.simulate)'),
-                                            ('node', f'node (Simulator ticked as the node, '
-                                                     f'outputs at {NODE_RATE:g} Hz)'))):
+                                            ('node', f'as the node ({NODE_RATE:g} Hz '
+                                                     'outputs)'))):
             ax = axes[row][col]
             for r in sub:
                 x = 1.0 / getattr(r, cost)
