@@ -170,13 +170,17 @@ def choose(target: float, scene: Scene, max_rate: float,
                       horizon=horizon)
     rates = spin_range(scene, max_rate)
     span = horizon / scene.beam.time_scale
-    meeting, best = [], None
+    meeting, best, cheapest = [], None, float('inf')
     for name in names:
         # at one step a finer grid only costs more, but a shorter step need not
         # (a held control period is one product however many steps it has:
-        # planning/step_cost.py), so every step is searched from the coarsest grid
+        # planning/step_cost.py), so every step is searched from the coarsest
+        # grid, up to the grids that cost less than the cheapest pick found so far
         for dt in TIME_STEPS:
-            found = _smallest_grid(scene, name, dt, rates, span, target, len(GRIDS))
+            below = sum(_cost(costs, name, n, dt, scene.drive) < cheapest for n in GRIDS)
+            if below == 0:
+                continue
+            found = _smallest_grid(scene, name, dt, rates, span, target, below)
             if found is None:
                 break
             index, estimate = found
@@ -185,6 +189,7 @@ def choose(target: float, scene: Scene, max_rate: float,
             if _judged(estimate) > target:
                 continue          # the step's own error is the floor: try a shorter one
             meeting.append((name, GRIDS[index], dt, estimate))
+            cheapest = min(cheapest, _cost(costs, name, GRIDS[index], dt, scene.drive))
     if not meeting:
         if best is None:
             raise AccuracyError(f'none of the methods {names} models scene {scene.name}')
@@ -318,6 +323,12 @@ def step_costs(path: Path | None = None) -> dict:
     except (OSError, KeyError, ValueError) as err:
         raise AccuracyError(f'step cost table {path} cannot be read ({err}); run '
                             'python -m flexbeam_sim.tools.study to write it') from None
+
+
+def _cost(costs: dict, method: str, grid_points: int, time_step: float, drive: str) -> float:
+    """Give the candidate's wall s per simulated s by the table (inf where it has none)."""
+    key = (method, grid_points, round(time_step * 1e3, 6), drive)
+    return costs[key] / time_step if key in costs else float('inf')
 
 
 def _wall(costs: dict, method: str, grid_points: int, time_step: float,
