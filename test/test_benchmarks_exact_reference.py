@@ -24,7 +24,7 @@ def test_the_ladder_is_extrapolated_at_the_order_it_shows():
 
 def test_a_finer_grid_takes_the_ladders_time_correction():
     runs = runs_of('smooth', fine=(5e-4,))
-    tip, space, *_ , label = exact_reference.reference(runs, 'smooth')
+    tip, space, *_, label = exact_reference.reference(runs, 'smooth')
     assert np.max(np.abs(tip - (TRUE + 1e-6 * SHAPE))) < 1e-9
     assert space == pytest.approx(1e-6 / np.max(np.abs(runs['smooth|16|2.500e-04'])), rel=1e-3)
     assert label.startswith('32 elements at 0.5 ms')

@@ -170,7 +170,7 @@ def borrowed(runs: dict, name: str, got):
         corrected = tip + scale * (theirs[0] - runs[key])
         peak = float(np.max(np.abs(tip)))
         return (corrected, got[1], float('nan'), _gap(corrected, tip, peak),
-                f'{e} elements at {d * 1e3:g} ms, corrected in time by {other}\'s correction '
+                f"{e} elements at {d * 1e3:g} ms, corrected in time by {other}'s correction "
                 f'scaled by the angle ratio {scale:.3g}')
     return got
 
