@@ -387,7 +387,7 @@ def target_verdict(rows: list[Row]) -> str:
     fastest = max(within, key=lambda r: 1.0 / r.bare) if within else None
     tail = (f'; the fastest within the error is {fastest.label} at {1 / fastest.bare:.0f}x '
             f'wall ({1 / fastest.bare_cpu:.0f}x by its CPU time, {1 / fastest.counted:.0f}x by '
-            'the counted table) on this loaded machine' if fastest
+            'the counted table) on this shared machine' if fastest
             else '; no run is within the error')
     return f'{head}: not met{tail}'
 
@@ -428,7 +428,8 @@ def write_markdown(rows, refs, form, verdict, loads, plan_name, command, path: P
            '**vs exact beam**: the same against the geometrically exact beam (converged Exudyn '
            "ANCF, docs/study/exact_reference.md), relative to that beam's peak: where it stops "
            "falling, the linear model's own error is the floor, not the grid. **bare**: wall "
-           'time of `methods.simulate` per simulated second (real-time factor = its inverse); '
+           'time of the `methods.simulate` call, compile included (a cold start each run), per '
+           'simulated second (real-time factor = its inverse); '
            '**bare (CPU)**: its CPU time instead, less sensitive to a loaded machine. '
            '**node**: the same method, grid and step in `flexbeam_sim.Simulator` (what the '
            f'node runs), ticked free-running as the node ticks it, outputs at {NODE_RATE:g} '
