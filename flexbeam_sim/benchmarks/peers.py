@@ -169,14 +169,17 @@ def run_fd(beam, grid_points: int, dt: float, method: str = 'fd-staggered',
 
 # --------------------------------------------------------------------------- Exudyn
 def run_exudyn(beam, elements: int, dt: float, relative_tolerance: float = 1e-5,
-               profile=None, end: float = END, residual_mode: int | None = None):
+               profile=None, end: float = END, residual_mode: int | None = None,
+               modified_newton: bool = True):
     """
     Run Exudyn on ANCF Cable2D elements.
 
     Node 0 follows the hub rim and the hub's direction (four coordinate
     constraints with offset user functions).  `profile` (SI; None: this
     module's maneuver) is the hub angle, observed to `end` s;
-    `residual_mode` Exudyn's newton.residualMode (None: its default).
+    `residual_mode` Exudyn's newton.residualMode (None: its default); full
+    Newton (`modified_newton` False) where the modified one fails (fine
+    grids at short steps).
     """
     import exudyn as exu
     from exudyn.itemInterface import CoordinateConstraint
@@ -219,6 +222,7 @@ def run_exudyn(beam, elements: int, dt: float, relative_tolerance: float = 1e-5,
     ss.timeIntegration.newton.relativeTolerance = relative_tolerance
     if residual_mode is not None:
         ss.timeIntegration.newton.residualMode = residual_mode
+    ss.timeIntegration.newton.useModifiedNewton = modified_newton
     ss.solution.file.write = False
     ss.solution.sensors.writePeriod = dt
     start = time.perf_counter()
