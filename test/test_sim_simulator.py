@@ -296,3 +296,20 @@ def test_diagnostics_warn_once_the_tip_passes_where_the_linear_model_misses_the_
             assert f'accuracy target {target:g}' in passed[0].message
         else:
             assert all(status.level == 0 for status in passed)
+
+
+def test_a_geometrically_exact_beam_gets_no_linear_model_warning():
+    # the large-deflection effect is the remedy the warning names: with it on, nothing to warn of
+    from flexbeam_sim.planning import model_form
+    target = 0.001
+    limit = model_form.deflection_for(target)
+    sim = Simulator(scene='scenes/large_deflection.yaml', clock=Wall(),
+                    accuracy_target=target, grid_points=8)
+    sim.reset()
+    length = sim.engine.plant.beam.length
+    deepest = 0.0
+    for _ in range(150):
+        sim.step(velocity=0.3)
+        deepest = max(deepest, abs(sim.engine.plant.tip_deflection) / length)
+        assert sim.statuses()[2].level == 0, sim.statuses()[2].message
+    assert deepest > limit

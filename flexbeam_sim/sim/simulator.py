@@ -497,7 +497,9 @@ class Simulator:
             self.engine.reset_hint, self.holding,
             rebuild.describe(wanted.settings) if wanted is not None else '',
             self.rebuilder.seconds_wanted(), self.rebuild_failure, s['accuracy_target'],
-            sim_settings.linear_limit(s['accuracy_target'])))
+            # a geometrically exact beam has what the linear one leaves out
+            0.0 if self.engine.plant.scene.effects.large_deflection
+            else sim_settings.linear_limit(s['accuracy_target'])))
 
     # -- settings at run time -----------------------------------------------------------
     def check_change(self, changed: dict) -> str | None:
