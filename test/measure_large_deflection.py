@@ -15,9 +15,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from flexbeam_sim.model.large_deflection import LargeDeflectionModel  # noqa: E402
 from flexbeam_sim.model.maneuvers import SmoothedPulse  # noqa: E402
 from flexbeam_sim.model.methods import simulate  # noqa: E402
+from large_deflection_cases import BEAM, bent, LINEAR, ON, T  # noqa: E402
 import numpy as np  # noqa: E402
 import oracles  # noqa: E402
-from test_model_large_deflection import BEAM, bent, LINEAR, ON, T  # noqa: E402
 
 
 def main():

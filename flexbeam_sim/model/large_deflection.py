@@ -494,8 +494,8 @@ class LargeDeflectionModel(ArmModel):
     def step_torque(self, state: HermiteState, torque: float) -> float:
         """Advance with the hub torque held over the step; the hub turns freely."""
         torque = float(torque)
-        q1, p1, rate1, turn, _ = self._collocate(state.stages, state.v, state.v_rate, state.rate,
-                                              self.time_step, torque)
+        q1, p1, rate1, turn, _ = self._collocate(state.stages, state.v, state.v_rate,
+                                                 state.rate, self.time_step, torque)
         state.theta_prev, state.v_prev = state.theta, state.v
         state.v, state.v_rate = q1, p1
         state.theta += turn
