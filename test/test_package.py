@@ -191,7 +191,8 @@ def test_share_holds_the_launch_file_and_the_cost_model(install_prefix):
     compile(source, str(launch), 'exec')
     for exe in ('sim', 'trajectory'):
         assert f"executable='{exe}'" in source and (install_prefix / 'lib' / PKG / exe).is_file()
-    assert (share / 'config' / 'accuracy_cost.csv').is_file()
+    assert (share / 'config' / 'step_cost.csv').is_file()
+    assert (share / 'config' / 'model_form.csv').is_file()
 
 
 def test_share_holds_the_xacro_the_installed_package_finds(install_prefix):
