@@ -313,16 +313,3 @@ def test_a_geometrically_exact_beam_gets_no_linear_model_warning():
         deepest = max(deepest, abs(sim.engine.plant.tip_deflection) / length)
         assert sim.statuses()[2].level == 0, sim.statuses()[2].message
     assert deepest > limit
-
-
-def test_a_reset_never_publishes_a_second_state_with_the_same_stamp():
-    # robot_state_publisher and TF drop (and warn of) a second transform at one stamp: a
-    # reset just after a state went out shows the reset state at the next publication
-    sim, sink = make(publish_rate=100.0)
-    sim.reset()
-    sim.step(velocity=0.2)
-    sim.reset()
-    after = sim.step()
-    stamps = [ns for ns, _ in sink.topic('joint_states')]
-    assert all(b > a for a, b in zip(stamps, stamps[1:])), stamps
-    assert after.hub_angle == 0.0 and after.hub_rate == 0.0

@@ -146,7 +146,6 @@ class Simulator:
         self._ever_connected = False
         self.unpaired = 0             # commands that answered no offered state
         self._last = {}               # output name -> values last published (held after a fault)
-        self._state_ns = -1           # stamp of the last state published
         self.swap_held = False        # lockstep: the next period waits for the rebuild
         self._apply_settings()
 
@@ -187,14 +186,9 @@ class Simulator:
             # late, then this state is offered (never two unanswered at once)
             self.late = 1 if self.awaiting and self.connected else self.late
             self.awaiting, self.offer_pending = False, True
-        elif self.settings['lockstep']:
-            if self.connected:
-                self._publish_all()
-                self.awaiting = True
-        elif self.engine.stamp_ns() != self._state_ns:
-            # a state went out at this instant already: a second one at the same stamp
-            # would be dropped by TF, so the reset state goes out at the next publication
+        elif not self.settings['lockstep'] or self.connected:
             self._publish_all()
+            self.awaiting = self.settings['lockstep']
         return self.observation()
 
     def step(self, velocity: float | None = None, torque: float | None = None,
@@ -487,7 +481,6 @@ class Simulator:
         if clock:
             schedule.clock_sent(engine.time)
         if state:
-            self._state_ns = ns
             engine.mark_interval()      # the next state instant's means start here
             schedule.state_sent(engine.time)
             for hear in self.after_state:
