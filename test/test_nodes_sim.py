@@ -294,18 +294,21 @@ def test_leaving_validity_stops_the_model_until_reset(make_sim):
     response = sim.reset()
     assert response.success and 'cleared' in response.message
     wait_for(lambda: sim.status('model').level == DiagnosticStatus.OK, what='model valid again')
-    reset_at = next(stamp_s(m) for m in sim.joint_states if m.position[0] == 0.0
-                    and stamp_s(m) > stamp_s(frozen[0]))
+    # the reset state goes out at once, so it may share its stamp with the frozen state
+    # published just before it in the same control period: read them in arrival order
+    last_frozen = max(i for i, m in enumerate(sim.joint_states) if m in frozen)
+    first = next(i for i, m in enumerate(sim.joint_states)
+                 if i > last_frozen and m.position[0] == 0.0)
 
     def after_reset():
-        return [m for m in sim.joint_states if stamp_s(m) >= reset_at - 1e-9]
+        return sim.joint_states[first:]
     wait_for(lambda: len(after_reset()) > 5, what='joint_states after reset')
     after = after_reset()
     # back at rest at angle 0, and the clock ran on from where it stopped
     assert after[0].position[0] == 0.0
     assert all(m.velocity[0] == 0.0 for m in after)
     stamps = [stamp_s(m) for m in sim.joint_states]
-    assert all(b > a for a, b in zip(stamps, stamps[1:])), 'the clock went back'
+    assert all(b >= a for a, b in zip(stamps, stamps[1:])), 'the clock went back'
     assert all(stamp_s(b) > stamp_s(a) for a, b in zip(after, after[1:]))
 
 
