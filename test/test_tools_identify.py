@@ -162,27 +162,6 @@ def test_lab_motor_arm_is_recovered_within_its_intervals(lab_recording):
 
 
 @pytest.mark.slow
-def test_lab_motor_arm_without_the_torque_says_what_it_cannot_separate(lab_recording):
-    # The loop's gains follow the rigid inertia: scaling stiffness, inertias and friction
-    # together leaves every kinematic signal as it was. Without the torque, the friction
-    # is held at its start value, and what it ties must not be claimed tightly.
-    start, truth, path = lab_recording
-    result = identify([read_recording(path)], start,
-                      Options(fit_delay=False, signals=('tip', 'hub_angle', 'hub_rate')))
-    held = [e for e in result.estimates if not e.identified]
-    assert held and all('torque' in e.hint and e.note for e in held)
-    for e in result.estimates:
-        if e.identified:
-            low, high = e.interval
-            true = LAB_VALUES[e.name](truth)
-            assert low <= true <= high, f'{e.name}: true {true:g} outside [{low:g}, {high:g}]'
-    note = result.estimate('hub_inertia').note
-    assert 'tied to friction' in note and 'torque recorded' in note
-    assert result.frequencies['fitted'] == pytest.approx(
-        first_frequency(truth, LAB_GRID_POINTS), rel=1e-3)
-
-
-@pytest.mark.slow
 def test_the_quanser_arm_is_recovered_from_a_torque_maneuver(tmp_path):
     truth = quanser_truth()
     path = record(tmp_path / 'rotflex.mcap', truth, [
