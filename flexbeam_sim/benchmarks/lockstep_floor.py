@@ -146,7 +146,7 @@ def run_echo(executor_kind: str, sends: str, raw: bool) -> None:
     """Answer every state with a Float64, as pd_controller does (both topics first)."""
     from flexbeam_sim.nodes import messages
     from flexbeam_sim.nodes.spinning import init_stoppable
-    from flexbeam_sim.nodes.spinning import spin_until
+    from flexbeam_sim.nodes.spinning import spin_node
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64
@@ -172,15 +172,7 @@ def run_echo(executor_kind: str, sends: str, raw: bool) -> None:
         node.create_subscription(JointState if topic == 'joint_states' else Float64, topic,
                                  heard(topic), 10, raw=raw)
     command = node.create_publisher(Float64, 'hub/cmd_torque', 10)
-    executor = _executor(executor_kind)
-    executor.add_node(node)
-    try:
-        spin_until(executor, stop)
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        import rclpy
-        rclpy.try_shutdown()
+    spin_node(node, stop, _executor(executor_kind))
 
 
 def _environment(domain: int, tree: Path) -> dict:

@@ -25,12 +25,10 @@ import sys
 
 from flexbeam_sim.model.scene import load_scene
 from flexbeam_sim.nodes.parameters import describe as _describe
-from flexbeam_sim.nodes.spinning import events_executor
 from flexbeam_sim.nodes.spinning import init_stoppable
-from flexbeam_sim.nodes.spinning import spin_until
+from flexbeam_sim.nodes.spinning import spin_node
 from flexbeam_sim.planning.lqr import design_for
 from flexbeam_sim.planning.lqr import LQRLaw
-import rclpy
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
@@ -90,15 +88,7 @@ class LQRController(Node):
 def main(args=None) -> int:
     """Run `lqr_controller [--ros-args ...]` until Ctrl-C or SIGTERM."""
     stop = init_stoppable(args)
-    node = LQRController()
-    executor = events_executor()
-    executor.add_node(node)
-    try:
-        spin_until(executor, stop)
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
+    spin_node(LQRController(), stop)
     return 0
 
 

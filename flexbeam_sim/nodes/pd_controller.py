@@ -26,10 +26,8 @@ import sys
 
 from flexbeam_sim.nodes import messages
 from flexbeam_sim.nodes.parameters import describe as _describe
-from flexbeam_sim.nodes.spinning import events_executor
 from flexbeam_sim.nodes.spinning import init_stoppable
-from flexbeam_sim.nodes.spinning import spin_until
-import rclpy
+from flexbeam_sim.nodes.spinning import spin_node
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
@@ -102,15 +100,7 @@ def main(args=None) -> int:
     """Run `pd_controller [--ros-args ...]` until Ctrl-C or SIGTERM."""
     # as `sim` does: the events executor answers each state as it arrives
     stop = init_stoppable(args)
-    node = PDController()
-    executor = events_executor()
-    executor.add_node(node)
-    try:
-        spin_until(executor, stop)
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
+    spin_node(PDController(), stop)
     return 0
 
 

@@ -58,3 +58,15 @@ def spin_until(executor, stop: threading.Event) -> None:
             executor.spin_once(timeout_sec=STOP_CHECK)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+
+
+def spin_node(node, stop: threading.Event, executor=None) -> None:
+    """Spin one node until `stop` (the events executor unless given), then shut it all down."""
+    executor = executor or events_executor()
+    executor.add_node(node)
+    try:
+        spin_until(executor, stop)
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
