@@ -49,6 +49,7 @@ from flexbeam_sim.model.effects import Effects
 from flexbeam_sim.model.effects import SIMPLE_FLEXURE
 from flexbeam_sim.model.params import load_beam
 from flexbeam_sim.model.scene import load_scene
+from flexbeam_sim.model.transition import drive_profile
 from flexbeam_sim.paths import config_dir
 from flexbeam_sim.paths import default_beam_file
 from flexbeam_sim.planning import accuracy
@@ -76,6 +77,9 @@ EFFECTS = {
     'simple flexure': (SIMPLE_FLEXURE, 'scenes/thesis.yaml', 'modal series'),
     'stiffened': (Effects(centrifugal_stiffening=True), 'scenes/fast_spin.yaml',
                   'converged hermite'),
+    # the geometrically exact beam's own exact solution is the exact reference itself
+    'large deflection': (Effects(centrifugal_stiffening=True, large_deflection=True),
+                         'scenes/large_deflection.yaml', 'geometrically exact'),
 }
 VARIANTS = (
     Variant('thesis', 'thesis', 'simple flexure', 'fd'),
@@ -87,22 +91,30 @@ VARIANTS = (
     Variant('fd-staggered+stiffening', 'fd-staggered', 'stiffened', 'fd'),
     Variant('hermite+stiffening', 'hermite', 'stiffened', 'hermite'),
     Variant('hermite-exact+stiffening', 'hermite-exact', 'stiffened', 'hermite'),
+    Variant('hermite+large deflection', 'hermite', 'large deflection', 'large'),
 )
 SWEPT = ('rectangular', 'smooth', 'fast')
 PLANS = {
     'full': {'fd': (10, 20, 40, 80), 'hermite': (5, 8, 12, 20, 40), 'modal': (2, 4, 8, 16),
-             'steps_ms': (4.0, 2.0, 1.0, 0.5), 'maneuvers': SWEPT, 'node_seconds': 8.0},
-    'reduced': {'fd': (20, 40), 'hermite': (8, 12, 20), 'modal': (4, 8),
-                'steps_ms': (4.0, 1.0), 'maneuvers': SWEPT, 'node_seconds': 8.0},
+             'large': (8, 12, 20), 'steps_ms': (4.0, 2.0, 1.0, 0.5),
+             'large_steps_ms': (4.0, 1.0), 'maneuvers': SWEPT, 'node_seconds': 8.0},
+    'reduced': {'fd': (20, 40), 'hermite': (8, 12, 20), 'modal': (4, 8), 'large': (8, 20),
+                'steps_ms': (4.0, 1.0), 'large_steps_ms': (4.0,), 'maneuvers': SWEPT,
+                'node_seconds': 8.0},
     # for the tests: a coarser stiffened reference, a second of the node
-    'quick': {'fd': (10,), 'hermite': (5, 10), 'modal': (2,), 'steps_ms': (4.0,),
-              'maneuvers': ('smooth',), 'node_seconds': 1.0,
-              'converged': ('hermite', 20, 14, 0.5)},
+    'quick': {'fd': (10,), 'hermite': (5, 10), 'modal': (2,), 'large': (5,),
+              'steps_ms': (4.0,), 'large_steps_ms': (4.0,), 'maneuvers': ('smooth',),
+              'node_seconds': 1.0, 'converged': ('hermite', 20, 14, 0.5)},
 }
 MODAL_STEP_MS = 2.0
 SERIES_TERMS = {'rectangular': 60}       # the modal reference's terms (else DEFAULT_TERMS)
 DEFAULT_TERMS = 24
 CONVERGED = ('hermite', 40, 28, 0.125)   # the stiffened reference: method, N, check N, dt ms
+# where no peer trace is stored (the rectangular pulse's Exudyn ladder was stopped for
+# time: docs/study/exact_reference.md), the
+# geometrically exact reference is the large-deflection model, N and check N at the plan's
+# finest step
+EXACT_CONVERGED = (20, 12)
 NODE_RATE = 100.0                        # Hz, outputs and commands of the node runs
 TARGET = (1e-4, 1000.0)                  # the smooth pulse's front: largest tip error, RTF
 
@@ -117,8 +129,9 @@ class Reference:
     t: np.ndarray               # s
     linear: dict                # effects key -> tip
     linear_note: dict           # effects key -> how it was made and how converged
-    exact: np.ndarray | None    # the geometrically exact tip at t, or None
-    peak: float                 # m, of the geometrically exact tip (else the linear one)
+    exact: np.ndarray           # the geometrically exact tip at t
+    exact_note: str             # how it was made
+    peak: float                 # m, of the geometrically exact tip
 
 
 @dataclass
@@ -133,8 +146,9 @@ class Row:
     tip_rms: float
     exact_max: float
     exact_rms: float
-    bare: float                 # wall s per simulated s
+    bare: float                 # wall s of the stepping per simulated s (after the build)
     bare_cpu: float             # CPU s of the process per simulated s (less load-dependent)
+    build: float                # wall s of the model's build (NaN: modal, in `bare`)
     node: float = math.nan      # wall s per simulated s in the Simulator at 100 Hz
     counted: float = math.nan   # s per simulated s by config/step_cost.csv
     pareto: bool = False
@@ -217,21 +231,45 @@ def _linear_reference(beam_si, maneuver, effects_key, step_ms, name, converged):
 def build_references(beam_si, plan: dict, log) -> dict:
     finest = min(plan['steps_ms'] + (MODAL_STEP_MS,))
     traces = exact_traces()
-    wanted = {v.effects for v in VARIANTS}
+    wanted = {v.effects for v in VARIANTS if plan.get(v.family)}
     refs = {}
     for name in plan['maneuvers']:
         m = model_form.REFERENCE_MANEUVERS[name]
         start = time.perf_counter()
         linear, notes, t = {}, {}, None
         for key in sorted(wanted):
-            t, linear[key], notes[key] = linear_reference(beam_si, m, key, finest, name,
-                                                          plan.get('converged', CONVERGED))
-        exact = _at(t, *traces[name]) if name in traces else None
-        peak = float(np.max(np.abs(exact if exact is not None else linear['stiffened'])))
-        refs[name] = Reference(name, m, finest, t, linear, notes, exact, peak)
+            if EFFECTS[key][2] != 'geometrically exact':
+                t, linear[key], notes[key] = linear_reference(
+                    beam_si, m, key, finest, name, plan.get('converged', CONVERGED))
+        if name in traces:
+            exact, exact_note = _at(t, *traces[name]), 'converged Exudyn ANCF'
+        else:
+            exact, exact_note = large_deflection_reference(beam_si, m, finest, t)
+        for key in wanted - set(linear):
+            linear[key], notes[key] = exact, 'the geometrically exact reference'
+        peak = float(np.max(np.abs(exact)))
+        refs[name] = Reference(name, m, finest, t, linear, notes, exact, exact_note, peak)
         log(f'references {name}: {"; ".join(notes.values())}; geometrically exact: '
-            f'{"yes" if exact is not None else "none"} ({time.perf_counter() - start:.1f} s)')
+            f'{exact_note} ({time.perf_counter() - start:.1f} s)')
     return refs
+
+
+def large_deflection_reference(beam_si, maneuver, step_ms: float, t) -> tuple:
+    """Give (tip m at t, note) of the large-deflection model on EXACT_CONVERGED's grids."""
+    beam, ts = beam_si.nondimensional(), beam_si.time_scale
+    end, _ = _times(maneuver, step_ms)
+    tips = []
+    for grid in EXACT_CONVERGED:
+        sol = methods.simulate(beam, maneuver.profile(ts), end / ts, 'hermite',
+                               grid_points=grid, time_step=step_ms * 1e-3 / ts,
+                               residual_modes=1, effects=EFFECTS['large deflection'][0])
+        tips.append(sol.tip_deflection * beam_si.length)
+    if len(tips[0]) != len(t):
+        raise RuntimeError('the large-deflection reference and the linear one do not match')
+    gap = float(np.max(np.abs(tips[0] - tips[1])) / np.max(np.abs(tips[0])))
+    n, check = EXACT_CONVERGED
+    return tips[0], (f'the large-deflection model, hermite N = {n}, dt = {step_ms:g} ms '
+                     f'(differs from N = {check} by {gap:.1e} of the peak)')
 
 
 def model_form_rows(beam_si, log) -> list[dict]:
@@ -258,28 +296,30 @@ def measure(beam_si, ref: Reference, variant: Variant, size: int, step_ms: float
     end, count = _times(m, step_ms)
     profile = m.profile(ts)
     start, cpu = time.perf_counter(), time.process_time()
+    build = math.nan
     if variant.method == 'modal':
-        sol = methods.exact_solution(beam, profile, end / ts, time_step=step_ms * 1e-3 / ts,
-                                     n_modes=size, residual_modes=1)
+        tip_nd = methods.exact_solution(beam, profile, end / ts, time_step=step_ms * 1e-3 / ts,
+                                        n_modes=size, residual_modes=1).tip_deflection
     else:
-        sol = methods.simulate(beam, profile, end / ts, variant.method, grid_points=size,
-                               time_step=step_ms * 1e-3 / ts, residual_modes=1,
-                               effects=EFFECTS[variant.effects][0])
+        # methods.simulate's two parts, timed apart: a node builds once and then steps
+        model = methods.compile_model(beam, size, step_ms * 1e-3 / ts, variant.method,
+                                      EFFECTS[variant.effects][0])
+        built, built_cpu = time.perf_counter(), time.process_time()
+        build, start, cpu = built - start, built, built_cpu
+        tip_nd = drive_profile(model, profile, count).tip
     wall, cpu = time.perf_counter() - start, time.process_time() - cpu
     stride = int(round(step_ms / ref.step_ms))
     keep = slice(0, count * stride + 1, stride)
-    t, linear = ref.t[keep], ref.linear[variant.effects][keep]
-    if len(t) != len(sol.t) or np.max(np.abs(t - sol.t * ts)) > 1e-6 * step_ms * 1e-3:
+    linear = ref.linear[variant.effects][keep]
+    if len(linear) != len(tip_nd):
         raise RuntimeError(f'{variant.label}: reference and run times do not match')
-    tip = sol.tip_deflection * beam_si.length
+    tip = tip_nd * beam_si.length
     tip_max, tip_rms = methods.relative_error(tip, linear)
-    exact_max = exact_rms = math.nan
-    if ref.exact is not None:
-        diff = tip - ref.exact[keep]
-        exact_max = float(np.max(np.abs(diff)) / ref.peak)
-        exact_rms = float(np.sqrt(np.mean(diff ** 2)) / ref.peak)
+    diff = tip - ref.exact[keep]
+    exact_max = float(np.max(np.abs(diff)) / ref.peak)
+    exact_rms = float(np.sqrt(np.mean(diff ** 2)) / ref.peak)
     return Row(ref.name, variant.label, variant.method, variant.effects, size, step_ms,
-               tip_max, tip_rms, exact_max, exact_rms, wall / end, cpu / end)
+               tip_max, tip_rms, exact_max, exact_rms, wall / end, cpu / end, build)
 
 
 def node_cost(maneuver, variant: Variant, size: int, step_ms: float, seconds: float) -> float:
@@ -324,8 +364,9 @@ def runs(plan: dict) -> list:
     out = []
     for name in plan['maneuvers']:
         for v in VARIANTS:
-            steps = (MODAL_STEP_MS,) if v.method == 'modal' else plan['steps_ms']
-            for size in plan[v.family]:
+            steps = (MODAL_STEP_MS,) if v.method == 'modal' else \
+                plan.get(f'{v.family}_steps_ms', plan['steps_ms'])
+            for size in plan.get(v.family, ()):
                 for step_ms in steps:
                     out.append((name, v, size, step_ms))
     return out
@@ -395,7 +436,7 @@ def target_verdict(rows: list[Row]) -> str:
 # -- outputs ----------------------------------------------------------------------------
 CSV_FIELDS = ('maneuver', 'variant', 'method', 'effects', 'size', 'dt_ms', 'tip_max_rel',
               'tip_rms_rel', 'exact_beam_max_rel', 'exact_beam_rms_rel',
-              'bare_wall_per_sim_s', 'bare_cpu_per_sim_s', 'node_wall_per_sim_s',
+              'bare_wall_per_sim_s', 'bare_cpu_per_sim_s', 'build_ms', 'node_wall_per_sim_s',
               'counted_wall_per_sim_s',
               'bare_real_time_factor', 'node_real_time_factor', 'pareto')
 
@@ -408,7 +449,7 @@ def write_csv(rows, path: Path) -> None:
             w.writerow([r.maneuver, r.variant, r.method, r.effects, r.size, f'{r.dt_ms:g}',
                         f'{r.tip_max:.4e}', f'{r.tip_rms:.4e}', f'{r.exact_max:.4e}',
                         f'{r.exact_rms:.4e}', f'{r.bare:.4e}', f'{r.bare_cpu:.4e}',
-                        f'{r.node:.4e}',
+                        f'{1e3 * r.build:.2f}', f'{r.node:.4e}',
                         f'{r.counted:.4e}', f'{1 / r.bare:.1f}', f'{1 / r.node:.1f}',
                         int(r.pareto)])
 
@@ -423,13 +464,17 @@ def write_markdown(rows, refs, form, verdict, loads, plan_name, command, path: P
            'Each row is one run of a variant (a method and the scene effects it runs with) on '
            'one grid (N; for the modal solution n, its terms) and time step. **tip max / RMS**: '
            'largest and RMS tip-deflection difference over the run from the exact solution of '
-           'the linear model the run simulates, relative to its peak (simple flexure: the modal '
-           'series; with centrifugal stiffening: a converged Hermite run, see References). '
+           'the model the run simulates, relative to its peak (simple flexure: the modal '
+           'series; with centrifugal stiffening: a converged Hermite run; with large '
+           'deflections: the geometrically exact reference; see References). '
            '**vs exact beam**: the same against the geometrically exact beam (converged Exudyn '
-           "ANCF, docs/study/exact_reference.md), relative to that beam's peak: where it stops "
+           'ANCF, docs/study/exact_reference.md, or where it has none the converged '
+           "large-deflection model), relative to that beam's peak: where it stops "
            "falling, the linear model's own error is the floor, not the grid. **bare**: wall "
-           'time of the `methods.simulate` call, compile included (a cold start each run), per '
-           'simulated second (real-time factor = its inverse); '
+           'time of the model stepping through the maneuver (`methods.simulate` after its '
+           '`compile_model`: a node builds once, then steps), per simulated second '
+           '(real-time factor = its inverse); **build**: the `compile_model` before it, once '
+           'a run (the modal solution: inside its bare time); '
            '**bare (CPU)**: its CPU time instead, less sensitive to a loaded machine. '
            '**node**: the same method, grid and step in `flexbeam_sim.Simulator` (what the '
            f'node runs), ticked free-running as the node ticks it, outputs at {NODE_RATE:g} '
@@ -454,7 +499,7 @@ def write_markdown(rows, refs, form, verdict, loads, plan_name, command, path: P
         m = ref.maneuver
         out.append(f'- **{ref.name}** ({np.degrees(m.angle):.4g} deg in {m.final_time:.4f} s, '
                    f'ramps {m.ramp:g} s, observed {m.end:g} s): {notes}; geometrically exact: '
-                   + ('converged Exudyn ANCF' if ref.exact is not None else 'none') + '.')
+                   f'{ref.exact_note}.')
     out += ['', "## The linear model's own error (config/model_form.csv)", '',
             'The stiffened linear model (converged) against the geometrically exact beam, per '
             'maneuver; what `accuracy_target` and the plan printout quote, and where the '
@@ -469,12 +514,13 @@ def write_markdown(rows, refs, form, verdict, loads, plan_name, command, path: P
         out += ['', f'## {name}', '', 'Pareto front (cheapest first): ' + '; '.join(
             f'{r.label} ({r.tip_max:.3%}, {1 / r.bare:.0f}x)' for r in front), '',
             '| variant | N / n | dt (ms) | tip max | tip RMS | vs exact beam max | RTF bare | '
-            'RTF bare (CPU) | RTF node | RTF counted | P |',
-            '|---|---|---|---|---|---|---|---|---|---|---|']
+            'RTF bare (CPU) | build (ms) | RTF node | RTF counted | P |',
+            '|---|---|---|---|---|---|---|---|---|---|---|---|']
         for r in sub:
             out.append(f'| {r.variant} | {r.size} | {r.dt_ms:g} | {r.tip_max:.2e} | '
                        f'{r.tip_rms:.2e} | {r.exact_max:.2e} | {1 / r.bare:.0f} | '
-                       f'{1 / r.bare_cpu:.0f} | {1 / r.node:.0f} | {1 / r.counted:.0f} | '
+                       f'{1 / r.bare_cpu:.0f} | {1e3 * r.build:.1f} | {1 / r.node:.0f} | '
+                       f'{1 / r.counted:.0f} | '
                        f'{"P" if r.pareto else ""} |')
     path.write_text('\n'.join(out) + '\n')
 
@@ -482,7 +528,7 @@ def write_markdown(rows, refs, form, verdict, loads, plan_name, command, path: P
 STYLE = {'thesis': ('o', 'tab:red'), 'fd-staggered': ('s', 'tab:blue'),
          'fd-ghost': ('^', 'tab:green'), 'hermite': ('P', 'tab:orange'),
          'hermite-exact': ('X', 'tab:brown'), 'modal': ('D', 'tab:purple')}
-EFFECT_SIZE = {'simple flexure': 22, 'stiffened': 60}
+EFFECT_SIZE = {'simple flexure': 22, 'stiffened': 60, 'large deflection': 90}
 
 
 def plot(rows, refs, loads, path: Path) -> None:
@@ -505,7 +551,8 @@ def plot(rows, refs, loads, path: Path) -> None:
                 x = 1.0 / getattr(r, cost)
                 if not math.isfinite(x):
                     continue
-                marker, colour = STYLE.get(r.method, ('*', 'k'))
+                marker, colour = ('*', 'k') if r.effects == 'large deflection' else \
+                    STYLE.get(r.method, ('*', 'k'))
                 size = EFFECT_SIZE.get(r.effects, 30)
                 ax.scatter([x], [max(r.tip_max, floor)], marker=marker, color=colour, s=size,
                            alpha=0.85)
@@ -524,7 +571,9 @@ def plot(rows, refs, loads, path: Path) -> None:
                 plt.Line2D([], [], marker='o', color='k', mfc='none', ls='',
                            label='open: vs geometrically exact beam'),
                 plt.Line2D([], [], marker='o', color='grey', ls='', ms=9,
-                           label='large: with centrifugal stiffening')]
+                           label='large: with centrifugal stiffening'),
+                plt.Line2D([], [], marker='*', color='k', ls='', ms=9,
+                           label='hermite, large deflection (geometrically exact)')]
     axes[0][-1].legend(handles=handles, fontsize=7, loc='lower left')
     fig.suptitle('flexbeam_sim, thesis beam: largest tip error against real-time factor, '
                  'against the exact linear solution (filled) and a geometrically exact beam '
