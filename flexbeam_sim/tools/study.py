@@ -114,7 +114,7 @@ CONVERGED = ('hermite', 40, 28, 0.125)   # the stiffened reference: method, N, c
 # time: docs/study/exact_reference.md), the
 # geometrically exact reference is the large-deflection model, N and check N at the plan's
 # finest step
-EXACT_CONVERGED = (20, 12)
+EXACT_CONVERGED = (40, 20)
 NODE_RATE = 100.0                        # Hz, outputs and commands of the node runs
 TARGET = (1e-4, 1000.0)                  # the smooth pulse's front: largest tip error, RTF
 
@@ -492,7 +492,10 @@ def write_markdown(rows, refs, form, verdict, loads, plan_name, command, path: P
            'config/step_cost.csv and config/model_form.csv): `OPENBLAS_NUM_THREADS=1 python -m '
            'flexbeam_sim.tools.study --plan full --workers 1`.',
            '- The geometrically exact reference it reads (Exudyn, in its own venv): '
-           'docs/study/exact_reference.md.', '',
+           'docs/study/exact_reference.md.',
+           "- Where one run's time goes (the build, the held-rate maps, the steps taken one by "
+           'one, the products): `python -m flexbeam_sim.benchmarks.maneuver_profile` '
+           '(docs/study/maneuver_profile.md).', '',
            '## References', '']
     for ref in refs.values():
         notes = '; '.join(f'{k}: {v}' for k, v in ref.linear_note.items())
@@ -512,17 +515,23 @@ def write_markdown(rows, refs, form, verdict, loads, plan_name, command, path: P
         sub = [r for r in rows if r.maneuver == name]
         front = sorted((r for r in sub if r.pareto), key=lambda r: r.bare)
         out += ['', f'## {name}', '', 'Pareto front (cheapest first): ' + '; '.join(
-            f'{r.label} ({r.tip_max:.3%}, {1 / r.bare:.0f}x)' for r in front), '',
+            f'{r.label} ({r.tip_max:.3%}, {_rtf(r.bare)}x)' for r in front), '',
             '| variant | N / n | dt (ms) | tip max | tip RMS | vs exact beam max | RTF bare | '
             'RTF bare (CPU) | build (ms) | RTF node | RTF counted | P |',
             '|---|---|---|---|---|---|---|---|---|---|---|---|']
         for r in sub:
             out.append(f'| {r.variant} | {r.size} | {r.dt_ms:g} | {r.tip_max:.2e} | '
-                       f'{r.tip_rms:.2e} | {r.exact_max:.2e} | {1 / r.bare:.0f} | '
-                       f'{1 / r.bare_cpu:.0f} | {1e3 * r.build:.1f} | {1 / r.node:.0f} | '
-                       f'{1 / r.counted:.0f} | '
+                       f'{r.tip_rms:.2e} | {r.exact_max:.2e} | {_rtf(r.bare)} | '
+                       f'{_rtf(r.bare_cpu)} | {1e3 * r.build:.1f} | {_rtf(r.node)} | '
+                       f'{_rtf(r.counted)} | '
                        f'{"P" if r.pareto else ""} |')
     path.write_text('\n'.join(out) + '\n')
+
+
+def _rtf(seconds_per_second: float) -> str:
+    """Give a real-time factor for a table: whole numbers, two digits below 10."""
+    factor = 1.0 / seconds_per_second
+    return f'{factor:.0f}' if not math.isfinite(factor) or factor >= 10 else f'{factor:.2g}'
 
 
 STYLE = {'thesis': ('o', 'tab:red'), 'fd-staggered': ('s', 'tab:blue'),
