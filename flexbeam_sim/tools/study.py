@@ -576,7 +576,8 @@ def plot(rows, refs, loads, path: Path) -> None:
         axes[1][col].set_ylabel('largest tip error / peak')
     handles = [plt.Line2D([], [], marker=mk, color=c, ls='', label=k)
                for k, (mk, c) in STYLE.items()]
-    handles += [plt.Line2D([], [], marker='o', color='k', ls='', label='filled: vs exact linear'),
+    handles += [plt.Line2D([], [], marker='o', color='k', ls='',
+                           label="filled: vs its model's exact solution"),
                 plt.Line2D([], [], marker='o', color='k', mfc='none', ls='',
                            label='open: vs geometrically exact beam'),
                 plt.Line2D([], [], marker='o', color='grey', ls='', ms=9,
@@ -585,8 +586,8 @@ def plot(rows, refs, loads, path: Path) -> None:
                            label='hermite, large deflection (geometrically exact)')]
     axes[0][-1].legend(handles=handles, fontsize=7, loc='lower left')
     fig.suptitle('flexbeam_sim, thesis beam: largest tip error against real-time factor, '
-                 'against the exact linear solution (filled) and a geometrically exact beam '
-                 '(open)', fontsize=10)
+                 'against the exact solution of the model each run simulates (filled) and a '
+                 'geometrically exact beam (open)', fontsize=10)
     fig.text(0.01, 0.005, f'machine: {loads}; single runs, shared machine', fontsize=7)
     fig.tight_layout(rect=(0, 0.02, 1, 0.96))
     fig.savefig(path, dpi=100)
