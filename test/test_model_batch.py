@@ -182,3 +182,68 @@ def test_a_plant_of_another_scheme_is_refused_not_stepped_by_gauss():
     plant = Plant(load_scene('scenes/thesis.yaml'), 6, DT, 'hermite-exact')
     with pytest.raises(BatchError, match='Gauss scheme only'):
         ArmBatch(plant, 2)
+
+
+# the arms split among threads: each arm's arithmetic is the same, only the
+# products' blocking may differ (a part of one arm is a matrix-vector product):
+# tighter than the batch against a Plant
+THREAD_TOLERANCE = 1e-9
+
+
+def thread_runs(drive: str, threads, grouped: bool):
+    """Step one batch per thread count with the same commands; give their outputs per step."""
+    names = ('thesis', 'payload', 'damped')
+    if grouped:
+        batches = [ArmBatch.grouped([Plant(load_scene(f'scenes/{s}.yaml'), 12, DT)
+                                     for s in names], 2, threads=t) for t in threads]
+    else:
+        batches = [ArmBatch(Plant(load_scene('scenes/thesis.yaml'), 12, DT), 5, threads=t)
+                   for t in threads]
+    out = []
+    for row in commands(drive, arms=batches[0].arms):
+        for batch in batches:
+            getattr(batch, f'step_{drive}')(row)
+        out.append([[getattr(b, name) for name in OUTPUTS] for b in batches])
+    return np.array(out)           # (steps, threads, outputs, arms)
+
+
+@pytest.mark.parametrize('drive', sorted(DRIVES))
+@pytest.mark.parametrize('grouped', [False, True], ids=['arms split', 'groups split'])
+def test_the_results_do_not_depend_on_the_thread_count(drive, grouped):
+    """One thread against 2 and 3 (5 arms: uneven parts) and more threads than arms."""
+    out = thread_runs(drive, (1, 2, 3, 8), grouped)
+    assert np.max(np.abs(out[:, 0, 3])) > 1e-4          # the beams really vibrate
+    scale = np.max(np.abs(out[:, 0]), axis=(0, 2))
+    for k in range(1, out.shape[1]):
+        errors = np.max(np.abs(out[:, k] - out[:, 0]), axis=(0, 2)) / scale
+        assert np.all(errors < THREAD_TOLERANCE), dict(zip(OUTPUTS, errors))
+
+
+def test_a_threaded_step_holds_openblas_at_one_thread_and_puts_it_back():
+    from flexbeam_sim.model import blas_threads
+    functions = blas_threads._lookup()
+    if functions is None:
+        pytest.skip('numpy is not linked against OpenBLAS here')
+    get, put = functions
+    before = get()
+    put(3)
+    try:
+        batch = ArmBatch(Plant(load_scene('scenes/thesis.yaml'), 12, DT), 4, threads=2)
+        seen = []
+        stepped = batch._velocity_part
+
+        def spy(part, *args):
+            seen.append(blas_threads.threads())
+            stepped(part, *args)
+
+        batch._velocity_part = spy
+        batch.step_velocity(0.1)
+        assert seen == [1, 1] and blas_threads.threads() == 3
+    finally:
+        put(before)
+
+
+@pytest.mark.parametrize('threads', [0, 1.5, False])
+def test_a_bad_thread_count_is_refused(threads):
+    with pytest.raises(BatchError, match='threads'):
+        ArmBatch(Plant(load_scene('scenes/thesis.yaml'), 12, DT), 2, threads=threads)

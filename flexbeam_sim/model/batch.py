@@ -46,9 +46,19 @@ branches), and held steps other than the double-precision Gauss step
 batch reads the true state.
 An arm whose tip passes plant.VALIDITY_LIMIT stops where it is (its
 `fault` set) while the others go on, as the engine stops one arm.
+
+With `threads` > 1 the arms are split into contiguous parts, one a
+thread, and every part takes the whole step over its own columns (its own
+work arrays); only the per-arm bookkeeping before and after is the
+caller's.  numpy leaves the interpreter lock in the products and in the
+passes over arrays, so the parts run on as many cores.
 """
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
+import weakref
+
+from flexbeam_sim.model import blas_threads
 from flexbeam_sim.model.gauss_legendre import A as STAGE_ROOT
 from flexbeam_sim.model.gauss_legendre import ALPHA
 from flexbeam_sim.model.hermite import HermiteModel
@@ -109,11 +119,36 @@ def _compile(plant: Plant) -> dict:
         'jump': np.linalg.solve(mass, m.coupling)[:, None],          # M^-1 b
         'b': m.coupling[None, :],
         'bv_re': (m.coupling @ vec).real[:, None], 'bv_im': (m.coupling @ vec).imag[:, None],
+        'u_share': np.array([[_U_SHARE / h]]),
         'j0': np.array([m.rigid_inertia]),
         'h': np.array([h]),
         'torque_scale': np.array([plant.beam.torque_scale]),
         'length': np.array([plant.beam.length]),
     }
+
+
+class _Part:
+    """One thread's share of the arms: groups `g`, arms `a` of each, its own work arrays."""
+
+    __slots__ = ('g', 'a', 'work')
+
+    def __init__(self, g: slice, a: slice):
+        self.g, self.a, self.work = g, a, None
+
+
+def _shares(count: int, parts: int) -> list:
+    """Give `parts` contiguous ranges of 0..count-1, as equal as integers allow."""
+    return [slice(i * count // parts, (i + 1) * count // parts) for i in range(parts)]
+
+
+def _parts(groups: int, per_group: int, threads: int) -> list:
+    """Split the arms into one part per thread: by groups where there are enough, else by arms."""
+    every = slice(None)
+    if threads == 1:
+        return [_Part(every, every)]
+    if groups >= threads:
+        return [_Part(g, every) for g in _shares(groups, threads)]
+    return [_Part(every, a) for a in _shares(per_group, min(threads, per_group))]
 
 
 class ArmBatch:
@@ -123,13 +158,21 @@ class ArmBatch:
     `step_velocity(rates)` / `step_torque(torques)` take one value per arm
     (a scalar is broadcast) and advance every arm not in fault one step.
     Per-arm outputs are flat arrays, group after group.
+
+    `threads` (default 1: the caller's thread only) splits the arms into
+    that many contiguous parts, each stepped in its own thread (numpy
+    leaves the interpreter lock in its products and passes over arrays),
+    with OpenBLAS's own threads held at one meanwhile (blas_threads.py).
+    Every arm's arithmetic is the same whatever the split, so the results
+    do not depend on `threads` beyond round-off.  Use at most one thread a
+    free core: a batch already run in a process pool wants 1.
     """
 
-    def __init__(self, plant: Plant, arms: int):
-        self._build([plant], arms)
+    def __init__(self, plant: Plant, arms: int, threads: int = 1):
+        self._build([plant], arms, threads)
 
     @classmethod
-    def grouped(cls, plants, arms: int = 1) -> 'ArmBatch':
+    def grouped(cls, plants, arms: int = 1, threads: int = 1) -> 'ArmBatch':
         """
         Give a batch of one group of `arms` arms per plant (the plants may differ).
 
@@ -137,12 +180,13 @@ class ArmBatch:
         g is arm g * arms + j of the flat outputs and commands.
         """
         batch = cls.__new__(cls)
-        batch._build(list(plants), arms)
+        batch._build(list(plants), arms, threads)
         return batch
 
-    def _build(self, plants, arms) -> None:
-        if not isinstance(arms, (int, np.integer)) or isinstance(arms, bool) or arms < 1:
-            raise BatchError(f'arms must be an integer >= 1, got {arms!r}')
+    def _build(self, plants, arms, threads) -> None:
+        for name, value in (('arms', arms), ('threads', threads)):
+            if not isinstance(value, (int, np.integer)) or isinstance(value, bool) or value < 1:
+                raise BatchError(f'{name} must be an integer >= 1, got {value!r}')
         if not plants:
             raise BatchError('a batch needs at least one plant')
         models = [_check_plant(p) for p in plants]
@@ -164,12 +208,20 @@ class ArmBatch:
                 compiled[id(plant)] = _compile(plant)
         # every entry is stacked over the groups, (groups, ...), or over one group
         # when all are the same plant: it broadcasts against (groups, ., arms)
-        parts = list(compiled.values()) if len(compiled) == 1 else \
-            [compiled[id(p)] for p in plants]
+        self._shared = len(compiled) == 1
+        parts = list(compiled.values()) if self._shared else [compiled[id(p)] for p in plants]
         self._c = {key: np.ascontiguousarray(np.stack([c[key] for c in parts]))
                    for key in parts[0]}
         self._n = self.model.n_bending
         self._tip = int(self.model.deflection_index[-1])
+        self.threads = int(threads)
+        self._parts = _parts(self.groups, self.per_group, self.threads)
+        self._pool = None
+        if len(self._parts) > 1:
+            self._pool = ThreadPoolExecutor(len(self._parts) - 1, 'ArmBatch')
+            weakref.finalize(self, self._pool.shutdown, wait=False)
+        self._next = None
+        self._scaled_rate = None        # the rates the parts' modal scale d is for
         self.reset()
 
     # -- state ------------------------------------------------------------------------
@@ -205,88 +257,108 @@ class ArmBatch:
             raise BatchError(f'{name} must be finite for every arm')
         return values.reshape(self.groups, self.per_group)
 
-    # -- products over the groups ---------------------------------------------------
-    @staticmethod
-    def _times(matrix, columns):
-        """Give matrix @ columns per group: (groups or 1, i, j) x (groups, j, arms)."""
-        if matrix.shape[0] == 1 and columns.shape[0] == 1:
-            return (matrix[0] @ columns[0])[None]
-        return np.matmul(matrix, columns)
+    # -- the parts ----------------------------------------------------------------------
+    def _each(self, step, *args) -> None:
+        """Run step(part, *args) for every part, the first here and the others in the pool."""
+        if self._pool is None:
+            step(self._parts[0], *args)
+            return
+        with blas_threads.one_thread():
+            futures = [self._pool.submit(step, part, *args) for part in self._parts[1:]]
+            try:
+                step(self._parts[0], *args)
+            finally:
+                for future in futures:
+                    future.result()
 
-    def _momentum(self, x, w, rate, work):
-        """Give the hub momentum (J0 - x.S x) rate + b.x' of every arm (`work`: scratch)."""
-        c = self._c
-        self._into(c['spin'], x, work)
-        return (c['j0'] - _dot(x, work)) * rate + self._times(c['b'], w)[:, 0]
+    def _matrices(self, part: _Part) -> dict:
+        """Give the part's groups' matrices (read at every step: a test swaps one)."""
+        if self._shared or part.g == slice(None):
+            return self._c
+        return {key: value[part.g] for key, value in self._c.items()}
 
-    def _buffers(self) -> dict:
-        """Give a step's work arrays, made once (new arrays each step cost more)."""
-        buffers = getattr(self, '_work', None)
-        if buffers is None or buffers['y'].shape != self.y.shape:
-            n2, k, g = 2 * self._n, self.per_group, self.groups
-            buffers = {name: np.empty((g, n2, k)) for name in ('start', 'z', 'e', 'y')}
-            buffers.update({name: np.empty((g, n2 // 2, k)) for name in (
-                'a', 'b', 'c', 'k_re', 'k_im', 'rv_re', 'rv_im', 'u_re', 'u_im', 'x_c')})
-            buffers['spun'] = np.empty((g, 3 * n2 // 2, k))
-            self._work = buffers
-        return buffers
+    def _work(self, part: _Part) -> dict:
+        """Give a part's work arrays, made once (new arrays each step cost more)."""
+        n2 = 2 * self._n
+        groups = len(range(self.groups)[part.g])
+        arms = len(range(self.per_group)[part.a])
+        if part.work is None or part.work['z'].shape != (groups, n2, arms):
+            work = {name: np.empty((groups, n2, arms)) for name in ('start', 'z', 'e')}
+            work.update({name: np.empty((groups, n2 // 2, arms)) for name in (
+                'a', 'b', 'c', 'size', 'k_re', 'k_im', 'rv_re', 'rv_im', 'u_re', 'u_im',
+                'x_c')})
+            work['spun'] = np.empty((groups, 3 * n2 // 2, arms))
+            part.work = work
+        return part.work
+
+    def _next_state(self) -> np.ndarray:
+        """Give the array the step writes the new states into (the one before last)."""
+        if self._next is None or self._next.shape != self.y.shape:
+            self._next = np.empty_like(self.y)
+        return self._next
 
     # -- stepping ---------------------------------------------------------------------
     def step_velocity(self, rates) -> None:
         """Hold each arm's hub rate (rad/s) over the next step, as Plant.step_velocity."""
         rates = self._values(rates, 'rates')
-        c, n = self._c, self._n
-        h = c['h']
+        h = self._c['h']
         theta_next = self.theta + rates * self.time_step
         live = ~self._fault
         rate = np.where(live, (theta_next - self.theta) / h, self.rate_nd)
-        work = self._buffers()
-        start, z, e, y = work['start'], work['z'], work['e'], work['y']
-        d_re, d_im, tmp = work['a'], work['b'], work['c']
-        np.copyto(start, self.y)
-        x, w = start[:, :n], start[:, n:]
-        np.multiply(c['jump'], (rate - self.rate_nd)[:, None, :], out=tmp)
-        w -= tmp                                # the jump keeps the beam's momentum
-        self._into(c['rhs'], start, z)
-        z_re, z_im = z[:, :n], z[:, n:]
         # d = 1 / (1 + r^2 lambda) per mode and arm; the same rates (a held
         # command) give the same d, so it is kept from the step before
-        if work.get('rate') is None or not np.array_equal(work['rate'], rate):
-            self._scale_into(rate, d_re, d_im, tmp)
-            work['rate'] = rate.copy()
-        _complex_product(d_re, d_im, z_re, z_im, e[:, :n], e[:, n:], tmp)
-        self._into(c['update'], e, y)
-        y += start
-        np.multiply((_U_SHARE / h)[:, :, None], x, out=tmp)
-        y[:, n:] += tmp
-        end = self._momentum(y[:, :n], y[:, n:], rate, tmp)
-        work['y'] = self.y if live.all() else np.empty_like(y)   # the next step writes there
+        held = self._scaled_rate is not None and np.array_equal(self._scaled_rate, rate)
+        y, end = self._next_state(), np.empty(rate.shape)
+        self._each(self._velocity_part, rate, rate - self.rate_nd, held, y, end)
+        self._scaled_rate = rate.copy()
         self._commit(live, y, self.theta + rate * h, rate,
                      (end - self._momentum_now) / h, end)
 
-    @staticmethod
-    def _into(matrix, columns, out):
-        if matrix.shape[0] == 1 and columns.shape[0] == 1:
-            np.matmul(matrix[0], columns[0], out=out[0])
-        else:
-            np.matmul(matrix, columns, out=out)
+    def _velocity_part(self, part, rate, jump, held, y_next, end) -> None:
+        c, work, n = self._matrices(part), self._work(part), self._n
+        g, a = part.g, part.a
+        y, rate, jump = self.y[g, :, a], rate[g, a], jump[g, a]
+        start, z, e = work['start'], work['z'], work['e']
+        d_re, d_im, tmp = work['a'], work['b'], work['c']
+        x = y[:, :n]
+        np.copyto(start[:, :n], x)
+        np.multiply(c['jump'], jump[:, None, :], out=tmp)
+        np.subtract(y[:, n:], tmp, out=start[:, n:])      # the jump keeps the beam's momentum
+        _into(c['rhs'], start, z)
+        if not held:
+            _scale_into(c, rate, d_re, d_im, tmp, work['size'])
+        _complex_product(d_re, d_im, z[:, :n], z[:, n:], e[:, :n], e[:, n:], tmp)
+        out = y_next[g, :, a]
+        _into(c['update'], e, out)
+        out += start
+        np.multiply(c['u_share'], x, out=tmp)
+        out[:, n:] += tmp
+        end[g, a] = _momentum(c, out[:, :n], out[:, n:], rate, tmp)
 
     def step_torque(self, torques) -> None:
         """Apply each arm's hub torque (N m) over the next step, as Plant.step_torque."""
-        c, n = self._c, self._n
-        torque = self._values(torques, 'torques') / c['torque_scale']
+        torque = self._values(torques, 'torques') / self._c['torque_scale']
+        live = ~self._fault
+        self._scaled_rate = None                  # the parts' d are overwritten
+        y = self._next_state()
+        dtheta, drate, end = (np.empty(torque.shape) for _ in range(3))
+        self._each(self._torque_part, torque, y, dtheta, drate, end)
+        self._commit(live, y, self.theta + dtheta, self.rate_nd + drate, torque, end)
+
+    def _torque_part(self, part, torque, y_next, dtheta_out, drate_out, end_out) -> None:
+        c, work, n = self._matrices(part), self._work(part), self._n
+        g, a = part.g, part.a
+        state, torque = self.y[g, :, a], torque[g, a]
         h = c['h']
         ah = STAGE_ROOT * h                       # (groups or 1, 1)
         ah_re, ah_im = ah.real, ah.imag
-        live = ~self._fault
-        x, w, r = self.y[:, :n], self.y[:, n:], self.rate_nd
-        work = self._buffers()
-        z, e, y, spun = work['z'], work['e'], work['y'], work['spun']
+        x, w, r = state[:, :n], state[:, n:], self.rate_nd[g, a]
+        z, e, spun = work['z'], work['e'], work['spun']
+        y = y_next[g, :, a]
         d_re, d_im, tmp = work['a'], work['b'], work['c']
         k_re, k_im, rv_re, rv_im = work['k_re'], work['k_im'], work['rv_re'], work['rv_im']
         u_re, u_im, x_c = work['u_re'], work['u_im'], work['x_c']
-        work['rate'] = None                       # d is overwritten here
-        self._into(c['rhs'], self.y, z)
+        _into(c['rhs'], state, z)
         z_re, z_im = z[:, :n], z[:, n:]
         e_re, e_im = e[:, :n], e[:, n:]
         # the right-hand side's -u / (a h)^2 share, u = h x + a h^2 x'
@@ -300,15 +372,15 @@ class ArmBatch:
         u_im += inv.imag[:, :, None] * u_re
         u_re *= inv.real[:, :, None]
         u_re -= tmp
-        b_u_re = self._times(c['b'], u_re)[:, 0]
-        b_u_im = self._times(c['b'], u_im)[:, 0]
+        b_u_re = _times(c['b'], u_re)[:, 0]
+        b_u_im = _times(c['b'], u_im)[:, 0]
         np.copyto(x_c, x)
         r_c = r
         for step in range(TORQUE_PASSES):
-            self._scale_into(r_c, d_re, d_im, tmp)
+            _scale_into(c, r_c, d_re, d_im, tmp, work['size'])
             _complex_product(d_re, d_im, z_re, z_im, e_re, e_im, tmp)
             _complex_product(d_re, d_im, c['col_re'], c['col_im'], k_re, k_im, tmp)
-            self._into(c['spin_vec'], x_c, spun)
+            _into(c['spin_vec'], x_c, spun)
             spin_c, sv_re, sv_im = spun[:, :n], spun[:, n:2 * n], spun[:, 2 * n:]
             # the hub row b - 2 a h r_c S x_c: its products with V and with u
             f = 2.0 * r_c
@@ -344,9 +416,9 @@ class ArmBatch:
             e_im -= tmp
             np.multiply(k_im, hub_re, out=tmp)
             e_im -= tmp
-            self._into(c['update'], e, y)
-            y += self.y
-            np.multiply((_U_SHARE / h)[:, :, None], x, out=tmp)
+            _into(c['update'], e, y)
+            y += state
+            np.multiply(c['u_share'], x, out=tmp)
             y[:, n:] += tmp
             weight = 2.0 * ALPHA * ah
             dtheta = h * r + (weight.real * hub_re[:, 0] - weight.imag * hub_im[:, 0])
@@ -355,28 +427,13 @@ class ArmBatch:
                 np.add(x, y[:, :n], out=x_c)
                 x_c *= 0.5
                 r_c = r + 0.5 * drate
-        end = self._momentum(y[:, :n], y[:, n:], r + drate, tmp)
-        work['y'] = self.y if live.all() else np.empty_like(y)   # the next step writes there
-        self._commit(live, y, self.theta + dtheta, r + drate, torque, end)
-
-    def _scale_into(self, rate, d_re, d_im, tmp) -> None:
-        """Write (Re, Im) of 1 / (1 + r^2 lambda) per group, mode and arm into d_re, d_im."""
-        c = self._c
-        r2 = (rate * rate)[:, None, :]
-        np.multiply(c['lam_re'], r2, out=d_re)
-        d_re += 1.0
-        np.multiply(c['lam_im'], r2, out=d_im)
-        np.multiply(d_re, d_re, out=tmp)
-        size = d_im * d_im
-        size += tmp
-        np.reciprocal(size, out=size)
-        d_re *= size
-        d_im *= size
-        np.negative(d_im, out=d_im)
+        dtheta_out[g, a], drate_out[g, a] = dtheta, drate
+        end_out[g, a] = _momentum(c, y[:, :n], y[:, n:], r + drate, tmp)
 
     def _commit(self, live, y, theta, rate, torque, momentum) -> None:
         if live.all():
-            self.theta_prev, self.y = self.theta, y
+            # the state before is the array the next step writes into
+            self.theta_prev, self.y, self._next = self.theta, y, self.y
             self.theta, self.rate_nd, self.torque_nd = theta, rate, torque
             self._momentum_now = momentum
         else:
@@ -440,3 +497,39 @@ def _complex_product(a_re, a_im, b_re, b_im, out_re, out_im, tmp) -> None:
 def _dot(a, b):
     """Give the column-wise dot product of (groups, n, arms) arrays."""
     return np.einsum('gia,gia->ga', a, b)
+
+
+def _times(matrix, columns):
+    """Give matrix @ columns per group: (groups or 1, i, j) x (groups, j, arms)."""
+    if matrix.shape[0] == 1 and columns.shape[0] == 1:
+        return (matrix[0] @ columns[0])[None]
+    return np.matmul(matrix, columns)
+
+
+def _into(matrix, columns, out) -> None:
+    """Write matrix @ columns per group into out."""
+    if matrix.shape[0] == 1 and columns.shape[0] == 1:
+        np.matmul(matrix[0], columns[0], out=out[0])
+    else:
+        np.matmul(matrix, columns, out=out)
+
+
+def _momentum(c, x, w, rate, work):
+    """Give the hub momentum (J0 - x.S x) rate + b.x' of every arm (`work`: scratch)."""
+    _into(c['spin'], x, work)
+    return (c['j0'] - _dot(x, work)) * rate + _times(c['b'], w)[:, 0]
+
+
+def _scale_into(c, rate, d_re, d_im, tmp, size) -> None:
+    """Write (Re, Im) of 1 / (1 + r^2 lambda) per group, mode and arm into d_re, d_im."""
+    r2 = (rate * rate)[:, None, :]
+    np.multiply(c['lam_re'], r2, out=d_re)
+    d_re += 1.0
+    np.multiply(c['lam_im'], r2, out=d_im)
+    np.multiply(d_re, d_re, out=tmp)
+    np.multiply(d_im, d_im, out=size)
+    size += tmp
+    np.reciprocal(size, out=size)
+    d_re *= size
+    d_im *= size
+    np.negative(d_im, out=d_im)
