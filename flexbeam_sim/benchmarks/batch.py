@@ -3,19 +3,26 @@ Arm-steps per second of a batch of arms (model/batch.py) beside one arm stepped 
 
 The thesis scene at N grid points, M arms each with its own command (a
 slow random walk of hub rates, or of torques), against plant.Plant
-stepping one arm at a time in the same run, best of ROUNDS, the two
-interleaved so that they see the same machine load.  Each rate is given
-by the wall clock and by the process's CPU time (on a shared machine the
-CPU time is the steadier of the two):
+stepping one arm at a time in the same run, best of ROUNDS, all of them
+interleaved so that they see the same machine load.  The batch is timed
+at each thread count asked for (`ArmBatch(..., threads=T)`), and with
+`--before FILE` also the ArmBatch of another version's model/batch.py
+(e.g. `git show BASE:flexbeam_sim/model/batch.py > /tmp/before.py`),
+stepped in the caller's thread as that version does.  Each rate is given
+by the wall clock and by the process's CPU time (all its threads; on a
+shared machine the CPU time is the steadier of the two):
 
     python -m flexbeam_sim.benchmarks.batch [--grid-points 20] [--arms 1000]
+        [--threads 1 2] [--before FILE]
 """
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import os
 import time
 
+from flexbeam_sim.model import blas_threads
 from flexbeam_sim.model.batch import ArmBatch
 from flexbeam_sim.model.plant import Plant
 from flexbeam_sim.model.scene import load_scene
@@ -32,7 +39,7 @@ def walk(steps: int, arms: int, scale: float) -> np.ndarray:
     return scale * np.cumsum(rng.normal(size=(steps, arms)), axis=0) / np.sqrt(steps)
 
 
-def batch_rate(batch: ArmBatch, drive: str) -> np.ndarray:
+def batch_rate(batch, drive: str) -> np.ndarray:
     """Give arm-steps per second (wall, CPU) of BATCH_STEPS steps of the whole batch."""
     batch.reset()
     rows = walk(BATCH_STEPS, batch.arms, SCALE[drive])
@@ -55,26 +62,49 @@ def single_rate(plant: Plant, drive: str) -> np.ndarray:
     return SINGLE_STEPS / np.array([time.perf_counter() - start, time.process_time() - cpu])
 
 
+def before_class(path: str):
+    """Give the ArmBatch class of another version's model/batch.py."""
+    spec = importlib.util.spec_from_file_location('flexbeam_sim_batch_before', path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.ArmBatch
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--grid-points', type=int, default=20)
     parser.add_argument('--arms', type=int, default=1000)
+    parser.add_argument('--threads', type=int, nargs='+', default=[1, 2])
+    parser.add_argument('--before', metavar='FILE',
+                        help="another version's model/batch.py, timed beside")
     args = parser.parse_args(argv)
     scene = load_scene('scenes/thesis.yaml')
     plant = Plant(scene, args.grid_points, 1e-3)
-    batch = ArmBatch(Plant(scene, args.grid_points, 1e-3), args.arms)
+    batches = {f'threads {t}': ArmBatch(Plant(scene, args.grid_points, 1e-3), args.arms,
+                                        threads=t) for t in args.threads}
+    if args.before:
+        batches['before'] = before_class(args.before)(Plant(scene, args.grid_points, 1e-3),
+                                                      args.arms)
     print(f'thesis scene, N = {args.grid_points}, M = {args.arms} arms, '
           f'{os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}, '
-          f'OPENBLAS_NUM_THREADS={os.environ.get("OPENBLAS_NUM_THREADS", "unset")}')
+          f'OPENBLAS_NUM_THREADS={os.environ.get("OPENBLAS_NUM_THREADS", "unset")} '
+          f'(OpenBLAS threads {blas_threads.threads()}; held at 1 in threaded steps)')
     for drive in ('velocity', 'torque'):
-        best_batch, best_single = np.zeros(2), np.zeros(2)
+        best = {name: np.zeros(2) for name in batches}
+        best_single = np.zeros(2)
         for _ in range(ROUNDS):
-            best_batch = np.maximum(best_batch, batch_rate(batch, drive))
+            for name, batch in batches.items():
+                best[name] = np.maximum(best[name], batch_rate(batch, drive))
             best_single = np.maximum(best_single, single_rate(plant, drive))
-        for clock, b, s in zip(('wall', 'CPU'), best_batch, best_single):
-            print(f'{drive:8s} drive, {clock:4s}: batch {b:10.3g} arm-steps/s, '
-                  f'one arm alone {s:10.3g} steps/s ({1e6 / s:6.1f} us a step), '
-                  f'ratio {b / s:6.1f}')
+        for k, clock in enumerate(('wall', 'CPU')):
+            s = best_single[k]
+            print(f'{drive} drive, {clock}: one arm alone {s:10.3g} steps/s '
+                  f'({1e6 / s:6.1f} us a step)')
+            for name, rate in best.items():
+                versus = f', {rate[k] / best["before"][k]:5.2f} x before' \
+                    if 'before' in best and name != 'before' else ''
+                print(f'  batch, {name:9s}: {rate[k]:10.3g} arm-steps/s, '
+                      f'ratio to one arm {rate[k] / s:6.1f}{versus}')
     print(f'load average at the end {os.getloadavg()[0]:.1f}')
     return 0
 
