@@ -247,3 +247,31 @@ def test_a_threaded_step_holds_openblas_at_one_thread_and_puts_it_back():
 def test_a_bad_thread_count_is_refused(threads):
     with pytest.raises(BatchError, match='threads'):
         ArmBatch(Plant(load_scene('scenes/thesis.yaml'), 12, DT), 2, threads=threads)
+
+
+def test_a_torque_read_late_is_the_torque_read_at_every_step():
+    """
+    A velocity step's torque is worked out when read: the same numbers.
+
+    Read after velocity and torque steps, across a reset of some arms and an
+    arm that passes the validity limit, against a batch read at every step.
+    """
+    scene = load_scene('scenes/thesis.yaml')
+    every, late = (ArmBatch(Plant(scene, 12, DT), 3) for _ in range(2))
+    rows = commands('velocity', 300, arms=3)
+    rows[150:, 0] = 40.0                                  # arm 0 runs past the limit
+    reads = 0
+    for k, row in enumerate(rows):
+        for batch in (every, late):
+            if 100 <= k < 130:
+                batch.step_torque(0.1 * row)
+            else:
+                batch.step_velocity(row)
+            if k == 140:
+                batch.reset([1])
+        torque = every.hub_torque
+        if k % 37 == 0 or k in (99, 129, 140, 141) or k == len(rows) - 1:
+            assert np.array_equal(late.hub_torque, torque), k
+            reads += 1
+    assert every.fault.tolist() == [True, False, False] and reads > 10
+    assert np.array_equal(late.beam_state, every.beam_state)

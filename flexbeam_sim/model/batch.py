@@ -111,7 +111,7 @@ def _compile(plant: Plant) -> dict:
         'rhs': np.vstack([b.real, b.imag]),                # (Re, Im) of B (x, x')
         # (dx, dx' - 12 x / h) = Re(2 alpha (a h, 1) V e) from e's (Re, Im)
         'update': np.block([[ux.real, -ux.imag], [uw.real, -uw.imag]]),
-        'lam_re': lam.real[:, None], 'lam_im': lam.imag[:, None],
+        'lam_re': lam.real[:, None], 'minus_lam_im': -lam.imag[:, None],
         'col_re': col.real[:, None], 'col_im': col.imag[:, None],
         'spin': spin,
         # S x, Re and Im of V^T S x in one product
@@ -238,10 +238,12 @@ class ArmBatch:
             self.theta_prev = np.zeros(shape)
             self.rate_nd = np.zeros(shape)              # model units
             self.torque_nd = np.zeros(shape)
-            self._momentum_now = np.zeros(shape)        # at (y, rate_nd)
+            self._momentum_now = np.zeros(shape)        # at (y, rate_nd); None: not yet taken
+            self._torque_from = None                    # (y, rate_nd, momentum) a step began at
             self.steps = 0
             self._fault = np.zeros(shape, dtype=bool)
             return
+        self._settle()
         select = np.zeros(self.arms, dtype=bool)
         select[arms] = True
         select = select.reshape(shape)
@@ -308,13 +310,46 @@ class ArmBatch:
         # d = 1 / (1 + r^2 lambda) per mode and arm; the same rates (a held
         # command) give the same d, so it is kept from the step before
         held = self._scaled_rate is not None and np.array_equal(self._scaled_rate, rate)
-        y, end = self._next_state(), np.empty(rate.shape)
-        self._each(self._velocity_part, rate, rate - self.rate_nd, held, y, end)
+        y = self._next_state()
+        if not live.all():
+            self._settle()              # the stopped arms keep their torque and momentum
+        start = self.y, self.rate_nd, self._momentum_now
+        self._each(self._velocity_part, rate, rate - self.rate_nd, held, y)
         self._scaled_rate = rate.copy()
-        self._commit(live, y, self.theta + rate * h, rate,
-                     (end - self._momentum_now) / h, end)
+        if live.all():
+            self._commit(live, y, self.theta + rate * h, rate, None, None)
+            self._torque_from = start
+        else:
+            end = self._momentum_of(y, rate)
+            self._commit(live, y, self.theta + rate * h, rate,
+                         (end - self._momentum_now) / h, end)
 
-    def _velocity_part(self, part, rate, jump, held, y_next, end) -> None:
+    def _settle(self) -> None:
+        """
+        Work out the hub torques and momenta the steps left to be worked out when read.
+
+        A velocity step's hub torque is the change of the hub momentum over
+        the step; the momentum costs a product over every arm (S x), so
+        it is taken only when a torque is read or an arm stops (from the
+        state the step started from, still in the array the next step
+        writes into, and the state now).
+        """
+        if self._torque_from is not None:
+            y, rate, momentum = self._torque_from
+            if momentum is None:
+                momentum = self._momentum_of(y, rate)
+            self._momentum_now = self._momentum_of(self.y, self.rate_nd)
+            self.torque_nd = (self._momentum_now - momentum) / self._c['h']
+            self._torque_from = None
+        elif self._momentum_now is None:
+            self._momentum_now = self._momentum_of(self.y, self.rate_nd)
+
+    def _momentum_of(self, y, rate) -> np.ndarray:
+        """Give the hub momentum of every arm at states y, hub rates `rate` (model units)."""
+        n = self._n
+        return _momentum(self._c, y[:, :n], y[:, n:], rate, np.empty(y[:, :n].shape))
+
+    def _velocity_part(self, part, rate, jump, held, y_next) -> None:
         c, work, n = self._matrices(part), self._work(part), self._n
         g, a = part.g, part.a
         y, rate, jump = self.y[g, :, a], rate[g, a], jump[g, a]
@@ -333,7 +368,6 @@ class ArmBatch:
         out += start
         np.multiply(c['u_share'], x, out=tmp)
         out[:, n:] += tmp
-        end[g, a] = _momentum(c, out[:, :n], out[:, n:], rate, tmp)
 
     def step_torque(self, torques) -> None:
         """Apply each arm's hub torque (N m) over the next step, as Plant.step_torque."""
@@ -341,11 +375,18 @@ class ArmBatch:
         live = ~self._fault
         self._scaled_rate = None                  # the parts' d are overwritten
         y = self._next_state()
-        dtheta, drate, end = (np.empty(torque.shape) for _ in range(3))
-        self._each(self._torque_part, torque, y, dtheta, drate, end)
-        self._commit(live, y, self.theta + dtheta, self.rate_nd + drate, torque, end)
+        if not live.all():
+            self._settle()              # the stopped arms keep their torque and momentum
+        dtheta, drate = np.empty(torque.shape), np.empty(torque.shape)
+        self._each(self._torque_part, torque, y, dtheta, drate)
+        rate = self.rate_nd + drate
+        if live.all():
+            self._torque_from = None              # every arm's torque is the command
+            self._commit(live, y, self.theta + dtheta, rate, torque, None)
+        else:
+            self._commit(live, y, self.theta + dtheta, rate, torque, self._momentum_of(y, rate))
 
-    def _torque_part(self, part, torque, y_next, dtheta_out, drate_out, end_out) -> None:
+    def _torque_part(self, part, torque, y_next, dtheta_out, drate_out) -> None:
         c, work, n = self._matrices(part), self._work(part), self._n
         g, a = part.g, part.a
         state, torque = self.y[g, :, a], torque[g, a]
@@ -428,7 +469,6 @@ class ArmBatch:
                 x_c *= 0.5
                 r_c = r + 0.5 * drate
         dtheta_out[g, a], drate_out[g, a] = dtheta, drate
-        end_out[g, a] = _momentum(c, y[:, :n], y[:, n:], r + drate, tmp)
 
     def _commit(self, live, y, theta, rate, torque, momentum) -> None:
         if live.all():
@@ -472,6 +512,7 @@ class ArmBatch:
 
     @property
     def hub_torque(self) -> np.ndarray:
+        self._settle()
         return self._flat(self.torque_nd * self._c['torque_scale'])
 
     @property
@@ -525,11 +566,10 @@ def _scale_into(c, rate, d_re, d_im, tmp, size) -> None:
     r2 = (rate * rate)[:, None, :]
     np.multiply(c['lam_re'], r2, out=d_re)
     d_re += 1.0
-    np.multiply(c['lam_im'], r2, out=d_im)
+    np.multiply(c['minus_lam_im'], r2, out=d_im)     # Im(1 / z) = -Im(z) / |z|^2
     np.multiply(d_re, d_re, out=tmp)
     np.multiply(d_im, d_im, out=size)
     size += tmp
     np.reciprocal(size, out=size)
     d_re *= size
     d_im *= size
-    np.negative(d_im, out=d_im)
