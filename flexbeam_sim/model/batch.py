@@ -111,7 +111,10 @@ def _compile(plant: Plant) -> dict:
         'rhs': np.vstack([b.real, b.imag]),                # (Re, Im) of B (x, x')
         # (dx, dx' - 12 x / h) = Re(2 alpha (a h, 1) V e) from e's (Re, Im)
         'update': np.block([[ux.real, -ux.imag], [uw.real, -uw.imag]]),
-        'lam_re': lam.real[:, None], 'minus_lam_im': -lam.imag[:, None],
+        # (1 + r^2 Re lambda, -r^2 Im lambda) = this @ (r^2, 1): the scale's
+        # denominators in one product, not three passes over the arms
+        'scale_terms': np.block([[lam.real[:, None], np.ones((n, 1))],
+                                 [-lam.imag[:, None], np.zeros((n, 1))]]),
         'col_re': col.real[:, None], 'col_im': col.imag[:, None],
         'spin': spin,
         # S x, Re and Im of V^T S x in one product
@@ -285,9 +288,10 @@ class ArmBatch:
         groups = len(range(self.groups)[part.g])
         arms = len(range(self.per_group)[part.a])
         if part.work is None or part.work['z'].shape != (groups, n2, arms):
-            work = {name: np.empty((groups, n2, arms)) for name in ('start', 'z', 'e')}
+            work = {name: np.empty((groups, n2, arms)) for name in ('start', 'z', 'e', 'd')}
+            work['terms'] = np.ones((groups, 2, arms))              # (r^2, 1)
             work.update({name: np.empty((groups, n2 // 2, arms)) for name in (
-                'a', 'b', 'c', 'size', 'k_re', 'k_im', 'rv_re', 'rv_im', 'u_re', 'u_im',
+                'c', 'size', 'k_re', 'k_im', 'rv_re', 'rv_im', 'u_re', 'u_im',
                 'x_c')})
             work['spun'] = np.empty((groups, 3 * n2 // 2, arms))
             part.work = work
@@ -354,15 +358,15 @@ class ArmBatch:
         g, a = part.g, part.a
         y, rate, jump = self.y[g, :, a], rate[g, a], jump[g, a]
         start, z, e = work['start'], work['z'], work['e']
-        d_re, d_im, tmp = work['a'], work['b'], work['c']
+        d, tmp = work['d'], work['c']
         x = y[:, :n]
         np.copyto(start[:, :n], x)
         np.multiply(c['jump'], jump[:, None, :], out=tmp)
         np.subtract(y[:, n:], tmp, out=start[:, n:])      # the jump keeps the beam's momentum
         _into(c['rhs'], start, z)
         if not held:
-            _scale_into(c, rate, d_re, d_im, tmp, work['size'])
-        _complex_product(d_re, d_im, z[:, :n], z[:, n:], e[:, :n], e[:, n:], tmp)
+            _scale_into(c, rate, work)
+        _complex_product(d[:, :n], d[:, n:], z[:, :n], z[:, n:], e[:, :n], e[:, n:], tmp)
         out = y_next[g, :, a]
         _into(c['update'], e, out)
         out += start
@@ -396,7 +400,8 @@ class ArmBatch:
         x, w, r = state[:, :n], state[:, n:], self.rate_nd[g, a]
         z, e, spun = work['z'], work['e'], work['spun']
         y = y_next[g, :, a]
-        d_re, d_im, tmp = work['a'], work['b'], work['c']
+        d, tmp = work['d'], work['c']
+        d_re, d_im = d[:, :n], d[:, n:]
         k_re, k_im, rv_re, rv_im = work['k_re'], work['k_im'], work['rv_re'], work['rv_im']
         u_re, u_im, x_c = work['u_re'], work['u_im'], work['x_c']
         _into(c['rhs'], state, z)
@@ -418,7 +423,7 @@ class ArmBatch:
         np.copyto(x_c, x)
         r_c = r
         for step in range(TORQUE_PASSES):
-            _scale_into(c, r_c, d_re, d_im, tmp, work['size'])
+            _scale_into(c, r_c, work)
             _complex_product(d_re, d_im, z_re, z_im, e_re, e_im, tmp)
             _complex_product(d_re, d_im, c['col_re'], c['col_im'], k_re, k_im, tmp)
             _into(c['spin_vec'], x_c, spun)
@@ -561,12 +566,13 @@ def _momentum(c, x, w, rate, work):
     return (c['j0'] - _dot(x, work)) * rate + _times(c['b'], w)[:, 0]
 
 
-def _scale_into(c, rate, d_re, d_im, tmp, size) -> None:
-    """Write (Re, Im) of 1 / (1 + r^2 lambda) per group, mode and arm into d_re, d_im."""
-    r2 = (rate * rate)[:, None, :]
-    np.multiply(c['lam_re'], r2, out=d_re)
-    d_re += 1.0
-    np.multiply(c['minus_lam_im'], r2, out=d_im)     # Im(1 / z) = -Im(z) / |z|^2
+def _scale_into(c, rate, work) -> None:
+    """Write (Re, Im) of 1 / (1 + r^2 lambda) per group, mode and arm into work['d']."""
+    d, terms, tmp, size = work['d'], work['terms'], work['c'], work['size']
+    n = d.shape[1] // 2
+    np.multiply(rate, rate, out=terms[:, 0])
+    _into(c['scale_terms'], terms, d)           # Im(1 / z) = -Im(z) / |z|^2
+    d_re, d_im = d[:, :n], d[:, n:]
     np.multiply(d_re, d_re, out=tmp)
     np.multiply(d_im, d_im, out=size)
     size += tmp
