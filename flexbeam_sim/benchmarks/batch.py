@@ -8,12 +8,14 @@ interleaved so that they see the same machine load.  The batch is timed
 at each thread count asked for (`ArmBatch(..., threads=T)`), and with
 `--before FILE` also the ArmBatch of another version's model/batch.py
 (e.g. `git show BASE:flexbeam_sim/model/batch.py > /tmp/before.py`),
-stepped in the caller's thread as that version does.  Each rate is given
+stepped in the caller's thread as that version does, and its ratio is the
+median over the rounds of each round's ratio (the load moves between
+rounds more than between the parts of one).  Each rate is given
 by the wall clock and by the process's CPU time (all its threads; on a
 shared machine the CPU time is the steadier of the two):
 
     python -m flexbeam_sim.benchmarks.batch [--grid-points 20] [--arms 1000]
-        [--threads 1 2] [--before FILE]
+        [--threads 1 2] [--before FILE] [--rounds 5]
 """
 from __future__ import annotations
 
@@ -77,6 +79,7 @@ def main(argv=None) -> int:
     parser.add_argument('--threads', type=int, nargs='+', default=[1, 2])
     parser.add_argument('--before', metavar='FILE',
                         help="another version's model/batch.py, timed beside")
+    parser.add_argument('--rounds', type=int, default=ROUNDS)
     args = parser.parse_args(argv)
     scene = load_scene('scenes/thesis.yaml')
     plant = Plant(scene, args.grid_points, 1e-3)
@@ -90,21 +93,25 @@ def main(argv=None) -> int:
           f'OPENBLAS_NUM_THREADS={os.environ.get("OPENBLAS_NUM_THREADS", "unset")} '
           f'(OpenBLAS threads {blas_threads.threads()}; held at 1 in threaded steps)')
     for drive in ('velocity', 'torque'):
-        best = {name: np.zeros(2) for name in batches}
+        rates = {name: [] for name in batches}        # (wall, CPU) a round
         best_single = np.zeros(2)
-        for _ in range(ROUNDS):
+        for _ in range(args.rounds):
             for name, batch in batches.items():
-                best[name] = np.maximum(best[name], batch_rate(batch, drive))
+                rates[name].append(batch_rate(batch, drive))
             best_single = np.maximum(best_single, single_rate(plant, drive))
+        rates = {name: np.array(values) for name, values in rates.items()}
         for k, clock in enumerate(('wall', 'CPU')):
             s = best_single[k]
             print(f'{drive} drive, {clock}: one arm alone {s:10.3g} steps/s '
                   f'({1e6 / s:6.1f} us a step)')
-            for name, rate in best.items():
-                versus = f', {rate[k] / best["before"][k]:5.2f} x before' \
-                    if 'before' in best and name != 'before' else ''
-                print(f'  batch, {name:9s}: {rate[k]:10.3g} arm-steps/s, '
-                      f'ratio to one arm {rate[k] / s:6.1f}{versus}')
+            for name, values in rates.items():
+                best = np.max(values[:, k])
+                versus = ''
+                if 'before' in rates and name != 'before':
+                    ratio = np.median(values[:, k] / rates['before'][:, k])
+                    versus = f', {ratio:5.2f} x before'
+                print(f'  batch, {name:9s}: {best:10.3g} arm-steps/s, '
+                      f'ratio to one arm {best / s:6.1f}{versus}')
     print(f'load average at the end {os.getloadavg()[0]:.1f}')
     return 0
 
