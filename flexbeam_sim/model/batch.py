@@ -462,17 +462,20 @@ class ArmBatch:
             e_im -= tmp
             np.multiply(k_im, hub_re, out=tmp)
             e_im -= tmp
-            _into(c['update'], e, y)
-            y += state
-            np.multiply(c['u_share'], x, out=tmp)
-            y[:, n:] += tmp
             weight = 2.0 * ALPHA * ah
             dtheta = h * r + (weight.real * hub_re[:, 0] - weight.imag * hub_im[:, 0])
             drate = (2.0 * ALPHA).real * hub_re[:, 0] - (2.0 * ALPHA).imag * hub_im[:, 0]
             if step + 1 < TORQUE_PASSES:
+                # a pass before the last gives only the step's middle: x and the rate
+                _into(c['update'][:, :n], e, y[:, :n])
+                y[:, :n] += x
                 np.add(x, y[:, :n], out=x_c)
                 x_c *= 0.5
                 r_c = r + 0.5 * drate
+        _into(c['update'], e, y)
+        y += state
+        np.multiply(c['u_share'], x, out=tmp)
+        y[:, n:] += tmp
         dtheta_out[g, a], drate_out[g, a] = dtheta, drate
 
     def _commit(self, live, y, theta, rate, torque, momentum) -> None:
