@@ -52,6 +52,10 @@ thread, and every part takes the whole step over its own columns (its own
 work arrays); only the per-arm bookkeeping before and after is the
 caller's.  numpy leaves the interpreter lock in the products and in the
 passes over arrays, so the parts run on as many cores.
+
+A velocity step's hub torque (the change of the hub momentum, a product
+over every arm) is worked out when it is read, from the state the step
+began at (kept until the next step writes over it) and the state now.
 """
 from __future__ import annotations
 
