@@ -227,6 +227,11 @@ class ArmBatch:
         if len(self._parts) > 1:
             self._pool = ThreadPoolExecutor(len(self._parts) - 1, 'ArmBatch')
             weakref.finalize(self, self._pool.shutdown, wait=False)
+        n2 = 2 * self._n
+        groups_c = self._c['rhs'].shape[0]
+        self._c['rhs_jump'] = np.zeros((groups_c, n2, n2 + 1))
+        self._c['update_jump'] = np.zeros((groups_c, n2, n2 + 1))
+        self._jump_of = None            # the `jump` the two above were made from
         self._next = None
         self._scaled_rate = None        # the rates the parts' modal scale d is for
         self.reset()
@@ -240,7 +245,9 @@ class ArmBatch:
         """
         shape = (self.groups, self.per_group)
         if arms is None:
-            self.y = np.zeros((self.groups, 2 * self._n, self.per_group))   # (x, x') columns
+            # (x, x') columns, and a row for the rate jump of the step under way
+            self._y_jump = np.zeros((self.groups, 2 * self._n + 1, self.per_group))
+            self.y = self._y_jump[:, :2 * self._n]
             self.theta = np.zeros(shape)
             self.theta_prev = np.zeros(shape)
             self.rate_nd = np.zeros(shape)              # model units
@@ -292,7 +299,8 @@ class ArmBatch:
         groups = len(range(self.groups)[part.g])
         arms = len(range(self.per_group)[part.a])
         if part.work is None or part.work['z'].shape != (groups, n2, arms):
-            work = {name: np.empty((groups, n2, arms)) for name in ('start', 'z', 'e', 'd')}
+            work = {name: np.empty((groups, n2, arms)) for name in ('z', 'e', 'd')}
+            work['e_jump'] = np.empty((groups, n2 + 1, arms))
             work['terms'] = np.ones((groups, 2, arms))              # (r^2, 1)
             work.update({name: np.empty((groups, n2 // 2, arms)) for name in (
                 'c', 'size', 'k_re', 'k_im', 'rv_re', 'rv_im', 'u_re', 'u_im',
@@ -303,9 +311,25 @@ class ArmBatch:
 
     def _next_state(self) -> np.ndarray:
         """Give the array the step writes the new states into (the one before last)."""
-        if self._next is None or self._next.shape != self.y.shape:
-            self._next = np.empty_like(self.y)
-        return self._next
+        if self._next is None or self._next.shape != self._y_jump.shape:
+            self._next = np.zeros_like(self._y_jump)
+        return self._next[:, :2 * self._n]
+
+    def _jump_products(self) -> None:
+        """
+        Make the products' columns for the rate jump, from `jump` (M^-1 b) when it changes.
+
+        The jump w -= M^-1 b dr of the step's start is a column of each
+        product times the row of jumps dr (B's: -B_w M^-1 b; the update's:
+        -M^-1 b in its x' rows), so it costs no pass over the arms.
+        """
+        c, n = self._c, self._n
+        if self._jump_of is not c['jump']:
+            c['rhs_jump'][:, :, :2 * n] = c['rhs']
+            c['rhs_jump'][:, :, 2 * n] = -np.matmul(c['rhs'][:, :, n:], c['jump'])[:, :, 0]
+            c['update_jump'][:, :, :2 * n] = c['update']
+            c['update_jump'][:, n:, 2 * n] = -c['jump'][:, :, 0]
+            self._jump_of = c['jump']
 
     # -- stepping ---------------------------------------------------------------------
     def step_velocity(self, rates) -> None:
@@ -322,7 +346,9 @@ class ArmBatch:
         if not live.all():
             self._settle()              # the stopped arms keep their torque and momentum
         start = self.y, self.rate_nd, self._momentum_now
-        self._each(self._velocity_part, rate, rate - self.rate_nd, held, y)
+        self._jump_products()
+        np.subtract(rate, self.rate_nd, out=self._y_jump[:, 2 * self._n])
+        self._each(self._velocity_part, rate, held, y)
         self._scaled_rate = rate.copy()
         if live.all():
             self._commit(live, y, self.theta + rate * h, rate, None, None)
@@ -357,23 +383,21 @@ class ArmBatch:
         n = self._n
         return _momentum(self._c, y[:, :n], y[:, n:], rate, np.empty(y[:, :n].shape))
 
-    def _velocity_part(self, part, rate, jump, held, y_next) -> None:
+    def _velocity_part(self, part, rate, held, y_next) -> None:
         c, work, n = self._matrices(part), self._work(part), self._n
         g, a = part.g, part.a
-        y, rate, jump = self.y[g, :, a], rate[g, a], jump[g, a]
-        start, z, e = work['start'], work['z'], work['e']
-        d, tmp = work['d'], work['c']
-        x = y[:, :n]
-        np.copyto(start[:, :n], x)
-        np.multiply(c['jump'], jump[:, None, :], out=tmp)
-        np.subtract(y[:, n:], tmp, out=start[:, n:])      # the jump keeps the beam's momentum
-        _into(c['rhs'], start, z)
+        y_jump, rate = self._y_jump[g, :, a], rate[g, a]
+        z, e, d, tmp = work['z'], work['e_jump'], work['d'], work['c']
+        x = y_jump[:, :n]
+        # B (x, x' - M^-1 b dr): the jump keeps the beam's momentum
+        _into(c['rhs_jump'], y_jump, z)
         if not held:
             _scale_into(c, rate, work)
-        _complex_product(d[:, :n], d[:, n:], z[:, :n], z[:, n:], e[:, :n], e[:, n:], tmp)
+        _complex_product(d[:, :n], d[:, n:], z[:, :n], z[:, n:], e[:, :n], e[:, n:2 * n], tmp)
+        np.copyto(e[:, 2 * n], y_jump[:, 2 * n])
         out = y_next[g, :, a]
-        _into(c['update'], e, out)
-        out += start
+        _into(c['update_jump'], e, out)       # the update, and the jump in x'
+        out += y_jump[:, :2 * n]
         np.multiply(c['u_share'], x, out=tmp)
         out[:, n:] += tmp
 
@@ -483,14 +507,17 @@ class ArmBatch:
         dtheta_out[g, a], drate_out[g, a] = dtheta, drate
 
     def _commit(self, live, y, theta, rate, torque, momentum) -> None:
+        if not live.all():
+            np.copyto(y, self.y, where=~live[:, None, :])
+        # the state before is the array the next step writes into
+        self._y_jump, self._next = self._next, self._y_jump
+        self.y = self._y_jump[:, :2 * self._n]
         if live.all():
-            # the state before is the array the next step writes into
-            self.theta_prev, self.y, self._next = self.theta, y, self.y
+            self.theta_prev = self.theta
             self.theta, self.rate_nd, self.torque_nd = theta, rate, torque
             self._momentum_now = momentum
         else:
             self.theta_prev = np.where(live, self.theta, self.theta_prev)
-            self.y = np.where(live[:, None, :], y, self.y)
             self.theta = np.where(live, theta, self.theta)
             self.rate_nd = np.where(live, rate, self.rate_nd)
             self.torque_nd = np.where(live, torque, self.torque_nd)
