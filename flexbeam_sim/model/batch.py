@@ -31,7 +31,9 @@ u = h x + a h^2 x'.  Since (K + r^2 S) u = (Z(r) u - (M + a h C) u) / (a h)^2,
 and g does not depend on r: one product B (x, x') with B = V^-1 P^-1 [..]
 gives every arm's modal right-hand side, a division per mode applies its
 own rate, and one more product V gives the step (the u term cancels h x'
-in the update of x exactly and leaves 12 x / h in that of x').  This is
+in the update of x exactly and leaves 12 x / h in that of x'; a velocity
+step's rate jump, x' -= M^-1 b dr, is one more column of each product
+times a row of the state that holds each arm's dr).  This is
 exact algebra: a batch equals single runs (plant.Plant) to round-off
 (test/test_model_batch.py), though the x / h terms cancel in the update
 of x', which costs digits against a right-hand side taken with K
