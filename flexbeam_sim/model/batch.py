@@ -121,7 +121,11 @@ def _compile(plant: Plant) -> dict:
         # denominators in one product, not three passes over the arms
         'scale_terms': np.block([[lam.real[:, None], np.ones((n, 1))],
                                  [-lam.imag[:, None], np.zeros((n, 1))]]),
-        'col_re': col.real[:, None], 'col_im': col.imag[:, None],
+        # the hub's stage column V^-1 P^-1 b: (Re, Im) of col . v for v's (Re, Im)
+        # stacked, and (Re, Im) of col w for a complex number w's (Re, Im)
+        'col_rows': np.block([[col.real, -col.imag], [col.imag, col.real]]),
+        'col_cols': np.block([[col.real[:, None], -col.imag[:, None]],
+                              [col.imag[:, None], col.real[:, None]]]),
         'spin': spin,
         # S x, Re and Im of V^T S x in one product
         'spin_vec': np.vstack([spin, (vec.T @ spin).real, (vec.T @ spin).imag]),
@@ -301,11 +305,12 @@ class ArmBatch:
         groups = len(range(self.groups)[part.g])
         arms = len(range(self.per_group)[part.a])
         if part.work is None or part.work['z'].shape != (groups, n2, arms):
-            work = {name: np.empty((groups, n2, arms)) for name in ('z', 'e', 'd')}
+            work = {name: np.empty((groups, n2, arms)) for name in ('z', 'e', 'd', 'rvd', 'zc')}
+            work['hub'] = np.empty((groups, 2, arms))
             work['e_jump'] = np.empty((groups, n2 + 1, arms))
             work['terms'] = np.ones((groups, 2, arms))              # (r^2, 1)
             work.update({name: np.empty((groups, n2 // 2, arms)) for name in (
-                'c', 'size', 'k_re', 'k_im', 'rv_re', 'rv_im', 'u_re', 'u_im',
+                'c', 'size', 'rv_re', 'rv_im', 'u_re', 'u_im',
                 'x_c')})
             work['spun'] = np.empty((groups, 3 * n2 // 2, arms))
             part.work = work
@@ -432,7 +437,8 @@ class ArmBatch:
         y = y_next[g, :, a]
         d, tmp = work['d'], work['c']
         d_re, d_im = d[:, :n], d[:, n:]
-        k_re, k_im, rv_re, rv_im = work['k_re'], work['k_im'], work['rv_re'], work['rv_im']
+        rv_re, rv_im, rvd, zc = work['rv_re'], work['rv_im'], work['rvd'], work['zc']
+        hub = work['hub']
         u_re, u_im, x_c = work['u_re'], work['u_im'], work['x_c']
         _into(c['rhs'], state, z)
         z_re, z_im = z[:, :n], z[:, n:]
@@ -454,8 +460,6 @@ class ArmBatch:
         r_c = r
         for step in range(TORQUE_PASSES):
             _scale_into(c, r_c, work)
-            _complex_product(d_re, d_im, z_re, z_im, e_re, e_im, tmp)
-            _complex_product(d_re, d_im, c['col_re'], c['col_im'], k_re, k_im, tmp)
             _into(c['spin_vec'], x_c, spun)
             spin_c, sv_re, sv_im = spun[:, :n], spun[:, n:2 * n], spun[:, 2 * n:]
             # the hub row b - 2 a h r_c S x_c: its products with V and with u
@@ -469,13 +473,17 @@ class ArmBatch:
             np.multiply(fa_im, sv_re, out=tmp)
             rv_im += tmp
             np.subtract(c['bv_im'], rv_im, out=rv_im)
+            # with rv d the hub row's products need neither e = d z nor k = d col:
+            # rv.e = (rv d).z and rv.k = (rv d).col, one product over the modes
+            _complex_product(rv_re, rv_im, d_re, d_im, rvd[:, :n], rvd[:, n:], tmp)
+            rvd_re, rvd_im = rvd[:, :n], rvd[:, n:]
             s_u_re, s_u_im = _dot(spin_c, u_re), _dot(spin_c, u_im)
             ru_re = b_u_re - f * (ah_re * s_u_re - ah_im * s_u_im)
             ru_im = b_u_im - f * (ah_re * s_u_im + ah_im * s_u_re)
-            num_re = _dot(rv_re, e_re) - _dot(rv_im, e_im) + ru_re
-            num_im = _dot(rv_re, e_im) + _dot(rv_im, e_re) + ru_im
-            den_re = _dot(rv_re, k_re) - _dot(rv_im, k_im)
-            den_im = _dot(rv_re, k_im) + _dot(rv_im, k_re)
+            num_re = _dot(rvd_re, z_re) - _dot(rvd_im, z_im) + ru_re
+            num_im = _dot(rvd_re, z_im) + _dot(rvd_im, z_re) + ru_im
+            den = _times(c['col_rows'], rvd)
+            den_re, den_im = den[:, 0], den[:, 1]
             hub_force = torque + f * _dot(spin_c, w)
             pivot = c['j0'] - _dot(x_c, spin_c)
             top_re, top_im = h * hub_force - num_re, -num_im
@@ -483,15 +491,11 @@ class ArmBatch:
             size = bot_re * bot_re + bot_im * bot_im
             hub_re = ((top_re * bot_re + top_im * bot_im) / size)[:, None, :]
             hub_im = ((top_im * bot_re - top_re * bot_im) / size)[:, None, :]
-            # omega = V (e - k omega_hub) + the u share
-            np.multiply(k_re, hub_re, out=tmp)
-            e_re -= tmp
-            np.multiply(k_im, hub_im, out=tmp)
-            e_re += tmp
-            np.multiply(k_re, hub_im, out=tmp)
-            e_im -= tmp
-            np.multiply(k_im, hub_re, out=tmp)
-            e_im -= tmp
+            # omega = V d (z - col omega_hub) + the u share
+            hub[:, 0], hub[:, 1] = hub_re[:, 0], hub_im[:, 0]
+            _into(c['col_cols'], hub, zc)
+            np.subtract(z, zc, out=zc)
+            _complex_product(d_re, d_im, zc[:, :n], zc[:, n:], e_re, e_im, tmp)
             weight = 2.0 * ALPHA * ah
             dtheta = h * r + (weight.real * hub_re[:, 0] - weight.imag * hub_im[:, 0])
             drate = (2.0 * ALPHA).real * hub_re[:, 0] - (2.0 * ALPHA).imag * hub_im[:, 0]
