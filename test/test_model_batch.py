@@ -221,10 +221,11 @@ def test_the_results_do_not_depend_on_the_thread_count(drive, grouped):
 
 def test_a_threaded_step_holds_openblas_at_one_thread_and_puts_it_back():
     from flexbeam_sim.model import blas_threads
-    functions = blas_threads._lookup()
-    if functions is None:
+    libraries = blas_threads._lookup()
+    if not libraries:
         pytest.skip('numpy is not linked against OpenBLAS here')
-    get, put = functions
+    path, get, put = libraries[0]
+    assert 'numpy' in path                              # the library of numpy's products
     before = get()
     put(3)
     try:
