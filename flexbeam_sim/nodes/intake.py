@@ -134,7 +134,8 @@ class CommandIntake:
         self._wake = self.node.create_guard_condition(lambda: None)
         self.executor = SingleThreadedExecutor(context=sim.context)
         self.executor.add_node(self.node)
-        self._thread = threading.Thread(target=spin_until, args=(self.executor, self._stop),
+        # close() wakes it at once (the guard condition): no need to look often
+        self._thread = threading.Thread(target=spin_until, args=(self.executor, self._stop, 1.0),
                                         name=name, daemon=True)
         self._thread.start()
 
