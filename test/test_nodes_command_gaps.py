@@ -126,3 +126,34 @@ def test_a_flood_the_publishers_queue_drops_is_counted_exactly(flooded):
             break
     assert missed > 0, f'no flood of {FLOOD} dropped anything in five: nothing tested'
     assert missed == sim.sent - accepted
+
+
+def test_a_command_that_fails_is_logged_and_the_intake_goes_on(make_sim, monkeypatch):
+    # the intake's thread would end without a word on an exception (a defect, not a refusal)
+    from flexbeam_sim.nodes.sim_node import SimNode
+    from std_msgs.msg import Float64
+    failing = SimNode._on_cmd_torque
+
+    def fails(self, msg):
+        if msg.data == 0.0125:
+            raise RuntimeError('a defect in the handler')
+        failing(self, msg)
+    monkeypatch.setattr(SimNode, '_on_cmd_torque', fails)
+    sim = make_sim()
+    errors, log = [], sim.node._commands._log
+
+    class Recorded:
+
+        def __getattr__(self, name):
+            return getattr(log, name)
+
+        def error(self, text):
+            errors.append(text)
+            log.error(text)
+    sim.node._commands._log = Recorded()
+    sim.cmd_torque.publish(Float64(data=0.0125))
+    wait_for(lambda: errors, timeout=HANG_GUARD, what='the failure logged')
+    assert 'hub/cmd_torque: a command failed' in errors[0]
+    assert 'RuntimeError: a defect in the handler' in errors[0]
+    sim.cmd_velocity.publish(Float64(data=0.1))
+    sim.wait_commands(accepted=1)       # taken after the failure, which counted nothing

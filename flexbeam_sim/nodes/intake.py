@@ -27,6 +27,7 @@ The subscriptions' queues are COMMAND_DEPTH deep: a controller at 1 kHz
 from __future__ import annotations
 
 import threading
+import traceback
 
 from flexbeam_sim.nodes.spinning import spin_until
 from flexbeam_sim.sim.sequence_gaps import SequenceGaps
@@ -161,7 +162,10 @@ class CommandIntake:
                               "(gaps in its publisher's sequence numbers): publish commands "
                               'reliable with a queue deep enough for their bursts',
                               throttle_duration_sec=1.0)
-        handler(msg)
+        try:
+            handler(msg)
+        except Exception:       # a defect: on this thread it would end the intake unseen
+            self._log.error(f'{topic}: a command failed: {traceback.format_exc()}')
 
     def close(self) -> None:
         """Stop taking commands: the thread ends, the node is destroyed."""
