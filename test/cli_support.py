@@ -216,14 +216,40 @@ def retry(query, accept, timeout=30, what='a graph query'):
         time.sleep(0.5)
 
 
-GRAPH_MISSES = ('Node not found', 'not available', 'Waiting for service')
+# what a graph query prints when it did not see the node (yet): nothing was asked of it,
+# so asking again is safe (ros2param: "Wait for service timed out" after its 5 s)
+GRAPH_MISSES = ('Node not found', 'not available', 'Waiting for service',
+                'Wait for service timed out', 'Could not determine the type')
 
 
 def graph(command, domain, timeout=30):
     """Run a graph query (ros2 param/service/node), again while it misses the node."""
-    return retry(lambda: run(command, domain),
-                 lambda r: not any(miss in r.stdout for miss in GRAPH_MISSES),
-                 timeout=timeout, what=' '.join(str(c) for c in command[:3]))
+    return graph_together([command], domain, timeout=timeout)[0]
+
+
+def graph_together(commands, domain, timeout=30, accept=None):
+    """
+    Run independent graph queries at once, each again while it misses the node; in order.
+
+    Every `--no-daemon` process discovers the graph for itself, and several
+    started at once on a loaded machine each may miss the node: only those
+    that missed, or whose `accept[i](result)` is false (None: any), run again.
+    """
+    accept = accept or [None] * len(commands)
+    results = [None] * len(commands)
+    end = time.monotonic() + timeout
+    while True:
+        todo = [i for i, result in enumerate(results) if result is None]
+        for i, result in zip(todo, run_together([commands[i] for i in todo], domain)):
+            if not any(miss in result.stdout for miss in GRAPH_MISSES) \
+                    and (accept[i] is None or accept[i](result)):
+                results[i] = result
+            elif time.monotonic() > end:
+                what = ' '.join(str(c) for c in commands[i][:3])
+                pytest.fail(f'{what} did not succeed within {timeout} s; last:\n{result.stdout}')
+        if all(result is not None for result in results):
+            return results
+        time.sleep(0.5)
 
 
 def check_recording(path):

@@ -14,6 +14,7 @@ import signal
 from cli_support import Background
 from cli_support import check_recording
 from cli_support import graph
+from cli_support import graph_together
 from cli_support import require_ros2
 from cli_support import retry
 from cli_support import run
@@ -53,23 +54,26 @@ def test_topics_echo(sim):
 
 def test_param_set_accepted_and_refused(sim):
     node = f'{NS}/sim'
-    accepted = graph(['ros2', 'param', 'set', '--no-daemon', node, 'max_velocity', '5.0'],
-                     sim.domain)
+    # --timeout: each process waits that long for the node to be discovered (ros2param)
+    set_ = ['ros2', 'param', 'set', '--no-daemon', '--timeout', '20', node]
+    # independent of each other: a refused change leaves the node as it was
+    accepted, record, scene, listed = graph_together([
+        [*set_, 'max_velocity', '5.0'],
+        [*set_, 'record', 'other.mcap'],
+        # a model change is checked at once (sim/rebuild.py): refused by ros2 param set
+        [*set_, 'scene', '/dev/zero'],
+        # (list has no --timeout: it looks after its discovery spin, asked longer than 0.5 s)
+        ['ros2', 'param', 'list', '--no-daemon', '--spin-time', '3', node]],
+        sim.domain, timeout=60, accept=[None, None, None, lambda r: 'real_time_factor' in r.stdout])
     assert 'Set parameter successful' in accepted.stdout, accepted.stdout
-    got = graph(['ros2', 'param', 'get', '--no-daemon', node, 'max_velocity'], sim.domain)
-    assert 'Double value is: 5.0' in got.stdout, got.stdout
-    refused = graph(['ros2', 'param', 'set', '--no-daemon', node, 'record', 'other.mcap'],
-                    sim.domain)
-    assert 'Setting parameter failed' in refused.stdout, refused.stdout
-    assert 'read at start-up' in refused.stdout
-    # a model change is checked at once (sim/rebuild.py): the scene is refused by ros2 param set
-    refused = graph(['ros2', 'param', 'set', '--no-daemon', node, 'scene', '/dev/zero'],
-                    sim.domain)
-    assert 'Setting parameter failed' in refused.stdout, refused.stdout
-    assert 'not a regular file' in refused.stdout
-    listed = retry(lambda: run(['ros2', 'param', 'list', '--no-daemon', node], sim.domain),
-                   lambda r: 'real_time_factor' in r.stdout, what='param list')
+    assert 'Setting parameter failed' in record.stdout, record.stdout
+    assert 'read at start-up' in record.stdout
+    assert 'Setting parameter failed' in scene.stdout, scene.stdout
+    assert 'not a regular file' in scene.stdout
     assert 'frame_id' in listed.stdout
+    got = graph(['ros2', 'param', 'get', '--no-daemon', '--timeout', '20', node,
+                 'max_velocity'], sim.domain)
+    assert 'Double value is: 5.0' in got.stdout, got.stdout
 
 
 def test_service_call_resets(sim):
