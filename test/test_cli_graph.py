@@ -9,9 +9,8 @@ against: two nodes named /sim on one domain, which both report.
 import re
 
 from cli_support import Background
-from cli_support import graph
+from cli_support import graph_together
 from cli_support import require_ros2
-from cli_support import retry
 from cli_support import run
 import pytest
 
@@ -28,23 +27,26 @@ def test_two_arms_in_two_namespaces_share_one_clock(domain, tmp_path):
     try:
         for arm in arms:
             arm.wait_for_output('simulating', timeout=60)
-        info = retry(lambda: run(['ros2', 'topic', 'info', '/clock'], domain),
-                     lambda r: 'Publisher count: 1' in r.stdout, what='one /clock publisher')
+        # independent queries, at once, each again until it sees what it asks for
+        info, echo, got, *states = graph_together([
+            ['ros2', 'topic', 'info', '/clock'],
+            ['timeout', '-s', 'INT', '8', 'ros2', 'topic', 'echo', '/diagnostics',
+             'diagnostic_msgs/msg/DiagnosticArray'],
+            ['ros2', 'param', 'get', '--timeout', '20', '/arm1/sim', 'max_velocity'],
+            *(['ros2', 'topic', 'echo', '--once', f'/arm{i}/joint_states'] for i in (1, 2))],
+            domain, timeout=60, accept=[
+                lambda r: 'Publisher count: 1' in r.stdout,     # one /clock publisher
+                # both on the one /diagnostics the aggregator reads, told apart by their names
+                lambda r: "name: '/arm1/sim: clock'" in r.stdout
+                and "name: '/arm2/sim: clock'" in r.stdout,
+                None, None, None])
         assert info.returncode == 0
-        # both on the one /diagnostics the aggregator reads, told apart by their names
-        echo = retry(lambda: run(['timeout', '-s', 'INT', '8', 'ros2', 'topic', 'echo',
-                                  '/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray'],
-                                 domain, timeout=30),
-                     lambda r: "name: '/arm1/sim: clock'" in r.stdout
-                     and "name: '/arm2/sim: clock'" in r.stdout, what='both on /diagnostics')
         assert "name: '/arm2/sim: graph'" in echo.stdout
         # ros2 param get answers what was set (0: derived); diagnostics the value in force
-        got = graph(['ros2', 'param', 'get', '/arm1/sim', 'max_velocity'], domain)
         assert 'Double value is: 0.0' in got.stdout, got.stdout
         limit = re.search(r"key: max velocity \(rad/s\)\n\s+value: '([0-9.]+)'", echo.stdout)
         assert limit and 6.0 < float(limit.group(1)) < 6.1, echo.stdout[:2000]
-        for i in (1, 2):
-            state = run(['ros2', 'topic', 'echo', '--once', f'/arm{i}/joint_states'], domain)
+        for state in states:
             assert '- hub' in state.stdout and '- beam_bend_1' in state.stdout, state.stdout
     finally:
         for arm in arms:
