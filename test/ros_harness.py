@@ -262,10 +262,15 @@ class SimHarness:
         return self.joint_states[-1]
 
 
-def node_process(args, domain):
-    """Start `python -m ARGS` in its own process group on ROS domain `domain`."""
+# The environment of a process that DDS takes for gone 2 s after a SIGKILL, not 20 s:
+# a Fast DDS participant profile with a short lease (short_lease.xml)
+SHORT_LEASE = {'FASTRTPS_DEFAULT_PROFILES_FILE': str(Path(__file__).with_name('short_lease.xml'))}
+
+
+def node_process(args, domain, env=None):
+    """Start `python -m ARGS` in its own process group on ROS domain `domain` (and `env`)."""
     repo = Path(__file__).resolve().parents[1]
-    env = {**os.environ, 'ROS_DOMAIN_ID': str(domain),
+    env = {**os.environ, **(env or {}), 'ROS_DOMAIN_ID': str(domain),
            'PYTHONPATH': os.pathsep.join([str(repo), os.environ.get('PYTHONPATH', '')])}
     return subprocess.Popen([sys.executable, '-m', *args], env=env, cwd=repo,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,

@@ -14,6 +14,7 @@ import pytest
 from rclpy.node import Node
 from ros_harness import node_process as _start
 from ros_harness import ros_context
+from ros_harness import SHORT_LEASE
 from ros_harness import Spinner
 from ros_harness import stop_process as _stop
 from ros_harness import unique_namespace
@@ -34,9 +35,9 @@ def _sim(ns, domain, *extra):
                    '-p', 'max_velocity:=10.0', '-p', 'max_torque:=10.0'], domain)
 
 
-def _controller(ns, domain):
+def _controller(ns, domain, env=None):
     return _start(['flexbeam_sim.nodes.pd_controller', '--ros-args', '-r', f'__ns:={ns}'],
-                  domain)
+                  domain, env)
 
 
 class Probe:
@@ -68,7 +69,8 @@ def test_a_new_controller_picks_the_loop_up_after_the_first_one_dies(how):
     with ros_context() as (context, domain):
         probe = Probe(context, ns)
         sim = _sim(ns, domain)
-        first = _controller(ns, domain)
+        # the simulator hears a SIGKILLed controller leave when its lease runs out: a short one
+        first = _controller(ns, domain, SHORT_LEASE)
         second = None
         try:
             wait_for(lambda: probe.now > 0.2, 120, 'the loop running with the first controller')
