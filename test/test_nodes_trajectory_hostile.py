@@ -121,6 +121,9 @@ def _kill(process):
 
 
 UNACKNOWLEDGED = 'acknowledged none of the commands'
+# what a trajectory node that did not discover the simulator in time says, nothing sent
+NOT_DISCOVERED = ('did not answer within', 'did not send its parameters within',
+                  'no /clock within', 'is the simulator running in this namespace')
 
 
 @pytest.mark.slow
@@ -151,14 +154,20 @@ def test_a_simulator_killed_mid_stream_ends_the_stream_with_exit_1(ros, tmp_path
     try:
         wait_for(lambda: probe.count_publishers(f'{ns}/joint_states') > 0, timeout=60,
                  what='the simulator')
-        with open(log, 'w') as out:
-            streamer = _start(['flexbeam_sim.nodes.trajectory_node', '--ros-args', '-r',
-                               f'__ns:={ns}', '-p', 'transport:=stream', '-p', 'final_time:=8.0',
-                               '-p', f'wait_timeout:={wait_timeout}',
-                               '-p', f'use_sim_time:={str(sim_time).lower()}'],
-                              domain, stdout=out, stderr=subprocess.STDOUT, text=True)
-        wait_for(lambda: sum(1 for c in commands if c != 0.0) > 20 or streamer.poll() is not None,
-                 timeout=120, what='the maneuver streaming')
+        # the short wait_timeout also bounds the new process's discovery of the simulator:
+        # one that missed it exits having sent nothing, and is started again
+        for _ in range(3):
+            with open(log, 'w') as out:
+                streamer = _start(['flexbeam_sim.nodes.trajectory_node', '--ros-args', '-r',
+                                   f'__ns:={ns}', '-p', 'transport:=stream',
+                                   '-p', 'final_time:=8.0', '-p', f'wait_timeout:={wait_timeout}',
+                                   '-p', f'use_sim_time:={str(sim_time).lower()}'],
+                                  domain, stdout=out, stderr=subprocess.STDOUT, text=True)
+            wait_for(lambda: sum(1 for c in commands if c != 0.0) > 20
+                     or streamer.poll() is not None, timeout=120, what='the maneuver streaming')
+            if streamer.poll() is None or not any(miss in log.read_text()
+                                                  for miss in NOT_DISCOVERED):
+                break
         assert streamer.poll() is None, f'it ended before the kill:\n{log.read_text()}'
         _kill(sim)
         killed, before = time.monotonic(), len(commands)
