@@ -30,6 +30,7 @@ from rcl_interfaces.srv import SetParametersAtomically
 import rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.serialization import deserialize_message
 from ros_domains import release_domain
 from ros_domains import take_domain
 from rosgraph_msgs.msg import Clock
@@ -58,6 +59,11 @@ def wait_for(predicate, timeout=30.0, what='condition'):
 def stamp_s(msg):
     """Return a stamped message's header stamp in seconds."""
     return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
+def stamp_ns(msg):
+    """Return a stamped message's header stamp in nanoseconds."""
+    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
 
 
 def unique_namespace(prefix='t'):
@@ -137,7 +143,7 @@ class Spinner:
 class SimHarness:
     """A SimNode and a probe that records everything it publishes, in a context of their own."""
 
-    def __init__(self, rebuilder=None, **params):
+    def __init__(self, rebuilder=None, tapped=False, **params):
         self._context_manager = ros_context()
         self.context, self.domain = self._context_manager.__enter__()
         self.ns = unique_namespace()
@@ -165,6 +171,10 @@ class SimHarness:
         self.node = SimNode(context=self.context, namespace=self.ns, rebuilder=rebuilder,
                             parameter_overrides=[Parameter(name, value=value)
                                                  for name, value in params.items()])
+        self.published = []     # with `tapped`: (topic, stamp ns, bytes) of each sent
+        if tapped:
+            # the stamps of the messages that carry none (tip/deflection), as they go out
+            self.node.output_taps.append(self._tap)
         self.spinner = Spinner(self.context, self.node, probe)
         for pub in (self.cmd_velocity, self.cmd_torque, self.trajectory):
             wait_for(lambda: pub.get_subscription_count() > 0, what='command subscription')
@@ -172,6 +182,15 @@ class SimHarness:
         assert self.set_atomically_client.wait_for_service(timeout_sec=10.0)
         assert self.reset_client.wait_for_service(timeout_sec=10.0)
         wait_for(lambda: self.diagnostics is not None, what='diagnostics')
+
+    def _tap(self, topic, data, stamp_ns):
+        if self.node.listeners[topic]:      # what _emit published by, just before
+            self.published.append((topic, stamp_ns, data))
+
+    def published_messages(self, topic, msg_type):
+        """Give [(stamp ns, message)] sent on `topic` since the tap (`tapped`), in order."""
+        return [(stamp, deserialize_message(data, msg_type))
+                for name, stamp, data in list(self.published) if name == topic]
 
     def close(self):
         self.spinner.stop()

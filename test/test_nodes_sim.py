@@ -24,6 +24,7 @@ import numpy as np
 from pulses import pulse
 import pytest
 from ros_harness import HOLD
+from ros_harness import stamp_ns
 from ros_harness import stamp_s
 from ros_harness import trajectory
 from ros_harness import unique_namespace
@@ -145,18 +146,28 @@ def test_torque_mode_reproduces_the_velocity_mode(make_sim, method, angle_tol, t
     # Run a pulse in velocity mode, take the hub torque it needed at every
     # step, drive the hub with that torque: the motion must come back.
     rate, end, total = 0.3, 0.3, 0.5
-    sim = make_sim(publish_rate=1000.0, method=method)
+    sim = make_sim(publish_rate=1000.0, method=method, tapped=True)
     sim.trajectory.publish(pulse((0.0, end), (rate, 0.0)))
     sim.wait_commands(accepted=1)
     sim.run_until(total)
-    wait_for(lambda: len(sim.tips) >= round((total - HOLD) / DT), what='all tip messages')
+
+    def tips_by_stamp():
+        # A tip message has no stamp: the tap saw each one sent since start-up with its
+        # stamp (the first state may go out before it). In order, reliable: they have all
+        # come when the last ones received are those sent.
+        sent = sim.published_messages('tip/deflection', Float64)
+        received = sim.tips[-len(sent):] if sent else None
+        if received != [msg.data for _, msg in sent] or sent[-1][0] < round(total * 1e9):
+            return None
+        return {stamp: value for (stamp, _), value in zip(sent, received)}
+    tip_at = wait_for(tips_by_stamp, what='all tip messages')
     states = [m for m in sim.joint_states if stamp_s(m) > HOLD + 1e-9]
     steps = [round(stamp_s(m) / DT) for m in states]
     assert steps == list(range(steps[0], steps[0] + len(steps))), 'lost joint_states'
     assert steps[0] == round(HOLD / DT) + 1 and steps[-1] == round(total / DT)
     angle = np.array([m.position[0] for m in states])
     effort = np.array([m.effort[0] for m in states])     # torque over the step that ended there
-    tips = np.array(sim.tips[-len(states):])
+    tips = np.array([tip_at[stamp_ns(m)] for m in states])
 
     plant = plant_at_hold(method=method)
     replay_angle, replay_tip = [], []
