@@ -11,6 +11,9 @@ another arm, each with the reason.
 """
 from dataclasses import replace
 import math
+import os
+from pathlib import Path
+from types import SimpleNamespace
 
 from flexbeam_sim.bag.signals import read_recording
 from flexbeam_sim.bag.simulated import LAB_GRID_POINTS
@@ -27,6 +30,7 @@ from flexbeam_sim.identify.signals import IdentifyError
 from flexbeam_sim.model.plant import Plant
 from flexbeam_sim.model.scene import load_scene
 from flexbeam_sim.model.sensors import Noise
+from flexbeam_sim.tools.executor import LocalPool
 from flexbeam_sim.tools.identify import identify_files
 import pytest
 
@@ -60,21 +64,59 @@ TRUE_VALUES = {
 }
 
 
+def _fit(case):
+    """
+    Make one case's recording in `folder` and fit it (in a worker process): what is checked.
+
+    The recording and the fit are those the case's test checks; the result
+    comes back by pickle, so only the plain parts of it (the recording's ROS
+    messages stay here).
+    """
+    name, folder = case[0], Path(case[1])
+    if name == 'noisy':
+        start = load_scene(NOISY)
+        path = record(folder / 'noisy.mcap', true_arm(start),
+                      [('trajectory', 0.1, smooth_move(0.05, 0.8))], 3.5)
+        result = identify_files([path], start, folder / 'fitted.yaml')
+    elif name == 'lab':
+        # velocity ramps through the PI loop tuned on the rigid inertia, with stick-slip
+        # friction; a coarse grid and a short recording (the fit runs the recording's grid)
+        start, truth = lab_motor_arms()
+        path = record(folder / 'lab.mcap', truth, lab_motor_ramps(), 3.0, scene_name=LAB_MOTOR,
+                      grid_points=LAB_GRID_POINTS)
+        result = identify([read_recording(path)], start, Options(fit_delay=False))
+    else:
+        path = record(folder / 'rotflex.mcap', quanser_truth(), [
+            ('torque', 0.1, 0.05), ('torque', 0.25, -0.05), ('torque', 0.4, 0.0)], 2.5,
+            scene_name=QUANSER)
+        result = identify([read_recording(path)], load_scene(QUANSER))
+    return SimpleNamespace(estimates=result.estimates, frequencies=result.frequencies,
+                           delay_interval=result.delay_interval, beam=result.scene.beam,
+                           out=folder / 'fitted.yaml')
+
+
+# the test of each fit _fit makes
+FITTED = {'noisy': 'test_noisy_sensors_arm_is_recovered_within_its_intervals',
+          'lab': 'test_lab_motor_arm_is_recovered_within_its_intervals',
+          'quanser': 'test_the_quanser_arm_is_recovered_from_a_torque_maneuver'}
+
+
 @pytest.fixture(scope='module')
-def noisy_recording(tmp_path_factory):
-    start = load_scene(NOISY)
-    truth = true_arm(start)
-    path = tmp_path_factory.mktemp('identify') / 'noisy.mcap'
-    record(path, truth, [('trajectory', 0.1, smooth_move(0.05, 0.8))], 3.5)
-    return start, truth, path
+def fits(request, tmp_path_factory):
+    # Each fit keeps one core busy for tens of seconds and needs nothing of the
+    # others: the fits of the tests selected run at once, in worker processes.
+    selected = {getattr(item, 'originalname', item.name) for item in request.session.items}
+    names = [name for name, test in FITTED.items() if test in selected]
+    cases = [(name, str(tmp_path_factory.mktemp(name))) for name in names]
+    return dict(zip(names, LocalPool(min(len(cases), os.cpu_count() or 1)).map(_fit, cases)))
 
 
 @pytest.mark.slow
-def test_noisy_sensors_arm_is_recovered_within_its_intervals(noisy_recording, tmp_path):
-    start, truth, path = noisy_recording
-    out = tmp_path / 'fitted.yaml'
-    result = identify_files([path], start, out)
-    assert load_scene(out).beam == result.scene.beam
+def test_noisy_sensors_arm_is_recovered_within_its_intervals(fits):
+    start = load_scene(NOISY)
+    truth, result = true_arm(start), fits['noisy']
+    out = result.out
+    assert load_scene(out).beam == result.beam
     assert out.with_suffix('.png').read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
     assert 'not identified' not in out.with_suffix('.md').read_text()
     checked = []
@@ -128,24 +170,13 @@ def test_a_recording_of_another_arm_is_refused(tmp_path):
         identify([read_recording(path)], start, Options(max_change=0.3))
 
 
-@pytest.fixture(scope='module')
-def lab_recording(tmp_path_factory):
-    # velocity ramps through the PI loop tuned on the rigid inertia, with stick-slip
-    # friction; a coarse grid and a short recording (the fit runs the recording's grid)
-    start, truth = lab_motor_arms()
-    path = record(tmp_path_factory.mktemp('identify') / 'lab.mcap', truth, lab_motor_ramps(),
-                  3.0, scene_name=LAB_MOTOR, grid_points=LAB_GRID_POINTS)
-    return start, truth, path
-
-
 LAB_VALUES = dict(TRUE_VALUES, friction_viscous=lambda s: s.hub_friction.viscous,
                   friction_coulomb=lambda s: s.hub_friction.coulomb)
 
 
 @pytest.mark.slow
-def test_lab_motor_arm_is_recovered_within_its_intervals(lab_recording):
-    start, truth, path = lab_recording
-    result = identify([read_recording(path)], start, Options(fit_delay=False))
+def test_lab_motor_arm_is_recovered_within_its_intervals(fits):
+    truth, result = lab_motor_arms()[1], fits['lab']
     values = LAB_VALUES
     names = []
     for e in result.estimates:
@@ -162,12 +193,8 @@ def test_lab_motor_arm_is_recovered_within_its_intervals(lab_recording):
 
 
 @pytest.mark.slow
-def test_the_quanser_arm_is_recovered_from_a_torque_maneuver(tmp_path):
-    truth = quanser_truth()
-    path = record(tmp_path / 'rotflex.mcap', truth, [
-        ('torque', 0.1, 0.05), ('torque', 0.25, -0.05), ('torque', 0.4, 0.0)], 2.5,
-        scene_name=QUANSER)
-    result = identify([read_recording(path)], load_scene(QUANSER))
+def test_the_quanser_arm_is_recovered_from_a_torque_maneuver(fits):
+    truth, result = quanser_truth(), fits['quanser']
     values = dict(TRUE_VALUES, friction_viscous=lambda s: s.hub_friction.viscous)
     for e in result.estimates:
         assert e.identified, f'{e.name}: {e.note}'
