@@ -10,6 +10,7 @@ import re
 
 from cli_support import Background
 from cli_support import graph
+from cli_support import graph_together
 from cli_support import require_ros2
 from cli_support import run
 import pytest
@@ -58,13 +59,14 @@ def test_send_goal_jtc_refuses_is_rejected(sim):
 
 
 def test_simulation_interfaces_services_answer(sim):
-    features = graph(['ros2', 'service', 'call', f'{NS}/sim/get_simulator_features',
-                      'simulation_interfaces/srv/GetSimulatorFeatures'], sim.domain)
+    features, state = graph_together([
+        ['ros2', 'service', 'call', f'{NS}/sim/get_simulator_features',
+         'simulation_interfaces/srv/GetSimulatorFeatures'],
+        ['ros2', 'service', 'call', f'{NS}/sim/get_simulation_state',
+         'simulation_interfaces/srv/GetSimulationState']], sim.domain)
     listed = re.search(r'features=[^\[]*\[([0-9, ]*)\]', features.stdout)
     assert listed, features.stdout
     assert [int(x) for x in listed.group(1).split(',')] == [20, 22, 24, 25, 26, 31, 32, 33]
-    state = graph(['ros2', 'service', 'call', f'{NS}/sim/get_simulation_state',
-                   'simulation_interfaces/srv/GetSimulationState'], sim.domain)
     assert 'state=1' in state.stdout.replace(' ', ''), state.stdout     # STATE_PLAYING
 
 

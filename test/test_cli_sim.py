@@ -41,14 +41,14 @@ def sim(tmp_path_factory, module_domain):
 
 
 def test_topics_echo(sim):
-    tip = run(['ros2', 'topic', 'echo', '--once', '--no-daemon', f'{NS}/tip/deflection',
-               'std_msgs/msg/Float64'], sim.domain, timeout=60)
+    # independent: at once
+    tip, states, clock = run_together(
+        [['ros2', 'topic', 'echo', '--once', '--no-daemon', topic, kind] for topic, kind in (
+            (f'{NS}/tip/deflection', 'std_msgs/msg/Float64'),
+            (f'{NS}/joint_states', 'sensor_msgs/msg/JointState'),
+            ('/clock', 'rosgraph_msgs/msg/Clock'))], sim.domain, timeout=60)
     assert tip.returncode == 0 and re.search(r'data: -?\d', tip.stdout), tip.stdout
-    states = run(['ros2', 'topic', 'echo', '--once', '--no-daemon', f'{NS}/joint_states',
-                  'sensor_msgs/msg/JointState'], sim.domain, timeout=60)
     assert '- hub' in states.stdout and 'velocity:' in states.stdout, states.stdout
-    clock = run(['ros2', 'topic', 'echo', '--once', '--no-daemon', '/clock',
-                 'rosgraph_msgs/msg/Clock'], sim.domain, timeout=60)
     assert 'sec:' in clock.stdout, clock.stdout   # /clock also at real_time_factor 1
 
 
@@ -64,7 +64,8 @@ def test_param_set_accepted_and_refused(sim):
         [*set_, 'scene', '/dev/zero'],
         # (list has no --timeout: it looks after its discovery spin, asked longer than 0.5 s)
         ['ros2', 'param', 'list', '--no-daemon', '--spin-time', '3', node]],
-        sim.domain, timeout=60, accept=[None, None, None, lambda r: 'real_time_factor' in r.stdout])
+        sim.domain, timeout=60,
+        accept=[None, None, None, lambda r: 'real_time_factor' in r.stdout])
     assert 'Set parameter successful' in accepted.stdout, accepted.stdout
     assert 'Setting parameter failed' in record.stdout, record.stdout
     assert 'read at start-up' in record.stdout
