@@ -194,28 +194,36 @@ def test_the_plan_goes_out_without_comparing_every_shape_unless_asked(ros):
         assert ('robustness to a frequency error' in printed[0]) == asked
 
 
+def _run_together(commands, timeout=60):
+    """Run commands at once; their CompletedProcesses (text stdout, stderr), in order."""
+    processes = [subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                  text=True) for command in commands]
+    try:
+        outputs = [p.communicate(timeout=timeout) for p in processes]
+        return [subprocess.CompletedProcess(p.args, p.returncode, *out)
+                for p, out in zip(processes, outputs)]
+    finally:
+        for p in processes:
+            if p.poll() is None:
+                p.kill()
+                p.communicate()
+
+
 def test_entry_point_exit_status_and_reason():
-    run = subprocess.run(
-        [sys.executable, '-m', 'flexbeam_sim.nodes.trajectory_node', '--ros-args',
-         '-p', 'angle:=1.5708', '-p', 'final_time:=0.5'],
-        capture_output=True, text=True, timeout=60)
+    node = [sys.executable, '-m', 'flexbeam_sim.nodes.trajectory_node']
+    # independent runs, at once (the ROS domain of this process has no simulator)
+    run, dry, alone, bogus = _run_together([
+        [*node, '--ros-args', '-p', 'angle:=1.5708', '-p', 'final_time:=0.5'],
+        [*node, '--ros-args', '-p', 'dry_run:=true', '-p', "simulator:=''"],
+        [*node, '--ros-args', '-p', 'dry_run:=true', '-p', 'wait_timeout:=0.5',
+         '-r', '__ns:=/nobody_here'],
+        [*node, '--bogus-flag']])
     assert run.returncode == EXIT_REFUSED
     assert 'refused' in run.stderr and 'beyond the 10%' in run.stderr
-    dry = subprocess.run(
-        [sys.executable, '-m', 'flexbeam_sim.nodes.trajectory_node', '--ros-args',
-         '-p', 'dry_run:=true', '-p', "simulator:=''"],
-        capture_output=True, text=True, timeout=60)
     assert dry.returncode == EXIT_OK, dry.stderr
     assert 'te = 4.980684 s' in dry.stdout and 'mode 1 (1.2057 Hz)' in dry.stdout
     # a dry run asks the simulator as a real run does; without one it fails and says what to do
-    alone = subprocess.run(
-        [sys.executable, '-m', 'flexbeam_sim.nodes.trajectory_node', '--ros-args',
-         '-p', 'dry_run:=true', '-p', 'wait_timeout:=0.5', '-r', '__ns:=/nobody_here'],
-        capture_output=True, text=True, timeout=60)
     assert alone.returncode == EXIT_FAILED
     assert 'did not answer' in alone.stderr and "simulator:=''" in alone.stderr
     assert 'te =' not in alone.stdout
-    bogus = subprocess.run(
-        [sys.executable, '-m', 'flexbeam_sim.nodes.trajectory_node', '--bogus-flag'],
-        capture_output=True, text=True, timeout=60)
     assert bogus.returncode == 2 and 'unrecognized arguments: --bogus-flag' in bogus.stderr
