@@ -48,17 +48,31 @@ ROS_FIXTURES = {'make_sim', 'ros', 'domain', 'module_domain'}
 # (`file::test`, all its cases, or `file::test[case]`): slow, so not fast.
 # A test may also carry @pytest.mark.slow itself.
 SLOW = (
+    'test_bag_fuzz.py::test_random_damage_costs_only_what_it_touched',
     'test_bag_recover.py::test_a_cut_recording_becomes_a_complete_indexed_copy',
+    'test_identify_reader.py::test_without_commands_the_measured_hub_angle_drives_the_model',
     'test_model_arm_effects.py::'
     'test_coulomb_friction_takes_a_hermite_arms_momentum_at_the_sliding_torque',
     'test_model_arm_effects.py::'
     'test_friction_slows_the_torque_driven_flexible_arm_as_it_does_the_rigid_one',
     'test_model_arm_effects.py::test_pi_velocity_loop_step_response_on_the_rigid_arm',
+    'test_model_batch.py::test_a_batch_equals_the_arms_stepped_one_by_one[damped-torque]',
+    'test_model_batch.py::test_a_batch_equals_the_arms_stepped_one_by_one[fast_spin-torque]',
+    'test_model_batch.py::test_a_batch_equals_the_arms_stepped_one_by_one[payload-torque]',
+    'test_model_batch.py::test_a_batch_equals_the_arms_stepped_one_by_one[rayleigh-torque]',
+    'test_model_batch.py::test_a_batch_equals_the_arms_stepped_one_by_one[thesis-torque]',
+    'test_model_batch.py::test_a_batch_equals_the_arms_stepped_one_by_one[thesis-velocity]',
+    'test_model_batch.py::test_groups_of_different_plants_equal_their_arms_stepped_one_by_one',
     'test_model_compile.py::test_sparse_modes_match_the_dense_eigensolver',
+    'test_model_exact_held.py::test_the_exact_run_does_not_depend_on_the_step',
+    'test_model_exact_held.py::test_the_gauss_steps_converge_to_the_exact_run',
     'test_model_fd.py::test_fd_leaves_no_first_mode_residual_with_its_own_final_time',
     'test_model_fd.py::test_rigid_limit_torque_is_rigid_inertia_times_acceleration',
     'test_model_fd.py::test_smooth_maneuver_converges_at_second_order',
     'test_model_fd.py::test_thesis_pulse_tip_deflection_converges',
+    'test_model_fine_grid.py::test_a_free_beam_keeps_its_energy_on_the_finest_grid',
+    'test_model_fine_grid.py::test_the_finite_differences_improve_up_to_their_cap',
+    'test_model_fine_grid.py::test_the_pulse_error_does_not_grow_with_the_grid',
     'test_model_hard_cases.py::test_stiff_and_very_soft_beams_match_the_exact_solution',
     'test_model_hermite.py::test_fine_grid_steps_are_the_dense_stage_solves',
     'test_model_hermite.py::test_light_hub_in_torque_mode_keeps_its_energy_at_large_steps[20]',
@@ -69,6 +83,10 @@ SLOW = (
     'test_two_states_stepped_alternately_on_one_model_match_each_alone[coupled-_spin_up-hermite]',
     'test_model_interface.py::'
     'test_two_states_stepped_alternately_on_one_model_match_each_alone[payload-_push-hermite]',
+    'test_model_large_deflection.py::test_free_beam_keeps_its_energy_to_fourth_order',
+    'test_model_large_deflection.py::test_linear_limit_to_rounding',
+    'test_model_large_deflection.py::test_the_simulator_runs_it_step_by_step',
+    'test_model_large_deflection.py::test_time_error_is_fourth_order_on_a_spinning_beam',
     'test_model_modal.py::test_mode_shapes_stay_orthonormal_and_finite_for_60_modes',
     'test_model_scenes.py::'
     'test_a_held_spin_runs_with_the_matrix_of_that_spin_whatever_the_alignment',
@@ -77,19 +95,33 @@ SLOW = (
     'test_model_scenes.py::test_planner_cancels_the_mode_of_the_stiffened_model',
     'test_model_scenes.py::test_rigid_scene_torque_is_rigid_inertia_times_acceleration',
     'test_model_scenes.py::test_stiffening_refactors_against_the_net_stiffness_of_the_lowest_mode',
+    'test_model_smooth_stages.py::test_a_fine_grid_takes_a_smooth_stretch_without_rounding_loss',
+    'test_model_smooth_stages.py::'
+    'test_a_smooth_trajectory_converges_at_fourth_order_against_the_same_grid',
+    'test_model_smooth_stages.py::test_a_smoothed_pulse_run_converges_faster_than_second_order',
+    'test_model_stick_slip.py::test_a_flexible_arm_sticks_at_every_arrival_phase_below_breakaway',
+    'test_model_transition.py::test_every_scheme_and_a_fine_grid[hermite-exact]',
     'test_oracles.py::test_rayleigh_matches_finite_elements_for_thick_beams',
     'test_oracles.py::test_rotating_matches_finite_elements_with_geometric_stiffness',
     'test_oracles.py::test_rotating_series_reproduces_the_published_table_to_4_digits',
     'test_oracles.py::test_sample_variance_bounds_hold_the_variance_as_often_as_they_say',
+    'test_oracles.py::test_stick_slip_hub_with_a_beam_and_no_friction_is_the_modal_superposition',
     'test_planning_accuracy.py::'
     'test_an_unreachable_or_invalid_target_is_refused_with_what_can_be_had[1e-09-most accurate]',
+    'test_planning_accuracy.py::'
+    'test_every_pick_lies_on_the_pareto_front_of_the_cost_table[scenes/fast_spin.yaml-20.0-0.01]',
     'test_planning_accuracy.py::test_every_registered_method_is_a_candidate',
     'test_planning_accuracy.py::test_the_pick_follows_the_scene_not_the_thesis',
     'test_planning_accuracy.py::test_the_pick_holds_the_first_frequencies_on_the_thesis',
     'test_planning_accuracy.py::test_the_pick_holds_the_in_plane_frequency_at_high_spin',
     'test_planning_accuracy.py::test_the_pick_holds_the_tip_deflection_on_the_thesis_pulse',
     'test_planning_accuracy.py::'
+    'test_the_pick_says_the_measured_linear_model_error_and_the_remedy_below_it',
+    'test_planning_accuracy.py::'
     'test_the_tip_error_estimate_tracks_the_true_error_on_the_thesis_pulse',
+    'test_planning_lqr.py::test_on_a_beam_10_percent_softer_the_tip_settles_under_a_millimetre',
+    'test_planning_lqr.py::'
+    'test_the_law_turns_the_simulated_arm_and_leaves_the_tip_under_a_millimetre',
     'test_planning_planner.py::test_grid_plan_uses_the_grid_frequency',
     'test_planning_planner.py::'
     'test_stiffened_scene_torque_is_what_the_simulator_measures_and_says_where_from',
@@ -100,11 +132,33 @@ SLOW = (
     'test_planning_sensitivity.py::test_robust_with_a_fixed_final_time_only_chooses_the_shape',
     'test_planning_sensitivity.py::'
     'test_the_printed_plan_shows_every_shape_at_the_frequency_errors',
+    'test_sim_advance.py::test_a_grid_too_fine_for_a_dense_product_steps_one_by_one',
     'test_sim_advance.py::test_held_velocities[coupled]',
+    'test_sim_advance.py::test_takes_products_says_when_held_stretches_may_go_as_products',
     'test_sim_derived_limits.py::test_no_allowed_step_from_rest_faults_the_model',
+    'test_sim_description.py::'
+    'test_forward_kinematics_puts_each_segment_end_on_the_centre_line[40-201]',
+    'test_sim_exact_held.py::test_hermite_exact_at_1_ms_is_the_converged_run',
+    'test_sim_exact_held.py::test_the_gauss_error_falls_monotonically_as_the_step_shrinks',
+    'test_sim_gym_env.py::test_the_lqr_policy_turns_the_arm_through_the_env',
+    'test_sim_gym_env.py::test_the_vector_env_equals_single_envs_to_round_off',
     'test_sim_hostile_commands.py::test_a_long_trajectory_with_a_nan_is_refused_in_a_few_words',
     'test_sim_sensors.py::test_noise_has_the_seeded_variance_and_bias',
+    'test_sim_simulator.py::test_a_geometrically_exact_beam_gets_no_linear_model_warning',
+    'test_sim_simulator.py::'
+    'test_diagnostics_warn_once_the_tip_passes_where_the_linear_model_misses_the_target',
+    'test_sim_swap_energy.py::'
+    'test_a_grid_change_keeps_the_beam_energy_within_the_grids_difference[hermite-exact]',
+    'test_sim_swap_energy.py::'
+    'test_a_grid_change_keeps_the_beam_energy_within_the_grids_difference[hermite]',
+    'test_sim_swap_energy.py::test_a_time_step_change_keeps_the_beam_energy[steps2-fd-ghost]',
+    'test_sim_swap_energy.py::test_a_time_step_change_keeps_the_beam_energy[steps2-fd-staggered]',
+    'test_sim_swap_energy.py::test_a_time_step_change_keeps_the_beam_energy[steps2-hermite-exact]',
+    'test_sim_swap_energy.py::test_a_time_step_change_keeps_the_beam_energy[steps2-hermite]',
+    'test_sim_swap_energy.py::test_a_time_step_change_keeps_the_beam_energy[steps2-thesis]',
+    'test_sim_swap_energy.py::test_the_issues_swaps_leave_the_arms_energy_where_it_was',
     'test_sim_trajectory.py::test_a_smooth_cubic_trajectory_leaves_no_impulse_in_the_hub_torque',
+    'test_sim_trajectory_limits.py::test_a_gentle_cubic_is_taken_and_runs_without_a_fault',
 )
 
 
