@@ -6,6 +6,8 @@ status 0, leaving a complete recording (read by rosbags and mcap_check.js);
 when the simulator cannot start (its record file exists) the launch ends at
 once with a non-zero status and says why.
 """
+from concurrent.futures import ThreadPoolExecutor
+from contextlib import ExitStack
 import re
 
 from cli_support import Background
@@ -23,10 +25,36 @@ def _ros2():
     require_ros2()
 
 
-def test_launch_runs_the_maneuver_to_its_end_and_stops(domain, tmp_path):
-    record = tmp_path / 'launch.mcap'
-    result = run(['ros2', 'launch', 'flexbeam_sim', 'thesis.launch.py', f'record:={record}',
-                  'linger:=0.5'], domain, timeout=150)
+# The launches that end by themselves, by their test: the arguments (in `folder`).
+ENDING = {
+    'test_launch_runs_the_maneuver_to_its_end_and_stops':
+        lambda folder: [f'record:={folder / "launch.mcap"}', 'linger:=0.5'],
+    'test_launch_arguments_reach_the_nodes':
+        lambda folder: ['namespace:=arm7', 'shape:=smoothed', 'mode:=2', 'angle:=0.2',
+                        'use_sim_time:=true', 'beam_segments:=4', 'linger:=0.2'],
+}
+
+
+@pytest.fixture(scope='module')
+def ended(request, tmp_path_factory):
+    """Give test name -> (result, folder) of the selected ENDING launches, run at once."""
+    from ros_harness import ros_domain
+    selected = {getattr(item, 'originalname', item.name) for item in request.session.items}
+    names = [name for name in ENDING if name in selected]
+    folders = {name: tmp_path_factory.mktemp('launch') for name in names}
+    workspace()     # built once, before the threads
+    # each in a ROS domain of its own; they mostly wait, for the maneuver's real time
+    with ExitStack() as domains, ThreadPoolExecutor(len(names)) as pool:
+        futures = {name: pool.submit(
+            run, ['ros2', 'launch', 'flexbeam_sim', 'thesis.launch.py',
+                  *ENDING[name](folders[name])], domains.enter_context(ros_domain()),
+            timeout=150) for name in names}
+        return {name: (future.result(), folders[name]) for name, future in futures.items()}
+
+
+def test_launch_runs_the_maneuver_to_its_end_and_stops(ended):
+    result, folder = ended['test_launch_runs_the_maneuver_to_its_end_and_stops']
+    record = folder / 'launch.mcap'
     assert result.returncode == 0, result.stdout
     assert 'the maneuver ran to its end' in result.stdout, result.stdout
     te = float(re.search(r'te = ([0-9.]+) s', result.stdout).group(1))
@@ -80,10 +108,8 @@ def test_ctrl_c_stops_the_launch_with_status_0_and_no_traceback(domain, tmp_path
     assert 'the maneuver ran to its end' not in out      # it did stop early
 
 
-def test_launch_arguments_reach_the_nodes(domain, tmp_path):
-    result = run(['ros2', 'launch', 'flexbeam_sim', 'thesis.launch.py', 'namespace:=arm7',
-                  'shape:=smoothed', 'mode:=2', 'angle:=0.2', 'use_sim_time:=true',
-                  'beam_segments:=4', 'linger:=0.2'], domain, timeout=150)
+def test_launch_arguments_reach_the_nodes(ended):
+    result, _ = ended['test_launch_arguments_reach_the_nodes']
     assert result.returncode == 0, result.stdout
     out = result.stdout
     assert re.search(r'rate pulse with half-cosine edges through [0-9.]+ deg \(0\.2 rad\)',
