@@ -25,35 +25,68 @@ def _ros2():
     require_ros2()
 
 
-# The launches that end by themselves, by their test: the arguments (in `folder`).
-ENDING = {
+LAUNCH = ['ros2', 'launch', 'flexbeam_sim', 'thesis.launch.py']
+
+
+def _to_the_end(arguments):
+    """Give a launch run to its end, `arguments(folder)` added: its CompletedProcess."""
+    def scenario(domain, folder):
+        return run([*LAUNCH, *arguments(folder)], domain, timeout=150)
+    return scenario
+
+
+def _ctrl_c(moment):
+    """Give a launch stopped by Ctrl-C once `moment` has come: its status and output."""
+    def scenario(domain, folder):
+        launch = Background([*LAUNCH, 'linger:=30'], domain, folder / 'launch.log')
+        launch.wait_for_output('simulating beam_thesis.yaml' if moment == 'planning'
+                               else 'sent 4 trajectory points', timeout=120)
+        return launch.stop(timeout=60), (folder / 'launch.log').read_text()
+    return scenario
+
+
+# What the tests check, by test: mostly waiting (for the maneuver's real time), so at once.
+SCENARIOS = {
     'test_launch_runs_the_maneuver_to_its_end_and_stops':
-        lambda folder: [f'record:={folder / "launch.mcap"}', 'linger:=0.5'],
+        _to_the_end(lambda folder: [f'record:={folder / "launch.mcap"}', 'linger:=0.5']),
     'test_launch_arguments_reach_the_nodes':
-        lambda folder: ['namespace:=arm7', 'shape:=smoothed', 'mode:=2', 'angle:=0.2',
-                        'use_sim_time:=true', 'beam_segments:=4', 'linger:=0.2'],
+        _to_the_end(lambda folder: ['namespace:=arm7', 'shape:=smoothed', 'mode:=2',
+                                    'angle:=0.2', 'use_sim_time:=true', 'beam_segments:=4',
+                                    'linger:=0.2']),
+    # before the plan is sent, and while the trajectory node waits for the maneuver's end
+    'test_ctrl_c_stops_the_launch_with_status_0_and_no_traceback[planning]': _ctrl_c('planning'),
+    'test_ctrl_c_stops_the_launch_with_status_0_and_no_traceback[maneuver]': _ctrl_c('maneuver'),
 }
 
 
 @pytest.fixture(scope='module')
-def ended(request, tmp_path_factory):
-    """Give test name -> (result, folder) of the selected ENDING launches, run at once."""
+def launched(request, tmp_path_factory):
+    """
+    Run the selected SCENARIOS at once; give test name -> (future, folder).
+
+    Each runs in a ROS domain and a folder of its own; a test takes its
+    scenario's result (or its failure) from the future.
+    """
     from ros_harness import ros_domain
-    selected = {getattr(item, 'originalname', item.name) for item in request.session.items}
-    names = [name for name in ENDING if name in selected]
+    selected = {item.name for item in request.session.items}
+    names = [name for name in SCENARIOS if name in selected]
     folders = {name: tmp_path_factory.mktemp('launch') for name in names}
     workspace()     # built once, before the threads
-    # each in a ROS domain of its own; they mostly wait, for the maneuver's real time
     with ExitStack() as domains, ThreadPoolExecutor(len(names)) as pool:
-        futures = {name: pool.submit(
-            run, ['ros2', 'launch', 'flexbeam_sim', 'thesis.launch.py',
-                  *ENDING[name](folders[name])], domains.enter_context(ros_domain()),
-            timeout=150) for name in names}
-        return {name: (future.result(), folders[name]) for name, future in futures.items()}
+        futures = {name: pool.submit(SCENARIOS[name], domains.enter_context(ros_domain()),
+                                     folders[name]) for name in names}
+        for future in futures.values():
+            future.exception()      # wait for all, inside their domains
+        yield {name: (futures[name], folders[name]) for name in names}
 
 
-def test_launch_runs_the_maneuver_to_its_end_and_stops(ended):
-    result, folder = ended['test_launch_runs_the_maneuver_to_its_end_and_stops']
+def _result(launched, request):
+    future, folder = launched[request.node.name]
+    return future.result(), folder
+
+
+def test_launch_runs_the_maneuver_to_its_end_and_stops(launched, request):
+    result, folder = _result(launched, request)
     record = folder / 'launch.mcap'
     assert result.returncode == 0, result.stdout
     assert 'the maneuver ran to its end' in result.stdout, result.stdout
@@ -94,22 +127,16 @@ def test_the_viewer_configs_are_installed():
 
 
 @pytest.mark.parametrize('moment', ['planning', 'maneuver'])
-def test_ctrl_c_stops_the_launch_with_status_0_and_no_traceback(domain, tmp_path, moment):
-    # before the plan is sent, and while the trajectory node waits for the maneuver's end
-    launch = Background(['ros2', 'launch', 'flexbeam_sim', 'thesis.launch.py', 'linger:=30'],
-                        domain, tmp_path / 'launch.log')
-    launch.wait_for_output('simulating beam_thesis.yaml' if moment == 'planning'
-                           else 'sent 4 trajectory points', timeout=120)
-    status = launch.stop(timeout=60)
-    out = (tmp_path / 'launch.log').read_text()
+def test_ctrl_c_stops_the_launch_with_status_0_and_no_traceback(launched, request, moment):
+    (status, out), _ = _result(launched, request)
     assert 'user interrupted with ctrl-c' in out, out
     assert status == 0, out
     assert 'Traceback' not in out and 'Exception' not in out, out
     assert 'the maneuver ran to its end' not in out      # it did stop early
 
 
-def test_launch_arguments_reach_the_nodes(ended):
-    result, _ = ended['test_launch_arguments_reach_the_nodes']
+def test_launch_arguments_reach_the_nodes(launched, request):
+    result, _ = _result(launched, request)
     assert result.returncode == 0, result.stdout
     out = result.stdout
     assert re.search(r'rate pulse with half-cosine edges through [0-9.]+ deg \(0\.2 rad\)',
