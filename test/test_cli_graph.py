@@ -9,9 +9,9 @@ against: two nodes named /sim on one domain, which both report.
 import re
 
 from cli_support import Background
+from cli_support import graph
 from cli_support import graph_together
 from cli_support import require_ros2
-from cli_support import run
 import pytest
 
 
@@ -54,17 +54,19 @@ def test_two_arms_in_two_namespaces_share_one_clock(domain, tmp_path):
 
 
 def test_two_simulators_of_one_name_both_say_so(domain, tmp_path):
-    first = Background(['ros2', 'run', 'flexbeam_sim', 'sim'], domain, tmp_path / 'first.log')
-    first.wait_for_output('simulating', timeout=60)
-    second = Background(['ros2', 'run', 'flexbeam_sim', 'sim'], domain, tmp_path / 'second.log')
+    # started at once: each must hear of the other, whichever is up first
+    first, second = (Background(['ros2', 'run', 'flexbeam_sim', 'sim'], domain,
+                                tmp_path / f'{name}.log') for name in ('first', 'second'))
     try:
         warning = '1 other node(s) named /sim on this domain'
         second.wait_for_output(warning, timeout=60)
         first.wait_for_output(warning, timeout=60)
         assert '[ERROR]' in first.output.split(warning)[0].splitlines()[-1]
-        diagnostics = run(['ros2', 'topic', 'echo', '--once', '/diagnostics'], domain)
+        # (again while the new process has not discovered the topic's type)
+        diagnostics = graph(['ros2', 'topic', 'echo', '--once', '/diagnostics'], domain)
         assert 'message: 1 other node(s) named /sim on this domain' in diagnostics.stdout
-    finally:
         assert second.stop() == 0
-    first.wait_for_output('the other node named /sim is gone', timeout=60)
-    first.stop()
+        first.wait_for_output('the other node named /sim is gone', timeout=60)
+    finally:
+        second.stop()
+        first.stop()
