@@ -86,11 +86,15 @@ def trajectory(times, velocities=None, positions=None, joint='hub'):
 
 
 @contextmanager
-def ros_context():
-    """Yield an initialised rclpy context on a domain of its own; shut down and give it back."""
+def ros_context(args=None):
+    """
+    Yield an initialised rclpy context on a domain of its own; shut down and give it back.
+
+    `args`: the process's command line as rclpy.init takes it (e.g. ROS remappings).
+    """
     domain = take_domain()
     context = rclpy.Context()
-    rclpy.init(context=context, domain_id=domain)
+    rclpy.init(args=args, context=context, domain_id=domain)
     try:
         yield context, domain
     finally:
