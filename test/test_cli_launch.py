@@ -129,7 +129,10 @@ def test_the_viewer_configs_are_installed():
 @pytest.mark.parametrize('moment', ['planning', 'maneuver'])
 def test_ctrl_c_stops_the_launch_with_status_0_and_no_traceback(launched, request, moment):
     (status, out), _ = _result(launched, request)
-    assert 'user interrupted with ctrl-c' in out, out
+    # Ctrl-C reaches the whole group: launch's own handler says so, unless a child's
+    # exit on the same signal reaches launch first (under load), which it then reports
+    interrupted = ('user interrupted with ctrl-c', 'exit code 130', 'exit code -2')
+    assert any(words in out for words in interrupted), out
     assert status == 0, out
     assert 'Traceback' not in out and 'Exception' not in out, out
     assert 'the maneuver ran to its end' not in out      # it did stop early
