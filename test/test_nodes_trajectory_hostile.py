@@ -160,7 +160,7 @@ def test_a_simulator_killed_mid_stream_ends_the_stream_with_exit_1(ros, tmp_path
             with open(log, 'w') as out:
                 streamer = _start(['flexbeam_sim.nodes.trajectory_node', '--ros-args', '-r',
                                    f'__ns:={ns}', '-p', 'transport:=stream',
-                                   '-p', 'final_time:=8.0', '-p', f'wait_timeout:={wait_timeout}',
+                                   '-p', 'final_time:=20.0', '-p', f'wait_timeout:={wait_timeout}',
                                    '-p', f'use_sim_time:={str(sim_time).lower()}'],
                                   domain, stdout=out, stderr=subprocess.STDOUT, text=True)
             wait_for(lambda: sum(1 for c in commands if c != 0.0) > 20
@@ -188,7 +188,7 @@ def test_a_simulator_killed_mid_stream_ends_the_stream_with_exit_1(ros, tmp_path
     # kill (its timer stops with /clock), long before the maneuver's end
     rate = DEFAULTS['stream_rate']
     bound = (UNACKNOWLEDGED_GRACE + LOST_SUBSCRIBER_GRACE) * rate
-    assert 8.0 * rate - before > 2 * bound
+    assert 20.0 * rate - before > 2 * bound
     assert after <= bound, f'the stream sent {after} commands after the simulator died'
     said = next(line for line in text.splitlines() if 'streaming stopped' in line)
     print(f'\nexit {status} {took:.2f} s and {after} commands after SIGKILL: {said}')

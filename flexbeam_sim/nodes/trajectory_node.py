@@ -82,11 +82,12 @@ MAX_START_DELAY = 86400.0   # s; a stamp must stay far inside builtin_interfaces
 # for LOST_SUBSCRIBER_GRACE (wall s: a simulator that shut down), when it has
 # acknowledged none of the commands for UNACKNOWLEDGED_GRACE (a killed or
 # frozen process: DDS forgets its subscription only when its lease runs out,
-# 20 s later; a live one acknowledges within a fraction of a second, its
-# middleware threads do, however busy the node), or, with use_sim_time, when
-# /clock stood still for wait_timeout wall seconds.
+# 20 s later; a live one's middleware acknowledges however busy the node, but
+# on a loaded machine not always within 2 s: the grace spans Fast DDS's
+# default 3 s heartbeat period), or, with use_sim_time, when /clock stood
+# still for wait_timeout wall seconds.
 LOST_SUBSCRIBER_GRACE = 1.0
-UNACKNOWLEDGED_GRACE = 2.0
+UNACKNOWLEDGED_GRACE = 5.0
 
 
 def _read_only(text, **ranges):
