@@ -9,6 +9,7 @@ ending the process at once, with status INTERRUPTED (the shell's 128 + 2),
 and give the same status for a KeyboardInterrupt that escapes a node's
 own clean-up; the launch takes that status as "stopped by the user".
 """
+import os
 import signal
 import sys
 
@@ -16,7 +17,9 @@ INTERRUPTED = 130
 
 
 def _quietly(signum, frame):
-    raise SystemExit(INTERRUPTED)     # no traceback
+    # not SystemExit: raised inside a compiled module's initialisation (scipy's) it
+    # turns into an ImportError traceback; nothing is open yet that needs closing
+    os._exit(INTERRUPTED)
 
 
 def _run(module: str) -> int:
