@@ -13,8 +13,7 @@ Topics (relative names; SI units):
 
 - subscribes ``hub/cmd_velocity`` (std_msgs/Float64, rad/s), ``hub/cmd_torque``
   (std_msgs/Float64, N m), ``hub/trajectory`` (trajectory_msgs/JointTrajectory,
-  joint ``hub``, started at ``header.stamp``) on a node and thread of their own
-  (``<name>_commands``, nodes/intake.py), which count what they miss;
+  joint ``hub``, started at ``header.stamp``);
 - publishes at ``publish_rate`` (simulation time) ``joint_states`` (position,
   velocity, effort = hub torque), ``tip/deflection`` and ``hub/torque``
   (std_msgs/Float64); at ``marker_rate`` ``beam/marker``
@@ -97,7 +96,7 @@ from flexbeam_sim.nodes import arguments
 from flexbeam_sim.nodes import control_interfaces
 from flexbeam_sim.nodes import messages
 from flexbeam_sim.nodes.graph import DuplicateWatch
-from flexbeam_sim.nodes.intake import CommandIntake
+from flexbeam_sim.nodes.intake import COMMAND_DEPTH
 from flexbeam_sim.nodes.intake import IntakeWatch
 from flexbeam_sim.nodes.parameters import describe as _describe
 from flexbeam_sim.nodes.spinning import events_executor
@@ -223,14 +222,18 @@ class SimNode(Node):
         self._publish_description(wait=True)
         sim.on_settings.append(self._publish_description)     # after a rebuild swap
         self._duplicates = DuplicateWatch(self.get_fully_qualified_name())
-        # a trajectory comes as bytes: its size is checked before it is decoded
-        commands = ((Float64, 'hub/cmd_velocity', self._on_cmd_velocity, False),
-                    (Float64, 'hub/cmd_torque', self._on_cmd_torque, False),
-                    (JointTrajectory, 'hub/trajectory', self._on_trajectory, True))
-        self.intake = IntakeWatch([topic for _, topic, _, _ in commands], lambda topic: [
+        self.intake = IntakeWatch(lambda topic: [
             p.qos_profile for p in self.get_publishers_info_by_topic(
                 self.resolve_topic_name(topic))])
-        self._commands = None
+        for msg_type, topic, callback in (
+                (Float64, 'hub/cmd_velocity', self._on_cmd_velocity),
+                (Float64, 'hub/cmd_torque', self._on_cmd_torque),
+                (JointTrajectory, 'hub/trajectory', self._on_trajectory)):
+            # a trajectory comes as bytes: its size is checked before it is decoded
+            self.create_subscription(msg_type, topic, callback, COMMAND_DEPTH,
+                                     event_callbacks=self.intake.callbacks(
+                                         topic, matched=self._on_command_peers),
+                                     raw=msg_type is JointTrajectory)
         self.create_service(Trigger, '~/reset', self._on_reset)
         self.create_service(SetBool, '~/pause', self._on_pause)
         self.create_subscription(UInt32, '~/step', self._on_step, 10)
@@ -251,9 +254,6 @@ class SimNode(Node):
             sim.start()
         self._log_start()
         self.control = control_interfaces.attach(self)   # ros2_control, JTC, simulation_interfaces
-        # last: commands come on a thread of their own from here on (nodes/intake.py)
-        self._commands = CommandIntake(self, self.intake, commands,
-                                       matched=self._on_command_peers)
 
     # -- start-up -------------------------------------------------------------------
     def _declare_parameters(self) -> dict:
@@ -379,8 +379,7 @@ class SimNode(Node):
     def _on_command_peers(self, info) -> None:
         """Hear a command publisher come or go (a controller started or exited)."""
         if info.current_count_change < 0:
-            with self.lock:     # on the intake's thread; a tick reads and clears it
-                self._controller_left = True
+            self._controller_left = True
         self._follow(wake=True)     # lockstep may wait for this publisher
 
     def _controller_present(self) -> bool:
@@ -600,9 +599,6 @@ class SimNode(Node):
             tap(topic, msg, accepted, reason)
 
     def destroy_node(self):
-        commands = getattr(self, '_commands', None)
-        if commands is not None:
-            commands.close()
         control = getattr(self, 'control', None)
         if control is not None:
             control.close()
