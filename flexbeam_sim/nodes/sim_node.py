@@ -187,7 +187,6 @@ class SimNode(Node):
         self.output_taps = []    # f(topic, cdr_bytes, stamp_ns) for every publication
         self.command_taps = []   # f(topic, msg, accepted, reason) for every command
         self.lock = threading.Lock()
-        self._follow_lock = threading.Lock()     # the stepping timer's on/off (`_follow`)
         self.steps_at_reset = 0     # engine steps at the last reset (stopped = paused there)
         # the node's own parameters beside the simulator's settings
         self._control_settings = {name: settings.pop(name)
@@ -322,16 +321,14 @@ class SimNode(Node):
 
     # -- clock ----------------------------------------------------------------------
     def _restart_timers(self):
-        with self._follow_lock:         # a command's `_follow` may be looking at the timer
-            for timer in (self._step_timer, self._diag_timer):
-                if timer is not None:
-                    self.destroy_timer(timer)
-            sim = self.simulator
-            period = timer_period(sim.settings['real_time_factor'], sim.schedule.publish_period)
-            self._step_timer = self.create_timer(period, self._tick, clock=self.steady_clock)
-            self._diag_timer = self.create_timer(sim.settings['diagnostics_period'],
-                                                 self._publish_diagnostics,
-                                                 clock=self.steady_clock)
+        for timer in (self._step_timer, self._diag_timer):
+            if timer is not None:
+                self.destroy_timer(timer)
+        sim = self.simulator
+        period = timer_period(sim.settings['real_time_factor'], sim.schedule.publish_period)
+        self._step_timer = self.create_timer(period, self._tick, clock=self.steady_clock)
+        self._diag_timer = self.create_timer(sim.settings['diagnostics_period'],
+                                             self._publish_diagnostics, clock=self.steady_clock)
 
     def _tick(self):
         with self.lock:
@@ -351,18 +348,14 @@ class SimNode(Node):
         can end the wait ends with this (`wake`: look at once, as for a
         new peer, whose effect only a tick sees).
         """
-        # Commands call this from the intake's thread: without the lock a tick's "idle,
-        # cancel" could straddle a command's "not idle, timer still running" and leave
-        # the timer off with the command waiting (a lockstep loop stuck at its start).
-        with self._follow_lock:
-            timer = self._step_timer
-            if timer is None:
-                return
-            if self.simulator.idle and not wake:
-                if not timer.is_canceled():
-                    timer.cancel()
-            elif timer.is_canceled():
-                timer.reset()
+        timer = self._step_timer
+        if timer is None:
+            return
+        if self.simulator.idle and not wake:
+            if not timer.is_canceled():
+                timer.cancel()
+        elif timer.is_canceled():
+            timer.reset()
 
     def _look_around(self) -> None:
         """Before a tick advances: new subscribers, and in lockstep the controller."""
