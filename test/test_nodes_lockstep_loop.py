@@ -8,6 +8,7 @@ circulates.  The simulator and the controllers are processes of their own.
 """
 import signal
 
+from diagnostic_msgs.msg import DiagnosticArray
 from flexbeam_sim.nodes.pd_controller import PARAMETERS as PD_PARAMETERS
 from flexbeam_sim.nodes.pd_controller import PDLaw
 import pytest
@@ -50,7 +51,20 @@ class Probe:
             Clock, '/clock', lambda m: setattr(self, 'now', m.clock.sec + m.clock.nanosec * 1e-9),
             100)
         self.reset_client = self.node.create_client(Trigger, 'sim/reset')
+        self.diagnostics = None
+        self.node.create_subscription(DiagnosticArray, '/diagnostics',
+                                      lambda m: setattr(self, 'diagnostics', m), 10)
         self.spinner = Spinner(context, self.node)
+
+    def wait_until(self, t, timeout, what):
+        """Wait for the simulation time to pass `t`; a failure says what the simulator said."""
+        try:
+            wait_for(lambda: self.now > t, timeout, what)
+        except AssertionError as err:
+            said = [f'{s.name}: {s.message}' for s in
+                    (self.diagnostics.status if self.diagnostics else [])]
+            raise AssertionError(f'{err}; at {self.now:.3f} s the diagnostics said '
+                                 f'{said or "nothing"}') from None
 
     def reset(self):
         assert self.reset_client.wait_for_service(timeout_sec=30)
@@ -73,13 +87,13 @@ def test_a_new_controller_picks_the_loop_up_after_the_first_one_dies(how):
         first = _controller(ns, domain, SHORT_LEASE)
         second = None
         try:
-            wait_for(lambda: probe.now > 0.2, 120, 'the loop running with the first controller')
+            probe.wait_until(0.2, 120, 'the loop running with the first controller')
             first.send_signal(how)
             first.wait(timeout=30)
             second = _controller(ns, domain)
             resumed = probe.now
-            wait_for(lambda: probe.now > resumed + 0.2, 45,
-                     'the simulation time moving on with the second controller')
+            probe.wait_until(resumed + 0.2, 45,
+                             'the simulation time moving on with the second controller')
         finally:
             outs = [_stop(p) for p in (second, first) if p is not None]
             sim_out = _stop(sim)
@@ -109,9 +123,9 @@ def test_after_resets_each_period_is_released_by_the_answer_to_its_state(tmp_pat
         controller = _controller(ns, domain)
         try:
             for k in range(1, 6):
-                wait_for(lambda: probe.now > 0.2 * k, 120, f'the loop before reset {k}')
+                probe.wait_until(0.2 * k, 120, f'the loop before reset {k}')
                 probe.reset()
-            wait_for(lambda: probe.now > stop, 120, 'the loop after the resets')
+            probe.wait_until(stop, 120, 'the loop after the resets')
         finally:
             controller_out = _stop(controller)
             sim_out = _stop(sim)

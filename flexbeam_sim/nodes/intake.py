@@ -38,20 +38,32 @@ class IntakeWatch:
         self.incompatible = {}    # topic -> (count, last policy name)
         self.lost = {}            # topic -> messages lost
         self._peers = {}          # topic -> publishers matched now
+        self._ever = {}           # topic -> publishers matched since the start
 
     def callbacks(self, topic: str, matched=None) -> SubscriptionEventCallbacks:
-        """Give the event callbacks of one subscription; `matched(info)` hears its peers."""
+        """Give the event callbacks of one subscription; `matched(left)` hears its peers."""
         def on_matched(info):
-            self._peers[topic] = info.current_count
+            left = self.hear_matched(topic, info)
             if matched is not None:
-                matched(info)
+                matched(left)
         return SubscriptionEventCallbacks(
             incompatible_qos=lambda info: self._on_incompatible(topic, info),
             message_lost=lambda info: self._on_lost(topic, info), matched=on_matched)
 
-    def peers(self, topic: str) -> int:
-        """Count the publishers matched on a topic now (by the matched events)."""
-        return self._peers.get(topic, 0)
+    def hear_matched(self, topic: str, info) -> int:
+        """
+        Take a matched event in; give how many publishers left since the one before.
+
+        Counted from the totals, not `current_count_change`: the middleware
+        sums the changes until the event is taken, so a controller that
+        left and one that came before the executor took the event show as
+        no change at all (and the new one would wait for a state offered to
+        the one that left).
+        """
+        arrived = info.total_count - self._ever.get(topic, 0)
+        left = self._peers.get(topic, 0) + arrived - info.current_count
+        self._peers[topic], self._ever[topic] = info.current_count, info.total_count
+        return left
 
     def _incompatible_now(self, topic: str, policy: str) -> bool:
         """Tell whether an incompatible publisher is still there (True when it cannot tell)."""

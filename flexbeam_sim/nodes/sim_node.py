@@ -224,15 +224,16 @@ class SimNode(Node):
         self.intake = IntakeWatch(lambda topic: [
             p.qos_profile for p in self.get_publishers_info_by_topic(
                 self.resolve_topic_name(topic))])
+        self._command_subscriptions = {}
         for msg_type, topic, callback in (
                 (Float64, 'hub/cmd_velocity', self._on_cmd_velocity),
                 (Float64, 'hub/cmd_torque', self._on_cmd_torque),
                 (JointTrajectory, 'hub/trajectory', self._on_trajectory)):
             # a trajectory comes as bytes: its size is checked before it is decoded
-            self.create_subscription(msg_type, topic, callback, COMMAND_DEPTH,
-                                     event_callbacks=self.intake.callbacks(
-                                         topic, matched=self._on_command_peers),
-                                     raw=msg_type is JointTrajectory)
+            self._command_subscriptions[topic] = self.create_subscription(
+                msg_type, topic, callback, COMMAND_DEPTH,
+                event_callbacks=self.intake.callbacks(topic, matched=self._on_command_peers),
+                raw=msg_type is JointTrajectory)
         self.create_service(Trigger, '~/reset', self._on_reset)
         self.create_service(SetBool, '~/pause', self._on_pause)
         self.create_subscription(UInt32, '~/step', self._on_step, 10)
@@ -369,16 +370,18 @@ class SimNode(Node):
         if not sim.connected and self._controller_present():
             sim.connect()
 
-    def _on_command_peers(self, info) -> None:
-        """Hear a command publisher come or go (a controller started or exited)."""
-        if info.current_count_change < 0:
+    def _on_command_peers(self, left: int) -> None:
+        """Hear command publishers come or go (`left` of them went: a controller exited)."""
+        if left > 0:
             self._controller_left = True
         self._follow(wake=True)     # lockstep may wait for this publisher
 
     def _controller_present(self) -> bool:
-        # the matched counts, not a graph query: they are what _emit publishes by, and
-        # the events that wake an idle node (a graph query may lag behind them)
-        commands = self.intake.peers('hub/cmd_velocity') + self.intake.peers('hub/cmd_torque')
+        # the matched counts, not a graph query: the outputs' are what _emit publishes by
+        # (events, and a poll of those that have none), the commands' as the middleware
+        # has them now (their event may still be on its way, or summed with another)
+        commands = sum(self._command_subscriptions[t].get_publisher_count()
+                       for t in ('hub/cmd_velocity', 'hub/cmd_torque'))
         return commands > 0 and all(self.listeners[t] > 0
                                     for t in ('joint_states', 'tip/deflection'))
 
@@ -426,6 +429,10 @@ class SimNode(Node):
 
     def _publish_diagnostics(self) -> None:
         self._look_for_duplicates()     # a graph query: outside the lock
+        if self.simulator.settings['lockstep'] and not self.simulator.connected:
+            # a controller's matched events wake the node when it comes; this timer
+            # never stops, so a wake-up lost on the way costs one period at most
+            self._follow(wake=True)
         with self.lock:
             self._emit_diagnostics()
 
