@@ -9,6 +9,7 @@ beam marker's line strip of the same instant, to round-off (the stretch
 joints, sim/description.py).
 """
 import io
+import time
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from flexbeam_sim.model.scene import load_scene
@@ -21,8 +22,10 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy
 from rclpy.qos import QoSProfile
 from ros_harness import another_context
+from ros_harness import ros_context
 from ros_harness import Spinner
 from ros_harness import stamp_s
+from ros_harness import unique_namespace
 from ros_harness import wait_for
 from std_msgs.msg import Float64
 from std_msgs.msg import String
@@ -151,6 +154,26 @@ def test_a_second_node_of_the_same_full_name_is_reported_by_both(make_sim, capfd
     log = capfd.readouterr().err
     assert f'1 other node(s) named {sim.ns}/sim on this domain: parameter sets' in log
     assert f'the other node named {sim.ns}/sim is gone' in log
+
+
+def test_a_node_name_given_to_the_process_leaves_the_helper_node_its_own():
+    # ros2 launch's Node(name=...) passes `-r __node:=NAME` to the whole process, so
+    # it would rename the helper node too: two nodes of one name, a duplicate
+    ns = unique_namespace()
+    with ros_context(args=['sim', '--ros-args', '-r', '__node:=arm']) as (context, _):
+        sim = SimNode(context=context, namespace=ns, parameter_overrides=[
+            Parameter('real_time_factor', value=0.0), Parameter('stop_time', value=0.01)])
+        try:
+            assert sim.get_name() == 'arm'
+
+            def names():
+                return sorted(n for n, space in sim.get_node_names_and_namespaces()
+                              if space == ns)
+            wait_for(lambda: len(names()) >= 2, what='the two nodes on the graph')
+            time.sleep(0.5)         # a third would show by now
+            assert names() == ['arm', 'arm_control']
+        finally:
+            sim.destroy_node()
 
 
 def test_a_scene_change_publishes_the_new_robot_description(make_sim):

@@ -124,8 +124,10 @@ class ControlInterfaces:
         self.sim = sim
         self._log = sim.get_logger()
         sim.create_subscription(JointState, 'joint_commands', self._on_joint_command, 1000)
-        self.node = Node(f'{sim.get_name()}_control', namespace=sim.get_namespace(),
-                         context=sim.context)
+        # a node-local name rule: it wins over a global `__node:=` given to the simulator
+        name = f'{sim.get_name()}_control'
+        self.node = Node(name, namespace=sim.get_namespace(), context=sim.context,
+                         cli_args=['--ros-args', '-r', f'__node:={name}'])
         self.goal = None            # the FollowJointTrajectory goal that drives the hub
         self._group = ReentrantCallbackGroup()
         self._stop = threading.Event()
