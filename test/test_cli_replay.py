@@ -55,8 +55,10 @@ def test_replay_republishes_on_schedule_and_leaves_commands_out(tmp_path, ros):
         span = tips[-1][0] - tips[0][0]
         # on the recorded schedule (1.9 s), give or take a loaded machine's scheduling
         assert span == pytest.approx((COUNT - 1) * PERIOD, abs=0.3)
-        gaps = [b - a for (a, _), (b, _) in zip(tips, tips[1:])]
-        assert min(gaps) > PERIOD / 4, gaps      # not a burst
+        gaps = sorted(b - a for (a, _), (b, _) in zip(tips, tips[1:]))
+        # not a burst: most gaps are a period (a stall of this process on a loaded machine
+        # delivers the few messages sent meanwhile at once, and lengthens one gap)
+        assert gaps[len(gaps) // 4] > PERIOD / 2, gaps
         assert commands == []
     finally:
         spinner.stop()

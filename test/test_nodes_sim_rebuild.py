@@ -128,7 +128,16 @@ def test_a_failed_build_keeps_the_model_reports_error_and_sets_the_parameters_ba
 
 
 def test_lockstep_waits_for_the_build_and_swaps_between_periods(make_sim):
-    sim = make_sim(lockstep=True, stop_time=0.0, publish_rate=100.0, diagnostics_period=0.05)
+    # the build held until the test has seen the period wait: a quick one could end
+    # before the command that releases the period arrives
+    release = threading.Event()
+
+    def held_build(settings):
+        built = rebuild.build(settings)
+        assert release.wait(60.0), 'the test never let the build finish'
+        return built
+    sim = make_sim(lockstep=True, stop_time=0.0, publish_rate=100.0, diagnostics_period=0.05,
+                   rebuilder=rebuild.Rebuilder(build=held_build))
     node = sim.node
     wait_for(lambda: sim.value('clock', 'model steps') == '0' and node.simulator.awaiting,
              what='lockstep waiting for the first command')
@@ -140,9 +149,13 @@ def test_lockstep_waits_for_the_build_and_swaps_between_periods(make_sim):
     (result,) = sim.set_params(grid_points=2000)
     assert result.successful
     sim.cmd_velocity.publish(Float64(data=0.1))     # the next period must wait for the build
-    wait_for(lambda: sim.status('clock').message == 'lockstep: waiting for the model rebuild',
-             what='the period held for the build')
-    assert node.simulation_time == boundary and node.engine.plant.grid_points == 20
+
+    try:
+        wait_for(lambda: sim.status('clock').message == 'lockstep: waiting for the model rebuild',
+                 what='the period held for the build')
+        assert node.simulation_time == boundary and node.engine.plant.grid_points == 20
+    finally:
+        release.set()
     wait_for(lambda: node.engine.plant.grid_points == 2000, timeout=120, what='the swap')
     wait_for(lambda: node.simulator.awaiting and node.simulation_time > boundary,
              what='the held period')
