@@ -156,9 +156,9 @@ def test_a_second_node_of_the_same_full_name_is_reported_by_both(make_sim, capfd
     assert f'the other node named {sim.ns}/sim is gone' in log
 
 
-def test_a_node_name_given_to_the_process_leaves_the_helper_node_its_own():
+def test_a_node_name_given_to_the_process_leaves_the_helper_nodes_their_own():
     # ros2 launch's Node(name=...) passes `-r __node:=NAME` to the whole process, so
-    # it would rename the helper node too: two nodes of one name, a duplicate
+    # it would rename the helper nodes too: three nodes of one name, a duplicate
     ns = unique_namespace()
     with ros_context(args=['sim', '--ros-args', '-r', '__node:=arm']) as (context, _):
         sim = SimNode(context=context, namespace=ns, parameter_overrides=[
@@ -169,9 +169,9 @@ def test_a_node_name_given_to_the_process_leaves_the_helper_node_its_own():
             def names():
                 return sorted(n for n, space in sim.get_node_names_and_namespaces()
                               if space == ns)
-            wait_for(lambda: len(names()) >= 2, what='the two nodes on the graph')
-            time.sleep(0.5)         # a third would show by now
-            assert names() == ['arm', 'arm_control']
+            wait_for(lambda: len(names()) >= 3, what='the three nodes on the graph')
+            time.sleep(0.5)         # a fourth would show by now
+            assert names() == ['arm', 'arm_commands', 'arm_control']
         finally:
             sim.destroy_node()
 

@@ -85,7 +85,9 @@ def recorded(tmp_path_factory):
         node = sim.node
         graph = {name for name, _ in [
             *node.get_publisher_names_and_types_by_node('sim', ns),
-            *node.get_subscriber_names_and_types_by_node('sim', ns)]}
+            *node.get_subscriber_names_and_types_by_node('sim', ns),
+            # the command subscriptions' own node (nodes/intake.py)
+            *node.get_subscriber_names_and_types_by_node('sim_commands', ns)]}
     finally:
         sim.close()          # destroy_node closes the recording
     return path, ns, live_tips, graph

@@ -13,7 +13,8 @@ Topics (relative names; SI units):
 
 - subscribes ``hub/cmd_velocity`` (std_msgs/Float64, rad/s), ``hub/cmd_torque``
   (std_msgs/Float64, N m), ``hub/trajectory`` (trajectory_msgs/JointTrajectory,
-  joint ``hub``, started at ``header.stamp``);
+  joint ``hub``, started at ``header.stamp``) on a node and thread of their own
+  (``<name>_commands``, nodes/intake.py), which count what they miss;
 - publishes at ``publish_rate`` (simulation time) ``joint_states`` (position,
   velocity, effort = hub torque), ``tip/deflection`` and ``hub/torque``
   (std_msgs/Float64); at ``marker_rate`` ``beam/marker``
@@ -96,7 +97,7 @@ from flexbeam_sim.nodes import arguments
 from flexbeam_sim.nodes import control_interfaces
 from flexbeam_sim.nodes import messages
 from flexbeam_sim.nodes.graph import DuplicateWatch
-from flexbeam_sim.nodes.intake import COMMAND_DEPTH
+from flexbeam_sim.nodes.intake import CommandIntake
 from flexbeam_sim.nodes.intake import IntakeWatch
 from flexbeam_sim.nodes.parameters import describe as _describe
 from flexbeam_sim.nodes.spinning import events_executor
@@ -192,6 +193,7 @@ class SimNode(Node):
         self._control_settings = {name: settings.pop(name)
                                   for name in control_interfaces.PARAMETERS}
         self._controller_left = False   # a command publisher went since the last tick
+        self._wake_pending = False      # a wake-up asked for a tick that has not run yet
         origin_ns = time.time_ns() if settings['real_time_factor'] > 0 else 0
         try:
             sim = self.simulator = Simulator(settings, rebuilder=rebuilder, origin_ns=origin_ns)
@@ -221,19 +223,14 @@ class SimNode(Node):
         self._publish_description(wait=True)
         sim.on_settings.append(self._publish_description)     # after a rebuild swap
         self._duplicates = DuplicateWatch(self.get_fully_qualified_name())
-        self.intake = IntakeWatch(lambda topic: [
+        # a trajectory comes as bytes: its size is checked before it is decoded
+        commands = ((Float64, 'hub/cmd_velocity', self._on_cmd_velocity, False),
+                    (Float64, 'hub/cmd_torque', self._on_cmd_torque, False),
+                    (JointTrajectory, 'hub/trajectory', self._on_trajectory, True))
+        self.intake = IntakeWatch([topic for _, topic, _, _ in commands], lambda topic: [
             p.qos_profile for p in self.get_publishers_info_by_topic(
                 self.resolve_topic_name(topic))])
-        self._command_subscriptions = {}
-        for msg_type, topic, callback in (
-                (Float64, 'hub/cmd_velocity', self._on_cmd_velocity),
-                (Float64, 'hub/cmd_torque', self._on_cmd_torque),
-                (JointTrajectory, 'hub/trajectory', self._on_trajectory)):
-            # a trajectory comes as bytes: its size is checked before it is decoded
-            self._command_subscriptions[topic] = self.create_subscription(
-                msg_type, topic, callback, COMMAND_DEPTH,
-                event_callbacks=self.intake.callbacks(topic, matched=self._on_command_peers),
-                raw=msg_type is JointTrajectory)
+        self._commands = None
         self.create_service(Trigger, '~/reset', self._on_reset)
         self.create_service(SetBool, '~/pause', self._on_pause)
         self.create_subscription(UInt32, '~/step', self._on_step, 10)
@@ -254,6 +251,9 @@ class SimNode(Node):
             sim.start()
         self._log_start()
         self.control = control_interfaces.attach(self)   # ros2_control, JTC, simulation_interfaces
+        # last: commands come on a thread of their own from here on (nodes/intake.py)
+        self._commands = CommandIntake(self, self.intake, commands,
+                                       matched=self._on_command_peers)
 
     # -- start-up -------------------------------------------------------------------
     def _declare_parameters(self) -> dict:
@@ -316,9 +316,9 @@ class SimNode(Node):
                                            if p.name in control_interfaces.PARAMETERS})
             # runs between timer callbacks, hence between model steps
             self.simulator.change(changed)
-        if set(TIMER_SETTINGS) & set(changed):
-            self._restart_timers()
-        self._follow(wake=True)
+            if set(TIMER_SETTINGS) & set(changed):
+                self._restart_timers()      # under the lock: other threads follow the timer
+            self._follow_locked(wake=True)
 
     # -- clock ----------------------------------------------------------------------
     def _restart_timers(self):
@@ -333,9 +333,10 @@ class SimNode(Node):
 
     def _tick(self):
         with self.lock:
+            self._wake_pending = False      # this tick is the look a wake-up asked for
             self.simulator.tick()
             set_back = self.simulator.take_set_back()
-        self._follow()
+            self._follow_locked()
         if set_back:        # outside the lock: the callbacks take it
             self.set_parameters([Parameter(name, value=value)
                                  for name, value in set_back.items()])
@@ -349,10 +350,25 @@ class SimNode(Node):
         can end the wait ends with this (`wake`: look at once, as for a
         new peer, whose effect only a tick sees).
         """
+        with self.lock:
+            self._follow_locked(wake)
+
+    def _follow_locked(self, wake: bool = False) -> None:
+        """
+        `_follow` for a caller that holds the lock.
+
+        Under the lock that every change of the simulator's state takes:
+        commands come on the intake's thread and the control node's, and a
+        tick that found the simulator idle must not stop the timer after a
+        command on another thread has started a period that needs it (nor
+        stop it before the look a wake-up asked for).
+        """
         timer = self._step_timer
         if timer is None:
             return
-        if self.simulator.idle and not wake:
+        if wake:
+            self._wake_pending = True
+        if self.simulator.idle and not self._wake_pending:
             if not timer.is_canceled():
                 timer.cancel()
         elif timer.is_canceled():
@@ -373,14 +389,15 @@ class SimNode(Node):
     def _on_command_peers(self, left: int) -> None:
         """Hear command publishers come or go (`left` of them went: a controller exited)."""
         if left > 0:
-            self._controller_left = True
+            with self.lock:     # on the intake's thread; a tick reads and clears it
+                self._controller_left = True
         self._follow(wake=True)     # lockstep may wait for this publisher
 
     def _controller_present(self) -> bool:
         # the matched counts, not a graph query: the outputs' are what _emit publishes by
         # (events, and a poll of those that have none), the commands' as the middleware
         # has them now (their event may still be on its way, or summed with another)
-        commands = sum(self._command_subscriptions[t].get_publisher_count()
+        commands = sum(self._commands.publisher_count(t)
                        for t in ('hub/cmd_velocity', 'hub/cmd_torque'))
         return commands > 0 and all(self.listeners[t] > 0
                                     for t in ('joint_states', 'tip/deflection'))
@@ -539,7 +556,7 @@ class SimNode(Node):
     def grant_steps(self, count: int) -> int:
         """While paused, grant `count` more steps; return the steps still granted (lock held)."""
         self.simulator.grant(count)
-        self._follow(wake=True)
+        self._follow_locked(wake=True)
         return self.simulator.step_budget
 
     def _on_step(self, msg: UInt32) -> None:
@@ -590,7 +607,7 @@ class SimNode(Node):
             self.get_logger().warning(f'refused {topic}: {err}', throttle_duration_sec=1.0)
             return str(err)
         finally:
-            self._follow()      # a period it released has run; a paced one goes on at the ticks
+            self._follow_locked()   # a period it released has run; a paced one goes on at ticks
         return ''
 
     def _note_command(self, topic, msg, accepted: bool, reason: str) -> None:
@@ -599,6 +616,9 @@ class SimNode(Node):
             tap(topic, msg, accepted, reason)
 
     def destroy_node(self):
+        commands = getattr(self, '_commands', None)
+        if commands is not None:
+            commands.close()
         control = getattr(self, 'control', None)
         if control is not None:
             control.close()

@@ -51,11 +51,11 @@ def init_stoppable(args=None) -> threading.Event:
     return stop
 
 
-def spin_until(executor, stop: threading.Event) -> None:
-    """Spin `executor` until `stop` is set or its context shuts down."""
+def spin_until(executor, stop: threading.Event, check: float = STOP_CHECK) -> None:
+    """Spin `executor` until `stop` is set (looked at every `check` s) or its context ends."""
     try:
         while not stop.is_set() and executor.context.ok():
-            executor.spin_once(timeout_sec=STOP_CHECK)
+            executor.spin_once(timeout_sec=check)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
 
