@@ -188,3 +188,21 @@ def test_lockstep_waiting_for_a_command_does_not_tick(make_sim):
                  what=f'period {k}')
     assert idle_ticks <= 2, f'{idle_ticks} ticks in 1 s of waiting'
     assert len(ticks) - idle_ticks <= 3 * 2
+
+
+def test_a_wake_up_keeps_the_timer_on_until_a_tick_has_looked(make_sim):
+    # Commands come on the intake's thread: a follow-up that finds the simulator idle
+    # must not stop the timer a wake-up (a peer came, a controller left) has just
+    # started, before the tick it asked for has run; else that look never happens.
+    sim = make_sim(lockstep=True, stop_time=0.0, publish_rate=100.0)
+    node = sim.node
+    wait_for(lambda: node.simulator.awaiting and node._step_timer.is_canceled(),
+             what='lockstep waiting, its timer stopped')
+    ticks = []
+    tick = node.simulator.tick
+    node.simulator.tick = lambda: ticks.append(1) or tick()
+    with node.lock:         # the two as one thread and another would make them, back to back
+        node._follow_locked(wake=True)
+        node._follow_locked()
+    wait_for(lambda: ticks, timeout=5, what='the tick the wake-up asked for')
+    wait_for(lambda: node._step_timer.is_canceled(), what='the timer stopped again after it')
