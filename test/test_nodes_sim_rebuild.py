@@ -166,12 +166,24 @@ def test_lockstep_waits_for_the_build_and_swaps_between_periods(make_sim):
 
 def test_a_recording_with_a_run_time_grid_change_resimulates_exactly(tmp_path):
     path = tmp_path / 'rebuild.mcap'
-    sim = SimHarness(record=str(path), publish_rate=100.0, marker_rate=0.0)
+    # run free while the new model is built: it takes over wherever its build ends, held
+    # here until the run is under way (a quick build could end before the first step)
+    release = threading.Event()
+
+    def held_build(settings):
+        built = rebuild.build(settings)
+        assert release.wait(60.0), 'the test never let the build finish'
+        return built
+    sim = SimHarness(record=str(path), publish_rate=100.0, marker_rate=0.0,
+                     rebuilder=rebuild.Rebuilder(build=held_build))
     try:
         sim.cmd_velocity.publish(Float64(data=0.3))
         sim.wait_commands(accepted=1)
-        # run free while the new model is built: it takes over wherever its build ends
         assert sim.set_params_atomically(stop_time=8.0, grid_points=60).successful
+        try:
+            wait_for(lambda: sim.node.simulation_time > 0.1, what='the run under way')
+        finally:
+            release.set()
         wait_for(lambda: sim.node.engine.plant.grid_points == 60, timeout=60, what='the swap')
         took_over_at = sim.node.engine.offset
         sim.cmd_velocity.publish(Float64(data=0.1))
