@@ -47,9 +47,12 @@ def record_run(path, ns):
     """One lockstep run to STOP, recorded to `path`; wall seconds it took."""
     with ros_context() as (context, domain):
         probe = Node('probe', context=context, namespace=ns)
-        accepted = [0]
-        probe.create_subscription(DiagnosticArray, '/diagnostics',
-                                  lambda m: accepted.__setitem__(0, _accepted(m)), 100)
+        accepted, said = [0], ['nothing']
+
+        def on_diagnostics(m):
+            accepted[0] = _accepted(m)
+            said[0] = '; '.join(f'{s.name}: {s.message}' for s in m.status)
+        probe.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 100)
         spinner = Spinner(context, probe)
         sim = _start(['flexbeam_sim.nodes.sim_node', '--record', str(path), '--ros-args',
                       '-r', f'__ns:={ns}', '-p', 'lockstep:=true', '-p', 'real_time_factor:=0.0',
@@ -64,7 +67,12 @@ def record_run(path, ns):
             start = time.monotonic()
             steps = int(round(STOP * RATE))
             # every state answered: the command for the state at STOP is in the recording too
-            wait_for(lambda: accepted[0] >= steps + 1, 120, 'the controller to answer every state')
+            try:
+                wait_for(lambda: accepted[0] >= steps + 1, 120,
+                         'the controller to answer every state')
+            except AssertionError as err:
+                raise AssertionError(f'{err}: {accepted[0]} of {steps + 1} taken; the '
+                                     f'diagnostics said {said[0]}') from None
             wall = time.monotonic() - start
         finally:
             controller_out = _stop(controller)
