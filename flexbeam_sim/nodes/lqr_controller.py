@@ -24,12 +24,12 @@ from dataclasses import replace
 import sys
 
 from flexbeam_sim.model.scene import load_scene
+from flexbeam_sim.nodes.answers import AnswerPublisher
 from flexbeam_sim.nodes.parameters import describe as _describe
 from flexbeam_sim.nodes.spinning import init_stoppable
 from flexbeam_sim.nodes.spinning import spin_node
 from flexbeam_sim.planning.lqr import design_for
 from flexbeam_sim.planning.lqr import LQRLaw
-from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
@@ -65,10 +65,8 @@ class LQRController(Node):
         self.commands = 0
         self.create_subscription(JointState, 'joint_states', self._on_joint_states, 10)
         self.create_subscription(Float64, 'tip/deflection', self._on_tip, 10)
-        self._command = self.create_publisher(
-            Float64, 'hub/cmd_torque', 10,
-            event_callbacks=PublisherEventCallbacks(matched=self._on_simulator))
-        self._unsent = None         # an answer computed before the simulator could hear it
+        # held until the simulator can hear it (nodes/answers.py)
+        self._command = AnswerPublisher(self, Float64, 'hub/cmd_torque')
 
     def _on_joint_states(self, msg: JointState) -> None:
         if msg.position:
@@ -84,21 +82,9 @@ class LQRController(Node):
     def _answer(self) -> None:
         if self._angle is None or self._tip is None:
             return
-        self._send(Float64(data=self.law.torque(self._angle, self._tip)))
+        self._command.publish(Float64(data=self.law.torque(self._angle, self._tip)))
         self.commands += 1
         self._angle = self._tip = None
-
-    def _send(self, msg: Float64) -> None:
-        # held until the publisher has matched the simulator, as pd_controller's
-        if self._command.get_subscription_count() == 0:
-            self._unsent = msg
-            return
-        self._command.publish(msg)
-
-    def _on_simulator(self, info) -> None:
-        if info.current_count > 0 and self._unsent is not None:
-            msg, self._unsent = self._unsent, None
-            self._command.publish(msg)
 
 
 def main(args=None) -> int:

@@ -25,10 +25,10 @@ from dataclasses import dataclass
 import sys
 
 from flexbeam_sim.nodes import messages
+from flexbeam_sim.nodes.answers import AnswerPublisher
 from flexbeam_sim.nodes.parameters import describe as _describe
 from flexbeam_sim.nodes.spinning import init_stoppable
 from flexbeam_sim.nodes.spinning import spin_node
-from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
@@ -76,10 +76,8 @@ class PDController(Node):
         # every round trip, where rclpy's message objects cost more than the law
         self.create_subscription(JointState, 'joint_states', self._on_joint_states, 10, raw=True)
         self.create_subscription(Float64, 'tip/deflection', self._on_tip, 10, raw=True)
-        self._command = self.create_publisher(
-            Float64, 'hub/cmd_torque', 10,
-            event_callbacks=PublisherEventCallbacks(matched=self._on_simulator))
-        self._unsent = None         # an answer computed before the simulator could hear it
+        # held until the simulator can hear it (nodes/answers.py)
+        self._command = AnswerPublisher(self, Float64, 'hub/cmd_torque')
 
     def _on_joint_states(self, data: bytes) -> None:
         joint = messages.first_joint(data)
@@ -95,24 +93,9 @@ class PDController(Node):
         if self._joint is None or self._tip is None:
             return
         angle, rate = self._joint
-        self._send(messages.float64(self.law.torque(angle, rate, self._tip)))
+        self._command.publish(messages.float64(self.law.torque(angle, rate, self._tip)))
         self.commands += 1
         self._joint = self._tip = None
-
-    def _send(self, data: bytes) -> None:
-        # The state can reach us before our publisher has matched the simulator's
-        # subscription (each side matches when the other's announcement comes); an
-        # answer published then is lost for good, and a lockstep simulator waits for it
-        # forever: it is held until the match.
-        if self._command.get_subscription_count() == 0:
-            self._unsent = data
-            return
-        self._command.publish(data)
-
-    def _on_simulator(self, info) -> None:
-        if info.current_count > 0 and self._unsent is not None:
-            data, self._unsent = self._unsent, None
-            self._command.publish(data)
 
 
 def main(args=None) -> int:
