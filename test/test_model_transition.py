@@ -175,3 +175,38 @@ def test_the_product_rule_counts_operations_on_the_size_and_the_span_alone():
     assert path_pays_off(160, 1000)             # Hermite N = 40: two products a step pay
     assert not path_pays_off(MAX_PRODUCT_SIZE, 1000)    # N = 80: they cost about a step
     assert not path_pays_off(800, 10 ** 6)      # Hermite N = 200
+
+
+@pytest.mark.parametrize('scene', ['thesis', 'coupled'])
+def test_the_root_row_reads_the_root_moment_the_model_gives(scene):
+    plant = spun_up(scene, 'hermite')
+    model, state = plant.model, plant.state
+    assert model.root_row is not None
+    y = model.flat_state(state)
+    got = float(model.root_row() @ y)
+    assert got == pytest.approx(model.root_moment(state), rel=1e-12, abs=0.0)
+    assert abs(got) > 0.0
+
+
+def test_a_ramps_steps_sampled_at_once_are_the_pieces_of_each_step():
+    # plan_steps samples the steps inside one smooth stretch together; each must be
+    # what pieces_of_step gives that step alone (the steps across a breakpoint are it)
+    from flexbeam_sim.model.maneuvers import SmoothedPulse
+    from flexbeam_sim.model.transition import pieces_of_step
+    from flexbeam_sim.model.transition import plan_steps
+    profile = SmoothedPulse(1.2, 3.0, 0.37)
+    h, steps = 0.05, 70
+    rates, split = plan_steps(profile, h, steps)
+    breaks = sorted(set(profile.breakpoints()))
+    curved = [j for j in range(steps) if not all(profile.steady(t) for t in
+                                                  np.linspace(j * h, (j + 1) * h, 9))]
+    assert sorted(split) == curved
+    for j in curved:
+        alone = pieces_of_step(profile, j * h, (j + 1) * h, breaks, smooth=True)
+        assert len(split[j]) == len(alone)
+        for a, b in zip(split[j], alone):
+            np.testing.assert_allclose(np.asarray(a[:2]), np.asarray(b[:2]), rtol=1e-15)
+            if len(a) == 3:
+                np.testing.assert_allclose(np.asarray(a.motion), np.asarray(b.motion),
+                                           rtol=1e-15, atol=1e-15)
+    assert np.isnan(rates[curved]).all() and not np.isnan(np.delete(rates, curved)).any()

@@ -38,7 +38,7 @@ PARTS = (
     ('held-rate maps (HeldRate, once per rate)', transition.HeldRate.__init__),
     ('steps one by one (step_rates)', HermiteModel.step_rates),
     ('held stretches: products and outputs (follow)', transition.HeldRate.follow),
-    ('plan: pieces of split and curved steps', transition.pieces_of_step),
+    ('plan: pieces of split and curved steps', transition.plan_steps),
     ('plan: held lengths', transition._held_lengths),
 )
 

@@ -195,7 +195,20 @@ class ArmModel(Protocol):
     """
 
     transition: ClassVar[Callable | None] = None
-    """(rate) -> transition.Transition of one held-rate step; None: probed from `step_angle`."""
+    """
+    (rate, state) -> transition.Transition of one held-rate step; None: probed from `step_angle`.
+
+    `state` (or None) is one the map is taken for: the model may use what
+    its own steps of it cached, never change what it holds.
+    """
+
+    root_row: ClassVar[Callable | None] = None
+    """
+    () -> the row that reads the root moment off `flat_state` (it is linear there).
+
+    None: model/transition.py reads it off the model's `root_moment` of
+    each unit state.
+    """
 
     momentum_form: ClassVar[Callable | None] = None
     """

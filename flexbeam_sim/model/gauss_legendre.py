@@ -57,10 +57,20 @@ class SmoothPiece(NamedTuple):
 
     @classmethod
     def of(cls, t0: float, t1: float, angle, derivatives) -> 'SmoothPiece':
-        """Sample a smooth stretch from t0 to t1: angle(t), derivatives(t) -> (rate, accel.)."""
+        """
+        Sample a smooth stretch from t0 to t1: angle(t), derivatives(t) -> (rate, accel.).
+
+        Both are called once, on an array of the times (elementwise functions):
+        a ramp is sampled at every one of its steps, and one call per time
+        would cost more than the step itself.
+        """
         h = t1 - t0
-        times = (t0, t0 + NODES[0] * h, t0 + NODES[1] * h, t1)
-        return cls(h, angle(t1) - angle(t0), tuple(tuple(derivatives(t)) for t in times))
+        times = np.array((t0, t0 + NODES[0] * h, t0 + NODES[1] * h, t1))
+        ends = angle(times[[0, 3]])
+        rate, acceleration = derivatives(times)
+        rate, acceleration = np.broadcast_to(rate, 4), np.broadcast_to(acceleration, 4)
+        return cls(h, float(ends[1] - ends[0]),
+                   tuple((float(r), float(a)) for r, a in zip(rate, acceleration)))
 
     def scaled(self, time_scale: float) -> 'SmoothPiece':
         """Give the piece with its time in units of 1/time_scale s (the model's units)."""

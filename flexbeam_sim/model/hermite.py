@@ -956,6 +956,13 @@ class HermiteModel(ArmModel):
         v1, s1 = state.v[self.deflection_index[0]], state.v[self.slope_index[0]]
         return self.beam.slenderness * float(6.0 * v1 / h ** 2 - 2.0 * s1 / h)
 
+    def root_row(self) -> np.ndarray:
+        """Give the row with `root_moment` = row @ `flat_state` (from the first element)."""
+        h, row = self.grid.dx, np.zeros(2 * self.n_bending)
+        row[self.deflection_index[0]] = self.beam.slenderness * 6.0 / h ** 2
+        row[self.slope_index[0]] = -self.beam.slenderness * 2.0 / h
+        return row
+
     def rate(self, state: HermiteState) -> float:
         return state.rate
 
@@ -1016,7 +1023,7 @@ class HermiteModel(ArmModel):
         qd = shapes.T @ self.mass.matvec(state.v_rate)
         return np.hypot(q, qd / frequency)
 
-    def transition(self, rate: float) -> Transition:
+    def transition(self, rate: float, state: HermiteState | None = None) -> Transition:
         """
         Give one held-rate step on `flat_state` as a transition.Transition: y -> A y + g.
 
@@ -1024,8 +1031,13 @@ class HermiteModel(ArmModel):
         at once, one banded solve with 2 n right-hand sides, so a long held
         stretch costs one matrix product a step.  `Transition.probe` builds
         the same map by one model step per unit state, several times dearer.
+        The exact flow is its own map: the one exponential, from `state`'s
+        cache where the state's own steps at this rate already took it.
         """
         n, h = self.n_bending, self.time_step
+        if self.held_scheme == 'exponential':
+            flow, load = self._exponential(None if state is None else state.stages, h, rate)
+            return Transition(flow, load)
         eye, zero = np.eye(n), np.zeros((n, n))
         x, w = self._held_step(None, np.hstack([eye, zero]), np.hstack([zero, eye]), rate, h,
                                pull=np.zeros(2 * n))

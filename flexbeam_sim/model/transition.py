@@ -48,6 +48,7 @@ from __future__ import annotations
 import bisect
 import math
 
+from flexbeam_sim.model.gauss_legendre import NODES
 from flexbeam_sim.model.gauss_legendre import SmoothPiece
 import numpy as np
 from scipy import sparse
@@ -208,7 +209,7 @@ class HeldRate:
         self.tip_row = model.tip_row()
         self._plans = {}
         # the model's own map is far cheaper than probing it a step per unknown
-        self.transition = model.transition(self.rate) if model.transition is not None \
+        self.transition = model.transition(self.rate, state) if model.transition is not None \
             else _probed(model, state, self.rate, self.size)
         # One real step of the state itself must agree: a model that would
         # change its step here (a refactor pending, a state-dependent term the
@@ -298,6 +299,8 @@ class HeldRate:
 
     def _root_readout(self, state) -> tuple[np.ndarray, float]:
         """(row, offset): the root moment of a flat state y is row @ y + offset (it is linear)."""
+        if self.model.root_row is not None:
+            return self.model.root_row(), 0.0
         model, scratch = self.model, state.copy()
         values = np.empty(self.size + 1)
         for i, unit in enumerate(np.vstack([np.zeros(self.size), np.eye(self.size)])):
@@ -422,28 +425,19 @@ def drive_profile(model, profile, steps: int, progress=None) -> ProfileRun:
     if model.step_rates is None:
         return _angle_steps(model, profile, steps, progress)
     h = model.time_step
-    jumps = sorted(t for t, dv in profile.jumps() if dv != 0.0)
     state = model.initial_state()
     tip, root, theta = np.empty(steps + 1), np.empty(steps + 1), np.empty(steps + 1)
     mean = np.full(steps + 1, np.nan)
     tip[0], root[0], theta[0] = model.tip_deflection(state), model.root_moment(state), 0.0
-    rates = np.diff(profile.angle(np.arange(steps + 1) * h)) / h
-    plan = [((h, float(r)),) for r in rates]
-    for t in jumps:
-        j = int(math.floor(t / h))
-        if 0 <= j < steps and j * h < t < (j + 1) * h:
-            plan[j] = pieces_of_step(profile, j * h, (j + 1) * h, jumps)
-    breaks = sorted(set(profile.breakpoints()) | set(jumps))
-    for j in _curved_steps(profile, breaks, h, steps):
-        plan[j] = pieces_of_step(profile, j * h, (j + 1) * h, breaks, smooth=True)
+    rates, split = plan_steps(profile, h, steps)
     every = max(1, steps // 20)
-    lengths = _held_lengths(plan)
+    lengths = _held_lengths(rates)
     products = finishes(model) and model.held_linear
     size, linear = len(model.flat_state(state)), 0
     plain_until = 0         # a stretch whose map failed its check goes step by step
     j = 0
     while j < steps:
-        mean[j] = model.step_rates(state, plan[j])
+        mean[j] = model.step_rates(state, split[j] if j in split else ((h, float(rates[j])),))
         tip[j + 1], root[j + 1] = model.tip_deflection(state), model.root_moment(state)
         theta[j + 1] = state.theta
         stretch = int(lengths[j])           # this step and the later ones at its rate
@@ -483,6 +477,60 @@ def _angle_steps(model, profile, steps, progress) -> ProfileRun:
     return ProfileRun(tip, root, torque, np.concatenate([[0.0], angles]), state, 0)
 
 
+def plan_steps(profile, h: float, steps: int) -> tuple[np.ndarray, dict]:
+    """
+    Give (rates, split): how each of a run's steps of `h` takes the profile.
+
+    rates[j] is the rate that turns the hub by the profile's angle over
+    step j, held over it, NaN where the step is not held: those are in
+    `split`, step -> its pieces (`pieces_of_step`), the steps across a
+    velocity jump and the steps where the profile is not steady.
+    """
+    jumps = sorted(t for t, dv in profile.jumps() if dv != 0.0)
+    rates = np.diff(profile.angle(np.arange(steps + 1) * h)) / h
+    split = {}
+    for t in jumps:
+        j = int(math.floor(t / h))
+        if 0 <= j < steps and j * h < t < (j + 1) * h:
+            split[j] = pieces_of_step(profile, j * h, (j + 1) * h, jumps)
+    breaks = sorted(set(profile.breakpoints()) | set(jumps))
+    whole = []
+    for j in _curved_steps(profile, breaks, h, steps):
+        a, b = j * h, (j + 1) * h
+        inside = bisect.bisect_left(breaks, b) - bisect.bisect_right(breaks, a)
+        if inside == 0 and not profile.steady(0.5 * (a + b)):
+            whole.append(j)
+        else:
+            split[j] = pieces_of_step(profile, a, b, breaks, smooth=True)
+    split.update(_smooth_steps(profile, whole, h))
+    if split:
+        rates[np.fromiter(split, dtype=int)] = np.nan
+    return rates, split
+
+
+def _smooth_steps(profile, steps: list, h: float) -> dict:
+    """
+    Give step -> [SmoothPiece] for steps that lie in one smooth stretch of the profile.
+
+    `pieces_of_step` of each, sampled at all of them at once: the profile
+    is called three times for a ramp rather than five times a step.
+    """
+    if not steps:
+        return {}
+    index = np.asarray(steps, dtype=float)
+    start, end = index * h, (index + 1.0) * h
+    duration = end - start
+    times = np.column_stack([start, start + NODES[0] * duration, start + NODES[1] * duration,
+                             end])
+    angle = profile.angle(times[:, [0, 3]])
+    rate = np.broadcast_to(profile.velocity(times), times.shape)
+    acceleration = np.broadcast_to(profile.acceleration(times), times.shape)
+    turn = angle[:, 1] - angle[:, 0]
+    return {j: [SmoothPiece(float(duration[i]), float(turn[i]), tuple(
+        (float(r), float(a)) for r, a in zip(rate[i], acceleration[i])))]
+        for i, j in enumerate(steps)}
+
+
 def pieces_of_step(profile, start: float, end: float, jumps, smooth: bool = False) -> list:
     """
     Split the step [start, end] at the profile's velocity jumps inside it.
@@ -516,19 +564,21 @@ def _curved_steps(profile, breaks, h: float, steps: int) -> list:
     return sorted(found)
 
 
-def _held_lengths(plan) -> np.ndarray:
+def _held_lengths(rates: np.ndarray) -> np.ndarray:
     """
     For each step, how many steps from it on hold one and the same rate.
 
-    Rates sampled from a profile's angles differ in the last digits along a
-    held stretch; differences below 1e-9 of the largest rate are rounding.
+    `rates` as `plan_steps` gives them (NaN: a step not held).  Rates
+    sampled from a profile's angles differ in the last digits along a held
+    stretch; differences below 1e-9 of the largest rate are rounding.
     """
-    steps = len(plan)
-    rates = np.array([p[0][1] if len(p) == 1 and not isinstance(p[0], SmoothPiece) else np.nan
-                      for p in plan])
-    tol = 1e-9 * max(float(np.nanmax(np.abs(rates))) if steps else 0.0, 1e-300)
-    length = np.ones(steps, dtype=int)
-    for j in range(steps - 2, -1, -1):
-        if abs(rates[j + 1] - rates[j]) <= tol:       # nan compares False: split steps
-            length[j] = length[j + 1] + 1
-    return length
+    steps = len(rates)
+    if steps == 0:
+        return np.ones(0, dtype=int)
+    tol = 1e-9 * max(float(np.nanmax(np.abs(rates), initial=0.0)), 1e-300)
+    # a stretch ends where a step's rate differs from the next one's (nan compares
+    # False: split steps end one); each step counts the steps to its stretch's end
+    ends = np.flatnonzero(~(np.abs(np.diff(rates)) <= tol))
+    ends = np.append(ends, steps - 1)
+    end_of = ends[np.searchsorted(ends, np.arange(steps))]
+    return end_of - np.arange(steps) + 1
