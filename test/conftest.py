@@ -64,6 +64,7 @@ SLOW = (
     'test_model_batch.py::test_a_batch_equals_the_arms_stepped_one_by_one[thesis-velocity]',
     'test_model_batch.py::test_groups_of_different_plants_equal_their_arms_stepped_one_by_one',
     'test_model_compile.py::test_sparse_modes_match_the_dense_eigensolver',
+    'test_model_exact_held.py::test_a_held_stretch_is_the_undamped_rows_solved_to_40_digits',
     'test_model_exact_held.py::test_the_exact_run_does_not_depend_on_the_step',
     'test_model_exact_held.py::test_the_gauss_steps_converge_to_the_exact_run',
     'test_model_fd.py::test_fd_leaves_no_first_mode_residual_with_its_own_final_time',

@@ -795,3 +795,40 @@ def elastica_tip(load):
     y = 1.0 - 2.0 * (ellipeinc(0.5 * math.pi, m) - ellipeinc(psi0, m)) / root
     x = math.sqrt(2.0 * math.sin(alpha) / load)
     return x, y, alpha
+
+
+def undamped_flow(mass, stiffness, start, duration, digits=40):
+    """
+    Give the state (x, x') after `duration` of M x'' + K x = 0 from `start`, to `digits` digits.
+
+    mass and stiffness are the dense matrices (M symmetric positive
+    definite, K symmetric, either sign); the solution is modal in mpmath:
+    with M = L L', the eigenpairs of L^-1 K L^-T give M-orthonormal modes
+    V, and each modal coordinate q = V' M x moves by cos and sin of
+    sqrt(lam) t (cosh and sinh where lam < 0).  Only the float inputs
+    are rounded, so it checks the flow of a discrete model's own rows.
+    """
+    import mpmath
+
+    n = len(mass)
+    start = [float(v) for v in start]
+    with mpmath.workdps(digits):
+        m, k = mpmath.matrix(np.asarray(mass).tolist()), mpmath.matrix(np.asarray(stiffness).tolist())
+        lower_inverse = mpmath.cholesky(m) ** -1
+        reduced = lower_inverse * k * lower_inverse.T
+        lam, q = mpmath.eigsy((reduced + reduced.T) / 2)
+        modes = lower_inverse.T * q
+        project = modes.T * m
+        q0, p0 = project * mpmath.matrix(start[:n]), project * mpmath.matrix(start[n:])
+        q1, p1 = mpmath.matrix(n, 1), mpmath.matrix(n, 1)
+        t = mpmath.mpf(duration)
+        for i in range(n):
+            w = mpmath.sqrt(abs(lam[i]))
+            if lam[i] > 0:
+                c, s = mpmath.cos(w * t), mpmath.sin(w * t) / w
+            elif lam[i] < 0:
+                c, s = mpmath.cosh(w * t), mpmath.sinh(w * t) / w
+            else:
+                c, s = mpmath.mpf(1), t
+            q1[i], p1[i] = c * q0[i] + s * p0[i], -lam[i] * s * q0[i] + c * p0[i]
+        return np.array([float(v) for v in modes * q1] + [float(v) for v in modes * p1])

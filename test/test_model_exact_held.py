@@ -20,7 +20,9 @@ from flexbeam_sim.model.modal import ModalBeam
 from flexbeam_sim.model.scene import load_scene
 from flexbeam_sim.model.transition import drive_profile
 import numpy as np
+from oracles import undamped_flow
 import pytest
+import scipy.linalg
 
 THESIS = load_scene(Path(__file__).resolve().parent.parent / 'config' / 'scenes' / 'thesis.yaml')
 BEAM = THESIS.beam.nondimensional()
@@ -69,6 +71,65 @@ def test_every_effect_held_stretch_matches_fine_gauss_steps():
     fine = _tip('gauss', MS / 16, every, profile, end, n=6)
     assert _difference(fine, exact) < 1e-3
     assert _difference(_tip('exponential', MS / 2, every, profile, end, n=6), exact) < 1e-9
+
+
+@pytest.mark.parametrize('spin, tolerance', [(0.0, 1e-9), (0.3, 1e-9), (2.0, 1e-7)])
+def test_a_held_stretch_is_the_undamped_rows_solved_to_40_digits(spin, tolerance):
+    # 1000 held steps of the N = 20 flow against the same rows' modal solution in
+    # mpmath; `spin` in first clamped frequencies (2: a mode softened below zero, cosh).
+    # The scaled-and-squared exponential it replaced was 3e-9 off at rest.
+    model = HermiteModel.build(BEAM, 20, 5 * MS, held_scheme='exponential')
+    n, steps = model.n_bending, 1000
+    rate = spin * model.natural_frequencies(1)[0]
+    mass = model.mass.to_dense()
+    stiffness = model.stiffness.to_dense() + rate * rate * model.spin.to_dense()
+    bend = np.linalg.solve(mass, model.coupling)      # the shape a hub rate jump leaves
+    start = np.concatenate([np.zeros(n), -rate * bend]) if rate else \
+        np.concatenate([bend, np.zeros(n)])
+    exact = undamped_flow(mass, stiffness, start, steps * model.time_step)
+    flow = model.transition(rate).matrix
+    y = start
+    for _ in range(steps):
+        y = flow @ y
+    assert np.abs(y - exact).max() < tolerance * np.abs(exact).max()
+
+
+def _counted(monkeypatch, module, name):
+    calls = []
+    original = getattr(module, name)
+
+    def counting(*args, **kwargs):
+        calls.append(1)
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(module, name, counting)
+    return calls
+
+
+@pytest.mark.parametrize('damping', [0.0, 1e-3])
+def test_a_run_takes_one_flow_per_held_rate_and_piece_length(monkeypatch, damping):
+    # The smooth pulse at 5 ms: two held rates, and a held piece in each step split
+    # at a ramp's end.  A damped model takes one exponential for each, the held map
+    # reusing the step's; an undamped one solves modes once per rate instead.
+    from flexbeam_sim.model.gauss_legendre import SmoothPiece
+    from flexbeam_sim.model.maneuvers import SmoothedPulse
+    from flexbeam_sim.model.transition import plan_steps
+    eigh = _counted(monkeypatch, scipy.linalg, 'eigh')
+    expm = _counted(monkeypatch, scipy.linalg, 'expm')
+    dt = 5 * MS
+    model = HermiteModel.build(BEAM, 8, dt, effects=Effects(damping=damping),
+                               held_scheme='exponential')
+    profile = SmoothedPulse(math.pi / 2, TE, 0.01 * TE)
+    steps = int(round(1.2 * TE / dt))
+    _, split = plan_steps(profile, dt, steps)
+    pieces = sum(not isinstance(p, SmoothPiece) for step in split.values() for p in step)
+    assert pieces == 3          # the ramps' three inner ends fall inside steps
+    run = drive_profile(model, profile, steps)
+    assert run.linear_steps > 0.9 * steps
+    if damping:
+        assert (len(eigh), len(expm)) == (0, 2 + pieces)
+    else:
+        assert len(expm) == 0 and 2 <= len(eigh) <= 2 + pieces
 
 
 def test_a_bad_scheme_or_grid_is_refused():

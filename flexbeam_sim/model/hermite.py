@@ -538,7 +538,10 @@ class HermiteModel(ArmModel):
         y' = F y + g with F = [[0, I], [-M^-1 (K - r^2 G), -M^-1 (C + 2 r A)]]
         and g = (0, M^-1 r^2 c); E = exp(F h), e = int_0^h exp(F s) ds g,
         both from one exponential of the bordered matrix [[F, g], [0, 0]] h.
-        Cached per (h, rate) in a state's cache.
+        Cached per (h, rate) in a state's cache.  Without damping and the
+        axial coupling the beam rows are M x'' + (K - r^2 G) x = 0, symmetric:
+        then the flow comes from their modes (`_modal_flow`), which a rate
+        keeps for every duration its pieces take.
         """
         from scipy.linalg import expm
         key = ('exponential', h, rate)
@@ -546,6 +549,11 @@ class HermiteModel(ArmModel):
         if cached is not None:
             return cached
         n = self.n_bending
+        if self.damping is None and self.cross is None:
+            cached = (self._modal_flow(stages, h, rate), np.zeros(2 * n))
+            if stages is not None:
+                _cache(stages, key, cached)
+            return cached
         mass = self.mass.to_dense()
         stiff = self.stiffness.to_dense() + (rate * rate) * self.spin.to_dense()
         drag = np.zeros((n, n))
@@ -566,6 +574,42 @@ class HermiteModel(ArmModel):
         if stages is not None:
             _cache(stages, key, cached)
         return cached
+
+    def _modal_flow(self, stages, h: float, rate: float) -> np.ndarray:
+        """
+        Give exp(F h) of the undamped held-rate rows M x'' + (K - r^2 G) x = 0 from their modes.
+
+        With (K - r^2 G) V = M V diag(lam), V' M V = I, each modal coordinate
+        q = V' M x moves as q'' = -lam q over h: by cos and sin where lam > 0,
+        cosh and sinh where the spin has softened a mode below zero.  The
+        modes are cached per rate in a state's cache: a rate's pieces of
+        other lengths (a step split at a rate jump) cost three products each.
+        """
+        key = ('modes', rate)
+        modes = None if stages is None else stages.get(key)
+        if modes is None:
+            from scipy.linalg import eigh
+            mass = self.mass.to_dense()
+            lam, shapes = eigh(self.stiffness.to_dense() + (rate * rate) * self.spin.to_dense(),
+                               mass)
+            modes = (lam, shapes, shapes.T @ mass)
+            if stages is not None:
+                _cache(stages, key, modes)
+        lam, shapes, project = modes
+        n = self.n_bending
+        # q(h) = c q(0) + s q'(0), q'(h) = -lam s q(0) + c q'(0)
+        c, s = np.ones(n), np.full(n, float(h))
+        up, down = lam > 0.0, lam < 0.0
+        root = np.sqrt(lam[up])
+        c[up], s[up] = np.cos(root * h), np.sin(root * h) / root
+        root = np.sqrt(-lam[down])
+        c[down], s[down] = np.cosh(root * h), np.sinh(root * h) / root
+        flow = np.empty((2 * n, 2 * n))
+        flow[:n, :n] = (shapes * c) @ project
+        flow[:n, n:] = (shapes * s) @ project
+        flow[n:, :n] = (shapes * (-lam * s)) @ project
+        flow[n:, n:] = flow[:n, :n]
+        return flow
 
     def _held_operator(self, stages, h: float, rate: float):
         """
