@@ -96,10 +96,10 @@ VARIANTS = (
 SWEPT = ('rectangular', 'smooth', 'fast')
 PLANS = {
     'full': {'fd': (10, 20, 40, 80), 'hermite': (5, 8, 12, 20, 40), 'modal': (2, 4, 8, 16),
-             'large': (8, 12, 20), 'steps_ms': (4.0, 2.0, 1.0, 0.5),
+             'large': (8, 12, 20), 'steps_ms': (8.0, 4.0, 2.0, 1.0, 0.5),
              'large_steps_ms': (4.0, 1.0), 'maneuvers': SWEPT, 'node_seconds': 8.0},
     'reduced': {'fd': (20, 40), 'hermite': (8, 12, 20), 'modal': (4, 8), 'large': (8, 20),
-                'steps_ms': (4.0, 1.0), 'large_steps_ms': (4.0,), 'maneuvers': SWEPT,
+                'steps_ms': (8.0, 4.0, 1.0), 'large_steps_ms': (4.0,), 'maneuvers': SWEPT,
                 'node_seconds': 8.0},
     # for the tests: a coarser stiffened reference, a second of the node
     'quick': {'fd': (10,), 'hermite': (5, 10), 'modal': (2,), 'large': (5,),
@@ -117,6 +117,10 @@ CONVERGED = ('hermite', 40, 28, 0.125)   # the stiffened reference: method, N, c
 EXACT_CONVERGED = (40, 20)
 NODE_RATE = 100.0                        # Hz, outputs and commands of the node runs
 TARGET = (1e-4, 1000.0)                  # the smooth pulse's front: largest tip error, RTF
+# a bare run's cost is the best of this many runs (the same arithmetic each time), so
+# that one descheduling on a shared machine does not move a point off the front; the
+# large-deflection model, seconds a run, is run once
+REPEATS = 3
 
 
 @dataclass
@@ -295,19 +299,25 @@ def measure(beam_si, ref: Reference, variant: Variant, size: int, step_ms: float
     m = ref.maneuver
     end, count = _times(m, step_ms)
     profile = m.profile(ts)
-    start, cpu = time.perf_counter(), time.process_time()
-    build = math.nan
+    wall = cpu = build = math.inf
+    for _ in range(1 if variant.effects == 'large deflection' else REPEATS):
+        start, start_cpu = time.perf_counter(), time.process_time()
+        if variant.method == 'modal':
+            tip_nd = methods.exact_solution(beam, profile, end / ts,
+                                            time_step=step_ms * 1e-3 / ts, n_modes=size,
+                                            residual_modes=1).tip_deflection
+        else:
+            # methods.simulate's two parts, timed apart: a node builds once and then steps
+            model = methods.compile_model(beam, size, step_ms * 1e-3 / ts, variant.method,
+                                          EFFECTS[variant.effects][0])
+            built, built_cpu = time.perf_counter(), time.process_time()
+            build = min(build, built - start)
+            start, start_cpu = built, built_cpu
+            tip_nd = drive_profile(model, profile, count).tip
+        wall = min(wall, time.perf_counter() - start)
+        cpu = min(cpu, time.process_time() - start_cpu)
     if variant.method == 'modal':
-        tip_nd = methods.exact_solution(beam, profile, end / ts, time_step=step_ms * 1e-3 / ts,
-                                        n_modes=size, residual_modes=1).tip_deflection
-    else:
-        # methods.simulate's two parts, timed apart: a node builds once and then steps
-        model = methods.compile_model(beam, size, step_ms * 1e-3 / ts, variant.method,
-                                      EFFECTS[variant.effects][0])
-        built, built_cpu = time.perf_counter(), time.process_time()
-        build, start, cpu = built - start, built, built_cpu
-        tip_nd = drive_profile(model, profile, count).tip
-    wall, cpu = time.perf_counter() - start, time.process_time() - cpu
+        build = math.nan
     stride = int(round(step_ms / ref.step_ms))
     keep = slice(0, count * stride + 1, stride)
     linear = ref.linear[variant.effects][keep]
@@ -423,7 +433,9 @@ def target_verdict(rows: list[Row]) -> str:
     head = f'target on the smooth pulse, largest tip error <= {error:.2%} at >= {rtf:g}x (bare)'
     if ok:
         best = max(ok, key=lambda r: 1.0 / r.bare)
-        return f'{head}: met by {best.label} ({best.tip_max:.4%} at {1 / best.bare:.0f}x)'
+        built = f', after a {best.build * 1e3:.1f} ms build' if math.isfinite(best.build) else ''
+        return (f'{head}: met by {best.label} ({best.tip_max:.4%} at {1 / best.bare:.0f}x'
+                f'{built})')
     within = [r for r in smooth if r.tip_max <= error]
     fastest = max(within, key=lambda r: 1.0 / r.bare) if within else None
     tail = (f'; the fastest within the error is {fastest.label} at {1 / fastest.bare:.0f}x '
@@ -484,8 +496,9 @@ def write_markdown(rows, refs, form, verdict, loads, plan_name, command, path: P
            'docs/study/node_cost.md). **counted**: the cost the accuracy target ranks '
            'candidates by (config/step_cost.csv, operation counts at a held rate). **P**: on '
            'the Pareto front of (bare cost, tip max): nothing is both cheaper and more '
-           'accurate. Wall times are single runs on a shared machine: read them as ratios '
-           'within one run.', '',
+           f'accurate. Bare times are the best of {REPEATS} runs (the large-deflection model: '
+           'one), node times one run, on a shared machine: read them as ratios within one '
+           'run.', '',
            '## Commands', '',
            f'- This run: `{command}`.',
            '- The full plan, for a quiet machine (tens of minutes; writes docs/study/, '
@@ -588,7 +601,8 @@ def plot(rows, refs, loads, path: Path) -> None:
     fig.suptitle('flexbeam_sim, thesis beam: largest tip error against real-time factor, '
                  'against the exact solution of the model each run simulates (filled) and a '
                  'geometrically exact beam (open)', fontsize=10)
-    fig.text(0.01, 0.005, f'machine: {loads}; single runs, shared machine', fontsize=7)
+    fig.text(0.01, 0.005, f'machine: {loads}; bare: best of {REPEATS} runs, shared machine',
+             fontsize=7)
     fig.tight_layout(rect=(0, 0.02, 1, 0.96))
     fig.savefig(path, dpi=100)
     plt.close(fig)
