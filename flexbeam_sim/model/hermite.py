@@ -92,7 +92,7 @@ EXTENDED = np.longdouble
 # mantissa); where it does not, the grid range is capped instead (sim/settings.py)
 HAS_EXTENDED = bool(np.finfo(EXTENDED).eps < 0.5 * np.finfo(float).eps)
 # how a held stretch is advanced: the Gauss step, or the exact flow of the
-# semi-discrete model (its matrix exponential, dense: for coarse grids)
+# semi-discrete model (a dense matrix of the whole grid: for coarse grids)
 HELD_SCHEMES = ('gauss', 'exponential')
 EXPONENTIAL_MAX_ELEMENTS = 80
 # refinement passes of an extended-precision step's stage solve (docs/numerics.md)
@@ -1075,7 +1075,7 @@ class HermiteModel(ArmModel):
         at once, one banded solve with 2 n right-hand sides, so a long held
         stretch costs one matrix product a step.  `Transition.probe` builds
         the same map by one model step per unit state, several times dearer.
-        The exact flow is its own map: the one exponential, from `state`'s
+        The exact flow is its own map: the one flow, from `state`'s
         cache where the state's own steps at this rate already took it.
         """
         n, h = self.n_bending, self.time_step

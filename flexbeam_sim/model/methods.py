@@ -16,7 +16,8 @@ plant and the nodes step; all keep every scene effect and both drives.
   Gauss-Legendre scheme (model/hermite.py): frequencies converge as dx^4,
   the time error as dt^4, at about the cost of an FD step (docs/numerics.md).
 - "hermite-exact": the same elements, each held-rate stretch advanced by
-  the exact flow of the semi-discrete model (a dense matrix exponential,
+  the exact flow of the semi-discrete model (from the rows' modes, or a
+  dense matrix exponential where damping or the axial coupling is on;
   cached per rate), so a piecewise-held drive (the node's rate commands, a
   pulse) has no time error; up to hermite.EXPONENTIAL_MAX_ELEMENTS elements.
   The torque drive keeps the Gauss step.
@@ -82,8 +83,9 @@ MAX_GRID_POINTS = {
     'hermite': (2000, 'its extended-precision steps are measured up to it') if hermite.HAS_EXTENDED
     else (500, _ROUNDING + ', and this platform has no extended long double'),
     'hermite-exact': (hermite.EXPONENTIAL_MAX_ELEMENTS,
-                      'its held stretches are a dense matrix exponential of the whole grid, '
-                      "whose cost grows as N^3; use method 'hermite' above it"),
+                      'its held stretches are a dense flow of the whole grid (modes or a '
+                      "matrix exponential), whose cost grows as N^3; use method 'hermite' "
+                      'above it'),
 }
 
 
