@@ -33,3 +33,17 @@ def test_study_writes_its_outputs_with_two_errors_and_two_costs_per_run(tmp_path
     assert stiff.exact_max > 3 * stiff.tip_max
     assert by[('hermite', 10)].exact_max > 5 * stiff.exact_max
     assert any(r.pareto for r in rows)
+
+
+def test_a_repeated_run_keeps_the_best_times_and_must_give_the_same_errors():
+    import math
+    import pytest
+
+    def row(bare, build, tip=1e-4):
+        return study.Row('smooth', 'hermite', 'hermite', 'simple flexure', 20, 4.0, tip, 1e-5,
+                         0.04, 0.01, bare, 2 * bare, build)
+    best = study._fastest(row(2e-3, 3e-3), row(1e-3, 4e-3))
+    assert (best.bare, best.bare_cpu, best.build) == (1e-3, 2e-3, 3e-3)
+    assert math.isnan(study._fastest(row(2e-3, math.nan), row(1e-3, math.nan)).build)
+    with pytest.raises(RuntimeError, match='not deterministic'):
+        study._fastest(row(2e-3, 3e-3), row(1e-3, 3e-3, tip=2e-4))

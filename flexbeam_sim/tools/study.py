@@ -104,7 +104,7 @@ PLANS = {
     # for the tests: a coarser stiffened reference, a second of the node
     'quick': {'fd': (10,), 'hermite': (5, 10), 'modal': (2,), 'large': (5,),
               'steps_ms': (4.0,), 'large_steps_ms': (4.0,), 'maneuvers': ('smooth',),
-              'node_seconds': 1.0, 'converged': ('hermite', 20, 14, 0.5)},
+              'node_seconds': 1.0, 'converged': ('hermite', 20, 14, 0.5), 'repeats': 1},
 }
 MODAL_STEP_MS = 2.0
 SERIES_TERMS = {'rectangular': 60}       # the modal reference's terms (else DEFAULT_TERMS)
@@ -117,9 +117,10 @@ CONVERGED = ('hermite', 40, 28, 0.125)   # the stiffened reference: method, N, c
 EXACT_CONVERGED = (40, 20)
 NODE_RATE = 100.0                        # Hz, outputs and commands of the node runs
 TARGET = (1e-4, 1000.0)                  # the smooth pulse's front: largest tip error, RTF
-# a bare run's cost is the best of this many runs (the same arithmetic each time), so
-# that one descheduling on a shared machine does not move a point off the front; the
-# large-deflection model, seconds a run, is run once
+# a bare run's cost is the best of this many rounds of the whole sweep (the same
+# arithmetic each time, so the same errors), so that a slow spell of a shared machine,
+# which may last seconds, does not move a point off the front; the large-deflection
+# model, seconds a run, is run in the first round only
 REPEATS = 3
 
 
@@ -299,25 +300,19 @@ def measure(beam_si, ref: Reference, variant: Variant, size: int, step_ms: float
     m = ref.maneuver
     end, count = _times(m, step_ms)
     profile = m.profile(ts)
-    wall = cpu = build = math.inf
-    for _ in range(1 if variant.effects == 'large deflection' else REPEATS):
-        start, start_cpu = time.perf_counter(), time.process_time()
-        if variant.method == 'modal':
-            tip_nd = methods.exact_solution(beam, profile, end / ts,
-                                            time_step=step_ms * 1e-3 / ts, n_modes=size,
-                                            residual_modes=1).tip_deflection
-        else:
-            # methods.simulate's two parts, timed apart: a node builds once and then steps
-            model = methods.compile_model(beam, size, step_ms * 1e-3 / ts, variant.method,
-                                          EFFECTS[variant.effects][0])
-            built, built_cpu = time.perf_counter(), time.process_time()
-            build = min(build, built - start)
-            start, start_cpu = built, built_cpu
-            tip_nd = drive_profile(model, profile, count).tip
-        wall = min(wall, time.perf_counter() - start)
-        cpu = min(cpu, time.process_time() - start_cpu)
+    start, cpu = time.perf_counter(), time.process_time()
+    build = math.nan
     if variant.method == 'modal':
-        build = math.nan
+        tip_nd = methods.exact_solution(beam, profile, end / ts, time_step=step_ms * 1e-3 / ts,
+                                        n_modes=size, residual_modes=1).tip_deflection
+    else:
+        # methods.simulate's two parts, timed apart: a node builds once and then steps
+        model = methods.compile_model(beam, size, step_ms * 1e-3 / ts, variant.method,
+                                      EFFECTS[variant.effects][0])
+        built, built_cpu = time.perf_counter(), time.process_time()
+        build, start, cpu = built - start, built, built_cpu
+        tip_nd = drive_profile(model, profile, count).tip
+    wall, cpu = time.perf_counter() - start, time.process_time() - cpu
     stride = int(round(step_ms / ref.step_ms))
     keep = slice(0, count * stride + 1, stride)
     linear = ref.linear[variant.effects][keep]
@@ -391,8 +386,14 @@ def sweep(beam_si, plan: dict, log, executor=None) -> tuple[list[Row], dict]:
     def progress(done, total):
         log(f'[{done:3d}/{total}] runs done')
 
-    rows = executor.map(_task, [('bare', beam_si, refs[n], v, s, d, 0.0) for n, v, s, d in todo],
-                        progress)
+    bare = [('bare', beam_si, refs[n], v, s, d, 0.0) for n, v, s, d in todo]
+    rows = executor.map(_task, bare, progress)
+    again = [i for i, (_, v, _, _) in enumerate(todo) if v.effects != 'large deflection']
+    repeats = plan.get('repeats', REPEATS)
+    for round_ in range(2, repeats + 1):
+        log(f'round {round_} of {repeats}: {len(again)} bare runs again, the best time kept')
+        for i, row in zip(again, executor.map(_task, [bare[i] for i in again], progress)):
+            rows[i] = _fastest(rows[i], row)
     # the node's cost on the smooth pulse (the maneuver changes it little), one per model
     node_maneuver = 'smooth' if 'smooth' in refs else next(iter(refs))
     models = sorted({(v, s, d) for _, v, s, d in todo if v.method != 'modal'},
@@ -413,6 +414,16 @@ def sweep(beam_si, plan: dict, log, executor=None) -> tuple[list[Row], dict]:
     for name in plan['maneuvers']:
         mark_pareto([r for r in rows if r.maneuver == name])
     return rows, refs
+
+
+def _fastest(first: Row, other: Row) -> Row:
+    """Give `first` with the lower of each time of the two runs; their errors must agree."""
+    if (first.tip_max, first.exact_max) != (other.tip_max, other.exact_max):
+        raise RuntimeError(f'{first.label}: a repeated run gave other errors '
+                           f'({first.tip_max!r} then {other.tip_max!r}): not deterministic')
+    first.bare, first.bare_cpu = min(first.bare, other.bare), min(first.bare_cpu, other.bare_cpu)
+    first.build = float(np.fmin(first.build, other.build))
+    return first
 
 
 def mark_pareto(rows: list[Row]) -> None:
@@ -496,9 +507,10 @@ def write_markdown(rows, refs, form, verdict, loads, plan_name, command, path: P
            'docs/study/node_cost.md). **counted**: the cost the accuracy target ranks '
            'candidates by (config/step_cost.csv, operation counts at a held rate). **P**: on '
            'the Pareto front of (bare cost, tip max): nothing is both cheaper and more '
-           f'accurate. Bare times are the best of {REPEATS} runs (the large-deflection model: '
-           'one), node times one run, on a shared machine: read them as ratios within one '
-           'run.', '',
+           f"accurate. Bare times are the best of {PLANS[plan_name].get('repeats', REPEATS)} "
+           'rounds of the whole sweep (the '
+           'large-deflection model: one run; every repeat gave the same errors), node times '
+           'one run, on a shared machine: read them as ratios within one run.', '',
            '## Commands', '',
            f'- This run: `{command}`.',
            '- The full plan, for a quiet machine (tens of minutes; writes docs/study/, '
@@ -553,7 +565,7 @@ STYLE = {'thesis': ('o', 'tab:red'), 'fd-staggered': ('s', 'tab:blue'),
 EFFECT_SIZE = {'simple flexure': 22, 'stiffened': 60, 'large deflection': 90}
 
 
-def plot(rows, refs, loads, path: Path) -> None:
+def plot(rows, refs, loads, path: Path, repeats: int = REPEATS) -> None:
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
@@ -601,7 +613,7 @@ def plot(rows, refs, loads, path: Path) -> None:
     fig.suptitle('flexbeam_sim, thesis beam: largest tip error against real-time factor, '
                  'against the exact solution of the model each run simulates (filled) and a '
                  'geometrically exact beam (open)', fontsize=10)
-    fig.text(0.01, 0.005, f'machine: {loads}; bare: best of {REPEATS} runs, shared machine',
+    fig.text(0.01, 0.005, f'machine: {loads}; bare: best of {repeats} rounds, shared machine',
              fontsize=7)
     fig.tight_layout(rect=(0, 0.02, 1, 0.96))
     fig.savefig(path, dpi=100)
@@ -647,7 +659,7 @@ def run(out_dir: Path, plan_name: str = 'reduced', log=_log, executor=None,
     write_csv(rows, out_dir / 'accuracy_cost.csv')
     write_markdown(rows, refs, form, verdict, loads, plan_name, command,
                    out_dir / 'accuracy_cost.md')
-    plot(rows, refs, loads, out_dir / 'accuracy_cost.png')
+    plot(rows, refs, loads, out_dir / 'accuracy_cost.png', plan.get('repeats', REPEATS))
     print(verdict)
     print(f'machine: {loads}')
     for suffix in ('md', 'csv', 'png'):
