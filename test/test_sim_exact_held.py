@@ -85,4 +85,4 @@ def test_the_node_settings_take_it_and_refuse_a_grid_above_its_limit():
     assert sim_settings.check(base) is None
     refusal = sim_settings.check({**base, 'grid_points': 81})
     assert "above 80, the finest grid of method 'hermite-exact'" in refusal
-    assert 'dense matrix exponential' in refusal
+    assert 'dense flow of the whole grid' in refusal
