@@ -110,7 +110,8 @@ def _counted(monkeypatch, module, name):
 def test_a_run_takes_one_flow_per_held_rate_and_piece_length(monkeypatch, damping):
     # The smooth pulse at 5 ms: two held rates, and a held piece in each step split
     # at a ramp's end.  A damped model takes one exponential for each, the held map
-    # reusing the step's; an undamped one solves modes once per rate instead.
+    # reusing the step's; an undamped one solves modes once per rate instead (a
+    # piece's rate differs from its stretch's only below the rows' rounding).
     from flexbeam_sim.model.gauss_legendre import SmoothPiece
     from flexbeam_sim.model.maneuvers import SmoothedPulse
     from flexbeam_sim.model.transition import plan_steps
@@ -129,7 +130,7 @@ def test_a_run_takes_one_flow_per_held_rate_and_piece_length(monkeypatch, dampin
     if damping:
         assert (len(eigh), len(expm)) == (0, 2 + pieces)
     else:
-        assert len(expm) == 0 and 2 <= len(eigh) <= 2 + pieces
+        assert (len(eigh), len(expm)) == (2, 0)
 
 
 def test_a_bad_scheme_or_grid_is_refused():

@@ -582,16 +582,18 @@ class HermiteModel(ArmModel):
         With (K - r^2 G) V = M V diag(lam), V' M V = I, each modal coordinate
         q = V' M x moves as q'' = -lam q over h: by cos and sin where lam > 0,
         cosh and sinh where the spin has softened a mode below zero.  The
-        modes are cached per rate in a state's cache: a rate's pieces of
-        other lengths (a step split at a rate jump) cost three products each.
+        modes are cached in a state's cache by the rows they solve, so a
+        rate's pieces of other lengths (a step split at a rate jump) cost
+        three products each, and so do rates that differ only below the
+        rows' rounding (a piece's rate, its angle over its length).
         """
-        key = ('modes', rate)
+        stiffness = self.stiffness.to_dense() + (rate * rate) * self.spin.to_dense()
+        key = ('modes', stiffness.tobytes())
         modes = None if stages is None else stages.get(key)
         if modes is None:
             from scipy.linalg import eigh
             mass = self.mass.to_dense()
-            lam, shapes = eigh(self.stiffness.to_dense() + (rate * rate) * self.spin.to_dense(),
-                               mass)
+            lam, shapes = eigh(stiffness, mass)
             modes = (lam, shapes, shapes.T @ mass)
             if stages is not None:
                 _cache(stages, key, modes)

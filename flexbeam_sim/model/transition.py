@@ -229,11 +229,15 @@ class HeldRate:
         Its change over held steps is their torques summed times the step
         (`momentum_form`), so a product's impulse needs its two ends only.
         """
+        q, linear = self._momentum_form()
+        return float(y @ (q @ y) + linear @ y)
+
+    def _momentum_form(self):
+        """Give the model's momentum form at this rate, its matrix sparse (it is banded)."""
         if self._momentum is None:
             q, linear = self.model.momentum_form(self.rate)
-            self._momentum = (sparse.csr_matrix(q), linear)     # banded: O(size) a call
-        q, linear = self._momentum
-        return float(y @ (q @ y) + linear @ y)
+            self._momentum = (sparse.csr_matrix(q), linear)
+        return self._momentum
 
     def _plan(self, k: int, finish: bool) -> '_Plan':
         """Give the k-step plan, built once per (k, finish) for this rate."""
@@ -322,9 +326,9 @@ class HeldRate:
         row, offset = self._root_readout(state)
         root[:] = path[1:] @ row + offset
         tip[:] = path[1:] @ self.tip_row
-        q, linear = model.momentum_form(r)
+        q, linear = self._momentum_form()
         # the form's constant drops out of every difference taken here
-        momentum = np.einsum('ki,ki->k', path, path @ q) + path @ linear
+        momentum = np.einsum('ki,ki->k', path, (q @ path.T).T) + path @ linear
         torque[:] = np.diff(momentum) / h
         theta[:] = state.theta + r * h * np.arange(1, count + 1)
         state.theta_prev = theta[-2] if count > 1 else state.theta
