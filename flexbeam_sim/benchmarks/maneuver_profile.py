@@ -63,11 +63,13 @@ def main(argv=None) -> int:
     maneuver = model_form.REFERENCE_MANEUVERS[args.maneuver]
     run = (beam_si, maneuver, args.method, args.grid_points, args.time_step_ms,
            EFFECTS[args.effects])
-    best = min(_timed(run) for _ in range(args.rounds))
+    times = [_timed(run) for _ in range(args.rounds)]
+    build, bare = min(t[0] for t in times), min(t[1] for t in times)
     print(f'{args.maneuver}, {args.method} N = {args.grid_points}, dt = {args.time_step_ms:g} '
-          f'ms, {args.effects}: best of {args.rounds} runs {best * 1e3:.1f} ms for '
-          f'{maneuver.end:g} s simulated ({maneuver.end / best:.0f}x real time, build '
-          f'included); load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores')
+          f'ms, {args.effects}: best of {args.rounds} runs, build {build * 1e3:.1f} ms, then '
+          f'{bare * 1e3:.1f} ms for {maneuver.end:g} s simulated ({maneuver.end / bare:.0f}x '
+          f'real time bare, as the study counts it; {maneuver.end / (build + bare):.0f}x with '
+          f'the build); load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores')
     profile = cProfile.Profile()
     profile.runcall(one_run, *run)
     stats = pstats.Stats(profile).stats
@@ -85,10 +87,16 @@ def main(argv=None) -> int:
     return 0
 
 
-def _timed(run) -> float:
+def _timed(run) -> tuple[float, float]:
+    """Give the wall seconds of one run's build and of its stepping, apart (as the study)."""
+    beam_si, maneuver, method, grid, step_ms, effects = run
+    beam, ts = beam_si.nondimensional(), beam_si.time_scale
+    count = int(round(maneuver.end / (step_ms * 1e-3)))
     start = time.perf_counter()
-    one_run(*run)
-    return time.perf_counter() - start
+    model = methods.compile_model(beam, grid, step_ms * 1e-3 / ts, method, effects)
+    built = time.perf_counter()
+    drive_profile(model, maneuver.profile(ts), count)
+    return built - start, time.perf_counter() - built
 
 
 if __name__ == '__main__':
