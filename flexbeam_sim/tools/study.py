@@ -399,8 +399,14 @@ def sweep(beam_si, plan: dict, log, executor=None) -> tuple[list[Row], dict]:
     models = sorted({(v, s, d) for _, v, s, d in todo if v.method != 'modal'},
                     key=lambda k: (k[0].label, k[1], -k[2]))
     log(f'{len(models)} node runs (flexbeam_sim.Simulator, outputs at {NODE_RATE:g} Hz)')
-    costs = executor.map(_task, [('node', beam_si, refs[node_maneuver], v, s, d,
-                                  plan['node_seconds']) for v, s, d in models], progress)
+    node_tasks = [('node', beam_si, refs[node_maneuver], v, s, d, plan['node_seconds'])
+                  for v, s, d in models]
+    costs = executor.map(_task, node_tasks, progress)
+    quick = [i for i, (v, _, _) in enumerate(models) if v.effects != 'large deflection']
+    for round_ in range(2, repeats + 1):
+        log(f'round {round_} of {repeats}: {len(quick)} node runs again, the best kept')
+        for i, cost in zip(quick, executor.map(_task, [node_tasks[i] for i in quick], progress)):
+            costs[i] = min(costs[i], cost)
     node = {(v.label, s, d): c for (v, s, d), c in zip(models, costs)}
     table = step_cost.read(config_dir() / step_cost.TABLE) \
         if (config_dir() / step_cost.TABLE).exists() else {}
@@ -510,7 +516,7 @@ def write_markdown(rows, refs, form, verdict, loads, plan_name, command, path: P
            f"accurate. Bare times are the best of {PLANS[plan_name].get('repeats', REPEATS)} "
            'rounds of the whole sweep (the '
            'large-deflection model: one run; every repeat gave the same errors), node times '
-           'one run, on a shared machine: read them as ratios within one run.', '',
+           'likewise, on a shared machine: read them as ratios within one run.', '',
            '## Commands', '',
            f'- This run: `{command}`.',
            '- The full plan, for a quiet machine (tens of minutes; writes docs/study/, '
