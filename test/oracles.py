@@ -813,7 +813,8 @@ def undamped_flow(mass, stiffness, start, duration, digits=40):
     n = len(mass)
     start = [float(v) for v in start]
     with mpmath.workdps(digits):
-        m, k = mpmath.matrix(np.asarray(mass).tolist()), mpmath.matrix(np.asarray(stiffness).tolist())
+        m = mpmath.matrix(np.asarray(mass).tolist())
+        k = mpmath.matrix(np.asarray(stiffness).tolist())
         lower_inverse = mpmath.cholesky(m) ** -1
         reduced = lower_inverse * k * lower_inverse.T
         lam, q = mpmath.eigsy((reduced + reduced.T) / 2)

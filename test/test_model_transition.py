@@ -198,8 +198,8 @@ def test_a_ramps_steps_sampled_at_once_are_the_pieces_of_each_step():
     h, steps = 0.05, 70
     rates, split = plan_steps(profile, h, steps)
     breaks = sorted(set(profile.breakpoints()))
-    curved = [j for j in range(steps) if not all(profile.steady(t) for t in
-                                                  np.linspace(j * h, (j + 1) * h, 9))]
+    inside = [np.linspace(j * h, (j + 1) * h, 9) for j in range(steps)]
+    curved = [j for j in range(steps) if not all(profile.steady(t) for t in inside[j])]
     assert sorted(split) == curved
     for j in curved:
         alone = pieces_of_step(profile, j * h, (j + 1) * h, breaks, smooth=True)
