@@ -229,15 +229,11 @@ class HeldRate:
         Its change over held steps is their torques summed times the step
         (`momentum_form`), so a product's impulse needs its two ends only.
         """
-        q, linear = self._momentum_form()
-        return float(y @ (q @ y) + linear @ y)
-
-    def _momentum_form(self):
-        """Give the model's momentum form at this rate, its matrix sparse (it is banded)."""
         if self._momentum is None:
             q, linear = self.model.momentum_form(self.rate)
-            self._momentum = (sparse.csr_matrix(q), linear)
-        return self._momentum
+            self._momentum = (sparse.csr_matrix(q), linear)     # banded: O(size) a call
+        q, linear = self._momentum
+        return float(y @ (q @ y) + linear @ y)
 
     def _plan(self, k: int, finish: bool) -> '_Plan':
         """Give the k-step plan, built once per (k, finish) for this rate."""
@@ -291,8 +287,10 @@ class HeldRate:
         blocks = -(-(count + 1) // block)
         starts = np.empty((blocks, self.size))
         starts[0] = y
+        jump, summed = transition.power(block)
+        jump_load = summed @ np.ones(1)     # no inputs: the one column is the constant load
         for b in range(1, blocks):
-            starts[b] = transition.advance(starts[b - 1], block)
+            starts[b] = jump @ starts[b - 1] + jump_load
         path = np.empty((block, self.size, blocks))     # path[i, :, b]: after b * block + i steps
         path[0] = starts.T
         step, summed = transition.power(1)
@@ -326,9 +324,9 @@ class HeldRate:
         row, offset = self._root_readout(state)
         root[:] = path[1:] @ row + offset
         tip[:] = path[1:] @ self.tip_row
-        q, linear = self._momentum_form()
+        q, linear = model.momentum_form(r)
         # the form's constant drops out of every difference taken here
-        momentum = np.einsum('ki,ki->k', path, (q @ path.T).T) + path @ linear
+        momentum = np.einsum('ki,ki->k', path, path @ q) + path @ linear
         torque[:] = np.diff(momentum) / h
         theta[:] = state.theta + r * h * np.arange(1, count + 1)
         state.theta_prev = theta[-2] if count > 1 else state.theta
@@ -498,41 +496,50 @@ def plan_steps(profile, h: float, steps: int) -> tuple[np.ndarray, dict]:
         if 0 <= j < steps and j * h < t < (j + 1) * h:
             split[j] = pieces_of_step(profile, j * h, (j + 1) * h, jumps)
     breaks = sorted(set(profile.breakpoints()) | set(jumps))
-    whole = []
-    for j in _curved_steps(profile, breaks, h, steps):
-        a, b = j * h, (j + 1) * h
-        inside = bisect.bisect_left(breaks, b) - bisect.bisect_right(breaks, a)
-        if inside == 0 and not profile.steady(0.5 * (a + b)):
-            whole.append(j)
-        else:
-            split[j] = pieces_of_step(profile, a, b, breaks, smooth=True)
-    split.update(_smooth_steps(profile, whole, h))
+    split.update(_curved_pieces(profile, _curved_steps(profile, breaks, h, steps), h, breaks))
     if split:
         rates[np.fromiter(split, dtype=int)] = np.nan
     return rates, split
 
 
-def _smooth_steps(profile, steps: list, h: float) -> dict:
+def _curved_pieces(profile, steps: list, h: float, breaks: list) -> dict:
     """
-    Give step -> [SmoothPiece] for steps that lie in one smooth stretch of the profile.
+    Give step -> its pieces for the steps where the profile is not steady somewhere.
 
-    `pieces_of_step` of each, sampled at all of them at once: the profile
-    is called three times for a ramp rather than five times a step.
+    What `pieces_of_step(..., smooth=True)` gives each step, sampled for all
+    of them at once: one call of the profile's angle at every cut, one of
+    its rate and one of its acceleration at every smooth piece's times, so
+    a ramp costs three calls rather than five a step.
     """
     if not steps:
         return {}
-    index = np.asarray(steps, dtype=float)
-    start, end = index * h, (index + 1.0) * h
+    spans = []          # per step: its cuts (start, the breakpoints inside it, end)
+    for j in steps:
+        a, b = j * h, (j + 1) * h
+        spans.append([a] + breaks[bisect.bisect_right(breaks, a):bisect.bisect_left(breaks, b)]
+                     + [b])
+    cuts = np.concatenate(spans)
+    angles = profile.angle(cuts)
+    smooth = [[not profile.steady(0.5 * (a + b)) for a, b in zip(c[:-1], c[1:])] for c in spans]
+    first = np.cumsum([0] + [len(c) for c in spans[:-1]])     # each step's first cut
+    ends = np.array([(f + k, f + k + 1) for f, c, bent in zip(first, spans, smooth)
+                     for k, curved in enumerate(bent) if curved], dtype=int).reshape(-1, 2)
+    start, end = cuts[ends[:, 0]], cuts[ends[:, 1]]
     duration = end - start
     times = np.column_stack([start, start + NODES[0] * duration, start + NODES[1] * duration,
                              end])
-    angle = profile.angle(times[:, [0, 3]])
     rate = np.broadcast_to(profile.velocity(times), times.shape)
     acceleration = np.broadcast_to(profile.acceleration(times), times.shape)
-    turn = angle[:, 1] - angle[:, 0]
-    return {j: [SmoothPiece(float(duration[i]), float(turn[i]), tuple(
-        (float(r), float(a)) for r, a in zip(rate[i], acceleration[i])))]
-        for i, j in enumerate(steps)}
+    turn = angles[ends[:, 1]] - angles[ends[:, 0]]
+    curved = iter([SmoothPiece(float(duration[i]), float(turn[i]), tuple(
+        (float(r), float(a)) for r, a in zip(rate[i], acceleration[i])))
+        for i in range(len(ends))])
+    out = {}
+    for j, f, c, bent in zip(steps, first, spans, smooth):
+        out[j] = [next(curved) if curved_piece else
+                  (c[k + 1] - c[k], (angles[f + k + 1] - angles[f + k]) / (c[k + 1] - c[k]))
+                  for k, curved_piece in enumerate(bent)]
+    return out
 
 
 def pieces_of_step(profile, start: float, end: float, jumps, smooth: bool = False) -> list:
