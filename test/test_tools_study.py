@@ -47,3 +47,23 @@ def test_a_repeated_run_keeps_the_best_times_and_must_give_the_same_errors():
     assert math.isnan(study._fastest(row(2e-3, math.nan), row(1e-3, math.nan)).build)
     with pytest.raises(RuntimeError, match='not deterministic'):
         study._fastest(row(2e-3, 3e-3), row(1e-3, 3e-3, tip=2e-4))
+
+
+def test_later_rounds_rerun_all_but_the_large_deflection_model_and_keep_the_best(monkeypatch):
+    from types import SimpleNamespace
+
+    class InTurn:
+
+        def map(self, function, tasks, progress=None):  # noqa: A003 (the executors' name)
+            return [function(task) for task in tasks]
+    runs = []
+
+    def task(t):
+        runs.append(t[3].effects)
+        return 10 - len(runs)       # each run faster than the last
+    monkeypatch.setattr(study, '_task', task)
+    tasks = [('bare', None, None, SimpleNamespace(effects=e), 0, 0.0, 0.0)
+             for e in ('simple flexure', 'large deflection', 'stiffened')]
+    got = study._best_of_rounds(InTurn(), tasks, 3, min, lambda msg: None, None)
+    assert runs.count('large deflection') == 1 and len(runs) == 7
+    assert got == [4, 8, 3]

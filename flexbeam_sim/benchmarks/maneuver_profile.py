@@ -43,11 +43,16 @@ PARTS = (
 )
 
 
-def one_run(beam_si, maneuver, method: str, grid: int, step_ms: float, effects):
+def _build(beam_si, maneuver, method: str, grid: int, step_ms: float, effects):
+    """Give (model, profile, steps) of the run, the model compiled (the run's build)."""
     beam, ts = beam_si.nondimensional(), beam_si.time_scale
     count = int(round(maneuver.end / (step_ms * 1e-3)))
     model = methods.compile_model(beam, grid, step_ms * 1e-3 / ts, method, effects)
-    return drive_profile(model, maneuver.profile(ts), count)
+    return model, maneuver.profile(ts), count
+
+
+def one_run(*run):
+    return drive_profile(*_build(*run))
 
 
 def main(argv=None) -> int:
@@ -89,13 +94,10 @@ def main(argv=None) -> int:
 
 def _timed(run) -> tuple[float, float]:
     """Give the wall seconds of one run's build and of its stepping, apart (as the study)."""
-    beam_si, maneuver, method, grid, step_ms, effects = run
-    beam, ts = beam_si.nondimensional(), beam_si.time_scale
-    count = int(round(maneuver.end / (step_ms * 1e-3)))
     start = time.perf_counter()
-    model = methods.compile_model(beam, grid, step_ms * 1e-3 / ts, method, effects)
+    built_run = _build(*run)
     built = time.perf_counter()
-    drive_profile(model, maneuver.profile(ts), count)
+    drive_profile(*built_run)
     return built - start, time.perf_counter() - built
 
 

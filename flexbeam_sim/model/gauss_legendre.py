@@ -32,6 +32,12 @@ BUTCHER = ((0.25, 0.25 - math.sqrt(3.0) / 6.0), (0.25 + math.sqrt(3.0) / 6.0, 0.
 WEIGHTS = (0.5, 0.5)
 
 
+def stage_times(start: np.ndarray, end: np.ndarray) -> np.ndarray:
+    """Give the times a smooth piece is sampled at, a row per piece: start, stages, end."""
+    h = end - start
+    return np.column_stack([start, start + NODES[0] * h, start + NODES[1] * h, end])
+
+
 class SmoothPiece(NamedTuple):
     """
     A stretch of a step over which the hub's angle is prescribed as a smooth function.
@@ -64,12 +70,11 @@ class SmoothPiece(NamedTuple):
         a ramp is sampled at every one of its steps, and one call per time
         would cost more than the step itself.
         """
-        h = t1 - t0
-        times = np.array((t0, t0 + NODES[0] * h, t0 + NODES[1] * h, t1))
+        times = stage_times(np.array([t0]), np.array([t1]))[0]
         ends = angle(times[[0, 3]])
         rate, acceleration = derivatives(times)
         rate, acceleration = np.broadcast_to(rate, 4), np.broadcast_to(acceleration, 4)
-        return cls(h, float(ends[1] - ends[0]),
+        return cls(t1 - t0, float(ends[1] - ends[0]),
                    tuple((float(r), float(a)) for r, a in zip(rate, acceleration)))
 
     def scaled(self, time_scale: float) -> 'SmoothPiece':

@@ -48,8 +48,8 @@ from __future__ import annotations
 import bisect
 import math
 
-from flexbeam_sim.model.gauss_legendre import NODES
 from flexbeam_sim.model.gauss_legendre import SmoothPiece
+from flexbeam_sim.model.gauss_legendre import stage_times
 import numpy as np
 from scipy import sparse
 
@@ -496,50 +496,49 @@ def plan_steps(profile, h: float, steps: int) -> tuple[np.ndarray, dict]:
         if 0 <= j < steps and j * h < t < (j + 1) * h:
             split[j] = pieces_of_step(profile, j * h, (j + 1) * h, jumps)
     breaks = sorted(set(profile.breakpoints()) | set(jumps))
-    split.update(_curved_pieces(profile, _curved_steps(profile, breaks, h, steps), h, breaks))
+    curved = _curved_steps(profile, breaks, h, steps)
+    split.update(zip(curved, _smooth_pieces(
+        profile, [_cuts(j * h, (j + 1) * h, breaks) for j in curved])))
     if split:
         rates[np.fromiter(split, dtype=int)] = np.nan
     return rates, split
 
 
-def _curved_pieces(profile, steps: list, h: float, breaks: list) -> dict:
-    """
-    Give step -> its pieces for the steps where the profile is not steady somewhere.
+def _cuts(start: float, end: float, marks: list) -> list:
+    """Give [start, the sorted `marks` strictly inside (start, end), end]."""
+    return [start] + marks[bisect.bisect_right(marks, start):bisect.bisect_left(marks, end)] \
+        + [end]
 
-    What `pieces_of_step(..., smooth=True)` gives each step, sampled for all
-    of them at once: one call of the profile's angle at every cut, one of
-    its rate and one of its acceleration at every smooth piece's times, so
-    a ramp costs three calls rather than five a step.
+
+def _smooth_pieces(profile, spans: list) -> list:
     """
-    if not steps:
-        return {}
-    spans = []          # per step: its cuts (start, the breakpoints inside it, end)
-    for j in steps:
-        a, b = j * h, (j + 1) * h
-        spans.append([a] + breaks[bisect.bisect_right(breaks, a):bisect.bisect_left(breaks, b)]
-                     + [b])
+    Give the pieces of each span of cuts, a smooth piece where the profile is not steady.
+
+    Sampled for all spans at once: one call of the profile's angle at every
+    cut, one of its rate and one of its acceleration at every smooth
+    piece's stage times (`stage_times`), so a ramp of many steps costs
+    three calls rather than five a step.
+    """
+    if not spans:
+        return []
     cuts = np.concatenate(spans)
     angles = profile.angle(cuts)
-    smooth = [[not profile.steady(0.5 * (a + b)) for a, b in zip(c[:-1], c[1:])] for c in spans]
-    first = np.cumsum([0] + [len(c) for c in spans[:-1]])     # each step's first cut
-    ends = np.array([(f + k, f + k + 1) for f, c, bent in zip(first, spans, smooth)
-                     for k, curved in enumerate(bent) if curved], dtype=int).reshape(-1, 2)
+    bent = [[not profile.steady(0.5 * (a + b)) for a, b in zip(c[:-1], c[1:])] for c in spans]
+    first = np.cumsum([0] + [len(c) for c in spans[:-1]])     # each span's first cut
+    ends = np.array([(f + k, f + k + 1) for f, curved in zip(first, bent)
+                     for k, smooth in enumerate(curved) if smooth], dtype=int).reshape(-1, 2)
     start, end = cuts[ends[:, 0]], cuts[ends[:, 1]]
-    duration = end - start
-    times = np.column_stack([start, start + NODES[0] * duration, start + NODES[1] * duration,
-                             end])
+    times = stage_times(start, end)
     rate = np.broadcast_to(profile.velocity(times), times.shape)
     acceleration = np.broadcast_to(profile.acceleration(times), times.shape)
     turn = angles[ends[:, 1]] - angles[ends[:, 0]]
-    curved = iter([SmoothPiece(float(duration[i]), float(turn[i]), tuple(
+    sampled = iter([SmoothPiece(float(end[i] - start[i]), float(turn[i]), tuple(
         (float(r), float(a)) for r, a in zip(rate[i], acceleration[i])))
         for i in range(len(ends))])
-    out = {}
-    for j, f, c, bent in zip(steps, first, spans, smooth):
-        out[j] = [next(curved) if curved_piece else
-                  (c[k + 1] - c[k], (angles[f + k + 1] - angles[f + k]) / (c[k + 1] - c[k]))
-                  for k, curved_piece in enumerate(bent)]
-    return out
+    return [[next(sampled) if smooth else
+             (c[k + 1] - c[k], (angles[f + k + 1] - angles[f + k]) / (c[k + 1] - c[k]))
+             for k, smooth in enumerate(curved)]
+            for f, c, curved in zip(first, spans, bent)]
 
 
 def pieces_of_step(profile, start: float, end: float, jumps, smooth: bool = False) -> list:
@@ -551,18 +550,12 @@ def pieces_of_step(profile, start: float, end: float, jumps, smooth: bool = Fals
     the profile is not steady is a gauss_legendre.SmoothPiece instead, its
     motion at the stage times, so that a smooth stretch keeps fourth order.
     """
-    # jumps is sorted: the ones inside the step are one slice of it
-    cuts = [start] + jumps[bisect.bisect_right(jumps, start):bisect.bisect_left(jumps, end)] \
-        + [end]
+    cuts = _cuts(start, end, jumps)
+    if smooth:
+        return _smooth_pieces(profile, [cuts])[0]
     angles = profile.angle(np.asarray(cuts))
-    pieces = []
-    for k, (a, b) in enumerate(zip(cuts[:-1], cuts[1:])):
-        if smooth and not profile.steady(0.5 * (a + b)):
-            pieces.append(SmoothPiece.of(a, b, profile.angle, lambda t: (
-                profile.velocity(t), profile.acceleration(t))))
-        else:
-            pieces.append((b - a, (angles[k + 1] - angles[k]) / (b - a)))
-    return pieces
+    return [(b - a, (angles[k + 1] - angles[k]) / (b - a))
+            for k, (a, b) in enumerate(zip(cuts[:-1], cuts[1:]))]
 
 
 def _curved_steps(profile, breaks, h: float, steps: int) -> list:

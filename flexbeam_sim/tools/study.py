@@ -386,27 +386,17 @@ def sweep(beam_si, plan: dict, log, executor=None) -> tuple[list[Row], dict]:
     def progress(done, total):
         log(f'[{done:3d}/{total}] runs done')
 
-    bare = [('bare', beam_si, refs[n], v, s, d, 0.0) for n, v, s, d in todo]
-    rows = executor.map(_task, bare, progress)
-    again = [i for i, (_, v, _, _) in enumerate(todo) if v.effects != 'large deflection']
     repeats = plan.get('repeats', REPEATS)
-    for round_ in range(2, repeats + 1):
-        log(f'round {round_} of {repeats}: {len(again)} bare runs again, the best time kept')
-        for i, row in zip(again, executor.map(_task, [bare[i] for i in again], progress)):
-            rows[i] = _fastest(rows[i], row)
+    rows = _best_of_rounds(executor, [('bare', beam_si, refs[n], v, s, d, 0.0)
+                                      for n, v, s, d in todo], repeats, _fastest, log, progress)
     # the node's cost on the smooth pulse (the maneuver changes it little), one per model
     node_maneuver = 'smooth' if 'smooth' in refs else next(iter(refs))
     models = sorted({(v, s, d) for _, v, s, d in todo if v.method != 'modal'},
                     key=lambda k: (k[0].label, k[1], -k[2]))
     log(f'{len(models)} node runs (flexbeam_sim.Simulator, outputs at {NODE_RATE:g} Hz)')
-    node_tasks = [('node', beam_si, refs[node_maneuver], v, s, d, plan['node_seconds'])
-                  for v, s, d in models]
-    costs = executor.map(_task, node_tasks, progress)
-    quick = [i for i, (v, _, _) in enumerate(models) if v.effects != 'large deflection']
-    for round_ in range(2, repeats + 1):
-        log(f'round {round_} of {repeats}: {len(quick)} node runs again, the best kept')
-        for i, cost in zip(quick, executor.map(_task, [node_tasks[i] for i in quick], progress)):
-            costs[i] = min(costs[i], cost)
+    costs = _best_of_rounds(executor, [('node', beam_si, refs[node_maneuver], v, s, d,
+                                        plan['node_seconds']) for v, s, d in models],
+                            repeats, min, log, progress)
     node = {(v.label, s, d): c for (v, s, d), c in zip(models, costs)}
     table = step_cost.read(config_dir() / step_cost.TABLE) \
         if (config_dir() / step_cost.TABLE).exists() else {}
@@ -420,6 +410,22 @@ def sweep(beam_si, plan: dict, log, executor=None) -> tuple[list[Row], dict]:
     for name in plan['maneuvers']:
         mark_pareto([r for r in rows if r.maneuver == name])
     return rows, refs
+
+
+def _best_of_rounds(executor, tasks: list, repeats: int, best, log, progress) -> list:
+    """
+    Run the `_task`s, then again in later rounds, keeping best(kept, new) of each.
+
+    The large-deflection model, seconds a run, is run in the first round only.
+    """
+    results = executor.map(_task, tasks, progress)
+    again = [i for i, task in enumerate(tasks) if task[3].effects != 'large deflection']
+    for round_ in range(2, repeats + 1):
+        log(f'round {round_} of {repeats}: {len(again)} {tasks[0][0]} runs again, '
+            'the best time kept')
+        for i, result in zip(again, executor.map(_task, [tasks[i] for i in again], progress)):
+            results[i] = best(results[i], result)
+    return results
 
 
 def _fastest(first: Row, other: Row) -> Row:
